@@ -1,0 +1,12 @@
+// The extension module ipilc._core: the expose_*.hpp layers put together.
+#include "expose_online.hpp"
+#include "expose_reference.hpp"
+#include "expose_run.hpp"
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "ipilc C++ core: IPILC on a CARIMA model (header-only Eigen), exposed thinly.";
+  ipilc_py::expose_run<double>(m, "run");
+  ipilc_py::expose_run<float>(m, "run_float32");
+  ipilc_py::expose_online(m);
+  ipilc_py::expose_reference(m);
+}

@@ -1,0 +1,121 @@
+// The tuning (Q, S) and the gains computed from it once: eqs. (18)-(23) folded per horizon length.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "ipilc/model.hpp"
+
+namespace ipilc {
+
+// Constant tuning: weights of the cost (21). Q is N x N, S is M x M; Q_t, S_t are their leading blocks.
+template <class Scalar, int N = Dynamic, int M = Dynamic>
+struct Tuning {
+  using Sz = Sizes<Scalar, 1, 1, N, M>;
+  typename Sz::MatQ Q;
+  typename Sz::MatS S;
+
+  Index horizon() const { return Q.rows(); }
+  Index control_horizon() const { return S.rows(); }
+};
+
+namespace detail {
+
+template <class Mat>
+bool symmetric_positive_definite(const Mat& A) {
+  using Scalar = typename Mat::Scalar;
+  if (A.rows() != A.cols() || A.rows() < 1 || !A.allFinite()) return false;
+  const Scalar tol = Scalar(64) * Eigen::NumTraits<Scalar>::epsilon() * (Scalar(1) + A.cwiseAbs().maxCoeff());
+  if (((A - A.transpose()).cwiseAbs().array() > tol).any()) return false;
+  Eigen::LLT<Eigen::Matrix<Scalar, Mat::RowsAtCompileTime, Mat::ColsAtCompileTime>> llt(A);
+  return llt.info() == Eigen::Success;
+}
+
+}  // namespace detail
+
+// Gains computed once from the model and the tuning. For horizon length h = N_t (column h-1):
+//   v(t,k) = k_h . (r(t+1..t+h) - H) - cy_h . dy_past - cv_h . v_past                 eq. (23)
+// where k_h is the first row of K_t of eq. (22), and the free response F = Fy dy_past + Fv v_past
+// (eq. 19: F = A1^-1 (B0 v_past - A0 dy_past)) is folded in: cy_h = Fy' k_h, cv_h = Fv' k_h.
+// dy_past = [dy(t), .., dy(t-n+1)], v_past = [v(t-1), .., v(t-m+1)].
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
+struct Gains {
+  using Sz = Sizes<Scalar, n, m, N, M>;
+  typename Sz::VecN g;    // Markov parameters g_1..g_N, eq. (18)
+  typename Sz::GainK k;   // column h-1: first row of K_t for N_t = h, zero below row h
+  typename Sz::GainY cy;  // column h-1: weights of dy_past
+  typename Sz::GainV cv;  // column h-1: weights of v_past
+
+  Index horizon() const { return k.rows(); }
+  Index control_horizon() const { return M_; }
+
+  // Fills every member; allocates only when a size is Dynamic (construction time).
+  Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
+    const Status ms = model.check();
+    if (ms != Status::ok) return ms;
+    const Index nn = model.order_a(), mm = model.order_b();
+    const Index NN = tuning.Q.rows(), MM = tuning.S.rows();
+    if (NN < 1 || MM < 1 || MM > NN) return Status::horizon;
+    if (tuning.Q.cols() != NN || tuning.S.cols() != MM) return Status::bad_size;
+    if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
+    if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;
+    M_ = MM;
+    g.resize(NN);
+    k.setZero(NN, NN);
+    cy.setZero(nn, NN);
+    cv.setZero(mm - 1, NN);
+    model.markov(g);
+
+    // Free-response maps of eq. (19): fy(j, c) is f_{j+1} for dy_past(c) = 1, fv for v_past(c) = 1.
+    Eigen::Matrix<Scalar, N, n> fy;
+    Eigen::Matrix<Scalar, N, Sz::mv> fv;
+    fy.setZero(NN, nn);
+    fv.setZero(NN, mm - 1);
+    for (Index c = 0; c < nn; ++c) free_response(model, c, -1, fy.col(c));
+    for (Index c = 0; c + 1 < mm; ++c) free_response(model, -1, c, fv.col(c));
+
+    for (Index h = 1; h <= NN; ++h) {
+      const Index Mh = h < MM ? h : MM;  // M_t = min(M, N_t)
+      // G_t: h x M_t lower-triangular Toeplitz of the Markov parameters, eq. (18).
+      typename Sz::ScratchNM G = Sz::ScratchNM::Zero(h, Mh);
+      for (Index i = 0; i < Mh; ++i) G.col(i).tail(h - i) = g.head(h - i);
+      // First row of K_t = (G'QG + S)^-1 G'Q (eq. 22): k = Q G W^-1 e1, W symmetric.
+      typename Sz::ScratchNM QG(h, Mh);
+      QG.noalias() = tuning.Q.topLeftCorner(h, h) * G;
+      typename Sz::ScratchMM W = tuning.S.topLeftCorner(Mh, Mh);
+      W.noalias() += G.transpose() * QG;
+      typename Sz::ScratchM z = Sz::ScratchM::Unit(Mh, 0);
+      Eigen::LLT<typename Sz::ScratchMM> llt(W);
+      if (llt.info() != Eigen::Success) return Status::s_not_spd;
+      llt.solveInPlace(z);
+      k.col(h - 1).head(h).noalias() = QG * z;
+      // v = k.(r - H - F), F = fy dy_past + fv v_past: fold F into the weights.
+      cy.col(h - 1).noalias() = fy.topRows(h).transpose() * k.col(h - 1).head(h);
+      cv.col(h - 1).noalias() = fv.topRows(h).transpose() * k.col(h - 1).head(h);
+    }
+    return Status::ok;
+  }
+
+ private:
+  Index M_ = M == Dynamic ? 0 : M;
+
+  // Free response f_1..f_N of the increment model A dy = B v (eq. 11 without w) from one unit past
+  // value: dy(t - cy) = 1 (cy >= 0) or v(t - 1 - cv) = 1 (cv >= 0); all future v are zero.
+  template <class Col>
+  static void free_response(const Carima<Scalar, n, m>& model, Index cy, Index cv, Col f) {
+    const Index nn = model.order_a(), mm = model.order_b();
+    auto dy = [&](Index j) -> Scalar {  // dy(t + j), j <= N; past from the unit, future from f
+      if (j >= 1) return f[j - 1];
+      return (cy >= 0 && j == -cy) ? Scalar(1) : Scalar(0);
+    };
+    for (Index j = 1; j <= f.size(); ++j) {
+      Scalar x = 0;
+      for (Index i = 1; i <= nn; ++i) x -= model.a[i - 1] * dy(j - i);
+      // sum_l b_l v(t + j - l): only v(t - 1 - cv) is non-zero, at l = j + 1 + cv.
+      if (cv >= 0 && j + 1 + cv <= mm) x += model.b[j + cv];
+      f[j - 1] = x;
+    }
+  }
+};
+
+}  // namespace ipilc

@@ -1,0 +1,24 @@
+// The paper's two systems (section 4, conventions §6), defined once: firmware_sim, the C++ tests
+// and (through the bindings) pytest all read them from here.
+#pragma once
+
+namespace ipilc {
+
+struct PaperCase {
+  const char* name;
+  double a[2];       // A = 1 + a1 q^-1 + a2 q^-2
+  double b[2];       // B = b1 q^-1 + b2 q^-2
+  int times[4];      // critical times t_i
+  double values[4];  // targets y_r(t_i)
+  int T;
+  int N, M;
+  double Q, S;  // multiples of the identity
+  double lambda0;
+};
+
+inline constexpr PaperCase paper_cases[2] = {
+    {"unstable", {2.0, 2.0}, {1.0, 0.5}, {10, 19, 22, 37}, {3.0, 5.7, 6.6, 11.1}, 100, 4, 3, 5.0, 1.0, -0.8},
+    {"stable", {-1.5, 0.7}, {1.0, 0.5}, {32, 40, 65, 92}, {6.0, 8.0, -5.0, 9.0}, 100, 4, 3, 5.0, 1.0, -0.8},
+};
+
+}  // namespace ipilc

@@ -1,0 +1,47 @@
+// The initial reference r(.,1) through (0, 0) and the critical points (conventions §3).
+#pragma once
+
+#include <cmath>
+
+#include "ipilc/types.hpp"
+
+namespace ipilc {
+
+enum class InitialReference : int {
+  smooth,  // half-cosine blend between consecutive points (zero slope at each), held after t_s
+  linear,  // piecewise linear through (0, 0) and the points, held after t_s
+  zero,    // zero but at the points
+};
+
+// r(t_i) = y_r(t_i): the targets, enforced on any initial reference (eq. 6).
+template <class Scalar, class Ref>
+void pin_targets(const int* times, const Scalar* values, Index s, Ref& r) {
+  for (Index i = 0; i < s; ++i) r[times[i]] = values[i];
+}
+
+// Writes r(0..T) for r of length T+1; times strictly increasing in 1..T (see Batch::check).
+template <class Scalar, class Ref>
+void initial_reference(InitialReference mode, const int* times, const Scalar* values, Index s, Ref& r) {
+  const Index T = r.size() - 1;
+  Index t0 = 0;
+  Scalar y0 = 0;
+  Index t = 0;
+  r[0] = 0;
+  for (Index i = 0; i < s; ++i) {
+    const Index t1 = times[i];
+    const Scalar y1 = values[i];
+    for (t = t0 + 1; t <= t1; ++t) {
+      const Scalar x = Scalar(t - t0) / Scalar(t1 - t0);
+      Scalar w = 0;
+      if (mode == InitialReference::linear) w = x;
+      if (mode == InitialReference::smooth) w = Scalar(0.5) - Scalar(0.5) * std::cos(Scalar(EIGEN_PI) * x);
+      r[t] = y0 + w * (y1 - y0);
+    }
+    t0 = t1;
+    y0 = y1;
+  }
+  for (t = t0 + 1; t <= T; ++t) r[t] = mode == InitialReference::zero ? Scalar(0) : y0;
+  pin_targets(times, values, s, r);
+}
+
+}  // namespace ipilc

@@ -1,0 +1,43 @@
+// A whole multi-iteration run of a controller against a plant: the host's and firmware_sim's loop.
+#pragma once
+
+#include "ipilc/controller.hpp"
+#include "ipilc/plant.hpp"
+
+namespace ipilc {
+
+// Where a run writes: errors and faults for every iteration; y, u, r (row-major, one row per
+// iteration) for the last `keep` iterations only, so that very long batches need not be kept.
+template <class Scalar>
+struct Record {
+  Scalar* errors;  // iterations
+  Index* faults;   // iterations
+  Scalar* y;       // keep x (T+1)
+  Scalar* u;       // keep x T
+  Scalar* r;       // keep x (T+1): the reference used in that iteration
+  Index keep;
+};
+
+// Runs iterations k = 1..K from the batch memory's current contents; w (K x (T+1), row-major,
+// w(t,k) at w[(k-1)(T+1) + t]) may be null for w = 0.
+template <class Ctl, class Plant, class Scalar>
+void run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out) {
+  const Batch<Scalar>& b = ctl.batch();
+  const Index T = b.T;
+  for (Index k = 0; k < iterations; ++k) {
+    const Index row = k - (iterations - out.keep);
+    if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1), T + 1) = b.r;
+    const Scalar* wk = w ? w + k * (T + 1) : nullptr;
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(wk ? wk[t] : Scalar(0))));
+    out.errors[k] = ctl.end_batch(plant.output(wk ? wk[T] : Scalar(0)));
+    out.faults[k] = ctl.faults();
+    if (row >= 0) {
+      VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
+      VectorMap<Scalar>(out.u + row * T, T) = b.u;
+    }
+  }
+}
+
+}  // namespace ipilc

@@ -1,0 +1,43 @@
+"""Command line: `ipilc demo` (or `python -m ipilc demo`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def demo(args: argparse.Namespace) -> int:
+    """The paper's stable case (section 4.2): E_p per iteration, updating vs fixed reference."""
+    import ipilc
+
+    case = ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(case.model, **case.tuning)
+    start = time.perf_counter()
+    ur = ctl.run(case.task, args.iterations, reference="updating", lambda0=case.lambda0,
+                 initial_reference=args.initial_reference)
+    fr = ctl.run(case.task, args.iterations, reference="fixed", initial_reference=args.initial_reference)
+    elapsed = time.perf_counter() - start
+    print(f"IPILC on the paper's stable case: A = 1 {case.model.a[0]:+g} q^-1 {case.model.a[1]:+g} q^-2, "
+          f"B = {case.model.b[0]:g} q^-1 {case.model.b[1]:+g} q^-2, points {case.task.times.tolist()}, "
+          f"initial reference '{args.initial_reference}'")
+    print(f"{'k':>3} {'E_p updating':>14} {'E_p fixed':>14}")
+    for k in range(args.iterations):
+        print(f"{k + 1:>3} {ur.errors[k]:>14.4e} {fr.errors[k]:>14.4e}")
+    print(f"2 x {args.iterations} iterations in {elapsed * 1e3:.2f} ms")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ipilc", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("demo", help="convergence of the paper's stable case, updating vs fixed reference")
+    p.add_argument("--iterations", type=int, default=30)
+    p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
+    p.set_defaults(func=demo)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""The NumPy oracle: IPILC written from the paper's matrix equations (14)-(23) as they stand,
+one sample at a time, with the matrices A0, A1, B0, B1, A1^-1 and the full K formed every step.
+
+It shares no numerical code with the C++ path (no folded gains, no in-place reference, its own
+plant loop and its own initial reference); it is slow on purpose, and is the yardstick the C++
+core is tested against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import integer, weight
+from .controller import Result, check_run
+from .model import Carima, PointToPoint
+
+
+def reference_init(task: PointToPoint, mode) -> np.ndarray:
+    """r(.,1) (conventions §3): through (0, 0) and the points, held after t_s, targets pinned."""
+    T = task.T
+    if isinstance(mode, np.ndarray):
+        r = mode.copy()
+    else:
+        kt = np.r_[0, task.times]
+        kv = np.r_[0.0, task.values]
+        t = np.arange(T + 1)
+        seg = np.clip(np.searchsorted(kt, t, side="left"), 1, kt.size - 1)  # knot interval (kt[seg-1], kt[seg]]
+        x = np.clip((t - kt[seg - 1]) / (kt[seg] - kt[seg - 1]), 0.0, 1.0)
+        x[t > kt[-1]] = 1.0
+        shape = {"linear": x, "smooth": (1.0 - np.cos(np.pi * x)) / 2.0, "zero": None}[mode]
+        r = np.zeros(T + 1) if shape is None else kv[seg - 1] + shape * (kv[seg] - kv[seg - 1])
+    r[task.times] = task.values
+    return r
+
+
+def carima_matrices(a: np.ndarray, b: np.ndarray, Nt: int):
+    """A0 (Nt x n), A1 (Nt x Nt), B0 (Nt x m-1), B1 (Nt x Nt) of eqs. (14)-(15): row j is eq. (11)
+    at time t+j+1, over dy(t-n+1..t), dy(t+1..t+Nt), v(t-m+1..t-1), v(t..t+Nt-1)."""
+    n, m = a.size, b.size
+    alpha = np.r_[1.0, a]  # alpha_i multiplies dy(. - i)
+    A0, A1 = np.zeros((Nt, n)), np.zeros((Nt, Nt))
+    B0, B1 = np.zeros((Nt, m - 1)), np.zeros((Nt, Nt))
+    for j in range(Nt):
+        for p in range(n):  # dy(t-n+1+p): lag j + n - p from t+j+1
+            lag = j + n - p
+            if lag <= n:
+                A0[j, p] = alpha[lag]
+        for c in range(Nt):  # dy(t+1+c): lag j - c
+            if 0 <= j - c <= n:
+                A1[j, c] = alpha[j - c]
+        for p in range(m - 1):  # v(t-m+1+p): lag j + m - p
+            lag = j + m - p
+            if lag <= m:
+                B0[j, p] = b[lag - 1]
+        for c in range(Nt):  # v(t+c): lag j + 1 - c
+            if 1 <= j + 1 - c <= m:
+                B1[j, c] = b[j - c]
+    return A0, A1, B0, B1
+
+
+class IPILC:
+    """Same constructor and run() as ipilc.IPILC, in plain NumPy."""
+
+    def __init__(self, model: Carima, N: int = 4, M: int = 3, Q=5.0, S=1.0):
+        self.model = model
+        self.N = integer("N", N, 1)
+        self.M = integer("M", M, 1)
+        if self.M > self.N:
+            raise ValueError(f"M must be <= N, got M = {self.M}, N = {self.N}")
+        self.Q = weight("Q", Q, self.N)
+        self.S = weight("S", S, self.M)
+
+    def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray) -> float:
+        """v(t,k) of eq. (23). dy(tau), v(tau) are indexed tau + pad (pad = max(n, m) zeros before t = 0)."""
+        a, b = self.model.a, self.model.b
+        n, m = a.size, b.size
+        pad = max(n, m)
+        Nt = min(self.N, T - t)
+        Mt = min(self.M, Nt)
+        A0, A1, B0, B1 = carima_matrices(a, b, Nt)
+        A1inv = np.linalg.inv(A1)
+        G = (A1inv @ B1)[:, :Mt]  # eq. (18), v(t+Mt..) = 0
+        dy_past = dy[pad + t - n + 1: pad + t + 1]  # dy(t-n+1..t)
+        v_past = v[pad + t - m + 1: pad + t]  # v(t-m+1..t-1)
+        F = A1inv @ (B0 @ v_past) - A1inv @ (A0 @ dy_past)  # eq. (19)
+        H = y_prev[t + 1: t + Nt + 1]  # eq. (20)
+        Q = self.Q[:Nt, :Nt]
+        S = self.S[:Mt, :Mt]
+        K = np.linalg.inv(G.T @ Q @ G + S) @ G.T @ Q  # eq. (22)
+        return float(K[0] @ (r[t + 1: t + Nt + 1] - F - H))  # eq. (23)
+
+    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating", lambda0: float = -0.8,
+            initial_reference="smooth", plant: Carima | None = None, disturbance=None) -> Result:
+        iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
+                                                       initial_reference, plant, disturbance)
+        T = task.T
+        pad = max(self.model.n, self.model.m)
+        lam_t = np.full(T + 1, lam)  # eq. (8)
+        lam_t[task.times] = 0.0
+        r = reference_init(task, r_init)
+        y_prev, u_prev = np.zeros(T + 1), np.zeros(T)  # iteration 0
+        Y, U, R = np.zeros((iterations, T + 1)), np.zeros((iterations, T)), np.zeros((iterations, T + 1))
+        pa, pb = plant.a, plant.b
+        for k in range(iterations):
+            wk = np.zeros(T + 1) if w is None else w[k]
+            y, u = np.zeros(T + 1), np.zeros(T)
+            dy, v = np.zeros(pad + T + 1), np.zeros(pad + T)
+            for t in range(T + 1):
+                # plant, eq. (1): y(t) = -sum a_i y(t-i) + sum b_j u(t-j) + w(t)
+                y[t] = wk[t] - sum(pa[i - 1] * y[t - i] for i in range(1, pa.size + 1) if t - i >= 0) \
+                    + sum(pb[j - 1] * u[t - j] for j in range(1, pb.size + 1) if t - j >= 0)
+                dy[pad + t] = y[t] - y_prev[t]
+                if t < T:
+                    v[pad + t] = self.control(t, T, r, y_prev, dy, v)
+                    u[t] = u_prev[t] + v[pad + t]  # eq. (9)
+            Y[k], U[k], R[k] = y, u, r
+            r = r + lam_t * (r - y)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
+            r[0] = R[k, 0]
+            y_prev, u_prev = y, u
+        return Result(errors=task.error(Y), y=Y, u=U, reference=R, faults=np.zeros(iterations, dtype=np.int64))
