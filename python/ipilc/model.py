@@ -33,9 +33,9 @@ class Carima:
 
     def markov(self, count: int) -> np.ndarray:
         """g_1..g_count: the unit-pulse response of B/A (g_1 = b1), by the plant recursion."""
-        u = np.zeros(count + 1)
+        u = np.zeros(count)
         u[0] = 1.0
-        return self.simulate(u)[1:]
+        return self.simulate(u)[1:]  # y(1..count)
 
     def simulate(self, u, w=None) -> np.ndarray:
         """y(0..T) of one batch from rest for the inputs u(0..T-1) and the disturbance w(0..T)."""

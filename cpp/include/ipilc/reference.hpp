@@ -32,10 +32,8 @@ void initial_reference(InitialReference mode, const int* times, const Scalar* va
     const Scalar y1 = values[i];
     for (t = t0 + 1; t <= t1; ++t) {
       const Scalar x = Scalar(t - t0) / Scalar(t1 - t0);
-      Scalar w = 0;
-      if (mode == InitialReference::linear) w = x;
-      if (mode == InitialReference::smooth) w = Scalar(0.5) - Scalar(0.5) * std::cos(Scalar(EIGEN_PI) * x);
-      r[t] = y0 + w * (y1 - y0);
+      const Scalar w = mode == InitialReference::linear ? x : Scalar(0.5) - Scalar(0.5) * std::cos(Scalar(EIGEN_PI) * x);
+      r[t] = mode == InitialReference::zero ? Scalar(0) : y0 + w * (y1 - y0);
     }
     t0 = t1;
     y0 = y1;
