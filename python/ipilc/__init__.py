@@ -3,12 +3,13 @@ reference, a header-only C++/Eigen core with a NumPy oracle."""
 
 from typing import NamedTuple
 
-from . import oracle
+from . import baselines, disturbances, oracle  # reproduce (matplotlib) is imported by the CLI only
 from ._core import paper_cases
 from .controller import IPILC, Online, Result
 from .model import Carima, PointToPoint
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "oracle", "paper_cases", "paper_case", "PaperCase"]
+__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "baselines", "disturbances", "oracle",
+           "paper_cases", "paper_case", "PaperCase"]
 __version__ = "0.1.0"
 
 

@@ -1,0 +1,65 @@
+"""Disturbance models: seeded generators of the (iterations, T+1) array w(t, k) that
+`run(disturbance=...)` adds to the plant equation, A y = B u + w (eq. 1). Row k-1 is iteration k,
+column t is t = 0..T. The same seed gives the same array (numpy.random.default_rng).
+
+eq27() is the paper's eq. (27) taken literally, which is rounding noise (conventions §7); the
+others are honest disturbance models beside it (conventions §7): white(), sinusoid() with a
+random phase per batch, and integrated() CARIMA noise w = e / (1 - q^-1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import integer
+
+
+def _setup(iterations, T, seed):
+    iterations = integer("iterations", iterations, 1)
+    T = integer("T", T, 1)
+    return iterations, T, np.random.default_rng(seed), np.arange(T + 1)
+
+
+def _scale(name: str, x) -> float:
+    if not (np.ndim(x) == 0 and np.isfinite(x) and x >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {x}")
+    return float(x)
+
+
+def eq27(iterations: int, T: int, *, seed, amplitude: float = 3e12) -> np.ndarray:
+    """Eq. (27) literally: w(t, k) = 3e12 sin(ceil(8 rand(k)) pi t), one uniform draw per iteration.
+
+    For integer t, sin(j pi t) is zero but for the rounding of j*pi*t in double precision, so this
+    is rounding noise (conventions §7): deterministic given j, growing roughly with t, of peak about
+    0.1 to 0.9 over t <= 100 depending on j = 1..8. Reproduced for the paper's Fig. 6 only.
+    """
+    iterations, T, rng, t = _setup(iterations, T, seed)
+    amplitude = _scale("amplitude", amplitude)
+    j = np.ceil(8.0 * rng.random(iterations))  # ceil(8 rand(k)), k = 1..iterations
+    return amplitude * np.sin(j[:, None] * np.pi * t[None, :])
+
+
+def white(iterations: int, T: int, *, seed, sigma: float = 0.1) -> np.ndarray:
+    """Gaussian white noise, w(t, k) ~ N(0, sigma^2), independent over t and k (conventions §7)."""
+    iterations, T, rng, _ = _setup(iterations, T, seed)
+    return _scale("sigma", sigma) * rng.standard_normal((iterations, T + 1))
+
+
+def sinusoid(iterations: int, T: int, *, seed, amplitude: float = 0.1, period: float = 25.0) -> np.ndarray:
+    """w(t, k) = amplitude sin(2 pi t / period + phi_k), phi_k ~ U[0, 2 pi) drawn per batch (conventions §7):
+    a periodic disturbance that ILC cannot learn away because its phase changes from batch to batch."""
+    iterations, T, rng, t = _setup(iterations, T, seed)
+    if not (np.ndim(period) == 0 and np.isfinite(period) and period > 0):
+        raise ValueError(f"period must be a positive number of samples, got {period}")
+    phase = rng.uniform(0.0, 2.0 * np.pi, iterations)
+    return _scale("amplitude", amplitude) * np.sin(2.0 * np.pi * t[None, :] / period + phase[:, None])
+
+
+def integrated(iterations: int, T: int, *, seed, sigma: float = 0.02) -> np.ndarray:
+    """Integrated (CARIMA) noise w = e / (1 - q^-1) within each batch (conventions §7):
+    w(t, k) = w(t-1, k) + e(t, k), e ~ N(0, sigma^2), from rest (w(-1, k) = 0) in every batch."""
+    iterations, T, rng, _ = _setup(iterations, T, seed)
+    return np.cumsum(_scale("sigma", sigma) * rng.standard_normal((iterations, T + 1)), axis=1)
+
+
+MODELS = {"eq27": eq27, "white": white, "sinusoid": sinusoid, "integrated": integrated}

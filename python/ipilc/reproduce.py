@@ -1,0 +1,259 @@
+"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them), as PNG figures
+with the data behind each as CSV, and a table of E_p printed to the terminal.
+
+compute() does the numerics (no matplotlib); write_figures() draws with matplotlib's Agg canvas
+(matplotlib.figure.Figure, no pyplot, no global backend); table() formats the text report.
+Where the paper leaves a choice open, the choice is a constant below and is discussed in
+docs/paper-notes.md.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import baselines, disturbances
+from .controller import IPILC
+from .model import PointToPoint
+
+ITERATIONS = 30  # the paper's figures run 30 iterations
+SEEDS = tuple(range(20))  # Fig. 6: 20 seeds per disturbance model
+INITIAL_REFERENCE = "linear"  # r(.,1) for the figures; see docs/paper-notes.md (Fig. 2)
+PROFILE_ITERATIONS = (1, 3, 5, 30)  # Figs. 3-5
+TABLE_ITERATIONS = (1, 3, 5, 10, 30)
+STUDY_ITERATIONS, STUDY_LEVEL = 60, 1e-6  # iterations to reach E_p < 1e-6, per initial reference
+WHITE_SIGMA = 0.1  # white noise of about eq. (27)'s size (its RMS over t <= 100 is 0.04..0.29)
+ROBUST_WINDOW = slice(10, 30)  # iterations 11-30
+LATE_TIMES, LATE_T = (1970, 1980, 1990, 2000), 2100  # case 1 with its points near t = 2000, on y = 0.3 t
+
+
+def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
+    """The first iteration k (1-based) with E_p(k) < level, or None."""
+    hit = np.flatnonzero(np.asarray(errors) < level)
+    return int(hit[0]) + 1 if hit.size else None
+
+
+def _methods(case):
+    ctl = IPILC(case.model, **case.tuning)
+    return {
+        "IPILC-UR": lambda task, K, w=None, ir=INITIAL_REFERENCE: ctl.run(
+            task, K, reference="updating", lambda0=case.lambda0, initial_reference=ir, disturbance=w),
+        "IPILC-FR": lambda task, K, w=None, ir=INITIAL_REFERENCE: ctl.run(
+            task, K, reference="fixed", initial_reference=ir, disturbance=w),
+        "gradient P2P": lambda task, K, w=None, ir=None: baselines.GradientP2P(case.model).run(task, K, disturbance=w),
+        "norm-optimal P2P": lambda task, K, w=None, ir=None: baselines.NormOptimalP2P(case.model).run(
+            task, K, disturbance=w),
+    }
+
+
+def robustness(case, model_name: str, seeds=SEEDS, iterations: int = ITERATIONS, **kwargs) -> dict:
+    """E_p (len(seeds), iterations) per method under disturbances.MODELS[model_name] (stable case)."""
+    gen = disturbances.MODELS[model_name]
+    runs = _methods(case)
+    out = {name: np.zeros((len(seeds), iterations)) for name in runs}
+    for i, seed in enumerate(seeds):
+        w = gen(iterations, case.task.T, seed=seed, **kwargs)
+        for name, run in runs.items():
+            out[name][i] = run(case.task, iterations, w).errors
+    return out
+
+
+def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> dict:
+    """Everything section 4 shows, as arrays (see the figure writers for what goes where)."""
+    from . import paper_case
+
+    data: dict = {"iterations": iterations, "seeds": len(seeds)}
+    unstable, stable = paper_case("unstable"), paper_case("stable")
+    for key, case in (("unstable", unstable), ("stable", stable)):
+        res = {name: run(case.task, iterations) for name, run in _methods(case).items()}
+        data[key] = {name: r.errors for name, r in res.items()}
+        data[key + " max|y|"] = {name: float(np.abs(r.y).max()) for name, r in res.items()}
+        if key == "stable":
+            data["profiles"] = res["IPILC-UR"]  # Figs. 3-5
+            data["stable task"] = case.task
+    m = _methods(stable)
+    data["stable smooth"] = {name: m[name](stable.task, iterations, ir="smooth").errors
+                             for name in ("IPILC-UR", "IPILC-FR")}
+    study = {}
+    for key, case in (("unstable", unstable), ("stable", stable)):
+        m = _methods(case)
+        for ir in ("smooth", "linear", "zero"):
+            study[key, ir] = {name: first_below(m[name](case.task, STUDY_ITERATIONS, ir=ir).errors)
+                              for name in ("IPILC-UR", "IPILC-FR")}
+    data["study"] = study
+    data["eq27"] = robustness(stable, "eq27", seeds, iterations)
+    data["white"] = robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA)
+    late = PointToPoint(LATE_TIMES, 0.3 * np.array(LATE_TIMES), LATE_T)
+    r = IPILC(unstable.model, **unstable.tuning).run(late, iterations, lambda0=unstable.lambda0,
+                                                      initial_reference=INITIAL_REFERENCE)
+    data["late"] = {"IPILC-UR": r.errors, "max|y|": float(np.abs(r.y).max())}
+    for name, call in (("lifted matrix G", lambda: baselines.lifted_matrix(unstable.model, LATE_T)),
+                       ("gradient P2P", lambda: baselines.GradientP2P(unstable.model).run(late, iterations)),
+                       ("norm-optimal P2P", lambda: baselines.NormOptimalP2P(unstable.model).run(late, iterations))):
+        try:
+            call()
+            data["late"][name] = "no error"
+        except baselines.LiftedMatrixError as err:
+            data["late"][name] = f"{type(err).__name__}: {err}"
+    return data
+
+
+def table(data: dict) -> str:
+    """The text report: E_p at iterations 1, 3, 5, 10, 30 per method and case, then the studies."""
+    cols = [k for k in TABLE_ITERATIONS if k <= data["iterations"]]
+    head = f"{'case':<34} {'method':<17}" + "".join(f"{'k=' + str(k):>11}" for k in cols)
+    lines = [f"E_p(k) of eq. (25); initial reference '{INITIAL_REFERENCE}' unless said", head, "-" * len(head)]
+
+    def row(case, name, e):
+        lines.append(f"{case:<34} {name:<17}" + "".join(f"{e[k - 1]:>11.3e}" for k in cols))
+
+    seeds = data["seeds"]
+    for key, label in (("unstable", "1 unstable"), ("stable", "2 stable"),
+                       ("stable smooth", "2 stable, r(.,1) smooth")):
+        for name, e in data[key].items():
+            row(label, name, e)
+    for key, label in (("eq27", f"2 + eq. 27, mean of {seeds} seeds"),
+                       ("white", f"2 + white s={WHITE_SIGMA}, mean of {seeds}")):
+        for name, e in data[key].items():
+            row(label, name, e.mean(axis=0))
+    lines.append("")
+    lines.append("max |y| over all iterations and t: " + "; ".join(
+        f"case {c}: " + ", ".join(f"{n} {v:.3g}" for n, v in data[c + " max|y|"].items())
+        for c in ("unstable", "stable")))
+    lines.append("")
+    lines.append(f"Robustness (case 2): mean E_p over iterations 11-30, averaged over {seeds} seeds, "
+                 "and ratio to IPILC-UR")
+    for key, label in (("eq27", "eq. 27 literal (rounding noise)"), ("white", f"white noise sigma = {WHITE_SIGMA}")):
+        means = {n: e[:, ROBUST_WINDOW].mean() for n, e in data[key].items()}
+        lines.append(f"  {label:<32} " + ", ".join(
+            f"{n} {v:.4g} (x{v / means['IPILC-UR']:.2f})" for n, v in means.items()))
+    lines.append("")
+    lines.append(f"First iteration with E_p < {STUDY_LEVEL:g} (of {STUDY_ITERATIONS}), per initial reference r(.,1)")
+    for (case, ir), hits in data["study"].items():
+        lines.append(f"  {case:<9} {ir:<7} " + ", ".join(f"{n} {'-' if h is None else h}" for n, h in hits.items()))
+    lines.append("")
+    late = data["late"]
+    lines.append(f"Case 1 with points {list(LATE_TIMES)} on y = 0.3 t, T = {LATE_T}: IPILC-UR E_p(1) = "
+                 f"{late['IPILC-UR'][0]:.3e}, E_p({data['iterations']}) = {late['IPILC-UR'][-1]:.3e}, "
+                 f"max |y| = {late['max|y|']:.4g}")
+    for name in ("lifted matrix G", "gradient P2P", "norm-optimal P2P"):
+        lines.append(f"  {name}: {late[name]}")
+    return "\n".join(lines)
+
+
+def _save_csv(path: Path, header: list[str], columns: list[np.ndarray]) -> None:
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+
+
+def _positive(e: np.ndarray) -> np.ndarray:
+    """For a log axis: exact zeros (E_p can reach 0.0 in floating point) become gaps, not -inf."""
+    return np.where(e > 0, e, np.nan)
+
+
+STYLE = {"IPILC-UR": dict(color="C0", lw=2), "IPILC-FR": dict(color="C1", lw=2),
+         "gradient P2P": dict(color="C3", lw=1.5), "norm-optimal P2P": dict(color="C2", lw=1.5, ls="--")}
+
+
+def write_figures(data: dict, out: Path) -> list[Path]:
+    """Figs. 1-6 as out/figN.png with out/figN.csv; returns the paths written."""
+    from matplotlib.figure import Figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    K = data["iterations"]
+    k = np.arange(1, K + 1)
+    paths = []
+
+    def save(fig, n):
+        p = out / f"fig{n}.png"
+        fig.savefig(p, dpi=110)
+        paths.extend([p, out / f"fig{n}.csv"])
+
+    # Fig. 1: unstable case, IPILC-UR vs gradient P2P (and norm-optimal P2P, not in the paper)
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
+        ax.semilogy(k, _positive(data["unstable"][name]), label=f"{name} (max |y| {data['unstable max|y|'][name]:.2g})",
+                    **STYLE[name])
+    ax.set(xlabel="iteration k", ylabel="E_p(k)", title="Fig. 1: case 1 (unstable), T = 100")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend()
+    _save_csv(out / "fig1.csv", ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"],
+              [k] + [data["unstable"][n] for n in ("IPILC-UR", "gradient P2P", "norm-optimal P2P")])
+    save(fig, 1)
+
+    # Fig. 2: stable case, UR vs FR from the same initial reference: linear (a) and smooth (b)
+    fig = Figure(figsize=(9.6, 4.0), layout="constrained")
+    for i, (key, label) in enumerate((("stable", INITIAL_REFERENCE), ("stable smooth", "smooth"))):
+        ax = fig.add_subplot(1, 2, i + 1)
+        for name in ("IPILC-UR", "IPILC-FR"):
+            ax.semilogy(k, _positive(data[key][name]), label=name, **STYLE[name])
+        ax.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ab'[i]}) r(.,1) {label}")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle("Fig. 2: case 2 (stable), updating vs fixed reference")
+    _save_csv(out / "fig2.csv", ["k", f"ur_{INITIAL_REFERENCE}", f"fr_{INITIAL_REFERENCE}", "ur_smooth", "fr_smooth"],
+              [k, data["stable"]["IPILC-UR"], data["stable"]["IPILC-FR"],
+               data["stable smooth"]["IPILC-UR"], data["stable smooth"]["IPILC-FR"]])
+    save(fig, 2)
+
+    # Figs. 3-5: reference, output, input of IPILC-UR at iterations 1, 3, 5, 30 (stable case)
+    prof, task = data["profiles"], data["stable task"]
+    its = [j for j in PROFILE_ITERATIONS if j <= K]
+    for n, (field, what) in zip((3, 4, 5), (("reference", "r(t,k)"), ("y", "y(t,k)"), ("u", "u(t,k)"))):
+        arr = getattr(prof, field)
+        t = np.arange(arr.shape[1])
+        fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+        ax, dx = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+        for j, c in zip(its, ("C3", "C1", "C2", "C0")):
+            ax.plot(t, arr[j - 1], color=c, lw=1.2 if j < its[-1] else 2, label=f"k = {j}")
+            if j != its[-1]:  # the profiles overlap at this scale: show how far each is from the last
+                dx.plot(t, arr[j - 1] - arr[its[-1] - 1], color=c, lw=1.2, label=f"k = {j}")
+        if field != "u":
+            ax.plot(task.times, task.values, "ko", mfc="none", ms=8, label="critical points")
+            dx.plot(task.times, np.zeros(task.s), "ko", mfc="none", ms=6)
+        ax.set(ylabel=what, title=f"Fig. {n}: IPILC-UR, case 2, {what} at iterations {its}")
+        dx.set(xlabel="t", ylabel=f"{what} - {what.replace('k', str(its[-1]))}")
+        for a in (ax, dx):
+            a.grid(True, alpha=0.3)
+        ax.legend()
+        _save_csv(out / f"fig{n}.csv", ["t"] + [f"k{j}" for j in its], [t] + [arr[j - 1] for j in its])
+        save(fig, n)
+
+    # Fig. 6: robustness, mean E_p over the seeds with the interquartile band
+    fig = Figure(figsize=(9.6, 4.0), layout="constrained")
+    header, cols = ["k"], [k]
+    for i, (key, label) in enumerate((("eq27", "eq. 27 literally (rounding noise)"),
+                                      ("white", f"white noise, sigma = {WHITE_SIGMA}"))):
+        ax = fig.add_subplot(1, 2, i + 1)
+        for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
+            e = data[key][name]
+            st = STYLE[name]
+            q25, q75 = np.percentile(e, [25, 75], axis=0)
+            ax.semilogy(k, e.mean(axis=0), label=f"{name} (mean)", **st)
+            ax.fill_between(k, q25, q75, color=st["color"], alpha=0.2, lw=0)
+            slug = name.lower().replace(" ", "_").replace("-", "_")
+            header += [f"{key}_{slug}_{s}" for s in ("mean", "p25", "p75", "min", "max")]
+            cols += [e.mean(axis=0), q25, q75, e.min(axis=0), e.max(axis=0)]
+        ax.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ab'[i]}) {label}")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"Fig. 6: case 2 under disturbance, {data['seeds']} seeds "
+                 "(band: 25-75 percentile over seeds)")
+    _save_csv(out / "fig6.csv", header, cols)
+    save(fig, 6)
+    return paths
+
+
+def main(out: str | Path = "out") -> int:
+    start = time.perf_counter()
+    data = compute()
+    computed = time.perf_counter() - start
+    paths = write_figures(data, Path(out))
+    elapsed = time.perf_counter() - start
+    print(table(data))
+    print("")
+    print(f"wrote {len(paths)} files to {Path(out)}/: " + ", ".join(p.name for p in paths))
+    print(f"section 4 computed in {computed:.2f} s, figures written, {elapsed:.2f} s in all")
+    return 0

@@ -1,0 +1,80 @@
+"""Disturbance models (conventions §7): shape, seeding, and that each is the signal its docstring says."""
+
+import numpy as np
+import pytest
+
+import ipilc
+from ipilc import disturbances
+
+ALL = sorted(disturbances.MODELS)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_shape_and_seed(name):
+    gen = disturbances.MODELS[name]
+    a = gen(7, 50, seed=11)
+    assert a.shape == (7, 51) and np.all(np.isfinite(a))
+    np.testing.assert_array_equal(gen(7, 50, seed=11), a)
+    assert not np.array_equal(gen(7, 50, seed=12), a)
+    assert np.ptp(a, axis=1).min() > 0  # every batch is disturbed
+
+
+def test_eq27_is_the_formula_with_one_integer_frequency_per_batch():
+    t = np.arange(101)
+    candidates = np.array([3e12 * np.sin(j * np.pi * t) for j in range(1, 9)])  # ceil(8 rand) in 1..8
+    w = disturbances.eq27(400, 100, seed=0)
+    match = (w[:, None, :] == candidates[None, :, :]).all(axis=2)  # (400, 8): which j each batch used
+    assert np.all(match.sum(axis=1) == 1)
+    counts = match.sum(axis=0)
+    assert counts.min() > 25  # uniform over j = 1..8: about 50 each
+    peaks = np.abs(candidates).max(axis=1)  # rounding noise: the documented peak 0.1 .. 0.9 over t <= 100
+    assert 0.1 < peaks.min() < 0.12 and 0.9 < peaks.max() < 0.95
+    assert np.all(w[:, 0] == 0.0)
+
+
+def test_white_noise_statistics():
+    w = disturbances.white(200, 1000, seed=1, sigma=0.3)
+    assert abs(w.std() - 0.3) < 0.003  # 200 x 1001 samples: the standard error of the std is about 0.0005
+    assert abs(w.mean()) < 0.003
+    assert abs(np.corrcoef(w[:, 1:].ravel(), w[:, :-1].ravel())[0, 1]) < 0.01  # white in t
+
+
+def test_sinusoid_has_one_random_phase_per_batch():
+    A = 0.2
+    w = disturbances.sinusoid(200, 40, seed=2, amplitude=A, period=4.0)
+    # period 4: w(0) = A sin(phi), w(1) = A sin(pi/2 + phi) = A cos(phi)
+    phi = np.arctan2(w[:, 0], w[:, 1])
+    t = np.arange(41)
+    np.testing.assert_allclose(w, A * np.sin(2 * np.pi * t / 4.0 + phi[:, None]), atol=1e-14)
+    quadrant = np.floor((phi % (2 * np.pi)) / (np.pi / 2)).astype(int)
+    assert np.bincount(quadrant, minlength=4).min() > 30  # phases spread over [0, 2 pi): about 50 each
+
+
+def test_integrated_noise_is_a_random_walk_from_rest():
+    w = disturbances.integrated(100, 500, seed=3, sigma=0.05)
+    e = np.diff(w, axis=1, prepend=0.0)  # (1 - q^-1) w = e, w(-1) = 0
+    assert abs(e.std() - 0.05) < 0.001
+    assert abs(np.corrcoef(e[:, 1:].ravel(), e[:, :-1].ravel())[0, 1]) < 0.02
+    assert w[:, -1].std() > 0.05 * np.sqrt(500) * 0.8  # the walk spreads like sqrt(t)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_feeds_run(name):
+    case = ipilc.paper_case("stable")
+    w = disturbances.MODELS[name](3, case.task.T, seed=0)
+    clean = ipilc.IPILC(case.model, **case.tuning).run(case.task, 3)
+    noisy = ipilc.IPILC(case.model, **case.tuning).run(case.task, 3, disturbance=w)
+    assert np.abs(noisy.y - clean.y).max() > 1e-3
+
+
+@pytest.mark.parametrize("call", [
+    lambda: disturbances.white(0, 10, seed=0),
+    lambda: disturbances.white(3, 0, seed=0),
+    lambda: disturbances.white(3, 10, seed=0, sigma=-1.0),
+    lambda: disturbances.eq27(3, 10, seed=0, amplitude=float("inf")),
+    lambda: disturbances.sinusoid(3, 10, seed=0, period=0.0),
+    lambda: disturbances.integrated(3, 10, seed=0, sigma=float("nan")),
+])
+def test_bad_arguments(call):
+    with pytest.raises(ValueError):
+        call()

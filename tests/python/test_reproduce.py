@@ -1,0 +1,81 @@
+"""`ipilc reproduce`: the six figures with their CSV data, and the printed table, from one run."""
+
+import contextlib
+import io
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ipilc.__main__ import main
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        rc = main(["reproduce", "--out", str(out)])
+    return rc, out, text.getvalue()
+
+
+def csv(path):
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def test_writes_six_figures_with_data(run):
+    rc, out, _ = run
+    assert rc == 0
+    for n in range(1, 7):
+        png = (out / f"fig{n}.png").read_bytes()
+        assert png[:8] == PNG_MAGIC and len(png) > 20_000  # a drawn figure, not an empty canvas
+        header, data = csv(out / f"fig{n}.csv")
+        assert data.shape[1] == len(header) and np.all(np.isfinite(data))
+    assert sorted(p.name for p in out.iterdir()) == sorted(f"fig{n}.{e}" for n in range(1, 7) for e in ("png", "csv"))
+
+
+def test_figure_data_show_the_claims(run):
+    _, out, _ = run
+    h, d = csv(out / "fig1.csv")
+    assert h == ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"] and d.shape == (30, 4)
+    assert d[-1, 1] < 1e-8 and d[-1, 2] > 50
+    h, d = csv(out / "fig2.csv")
+    assert h == ["k", "ur_linear", "fr_linear", "ur_smooth", "fr_smooth"]
+    assert d[9, 1] < 1e-6 < d[9, 2]  # k = 10, linear: UR below 1e-6, FR not
+    assert d[2, 4] < d[2, 3]  # k = 3, smooth: FR ahead of UR (shown, not hidden)
+    for n, rows in ((3, 101), (4, 101), (5, 100)):  # r and y over t = 0..T, u over t = 0..T-1
+        h, d = csv(out / f"fig{n}.csv")
+        assert h == ["t", "k1", "k3", "k5", "k30"] and d.shape == (rows, 5)
+    _, y = csv(out / "fig4.csv")
+    np.testing.assert_allclose(y[[32, 40, 65, 92], 4], [6, 8, -5, 9], atol=1e-9)  # y(t_i, 30) = y_r
+    h, d = csv(out / "fig6.csv")
+    mean = {name: d[10:30, h.index(f"eq27_{name}_mean")].mean() for name in ("ipilc_ur", "gradient_p2p")}
+    assert mean["gradient_p2p"] >= 3 * mean["ipilc_ur"]
+    lo, hi = h.index("white_ipilc_ur_p25"), h.index("white_ipilc_ur_p75")
+    assert np.all(d[:, lo] <= d[:, hi])
+
+
+def test_prints_the_table(run):
+    _, out, text = run
+    for label in ("1 unstable", "2 stable", "2 + eq. 27", "2 + white"):
+        for method in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
+            assert any(line.startswith(label) and method in line for line in text.splitlines()), (label, method)
+    header = next(line for line in text.splitlines() if line.startswith("case"))
+    assert header.split()[-5:] == ["k=1", "k=3", "k=5", "k=10", "k=30"]
+    _, d = csv(out / "fig1.csv")  # the table prints the same numbers as the CSV
+    row = next(line for line in text.splitlines() if line.startswith("1 unstable") and "IPILC-UR" in line)
+    np.testing.assert_allclose([float(x) for x in row.split()[-5:]], d[[0, 2, 4, 9, 29], 1], rtol=1e-3)
+    assert "LiftedOverflowError" in text and "in all" in text
+
+
+def test_package_import_does_not_load_matplotlib_and_cli_is_wired():
+    code = "import sys, ipilc; assert 'matplotlib' not in sys.modules, 'matplotlib imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
+    help_text = subprocess.run([sys.executable, "-m", "ipilc", "reproduce", "--help"], check=True,
+                               capture_output=True, text=True).stdout
+    assert "--out" in help_text
