@@ -1,0 +1,222 @@
+// firmware_sim for a Cortex-M4F (QEMU mps2-an386): the paper's case 2 ("stable") with the updating
+// reference, 30 iterations, in single precision, batch storage in static arrays, no heap.
+// Prints `k E_p` lines like the host `firmware_sim --case stable --float`, then `# ` lines with the
+// heap count, the stack high-water mark and SysTick counts (instructions under `qemu -icount`).
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <optional>
+
+#include "ipilc.hpp"
+
+extern "C" void initialise_monitor_handles(void);
+
+// -DIPILC_M4_BASELINE: the same image without the controller, the plant and the batch memory (same
+// start-up, printf and semihosting), so that the controller's flash and RAM are the difference.
+#ifdef IPILC_M4_BASELINE
+constexpr bool baseline = true;
+#else
+constexpr bool baseline = false;
+#endif
+
+// ---- Heap counter: every allocation entry point of newlib and libstdc++ (-Wl,--wrap=...) -------
+extern "C" {
+struct _reent;
+volatile std::uint32_t heap_calls = 0;  // malloc-family calls and _sbrk calls
+void* __real_malloc(std::size_t);
+void* __real_calloc(std::size_t, std::size_t);
+void* __real_realloc(void*, std::size_t);
+void* __real__malloc_r(_reent*, std::size_t);
+void* __real__calloc_r(_reent*, std::size_t, std::size_t);
+void* __real__realloc_r(_reent*, void*, std::size_t);
+void* __real__sbrk(std::ptrdiff_t);
+void* __wrap_malloc(std::size_t n) { ++heap_calls; return __real_malloc(n); }
+void* __wrap_calloc(std::size_t c, std::size_t n) { ++heap_calls; return __real_calloc(c, n); }
+void* __wrap_realloc(void* p, std::size_t n) { ++heap_calls; return __real_realloc(p, n); }
+void* __wrap__malloc_r(_reent* r, std::size_t n) { ++heap_calls; return __real__malloc_r(r, n); }
+void* __wrap__calloc_r(_reent* r, std::size_t c, std::size_t n) { ++heap_calls; return __real__calloc_r(r, c, n); }
+void* __wrap__realloc_r(_reent* r, void* p, std::size_t n) { ++heap_calls; return __real__realloc_r(r, p, n); }
+void* __wrap__sbrk(std::ptrdiff_t n) { ++heap_calls; return __real__sbrk(n); }
+// -nostartfiles drops crti/crtn; __libc_init_array still calls these.
+void _init(void) {}
+void _fini(void) {}
+extern std::uint32_t __stack_limit;
+}
+
+namespace {
+
+// ---- SysTick (ARMv7-M): 24-bit down-counter on the core clock; under -icount it counts instructions
+volatile std::uint32_t& SYST_CSR = *reinterpret_cast<volatile std::uint32_t*>(0xE000E010u);
+volatile std::uint32_t& SYST_RVR = *reinterpret_cast<volatile std::uint32_t*>(0xE000E014u);
+volatile std::uint32_t& SYST_CVR = *reinterpret_cast<volatile std::uint32_t*>(0xE000E018u);
+inline std::uint32_t ticks() { return SYST_CVR; }
+inline std::uint32_t elapsed(std::uint32_t from, std::uint32_t to) { return (from - to) & 0xFFFFFFu; }
+
+// ---- Stack painting: fill the unused stack with a pattern, later find the deepest overwritten word
+constexpr std::uint32_t paint_word = 0xA5C3E10Fu;
+// Paints __stack_limit .. SP (exclusive) and returns the caller's SP; naked, so it has no frame.
+__attribute__((naked, noinline)) std::uint32_t* paint_stack() {
+  __asm volatile(
+      "ldr r1, =__stack_limit\n\t"
+      "ldr r2, =0xA5C3E10F\n\t"
+      "mov r0, sp\n"
+      "1: cmp r1, r0\n\t"
+      "bhs 2f\n\t"
+      "str r2, [r1], #4\n\t"
+      "b 1b\n"
+      "2: bx lr\n\t"
+      ".ltorg");
+}
+std::uint32_t stack_used(const std::uint32_t* sp_at_paint) {  // bytes below sp_at_paint touched
+  const std::uint32_t* p = &__stack_limit;
+  while (p < sp_at_paint && *p == paint_word) ++p;
+  return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(sp_at_paint) - reinterpret_cast<std::uintptr_t>(p));
+}
+
+// ---- The paper's case 2, read from ipilc::paper_cases and converted to float -------------------
+const ipilc::PaperCase& stable_case() {
+  for (const ipilc::PaperCase& c : ipilc::paper_cases)
+    if (std::strcmp(c.name, "stable") == 0) return c;
+  std::abort();
+}
+constexpr int n = 2, m = 2, N = 4, M = 3, T = 100, s = 4, K = 30;
+static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ipilc::paper_cases[1].M == M,
+              "the static storage below is sized for case 2");
+
+using Ctl = ipilc::Controller<float, n, m, N, M>;
+using Plant = ipilc::CarimaPlant<float, n, m>;
+
+// Batch memory (y: T+1, u: T, r: T+1) and the task, in static arrays.
+float y_mem[T + 1], u_mem[T], r_mem[T + 1];
+int times[s];
+float values[s];
+float errors[K];
+std::optional<Ctl> ctl;  // constructed in place: no heap
+std::optional<Plant> plant;
+
+// The calls a firmware makes from its sampling loop, kept out of line so that they can be timed
+// and their frames read from -fstack-usage.
+__attribute__((noinline)) void ctl_begin() { ctl->begin_batch(); }
+__attribute__((noinline)) float ctl_step(float y) { return ctl->step(y); }
+__attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
+
+// Gains (eqs. 18-22) once, at start-up.
+__attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
+  ipilc::Carima<float, n, m> model;
+  model.a << float(pc.a[0]), float(pc.a[1]);
+  model.b << float(pc.b[0]), float(pc.b[1]);
+  ipilc::Tuning<float, N, M> tuning;
+  tuning.Q = float(pc.Q) * ipilc::Tuning<float, N, M>::Sz::MatQ::Identity();
+  tuning.S = float(pc.S) * ipilc::Tuning<float, N, M>::Sz::MatS::Identity();
+  ipilc::Gains<float, n, m, N, M> gains;
+  const ipilc::Status st = gains.compute(model, tuning);
+  if (st != ipilc::Status::ok) return st;
+  for (int i = 0; i < s; ++i) {
+    times[i] = pc.times[i];
+    values[i] = float(pc.values[i]);
+  }
+  ipilc::Batch<float> batch(y_mem, u_mem, r_mem, T, times, s);
+  if (batch.check() != ipilc::Status::ok) return batch.check();
+  const float lambda0 = float(pc.lambda0);
+  if (Ctl::check_lambda0(lambda0) != ipilc::Status::ok) return Ctl::check_lambda0(lambda0);
+  batch.reset();  // iteration 0: y = u = 0
+  ipilc::initial_reference(ipilc::InitialReference::smooth, times, values, s, batch.r);  // r(.,1)
+  ctl.emplace(gains, batch, lambda0);
+  plant.emplace(model);
+  return ipilc::Status::ok;
+}
+
+// Overhead of one ticks()..ticks() pair with nothing between, and SysTick ticks per instruction
+// from a loop of known length (2 instructions per pass: subs, bne).
+std::uint32_t empty_interval() {
+  const std::uint32_t a = ticks();
+  const std::uint32_t b = ticks();
+  return elapsed(a, b);
+}
+std::uint32_t known_loop(std::uint32_t passes) {
+  const std::uint32_t a = ticks();
+  __asm volatile(
+      "1: subs %0, %0, #1\n\t"
+      "bne 1b"
+      : "+r"(passes)::"cc");
+  const std::uint32_t b = ticks();
+  return elapsed(a, b);
+}
+
+}  // namespace
+
+int main() {
+  initialise_monitor_handles();
+  SYST_RVR = 0xFFFFFFu;
+  SYST_CVR = 0;
+  SYST_CSR = 0x5u;  // enable, core clock, no interrupt
+
+  // The counter must see an allocation, or a zero below would prove nothing.
+  const std::uint32_t h0 = heap_calls;
+  void* volatile probe = std::malloc(16);
+  std::free(probe);
+  const std::uint32_t heap_probe = heap_calls - h0;
+
+  const ipilc::PaperCase& pc = stable_case();
+  std::uint32_t* sp = paint_stack();
+  const std::uint32_t heap_setup0 = heap_calls;
+  const ipilc::Status st = baseline ? ipilc::Status::ok : setup(pc);
+  const std::uint32_t heap_setup = heap_calls - heap_setup0;
+  const std::uint32_t stack_setup = stack_used(sp);
+  if (st != ipilc::Status::ok) {
+    std::printf("# setup failed: %s\n", ipilc::message(st));
+    return 1;
+  }
+
+  // The batches: nothing is printed until they are over (printf may allocate).
+  sp = paint_stack();
+  const std::uint32_t overhead = empty_interval();
+  std::uint64_t step_ticks = 0;
+  std::uint32_t step_max = 0, step_min = 0xFFFFFFu, steps = 0;
+  std::uint32_t faults = 0;
+  const std::uint32_t heap_batches0 = heap_calls;
+  if constexpr (!baseline) {
+    for (int k = 0; k < K; ++k) {
+      ctl_begin();
+      plant->reset();
+      for (int t = 0; t < T; ++t) {
+        const float y = plant->output(0.0f);
+        const std::uint32_t a = ticks();
+        const float u = ctl_step(y);
+        const std::uint32_t d = elapsed(a, ticks()) - overhead;
+        step_ticks += d;
+        step_max = d > step_max ? d : step_max;
+        step_min = d < step_min ? d : step_min;
+        ++steps;
+        plant->input(u);
+      }
+      errors[k] = ctl_end(plant->output(0.0f));
+      faults += static_cast<std::uint32_t>(ctl->faults());
+    }
+  }
+  const std::uint32_t heap_batches = heap_calls - heap_batches0;
+  const std::uint32_t stack_batches = stack_used(sp);
+  const std::uint32_t loop_passes = 10000;
+  const std::uint32_t loop_ticks = known_loop(loop_passes) - overhead;
+
+  for (int k = 0; k < K; ++k) std::printf("%d %.17g\n", k + 1, static_cast<double>(errors[k]));
+  std::printf("# faults %lu\n", static_cast<unsigned long>(faults));
+  std::printf("# heap calls: probe %lu, setup %lu, batches %lu\n", static_cast<unsigned long>(heap_probe),
+              static_cast<unsigned long>(heap_setup), static_cast<unsigned long>(heap_batches));
+  std::printf("# stack bytes: setup %lu, batches %lu\n", static_cast<unsigned long>(stack_setup),
+              static_cast<unsigned long>(stack_batches));
+  std::printf("# systick: overhead %lu, known loop %lu passes %lu ticks\n", static_cast<unsigned long>(overhead),
+              static_cast<unsigned long>(loop_passes), static_cast<unsigned long>(loop_ticks));
+  std::printf("# step ticks: total %llu, steps %lu, min %lu, max %lu\n", static_cast<unsigned long long>(step_ticks),
+              static_cast<unsigned long>(steps), static_cast<unsigned long>(step_min),
+              static_cast<unsigned long>(step_max));
+  const double ticks_per_insn = double(loop_ticks) / (2.0 * loop_passes);  // 25.6 under -icount shift=10
+  if (steps > 0)
+    std::printf("# instructions per step: mean %.1f, min %.1f, max %.1f\n",
+                double(step_ticks) / steps / ticks_per_insn, step_min / ticks_per_insn, step_max / ticks_per_insn);
+  const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0;
+  std::printf("# %s\n", ok ? "ok" : "FAILED");
+  return ok ? 0 : 1;
+}

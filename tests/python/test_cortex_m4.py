@@ -1,0 +1,158 @@
+"""The Cortex-M4F firmware_sim (firmware_sim/cortex-m4) on QEMU's mps2-an386: case 2 with UR in float.
+
+Its E_p must match the host float builds, it must not touch the heap during the batches, and its
+stack, instruction count and size must stay within a microcontroller's budget.
+
+Tolerance on E_p. sqrt(E_p(k)) = ||y_r - y(t_i,k)||_2, and by the triangle inequality the difference
+of two runs' sqrt(E_p) is at most the norm of the difference of their outputs at the critical times.
+Two float builds round differently (the M4 build fuses multiply-adds into VFMA, the host's Eigen
+sums dot products in SIMD order), each rounding of an output of size max|y_r| being up to
+eps * max|y_r| / 2; the learning loop contracts, so these differences do not grow with k. Measured:
+at most 2.0 eps max|y_r| between the M4 and the host float32 core, 1.1 against double. The test
+allows 8 eps max|y_r| (8.6e-6 in output units, against sqrt(E_p(1)) = 0.11).
+"""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ipilc
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN = ROOT / "firmware_sim" / "cortex-m4" / "run.sh"
+TOOLS = ("arm-none-eabi-g++", "arm-none-eabi-size", "qemu-system-arm", "make", "timeout")
+K = 30
+CASE = ipilc.paper_case("stable")
+TOL = 8 * np.finfo(np.float32).eps * np.abs(CASE.task.values).max()  # on sqrt(E_p), see above
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    """Builds and runs the image once; returns (parsed output, build directory)."""
+    missing = [t for t in TOOLS if shutil.which(t) is None]
+    if missing:
+        reason = "Cortex-M4 toolchain or QEMU not installed (missing " + ", ".join(missing) + ")"
+        if os.environ.get("IPILC_REQUIRE_CORTEX_M4") == "1":  # .ci/run installed them: must run
+            pytest.fail(reason)
+        pytest.skip(reason)
+    build = tmp_path_factory.mktemp("cortex-m4")
+    env = dict(os.environ, IPILC_M4_BUILD=str(build), IPILC_M4_TIMEOUT="120", IPILC_PYTHON=sys.executable)
+    proc = subprocess.run(["bash", str(RUN)], capture_output=True, text=True, env=env, timeout=900)
+    assert proc.returncode == 0, f"run.sh exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
+    return parse(proc.stdout), build
+
+
+def errors_of(text):
+    """The `k E_p` lines of firmware_sim's output (host or M4) as (k, E_p)."""
+    rows = [line.split() for line in text.splitlines() if re.fullmatch(r"\d+ \S+", line)]
+    return np.array([int(k) for k, _ in rows]), np.array([float(e) for _, e in rows])
+
+
+def parse(text):
+    lines = text.splitlines()
+    meta = "\n".join(line for line in lines if line.startswith("# "))
+
+    def ints(pattern):
+        m = re.search(pattern, meta)
+        assert m, f"no '{pattern}' in\n{meta}"
+        return [int(g) for g in m.groups()]
+
+    k, errors = errors_of(text)
+    return {
+        "k": k,
+        "errors": errors,
+        "last": lines[-1] if lines else "",
+        "faults": ints(r"# faults (\d+)")[0],
+        "heap": ints(r"# heap calls: probe (\d+), setup (\d+), batches (\d+)"),
+        "stack": ints(r"# stack bytes: setup (\d+), batches (\d+)"),
+        "loop": ints(r"# systick: overhead (\d+), known loop (\d+) passes (\d+) ticks"),
+        "step": ints(r"# step ticks: total (\d+), steps (\d+), min (\d+), max (\d+)"),
+    }
+
+
+def assert_errors_close(actual, expected, what):
+    diff = np.abs(np.sqrt(actual) - np.sqrt(np.asarray(expected, dtype=float)))
+    assert diff.max() <= TOL, f"{what}: max |sqrt(E_p) diff| {diff.max():.3g} at k={diff.argmax() + 1} > {TOL:.3g}"
+
+
+def test_runs_thirty_iterations_and_learns(firmware):
+    out, _ = firmware
+    assert out["last"] == "# ok"
+    np.testing.assert_array_equal(out["k"], np.arange(1, K + 1))
+    assert out["faults"] == 0
+    e = out["errors"]
+    assert 0.01 < e[0] < 0.02  # 0.01295 in double
+    assert np.sqrt(e[-1]) <= TOL  # down to float rounding (double: 1.2e-23)
+
+
+def test_matches_host_float_firmware_sim(firmware):
+    out, _ = firmware
+    sim = os.environ.get("IPILC_FIRMWARE_SIM")
+    if not sim or not Path(sim).is_file():
+        msg = "host firmware_sim not found (IPILC_FIRMWARE_SIM)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(msg)
+        pytest.skip(msg)
+    proc = subprocess.run([sim, "--case", "stable", "--float", "--iterations", str(K)], capture_output=True,
+                          text=True, timeout=60, check=True)
+    host_k, host_errors = errors_of(proc.stdout)
+    np.testing.assert_array_equal(host_k, out["k"])
+    assert_errors_close(out["errors"], host_errors, "M4 vs host firmware_sim --float")
+
+
+def test_matches_python_core_in_float_and_double(firmware):
+    out, _ = firmware
+    ctl = ipilc.IPILC(CASE.model, **CASE.tuning)
+    for dtype in (np.float32, np.float64):
+        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth",
+                      dtype=dtype)
+        assert_errors_close(out["errors"], res.errors, f"M4 vs ipilc.IPILC {dtype.__name__}")
+
+
+def test_no_heap_during_the_batches(firmware):
+    out, _ = firmware
+    probe, setup, batches = out["heap"]
+    assert probe >= 1  # the --wrap counter sees a malloc, so the zeros below mean something
+    assert setup == 0  # fixed sizes: not even the gains need the heap
+    assert batches == 0
+
+
+def test_stack_and_instructions_per_step(firmware):
+    out, _ = firmware
+    stack_setup, stack_batches = out["stack"]
+    assert 0 < stack_batches <= 256  # measured 24 bytes: the step's frames
+    assert 0 < stack_setup <= 4096  # Gains::compute with its LLT: about 1.4 KB
+    _, passes, loop_ticks = out["loop"]
+    # -icount shift=10: 1024 ns per instruction, SysTick at 25 MHz: 25.6 ticks per instruction.
+    assert abs(loop_ticks - 25.6 * 2 * passes) <= 26
+    total, steps, _, peak = out["step"]
+    assert steps == K * CASE.task.T
+    mean = total / steps / 25.6
+    # About 120 instructions; a double-precision or heap regression would cost thousands.
+    assert 20 < mean < 400 and peak / 25.6 < 400
+
+
+def section_sizes(elf):
+    text = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
+                          check=True).stdout
+    sizes = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", text, re.M)}
+    flash = sizes[".text"] + sizes.get(".rodata", 0)
+    ram = sizes.get(".data", 0) + sizes.get(".bss", 0)
+    return flash, ram
+
+
+def test_flash_and_ram_of_the_controller(firmware):
+    _, build = firmware
+    flash, ram = section_sizes(build / "ipilc-m4.elf")
+    flash0, ram0 = section_sizes(build / "baseline.elf")  # same image without the controller
+    T = CASE.task.T
+    batch_memory = 4 * (3 * T + 2)  # y(0..T), u(0..T-1), r(0..T) in float
+    assert batch_memory <= ram - ram0 <= batch_memory + 1024  # measured: 1628 bytes
+    assert 0 < flash - flash0 <= 64 * 1024  # measured: about 20 KB, mostly Gains::compute's LLT
+    assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407 (168 MHz M4F)
