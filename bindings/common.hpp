@@ -5,6 +5,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -66,7 +67,16 @@ ipilc::Gains<Scalar> to_gains(const Array<Scalar>& a, const Array<Scalar>& b, co
 
 inline std::vector<int> to_times(const Array<long long>& times) {
   expect(times, 1, "times");
+  for (Index i = 0; i < times.shape(0); ++i)
+    if (times.data()[i] < 1 || times.data()[i] > std::numeric_limits<int>::max())
+      throw py::value_error("times must lie in 1..T");
   return std::vector<int>(times.data(), times.data() + times.shape(0));
+}
+
+// T >= 1 read from a reference of length T+1, before anything is sized from it.
+inline Index batch_length(Index reference_length) {
+  if (reference_length < 2) throw py::value_error("initial_reference must have length T+1 with T >= 1");
+  return reference_length - 1;
 }
 
 }  // namespace ipilc_py

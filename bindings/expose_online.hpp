@@ -13,7 +13,7 @@ class Online {
   Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
          const Array<long long>& times_in, const Array<double>& r0, double lambda0)
       : times_(to_times(times_in)), r_(to_vector(r0, "initial_reference")) {
-    const Index T = r_.size() - 1;
+    const Index T = batch_length(r_.size());
     y_.setZero(T + 1);
     u_.setZero(T);
     ipilc::Batch<double> batch(y_.data(), u_.data(), r_.data(), T, times_.data(), Index(times_.size()));

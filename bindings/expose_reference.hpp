@@ -7,6 +7,7 @@ namespace ipilc_py {
 
 inline ipilc::Vector<double> initial_reference(const std::string& mode, const Array<long long>& times_in,
                                                const Array<double>& values, Index T) {
+  if (T < 1) throw py::value_error("T must be >= 1");
   const std::vector<int> times = to_times(times_in);
   expect(values, 1, "values");
   if (values.shape(0) != Index(times.size())) throw py::value_error("values must have one entry per time");

@@ -13,13 +13,15 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   const ipilc::Carima<Scalar> plant_model = to_model(plant_a, plant_b, "plant");
   const std::vector<int> times = to_times(times_in);
   expect(r0, 1, "initial_reference");
-  const Index T = r0.shape(0) - 1;
+  const Index T = batch_length(r0.shape(0));
   if (iterations < 1) throw py::value_error("iterations must be >= 1");
   if (keep < 0 || keep > iterations) throw py::value_error("keep must lie in 0..iterations");
   raise_if(ipilc::Controller<Scalar>::check_lambda0(lambda0), "lambda0");
   Array<Scalar> w;
   if (!w_in.is_none()) {
-    w = expect(Array<Scalar>::ensure(w_in), 2, "disturbance");
+    w = Array<Scalar>::ensure(w_in);
+    if (!w) throw py::value_error("disturbance must be a numeric array or None");
+    expect(w, 2, "disturbance");
     if (w.shape(0) != iterations || w.shape(1) != T + 1)
       throw py::value_error("disturbance must have shape (iterations, T+1)");
   }

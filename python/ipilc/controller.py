@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
-from ._checks import array_shape, integer, weight
+from ._checks import array_shape, integer, number, weight
 from .model import Carima, PointToPoint
 
 REFERENCES = ("updating", "fixed")
@@ -25,6 +26,24 @@ class Result:
     faults: np.ndarray  # (iterations,): samples whose fallback was used (non-finite values)
 
 
+def check_design(model: Carima, N, M, Q, S):
+    """Validate the constructor's arguments; returns (model, N, M, Q, S) with Q, S as matrices.
+
+    Shared by IPILC and the oracle: argument checking only, no numerics.
+    """
+    if not isinstance(model, Carima):
+        raise ValueError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+    N = integer("N", N, 1)
+    M = integer("M", M, 1)
+    if M > N:
+        raise ValueError(f"M must be <= N, got M = {M}, N = {N}")
+    delay = int(np.argmax(model.b != 0))  # leading zeros of b: g_1..g_delay = 0
+    if N <= delay:
+        raise ValueError(f"N must exceed the model's extra input delay ({delay} leading zeros in b), got N = {N}: "
+                         "the prediction horizon would see no effect of the input")
+    return model, N, M, weight("Q", Q, N), weight("S", S, M)
+
+
 def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
               plant, disturbance):
     """Validate the arguments of run(); returns (iterations, lambda0 to apply, plant, w or None).
@@ -37,9 +56,9 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     if reference not in REFERENCES:
         raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
     if reference == "updating":
-        if not (np.isfinite(lambda0) and -2.0 < lambda0 < 0.0):
+        lam = number("lambda0", lambda0)
+        if not (np.isfinite(lam) and -2.0 < lam < 0.0):
             raise ValueError(f"lambda0 must lie in (-2, 0) with the updating reference (eq. 7), got {lambda0}")
-        lam = float(lambda0)
     else:
         lam = 0.0
     if isinstance(initial_reference, str):
@@ -48,6 +67,10 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
                              f"got {initial_reference!r}")
     else:
         initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
+    delay = int(np.argmax(model.b != 0))
+    if task.times[0] <= delay:
+        warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
+                      f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
     plant = model if plant is None else plant
     if not isinstance(plant, Carima):
         raise ValueError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
@@ -60,15 +83,7 @@ class IPILC:
     scalars meaning that multiple of the identity."""
 
     def __init__(self, model: Carima, N: int = 4, M: int = 3, Q=5.0, S=1.0):
-        if not isinstance(model, Carima):
-            raise ValueError(f"model must be an ipilc.Carima, got {type(model).__name__}")
-        self.model = model
-        self.N = integer("N", N, 1)
-        self.M = integer("M", M, 1)
-        if self.M > self.N:
-            raise ValueError(f"M must be <= N, got M = {self.M}, N = {self.N}")
-        self.Q = weight("Q", Q, self.N)
-        self.S = weight("S", S, self.M)
+        self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
         """r(.,1): a named shape through (0, 0) and the points, or an array with the targets pinned."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import lfilter
 
-from ._checks import finite_vector, integer
+from ._checks import finite_vector, integer, real_array
 
 
 class Carima:
@@ -53,14 +53,11 @@ class PointToPoint:
 
     def __init__(self, times, values, T):
         self.T = integer("T", T, 1)
-        try:
-            t = np.asarray(times)
-        except (TypeError, ValueError):
-            raise ValueError("times must be a sequence of integers") from None
+        t = real_array("times", times, "a sequence of integers")
         if t.ndim != 1 or t.size == 0:
             raise ValueError(f"times must be a non-empty 1-D sequence, got shape {t.shape}")
-        if not (np.issubdtype(t.dtype, np.integer) or (np.issubdtype(t.dtype, np.floating) and np.all(t == np.round(t)))):
-            raise ValueError(f"times must be integers, got {times}")
+        if not np.all(np.isfinite(t)) or np.any(t != np.round(t)):
+            raise ValueError(f"times must be integers, got {t.tolist()}")
         t = t.astype(np.int64)
         if np.any(np.diff(t) <= 0):
             raise ValueError(f"times must be strictly increasing, got {t.tolist()}")

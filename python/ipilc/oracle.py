@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import integer, weight
-from .controller import Result, check_run
+from .controller import Result, check_design, check_run
 from .model import Carima, PointToPoint
 
 
@@ -62,13 +61,7 @@ class IPILC:
     """Same constructor and run() as ipilc.IPILC, in plain NumPy."""
 
     def __init__(self, model: Carima, N: int = 4, M: int = 3, Q=5.0, S=1.0):
-        self.model = model
-        self.N = integer("N", N, 1)
-        self.M = integer("M", M, 1)
-        if self.M > self.N:
-            raise ValueError(f"M must be <= N, got M = {self.M}, N = {self.N}")
-        self.Q = weight("Q", Q, self.N)
-        self.S = weight("S", S, self.M)
+        self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
 
     def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray) -> float:
         """v(t,k) of eq. (23). dy(tau), v(tau) are indexed tau + pad (pad = max(n, m) zeros before t = 0)."""
@@ -90,9 +83,15 @@ class IPILC:
         return float(K[0] @ (r[t + 1: t + Nt + 1] - F - H))  # eq. (23)
 
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating", lambda0: float = -0.8,
-            initial_reference="smooth", plant: Carima | None = None, disturbance=None) -> Result:
+            initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
+            dtype=np.float64) -> Result:
+        """As ipilc.IPILC.run; the oracle computes in float64 only."""
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
                                                        initial_reference, plant, disturbance)
+        if keep not in ("all", "last"):
+            raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+        if np.dtype(dtype) != np.float64:
+            raise ValueError(f"dtype: the oracle computes in float64 only, got {dtype}")
         T = task.T
         pad = max(self.model.n, self.model.m)
         lam_t = np.full(T + 1, lam)  # eq. (8)
@@ -117,4 +116,6 @@ class IPILC:
             r = r + lam_t * (r - y)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
             r[0] = R[k, 0]
             y_prev, u_prev = y, u
-        return Result(errors=task.error(Y), y=Y, u=U, reference=R, faults=np.zeros(iterations, dtype=np.int64))
+        kept = slice(None) if keep == "all" else slice(-1, None)
+        return Result(errors=task.error(Y), y=Y[kept], u=U[kept], reference=R[kept],
+                      faults=np.zeros(iterations, dtype=np.int64))

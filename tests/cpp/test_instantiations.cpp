@@ -59,5 +59,19 @@ int main() {
   ipilc::Gains<double> g;
   CHECK(g.compute(good, notspd) == ipilc::Status::q_not_spd);
   CHECK(ipilc::Controller<double>::check_lambda0(-2.5) == ipilc::Status::lambda0);
+  // A dead-time model whose horizon never sees the input, and gains never computed: reported, and a
+  // controller built on them falls back to u(t,k-1) at every sample instead of reading garbage.
+  ipilc::Carima<double> delayed{Eigen::VectorXd::Constant(1, -0.5), Eigen::Vector3d(0.0, 0.0, 1.0)};
+  ipilc::Tuning<double> short_horizon{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)};
+  CHECK(g.compute(delayed, short_horizon) == ipilc::Status::delay);
+  ipilc::Gains<double> never;
+  CHECK(never.status == ipilc::Status::no_gains);
+  const int times[] = {3};
+  double y[6] = {}, u[5] = {1, 2, 3, 4, 5}, r[6] = {0, 1, 2, 3, 4, 5};
+  ipilc::Controller<double> idle(never, ipilc::Batch<double>(y, u, r, 5, times, 1), -0.5);
+  idle.begin_batch();
+  for (int t = 0; t < 5; ++t) CHECK(idle.step(0.1 * t) == u[t]);
+  CHECK(std::isnan(idle.end_batch(1.0)));
+  CHECK(idle.faults() == 6);
   return report("test_instantiations");
 }

@@ -81,9 +81,10 @@ def problems(draw):
     b = np.r_[np.zeros(dead), b0, bm[1:]]
     T = draw(st.integers(6, 40))
     s = draw(st.integers(1, min(4, T)))
-    times = sorted(draw(st.lists(st.integers(1, T), min_size=s, max_size=s, unique=True)))
+    s = min(s, T - dead)
+    times = sorted(draw(st.lists(st.integers(dead + 1, T), min_size=s, max_size=s, unique=True)))
     values = draw(st.lists(st.floats(-10, 10), min_size=s, max_size=s))
-    N = draw(st.integers(1, 6))
+    N = draw(st.integers(dead + 1, 6))  # N <= dead time is refused (no input in the horizon)
     M = draw(st.integers(1, N))
 
     def weight(size, scalar):

@@ -17,8 +17,10 @@ def block(lang):
 
 
 def test_python_example(capsys):
-    exec(compile(block("python"), "README.md", "exec"), {})
-    assert "[" in capsys.readouterr().out  # it printed the three errors
+    scope = {}
+    exec(compile(block("python"), "README.md", "exec"), scope)
+    printed = capsys.readouterr().out.strip("[]\n").split()
+    assert [float(x) for x in printed] == pytest.approx(scope["res"].errors[[0, 4, 29]], rel=1e-7)
 
 
 def eigen_include():

@@ -19,7 +19,7 @@ class Controller {
 
   // lambda0 in (-2, 0) gives the updating reference of eq. (7)-(8); lambda0 = 0 the fixed one.
   Controller(const GainsT& gains, const Batch<Scalar>& batch, Scalar lambda0)
-      : gains_(gains), batch_(batch), lambda0_(lambda0) {
+      : gains_(gains), batch_(batch), lambda0_(lambda0), ready_(gains.status == Status::ok) {
     dy_.setZero(gains.cy.rows());
     v_.setZero(gains.cv.rows());
   }
@@ -80,11 +80,12 @@ class Controller {
 
  private:
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
-  // since r(t,k) is not needed again in batch k. A non-finite y keeps y(t,k-1) (dy = 0).
+  // since r(t,k) is not needed again in batch k. A non-finite y keeps y(t,k-1) (dy = 0), and so does
+  // every sample when the gains were never computed (a misconfiguration, counted as faults).
   bool measure(Index t, Scalar y) {
     const bool critical = next_critical_ < batch_.times.size() && batch_.times[next_critical_] == t;
     if (critical) ++next_critical_;
-    if (!std::isfinite(y)) {
+    if (!std::isfinite(y) || !ready_) {  // no gains: every sample falls back, as if not measured
       ++faults_;
       push_front(dy_, Scalar(0));
       if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
@@ -104,6 +105,7 @@ class Controller {
   GainsT gains_;
   Batch<Scalar> batch_;
   Scalar lambda0_;
+  bool ready_;  // the gains were computed
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0;

@@ -46,11 +46,19 @@ struct Gains {
   typename Sz::GainY cy;  // column h-1: weights of dy_past
   typename Sz::GainV cv;  // column h-1: weights of v_past
 
+  Status status = Status::no_gains;  // ok once compute() succeeded; a Controller checks it
+
   Index horizon() const { return k.rows(); }
   Index control_horizon() const { return M_; }
 
   // Fills every member; allocates only when a size is Dynamic (construction time).
   Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
+    status = compute_(model, tuning);
+    return status;
+  }
+
+ private:
+  Status compute_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
     const Status ms = model.check();
     if (ms != Status::ok) return ms;
     const Index nn = model.order_a(), mm = model.order_b();
@@ -65,6 +73,7 @@ struct Gains {
     cy.setZero(nn, NN);
     cv.setZero(mm - 1, NN);
     model.markov(g);
+    if ((g.array() == Scalar(0)).all()) return Status::delay;
 
     // Free-response maps of eq. (19): fy(j, c) is f_{j+1} for dy_past(c) = 1, fv for v_past(c) = 1.
     Eigen::Matrix<Scalar, N, n> fy;
@@ -72,7 +81,8 @@ struct Gains {
     fy.setZero(NN, nn);
     fv.setZero(NN, mm - 1);
     for (Index c = 0; c < nn; ++c) free_response(model, c, -1, fy.col(c));
-    for (Index c = 0; c + 1 < mm; ++c) free_response(model, -1, c, fv.col(c));
+    if constexpr (Sz::mv != 0)  // fixed m = 1: no past inputs, and fv.col() is no vector to Eigen
+      for (Index c = 0; c + 1 < mm; ++c) free_response(model, -1, c, fv.col(c));
 
     for (Index h = 1; h <= NN; ++h) {
       const Index Mh = h < MM ? h : MM;  // M_t = min(M, N_t)
@@ -96,7 +106,6 @@ struct Gains {
     return Status::ok;
   }
 
- private:
   Index M_ = M == Dynamic ? 0 : M;
 
   // Free response f_1..f_N of the increment model A dy = B v (eq. 11 without w) from one unit past

@@ -60,6 +60,8 @@ enum class Status : int {
   s_not_spd,         // S is not symmetric positive definite
   times,             // critical times not strictly increasing inside 1..T
   lambda0,           // lambda0 outside (-2, 0], or not finite
+  delay,             // N <= the input delay: g_1..g_N = 0, the horizon never sees the input
+  no_gains,          // Gains::compute was not called or failed
 };
 
 inline const char* message(Status s) {
@@ -74,6 +76,8 @@ inline const char* message(Status s) {
     case Status::s_not_spd: return "S must be symmetric positive definite";
     case Status::times: return "critical times must be strictly increasing inside 1..T";
     case Status::lambda0: return "lambda0 must lie in (-2, 0) (0: fixed reference)";
+    case Status::delay: return "N must exceed the input delay (leading zeros of b)";
+    case Status::no_gains: return "gains were not computed";
   }
   return "unknown status";
 }
