@@ -122,3 +122,14 @@ def test_keep_last_keeps_the_last_iteration_only():
 def test_markov_parameters():
     # B/A = (q^-1 + 0.5 q^-2) / (1 - 1.5 q^-1 + 0.7 q^-2): g1 = 1, g2 = 0.5 + 1.5 = 2, g3 = 1.5*2 - 0.7 = 2.3
     np.testing.assert_allclose(ipilc.Carima([-1.5, 0.7], [1.0, 0.5]).markov(3), [1.0, 2.0, 2.3])
+
+
+def test_fixed_size_dispatch_matches_dynamic():
+    # The bindings run the paper's sizes through the fixed <2,2,4,3> instantiation; a model padded
+    # with a zero coefficient (n = 3) takes the Eigen::Dynamic one. Same numbers.
+    case = ipilc.paper_case("unstable")
+    fixed = ipilc.IPILC(case.model, **case.tuning).run(case.task, 20)
+    padded = ipilc.Carima(np.r_[case.model.a, 0.0], case.model.b)
+    dynamic = ipilc.IPILC(padded, **case.tuning).run(case.task, 20, plant=case.model)
+    for field in ("u", "y", "reference", "errors"):
+        assert_agree(getattr(fixed, field), getattr(dynamic, field), 1e-12, field)

@@ -8,6 +8,7 @@ namespace ipilc {
 
 // Where a run writes: errors and faults for every iteration; y, u, r (row-major, one row per
 // iteration) for the last `keep` iterations only, so that very long batches need not be kept.
+// The last row of y and u may be the batch memory itself (the run ends with it there).
 template <class Scalar>
 struct Record {
   Scalar* errors;  // iterations
