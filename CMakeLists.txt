@@ -30,11 +30,29 @@ if(SKBUILD)
   python_add_library(_core MODULE bindings/module.cpp WITH_SOABI)
   target_link_libraries(_core PRIVATE ipilc pybind11::headers)
   install(TARGETS _core DESTINATION ipilc)
+  # The C++ step benchmark, installed into the package for `python -m ipilc bench` (Release flags).
+  add_subdirectory(cpp/bench)
+  install(TARGETS ipilc_bench DESTINATION ipilc/bin)
 else()
+  # ASan + UBSan over everything below (tests/run.sh: build/asan); any report is fatal.
+  option(IPILC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+  if(IPILC_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
+  # firmware_sim (C++ only); IPILC_EMBEDDED=ON: it and the core templates with -fno-exceptions
+  # -fno-rtti -Wall -Wextra -Werror (firmware_sim/CMakeLists.txt).
+  option(IPILC_EMBEDDED "Build firmware_sim and the core headers with the embedded flags" OFF)
+  add_subdirectory(firmware_sim)
   # C++ tests (a plain CMake build: cmake -S . -B build && cmake --build build && ctest --test-dir build).
   option(IPILC_BUILD_TESTS "Build the C++ tests" ON)
   if(IPILC_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests/cpp)
+  endif()
+  # The C++ step benchmark (build/<dir>/cpp/bench/ipilc_bench); time it only in a Release build.
+  option(IPILC_BUILD_BENCH "Build the C++ benchmark" ON)
+  if(IPILC_BUILD_BENCH)
+    add_subdirectory(cpp/bench)
   endif()
 endif()

@@ -1,4 +1,4 @@
-"""Command line: `ipilc demo` (or `python -m ipilc demo`)."""
+"""Command line: `ipilc demo`, `ipilc reproduce [--out DIR]` (or `python -m ipilc ...`)."""
 
 from __future__ import annotations
 
@@ -28,6 +28,21 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def reproduce(args: argparse.Namespace) -> int:
+    """Section 4 of the paper (issue 3): python/ipilc/reproduce.py."""
+    from . import reproduce as rep  # imports matplotlib only when asked
+
+    return rep.main(args.out)
+
+
+def bench(args: argparse.Namespace) -> int:
+    """Benchmarks (issue 5): python/ipilc/bench.py, BENCHMARKS.md."""
+    from . import bench as b
+
+    b.bench(quick=args.quick, json_path=args.json, plot_path=args.plot)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ipilc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -35,6 +50,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=30)
     p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
     p.set_defaults(func=demo)
+    p = sub.add_parser("reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p")
+    p.add_argument("--out", default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
+    p.set_defaults(func=reproduce)
+    p = sub.add_parser("bench", help="step time (C++), run time vs the oracle, cost against T vs lifted methods")
+    p.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions, T up to 1e5 (under a minute)")
+    p.add_argument("--plot", metavar="FILE", help="write the scaling figure (docs/scaling.png)")
+    p.set_defaults(func=bench)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -1,0 +1,292 @@
+"""Benchmarks: `python -m ipilc bench [--json FILE] [--quick] [--plot FILE]` (BENCHMARKS.md).
+
+- step_ns: the C++ benchmark binary ipilc_bench (cpp/bench/bench.cpp, installed as ipilc/bin/ipilc_bench
+  with Release flags), ns per controller step with the plant simulation timed apart;
+- run_us, oracle_ratio: IPILC.run and ipilc.oracle.IPILC.run on the stable case, 30 iterations;
+- scaling: one iteration of IPILC and of the lifted baselines for T = 1e2..1e7, time and memory,
+  each point in a forked child process, up to where a method fails.
+
+Every number is a median of at least 5 repetitions. Benchmarks are not tests: nothing here asserts
+a time.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import platform
+import resource
+import subprocess
+import time
+import tracemalloc
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+REPS = 5  # repetitions behind every median, at least
+MEMORY_CAP = 2 * 2**30  # bytes: the full lifted matrix (8 T^2) is refused above it, other points too
+QUICK_MEMORY_CAP = 256 * 2**20
+METHODS = ("ipilc", "gradient_rows", "gradient_full", "normopt_rows", "normopt_full")
+CASES = ("stable", "unstable")
+
+
+def find_binary() -> Path | None:
+    """The C++ benchmark: $IPILC_BENCH, else ipilc/bin/ipilc_bench installed beside ipilc._core."""
+    env = os.environ.get("IPILC_BENCH")
+    if env:
+        return Path(env)
+    from . import _core
+
+    path = Path(_core.__file__).resolve().parent / "bin" / "ipilc_bench"
+    return path if path.exists() else None
+
+
+def cpu_model() -> str:
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout.splitlines():
+            if line.startswith("Model name:"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict:
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), "load_average": list(os.getloadavg()),
+            "python": platform.python_version(), "numpy": np.__version__,
+            "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+
+
+def cpp_steps(quick: bool) -> dict:
+    """ns per step from ipilc_bench (its JSON, verbatim)."""
+    binary = find_binary()
+    if binary is None or not binary.exists():
+        raise FileNotFoundError("the C++ benchmark ipilc_bench was not found beside ipilc._core (ipilc/bin/); "
+                                "reinstall the package (pip install .) or set IPILC_BENCH to its path")
+    out = subprocess.run([str(binary)] + (["--quick"] if quick else []), capture_output=True, text=True,
+                         check=True, timeout=600)
+    return json.loads(out.stdout)
+
+
+def median_seconds(fn, reps: int) -> float:
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def python_runs(quick: bool) -> dict:
+    """IPILC.run vs the NumPy oracle on the stable case, 30 iterations, medians per call."""
+    import ipilc
+
+    case = ipilc.paper_case("stable")
+    fast = ipilc.IPILC(case.model, **case.tuning)
+    slow = ipilc.oracle.IPILC(case.model, **case.tuning)
+    run = lambda: fast.run(case.task, 30, lambda0=case.lambda0)  # noqa: E731
+    oracle = lambda: slow.run(case.task, 30, lambda0=case.lambda0)  # noqa: E731
+    run()
+    n_run, n_oracle = (51, REPS) if quick else (501, 9)
+    run_s = median_seconds(run, n_run)
+    oracle_s = median_seconds(oracle, n_oracle)
+    return {"run_us": run_s * 1e6, "oracle_us": oracle_s * 1e6, "oracle_ratio": oracle_s / run_s,
+            "run_reps": n_run, "oracle_reps": n_oracle}
+
+
+def scaled_task(case, T: int):
+    """The paper case's task stretched to a batch of length T: t_i -> round(t_i T / 100)."""
+    import ipilc
+
+    times = np.maximum(1, np.round(case.task.times * (T / case.task.T)).astype(np.int64))
+    return ipilc.PointToPoint(times, case.task.values, T)
+
+
+def _maxrss() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
+
+
+def _one_point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict:
+    """One iteration of `method` at batch length T (in a forked child): median time, peak memory."""
+    import ipilc
+    from ipilc import baselines
+
+    case = ipilc.paper_case(case_name)
+    task = scaled_task(case, T)
+    extra = 0  # bytes the C++ core allocates outside NumPy (not seen by tracemalloc)
+    if method == "ipilc":
+        ctl = ipilc.IPILC(case.model, **case.tuning)
+        fn = lambda: ctl.run(task, 1, lambda0=case.lambda0, keep="last")  # noqa: E731
+        extra = 8 * (3 * T + 2)  # y, u, r batch memory in _core.run (Eigen vectors)
+    else:
+        cls = baselines.GradientP2P if method.startswith("gradient") else baselines.NormOptimalP2P
+        ctl = cls(case.model, lifted=method.split("_")[1], max_bytes=cap)
+        fn = lambda: ctl.run(task, 1, keep="last")  # noqa: E731
+    rss0 = _maxrss()
+    t0 = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):
+            first = fn()
+    except baselines.LiftedTooLargeError as e:
+        return {"status": "over_cap", "reason": str(e)}
+    except (baselines.LiftedOverflowError, np.linalg.LinAlgError, OverflowError, FloatingPointError) as e:
+        return {"status": "overflow", "reason": f"{type(e).__name__}: {e}"}
+    first_s = time.perf_counter() - t0
+    rss = _maxrss() - rss0
+    if rss > cap:
+        return {"status": "over_cap", "reason": f"peak RSS rose by {rss / 2**20:.0f} MiB, above the cap"}
+    if not np.all(np.isfinite(first.errors)):
+        return {"status": "overflow", "reason": "E_p is not finite"}
+    seconds = median_seconds(fn, reps - 1) if reps > 1 else first_s
+    tracemalloc.start()
+    fn()
+    traced = tracemalloc.get_traced_memory()[1] + extra
+    tracemalloc.stop()
+    out = {"status": "ok", "ms": seconds * 1e3, "rss_bytes": rss, "traced_bytes": traced,
+           "E_p": float(first.errors[0])}
+    if method == "ipilc" and T >= 10**5:  # where the time of one long iteration goes
+        out["initial_reference_ms"] = median_seconds(lambda: ctl.initial_reference(task), reps) * 1e3
+    return out
+
+
+def _child(conn, *args):
+    try:
+        conn.send(_one_point(*args))
+    except Exception as e:  # recorded, not raised: the scaling table says where a method failed
+        conn.send({"status": "error", "reason": f"{type(e).__name__}: {e}"})
+    finally:
+        conn.close()
+
+
+def point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict:
+    """_one_point in a forked child, so that its peak RSS is its own."""
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(send, case_name, method, T, cap, reps))
+    with warnings.catch_warnings():  # Python >= 3.12 warns on fork with threads (OpenBLAS); the child only computes
+        warnings.simplefilter("ignore", DeprecationWarning)
+        proc.start()
+    send.close()
+    try:
+        out = recv.recv()
+    except EOFError:
+        out = {"status": "error", "reason": f"child exited with code {proc.exitcode}"}
+    proc.join()
+    return out
+
+
+def scaling(quick: bool, cap: int, Ts=None) -> list[dict]:
+    """One entry per (case, T): {"T", "case", method: {status, ms, rss_bytes, traced_bytes, ...}}."""
+    Ts = Ts or ([10**k for k in range(2, 6)] if quick else [10**k for k in range(2, 8)])
+    rows = []
+    for case_name in CASES:
+        failed: dict[str, int] = {}
+        last: dict[str, dict] = {}
+        for T in Ts:
+            row = {"T": T, "case": case_name}
+            for method in METHODS:
+                if method in failed:
+                    row[method] = {"status": "not_run", "reason": f"failed at T = {failed[method]}"}
+                    continue
+                prev = last.get(method)
+                if prev and T > prev["T"] and max(prev["rss_bytes"], prev["traced_bytes"]) * T / prev["T"] > cap \
+                        and not method.endswith("_full"):
+                    res = {"status": "over_cap", "reason": "memory predicted from the last decade exceeds the cap"}
+                else:
+                    res = point(case_name, method, T, cap, REPS)
+                row[method] = res
+                if res["status"] == "ok":
+                    last[method] = dict(res, T=T)
+                else:
+                    failed[method] = T
+            rows.append(row)
+    return rows
+
+
+def _cell(p: dict, key: str) -> str:
+    if p["status"] != "ok":
+        return p["status"]
+    return f"{p['ms']:.3g}" if key == "ms" else f"{p[key] / 2**20:.3g}"
+
+
+def table(res: dict) -> str:
+    s = res["step_ns"]
+    c = res["cpp"]
+    lines = [f"machine: {res['machine']['cpu']}, {res['machine']['cores']} cores, {res['machine']['date']}, "
+             f"load average at start {res['machine']['load_average'][0]:.2f}",
+             f"C++ step, paper case '{c['case']}' (T = {c['T']}, {c['iterations']} iterations), median of "
+             f"{c['repetitions']} repetitions, plant timed apart:",
+             f"  {'instantiation':<32}{'ns/step':>10}{'madds':>7}"]
+    for key, label in (("fixed_double", "<double,2,2,4,3>"), ("fixed_float", "<float,2,2,4,3>"),
+                       ("dynamic_double", "<double,Dynamic...>")):
+        lines.append(f"  {label:<32}{s[key]:>10.3g}{c['madds_per_step']:>7}")
+    lines.append(f"  {'straightforward eqs. 19-23':<32}{res['step_ns_straightforward']:>10.4g}"
+                 f"   (fixed double is {res['step_ns_straightforward'] / s['fixed_double']:.0f} x faster)")
+    t = c["timings_ns_per_sample"]
+    lines.append(f"  plant alone {t['plant_fixed_double']['median']:.3g} ns, closed loop "
+                 f"{t['closed_loop_fixed_double']['median']:.3g} ns per sample (fixed double)")
+    lines.append(f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
+                 f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}")
+    for key, title in (("ms", "One iteration vs T: median time [ms]"),
+                       ("traced_bytes", "peak allocated memory [MiB] (tracemalloc peak + the C++ core's buffers)"),
+                       ("rss_bytes", "peak RSS rise of the process [MiB] (ru_maxrss, coarse below ~1 MiB)")):
+        lines.append(title + f"; memory cap {res['memory_cap_bytes'] / 2**20:.0f} MiB:")
+        lines.append(f"  {'case':<9}{'T':>8}" + "".join(f"{m:>15}" for m in METHODS))
+        for row in res["scaling"]:
+            lines.append(f"  {row['case']:<9}{row['T']:>8.0e}" + "".join(f"{_cell(row[m], key):>15}" for m in METHODS))
+    return "\n".join(lines)
+
+
+def plot(res: dict, path: str) -> None:
+    """docs/scaling.png: log-log time and memory of one iteration vs T, each method and case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"stable": "-", "unstable": "--"}
+    colors = dict(zip(METHODS, ("C0", "C1", "C2", "C3", "C4")))
+    for case_name in CASES:
+        for m in METHODS:
+            pts = [(r["T"], r[m]) for r in res["scaling"] if r["case"] == case_name and r[m]["status"] == "ok"]
+            if not pts:
+                continue
+            T = [p[0] for p in pts]
+            ax_t.loglog(T, [p[1]["ms"] for p in pts], styles[case_name], marker="o", color=colors[m],
+                        label=f"{m} ({case_name})")
+            ax_m.loglog(T, [p[1]["traced_bytes"] / 2**20 for p in pts], styles[case_name],
+                        marker="o", color=colors[m], label=f"{m} ({case_name})")
+    ax_t.set(xlabel="T (samples per batch)", ylabel="one iteration [ms]", title="time")
+    ax_m.set(xlabel="T (samples per batch)", ylabel="peak allocated memory [MiB]", title="memory")
+    ax_m.axhline(res["memory_cap_bytes"] / 2**20, color="k", lw=0.8, ls=":", label="memory cap")
+    for ax in (ax_t, ax_m):
+        ax.grid(True, which="major", alpha=0.3)
+    ax_m.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"One iteration vs batch length T (points stop where a method fails), {res['machine']['cpu']}",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def bench(quick: bool = False, json_path: str | None = None, plot_path: str | None = None, Ts=None) -> dict:
+    cap = QUICK_MEMORY_CAP if quick else MEMORY_CAP
+    res = {"machine": machine(), "quick": quick, "memory_cap_bytes": cap}
+    cpp = cpp_steps(quick)
+    res["cpp"] = cpp
+    res["step_ns"] = cpp["step_ns"]
+    res["madds_per_step"] = cpp["madds_per_step"]
+    res["step_ns_straightforward"] = cpp["step_ns_straightforward"]
+    res.update(python_runs(quick))
+    res["scaling"] = scaling(quick, cap, Ts)
+    res["machine"]["load_average_end"] = list(os.getloadavg())
+    print(table(res))
+    if json_path:
+        Path(json_path).write_text(json.dumps(res, indent=1) + "\n")
+    if plot_path:
+        plot(res, plot_path)
+    return res
