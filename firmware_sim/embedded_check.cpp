@@ -1,0 +1,47 @@
+// Compiled with -fno-exceptions -fno-rtti -Wall -Wextra -Werror (IPILC_EMBEDDED): every core
+// template instantiated, float and double, the paper's fixed sizes <2, 2, 4, 3> and dynamic sizes,
+// so that all of the core's code meets the embedded flags, not only what firmware_sim calls.
+#include "ipilc.hpp"
+
+#if defined(_GLIBCXX_IOSTREAM) || defined(_LIBCPP_IOSTREAM)
+#error "the core headers must not include <iostream>"
+#endif
+#if defined(__cpp_exceptions) || defined(__EXCEPTIONS)
+#error "the embedded check must be compiled with -fno-exceptions"
+#endif
+#if defined(__GXX_RTTI)
+#error "the embedded check must be compiled with -fno-rtti"
+#endif
+
+namespace ipilc {
+
+#define IPILC_INSTANTIATE(S, n, m, N, M)                                                               \
+  template struct Carima<S, n, m>;                                                                     \
+  template struct Gains<S, n, m, N, M>;                                                                \
+  template class Controller<S, n, m, N, M>;                                                            \
+  template class CarimaPlant<S, n, m>;                                                                 \
+  template void run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                               \
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&);
+
+IPILC_INSTANTIATE(float, 2, 2, 4, 3)
+IPILC_INSTANTIATE(double, 2, 2, 4, 3)
+IPILC_INSTANTIATE(float, Dynamic, Dynamic, Dynamic, Dynamic)
+IPILC_INSTANTIATE(double, Dynamic, Dynamic, Dynamic, Dynamic)
+// m = 1: the past-input window v(t-m+1..t-1) is empty. (N = M = 1 is left out: GCC 12 -O2 reports
+// a false -Warray-bounds in Eigen's packet loads inside Gains::compute for 1 x 1 scratch, on a
+// branch taken only when the scratch holds a whole packet.)
+IPILC_INSTANTIATE(float, 1, 1, 4, 3)
+#undef IPILC_INSTANTIATE
+
+template struct Tuning<float, 4, 3>;
+template struct Tuning<double, 4, 3>;
+template struct Tuning<float, Dynamic, Dynamic>;
+template struct Tuning<double, Dynamic, Dynamic>;
+template struct Batch<float>;
+template struct Batch<double>;
+template void initial_reference<float, VectorMap<float>>(InitialReference, const int*, const float*, Index,
+                                                           VectorMap<float>&);
+template void initial_reference<double, VectorMap<double>>(InitialReference, const int*, const double*, Index,
+                                                             VectorMap<double>&);
+
+}  // namespace ipilc

@@ -1,0 +1,216 @@
+// firmware_sim's host side: a case description, eq. (27) with its own seeded generator, a sensor
+// that fails at given samples, and one simulation that allocates at construction only and then
+// runs ipilc::run. Used by main.cpp and by tests/cpp/test_embedded.cpp.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "ipilc.hpp"
+
+namespace fwsim {
+
+using ipilc::Index;
+
+// One case, in double, whatever the precision it is run in.
+struct Spec {
+  std::vector<double> a, b;         // A = 1 + a1 q^-1 + .., B = b1 q^-1 + .. (conventions §1)
+  std::vector<int> times;           // critical times t_i
+  std::vector<double> values;       // targets y_r(t_i)
+  int T = 0;
+  int N = 4, M = 3;
+  double Q = 5.0, S = 1.0;          // multiples of the identity
+  double lambda0 = -0.8;            // 0: fixed reference
+  ipilc::InitialReference initial = ipilc::InitialReference::smooth;
+  int iterations = 30;
+  bool eq27 = false;                // disturbance eq. (27), else w = 0
+  std::uint64_t seed = 1;           // of eq. (27)'s generator
+  std::vector<int> fault_samples;   // samples t of iteration fault_iteration whose measurement fails
+  int fault_iteration = 0;          // 0: no fault
+  double fault_value = std::numeric_limits<double>::quiet_NaN();
+};
+
+// A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference (lambda0 = 0).
+inline Spec paper_spec(const ipilc::PaperCase& pc, bool fixed, bool disturbed) {
+  Spec s;
+  s.a.assign(pc.a, pc.a + 2);
+  s.b.assign(pc.b, pc.b + 2);
+  s.times.assign(pc.times, pc.times + 4);
+  s.values.assign(pc.values, pc.values + 4);
+  s.T = pc.T;
+  s.N = pc.N;
+  s.M = pc.M;
+  s.Q = pc.Q;
+  s.S = pc.S;
+  s.lambda0 = fixed ? 0.0 : pc.lambda0;
+  s.eq27 = disturbed;
+  return s;
+}
+
+// Eq. (27) taken literally (conventions §7): w(t,k) = 3e12 sin(ceil(8 rand(k)) pi t), one uniform
+// draw per iteration from std::mt19937_64 (its output sequence is fixed by the standard; the
+// uniform is formed from its bits here, not by a library-specific distribution).
+class Eq27 {
+ public:
+  explicit Eq27(std::uint64_t seed) : gen_(seed) {}
+
+  // ceil(8 rand) with rand uniform in (0, 1]: j in 1..8.
+  int draw() {
+    const double u = double((gen_() >> 11) + 1) * 0x1p-53;
+    return int(std::ceil(8.0 * u));
+  }
+
+  // In double throughout (EIGEN_PI is a long double): the rounding of j pi t is what w is made of.
+  static double w(int j, Index t) {
+    const double pi = 3.141592653589793;
+    return 3e12 * std::sin(double(j) * pi * double(t));
+  }
+
+ private:
+  std::mt19937_64 gen_;
+};
+
+// A sensor in front of a plant: at the listed samples of one iteration the measurement is `value`
+// (NaN or inf) while the plant itself runs on. Counts iterations by its reset() calls.
+template <class Plant, class Scalar>
+class FaultySensor {
+ public:
+  FaultySensor(Plant& plant, const int* samples, Index count, Index iteration, Scalar value)
+      : plant_(plant), samples_(samples), count_(count), iteration_(iteration), value_(value) {}
+
+  void reset() {
+    plant_.reset();
+    t_ = 0;
+    ++k_;
+  }
+
+  Scalar output(Scalar w) {
+    const Scalar y = plant_.output(w);
+    bool fault = false;
+    for (Index i = 0; i < count_; ++i) fault = fault || (k_ == iteration_ && samples_[i] == t_);
+    ++t_;
+    return fault ? value_ : y;
+  }
+
+  void input(Scalar u) { plant_.input(u); }
+
+ private:
+  Plant& plant_;
+  const int* samples_;
+  Index count_, iteration_;
+  Scalar value_;
+  Index t_ = 0, k_ = 0;
+};
+
+// One run of a Spec: the constructor checks and allocates everything; run() allocates nothing.
+template <class Scalar, int n, int m, int N, int M>
+class Simulation {
+ public:
+  using Model = ipilc::Carima<Scalar, n, m>;
+  using TuningT = ipilc::Tuning<Scalar, N, M>;
+  using GainsT = ipilc::Gains<Scalar, n, m, N, M>;
+  using Plant = ipilc::CarimaPlant<Scalar, n, m>;
+
+  // record: keep y, u, r of every iteration (else errors and faults only).
+  Simulation(const Spec& spec, bool record)
+      : spec_(spec),
+        status_(check(spec)),
+        model_(make_model(spec, status_)),
+        gains_(make_gains(spec, model_, status_)),
+        T_(spec.T >= 1 ? spec.T : 1),  // sizes stay valid when check() failed
+        K_(spec.iterations >= 1 ? spec.iterations : 1),
+        keep_(record ? K_ : 0),
+        y_(T_ + 1), u_(T_), r_(T_ + 1), values_(spec.values.begin(), spec.values.end()),
+        errors_(K_), faults_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
+        w_(spec.eq27 ? K_ * (T_ + 1) : 0),
+        batch_(y_.data(), u_.data(), r_.data(), T_, spec_.times.data(), Index(spec_.times.size())),
+        ctl_(gains_, batch_, Scalar(spec.lambda0)),
+        plant_(model_),
+        sensor_(plant_, spec_.fault_samples.data(), Index(spec_.fault_samples.size()), spec.fault_iteration,
+                Scalar(spec.fault_value)) {
+    if (status_ != ipilc::Status::ok) return;
+    status_ = batch_.check();
+    if (status_ != ipilc::Status::ok) return;
+    batch_.reset();  // iteration 0
+    ipilc::initial_reference(spec.initial, spec_.times.data(), values_.data(), Index(values_.size()), batch_.r);
+    if (spec.eq27) {  // the draws for every iteration, before the run (host side)
+      Eq27 gen(spec.seed);
+      for (Index k = 0; k < K_; ++k) {
+        const int j = gen.draw();
+        for (Index t = 0; t <= T_; ++t) w_[k * (T_ + 1) + t] = Scalar(Eq27::w(j, t));
+      }
+    }
+  }
+
+  ipilc::Status status() const { return status_; }
+
+  // Iterations 1..K from the initial reference: ipilc::run through the sensor.
+  void run() {
+    if (status_ != ipilc::Status::ok) return;
+    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), Y_.data(), U_.data(), R_.data(), keep_};
+    ipilc::run(ctl_, sensor_, K_, spec_.eq27 ? w_.data() : static_cast<const Scalar*>(nullptr), rec);
+  }
+
+  Index T() const { return T_; }
+  Index iterations() const { return K_; }
+  Index kept() const { return keep_; }
+  const std::vector<Scalar>& errors() const { return errors_; }
+  const std::vector<Index>& faults() const { return faults_; }
+  // Row k-1 (iteration k), row-major: y, r (T+1 values), u (T values), w (T+1 values, if eq. 27).
+  const std::vector<Scalar>& y() const { return Y_; }
+  const std::vector<Scalar>& u() const { return U_; }
+  const std::vector<Scalar>& r() const { return R_; }
+  const std::vector<Scalar>& w() const { return w_; }
+
+ private:
+  // The sizes a fixed instantiation can take, and the lambda0 range (the model and tuning are
+  // checked by the core: Carima::check, Gains::compute, Batch::check).
+  static ipilc::Status check(const Spec& s) {
+    if (s.T < 1 || s.iterations < 1 || s.times.size() != s.values.size()) return ipilc::Status::bad_size;
+    if ((n != ipilc::Dynamic && Index(s.a.size()) != n) || (m != ipilc::Dynamic && Index(s.b.size()) != m) ||
+        (N != ipilc::Dynamic && s.N != N) || (M != ipilc::Dynamic && s.M != M) || s.a.empty() || s.b.empty())
+      return ipilc::Status::bad_size;
+    if (s.N < 1 || s.M < 1 || s.M > s.N) return ipilc::Status::horizon;
+    return ipilc::Controller<Scalar, n, m, N, M>::check_lambda0(Scalar(s.lambda0));
+  }
+
+  static Model make_model(const Spec& s, ipilc::Status& status) {
+    Model model;
+    if (status != ipilc::Status::ok) return model;
+    model.a.resize(Index(s.a.size()));
+    model.b.resize(Index(s.b.size()));
+    for (Index i = 0; i < model.a.size(); ++i) model.a[i] = Scalar(s.a[size_t(i)]);
+    for (Index i = 0; i < model.b.size(); ++i) model.b[i] = Scalar(s.b[size_t(i)]);
+    status = model.check();
+    return model;
+  }
+
+  static GainsT make_gains(const Spec& s, const Model& model, ipilc::Status& status) {
+    GainsT gains;
+    if (status != ipilc::Status::ok) return gains;
+    TuningT tuning;
+    tuning.Q = Scalar(s.Q) * TuningT::Sz::MatQ::Identity(s.N, s.N);
+    tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
+    status = gains.compute(model, tuning);  // eqs. (18)-(22), once
+    return gains;
+  }
+
+  Spec spec_;
+  ipilc::Status status_;
+  Model model_;
+  GainsT gains_;
+  Index T_, K_, keep_;
+  std::vector<Scalar> y_, u_, r_, values_;
+  std::vector<Scalar> errors_;
+  std::vector<Index> faults_;
+  std::vector<Scalar> Y_, U_, R_, w_;
+  ipilc::Batch<Scalar> batch_;
+  ipilc::Controller<Scalar, n, m, N, M> ctl_;
+  Plant plant_;
+  FaultySensor<Plant, Scalar> sensor_;
+};
+
+}  // namespace fwsim

@@ -1,0 +1,126 @@
+// The embedded guarantees through firmware_sim's own run (firmware_sim/sim.hpp), beyond
+// test_no_malloc: float as well as double, the fixed sizes <2, 2, 4, 3> and <1, 1, 4, 3> (m = 1)
+// and dynamic sizes, many batches with the reference update (UR) or without it (FR), eq. (27)'s
+// disturbance, and a batch with sensor faults followed by batches that converge as before.
+// After construction nothing is allocated: Eigen's allocations are caught by
+// EIGEN_RUNTIME_NO_MALLOC (live only without NDEBUG), all others by a counting operator new.
+#ifdef NDEBUG
+#error "test_embedded needs live Eigen asserts: build it with -UNDEBUG"
+#endif
+
+// Count Eigen's assertion failures (the malloc guard is one) instead of aborting.
+static int eigen_assert_failures = 0;
+#define eigen_assert(x) \
+  do {                  \
+    if (!(x)) ++eigen_assert_failures; \
+  } while (0)
+#define EIGEN_RUNTIME_NO_MALLOC
+
+#include <cstdlib>
+#include <limits>
+#include <new>
+
+#include "check.hpp"
+#include "sim.hpp"
+
+// Every heap allocation through operator new (std::vector, std::string, ..) is counted.
+static long heap_news = 0;
+void* operator new(std::size_t size) {
+  ++heap_news;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  std::abort();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+using fwsim::Index;
+using fwsim::Spec;
+
+// Runs the simulation with the heap closed; returns false if anything was allocated.
+template <class Sim>
+bool run_closed(Sim& sim) {
+  const long news = heap_news;
+  const int failures = eigen_assert_failures;
+  Eigen::internal::set_is_malloc_allowed(false);
+  sim.run();
+  Eigen::internal::set_is_malloc_allowed(true);
+  return heap_news == news && eigen_assert_failures == failures;
+}
+
+template <class Scalar, int n, int m, int N, int M>
+void check_case(const Spec& base) {
+  Spec faulty = base;
+  const int critical = base.times[1];
+  faulty.fault_iteration = 3;
+  faulty.fault_samples = {0, 7, critical, base.T};  // t = T: the end_batch measurement
+  fwsim::Simulation<Scalar, n, m, N, M> clean(base, true), sim(faulty, true);
+  CHECK(clean.status() == ipilc::Status::ok);
+  CHECK(sim.status() == ipilc::Status::ok);
+  CHECK(run_closed(clean));
+  CHECK(run_closed(sim));
+
+  const Index K = sim.iterations(), T = sim.T();
+  bool finite = true;
+  for (Scalar u : sim.u()) finite = finite && std::isfinite(u);
+  CHECK(finite);  // a failed measurement never yields a non-finite input
+  for (Index k = 0; k < K; ++k) CHECK(sim.faults()[size_t(k)] == (k == 2 ? 4 : 0));
+  CHECK(std::isnan(sim.errors()[2]));  // a critical output of batch 3 was not measured
+  // The kept output at a failed sample is the previous batch's.
+  CHECK(sim.y()[size_t(2 * (T + 1) + 7)] == sim.y()[size_t(1 * (T + 1) + 7)]);
+  // Batches 1-2 are untouched; from batch 5 on the run converges as the clean one does.
+  for (Index k = 0; k < 2; ++k) CHECK(sim.errors()[size_t(k)] == clean.errors()[size_t(k)]);
+  for (Index k = 4; k < K; ++k) {
+    const double ratio = double(sim.errors()[size_t(k)]) / double(clean.errors()[size_t(k)]);
+    CHECK(ratio > 0.1 && ratio < 10.0);
+  }
+  if (base.eq27)  // a disturbance new in every batch is not learnt: bounded (E_p of 4 points < 1)
+    CHECK(clean.errors()[size_t(K - 1)] < Scalar(1) && sim.errors()[size_t(K - 1)] < Scalar(1));
+  else
+    CHECK(clean.errors()[size_t(K - 1)] < Scalar(1e-4) * clean.errors()[0]);
+}
+
+int main() {
+  // The guards are live: an Eigen allocation and an operator new under them are caught.
+  const long news = heap_news;
+  Eigen::internal::set_is_malloc_allowed(false);
+  { Eigen::VectorXd probe(16); (void)probe; }
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(eigen_assert_failures == 1);
+  eigen_assert_failures = 0;
+  { int* p = new int(3); delete p; }
+  CHECK(heap_news == news + 1);
+
+  constexpr int D = ipilc::Dynamic;
+  for (const ipilc::PaperCase& pc : ipilc::paper_cases) {
+    for (bool fixed : {false, true}) {
+      Spec s = fwsim::paper_spec(pc, fixed, /*disturbed=*/!fixed);  // UR with eq. (27), FR without
+      s.iterations = 12;
+      check_case<double, 2, 2, 4, 3>(s);
+      check_case<float, 2, 2, 4, 3>(s);
+      check_case<double, D, D, D, D>(s);
+      check_case<float, D, D, D, D>(s);
+    }
+  }
+
+  // m = 1, fixed sizes: the instantiation without past inputs agrees with the dynamic one.
+  Spec first;
+  first.a = {-0.9};
+  first.b = {0.5};
+  first.times = {10, 25, 40};
+  first.values = {1.0, -1.0, 2.0};
+  first.T = 50;
+  first.iterations = 12;
+  check_case<double, 1, 1, 4, 3>(first);
+  check_case<float, 1, 1, 4, 3>(first);
+  fwsim::Simulation<double, 1, 1, 4, 3> fx(first, true);
+  fwsim::Simulation<double, D, D, D, D> dy(first, true);
+  CHECK(run_closed(fx) && run_closed(dy));
+  for (Index k = 0; k < fx.iterations(); ++k) CHECK(close(fx.errors()[size_t(k)], dy.errors()[size_t(k)], 1e-12));
+
+  // A fixed instantiation refuses a case of other sizes instead of asserting.
+  first.N = 5;
+  CHECK((fwsim::Simulation<double, 1, 1, 4, 3>(first, false).status() == ipilc::Status::bad_size));
+
+  CHECK(eigen_assert_failures == 0);
+  return report("test_embedded");
+}

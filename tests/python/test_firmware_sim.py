@@ -1,0 +1,305 @@
+"""firmware_sim (C++ alone) against the Python package: the paper's four named cases and flag
+cases, double to 1e-9 and float to float accuracy; eq. (27); sensor faults; the command line.
+
+The binary comes from IPILC_FIRMWARE_SIM (set by tests/run.sh); without it these tests fail under
+CI (CI=true) and are skipped otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ipilc
+
+ROOT = Path(__file__).resolve().parents[2]
+NAMED = ("unstable", "stable", "stable-fixed", "stable-disturbed")
+# A case that is none of the paper's: third-order A, first-order B (m = 1), other horizons and weights.
+FLAG_CASE = dict(a=[-1.2, 0.5, -0.1], b=[0.8], times=[5, 20, 45], values=[1.0, -2.0, 3.0], T=50, N=5, M=2, Q=2.0,
+                 S=0.5, lambda0=-0.5)
+FLAG_ARGS = ["--a", "-1.2,0.5,-0.1", "--b", "0.8", "--points", "5:1,20:-2,45:3", "--T", "50", "--N", "5", "--M", "2",
+             "--Q", "2", "--S", "0.5", "--lambda0", "-0.5"]
+EPS32 = float(np.finfo(np.float32).eps)
+# Float accuracy, in units of eps32 times the signal's scale. The float run is the double run with a
+# rounding error at every operation; IPILC closes the loop on every measured y and its learning is
+# a contraction over the iterations, so those errors grow neither along the batch (even for the
+# unstable case, whose open-loop poles |z| = sqrt(2) would amplify them 2^50-fold over T = 100) nor
+# over the iterations. Measured over 60 iterations: at most 6 eps32 max|y| in y and r, and at most
+# 5 eps32 (max|y| + max|u|) in u (u is made of output-scale terms r - y, eq. 23). 32 leaves a margin
+# of 5; a real float defect (a lost update, a wrong cast) is off by orders of magnitude. E_p has no
+# relative float accuracy once it converges (double reaches 1e-23, float stops near (eps32 |y|)^2),
+# so sqrt(E_p) is compared absolutely: by the triangle inequality
+# |sqrt(E_f) - sqrt(E_d)| <= ||y_f(t_i) - y_d(t_i)||_2 <= sqrt(s) max|y_f - y_d|.
+ULPS = 32
+
+
+@pytest.fixture(scope="module")
+def fwsim() -> str:
+    path = os.environ.get("IPILC_FIRMWARE_SIM", "")
+    if not (path and os.access(path, os.X_OK)):
+        msg = f"firmware_sim not found: IPILC_FIRMWARE_SIM={path!r} (tests/run.sh builds it and sets it)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(msg)
+        pytest.skip(msg)
+    return path
+
+
+class Run:
+    """One firmware_sim run: E_p per iteration, stderr, and the CSV as (K, T+1) arrays."""
+
+    def __init__(self, exe: str, args: list[str], tmp_path: Path, tag: str):
+        csv = tmp_path / f"{tag}.csv"
+        p = subprocess.run([exe, *args, "--csv", str(csv)], capture_output=True, text=True, timeout=60)
+        assert p.returncode == 0, p.stderr
+        self.stderr = p.stderr
+        lines = p.stdout.splitlines()
+        k = np.array([int(line.split()[0]) for line in lines])
+        assert np.array_equal(k, np.arange(1, k.size + 1))
+        assert all(len(line.split()) == 2 for line in lines)
+        self.errors = np.array([float(line.split()[1]) for line in lines])
+        with open(csv) as f:
+            assert f.readline().strip() == "k,t,y,u,r,w"
+        data = np.loadtxt(csv, delimiter=",", skiprows=1)
+        K = self.errors.size
+        T = int(data[:, 1].max())
+        assert data.shape == (K * (T + 1), 6)
+        assert np.array_equal(data[:, 0], np.repeat(np.arange(1, K + 1), T + 1))
+        assert np.array_equal(data[:, 1], np.tile(np.arange(T + 1), K))
+        cols = {name: data[:, i].reshape(K, T + 1) for i, name in enumerate("ktyurw")}
+        assert np.all(np.isnan(cols["u"][:, T]))  # u(T) does not exist (conventions §1)
+        self.y, self.u, self.r, self.w = cols["y"], cols["u"][:, :T], cols["r"], cols["w"]
+
+
+def python_named(name: str, K: int, w=None, initial="smooth", dtype=np.float64) -> ipilc.Result:
+    pc = ipilc.paper_case("unstable" if name == "unstable" else "stable")
+    return ipilc.IPILC(pc.model, **pc.tuning).run(
+        pc.task, iterations=K, reference="fixed" if name == "stable-fixed" else "updating", lambda0=pc.lambda0,
+        initial_reference=initial, disturbance=w, dtype=dtype)
+
+
+def python_flag(K: int, reference="updating", initial="smooth", dtype=np.float64) -> ipilc.Result:
+    c = FLAG_CASE
+    task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"])
+    return ctl.run(task, iterations=K, reference=reference, lambda0=c["lambda0"], initial_reference=initial,
+                   dtype=dtype)
+
+
+def assert_close(x, y, tol):
+    """|x - y| <= tol * max(1, |y|) elementwise."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    assert np.array_equal(np.isnan(x), np.isnan(y))
+    bad = np.abs(x - y) > tol * np.maximum(1.0, np.abs(y))
+    assert not bad.any(), f"{bad.sum()} entries differ, worst {np.max(np.abs(x - y) / np.maximum(1, np.abs(y)))}"
+
+
+def assert_agree_double(run: Run, res: ipilc.Result):
+    for ours, theirs in ((run.errors, res.errors), (run.y, res.y), (run.u, res.u), (run.r, res.reference)):
+        assert ours.shape == theirs.shape
+        assert_close(ours, theirs, 1e-9)
+
+
+def assert_float_accuracy(run: Run, res: ipilc.Result, s: int):
+    """A float run against the double one (module comment: ULPS)."""
+    y_scale = max(1.0, np.abs(res.y).max())
+    assert np.abs(run.y - res.y).max() <= ULPS * EPS32 * y_scale
+    assert np.abs(run.r - res.reference).max() <= ULPS * EPS32 * y_scale
+    # u is formed from output-scale differences r - y (eq. 23): its rounding scales with y as well.
+    assert np.abs(run.u - res.u).max() <= ULPS * EPS32 * (y_scale + np.abs(res.u).max())
+    assert np.abs(np.sqrt(run.errors) - np.sqrt(res.errors)).max() <= np.sqrt(s) * ULPS * EPS32 * y_scale
+
+
+@pytest.mark.parametrize("name", NAMED)
+def test_named_cases_agree_with_python_in_double(fwsim, tmp_path, name):
+    run = Run(fwsim, ["--case", name, "--iterations", "30"], tmp_path, name)
+    res = python_named(name, 30, w=run.w if name == "stable-disturbed" else None)
+    assert_agree_double(run, res)
+    if name != "stable-disturbed":
+        assert not run.w.any()
+    if name == "stable-disturbed":  # eq. (27) changes every batch (peak ~0.1-0.9): bounded, not learnt
+        assert np.all(run.errors < 1.0) and np.abs(run.w).max() > 0.05
+    else:  # converges (section 4)
+        assert run.errors[-1] < 1e-6 * run.errors[0]
+
+
+@pytest.mark.parametrize("name,initial", [("unstable", "linear"), ("stable", "zero"), ("stable-fixed", "linear")])
+def test_initial_reference_flag(fwsim, tmp_path, name, initial):
+    run = Run(fwsim, ["--case", name, "--iterations", "20", "--initial-reference", initial], tmp_path, name)
+    assert_agree_double(run, python_named(name, 20, initial=initial))
+    assert not np.allclose(run.r[0], python_named(name, 1).reference[0])  # not the smooth default
+
+
+@pytest.mark.parametrize("reference", ["updating", "fixed"])
+def test_flag_case_agrees_with_python_in_double(fwsim, tmp_path, reference):
+    args = [*FLAG_ARGS, "--reference", reference, "--initial-reference", "linear", "--iterations", "25"]
+    run = Run(fwsim, args, tmp_path, reference)
+    assert_agree_double(run, python_flag(25, reference, "linear"))
+    assert run.errors[-1] < 1e-3 * run.errors[0]
+
+
+def test_flag_case_of_the_paper_equals_the_named_case(fwsim, tmp_path):
+    """The dynamic-size path from flags and the fixed-size <2,2,4,3> path from paper_cases.hpp."""
+    flags = ["--a", "-1.5,0.7", "--b", "1,0.5", "--points", "32:6,40:8,65:-5,92:9", "--T", "100", "--N", "4",
+             "--M", "3", "--Q", "5", "--S", "1", "--lambda0", "-0.8", "--reference", "updating",
+             "--initial-reference", "smooth", "--iterations", "30"]
+    pc = ipilc.paper_case("stable")
+    assert pc.model.a.tolist() == [-1.5, 0.7] and pc.task.times.tolist() == [32, 40, 65, 92]
+    dynamic = Run(fwsim, flags, tmp_path, "dynamic")
+    fixed = Run(fwsim, ["--case", "stable"], tmp_path, "fixed")
+    assert_close(dynamic.errors, fixed.errors, 1e-12)
+    assert_close(dynamic.u, fixed.u, 1e-12)
+
+
+@pytest.mark.parametrize("name", NAMED)
+def test_float_agrees_to_float_accuracy(fwsim, tmp_path, name):
+    K = 60
+    run = Run(fwsim, ["--case", name, "--iterations", str(K), "--float"], tmp_path, name)
+    w = None
+    if name == "stable-disturbed":  # the double run sees the double disturbance
+        w = Run(fwsim, ["--case", name, "--iterations", str(K)], tmp_path, "double").w
+        assert np.abs(run.w - w).max() <= EPS32 * np.abs(w).max()  # float's w is the rounded double one
+    res = python_named(name, K, w=w)
+    assert_float_accuracy(run, res, s=4)
+    # float is not double: the runs differ, by rounding
+    assert np.abs(run.y - res.y).max() > 0
+
+
+def test_flag_case_float_agrees_to_float_accuracy(fwsim, tmp_path):
+    run = Run(fwsim, [*FLAG_ARGS, "--iterations", "40", "--float"], tmp_path, "flag")
+    assert_float_accuracy(run, python_flag(40), s=len(FLAG_CASE["times"]))
+
+
+def test_eq27_disturbance(fwsim, tmp_path):
+    """w(t,k) = 3e12 sin(ceil(8 rand(k)) pi t): one draw j in 1..8 per iteration, reproducible by seed."""
+    K = 40
+    run = Run(fwsim, ["--case", "stable-disturbed", "--iterations", str(K)], tmp_path, "seed1")
+    t = np.arange(run.w.shape[1])
+    candidates = np.array([3e12 * np.sin(j * np.pi * t) for j in range(1, 9)])  # (8, T+1)
+    draws = []
+    for row in run.w:
+        match = [j for j in range(8) if np.allclose(row, candidates[j], rtol=1e-9, atol=0)]
+        assert len(match) == 1
+        draws.append(match[0] + 1)
+    assert len(set(draws)) >= 5  # 40 uniform draws from 1..8 give at least 5 values (P(fewer) < 1e-7)
+    assert 0.05 < np.abs(run.w).max() < 1.0  # rounding noise times 3e12 (conventions §7)
+    again = Run(fwsim, ["--case", "stable-disturbed", "--iterations", str(K), "--seed", "1"], tmp_path, "again")
+    assert np.array_equal(again.w, run.w)
+    other = Run(fwsim, ["--case", "stable-disturbed", "--iterations", str(K), "--seed", "7"], tmp_path, "seed7")
+    assert not np.array_equal(other.w, run.w)
+    assert_agree_double(other, python_named("stable-disturbed", K, w=other.w))
+
+
+@pytest.mark.parametrize("name,samples,value", [("stable", [5, 33, 40], "nan"),
+                                                 ("unstable", [0, 10, 19, 50, 100], "inf")])
+def test_sensor_faults(fwsim, tmp_path, name, samples, value):
+    """Non-finite measurements in batch 3: finite inputs, counted, E_p NaN, then converging as before."""
+    K, kf = 30, 3
+    args = ["--case", name, "--iterations", str(K), "--fault-samples", ",".join(map(str, samples)),
+            "--fault-iteration", str(kf), "--fault-value", value]
+    run = Run(fwsim, args, tmp_path, "fault")
+    clean = Run(fwsim, ["--case", name, "--iterations", str(K)], tmp_path, "clean")
+    assert np.all(np.isfinite(run.u))
+    assert re.findall(r"iteration (\d+): (\d+) fault", run.stderr) == [(str(kf), str(len(samples)))]
+    assert "fault" not in clean.stderr
+    assert np.isnan(run.errors[kf - 1])  # a critical output was lost
+    assert np.isfinite(np.delete(run.errors, kf - 1)).all()
+    # The controller kept y(t, k-1) at the failed samples (conventions: dy = 0 there).
+    assert np.array_equal(run.y[kf - 1, samples], run.y[kf - 2, samples])
+    np.testing.assert_array_equal(run.errors[:kf - 1], clean.errors[:kf - 1])
+    # Converging as before: same E_p within a factor 10 from two batches after the fault on, and
+    # the same six-plus decades of decrease by the end.
+    ratio = run.errors[kf + 1:] / clean.errors[kf + 1:]
+    assert np.all((ratio > 0.1) & (ratio < 10)), ratio
+    assert run.errors[-1] < 1e-6 * run.errors[0]
+    # And the same numbers as the Python package's per-sample controller fed the same faults.
+    assert_close(run.errors[kf:], online_with_faults(name, K, samples, kf, float(value))[kf:], 1e-9)
+
+
+def online_with_faults(name, K, samples, kf, value):
+    pc = ipilc.paper_case(name)
+    ctl = ipilc.IPILC(pc.model, **pc.tuning).online(pc.task, lambda0=pc.lambda0)
+    a, b, T = pc.model.a, pc.model.b, pc.task.T
+    errors = np.empty(K)
+    for k in range(1, K + 1):
+        ctl.begin_batch()
+        y, u = np.zeros(T + 1), np.zeros(T)
+        for t in range(T + 1):  # the plant recursion (conventions §1)
+            y[t] = sum(b[j] * u[t - 1 - j] for j in range(b.size) if t - 1 - j >= 0) - \
+                sum(a[i] * y[t - 1 - i] for i in range(a.size) if t - 1 - i >= 0)
+            meas = value if (k == kf and t in samples) else y[t]
+            if t < T:
+                u[t] = ctl.step(meas)
+            else:
+                errors[k - 1] = ctl.end_batch(meas)
+    return errors
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--bogus"], "unknown flag '--bogus'"),
+    ([], "give --case"),
+    (["--case", "nope"], "--case: expected unstable, stable"),
+    (["--case", "stable", "--iterations", "0"], "--iterations"),
+    (["--case", "stable", "--iterations"], "--iterations needs a value"),
+    (["--case", "stable", "--T", "50"], "--case takes no case flags"),
+    (["--case", "stable", "--float", "--float"], "--float given twice"),
+    (["--case", "stable", "--initial-reference", "cubic"], "--initial-reference"),
+    (["--case", "stable", "--fault-samples", "5"], "go together"),
+    (["--case", "stable", "--fault-samples", "101", "--fault-iteration", "1"], "0..T"),
+    (["--case", "stable", "--seed", "-3"], "--seed"),
+    ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "--lambda0"),
+    ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "--lambda0"),
+    (["--a", "1,x", "--b", "1", "--points", "3:1", "--T", "5"], "--a"),
+    (["--a", "0.5", "--b", "0,0", "--points", "3:1", "--T", "5"], "b must not be all zero"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1,2:1", "--T", "5"], "strictly increasing"),
+    (["--a", "0.5", "--b", "1", "--points", "9:1", "--T", "5"], "strictly increasing inside 1..T"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--N", "2", "--M", "3"], "1 <= M <= N"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "-1"], "--Q"),
+])
+def test_bad_flag_or_value_exits_2_with_usage(fwsim, args, message):
+    p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    assert p.stdout == ""
+    assert message in p.stderr
+    assert "usage: firmware_sim --case" in p.stderr
+
+
+def test_help(fwsim):
+    p = subprocess.run([fwsim, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.startswith("usage: firmware_sim")
+
+
+def test_stable_float_output_format(fwsim):
+    """The format issue 6 compares against: 'k E_p', %.17g, one line per iteration, nothing else."""
+    p = subprocess.run([fwsim, "--case", "stable", "--float"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stderr == ""
+    lines = p.stdout.splitlines()
+    assert len(lines) == 30
+    for k, line in enumerate(lines, 1):
+        ks, e = line.split(" ")
+        assert ks == str(k)
+        assert float(np.float32(float(e))) == float(e)  # a float's value, printed exactly
+        assert e == f"{float(e):.17g}"
+
+
+def code_of(path: Path) -> str:
+    """The C++ text without comments and string literals."""
+    text = path.read_text()
+    text = re.sub(r"//[^\n]*|/\*.*?\*/", "", text, flags=re.S)
+    return re.sub(r'"(\\.|[^"\\])*"', '""', text)
+
+
+def test_core_headers_have_no_vector_iostream_or_exceptions():
+    """Embedded discipline of cpp/include (the -fno-exceptions build of firmware_sim/embedded_check.cpp
+    checks exceptions again, by the compiler)."""
+    headers = sorted((ROOT / "cpp" / "include").rglob("*.hpp"))
+    assert len(headers) >= 9
+    banned = re.compile(r"std::vector|std::string|#include\s*<(vector|string|iostream|sstream|fstream|stdexcept|"
+                        r"exception|memory)>|\bthrow\b|\btry\b|\bcatch\b|\bnew\b|\bdelete\b|\bmalloc\b|std::cout|printf")
+    found = {h.name: banned.findall(code_of(h)) for h in headers}
+    assert not any(found.values()), found
+    assert banned.search("  std::vector<double> v; throw 1;")  # the pattern does catch them
