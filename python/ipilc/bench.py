@@ -120,7 +120,9 @@ def _one_point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict
     if method == "ipilc":
         ctl = ipilc.IPILC(case.model, **case.tuning)
         fn = lambda: ctl.run(task, 1, lambda0=case.lambda0, keep="last")  # noqa: E731
-        extra = 8 * (3 * T + 2)  # y, u, r batch memory in _core.run (Eigen vectors)
+        # _core.run's own reference buffer r (T+1 doubles, an Eigen vector); y and u of the batch
+        # live in the NumPy outputs (keep >= 1), which tracemalloc sees.
+        extra = 8 * (T + 1)
     else:
         cls = baselines.GradientP2P if method.startswith("gradient") else baselines.NormOptimalP2P
         ctl = cls(case.model, lifted=method.split("_")[1], max_bytes=cap)
