@@ -88,15 +88,8 @@ struct Library {
   std::vector<int> times;
   Index T;
 
-  explicit Library(const ipilc::PaperCase& pc) : T(pc.T) {
-    model.a.resize(2);
-    model.b.resize(2);
-    model.a << Scalar(pc.a[0]), Scalar(pc.a[1]);
-    model.b << Scalar(pc.b[0]), Scalar(pc.b[1]);
-    ipilc::Tuning<Scalar, N, M> tuning;
-    tuning.Q = Scalar(pc.Q) * Eigen::Matrix<Scalar, N, N>::Identity(pc.N, pc.N);
-    tuning.S = Scalar(pc.S) * Eigen::Matrix<Scalar, M, M>::Identity(pc.M, pc.M);
-    if (gains.compute(model, tuning) != ipilc::Status::ok) std::abort();
+  explicit Library(const ipilc::PaperCase& pc) : model(ipilc::model_of<Scalar, n, m>(pc)), T(pc.T) {
+    if (gains.compute(model, ipilc::tuning_of<Scalar, N, M>(pc)) != ipilc::Status::ok) std::abort();
     times.assign(pc.times, pc.times + 4);
     for (double v : pc.values) values.push_back(Scalar(v));
     y.assign(T + 1, 0);

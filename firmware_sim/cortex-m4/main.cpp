@@ -104,14 +104,9 @@ __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
 
 // Gains (eqs. 18-22) once, at start-up.
 __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
-  ipilc::Carima<float, n, m> model;
-  model.a << float(pc.a[0]), float(pc.a[1]);
-  model.b << float(pc.b[0]), float(pc.b[1]);
-  ipilc::Tuning<float, N, M> tuning;
-  tuning.Q = float(pc.Q) * ipilc::Tuning<float, N, M>::Sz::MatQ::Identity();
-  tuning.S = float(pc.S) * ipilc::Tuning<float, N, M>::Sz::MatS::Identity();
+  const ipilc::Carima<float, n, m> model = ipilc::model_of<float, n, m>(pc);
   ipilc::Gains<float, n, m, N, M> gains;
-  const ipilc::Status st = gains.compute(model, tuning);
+  const ipilc::Status st = gains.compute(model, ipilc::tuning_of<float, N, M>(pc));
   if (st != ipilc::Status::ok) return st;
   for (int i = 0; i < s; ++i) {
     times[i] = pc.times[i];

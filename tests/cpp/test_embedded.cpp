@@ -4,17 +4,7 @@
 // disturbance, and a batch with sensor faults followed by batches that converge as before.
 // After construction nothing is allocated: Eigen's allocations are caught by
 // EIGEN_RUNTIME_NO_MALLOC (live only without NDEBUG), all others by a counting operator new.
-#ifdef NDEBUG
-#error "test_embedded needs live Eigen asserts: build it with -UNDEBUG"
-#endif
-
-// Count Eigen's assertion failures (the malloc guard is one) instead of aborting.
-static int eigen_assert_failures = 0;
-#define eigen_assert(x) \
-  do {                  \
-    if (!(x)) ++eigen_assert_failures; \
-  } while (0)
-#define EIGEN_RUNTIME_NO_MALLOC
+#include "no_malloc.hpp"  // first: before Eigen
 
 #include <cstdlib>
 #include <limits>

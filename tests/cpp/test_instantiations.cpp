@@ -9,16 +9,9 @@ using ipilc::Index;
 
 template <class Scalar, int n, int m, int N, int M>
 std::vector<double> errors_of(const ipilc::PaperCase& pc, Scalar lambda0, Index K) {
-  ipilc::Carima<Scalar, n, m> model;
-  model.a.resize(2);
-  model.b.resize(2);
-  model.a << Scalar(pc.a[0]), Scalar(pc.a[1]);
-  model.b << Scalar(pc.b[0]), Scalar(pc.b[1]);
-  ipilc::Tuning<Scalar, N, M> tuning;
-  tuning.Q = Scalar(pc.Q) * Eigen::Matrix<Scalar, N, N>::Identity(pc.N, pc.N);
-  tuning.S = Scalar(pc.S) * Eigen::Matrix<Scalar, M, M>::Identity(pc.M, pc.M);
+  const auto model = ipilc::model_of<Scalar, n, m>(pc);
   ipilc::Gains<Scalar, n, m, N, M> gains;
-  CHECK(gains.compute(model, tuning) == ipilc::Status::ok);
+  CHECK(gains.compute(model, ipilc::tuning_of<Scalar, N, M>(pc)) == ipilc::Status::ok);
   const Index T = pc.T;
   Scalar values[4];
   for (int i = 0; i < 4; ++i) values[i] = Scalar(pc.values[i]);

@@ -1,16 +1,6 @@
 // Debug only: the step, the batch change, the in-place reference update and the fault path
 // allocate nothing, for the dynamic-size and the fixed-size instantiation (EIGEN_RUNTIME_NO_MALLOC).
-#ifdef NDEBUG
-#error "test_no_malloc needs a Debug build: Eigen's malloc check compiles away under NDEBUG"
-#endif
-
-// Count Eigen's assertion failures instead of aborting, so the test can show the guard is live.
-static int eigen_assert_failures = 0;
-#define eigen_assert(x) \
-  do {                  \
-    if (!(x)) ++eigen_assert_failures; \
-  } while (0)
-#define EIGEN_RUNTIME_NO_MALLOC
+#include "no_malloc.hpp"  // first: before Eigen
 
 #include <limits>
 #include <vector>
@@ -22,16 +12,9 @@ using ipilc::Index;
 
 template <int n, int m, int N, int M>
 void run_without_malloc(const ipilc::PaperCase& pc) {
-  ipilc::Carima<double, n, m> model;
-  model.a.resize(2);
-  model.b.resize(2);
-  model.a << pc.a[0], pc.a[1];
-  model.b << pc.b[0], pc.b[1];
-  ipilc::Tuning<double, N, M> tuning;
-  tuning.Q = pc.Q * Eigen::Matrix<double, N, N>::Identity(pc.N, pc.N);
-  tuning.S = pc.S * Eigen::Matrix<double, M, M>::Identity(pc.M, pc.M);
+  const auto model = ipilc::model_of<double, n, m>(pc);
   ipilc::Gains<double, n, m, N, M> gains;
-  CHECK(gains.compute(model, tuning) == ipilc::Status::ok);
+  CHECK(gains.compute(model, ipilc::tuning_of<double, N, M>(pc)) == ipilc::Status::ok);
 
   const Index T = pc.T, K = 4;
   std::vector<double> y(T + 1), u(T), r(T + 1), errors(K), yk(T + 1), uk(T), rk(T + 1);

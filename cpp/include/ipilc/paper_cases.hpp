@@ -2,6 +2,8 @@
 // and (through the bindings) pytest all read them from here.
 #pragma once
 
+#include "ipilc/gains.hpp"
+
 namespace ipilc {
 
 struct PaperCase {
@@ -20,5 +22,24 @@ inline constexpr PaperCase paper_cases[2] = {
     {"unstable", {2.0, 2.0}, {1.0, 0.5}, {10, 19, 22, 37}, {3.0, 5.7, 6.6, 11.1}, 100, 4, 3, 5.0, 1.0, -0.8},
     {"stable", {-1.5, 0.7}, {1.0, 0.5}, {32, 40, 65, 92}, {6.0, 8.0, -5.0, 9.0}, 100, 4, 3, 5.0, 1.0, -0.8},
 };
+
+// A case's model and tuning (Q = Q I, S = S I) in any instantiation, fixed <2,2>, <4,3> or Dynamic.
+template <class Scalar, int n = Dynamic, int m = Dynamic>
+Carima<Scalar, n, m> model_of(const PaperCase& pc) {
+  Carima<Scalar, n, m> model;
+  model.a.resize(2);
+  model.b.resize(2);
+  model.a << Scalar(pc.a[0]), Scalar(pc.a[1]);
+  model.b << Scalar(pc.b[0]), Scalar(pc.b[1]);
+  return model;
+}
+
+template <class Scalar, int N = Dynamic, int M = Dynamic>
+Tuning<Scalar, N, M> tuning_of(const PaperCase& pc) {
+  Tuning<Scalar, N, M> tuning;
+  tuning.Q = Scalar(pc.Q) * Tuning<Scalar, N, M>::Sz::MatQ::Identity(pc.N, pc.N);
+  tuning.S = Scalar(pc.S) * Tuning<Scalar, N, M>::Sz::MatS::Identity(pc.M, pc.M);
+  return tuning;
+}
 
 }  // namespace ipilc
