@@ -11,7 +11,7 @@ of the Markov parameters g_1, g_2, ... of B/A. The task needs only the rows t_1.
 
 By default only the s rows of G are formed (`lifted="rows"`); `lifted="full"` forms all of G with
 lifted_matrix() first, for the cost comparison. For an unstable plant the entries of G grow like
-|pole|^t (case 1: g_t ~ 2^(t/2), infinite in double precision from t = 2048): any infinite or NaN
+|pole|^t (case 1: g_t ~ 2^(t/2), infinite in double precision from g_2049 on): any infinite or NaN
 entry, gain or output raises LiftedOverflowError instead of being returned.
 """
 
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import array_shape, integer, weight
+from ._checks import array_shape, integer, number, weight
 from .model import Carima, PointToPoint
 
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
@@ -164,7 +164,7 @@ class GradientP2P(_LiftedP2P):
     def __init__(self, model: Carima, beta: float | None = None, *, lifted: str = "rows",
                  max_bytes: int = MAX_LIFTED_BYTES):
         super().__init__(model, lifted, max_bytes)
-        if beta is not None and not (np.isfinite(beta) and beta > 0):
+        if beta is not None and not (np.isfinite(number("beta", beta)) and beta > 0):
             raise ValueError(f"beta must be a positive finite number or None, got {beta}")
         self.beta = None if beta is None else float(beta)
 
@@ -189,7 +189,7 @@ class NormOptimalP2P(_LiftedP2P):
     def __init__(self, model: Carima, q=1.0, r: float = 1.0, *, lifted: str = "rows",
                  max_bytes: int = MAX_LIFTED_BYTES):
         super().__init__(model, lifted, max_bytes)
-        if not (np.ndim(r) == 0 and np.isfinite(r) and r > 0):
+        if not (np.isfinite(number("r", r)) and r > 0):
             raise ValueError(f"r must be a positive finite scalar (R = r I), got {r}")
         q_arr = np.asarray(q, dtype=float)
         if q_arr.ndim == 0 and not (np.isfinite(q_arr) and q_arr > 0):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import integer
+from ._checks import integer, number
 
 
 def _setup(iterations, T, seed):
@@ -21,9 +21,10 @@ def _setup(iterations, T, seed):
 
 
 def _scale(name: str, x) -> float:
-    if not (np.ndim(x) == 0 and np.isfinite(x) and x >= 0):
+    x = number(name, x)
+    if not (np.isfinite(x) and x >= 0):
         raise ValueError(f"{name} must be a finite number >= 0, got {x}")
-    return float(x)
+    return x
 
 
 def eq27(iterations: int, T: int, *, seed, amplitude: float = 3e12) -> np.ndarray:
@@ -49,7 +50,7 @@ def sinusoid(iterations: int, T: int, *, seed, amplitude: float = 0.1, period: f
     """w(t, k) = amplitude sin(2 pi t / period + phi_k), phi_k ~ U[0, 2 pi) drawn per batch (conventions §7):
     a periodic disturbance that ILC cannot learn away because its phase changes from batch to batch."""
     iterations, T, rng, t = _setup(iterations, T, seed)
-    if not (np.ndim(period) == 0 and np.isfinite(period) and period > 0):
+    if not (np.isfinite(number("period", period)) and period > 0):
         raise ValueError(f"period must be a positive number of samples, got {period}")
     phase = rng.uniform(0.0, 2.0 * np.pi, iterations)
     return _scale("amplitude", amplitude) * np.sin(2.0 * np.pi * t[None, :] / period + phase[:, None])

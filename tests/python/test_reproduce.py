@@ -56,8 +56,9 @@ def test_figure_data_show_the_claims(run):
     h, d = csv(out / "fig6.csv")
     mean = {name: d[10:30, h.index(f"eq27_{name}_mean")].mean() for name in ("ipilc_ur", "gradient_p2p")}
     assert mean["gradient_p2p"] >= 3 * mean["ipilc_ur"]
-    lo, hi = h.index("white_ipilc_ur_p25"), h.index("white_ipilc_ur_p75")
-    assert np.all(d[:, lo] <= d[:, hi])
+    col = {s: d[:, h.index(f"white_ipilc_ur_{s}")] for s in ("min", "p25", "mean", "p75", "max")}
+    assert np.all(col["min"] <= col["p25"]) and np.all(col["p75"] <= col["max"])
+    assert np.all(col["p25"] < col["p75"]) and np.all(col["min"] < col["mean"]) and np.all(col["mean"] < col["max"])
 
 
 def test_prints_the_table(run):
