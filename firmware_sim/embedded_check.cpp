@@ -43,5 +43,9 @@ template void initial_reference<float, VectorMap<float>>(InitialReference, const
                                                            VectorMap<float>&);
 template void initial_reference<double, VectorMap<double>>(InitialReference, const int*, const double*, Index,
                                                              VectorMap<double>&);
+template Carima<float, 2, 2> model_of<float, 2, 2>(const PaperCase&);
+template Carima<double, Dynamic, Dynamic> model_of<double, Dynamic, Dynamic>(const PaperCase&);
+template Tuning<float, 4, 3> tuning_of<float, 4, 3>(const PaperCase&);
+template Tuning<double, Dynamic, Dynamic> tuning_of<double, Dynamic, Dynamic>(const PaperCase&);
 
 }  // namespace ipilc

@@ -287,6 +287,9 @@ int main(int argc, char** argv) {
   }
   for (int t : spec.fault_samples)
     if (t > spec.T) return bad("--fault-samples: sample times must lie in 0..T");
+  // eq. 27's w and --csv's records hold iterations x (T+1) values: refuse what cannot fit.
+  if ((spec.eq27 || csv != nullptr) && double(spec.iterations) * double(spec.T + 1) > 2.0e8)
+    return bad("with eq. 27 or --csv, --iterations x (--T + 1) must not exceed 2e8 samples");
 
   constexpr int D = ipilc::Dynamic;
   if (named) return use_float ? execute<float, 2, 2, 4, 3>(spec, csv) : execute<double, 2, 2, 4, 3>(spec, csv);

@@ -113,6 +113,9 @@ class Simulation {
   using TuningT = ipilc::Tuning<Scalar, N, M>;
   using GainsT = ipilc::Gains<Scalar, n, m, N, M>;
   using Plant = ipilc::CarimaPlant<Scalar, n, m>;
+  // It views its own members (batch memory, times): a copy would point into the original.
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
 
   // record: keep y, u, r of every iteration (else errors and faults only).
   Simulation(const Spec& spec, bool record)

@@ -13,7 +13,7 @@ ARCH := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 # EIGEN_DONT_VECTORIZE, EIGEN_MAX_ALIGN_BYTES=0: the M4 has no SIMD unit Eigen could use, so
 # 16-byte alignment of fixed-size objects would only waste RAM.
 DEFS := -DNDEBUG -DEIGEN_DONT_VECTORIZE -DEIGEN_MAX_ALIGN_BYTES=0
-OPT := -O2 -ffunction-sections -fdata-sections -fstack-usage -Wall -Wextra -Wdouble-promotion
+OPT := -O2 -ffunction-sections -fdata-sections -fstack-usage -Wall -Wextra -Wdouble-promotion -Werror
 CXXFLAGS := $(ARCH) $(OPT) $(DEFS) -std=c++17 -fno-exceptions -fno-rtti -fno-threadsafe-statics \
             -fno-use-cxa-atexit -isystem $(EIGEN) -I $(ROOT)/cpp/include
 CFLAGS := $(ARCH) $(OPT) -std=c11

@@ -27,4 +27,4 @@ make -s -C "$here" BUILD="$build" EIGEN="$eigen" -j2 all >&2
 # -icount shift=10: every instruction advances virtual time by 2^10 ns, so SysTick (25 MHz core
 # clock on this board) counts 25.6 ticks per instruction; the firmware divides it out.
 timeout "${IPILC_M4_TIMEOUT:-120}" qemu-system-arm -M mps2-an386 -nographic -semihosting \
-  -icount shift=10 -kernel "$build/ipilc-m4.elf"
+  -icount shift=10 -kernel "$build/ipilc-m4.elf" < /dev/null

@@ -303,3 +303,21 @@ def test_core_headers_have_no_vector_iostream_or_exceptions():
     found = {h.name: banned.findall(code_of(h)) for h in headers}
     assert not any(found.values()), found
     assert banned.search("  std::vector<double> v; throw 1;")  # the pattern does catch them
+
+
+@pytest.mark.parametrize("name", ["unstable", "stable-disturbed"])
+def test_named_case_against_the_numpy_oracle(fwsim, tmp_path, name):
+    # IPILC.run takes the same fixed-size C++ path as firmware_sim for the paper's sizes; the oracle
+    # (NumPy, eqs. 14-23 as matrices) shares no code with either.
+    from agree import assert_agree
+
+    from ipilc import oracle
+
+    run = Run(fwsim, ["--case", name, "--iterations", "12"], tmp_path, name)
+    pc = ipilc.paper_case("unstable" if name == "unstable" else "stable")
+    ref = oracle.IPILC(pc.model, **pc.tuning).run(pc.task, 12, disturbance=run.w if name != "unstable" else None)
+    for field in ("y", "u", "reference"):
+        assert_agree(getattr(run, "r" if field == "reference" else field), getattr(ref, field), 1e-9, field)
+    # sqrt(E_p) is an output error in output units: relatively to 1e-9, down to the outputs'
+    # rounding (|y| <= 12, about 1e-14 absolute, well below 1e-12).
+    np.testing.assert_allclose(np.sqrt(run.errors), np.sqrt(ref.errors), rtol=1e-9, atol=1e-12)
