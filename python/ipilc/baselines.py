@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import array_shape, integer, number, weight
+from ._checks import integer, number, weight
+from .controller import check_batches
 from .model import Carima, PointToPoint
 
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
@@ -130,15 +131,7 @@ class _LiftedP2P:
             keep: str = "all") -> LiftedResult:
         """Run `iterations` batches against `plant` (default: the model) with disturbance w
         (iterations, T+1) added to the plant equation. keep="last" keeps y and u of the last iteration."""
-        if not isinstance(task, PointToPoint):
-            raise ValueError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
-        iterations = integer("iterations", iterations, 1)
-        plant = self.model if plant is None else plant
-        if not isinstance(plant, Carima):
-            raise ValueError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
-        w = None if disturbance is None else array_shape("disturbance", disturbance, (iterations, task.T + 1))
-        if keep not in ("all", "last"):
-            raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+        iterations, plant, w = check_batches(self.model, task, iterations, plant, disturbance, keep)
         L = self.gain(task)
         kept = iterations if keep == "all" else 1
         Y, U = np.zeros((kept, task.T + 1)), np.zeros((kept, task.T))

@@ -13,6 +13,7 @@ from .model import Carima, PointToPoint
 
 REFERENCES = ("updating", "fixed")
 INITIAL_REFERENCES = ("smooth", "linear", "zero")
+KEEP = ("all", "last")
 
 
 @dataclass(frozen=True)
@@ -44,15 +45,29 @@ def check_design(model: Carima, N, M, Q, S):
     return model, N, M, weight("Q", Q, N), weight("S", S, M)
 
 
-def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
-              plant, disturbance):
-    """Validate the arguments of run(); returns (iterations, lambda0 to apply, plant, w or None).
+def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturbance, keep="all"):
+    """Validate what every multi-batch run takes; returns (iterations, plant, w or None).
 
-    Shared by IPILC and the oracle: argument checking only, no numerics.
+    Shared by IPILC, the oracle and the lifted baselines: argument checking only, no numerics.
     """
     if not isinstance(task, PointToPoint):
         raise ValueError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
     iterations = integer("iterations", iterations, 1)
+    plant = model if plant is None else plant
+    if not isinstance(plant, Carima):
+        raise ValueError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
+    w = None if disturbance is None else array_shape("disturbance", disturbance, (iterations, task.T + 1))
+    if keep not in KEEP:
+        raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+    return iterations, plant, w
+
+
+def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
+              plant, disturbance, keep="all"):
+    """Validate the arguments of run(); returns (iterations, lambda0 to apply, initial reference,
+    plant, w or None). Shared by IPILC and the oracle: argument checking only, no numerics.
+    """
+    iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
     if reference not in REFERENCES:
         raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
     if reference == "updating":
@@ -71,10 +86,6 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     if task.times[0] <= delay:
         warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
                       f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
-    plant = model if plant is None else plant
-    if not isinstance(plant, Carima):
-        raise ValueError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
-    w = None if disturbance is None else array_shape("disturbance", disturbance, (iterations, task.T + 1))
     return iterations, lam, initial_reference, plant, w
 
 
@@ -105,9 +116,7 @@ class IPILC:
         the single-precision instantiation.
         """
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                       initial_reference, plant, disturbance)
-        if keep not in ("all", "last"):
-            raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+                                                       initial_reference, plant, disturbance, keep)
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         r0 = self.initial_reference(task, r_init)

@@ -87,9 +87,7 @@ class IPILC:
             dtype=np.float64) -> Result:
         """As ipilc.IPILC.run; the oracle computes in float64 only."""
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                       initial_reference, plant, disturbance)
-        if keep not in ("all", "last"):
-            raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+                                                       initial_reference, plant, disturbance, keep)
         if np.dtype(dtype) != np.float64:
             raise ValueError(f"dtype: the oracle computes in float64 only, got {dtype}")
         T = task.T
