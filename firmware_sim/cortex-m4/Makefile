@@ -18,7 +18,7 @@ CXXFLAGS := $(ARCH) $(OPT) $(DEFS) -std=c++17 -fno-exceptions -fno-rtti -fno-thr
             -fno-use-cxa-atexit -isystem $(EIGEN) -I $(ROOT)/cpp/include
 CFLAGS := $(ARCH) $(OPT) -std=c11
 comma := ,
-WRAP := malloc calloc realloc _malloc_r _calloc_r _realloc_r _sbrk
+WRAP := malloc calloc realloc memalign posix_memalign _malloc_r _calloc_r _realloc_r _memalign_r _sbrk
 LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc-sections \
            -Wl,-Map=$@.map $(addprefix -Wl$(comma)--wrap=,$(WRAP))
 

@@ -32,6 +32,9 @@ void* __real__malloc_r(_reent*, std::size_t);
 void* __real__calloc_r(_reent*, std::size_t, std::size_t);
 void* __real__realloc_r(_reent*, void*, std::size_t);
 void* __real__sbrk(std::ptrdiff_t);
+void* __real_memalign(std::size_t, std::size_t);
+int __real_posix_memalign(void**, std::size_t, std::size_t);
+void* __real__memalign_r(_reent*, std::size_t, std::size_t);
 void* __wrap_malloc(std::size_t n) { ++heap_calls; return __real_malloc(n); }
 void* __wrap_calloc(std::size_t c, std::size_t n) { ++heap_calls; return __real_calloc(c, n); }
 void* __wrap_realloc(void* p, std::size_t n) { ++heap_calls; return __real_realloc(p, n); }
@@ -39,6 +42,9 @@ void* __wrap__malloc_r(_reent* r, std::size_t n) { ++heap_calls; return __real__
 void* __wrap__calloc_r(_reent* r, std::size_t c, std::size_t n) { ++heap_calls; return __real__calloc_r(r, c, n); }
 void* __wrap__realloc_r(_reent* r, void* p, std::size_t n) { ++heap_calls; return __real__realloc_r(r, p, n); }
 void* __wrap__sbrk(std::ptrdiff_t n) { ++heap_calls; return __real__sbrk(n); }
+void* __wrap_memalign(std::size_t a, std::size_t n) { ++heap_calls; return __real_memalign(a, n); }
+int __wrap_posix_memalign(void** p, std::size_t a, std::size_t n) { ++heap_calls; return __real_posix_memalign(p, a, n); }
+void* __wrap__memalign_r(_reent* r, std::size_t a, std::size_t n) { ++heap_calls; return __real__memalign_r(r, a, n); }
 // -nostartfiles drops crti/crtn; __libc_init_array still calls these.
 void _init(void) {}
 void _fini(void) {}
