@@ -1,13 +1,25 @@
 #!/usr/bin/env bash
-# The project's test command (README): installs the package with its test requirements, builds and
-# runs the C++ tests in Debug, then pytest against the installed package.
+# The project's test command (README): installs the package with its test requirements and the
+# Cortex-M4 toolchain with QEMU (Debian's packages), builds and runs the C++ tests (Debug, then ASan +
+# UBSan, then the embedded flavour), then pytest against the installed package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python -m pip install -q ".[test]"
-cmake -S . -B build/debug -DCMAKE_BUILD_TYPE=Debug -Wno-dev > build-debug.log || { cat build-debug.log; exit 1; }
+mkdir -p build
+# Cortex-M4F cross toolchain and QEMU (tests/python/test_cortex_m4.py). Installed: the test must
+# run (IPILC_REQUIRE_CORTEX_M4=1 turns its skip into a failure). Not installable: one line, and
+# pytest -ra lists the test as skipped.
+m4_packages="gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm"
+sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo -n"
+if dpkg -s $m4_packages > /dev/null 2>&1 ||
+    { $sudo apt-get update -q && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $m4_packages; } > build/apt-cortex-m4.log 2>&1; then
+  export IPILC_REQUIRE_CORTEX_M4=1
+else
+  echo "tests/run.sh: could not install the Cortex-M4 toolchain and QEMU ($m4_packages; see build/apt-cortex-m4.log): test_cortex_m4 will be skipped"
+fi
+cmake -S . -B build/debug -DCMAKE_BUILD_TYPE=Debug -Wno-dev > build/debug.log || { cat build/debug.log; exit 1; }
 cmake --build build/debug -j2
 ctest --test-dir build/debug --output-on-failure
-mkdir -p build
 # ASan + UBSan (any report fatal): the C++ tests, then firmware_sim on every case, float and double,
 # with sensor faults, a flag case and a bad flag (exit 2).
 cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Debug -DIPILC_SANITIZE=ON -DIPILC_BUILD_BENCH=OFF -Wno-dev \
