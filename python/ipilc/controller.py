@@ -38,9 +38,8 @@ def check_design(model: Carima, N, M, Q, S):
     M = integer("M", M, 1)
     if M > N:
         raise ValueError(f"M must be <= N, got M = {M}, N = {N}")
-    delay = int(np.argmax(model.b != 0))  # leading zeros of b: g_1..g_delay = 0
-    if N <= delay:
-        raise ValueError(f"N must exceed the model's extra input delay ({delay} leading zeros in b), got N = {N}: "
+    if N <= model.delay:
+        raise ValueError(f"N must exceed the model's extra input delay ({model.delay} leading zeros in b), got N = {N}: "
                          "the prediction horizon would see no effect of the input")
     return model, N, M, weight("Q", Q, N), weight("S", S, M)
 
@@ -82,7 +81,7 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
                              f"got {initial_reference!r}")
     else:
         initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
-    delay = int(np.argmax(model.b != 0))
+    delay = model.delay
     if task.times[0] <= delay:
         warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
                       f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)

@@ -31,6 +31,11 @@ class Carima:
     def m(self) -> int:
         return self.b.size
 
+    @property
+    def delay(self) -> int:
+        """Extra input delay: the leading zeros of b, so that g_1..g_delay = 0."""
+        return int(np.argmax(self.b != 0))
+
     def markov(self, count: int) -> np.ndarray:
         """g_1..g_count: the unit-pulse response of B/A (g_1 = b1), by the plant recursion."""
         u = np.zeros(count)

@@ -25,7 +25,6 @@ def reference_init(task: PointToPoint, mode) -> np.ndarray:
         t = np.arange(T + 1)
         seg = np.clip(np.searchsorted(kt, t, side="left"), 1, kt.size - 1)  # knot interval (kt[seg-1], kt[seg]]
         x = np.clip((t - kt[seg - 1]) / (kt[seg] - kt[seg - 1]), 0.0, 1.0)
-        x[t > kt[-1]] = 1.0
         shape = {"linear": x, "smooth": (1.0 - np.cos(np.pi * x)) / 2.0, "zero": None}[mode]
         r = np.zeros(T + 1) if shape is None else kv[seg - 1] + shape * (kv[seg] - kv[seg - 1])
     r[task.times] = task.values

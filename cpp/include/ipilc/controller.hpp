@@ -74,9 +74,7 @@ class Controller {
 
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
   Index time() const { return t_; }
-  Scalar lambda0() const { return lambda0_; }
   const Batch<Scalar>& batch() const { return batch_; }
-  const GainsT& gains() const { return gains_; }
 
  private:
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,

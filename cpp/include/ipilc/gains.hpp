@@ -14,9 +14,6 @@ struct Tuning {
   using Sz = Sizes<Scalar, 1, 1, N, M>;
   typename Sz::MatQ Q;
   typename Sz::MatS S;
-
-  Index horizon() const { return Q.rows(); }
-  Index control_horizon() const { return S.rows(); }
 };
 
 namespace detail {
@@ -48,9 +45,6 @@ struct Gains {
 
   Status status = Status::no_gains;  // ok once compute() succeeded; a Controller checks it
 
-  Index horizon() const { return k.rows(); }
-  Index control_horizon() const { return M_; }
-
   // Fills every member; allocates only when a size is Dynamic (construction time).
   Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
     status = compute_(model, tuning);
@@ -67,7 +61,6 @@ struct Gains {
     if (tuning.Q.cols() != NN || tuning.S.cols() != MM) return Status::bad_size;
     if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
     if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;
-    M_ = MM;
     g.resize(NN);
     k.setZero(NN, NN);
     cy.setZero(nn, NN);
@@ -105,8 +98,6 @@ struct Gains {
     }
     return Status::ok;
   }
-
-  Index M_ = M == Dynamic ? 0 : M;
 
   // Free response f_1..f_N of the increment model A dy = B v (eq. 11 without w) from one unit past
   // value: dy(t - cy) = 1 (cy >= 0) or v(t - 1 - cv) = 1 (cv >= 0); all future v are zero.
