@@ -1,6 +1,8 @@
 """ipilc: point-to-point iterative learning control (IPILC) on a CARIMA model with an updating
 reference, a header-only C++/Eigen core with a NumPy oracle."""
 
+from importlib.metadata import version as _version
+from pathlib import Path as _Path
 from typing import NamedTuple
 
 from . import baselines, disturbances, oracle  # reproduce (matplotlib) is imported by the CLI only
@@ -9,8 +11,27 @@ from .controller import IPILC, Online, Result
 from .model import Carima, PointToPoint
 
 __all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "baselines", "disturbances", "oracle",
-           "paper_cases", "paper_case", "PaperCase"]
-__version__ = "0.1.0"
+           "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
+__version__ = _version("ipilc")  # the one version: project(ipilc VERSION ...) in CMakeLists.txt
+
+
+def get_include() -> str:
+    """The folder holding ``ipilc.hpp``: the C++ headers this module was built from.
+
+    Add it to the include path of a C++ build, with Eigen 3.4 (pip's ``cmeel-eigen``, installed
+    with ipilc, or the system's). From CMake, prefer the package: :func:`get_cmake_dir`.
+    """
+    return str(_Path(__file__).resolve().parent / "include")
+
+
+def get_cmake_dir() -> str:
+    """The folder holding ``ipilcConfig.cmake``, for ``find_package(ipilc CONFIG)`` in a C++ project.
+
+    ``cmake -Dipilc_DIR="$(python -c 'import ipilc; print(ipilc.get_cmake_dir())')"``, then
+    ``find_package(ipilc 0.2 CONFIG REQUIRED)`` and ``target_link_libraries(app PRIVATE ipilc::ipilc)``.
+    Eigen comes from the ``cmeel-eigen`` installed beside ipilc (or the system's).
+    """
+    return str(_Path(__file__).resolve().parent / "share" / "cmake" / "ipilc")
 
 
 class PaperCase(NamedTuple):
