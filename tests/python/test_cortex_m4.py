@@ -38,7 +38,7 @@ def firmware(tmp_path_factory):
     missing = [t for t in TOOLS if shutil.which(t) is None]
     if missing:
         reason = "Cortex-M4 toolchain or QEMU not installed (missing " + ", ".join(missing) + ")"
-        if os.environ.get("IPILC_REQUIRE_CORTEX_M4") == "1":  # tests/run.sh installed them: must run
+        if os.environ.get("IPILC_REQUIRE_DEBIAN") == "1":  # tests/run.sh installed them: must run
             pytest.fail(reason)
         pytest.skip(reason)
     build = tmp_path_factory.mktemp("cortex-m4")
