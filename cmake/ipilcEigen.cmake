@@ -22,9 +22,10 @@ macro(ipilc_find_eigen)
     endif()
     string(CONCAT ipilc_eigen_message
       "ipilc needs Eigen 3.4 (headers only) and ${_ipilc_eigen_seen}. Get it either from PyPI: "
-      "`pip install cmeel-eigen` (it goes to <site-packages>/cmeel.prefix, found when that site-packages "
-      "belongs to the Python CMake finds, holds ipilc too, or is on CMAKE_PREFIX_PATH), or from the "
-      "system: `apt-get install libeigen3-dev` on Debian or Ubuntu. An Eigen elsewhere: "
-      "-DEigen3_DIR=<the folder holding Eigen3Config.cmake>.")
+      "`pip install cmeel-eigen`, then give CMake that site-packages: -DCMAKE_PREFIX_PATH=\"$(python -c "
+      "'import sysconfig; print(sysconfig.get_paths()[\"purelib\"])')\" (ipilc's own top-level build "
+      "also looks in the site-packages of the Python it finds, and the package of a pip-installed ipilc "
+      "beside itself); or from the system: `apt-get install libeigen3-dev` (3.4 from Debian 12 and "
+      "Ubuntu 22.04 on). Any other Eigen 3.4: -DEigen3_DIR=<the folder holding Eigen3Config.cmake>.")
   endif()
 endmacro()
