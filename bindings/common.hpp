@@ -19,8 +19,10 @@ using ipilc::Index;
 template <class Scalar>
 using Array = py::array_t<Scalar, py::array::c_style | py::array::forcecast>;
 
-inline void raise_if(ipilc::Status s, const char* what) {
-  if (s != ipilc::Status::ok) throw py::value_error(std::string(what) + ": " + ipilc::message(s));
+// A core Status other than ok as a ValueError with the core's own message: the rules and their
+// words live in the core (ipilc::message), the bindings only carry them.
+inline void raise_if(ipilc::Status s) {
+  if (s != ipilc::Status::ok) throw py::value_error(ipilc::message(s));
 }
 
 // A C-contiguous array of the given dimension, or ValueError naming the parameter.
@@ -48,35 +50,47 @@ MatrixX<Scalar> to_matrix(const Array<Scalar>& x, const char* name) {
 }
 
 template <class Scalar>
-ipilc::Carima<Scalar> to_model(const Array<Scalar>& a, const Array<Scalar>& b, const char* name) {
-  ipilc::Carima<Scalar> model{to_vector(a, "a"), to_vector(b, "b")};
-  raise_if(model.check(), name);
-  return model;
+ipilc::Carima<Scalar> to_model(const Array<Scalar>& a, const Array<Scalar>& b) {
+  return ipilc::Carima<Scalar>{to_vector(a, "a"), to_vector(b, "b")};
 }
 
-// Gains of the dynamic-size controller from (a, b, Q, S).
 template <class Scalar>
-ipilc::Gains<Scalar> to_gains(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>& Q,
-                              const Array<Scalar>& S) {
-  const ipilc::Carima<Scalar> model = to_model(a, b, "model");
-  const ipilc::Tuning<Scalar> tuning{to_matrix(Q, "Q"), to_matrix(S, "S")};
-  ipilc::Gains<Scalar> gains;
-  raise_if(gains.compute(model, tuning), "tuning");
-  return gains;
+ipilc::Tuning<Scalar> to_tuning(const Array<Scalar>& Q, const Array<Scalar>& S) {
+  return ipilc::Tuning<Scalar>{to_matrix(Q, "Q"), to_matrix(S, "S")};
 }
 
+// Critical times as C ints; one outside int's range breaks the core's rule on times.
 inline std::vector<int> to_times(const Array<long long>& times) {
   expect(times, 1, "times");
-  for (Index i = 0; i < times.shape(0); ++i)
-    if (times.data()[i] < 1 || times.data()[i] > std::numeric_limits<int>::max())
-      throw py::value_error("times must lie in 1..T");
-  return std::vector<int>(times.data(), times.data() + times.shape(0));
+  std::vector<int> out(static_cast<size_t>(times.shape(0)));
+  for (Index i = 0; i < times.shape(0); ++i) {
+    const long long t = times.data()[i];
+    if (t < std::numeric_limits<int>::min() || t > std::numeric_limits<int>::max()) raise_if(ipilc::Status::times);
+    out[static_cast<size_t>(i)] = static_cast<int>(t);
+  }
+  return out;
 }
 
-// T >= 1 read from a reference of length T+1, before anything is sized from it.
-inline Index batch_length(Index reference_length) {
-  if (reference_length < 2) throw py::value_error("initial_reference must have length T+1 with T >= 1");
-  return reference_length - 1;
+// A task and the storage it views (times as C ints, targets in Scalar).
+template <class Scalar>
+struct TaskData {
+  std::vector<int> times;
+  Array<Scalar> values;
+  Index T;
+  TaskData(const Array<long long>& times_in, const Array<Scalar>& values_in, Index T_)
+      : times(to_times(times_in)), values(expect(values_in, 1, "values")), T(T_) {
+    if (values.shape(0) != Index(times.size())) throw py::value_error("values must have one entry per time");
+  }
+  ipilc::Task<Scalar> task() const { return {times.data(), values.data(), Index(times.size()), T}; }
+};
+
+inline ipilc::ReferenceMode to_mode(const std::string& reference) {
+  if (reference == "updating") return ipilc::ReferenceMode::updating;
+  if (reference == "fixed") return ipilc::ReferenceMode::fixed;
+  throw py::value_error("reference must be 'updating' or 'fixed'");
 }
+
+// T before anything is sized from it (the core's rule, checked again by Task::check).
+inline void check_length(Index T) { raise_if(T >= 1 && T <= ipilc::max_T ? ipilc::Status::ok : ipilc::Status::task_length); }
 
 }  // namespace ipilc_py

@@ -5,21 +5,18 @@
 
 namespace ipilc_py {
 
-inline ipilc::Vector<double> initial_reference(const std::string& mode, const Array<long long>& times_in,
+inline ipilc::Vector<double> initial_reference(const std::string& mode, const Array<long long>& times,
                                                const Array<double>& values, Index T) {
-  if (T < 1) throw py::value_error("T must be >= 1");
-  const std::vector<int> times = to_times(times_in);
-  expect(values, 1, "values");
-  if (values.shape(0) != Index(times.size())) throw py::value_error("values must have one entry per time");
+  check_length(T);
+  const TaskData<double> task(times, values, T);
+  raise_if(task.task().check());
   ipilc::InitialReference kind;
   if (mode == "smooth") kind = ipilc::InitialReference::smooth;
   else if (mode == "linear") kind = ipilc::InitialReference::linear;
   else if (mode == "zero") kind = ipilc::InitialReference::zero;
   else throw py::value_error("initial_reference must be 'smooth', 'linear', 'zero' or an array");
   ipilc::Vector<double> r(T + 1);
-  ipilc::Batch<double> view(r.data(), r.data(), r.data(), T, times.data(), Index(times.size()));
-  raise_if(view.check(), "task");
-  ipilc::initial_reference(kind, times.data(), values.data(), Index(times.size()), r);
+  ipilc::initial_reference(kind, task.task(), r);
   return r;
 }
 

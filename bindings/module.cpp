@@ -1,4 +1,5 @@
 // The extension module ipilc._core: the expose_*.hpp layers put together.
+#include "expose_checks.hpp"
 #include "expose_online.hpp"
 #include "expose_reference.hpp"
 #include "expose_run.hpp"
@@ -9,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::expose_run<float>(m, "run_float32");
   ipilc_py::expose_online(m);
   ipilc_py::expose_reference(m);
+  ipilc_py::expose_checks(m);
 }

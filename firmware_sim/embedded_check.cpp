@@ -20,7 +20,7 @@ namespace ipilc {
   template struct Gains<S, n, m, N, M>;                                                                \
   template class Controller<S, n, m, N, M>;                                                            \
   template class CarimaPlant<S, n, m>;                                                                 \
-  template void run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                               \
+  template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
       Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
@@ -37,12 +37,14 @@ template struct Tuning<float, 4, 3>;
 template struct Tuning<double, 4, 3>;
 template struct Tuning<float, Dynamic, Dynamic>;
 template struct Tuning<double, Dynamic, Dynamic>;
+template struct Task<float>;
+template struct Task<double>;
 template struct Batch<float>;
 template struct Batch<double>;
-template void initial_reference<float, VectorMap<float>>(InitialReference, const int*, const float*, Index,
-                                                           VectorMap<float>&);
-template void initial_reference<double, VectorMap<double>>(InitialReference, const int*, const double*, Index,
+template void initial_reference<float, VectorMap<float>>(InitialReference, const Task<float>&, VectorMap<float>&);
+template void initial_reference<double, VectorMap<double>>(InitialReference, const Task<double>&,
                                                              VectorMap<double>&);
+template Task<float> task_of<float>(const PaperCase&, float*);
 template Carima<float, 2, 2> model_of<float, 2, 2>(const PaperCase&);
 template Carima<double, Dynamic, Dynamic> model_of<double, Dynamic, Dynamic>(const PaperCase&);
 template Tuning<float, 4, 3> tuning_of<float, 4, 3>(const PaperCase&);

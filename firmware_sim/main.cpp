@@ -60,12 +60,13 @@ bool parse_int(const char* s, long lo, long hi, int& out) {
   return true;
 }
 
+// A number as strtod reads it: nan, inf and an overflow (inf) included, an underflow the subnormal
+// or zero it rounds to. Whether the value is allowed is the core's rule, not the parser's.
 bool parse_double(const char* s, double& out) {
   if (!s || !*s) return false;
   char* end = nullptr;
-  errno = 0;
   const double v = std::strtod(s, &end);
-  if (errno != 0 || *end != '\0' || !std::isfinite(v)) return false;
+  if (*end != '\0') return false;
   out = v;
   return true;
 }
@@ -114,7 +115,9 @@ bool parse_points(const char* s, std::vector<int>& times, std::vector<double>& v
     const std::string t(p, size_t(colon - p));
     int ti = 0;
     double yi = 0;
-    if (!parse_int(t.c_str(), 1, std::numeric_limits<int>::max(), ti) || !parse_double(colon + 1, yi)) return false;
+    if (!parse_int(t.c_str(), std::numeric_limits<int>::min(), std::numeric_limits<int>::max(), ti) ||
+        !parse_double(colon + 1, yi))
+      return false;
     times.push_back(ti);
     values.push_back(yi);
     return true;
@@ -125,7 +128,7 @@ template <class Scalar, int n, int m, int N, int M>
 int execute(const Spec& spec, const char* csv_path) {
   const bool csv = csv_path != nullptr;
   fwsim::Simulation<Scalar, n, m, N, M> sim(spec, csv);
-  if (sim.status() != ipilc::Status::ok) return bad(std::string("the case: ") + ipilc::message(sim.status()));
+  if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));  // the core's words
   std::FILE* f = nullptr;
   if (csv) {
     f = std::fopen(csv_path, "w");
@@ -158,120 +161,140 @@ int execute(const Spec& spec, const char* csv_path) {
   return 0;
 }
 
+
+// What the command line says, beside the case itself.
+struct Options {
+  Spec spec;
+  const char* name = nullptr;  // --case
+  const char* csv = nullptr;
+  bool use_float = false, fixed = false, have_fault_samples = false, have_fault_iteration = false;
+};
+
+// One flag: its parser (false: the value is not what `expects` says), and whether it describes the
+// case (refused beside --case; --a --b --points --T are required without it).
+struct Flag {
+  const char* name;
+  const char* expects;  // nullptr: the flag takes no value
+  enum Kind { option, case_flag, required } kind;
+  bool (*parse)(const char* v, Options& o);
+};
+
+// Types only: every rule on the values (horizons, weights, lambda0, times, targets) is the core's,
+// checked by Controller::setup with the core's message (ipilc::message).
+const Flag flags[] = {
+    {"--case", "unstable, stable, stable-fixed or stable-disturbed", Flag::option,
+     [](const char* v, Options& o) {
+       o.name = v;
+       return !std::strcmp(v, "unstable") || !std::strcmp(v, "stable") || !std::strcmp(v, "stable-fixed") ||
+              !std::strcmp(v, "stable-disturbed");
+     }},
+    {"--a", "numbers a1,..,an", Flag::required, [](const char* v, Options& o) { return parse_doubles(v, o.spec.a); }},
+    {"--b", "numbers b1,..,bm", Flag::required, [](const char* v, Options& o) { return parse_doubles(v, o.spec.b); }},
+    {"--points", "t1:y1,..,ts:ys with integer times and numeric targets", Flag::required,
+     [](const char* v, Options& o) { return parse_points(v, o.spec.times, o.spec.values); }},
+    {"--T", "an integer up to 10000000 (firmware_sim's memory)", Flag::required,
+     [](const char* v, Options& o) { return parse_int(v, std::numeric_limits<int>::min(), 10000000, o.spec.T); }},
+    {"--N", "an integer", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_int(v, -1000000, 1000000, o.spec.N); }},
+    {"--M", "an integer", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_int(v, -1000000, 1000000, o.spec.M); }},
+    {"--Q", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.Q); }},
+    {"--S", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.S); }},
+    {"--lambda0", "a number", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.lambda0); }},
+    {"--reference", "updating or fixed", Flag::case_flag,
+     [](const char* v, Options& o) {
+       o.fixed = !std::strcmp(v, "fixed");
+       return o.fixed || !std::strcmp(v, "updating");
+     }},
+    {"--disturbance", "none or eq27", Flag::case_flag,
+     [](const char* v, Options& o) {
+       o.spec.eq27 = !std::strcmp(v, "eq27");
+       return o.spec.eq27 || !std::strcmp(v, "none");
+     }},
+    {"--iterations", "an integer in 1..1000000", Flag::option,
+     [](const char* v, Options& o) { return parse_int(v, 1, 1000000, o.spec.iterations); }},
+    {"--csv", "a file name", Flag::option, [](const char* v, Options& o) { return (o.csv = v) != nullptr; }},
+    {"--float", nullptr, Flag::option, [](const char*, Options& o) { return o.use_float = true; }},
+    {"--initial-reference", "smooth, linear or zero", Flag::option,
+     [](const char* v, Options& o) {
+       ipilc::InitialReference& r = o.spec.initial;
+       if (!std::strcmp(v, "smooth")) r = ipilc::InitialReference::smooth;
+       else if (!std::strcmp(v, "linear")) r = ipilc::InitialReference::linear;
+       else if (!std::strcmp(v, "zero")) r = ipilc::InitialReference::zero;
+       else return false;
+       return true;
+     }},
+    {"--seed", "an unsigned integer", Flag::option,
+     [](const char* v, Options& o) {
+       char* end = nullptr;
+       errno = 0;
+       o.spec.seed = std::strtoull(v, &end, 10);
+       return *v && *v != '-' && errno == 0 && *end == '\0';
+     }},
+    {"--fault-samples", "sample times t1,..,tj >= 0", Flag::option,
+     [](const char* v, Options& o) { return o.have_fault_samples = parse_ints(v, o.spec.fault_samples); }},
+    {"--fault-iteration", "an iteration >= 1", Flag::option,
+     [](const char* v, Options& o) {
+       return o.have_fault_iteration = parse_int(v, 1, 1000000, o.spec.fault_iteration);
+     }},
+    {"--fault-value", "nan, inf or -inf", Flag::option,
+     [](const char* v, Options& o) {
+       double& x = o.spec.fault_value;
+       if (!std::strcmp(v, "nan")) x = std::numeric_limits<double>::quiet_NaN();
+       else if (!std::strcmp(v, "inf")) x = std::numeric_limits<double>::infinity();
+       else if (!std::strcmp(v, "-inf")) x = -std::numeric_limits<double>::infinity();
+       else return false;
+       return true;
+     }},
+};
+
+// At most this many samples in one run (iterations x (T + 1)): about 10 s of simulation.
+constexpr double max_samples = 2.0e9;
+// eq. 27's w and --csv's records hold iterations x (T+1) values.
+constexpr double max_stored_samples = 2.0e8;
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  Spec spec;
-  const char* name = nullptr;
-  const char* csv = nullptr;
-  bool use_float = false, have_a = false, have_b = false, have_points = false, have_T = false;
-  bool case_flag = false, have_fault_samples = false, have_fault_iteration = false, fixed = false;
-  std::vector<std::string> seen;
+  Options o;
+  bool seen[sizeof(flags) / sizeof(flags[0])] = {};
+  bool case_flags = false;
+  int required = 0;  // of --a --b --points --T
   for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "-h" || flag == "--help") {
+    const std::string arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
       std::printf("%s", usage_text);
       return 0;
     }
-    if (flag.rfind("--", 0) != 0) return bad("unexpected argument '" + flag + "'");
-    for (const std::string& s : seen)
-      if (s == flag) return bad(flag + " given twice");
-    seen.push_back(flag);
-    if (flag == "--float") {
-      use_float = true;
-      continue;
+    size_t f = 0;
+    while (f < sizeof(flags) / sizeof(flags[0]) && arg != flags[f].name) ++f;
+    if (f == sizeof(flags) / sizeof(flags[0]))
+      return bad(arg.rfind("--", 0) == 0 ? "unknown flag '" + arg + "'" : "unexpected argument '" + arg + "'");
+    if (seen[f]) return bad(arg + " given twice");
+    seen[f] = true;
+    const Flag& flag = flags[f];
+    const char* v = "";
+    if (flag.expects) {
+      if (i + 1 >= argc) return bad(arg + " needs a value");
+      v = argv[++i];
     }
-    static const char* const known[] = {"--case", "--iterations", "--csv", "--a", "--b", "--points", "--T", "--N",
-                                        "--M", "--Q", "--S", "--lambda0", "--reference", "--initial-reference",
-                                        "--disturbance", "--seed", "--fault-samples", "--fault-iteration",
-                                        "--fault-value"};
-    bool is_known = false;
-    for (const char* k : known) is_known = is_known || flag == k;
-    if (!is_known) return bad("unknown flag '" + flag + "'");
-    if (i + 1 >= argc) return bad(flag + " needs a value");
-    const char* v = argv[++i];
-    const char* f = flag.c_str();
-    long l = 0;
-    if (flag == "--case") {
-      name = v;
-    } else if (flag == "--iterations") {
-      if (!parse_int(v, 1, 1000000, spec.iterations)) return bad_value(f, "an integer in 1..1000000", v);
-    } else if (flag == "--csv") {
-      csv = v;
-    } else if (flag == "--a") {
-      if (!parse_doubles(v, spec.a)) return bad_value(f, "finite numbers a1,..,an", v);
-      have_a = case_flag = true;
-    } else if (flag == "--b") {
-      if (!parse_doubles(v, spec.b)) return bad_value(f, "finite numbers b1,..,bm", v);
-      have_b = case_flag = true;
-    } else if (flag == "--points") {
-      if (!parse_points(v, spec.times, spec.values))
-        return bad_value(f, "t1:y1,..,ts:ys with integer times >= 1 and finite targets", v);
-      have_points = case_flag = true;
-    } else if (flag == "--T") {
-      if (!parse_int(v, 1, 10000000, spec.T)) return bad_value(f, "an integer in 1..10000000", v);
-      have_T = case_flag = true;
-    } else if (flag == "--N" || flag == "--M") {
-      if (!parse_int(v, 1, 10000, flag == "--N" ? spec.N : spec.M))
-        return bad_value(f, "an integer in 1..10000", v);
-      case_flag = true;
-    } else if (flag == "--Q" || flag == "--S") {
-      double& x = flag == "--Q" ? spec.Q : spec.S;
-      if (!parse_double(v, x) || !(x > 0)) return bad_value(f, "a finite number > 0", v);
-      case_flag = true;
-    } else if (flag == "--lambda0") {
-      if (!parse_double(v, spec.lambda0) || !(spec.lambda0 > -2 && spec.lambda0 < 0))
-        return bad_value(f, "a number in (-2, 0) (eq. 7)", v);
-      case_flag = true;
-    } else if (flag == "--reference") {
-      if (std::strcmp(v, "updating") != 0 && std::strcmp(v, "fixed") != 0)
-        return bad_value(f, "updating or fixed", v);
-      fixed = std::strcmp(v, "fixed") == 0;
-      case_flag = true;
-    } else if (flag == "--initial-reference") {
-      if (std::strcmp(v, "smooth") == 0) spec.initial = ipilc::InitialReference::smooth;
-      else if (std::strcmp(v, "linear") == 0) spec.initial = ipilc::InitialReference::linear;
-      else if (std::strcmp(v, "zero") == 0) spec.initial = ipilc::InitialReference::zero;
-      else return bad_value(f, "smooth, linear or zero", v);
-    } else if (flag == "--disturbance") {
-      if (std::strcmp(v, "none") != 0 && std::strcmp(v, "eq27") != 0)
-        return bad_value(f, "none or eq27", v);
-      spec.eq27 = std::strcmp(v, "eq27") == 0;
-      case_flag = true;
-    } else if (flag == "--seed") {
-      char* end = nullptr;
-      errno = 0;
-      const unsigned long long s = std::strtoull(v, &end, 10);
-      if (!*v || *v == '-' || errno != 0 || *end != '\0') return bad_value(f, "an unsigned integer", v);
-      spec.seed = s;
-    } else if (flag == "--fault-samples") {
-      if (!parse_ints(v, spec.fault_samples)) return bad_value(f, "sample times t1,..,tj >= 0", v);
-      have_fault_samples = true;
-    } else if (flag == "--fault-iteration") {
-      if (!parse_long(v, 1, 1000000, l)) return bad_value(f, "an iteration >= 1", v);
-      spec.fault_iteration = int(l);
-      have_fault_iteration = true;
-    } else if (flag == "--fault-value") {
-      if (std::strcmp(v, "nan") == 0) spec.fault_value = std::numeric_limits<double>::quiet_NaN();
-      else if (std::strcmp(v, "inf") == 0) spec.fault_value = std::numeric_limits<double>::infinity();
-      else if (std::strcmp(v, "-inf") == 0) spec.fault_value = -std::numeric_limits<double>::infinity();
-      else return bad_value(f, "nan, inf or -inf", v);
-    }
+    if (!flag.parse(v, o)) return bad_value(flag.name, flag.expects, v);
+    case_flags = case_flags || flag.kind != Flag::option;
+    if (flag.kind == Flag::required) ++required;
   }
 
-  if (have_fault_samples != have_fault_iteration)
-    return bad("--fault-samples and --fault-iteration go together");
-  if (have_fault_iteration && spec.fault_iteration > spec.iterations)
+  Spec& spec = o.spec;
+  if (o.have_fault_samples != o.have_fault_iteration) return bad("--fault-samples and --fault-iteration go together");
+  if (o.have_fault_iteration && spec.fault_iteration > spec.iterations)
     return bad("--fault-iteration: must lie in 1..iterations");
-  if (fixed) spec.lambda0 = 0.0;  // fixed reference: r(.,k) = r(.,1)
+  if (o.fixed) spec.reference = ipilc::ReferenceMode::fixed;
 
-  bool named = false;
-  if (name) {
-    if (case_flag) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --lambda0 "
-                              "--reference --disturbance)");
-    const std::string c = name;
-    const bool stable = c == "stable" || c == "stable-fixed" || c == "stable-disturbed";
-    if (c != "unstable" && !stable) return bad_value("--case", "unstable, stable, stable-fixed or stable-disturbed", name);
+  if (o.name) {
+    if (case_flags) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --lambda0 "
+                               "--reference --disturbance)");
+    const std::string c = o.name;
+    const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");
     s.initial = spec.initial;
     s.iterations = spec.iterations;
@@ -280,18 +303,17 @@ int main(int argc, char** argv) {
     s.fault_iteration = spec.fault_iteration;
     s.fault_value = spec.fault_value;
     spec = s;
-    named = true;
-  } else {
-    if (!(have_a && have_b && have_points && have_T))
-      return bad("give --case, or all of --a, --b, --points and --T");
+  } else if (required != 4) {
+    return bad("give --case, or all of --a, --b, --points and --T");
   }
   for (int t : spec.fault_samples)
     if (t > spec.T) return bad("--fault-samples: sample times must lie in 0..T");
-  // eq. 27's w and --csv's records hold iterations x (T+1) values: refuse what cannot fit.
-  if ((spec.eq27 || csv != nullptr) && double(spec.iterations) * double(spec.T + 1) > 2.0e8)
+  const double samples = double(spec.iterations) * double(spec.T + 1);
+  if (samples > max_samples) return bad("--iterations x (--T + 1) must not exceed 2e9 samples (about 10 s)");
+  if ((spec.eq27 || o.csv != nullptr) && samples > max_stored_samples)
     return bad("with eq. 27 or --csv, --iterations x (--T + 1) must not exceed 2e8 samples");
 
   constexpr int D = ipilc::Dynamic;
-  if (named) return use_float ? execute<float, 2, 2, 4, 3>(spec, csv) : execute<double, 2, 2, 4, 3>(spec, csv);
-  return use_float ? execute<float, D, D, D, D>(spec, csv) : execute<double, D, D, D, D>(spec, csv);
+  if (o.name) return o.use_float ? execute<float, 2, 2, 4, 3>(spec, o.csv) : execute<double, 2, 2, 4, 3>(spec, o.csv);
+  return o.use_float ? execute<float, D, D, D, D>(spec, o.csv) : execute<double, D, D, D, D>(spec, o.csv);
 }

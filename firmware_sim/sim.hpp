@@ -21,9 +21,10 @@ struct Spec {
   std::vector<int> times;           // critical times t_i
   std::vector<double> values;       // targets y_r(t_i)
   int T = 0;
-  int N = 4, M = 3;
-  double Q = 5.0, S = 1.0;          // multiples of the identity
-  double lambda0 = -0.8;            // 0: fixed reference
+  int N = ipilc::Defaults::N, M = ipilc::Defaults::M;
+  double Q = ipilc::Defaults::Q, S = ipilc::Defaults::S;  // multiples of the identity
+  ipilc::ReferenceMode reference = ipilc::ReferenceMode::updating;
+  double lambda0 = ipilc::Defaults::lambda0;
   ipilc::InitialReference initial = ipilc::InitialReference::smooth;
   int iterations = 30;
   bool eq27 = false;                // disturbance eq. (27), else w = 0
@@ -33,7 +34,7 @@ struct Spec {
   double fault_value = std::numeric_limits<double>::quiet_NaN();
 };
 
-// A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference (lambda0 = 0).
+// A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference.
 inline Spec paper_spec(const ipilc::PaperCase& pc, bool fixed, bool disturbed) {
   Spec s;
   s.a.assign(pc.a, pc.a + 2);
@@ -45,7 +46,8 @@ inline Spec paper_spec(const ipilc::PaperCase& pc, bool fixed, bool disturbed) {
   s.M = pc.M;
   s.Q = pc.Q;
   s.S = pc.S;
-  s.lambda0 = fixed ? 0.0 : pc.lambda0;
+  s.reference = fixed ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
+  s.lambda0 = pc.lambda0;
   s.eq27 = disturbed;
   return s;
 }
@@ -105,13 +107,13 @@ class FaultySensor {
   Index t_ = 0, k_ = 0;
 };
 
-// One run of a Spec: the constructor checks and allocates everything; run() allocates nothing.
+// One run of a Spec: the constructor sets everything up (the core's Controller::setup checks it)
+// and allocates; run() allocates nothing.
 template <class Scalar, int n, int m, int N, int M>
 class Simulation {
  public:
   using Model = ipilc::Carima<Scalar, n, m>;
   using TuningT = ipilc::Tuning<Scalar, N, M>;
-  using GainsT = ipilc::Gains<Scalar, n, m, N, M>;
   using Plant = ipilc::CarimaPlant<Scalar, n, m>;
   // It views its own members (batch memory, times): a copy would point into the original.
   Simulation(const Simulation&) = delete;
@@ -120,25 +122,18 @@ class Simulation {
   // record: keep y, u, r of every iteration (else errors and faults only).
   Simulation(const Spec& spec, bool record)
       : spec_(spec),
-        status_(check(spec)),
-        model_(make_model(spec, status_)),
-        gains_(make_gains(spec, model_, status_)),
-        T_(spec.T >= 1 ? spec.T : 1),  // sizes stay valid when check() failed
+        model_(make_model(spec)),
+        T_(spec.T >= 1 ? spec.T : 1),  // sizes stay valid when the spec is refused
         K_(spec.iterations >= 1 ? spec.iterations : 1),
         keep_(record ? K_ : 0),
         y_(T_ + 1), u_(T_), r_(T_ + 1), values_(spec.values.begin(), spec.values.end()),
         errors_(K_), faults_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
         w_(spec.eq27 ? K_ * (T_ + 1) : 0),
-        batch_(y_.data(), u_.data(), r_.data(), T_, spec_.times.data(), Index(spec_.times.size())),
-        ctl_(gains_, batch_, Scalar(spec.lambda0)),
         plant_(model_),
         sensor_(plant_, spec_.fault_samples.data(), Index(spec_.fault_samples.size()), spec.fault_iteration,
                 Scalar(spec.fault_value)) {
+    status_ = setup();
     if (status_ != ipilc::Status::ok) return;
-    status_ = batch_.check();
-    if (status_ != ipilc::Status::ok) return;
-    batch_.reset();  // iteration 0
-    ipilc::initial_reference(spec.initial, spec_.times.data(), values_.data(), Index(values_.size()), batch_.r);
     if (spec.eq27) {  // the draws for every iteration, before the run (host side)
       Eq27 gen(spec.seed);
       for (Index k = 0; k < K_; ++k) {
@@ -152,7 +147,6 @@ class Simulation {
 
   // Iterations 1..K from the initial reference: ipilc::run through the sensor.
   void run() {
-    if (status_ != ipilc::Status::ok) return;
     const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), Y_.data(), U_.data(), R_.data(), keep_};
     ipilc::run(ctl_, sensor_, K_, spec_.eq27 ? w_.data() : static_cast<const Scalar*>(nullptr), rec);
   }
@@ -169,48 +163,44 @@ class Simulation {
   const std::vector<Scalar>& w() const { return w_; }
 
  private:
-  // The sizes a fixed instantiation can take, and the lambda0 range (the model and tuning are
-  // checked by the core: Carima::check, Gains::compute, Batch::check).
-  static ipilc::Status check(const Spec& s) {
-    if (s.T < 1 || s.iterations < 1 || s.times.size() != s.values.size()) return ipilc::Status::bad_size;
-    if ((n != ipilc::Dynamic && Index(s.a.size()) != n) || (m != ipilc::Dynamic && Index(s.b.size()) != m) ||
-        (N != ipilc::Dynamic && s.N != N) || (M != ipilc::Dynamic && s.M != M) || s.a.empty() || s.b.empty())
+  // What only a Spec can get wrong (the sizes a fixed instantiation takes, a target per time), then
+  // the core's one setup for all the rest.
+  ipilc::Status setup() {
+    const Spec& s = spec_;
+    if (s.times.size() != s.values.size() || (n != ipilc::Dynamic && Index(s.a.size()) != n) ||
+        (m != ipilc::Dynamic && Index(s.b.size()) != m) || (N != ipilc::Dynamic && s.N != N) ||
+        (M != ipilc::Dynamic && s.M != M))
       return ipilc::Status::bad_size;
-    if (s.N < 1 || s.M < 1 || s.M > s.N) return ipilc::Status::horizon;
-    return ipilc::Controller<Scalar, n, m, N, M>::check_lambda0(Scalar(s.lambda0));
-  }
-
-  static Model make_model(const Spec& s, ipilc::Status& status) {
-    Model model;
-    if (status != ipilc::Status::ok) return model;
-    model.a.resize(Index(s.a.size()));
-    model.b.resize(Index(s.b.size()));
-    for (Index i = 0; i < model.a.size(); ++i) model.a[i] = Scalar(s.a[size_t(i)]);
-    for (Index i = 0; i < model.b.size(); ++i) model.b[i] = Scalar(s.b[size_t(i)]);
-    status = model.check();
-    return model;
-  }
-
-  static GainsT make_gains(const Spec& s, const Model& model, ipilc::Status& status) {
-    GainsT gains;
-    if (status != ipilc::Status::ok) return gains;
+    if (s.N < 0 || s.M < 0 || s.N > ipilc::max_N || s.M > ipilc::max_M) return ipilc::Status::horizon;
+    const ipilc::Task<Scalar> task{spec_.times.data(), values_.data(), Index(values_.size()), Index(s.T)};
+    if (task.check() != ipilc::Status::ok) return task.check();  // before the reference is drawn from it
     TuningT tuning;
     tuning.Q = Scalar(s.Q) * TuningT::Sz::MatQ::Identity(s.N, s.N);
     tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
-    status = gains.compute(model, tuning);  // eqs. (18)-(22), once
-    return gains;
+    ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_);
+    batch.reset();  // iteration 0
+    ipilc::initial_reference(s.initial, task, batch.r);
+    return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0));
+  }
+
+  static Model make_model(const Spec& s) {
+    Model model;
+    const Index na = n == ipilc::Dynamic ? Index(s.a.size()) : n, nb = m == ipilc::Dynamic ? Index(s.b.size()) : m;
+    model.a.setZero(na);
+    model.b.setZero(nb);
+    for (Index i = 0; i < na && i < Index(s.a.size()); ++i) model.a[i] = Scalar(s.a[size_t(i)]);
+    for (Index i = 0; i < nb && i < Index(s.b.size()); ++i) model.b[i] = Scalar(s.b[size_t(i)]);
+    return model;
   }
 
   Spec spec_;
-  ipilc::Status status_;
+  ipilc::Status status_ = ipilc::Status::not_ready;
   Model model_;
-  GainsT gains_;
   Index T_, K_, keep_;
   std::vector<Scalar> y_, u_, r_, values_;
   std::vector<Scalar> errors_;
   std::vector<Index> faults_;
   std::vector<Scalar> Y_, U_, R_, w_;
-  ipilc::Batch<Scalar> batch_;
   ipilc::Controller<Scalar, n, m, N, M> ctl_;
   Plant plant_;
   FaultySensor<Plant, Scalar> sensor_;

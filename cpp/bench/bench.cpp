@@ -82,25 +82,31 @@ struct Library {
   using ScalarT = Scalar;
   static constexpr int nn = n, mm = m;
   using Ctl = ipilc::Controller<Scalar, n, m, N, M>;
+  const ipilc::PaperCase& pc;
   ipilc::Carima<Scalar, n, m> model;
-  ipilc::Gains<Scalar, n, m, N, M> gains;
-  std::vector<Scalar> y, u, r, r0, values;
-  std::vector<int> times;
+  Scalar values[4];
+  ipilc::Task<Scalar> task;
+  std::vector<Scalar> y, u, r, r0;
   Index T;
 
-  explicit Library(const ipilc::PaperCase& pc) : model(ipilc::model_of<Scalar, n, m>(pc)), T(pc.T) {
-    if (gains.compute(model, ipilc::tuning_of<Scalar, N, M>(pc)) != ipilc::Status::ok) std::abort();
-    times.assign(pc.times, pc.times + 4);
-    for (double v : pc.values) values.push_back(Scalar(v));
+  explicit Library(const ipilc::PaperCase& pc_)
+      : pc(pc_), model(ipilc::model_of<Scalar, n, m>(pc_)), task(ipilc::task_of(pc_, values)), T(pc_.T) {
     y.assign(T + 1, 0);
     u.assign(T, 0);
     r0.assign(T + 1, 0);
     ipilc::VectorMap<Scalar> r0m(r0.data(), T + 1);
-    ipilc::initial_reference(ipilc::InitialReference::smooth, times.data(), values.data(), 4, r0m);
+    ipilc::initial_reference(ipilc::InitialReference::smooth, task, r0m);
     r = r0;
   }
+  Library(const Library&) = delete;  // task views values
 
-  ipilc::Batch<Scalar> batch() { return ipilc::Batch<Scalar>(y.data(), u.data(), r.data(), T, times.data(), 4); }
+  // The controller on this memory (gains computed here, outside any timed loop).
+  void setup(Ctl& ctl) {
+    const ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
+    if (ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
+                  Scalar(pc.lambda0)) != ipilc::Status::ok)
+      std::abort();
+  }
 
   // Iteration 0 and the initial reference r(.,1).
   void restart() {
@@ -112,10 +118,11 @@ struct Library {
 
 // Closed loop with the plant: records y, u, E_p for every iteration.
 template <class Lib>
-Recording record(Lib& lib, Index K, double lambda0) {
+Recording record(Lib& lib, Index K) {
   using Scalar = typename Lib::ScalarT;
   lib.restart();
-  typename Lib::Ctl ctl(lib.gains, lib.batch(), Scalar(lambda0));
+  typename Lib::Ctl ctl;
+  lib.setup(ctl);
   ipilc::CarimaPlant<Scalar, Lib::nn, Lib::mm> plant(lib.model);
   Recording rec;
   rec.T = lib.T;
@@ -263,7 +270,7 @@ struct StepResult {
 template <class Scalar, int n, int m, int N, int M>
 StepResult bench_library(const ipilc::PaperCase& pc, Index K, int reps, double min_s) {
   Library<Scalar, n, m, N, M> lib(pc);
-  const Recording rec = record(lib, K, pc.lambda0);
+  const Recording rec = record(lib, K);
   const std::vector<Scalar> ys(rec.y.begin(), rec.y.end());
   const long long samples = (long long)(K * pc.T);
   StepResult out{};
@@ -271,7 +278,8 @@ StepResult bench_library(const ipilc::PaperCase& pc, Index K, int reps, double m
 
   // The controller alone, replayed on the recorded outputs.
   lib.restart();
-  typename Library<Scalar, n, m, N, M>::Ctl ctl(lib.gains, lib.batch(), Scalar(pc.lambda0));
+  typename Library<Scalar, n, m, N, M>::Ctl ctl;
+  lib.setup(ctl);
   out.replay_diff = replay(ctl, ys, rec, true);
   out.step = time_per_sample([&] { lib.restart(); replay(ctl, ys, rec, false); }, samples, reps, min_s);
 
@@ -354,7 +362,7 @@ int main(int argc, char** argv) {
 
   // The straightforward form, replayed on the fixed-double recording; its inputs must agree.
   Library<double, 2, 2, 4, 3> lib(*pc);
-  const Recording rec = record(lib, K, pc->lambda0);
+  const Recording rec = record(lib, K);
   Straightforward sf(*pc, lib.r0);
   const double sf_diff = replay(sf, rec.y, rec, true);
   const Timing sft = time_per_sample([&] { sf.restart(lib.r0); replay(sf, rec.y, rec, false); },

@@ -3,6 +3,7 @@
 
 #include "ipilc/types.hpp"
 #include "ipilc/model.hpp"
+#include "ipilc/task.hpp"
 #include "ipilc/gains.hpp"
 #include "ipilc/batch.hpp"
 #include "ipilc/reference.hpp"

@@ -94,9 +94,8 @@ static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ip
 using Ctl = ipilc::Controller<float, n, m, N, M>;
 using Plant = ipilc::CarimaPlant<float, n, m>;
 
-// Batch memory (y: T+1, u: T, r: T+1) and the task, in static arrays.
+// Batch memory (y: T+1, u: T, r: T+1) and the task's targets, in static arrays.
 float y_mem[T + 1], u_mem[T], r_mem[T + 1];
-int times[s];
 float values[s];
 float errors[K];
 std::optional<Ctl> ctl;  // constructed in place: no heap
@@ -108,23 +107,18 @@ __attribute__((noinline)) void ctl_begin() { ctl->begin_batch(); }
 __attribute__((noinline)) float ctl_step(float y) { return ctl->step(y); }
 __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
 
-// Gains (eqs. 18-22) once, at start-up.
+// The one setup (checks, gains of eqs. 18-22) once, at start-up.
 __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
   const ipilc::Carima<float, n, m> model = ipilc::model_of<float, n, m>(pc);
-  ipilc::Gains<float, n, m, N, M> gains;
-  const ipilc::Status st = gains.compute(model, ipilc::tuning_of<float, N, M>(pc));
-  if (st != ipilc::Status::ok) return st;
-  for (int i = 0; i < s; ++i) {
-    times[i] = pc.times[i];
-    values[i] = float(pc.values[i]);
-  }
-  ipilc::Batch<float> batch(y_mem, u_mem, r_mem, T, times, s);
-  if (batch.check() != ipilc::Status::ok) return batch.check();
-  const float lambda0 = float(pc.lambda0);
-  if (Ctl::check_lambda0(lambda0) != ipilc::Status::ok) return Ctl::check_lambda0(lambda0);
+  const ipilc::Task<float> task = ipilc::task_of(pc, values);  // the case's times, its targets in float
+  ipilc::Batch<float> batch(y_mem, u_mem, r_mem, T);
   batch.reset();  // iteration 0: y = u = 0
-  ipilc::initial_reference(ipilc::InitialReference::smooth, times, values, s, batch.r);  // r(.,1)
-  ctl.emplace(gains, batch, lambda0);
+  if (task.check() != ipilc::Status::ok) return task.check();
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);  // r(.,1)
+  ctl.emplace();
+  const ipilc::Status st = ctl->setup(model, ipilc::tuning_of<float, N, M>(pc), task, batch,
+                                      ipilc::ReferenceMode::updating, float(pc.lambda0));
+  if (st != ipilc::Status::ok) return st;
   plant.emplace(model);
   return ipilc::Status::ok;
 }

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from pathlib import Path
 
 
 def demo(args: argparse.Namespace) -> int:
@@ -43,15 +45,40 @@ def bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (a bad one is argparse's one-line error, exit 2)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def writable_dir(text: str) -> str:
+    """argparse type: a directory that exists or can be made, and can be written to."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise argparse.ArgumentTypeError(f"cannot make directory {text!r}: {e.strerror}") from None
+    if not os.access(path, os.W_OK):
+        raise argparse.ArgumentTypeError(f"cannot write to directory {text!r}")
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ipilc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="convergence of the paper's stable case, updating vs fixed reference")
-    p.add_argument("--iterations", type=int, default=30)
+    p.add_argument("--iterations", type=positive_int, default=30)
     p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
     p.set_defaults(func=demo)
     p = sub.add_parser("reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p")
-    p.add_argument("--out", default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
+    p.add_argument("--out", type=writable_dir, default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
     p.set_defaults(func=reproduce)
     p = sub.add_parser("bench", help="step time (C++), run time vs the oracle, cost against T vs lifted methods")
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")

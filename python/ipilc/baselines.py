@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import integer, number, weight
+from ._checks import integer, number, positive_definite, weight
 from .controller import check_batches
 from .model import Carima, PointToPoint
 
@@ -77,7 +77,7 @@ def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> n
     LiftedOverflowError when an entry overflows.
     """
     if not isinstance(model, Carima):
-        raise ValueError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+        raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
     T = integer("T", T, 1)
     max_bytes = integer("max_bytes", max_bytes, 0)
     need = 8 * T * T
@@ -116,7 +116,7 @@ class _LiftedP2P:
 
     def __init__(self, model: Carima, lifted: str, max_bytes: int):
         if not isinstance(model, Carima):
-            raise ValueError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+            raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
         if lifted not in LIFTED:
             raise ValueError(f"lifted must be one of {LIFTED}, got {lifted!r}")
         self.model = model
@@ -192,6 +192,6 @@ class NormOptimalP2P(_LiftedP2P):
 
     def gain(self, task: PointToPoint) -> np.ndarray:
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
-        Q = weight("q", self.q, task.s)
+        Q = positive_definite("q", weight("q", self.q, task.s))
         M = np.linalg.inv(Q) + _gram(Gp) / self.r  # Q^-1 + G_p R^-1 G_p' (s x s, SPD)
         return cho_solve(cho_factor(M), Gp).T / self.r  # R^-1 G_p' M^-1 (M symmetric)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import threading
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
-from ._checks import array_shape, integer, number, weight
+from ._checks import array_shape, core, integer, number, weight
 from .model import Carima, PointToPoint
 
 REFERENCES = ("updating", "fixed")
@@ -27,35 +29,36 @@ class Result:
     faults: np.ndarray  # (iterations,): samples whose fallback was used (non-finite values)
 
 
-def check_design(model: Carima, N, M, Q, S):
-    """Validate the constructor's arguments; returns (model, N, M, Q, S) with Q, S as matrices.
+DEFAULTS = _core.defaults  # N, M, Q, S, lambda0: defined once, in the C++ core (ipilc::Defaults)
 
-    Shared by IPILC and the oracle: argument checking only, no numerics.
-    """
+
+def check_design(model: Carima, N, M, Q, S):
+    """Coerce the constructor's arguments and ask the core's rules (Gains::check); returns
+    (model, N, M, Q, S) with Q, S as matrices. Shared by IPILC and the oracle."""
     if not isinstance(model, Carima):
-        raise ValueError(f"model must be an ipilc.Carima, got {type(model).__name__}")
-    N = integer("N", N, 1)
-    M = integer("M", M, 1)
-    if M > N:
-        raise ValueError(f"M must be <= N, got M = {M}, N = {N}")
-    if N <= model.delay:
-        raise ValueError(f"N must exceed the model's extra input delay ({model.delay} leading zeros in b), got N = {N}: "
-                         "the prediction horizon would see no effect of the input")
-    return model, N, M, weight("Q", Q, N), weight("S", S, M)
+        raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+    N = integer("N", N)
+    M = integer("M", M)
+    Q, S = weight("Q", Q, N), weight("S", S, M)
+    core(_core.check_design(model.a, model.b, Q, S), f"got N = {N}, M = {M}")
+    return model, N, M, Q, S
 
 
 def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturbance, keep="all"):
-    """Validate what every multi-batch run takes; returns (iterations, plant, w or None).
+    """Coerce and check what every multi-batch run takes; returns (iterations, plant, w or None).
 
-    Shared by IPILC, the oracle and the lifted baselines: argument checking only, no numerics.
+    Shared by IPILC, the oracle and the lifted baselines.
     """
     if not isinstance(task, PointToPoint):
-        raise ValueError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
+        raise TypeError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
     iterations = integer("iterations", iterations, 1)
     plant = model if plant is None else plant
     if not isinstance(plant, Carima):
-        raise ValueError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
-    w = None if disturbance is None else array_shape("disturbance", disturbance, (iterations, task.T + 1))
+        raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
+    w = None
+    if disturbance is not None:
+        w = array_shape("disturbance", disturbance, (iterations, task.T + 1))
+        core(_core.check_range(_core.Status.disturbance, w, task.s))
     if keep not in KEEP:
         raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
     return iterations, plant, w
@@ -63,24 +66,21 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
 
 def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
               plant, disturbance, keep="all"):
-    """Validate the arguments of run(); returns (iterations, lambda0 to apply, initial reference,
-    plant, w or None). Shared by IPILC and the oracle: argument checking only, no numerics.
+    """Coerce and check the arguments of run(); returns (iterations, lambda0 to apply, initial
+    reference, plant, w or None). Shared by IPILC and the oracle.
     """
     iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
     if reference not in REFERENCES:
         raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
-    if reference == "updating":
-        lam = number("lambda0", lambda0)
-        if not (np.isfinite(lam) and -2.0 < lam < 0.0):
-            raise ValueError(f"lambda0 must lie in (-2, 0) with the updating reference (eq. 7), got {lambda0}")
-    else:
-        lam = 0.0
+    lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
+    core(_core.check_reference(reference, lam), f"got {lambda0!r:.40}")
     if isinstance(initial_reference, str):
         if initial_reference not in INITIAL_REFERENCES:
             raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
                              f"got {initial_reference!r}")
     else:
         initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
+        core(_core.check_range(_core.Status.reference, initial_reference, task.s))
     delay = model.delay
     if task.times[0] <= delay:
         warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
@@ -88,11 +88,25 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     return iterations, lam, initial_reference, plant, w
 
 
+def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) -> None:
+    """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
+    faults) would not fit in this machine's memory, with what they would need."""
+    need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > have:
+        raise ValueError(f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
+                         f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration")
+
+
 class IPILC:
     """Integrated predictive ILC (eqs. 9-23): N, M horizons; Q (N x N) and S (M x M) weights,
     scalars meaning that multiple of the identity."""
 
-    def __init__(self, model: Carima, N: int = 4, M: int = 3, Q=5.0, S=1.0):
+    def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
+                 S=DEFAULTS["S"]):
         self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
@@ -105,7 +119,8 @@ class IPILC:
         r[task.times] = task.values
         return r
 
-    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating", lambda0: float = -0.8,
+    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
+            lambda0: float = DEFAULTS["lambda0"],
             initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
             dtype=np.float64) -> Result:
         """Run `iterations` batches against `plant` (default: the model), all in C++.
@@ -118,17 +133,23 @@ class IPILC:
                                                        initial_reference, plant, disturbance, keep)
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
+        kept = iterations if keep == "all" else 1
+        check_memory(task, iterations, kept, np.dtype(dtype).itemsize)
         r0 = self.initial_reference(task, r_init)
         run = _core.run if np.dtype(dtype) == np.float64 else _core.run_float32
-        out = run(self.model.a, self.model.b, self.Q, self.S, task.times, r0, lam, iterations, plant.a, plant.b,
-                  w, iterations if keep == "all" else 1)
+
+        def cast(x):  # here, then the core checks every value again: what is finite in double may not be
+            with np.errstate(over="ignore"):
+                return None if x is None else np.asarray(x, dtype=dtype)
+        out = run(cast(self.model.a), cast(self.model.b), cast(self.Q), cast(self.S), task.times, cast(task.values),
+                  cast(r0), reference, lam, iterations, cast(plant.a), cast(plant.b), cast(w), kept)
         return Result(errors=out["errors"], y=out["y"], u=out["u"], reference=out["reference"], faults=out["faults"])
 
-    def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = -0.8,
+    def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
                initial_reference="smooth") -> "Online":
         """A per-sample controller for a real plant: begin_batch(); u = step(y) T times; end_batch(y_T)."""
         _, lam, r_init, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
-        return Online(self, task, lam, self.initial_reference(task, r_init))
+        return Online(self, task, reference, lam, self.initial_reference(task, r_init))
 
 
 class Online:
@@ -136,33 +157,55 @@ class Online:
 
     Per batch k: begin_batch(); for t = 0..T-1: u(t) = step(y(t)); E_p = end_batch(y(T)).
     A non-finite y(t) never yields a non-finite u(t): the step uses u(t, k-1) and counts a fault.
+    One thread at a time: a call while another thread is inside one raises RuntimeError.
     """
 
-    def __init__(self, ctl: IPILC, task: PointToPoint, lambda0: float, r0: np.ndarray):
+    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, r0: np.ndarray):
         self.task = task
-        self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, task.times, r0, lambda0)
+        self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, task.times, task.values, r0, reference,
+                               lambda0)
         self.iteration = 0  # batches ended so far
         self._open = False
+        self._lock = threading.Lock()
+
+    def _enter(self, what: str) -> None:
+        if not self._lock.acquire(blocking=False):
+            raise RuntimeError(f"{what}: this Online is in use by another thread; one controller serves one loop")
 
     def begin_batch(self) -> None:
-        if self._open:
-            raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T) first")
-        self._c.begin_batch()
-        self._open = True
+        self._enter("begin_batch()")
+        try:
+            if self._open:
+                raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T) first")
+            self._c.begin_batch()
+            self._open = True
+        finally:
+            self._lock.release()
 
     def step(self, y: float) -> float:
         """y(t) measured; returns u(t)."""
-        if not self._open or self._c.time >= self.task.T:
-            raise RuntimeError(f"step() outside t = 0..T-1 of an open batch (T = {self.task.T})")
-        return self._c.step(float(y))
+        y = number("y", y)
+        self._enter("step()")
+        try:
+            if not self._open or self._c.time >= self.task.T:
+                raise RuntimeError(f"step() outside t = 0..T-1 of an open batch (T = {self.task.T})")
+            return self._c.step(y)
+        finally:
+            self._lock.release()
 
     def end_batch(self, y: float) -> float:
         """y(T) measured; returns E_p of this batch (NaN when a critical output was not finite)."""
-        if not self._open or self._c.time != self.task.T:
-            raise RuntimeError(f"end_batch() needs all T = {self.task.T} steps of an open batch first")
-        self._open = False
-        self.iteration += 1
-        return self._c.end_batch(float(y))
+        y = number("y", y)  # before anything changes: a bad value loses nothing
+        self._enter("end_batch()")
+        try:
+            if not self._open or self._c.time != self.task.T:
+                raise RuntimeError(f"end_batch() needs all T = {self.task.T} steps of an open batch first")
+            ep = self._c.end_batch(y)
+            self._open = False
+            self.iteration += 1
+            return ep
+        finally:
+            self._lock.release()
 
     @property
     def faults(self) -> int:

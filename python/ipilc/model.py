@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import lfilter
 
-from ._checks import finite_vector, integer, real_array
+from . import _core
+from ._checks import core, integer, real_array, vector
 
 
 class Carima:
@@ -16,10 +17,11 @@ class Carima:
     """
 
     def __init__(self, a, b):
-        self.a = finite_vector("a", a)
-        self.b = finite_vector("b", b)
-        if not np.any(self.b != 0):
-            raise ValueError("b must not be all zero: the input would never reach the output")
+        self.a = vector("a", a)
+        self.b = vector("b", b)
+        if self.a.size == 0 or self.b.size == 0:
+            raise ValueError(f"a and b must be non-empty (n, m >= 1), got {self.a.size} and {self.b.size} entries")
+        core(_core.check_model(self.a, self.b))
         self.a.setflags(write=False)
         self.b.setflags(write=False)
 
@@ -57,19 +59,25 @@ class PointToPoint:
     """Critical times 1 <= t_1 < .. < t_s <= T with targets y_r(t_i), over a batch t = 0..T."""
 
     def __init__(self, times, values, T):
-        self.T = integer("T", T, 1)
-        t = real_array("times", times, "a sequence of integers")
-        if t.ndim != 1 or t.size == 0:
-            raise ValueError(f"times must be a non-empty 1-D sequence, got shape {t.shape}")
-        if not np.all(np.isfinite(t)) or np.any(t != np.round(t)):
-            raise ValueError(f"times must be integers, got {t.tolist()}")
-        t = t.astype(np.int64)
-        if np.any(np.diff(t) <= 0):
-            raise ValueError(f"times must be strictly increasing, got {t.tolist()}")
-        if t[0] < 1 or t[-1] > self.T:
-            raise ValueError(f"times must lie in 1..T = 1..{self.T}, got {t.tolist()}")
-        self.times = t
-        self.values = finite_vector("values", values, length=t.size)
+        self.T = integer("T", T)
+        t = vector("times", times)
+        raw = np.asarray(times)
+        if t.size == 0:
+            raise ValueError("times must be a non-empty 1-D sequence (s >= 1)")
+        # Integers only, as int64 without wrapping (1e300 or 2**63 would wrap): anything that is
+        # not a whole number inside the core's int range is marked 0, which the core refuses.
+        whole = np.isfinite(t) & (t == np.round(t)) & (np.abs(t) <= _core.max_T + 1)
+        if raw.dtype.kind in "iu":  # exact, whatever float64 rounds them to
+            whole &= (raw >= -(_core.max_T + 1)) & (raw <= _core.max_T + 1)
+        self.times = np.where(whole, t, 0).astype(np.int64)
+        self.values = vector("values", values)
+        if self.values.size != t.size:
+            raise ValueError(f"values must have one entry per time: {t.size} times, {self.values.size} values")
+        T_core = self.T if abs(self.T) <= _core.max_T + 1 else _core.max_T + 1
+        core(_core.check_task(self.times, self.values, T_core),
+             f"got times {np.asarray(times).tolist()!r:.80}, T = {self.T}"
+             + (f" (a batch of T samples needs {24 * (self.T + 1):.3g} bytes for y, u and r)" if self.T > _core.max_T
+                else ""))
         self.times.setflags(write=False)
         self.values.setflags(write=False)
 

@@ -10,21 +10,21 @@ using ipilc::Index;
 template <class Scalar, int n, int m, int N, int M>
 std::vector<double> errors_of(const ipilc::PaperCase& pc, Scalar lambda0, Index K) {
   const auto model = ipilc::model_of<Scalar, n, m>(pc);
-  ipilc::Gains<Scalar, n, m, N, M> gains;
-  CHECK(gains.compute(model, ipilc::tuning_of<Scalar, N, M>(pc)) == ipilc::Status::ok);
   const Index T = pc.T;
   Scalar values[4];
-  for (int i = 0; i < 4; ++i) values[i] = Scalar(pc.values[i]);
+  const ipilc::Task<Scalar> task = ipilc::task_of(pc, values);
   std::vector<Scalar> y(T + 1), u(T), r(T + 1), e(K), yk(T + 1), uk(T), rk(T + 1);
   std::vector<Index> faults(K);
-  ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T, pc.times, 4);
-  CHECK(batch.check() == ipilc::Status::ok);
+  ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
   batch.reset();
-  ipilc::initial_reference(ipilc::InitialReference::linear, pc.times, values, 4, batch.r);
-  ipilc::Controller<Scalar, n, m, N, M> ctl(gains, batch, lambda0);
+  ipilc::initial_reference(ipilc::InitialReference::linear, task, batch.r);
+  ipilc::Controller<Scalar, n, m, N, M> ctl;
+  const auto mode = lambda0 == 0 ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
+  CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, mode, lambda0) == ipilc::Status::ok);
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
-  ipilc::run(ctl, plant, K, static_cast<const Scalar*>(nullptr),
-             ipilc::Record<Scalar>{e.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1});
+  CHECK(ipilc::run(ctl, plant, K, static_cast<const Scalar*>(nullptr),
+                   ipilc::Record<Scalar>{e.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1}) ==
+        ipilc::Status::ok);
   return std::vector<double>(e.begin(), e.end());
 }
 
@@ -51,20 +51,45 @@ int main() {
   ipilc::Carima<double> good{Eigen::VectorXd::Constant(2, 0.1), Eigen::VectorXd::Constant(1, 1.0)};
   ipilc::Gains<double> g;
   CHECK(g.compute(good, notspd) == ipilc::Status::q_not_spd);
-  CHECK(ipilc::Controller<double>::check_lambda0(-2.5) == ipilc::Status::lambda0);
-  // A dead-time model whose horizon never sees the input, and gains never computed: reported, and a
-  // controller built on them falls back to u(t,k-1) at every sample instead of reading garbage.
+  // A dead-time model whose horizon never sees the input: reported.
   ipilc::Carima<double> delayed{Eigen::VectorXd::Constant(1, -0.5), Eigen::Vector3d(0.0, 0.0, 1.0)};
   ipilc::Tuning<double> short_horizon{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)};
   CHECK(g.compute(delayed, short_horizon) == ipilc::Status::delay);
-  ipilc::Gains<double> never;
-  CHECK(never.status == ipilc::Status::no_gains);
+  // The one setup refuses what a caller skipping checks would otherwise run: lambda0 = 0.3
+  // (diverges), times outside the batch (a buffer overflow), unpinned targets are pinned. A
+  // controller that is not set up views no memory: it returns 0 and NaN and writes nothing.
   const int times[] = {3};
+  const double target[] = {2.0};
   double y[6] = {}, u[5] = {1, 2, 3, 4, 5}, r[6] = {0, 1, 2, 3, 4, 5};
-  ipilc::Controller<double> idle(never, ipilc::Batch<double>(y, u, r, 5, times, 1), -0.5);
-  idle.begin_batch();
-  for (int t = 0; t < 5; ++t) CHECK(idle.step(0.1 * t) == u[t]);
-  CHECK(std::isnan(idle.end_batch(1.0)));
-  CHECK(idle.faults() == 6);
+  const ipilc::Batch<double> batch(y, u, r, 5);
+  const ipilc::Task<double> task{times, target, 1, 5};
+  const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)};
+  ipilc::Controller<double> ctl;
+  CHECK(ctl.status() == ipilc::Status::not_ready);
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::updating, 0.3) == ipilc::Status::lambda0);
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::updating, 0.0) == ipilc::Status::lambda0);
+  const int outside[] = {6};
+  CHECK(ctl.setup(good, tuning, ipilc::Task<double>{outside, target, 1, 5}, batch) == ipilc::Status::times);
+  CHECK(ctl.setup(good, tuning, ipilc::Task<double>{times, target, 1, 6}, batch) == ipilc::Status::batch_size);
+  ctl.begin_batch();
+  for (int t = 0; t < 5; ++t) CHECK(ctl.step(0.1 * t) == 0.0);
+  CHECK(std::isnan(ctl.end_batch(1.0)));
+  CHECK(u[0] == 1 && y[3] == 0 && r[3] == 3);  // untouched
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3) == ipilc::Status::ok);
+  CHECK(r[3] == 2.0);  // the target, pinned
+  // E_p is measured against the task's targets, not against r.
+  r[3] = 7.0;
+  ctl.begin_batch();
+  for (int t = 0; t < 5; ++t) ctl.step(t == 3 ? 1.5 : 0.0);
+  CHECK(ctl.end_batch(0.0) == 0.25);
+  // Horizons beyond T cost nothing: the dynamic gains hold min(N, T) columns.
+  ipilc::Gains<double> capped;
+  const ipilc::Tuning<double> long_horizon{Eigen::MatrixXd::Identity(800, 800), Eigen::MatrixXd::Identity(3, 3)};
+  CHECK(capped.compute(good, long_horizon, 100) == ipilc::Status::ok);
+  CHECK(capped.k.rows() == 100 && capped.k.cols() == 100);
+  // Overflowing gains are named as such (Q = 1e300: G'QG + S is inf).
+  const ipilc::Tuning<double> huge{1e300 * Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Identity(3, 3)};
+  ipilc::Carima<double> big_gain{Eigen::VectorXd::Constant(1, -0.5), Eigen::VectorXd::Constant(1, 1e5)};
+  CHECK(g.compute(big_gain, huge) == ipilc::Status::gains_overflow);
   return report("test_instantiations");
 }

@@ -13,16 +13,17 @@ using ipilc::Index;
 template <int n, int m, int N, int M>
 void run_without_malloc(const ipilc::PaperCase& pc) {
   const auto model = ipilc::model_of<double, n, m>(pc);
-  ipilc::Gains<double, n, m, N, M> gains;
-  CHECK(gains.compute(model, ipilc::tuning_of<double, N, M>(pc)) == ipilc::Status::ok);
-
   const Index T = pc.T, K = 4;
+  double values[4];
+  const ipilc::Task<double> task = ipilc::task_of(pc, values);
   std::vector<double> y(T + 1), u(T), r(T + 1), errors(K), yk(T + 1), uk(T), rk(T + 1);
   std::vector<Index> faults(K);
-  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, pc.times, 4);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
   batch.reset();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, pc.times, pc.values, 4, batch.r);
-  ipilc::Controller<double, n, m, N, M> ctl(gains, batch, pc.lambda0);
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  ipilc::Controller<double, n, m, N, M> ctl;
+  CHECK(ctl.setup(model, ipilc::tuning_of<double, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
+                  pc.lambda0) == ipilc::Status::ok);
   ipilc::CarimaPlant<double, n, m> plant(model);
   const ipilc::Record<double> rec{errors.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1};
 

@@ -251,21 +251,28 @@ def online_with_faults(name, K, samples, kf, value):
     (["--case", "stable", "--fault-samples", "5"], "go together"),
     (["--case", "stable", "--fault-samples", "101", "--fault-iteration", "1"], "0..T"),
     (["--case", "stable", "--seed", "-3"], "--seed"),
-    ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "--lambda0"),
-    ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "--lambda0"),
+    ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "lambda0 must lie in (-2, 0) with the updating reference"),
+    ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "lambda0 must lie in (-2, 0)"),
+    ([*FLAG_ARGS[:-2], "--lambda0", "-0.5x"], "--lambda0: expected a number, got '-0.5x'"),
     (["--a", "1,x", "--b", "1", "--points", "3:1", "--T", "5"], "--a"),
     (["--a", "0.5", "--b", "0,0", "--points", "3:1", "--T", "5"], "b must not be all zero"),
     (["--a", "0.5", "--b", "1", "--points", "3:1,2:1", "--T", "5"], "strictly increasing"),
-    (["--a", "0.5", "--b", "1", "--points", "9:1", "--T", "5"], "strictly increasing inside 1..T"),
+    (["--a", "0.5", "--b", "1", "--points", "9:1", "--T", "5"], "strictly increasing integers inside 1..T"),
     (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--N", "2", "--M", "3"], "1 <= M <= N"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "-1"], "--Q"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "-1"], "Q must be symmetric positive definite"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "1e999"], "Q must be symmetric positive definite"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "1000", "--iterations", "1000000", "--csv", "/dev/null"],
+     "must not exceed 2e8 samples"),
+    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "10000000", "--iterations", "1000"],
+     "must not exceed 2e9 samples"),
 ])
 def test_bad_flag_or_value_exits_2_with_usage(fwsim, args, message):
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert p.stdout == ""
-    assert message in p.stderr
-    assert "usage: firmware_sim --case" in p.stderr
+    first, usage = p.stderr.split("\n", 1)
+    assert message in first  # the line that says what is wrong, not the usage below it
+    assert usage.startswith("usage: firmware_sim --case")
 
 
 def test_help(fwsim):

@@ -1,6 +1,11 @@
-"""Bad input gets a ValueError that names the parameter and the rule."""
+"""Bad input: one table of cases run against Python, the private `_core` and firmware_sim, each of
+which must refuse it with the core's own message (the core is the one owner of the rules); then
+the Python-only checks (types are TypeErrors, shapes ValueErrors) and the reliability findings."""
 
 import math
+import os
+import subprocess
+import threading
 
 import numpy as np
 import pytest
@@ -8,104 +13,256 @@ import pytest
 import ipilc
 from ipilc import _core, oracle
 
+S = _core.Status
 MODEL = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 TASK = ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 9], T=100)
+BASE = dict(a=[0.5], b=[1.0], times=[3], values=[1.0], T=5, N=2, M=1, Q=1.0, S=1.0, reference="updating",
+            lambda0=-0.5, float32=False)
+
+# Each case: what differs from BASE, and the Status the core gives. Scalar Q and S (multiples of the
+# identity), so that firmware_sim's flags can say every case too.
+TABLE = [
+    ("b all zero", dict(b=[0.0, 0.0]), S.b_all_zero),
+    ("a not finite", dict(a=[0.5, math.nan]), S.a_not_finite),
+    ("b not finite", dict(b=[math.inf]), S.b_not_finite),
+    ("N = 0", dict(N=0), S.horizon),
+    ("M > N", dict(N=2, M=3), S.horizon),
+    ("N > 1000", dict(N=1001), S.horizon),
+    ("M > 100", dict(T=300, N=200, M=101), S.horizon),
+    ("Q negative", dict(Q=-1.0), S.q_not_spd),
+    ("Q not finite", dict(Q=math.inf), S.q_not_spd),
+    ("S zero", dict(S=0.0), S.s_not_spd),
+    ("N within the delay", dict(b=[0.0, 0.0, 1.0], N=2), S.delay),
+    ("Q = 1e300, b = 1e5", dict(b=[1e5], Q=1e300), S.gains_overflow),
+    ("unstable, N = 400", dict(a=[2.0, 2.0], b=[1.0, 0.5], T=500, N=400, M=3, Q=5.0), S.gains_singular),
+    ("T = 0", dict(T=0), S.task_length),
+    ("times not increasing", dict(times=[3, 2], values=[1.0, 1.0]), S.times),
+    ("time 0", dict(times=[0]), S.times),
+    ("time past T", dict(times=[6]), S.times),
+    ("target not finite", dict(values=[math.nan]), S.targets),
+    ("target overflows E_p", dict(values=[1e200]), S.targets),
+    ("target finite in double, not in float", dict(values=[1e39], float32=True), S.targets),
+    ("target overflows E_p in float", dict(values=[1e20], float32=True), S.targets),
+    ("lambda0 = 0 with UR", dict(lambda0=0.0), S.lambda0),
+    ("lambda0 = 0.3", dict(lambda0=0.3), S.lambda0),
+    ("lambda0 = -2", dict(lambda0=-2.0), S.lambda0),
+    ("lambda0 not finite", dict(lambda0=math.nan), S.lambda0),
+    ("lambda0 = -1e-50 is -0 in float", dict(lambda0=-1e-50, float32=True), S.lambda0),
+]
+IDS = [row[0] for row in TABLE]
 
 
-@pytest.mark.parametrize("a, b, match", [
-    ([], [1.0], "a must be a non-empty"),
-    ([0.5, math.nan], [1.0], "a must be finite"),
-    ([0.5, math.inf], [1.0], "a must be finite"),
-    ([0.5], [], "b must be a non-empty"),
-    ([0.5], [1.0, math.nan], "b must be finite"),
-    ([0.5], [0.0, 0.0], "b must not be all zero"),
-    ([[0.5]], [1.0], "a must be a non-empty 1-D"),
-    (["x"], [1.0], "a must be a sequence of numbers"),
-    ([0.5 + 1j], [1.0], "a must be a sequence of numbers"),
-    ([0.5], [[1.0], [1.0, 2.0]], "b must be a sequence of numbers"),
-])
-def test_model(a, b, match):
-    with pytest.raises(ValueError, match=match):
-        ipilc.Carima(a, b)
+def case(diff):
+    return {**BASE, **diff}
 
 
-@pytest.mark.parametrize("times, values, T, match", [
-    ([10, 10], [1, 2], 20, "times must be strictly increasing"),
-    ([12, 10], [1, 2], 20, "times must be strictly increasing"),
-    ([0, 10], [1, 2], 20, r"times must lie in 1..T"),
-    ([10, 21], [1, 2], 20, r"times must lie in 1..T"),
-    ([], [], 20, "times must be a non-empty"),
-    ([1.5], [1], 20, "times must be integers"),
-    ([math.inf], [1], 20, "times must be integers"),
-    (["a"], [1], 20, "times must be a sequence of integers"),
-    ([10, 15], [1], 20, "values must have 2 entries"),
-    ([10, 15], [1, math.nan], 20, "values must be finite"),
-    ([10], [1], 0, "T must be >= 1"),
-])
-def test_task(times, values, T, match):
-    with pytest.raises(ValueError, match=match):
-        ipilc.PointToPoint(times, values, T)
+def python_run(c):
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"])
+    task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
+    ctl.run(task, 2, reference=c["reference"], lambda0=c["lambda0"], dtype=np.float32 if c["float32"] else np.float64)
+
+
+def core_run(c):
+    """The private module directly (in float32 arrays for run_float32: the cast is the caller's)."""
+    run = _core.run_float32 if c["float32"] else _core.run
+    dt = np.float32 if c["float32"] else np.float64
+    N, M = max(c["N"], 0), max(c["M"], 0)
+    def arr(x):
+        with np.errstate(over="ignore"):  # 1e39 is inf in float32: the core must say so
+            return np.asarray(x, dtype=dt)
+
+    run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))),
+        np.asarray(c["times"]), arr(c["values"]), arr(np.zeros(max(c["T"], 0) + 1)), c["reference"], c["lambda0"], 2,
+        arr([0.5]), arr([1.0]), None, 1)
+
+
+def firmware_args(c):
+    join = lambda xs: ",".join(repr(float(x)) for x in xs)  # noqa: E731
+    points = ",".join(f"{t}:{float(v)!r}" for t, v in zip(c["times"], c["values"]))
+    return ["--a", join(c["a"]), "--b", join(c["b"]), "--points", points, "--T", str(c["T"]), "--N", str(c["N"]),
+            "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--lambda0",
+            repr(float(c["lambda0"])), "--reference", c["reference"], "--iterations", "2",
+            *(["--float"] if c["float32"] else [])]
+
+
+@pytest.fixture(scope="module")
+def fwsim():
+    path = os.environ.get("IPILC_FIRMWARE_SIM", "")
+    if not os.path.isfile(path):
+        if os.environ.get("CI") == "true":
+            pytest.fail("IPILC_FIRMWARE_SIM does not name firmware_sim (tests/run.sh builds it)")
+        pytest.skip("firmware_sim not built (IPILC_FIRMWARE_SIM)")
+    return path
+
+
+def test_the_base_case_is_good(fwsim):
+    python_run(BASE)
+    core_run(BASE)
+    assert subprocess.run([fwsim, *firmware_args(BASE)], capture_output=True, timeout=60).returncode == 0
+
+
+@pytest.mark.parametrize("diff, status", [row[1:] for row in TABLE], ids=IDS)
+def test_python_gives_the_core_message(diff, status):
+    with pytest.raises(ValueError) as err:
+        python_run(case(diff))
+    assert str(err.value).startswith(_core.message(status))
+
+
+@pytest.mark.parametrize("diff, status", [row[1:] for row in TABLE], ids=IDS)
+def test_core_gives_its_message(diff, status):
+    with pytest.raises(ValueError) as err:
+        core_run(case(diff))
+    assert str(err.value) == _core.message(status)
+
+
+@pytest.mark.parametrize("diff, status", [row[1:] for row in TABLE], ids=IDS)
+def test_firmware_sim_gives_the_core_message(fwsim, diff, status):
+    p = subprocess.run([fwsim, *firmware_args(case(diff))], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.split("\n", 1)[0] == "firmware_sim: " + _core.message(status)
 
 
 @pytest.mark.parametrize("cls", [ipilc.IPILC, oracle.IPILC])
-@pytest.mark.parametrize("kw, match", [
-    (dict(N=0), "N must be >= 1"),
-    (dict(M=0), "M must be >= 1"),
-    (dict(N=3, M=4), "M must be <= N"),
-    (dict(N=2.5), "N must be an integer"),
-    (dict(Q=np.eye(3)), r"Q must be a scalar or a \(4, 4\) array"),
-    (dict(S=np.eye(4)), r"S must be a scalar or a \(3, 3\) array"),
-    (dict(Q=np.triu(np.ones((4, 4)))), "Q must be symmetric"),
-    (dict(S=-1.0), "S must be positive definite"),
-    (dict(Q=np.diag([1.0, 1.0, 0.0, 1.0])), "Q must be positive definite"),
-    (dict(Q=math.nan), "Q must be finite"),
-    (dict(Q="abc"), "Q must be a scalar or an array of numbers"),
-    (dict(S=1j), "S must be a scalar or an array of numbers"),
+def test_oracle_asks_the_same_rules(cls):
+    with pytest.raises(ValueError, match=r"horizons must satisfy 1 <= M <= N"):
+        cls(MODEL, N=3, M=4)
+    with pytest.raises(ValueError, match=r"lambda0 must lie in \(-2, 0\)"):
+        cls(MODEL).run(TASK, 2, lambda0=0.0)
+    with pytest.raises(ValueError, match="the reference must be finite"):
+        cls(MODEL).run(TASK, 2, initial_reference=np.full(101, math.inf))
+    with pytest.raises(ValueError, match="the disturbance must be finite"):
+        cls(MODEL).run(TASK, 2, disturbance=np.full((2, 101), 1e300))
+
+
+def test_defaults_are_the_cores():
+    ctl = ipilc.IPILC(MODEL)
+    assert (ctl.N, ctl.M) == (_core.defaults["N"], _core.defaults["M"]) == (4, 3)
+    np.testing.assert_array_equal(ctl.Q, _core.defaults["Q"] * np.eye(4))
+    np.testing.assert_array_equal(ctl.S, _core.defaults["S"] * np.eye(3))
+    default = ctl.run(TASK, 3)
+    np.testing.assert_array_equal(default.errors, ctl.run(TASK, 3, lambda0=_core.defaults["lambda0"]).errors)
+
+
+# Types: TypeError, as NumPy and python-control raise.
+@pytest.mark.parametrize("make", [
+    lambda: ipilc.Carima(np.array(["2020-01-01"], dtype="datetime64[D]"), [1.0]),
+    lambda: ipilc.Carima([b"1"], [1.0]),
+    lambda: ipilc.Carima(["x"], [1.0]),
+    lambda: ipilc.Carima([True], [1.0]),
+    lambda: ipilc.Carima([0.5 + 1j], [1.0]),
+    lambda: ipilc.PointToPoint([True, False], [1, 2], 10),
+    lambda: ipilc.PointToPoint(["3"], [1], 10),
+    lambda: ipilc.PointToPoint([3], [np.datetime64("2020-01-01")], 10),
+    lambda: ipilc.PointToPoint([3], [1], 10.0),
+    lambda: ipilc.IPILC(MODEL, N=2.5),
+    lambda: ipilc.IPILC(MODEL, Q="abc"),
+    lambda: ipilc.IPILC(MODEL, S=1j),
+    lambda: ipilc.IPILC("model"),
+    lambda: ipilc.IPILC(MODEL).run("task"),
+    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0="x"),
+    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=None),
+    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=[-0.5, -0.5]),
+    lambda: ipilc.IPILC(MODEL).run(TASK, 2, plant="model"),
+    lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.full((2, 101), "a")),
 ])
-def test_tuning(cls, kw, match):
-    with pytest.raises(ValueError, match=match):
-        cls(MODEL, **{**dict(N=4, M=3), **kw})
+def test_wrong_types_are_type_errors(make):
+    with pytest.raises(TypeError):
+        make()
 
 
-@pytest.mark.parametrize("cls", [ipilc.IPILC, oracle.IPILC])
-@pytest.mark.parametrize("kw, match", [
-    (dict(lambda0=0.0), r"lambda0 must lie in \(-2, 0\)"),
-    (dict(lambda0=-2.0), r"lambda0 must lie in \(-2, 0\)"),
-    (dict(lambda0=0.3), r"lambda0 must lie in \(-2, 0\)"),
-    (dict(lambda0=math.nan), r"lambda0 must lie in \(-2, 0\)"),
-    (dict(lambda0="x"), "lambda0 must be a real number"),
-    (dict(lambda0=None), "lambda0 must be a real number"),
-    (dict(lambda0=[-0.5, -0.5]), "lambda0 must be a real number"),
-    (dict(reference="sliding"), "reference must be one of"),
-    (dict(iterations=0), "iterations must be >= 1"),
-    (dict(initial_reference="cubic"), "initial_reference must be one of"),
-    (dict(initial_reference=np.zeros(100)), r"initial_reference must have shape \(101,\)"),
-    (dict(initial_reference=np.full(101, math.inf)), "initial_reference must be finite"),
-    (dict(disturbance=np.zeros((3, 101))), r"disturbance must have shape \(2, 101\)"),
-    (dict(disturbance=np.full((2, 101), math.nan)), "disturbance must be finite"),
-    (dict(plant="model"), "plant must be an ipilc.Carima"),
+@pytest.mark.parametrize("make, match", [
+    (lambda: ipilc.Carima([], [1.0]), "a and b must be non-empty"),
+    (lambda: ipilc.Carima([[0.5]], [1.0]), "a must be a 1-D sequence"),
+    (lambda: ipilc.Carima([0.5], [[1.0], [1.0, 2.0]]), "b must be a sequence of real numbers of a rectangular"),
+    (lambda: ipilc.PointToPoint([], [], 10), "times must be a non-empty"),
+    (lambda: ipilc.PointToPoint([1.5], [1], 10), "times must be strictly increasing integers"),
+    (lambda: ipilc.PointToPoint([3, 5], [1], 10), "values must have one entry per time"),
+    (lambda: ipilc.IPILC(MODEL, Q=np.eye(3)), r"Q must be a scalar or a \(4, 4\) array"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 0), "iterations must be >= 1"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, reference="sliding"), "reference must be one of"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference="cubic"), "initial_reference must be one of"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference=np.zeros(100)), r"must have shape \(101,\)"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.zeros((3, 101))), r"must have shape \(2, 101\)"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, keep="first"), "keep must be 'all' or 'last'"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, dtype=np.int32), "dtype must be float64 or float32"),
 ])
-def test_run(cls, kw, match):
+def test_shapes_and_choices_are_value_errors(make, match):
     with pytest.raises(ValueError, match=match):
-        cls(MODEL).run(TASK, **{**dict(iterations=2), **kw})
+        make()
 
 
-@pytest.mark.parametrize("cls", [ipilc.IPILC, oracle.IPILC])
-def test_horizon_must_see_the_input(cls):
-    delayed = ipilc.Carima([-0.5], [0.0, 0.0, 1.0])  # two samples of extra dead time: g1 = g2 = 0
-    with pytest.raises(ValueError, match=r"N must exceed the model's extra input delay \(2 leading zeros"):
-        cls(delayed, N=2, M=1)
-    ctl = cls(delayed, N=3, M=1)
-    with pytest.warns(UserWarning, match="critical time t_1 = 2 lies within the model's input delay"):
-        ctl.run(ipilc.PointToPoint([2, 9], [1.0, 1.0], T=12), 2)
+# The reliability findings, one test each.
+@pytest.mark.parametrize("times", [[5, 1e300], [5, 2**63], [5, -(2**63)], [5, np.uint64(2**63)]])
+def test_times_that_would_wrap_are_refused(times):
+    with pytest.raises(ValueError, match=r"^times must be strictly increasing integers inside 1\.\.T"):
+        ipilc.PointToPoint(times, [1, 2], 100)
+
+
+def test_huge_T_names_T_and_its_memory():
+    with pytest.raises(ValueError, match=r"^T must lie in 1\.\.2147483646.*needs 2\.21e\+20 bytes"):
+        ipilc.PointToPoint([5], [1], 2**63 - 1)
+    task = ipilc.PointToPoint([5], [1.0], 2_000_000_000)  # valid, but 30 kept iterations do not fit
+    with pytest.raises(ValueError, match=r"T = 2000000000 and 30 kept iteration\(s\) need 1\.39e\+03 GiB"):
+        ipilc.IPILC(MODEL).run(task, 30)
+
+
+def test_horizons_beyond_T_change_nothing():
+    # N_t = min(N, T - t): any N >= T gives the same controller, and the gains stop at T (C++ test).
+    short = ipilc.PointToPoint([10, 20], [1.0, -1.0], T=30)
+    ref = ipilc.IPILC(MODEL, N=30, M=3).run(short, 5)
+    for N in (31, 800, 1000):
+        np.testing.assert_array_equal(ipilc.IPILC(MODEL, N=N, M=3).run(short, 5).u, ref.u)
+
+
+def test_online_end_batch_converts_first():
+    online = ipilc.IPILC(MODEL).online(TASK)
+    online.begin_batch()
+    for _ in range(TASK.T):
+        online.step(0.0)
+    with pytest.raises(TypeError, match="y must be a real number"):
+        online.end_batch(None)
+    assert online.iteration == 0  # nothing lost: the batch is still open
+    assert math.isfinite(online.end_batch(0.0)) and online.iteration == 1
+
+
+def test_online_refuses_a_second_thread():
+    online = ipilc.IPILC(MODEL).online(TASK)
+    online.begin_batch()
+    inside = threading.Event()
+    leave = threading.Event()
+    original = online._c.step
+
+    def slow_step(y):  # the first thread is inside step() until told to leave
+        inside.set()
+        leave.wait(10)
+        return original(y)
+
+    online._c = type("Slow", (), {"step": staticmethod(slow_step), "time": 0})()
+    first = threading.Thread(target=online.step, args=(0.0,))
+    first.start()
+    assert inside.wait(10)
+    with pytest.raises(RuntimeError, match="in use by another thread"):
+        online.step(0.0)
+    leave.set()
+    first.join(10)
+
+
+def test_float_cast_is_checked_after_the_cast():
+    with pytest.raises(ValueError, match="^the reference must be finite"):
+        ipilc.IPILC(MODEL).run(TASK, 2, initial_reference=np.full(101, 1e39), dtype=np.float32)
+    with pytest.raises(ValueError, match="^the disturbance must be finite"):
+        ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.full((2, 101), 1e39), dtype=np.float32)
+    assert np.all(np.isfinite(ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.full((2, 101), 1e3)).errors))
 
 
 def test_weights_are_made_exactly_symmetric():
-    # Within the symmetry tolerance, Q is symmetrised, so the C++ core (stricter) accepts it too.
+    # Within rounding, Q is symmetrised, so the C++ core (stricter) accepts it.
     Q = np.eye(4) + 5e-13 * np.triu(np.ones((4, 4)), 1)
     ctl = ipilc.IPILC(MODEL, Q=Q)
     np.testing.assert_array_equal(ctl.Q, ctl.Q.T)
     assert np.isfinite(ctl.run(TASK, 2).errors).all()
+    with pytest.raises(ValueError, match="^Q must be symmetric positive definite"):
+        ipilc.IPILC(MODEL, Q=np.triu(np.ones((4, 4))))
 
 
 def test_fixed_reference_ignores_lambda0():
@@ -113,33 +270,19 @@ def test_fixed_reference_ignores_lambda0():
     np.testing.assert_array_equal(res.reference[0], res.reference[1])
 
 
-def test_keep_and_dtype():
-    with pytest.raises(ValueError, match="keep must be 'all' or 'last'"):
-        ipilc.IPILC(MODEL).run(TASK, 2, keep="first")
-    with pytest.raises(ValueError, match="dtype must be float64 or float32"):
-        ipilc.IPILC(MODEL).run(TASK, 2, dtype=np.int32)
+@pytest.mark.parametrize("cls", [ipilc.IPILC, oracle.IPILC])
+def test_horizon_must_see_the_input(cls):
+    delayed = ipilc.Carima([-0.5], [0.0, 0.0, 1.0])  # two samples of extra dead time: g1 = g2 = 0
+    with pytest.raises(ValueError, match=r"^N must exceed the model's input delay.*got N = 2"):
+        cls(delayed, N=2, M=1)
+    ctl = cls(delayed, N=3, M=1)
+    with pytest.warns(UserWarning, match="critical time t_1 = 2 lies within the model's input delay"):
+        ctl.run(ipilc.PointToPoint([2, 9], [1.0, 1.0], T=12), 2)
 
 
-def test_core_reports_its_own_checks():
-    # The bindings are a backstop: a Status from the core becomes a ValueError with its message.
-    eye = np.eye(2)
-    args = dict(a=[0.5], b=[0.0], Q=eye, S=eye[:1, :1], times=np.array([3]), initial_reference=np.zeros(6),
-                lambda0=-0.5, iterations=1, plant_a=[0.5], plant_b=[1.0], disturbance=None, keep=1)
-    with pytest.raises(ValueError, match="b must not be all zero"):
-        _core.run(**args)
-    with pytest.raises(ValueError, match="Q must be symmetric positive definite"):
-        _core.run(**{**args, "b": [1.0], "Q": -eye})
-    with pytest.raises(ValueError, match="critical times must be strictly increasing inside 1..T"):
-        _core.run(**{**args, "b": [1.0], "times": np.array([9])})
-    with pytest.raises(ValueError, match=r"lambda0 must lie in \(-2, 0\)"):
-        _core.run(**{**args, "b": [1.0], "lambda0": -3.0})
-    with pytest.raises(ValueError, match="disturbance must be a numeric array or None"):
-        _core.run(**{**args, "b": [1.0], "disturbance": "abc"})
-    with pytest.raises(ValueError, match="times must lie in 1..T"):
-        _core.run(**{**args, "b": [1.0], "times": np.array([2**32 + 3])})
-    with pytest.raises(ValueError, match=r"initial_reference must have length T\+1 with T >= 1"):
-        _core.Online([0.5], [1.0], eye, eye[:1, :1], np.array([1]), np.zeros(1), -0.5)
-    with pytest.raises(ValueError, match="T must be >= 1"):
-        _core.initial_reference("smooth", np.array([1]), np.array([1.0]), -3)
-    with pytest.raises(ValueError, match="N must exceed the input delay"):
-        _core.run(**{**args, "b": [0.0, 0.0, 1.0]})
+def test_firmware_sim_accepts_subnormal_weights(fwsim):
+    p = subprocess.run([fwsim, *firmware_args(case(dict(Q=1e-310)))], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    ep = [float(line.split()[1]) for line in p.stdout.splitlines()]
+    expected = ipilc.IPILC(ipilc.Carima([0.5], [1.0]), N=2, M=1, Q=1e-310).run(ipilc.PointToPoint([3], [1.0], 5), 2)
+    np.testing.assert_allclose(ep, expected.errors, rtol=1e-12)

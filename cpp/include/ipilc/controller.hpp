@@ -3,31 +3,37 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "ipilc/batch.hpp"
 #include "ipilc/gains.hpp"
+#include "ipilc/reference.hpp"
 
 namespace ipilc {
 
-// Per batch: begin_batch(); u(t) = step(y(t)) for t = 0..T-1; E_p = end_batch(y(T)).
-// The step reads and overwrites the batch memory in place and allocates nothing.
+// Set up once: setup(model, tuning, task, batch, mode, lambda0) checks everything and computes the
+// gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
+// t = 0..T-1; E_p = end_batch(y(T)). The step reads and overwrites the batch memory in place and
+// allocates nothing.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
 class Controller {
  public:
   using Sz = Sizes<Scalar, n, m, N, M>;
   using GainsT = Gains<Scalar, n, m, N, M>;
 
-  // lambda0 in (-2, 0) gives the updating reference of eq. (7)-(8); lambda0 = 0 the fixed one.
-  Controller(const GainsT& gains, const Batch<Scalar>& batch, Scalar lambda0)
-      : gains_(gains), batch_(batch), lambda0_(lambda0), ready_(gains.status == Status::ok) {
-    dy_.setZero(gains.cy.rows());
-    v_.setZero(gains.cv.rows());
+  // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
+  // against the task (Batch::check), and lambda0 in (-2, 0) for the updating reference (eqs. 7-8;
+  // ignored for the fixed one). Computes the gains up to min(N, T), pins the targets in r (eq. 6).
+  // Anything but Status::ok leaves the controller not ready, viewing no memory: step() then
+  // returns 0 and end_batch() NaN.
+  Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
+               const Batch<Scalar>& batch, ReferenceMode mode = ReferenceMode::updating,
+               Scalar lambda0 = Scalar(Defaults::lambda0)) {
+    status_ = setup_(model, tuning, task, batch, mode, lambda0);
+    return status_;
   }
 
-  static Status check_lambda0(Scalar lambda0) {
-    return (std::isfinite(lambda0) && lambda0 > Scalar(-2) && lambda0 <= Scalar(0)) ? Status::ok
-                                                                                    : Status::lambda0;
-  }
+  Status status() const { return status_; }
 
   void begin_batch() {
     t_ = 0;
@@ -40,24 +46,25 @@ class Controller {
 
   // y = y(t,k) measured; returns u(t,k). Past t = T-1 it returns 0 and changes nothing.
   Scalar step(Scalar y) {
+    if (!batch_) return Scalar(0);  // never set up: there is no memory to read
     const Index t = t_;
-    if (t >= batch_.T) return Scalar(0);
+    if (t >= batch_->T) return Scalar(0);
     const bool measured = measure(t, y);
     const Index NN = gains_.k.rows();
-    const Index h = NN < batch_.T - t ? NN : batch_.T - t;  // N_t = min(N, T - t)
+    const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
     Scalar v = 0;
     if (measured) {
       // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in.
-      v = gains_.k.col(h - 1).head(h).dot(batch_.r.segment(t + 1, h) - batch_.y.segment(t + 1, h)) -
+      v = gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
           gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
     }
-    Scalar u = batch_.u[t] + v;  // eq. (9)
+    Scalar u = batch_->u[t] + v;  // eq. (9)
     if (!std::isfinite(u)) {     // overflow: fall back to the previous batch's input
       if (measured) ++faults_;
       v = 0;
-      u = batch_.u[t];
+      u = batch_->u[t];
     }
-    batch_.u[t] = u;
+    batch_->u[t] = u;
     push_front(v_, v);
     t_ = t + 1;
     return u;
@@ -66,44 +73,67 @@ class Controller {
   // y = y(T,k), the last output of the batch; returns E_p(k) of eq. (25), NaN when a critical
   // output could not be measured, or when called before all T steps.
   Scalar end_batch(Scalar y) {
-    if (t_ != batch_.T) return std::numeric_limits<Scalar>::quiet_NaN();
-    measure(batch_.T, y);
-    t_ = batch_.T + 1;
+    if (!batch_ || t_ != batch_->T) return std::numeric_limits<Scalar>::quiet_NaN();
+    measure(batch_->T, y);
+    t_ = batch_->T + 1;
     return ep_;
   }
 
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
   Index time() const { return t_; }
-  const Batch<Scalar>& batch() const { return batch_; }
+  const Batch<Scalar>& batch() const { return *batch_; }  // once setup() returned ok
 
  private:
+  Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
+                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0) {
+    batch_.reset();
+    const Status ds = GainsT::check(model, tuning);
+    if (ds != Status::ok) return ds;
+    const Status ts = task.check();
+    if (ts != Status::ok) return ts;
+    const Status bs = batch.check(task);
+    if (bs != Status::ok) return bs;
+    const Status rs = check_reference(mode, lambda0);
+    if (rs != Status::ok) return rs;
+    const Status gs = gains_.compute(model, tuning, task.T);  // eqs. (18)-(22), once
+    if (gs != Status::ok) return gs;
+    task_ = task;
+    batch_.emplace(batch);
+    pin_targets(task_, batch_->r);
+    lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    dy_.setZero(model.order_a());
+    v_.setZero(model.order_b() - 1);
+    begin_batch();
+    return Status::ok;
+  }
+
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
-  // since r(t,k) is not needed again in batch k. A non-finite y keeps y(t,k-1) (dy = 0), and so does
-  // every sample when the gains were never computed (a misconfiguration, counted as faults).
+  // since r(t,k) is not needed again in batch k. A non-finite y keeps y(t,k-1) (dy = 0), counted.
   bool measure(Index t, Scalar y) {
-    const bool critical = next_critical_ < batch_.times.size() && batch_.times[next_critical_] == t;
+    const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
     if (critical) ++next_critical_;
-    if (!std::isfinite(y) || !ready_) {  // no gains: every sample falls back, as if not measured
+    if (!std::isfinite(y)) {
       ++faults_;
       push_front(dy_, Scalar(0));
       if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
       return false;
     }
-    push_front(dy_, y - batch_.y[t]);
-    batch_.y[t] = y;
+    push_front(dy_, y - batch_->y[t]);
+    batch_->y[t] = y;
     if (critical) {
-      const Scalar e = batch_.r[t] - y;  // r(t_i) = y_r(t_i), eq. (6)
+      const Scalar e = task_.values[next_critical_ - 1] - y;  // y_r(t_i) - y(t_i,k), eq. (25)
       ep_ += e * e;
     } else if (t >= 1) {
-      batch_.r[t] += lambda0_ * (batch_.r[t] - y);  // eq. (7), lambda(t) = lambda0 off the points (8)
+      batch_->r[t] += lambda0_ * (batch_->r[t] - y);  // eq. (7), lambda(t) = lambda0 off the points (8)
     }
     return true;
   }
 
   GainsT gains_;
-  Batch<Scalar> batch_;
-  Scalar lambda0_;
-  bool ready_;  // the gains were computed
+  Task<Scalar> task_{};
+  std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
+  Scalar lambda0_ = 0;
+  Status status_ = Status::not_ready;
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0;

@@ -43,41 +43,56 @@ struct Gains {
   typename Sz::GainY cy;  // column h-1: weights of dy_past
   typename Sz::GainV cv;  // column h-1: weights of v_past
 
-  Status status = Status::no_gains;  // ok once compute() succeeded; a Controller checks it
+  Status status = Status::not_ready;  // ok once compute() succeeded
 
-  // Fills every member; allocates only when a size is Dynamic (construction time).
-  Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
-    status = compute_(model, tuning);
+  // The rules on the model and the tuning, without computing anything: the cheap part of compute().
+  static Status check(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
+    const Status ms = model.check();
+    if (ms != Status::ok) return ms;
+    const Index NN = tuning.Q.rows(), MM = tuning.S.rows();
+    if (NN < 1 || MM < 1 || MM > NN || NN > max_N || MM > max_M) return Status::horizon;
+    if (tuning.Q.cols() != NN || tuning.S.cols() != MM) return Status::bad_size;
+    if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
+    if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;
+    if (NN <= model.delay()) return Status::delay;
+    return Status::ok;
+  }
+
+  // Fills every member for the horizon lengths h = 1..min(N, limit): a batch of T samples needs
+  // h <= T only (N_t = min(N, T - t)), so horizons beyond T cost nothing. Allocates only when a
+  // size is Dynamic (construction time).
+  Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit = max_N) {
+    status = compute_(model, tuning, limit);
     return status;
   }
 
  private:
-  Status compute_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
-    const Status ms = model.check();
-    if (ms != Status::ok) return ms;
+  Status compute_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit) {
+    const Status cs = check(model, tuning);
+    if (cs != Status::ok) return cs;
     const Index nn = model.order_a(), mm = model.order_b();
     const Index NN = tuning.Q.rows(), MM = tuning.S.rows();
-    if (NN < 1 || MM < 1 || MM > NN) return Status::horizon;
-    if (tuning.Q.cols() != NN || tuning.S.cols() != MM) return Status::bad_size;
-    if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
-    if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;
-    g.resize(NN);
-    k.setZero(NN, NN);
-    cy.setZero(nn, NN);
-    cv.setZero(mm - 1, NN);
+    const Index H = NN < limit ? NN : (limit < 1 ? 1 : limit);  // the longest horizon used
+    const Index rows = N == Dynamic ? H : NN;                    // dynamic sizes store only those
+    g.resize(rows);
+    k.setZero(rows, rows);
+    cy.setZero(nn, rows);
+    cv.setZero(mm - 1, rows);
     model.markov(g);
-    if ((g.array() == Scalar(0)).all()) return Status::delay;
 
-    // Free-response maps of eq. (19): fy(j, c) is f_{j+1} for dy_past(c) = 1, fv for v_past(c) = 1.
+    // Free-response maps of eq. (19): column c of fy is f_1..f_rows for dy_past = e_c and
+    // v_past = 0; column c of fv for dy_past = 0 and v_past = e_c.
     Eigen::Matrix<Scalar, N, n> fy;
     Eigen::Matrix<Scalar, N, Sz::mv> fv;
-    fy.setZero(NN, nn);
-    fv.setZero(NN, mm - 1);
-    for (Index c = 0; c < nn; ++c) free_response(model, c, -1, fy.col(c));
+    fy.setZero(rows, nn);
+    fv.setZero(rows, mm - 1);
+    const typename Sz::VecA no_dy = Sz::VecA::Zero(nn);
+    const typename Sz::VecPastV no_v = Sz::VecPastV::Zero(mm - 1);
+    for (Index c = 0; c < nn; ++c) free_response(model, Sz::VecA::Unit(nn, c), no_v, fy.col(c));
     if constexpr (Sz::mv != 0)  // fixed m = 1: no past inputs, and fv.col() is no vector to Eigen
-      for (Index c = 0; c + 1 < mm; ++c) free_response(model, -1, c, fv.col(c));
+      for (Index c = 0; c + 1 < mm; ++c) free_response(model, no_dy, Sz::VecPastV::Unit(mm - 1, c), fv.col(c));
 
-    for (Index h = 1; h <= NN; ++h) {
+    for (Index h = 1; h <= H; ++h) {
       const Index Mh = h < MM ? h : MM;  // M_t = min(M, N_t)
       // G_t: h x M_t lower-triangular Toeplitz of the Markov parameters, eq. (18).
       typename Sz::ScratchNM G = Sz::ScratchNM::Zero(h, Mh);
@@ -87,32 +102,33 @@ struct Gains {
       QG.noalias() = tuning.Q.topLeftCorner(h, h) * G;
       typename Sz::ScratchMM W = tuning.S.topLeftCorner(Mh, Mh);
       W.noalias() += G.transpose() * QG;
+      if (!W.allFinite()) return Status::gains_overflow;
       typename Sz::ScratchM z = Sz::ScratchM::Unit(Mh, 0);
       Eigen::LLT<typename Sz::ScratchMM> llt(W);
-      if (llt.info() != Eigen::Success) return Status::s_not_spd;
+      if (llt.info() != Eigen::Success) return Status::gains_singular;
       llt.solveInPlace(z);
       k.col(h - 1).head(h).noalias() = QG * z;
       // v = k.(r - H - F), F = fy dy_past + fv v_past: fold F into the weights.
       cy.col(h - 1).noalias() = fy.topRows(h).transpose() * k.col(h - 1).head(h);
       cv.col(h - 1).noalias() = fv.topRows(h).transpose() * k.col(h - 1).head(h);
     }
+    if (!k.allFinite() || !cy.allFinite() || !cv.allFinite()) return Status::gains_overflow;
     return Status::ok;
   }
 
-  // Free response f_1..f_N of the increment model A dy = B v (eq. 11 without w) from one unit past
-  // value: dy(t - cy) = 1 (cy >= 0) or v(t - 1 - cv) = 1 (cv >= 0); all future v are zero.
+  // Free response f_1..f_len of the increment model A dy = B v (eq. 11 without w) from the past
+  // dy_past = [dy(t), .., dy(t-n+1)] and v_past = [v(t-1), .., v(t-m+1)], every future v zero.
   template <class Col>
-  static void free_response(const Carima<Scalar, n, m>& model, Index cy, Index cv, Col f) {
+  static void free_response(const Carima<Scalar, n, m>& model, const typename Sz::VecA& dy_past,
+                            const typename Sz::VecPastV& v_past, Col f) {
     const Index nn = model.order_a(), mm = model.order_b();
-    auto dy = [&](Index j) -> Scalar {  // dy(t + j), j <= N; past from the unit, future from f
-      if (j >= 1) return f[j - 1];
-      return (cy >= 0 && j == -cy) ? Scalar(1) : Scalar(0);
-    };
     for (Index j = 1; j <= f.size(); ++j) {
       Scalar x = 0;
-      for (Index i = 1; i <= nn; ++i) x -= model.a[i - 1] * dy(j - i);
-      // sum_l b_l v(t + j - l): only v(t - 1 - cv) is non-zero, at l = j + 1 + cv.
-      if (cv >= 0 && j + 1 + cv <= mm) x += model.b[j + cv];
+      for (Index i = 1; i <= nn; ++i) {  // -a_i dy(t+j-i): predicted (f) or known (dy_past)
+        const Index l = j - i;
+        x -= model.a[i - 1] * (l >= 1 ? f[l - 1] : dy_past[-l]);
+      }
+      for (Index l = j + 1; l <= mm; ++l) x += model.b[l - 1] * v_past[l - j - 1];  // b_l v(t+j-l), past only
       f[j - 1] = x;
     }
   }

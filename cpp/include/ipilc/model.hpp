@@ -16,6 +16,13 @@ struct Carima {
   Index order_a() const { return a.size(); }
   Index order_b() const { return b.size(); }
 
+  // Extra input delay: the leading zeros of b, so that g_1..g_delay = 0 (b.size() if all zero).
+  Index delay() const {
+    Index d = 0;
+    while (d < b.size() && b[d] == Scalar(0)) ++d;
+    return d;
+  }
+
   Status check() const {
     if (a.size() < 1 || b.size() < 1) return Status::bad_size;
     if (!a.allFinite()) return Status::a_not_finite;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "ipilc/gains.hpp"
+#include "ipilc/task.hpp"
 
 namespace ipilc {
 
@@ -40,6 +41,13 @@ Tuning<Scalar, N, M> tuning_of(const PaperCase& pc) {
   tuning.Q = Scalar(pc.Q) * Tuning<Scalar, N, M>::Sz::MatQ::Identity(pc.N, pc.N);
   tuning.S = Scalar(pc.S) * Tuning<Scalar, N, M>::Sz::MatS::Identity(pc.M, pc.M);
   return tuning;
+}
+
+// A case's task; its targets are converted into `values` (4 entries), which it views.
+template <class Scalar>
+Task<Scalar> task_of(const PaperCase& pc, Scalar* values) {
+  for (int i = 0; i < 4; ++i) values[i] = Scalar(pc.values[i]);
+  return Task<Scalar>{pc.times, values, 4, pc.T};
 }
 
 }  // namespace ipilc

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "ipilc/types.hpp"
+#include "ipilc/task.hpp"
 
 namespace ipilc {
 
@@ -13,21 +13,23 @@ enum class InitialReference : int {
   zero,    // zero but at the points
 };
 
-// r(t_i) = y_r(t_i): the targets, enforced on any initial reference (eq. 6).
+// r(t_i) = y_r(t_i): the targets, enforced on any reference (eq. 6).
 template <class Scalar, class Ref>
-void pin_targets(const int* times, const Scalar* values, Index s, Ref& r) {
-  for (Index i = 0; i < s; ++i) r[times[i]] = values[i];
+void pin_targets(const Task<Scalar>& task, Ref& r) {
+  for (Index i = 0; i < task.s; ++i) r[task.times[i]] = task.values[i];
 }
 
-// Writes r(0..T) for r of length T+1; times strictly increasing in 1..T (see Batch::check).
+// Writes r(0..T) for r of length T+1 = task.T+1, for a task whose check() is ok.
 template <class Scalar, class Ref>
-void initial_reference(InitialReference mode, const int* times, const Scalar* values, Index s, Ref& r) {
-  const Index T = r.size() - 1;
+void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r) {
+  const Index T = task.T;
+  const int* times = task.times;
+  const Scalar* values = task.values;
   Index t0 = 0;
   Scalar y0 = 0;
   Index t = 0;
   r[0] = 0;
-  for (Index i = 0; i < s; ++i) {
+  for (Index i = 0; i < task.s; ++i) {
     const Index t1 = times[i];
     const Scalar y1 = values[i];
     for (t = t0 + 1; t <= t1; ++t) {
@@ -39,7 +41,7 @@ void initial_reference(InitialReference mode, const int* times, const Scalar* va
     y0 = y1;
   }
   for (t = t0 + 1; t <= T; ++t) r[t] = mode == InitialReference::zero ? Scalar(0) : y0;
-  pin_targets(times, values, s, r);
+  pin_targets(task, r);
 }
 
 }  // namespace ipilc

@@ -20,9 +20,10 @@ struct Record {
 };
 
 // Runs iterations k = 1..K from the batch memory's current contents; w (K x (T+1), row-major,
-// w(t,k) at w[(k-1)(T+1) + t]) may be null for w = 0.
+// w(t,k) at w[(k-1)(T+1) + t]) may be null for w = 0. Runs nothing unless ctl is set up.
 template <class Ctl, class Plant, class Scalar>
-void run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out) {
+Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out) {
+  if (ctl.status() != Status::ok) return ctl.status();
   const Batch<Scalar>& b = ctl.batch();
   const Index T = b.T;
   for (Index k = 0; k < iterations; ++k) {
@@ -39,6 +40,7 @@ void run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record
       VectorMap<Scalar>(out.u + row * T, T) = b.u;
     }
   }
+  return Status::ok;
 }
 
 }  // namespace ipilc

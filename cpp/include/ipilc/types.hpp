@@ -2,6 +2,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
+#include <limits>
 #include <type_traits>
 
 namespace ipilc {
@@ -48,38 +50,109 @@ using Vector = Eigen::Matrix<Scalar, Dynamic, 1>;
 template <class Scalar>
 using VectorMap = Eigen::Map<Vector<Scalar>>;
 
-// What a check found; the core never throws, it reports.
+// The bounds the core accepts. Horizons: the gains store N x N values and cost about N^2 M^2 to
+// compute (and are computed only up to min(N, T)); times are C ints.
+constexpr Index max_N = 1000;
+constexpr Index max_M = 100;
+constexpr Index max_T = 2147483646;
+
+// The library's default tuning, defined once (Python and firmware_sim read it from here).
+struct Defaults {
+  static constexpr int N = 4, M = 3;
+  static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8;
+};
+
+// The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
+enum class ReferenceMode : int { updating, fixed };
+
+// What a check found; the core never throws, it reports. message() is the one text of each rule:
+// the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {
   ok = 0,
-  bad_size,          // a runtime size disagrees with a fixed one, or is < 1
-  a_not_finite,      // a has a non-finite entry
-  b_not_finite,      // b has a non-finite entry
-  b_all_zero,        // b is all zero: the input never reaches the output
-  horizon,           // N < 1, M < 1 or M > N
-  q_not_spd,         // Q is not symmetric positive definite
-  s_not_spd,         // S is not symmetric positive definite
-  times,             // critical times not strictly increasing inside 1..T
-  lambda0,           // lambda0 outside (-2, 0], or not finite
-  delay,             // N <= the input delay: g_1..g_N = 0, the horizon never sees the input
-  no_gains,          // Gains::compute was not called or failed
+  bad_size,        // a runtime size disagrees with a fixed one
+  a_not_finite,    // a has a non-finite entry
+  b_not_finite,    // b has a non-finite entry
+  b_all_zero,      // b is all zero: the input never reaches the output
+  horizon,         // not 1 <= M <= N, N <= max_N, M <= max_M
+  q_not_spd,       // Q is not symmetric positive definite
+  s_not_spd,       // S is not symmetric positive definite
+  delay,           // N <= the input delay: g_1..g_N = 0, the horizon never sees the input
+  gains_overflow,  // G'QG + S or the gains are not finite in this precision
+  gains_singular,  // G'QG + S is numerically singular although S is positive definite
+  task_length,     // T outside 1..max_T
+  times,           // critical times not strictly increasing inside 1..T
+  targets,         // a target is not finite, or so large that E_p could overflow
+  batch_size,      // the batch memory is not sized for the task's T
+  reference,       // the reference is not finite, or so large that E_p could overflow
+  memory,          // the batch memory y(.,k-1), u(.,k-1) is not finite, or y so large that E_p could overflow
+  disturbance,     // a disturbance value is not finite, or so large that E_p could overflow
+  lambda0,         // updating reference with lambda0 outside (-2, 0)
+  not_ready,       // setup() was not called, or failed
 };
 
 inline const char* message(Status s) {
   switch (s) {
     case Status::ok: return "ok";
-    case Status::bad_size: return "a size disagrees with the instantiation or is < 1";
+    case Status::bad_size: return "a size disagrees with the fixed size of this instantiation";
     case Status::a_not_finite: return "a must be finite";
     case Status::b_not_finite: return "b must be finite";
-    case Status::b_all_zero: return "b must not be all zero";
-    case Status::horizon: return "horizons must satisfy 1 <= M <= N";
+    case Status::b_all_zero: return "b must not be all zero: the input would never reach the output";
+    case Status::horizon: return "horizons must satisfy 1 <= M <= N, N <= 1000 and M <= 100";
     case Status::q_not_spd: return "Q must be symmetric positive definite";
     case Status::s_not_spd: return "S must be symmetric positive definite";
-    case Status::times: return "critical times must be strictly increasing inside 1..T";
-    case Status::lambda0: return "lambda0 must lie in (-2, 0) (0: fixed reference)";
-    case Status::delay: return "N must exceed the input delay (leading zeros of b)";
-    case Status::no_gains: return "gains were not computed";
+    case Status::delay:
+      return "N must exceed the model's input delay (the leading zeros of b): the prediction horizon "
+             "would see no effect of the input";
+    case Status::gains_overflow:
+      return "the gains overflow: G'QG + S (eq. 22) is not finite in this precision; lower Q, or N on an "
+             "unstable model, or rescale the model's gain";
+    case Status::gains_singular:
+      return "G'QG + S (eq. 22) is numerically singular: Q G'G swamps S; lower N on an unstable model, "
+             "lower Q or raise S";
+    case Status::task_length: return "T must lie in 1..2147483646";
+    case Status::times: return "times must be strictly increasing integers inside 1..T";
+    case Status::targets:
+      return "values (the targets) must be finite and at most sqrt(max / (4 s)) in magnitude, so that E_p "
+             "of eq. (25) cannot overflow (about 3e153 in double, 5e18 in float for s = 4)";
+    case Status::batch_size: return "the batch memory must hold T+1 outputs, T inputs and T+1 references";
+    case Status::reference:
+      return "the reference must be finite and at most sqrt(max / (4 s)) in magnitude, as the targets";
+    case Status::memory:
+      return "the batch memory y(.,k-1), u(.,k-1) must be finite, with |y| at most sqrt(max / (4 s))";
+    case Status::disturbance:
+      return "the disturbance must be finite and at most sqrt(max / (4 s)) in magnitude, as the targets";
+    case Status::lambda0: return "lambda0 must lie in (-2, 0) with the updating reference (eq. 7)";
+    case Status::not_ready: return "the controller is not set up: setup() was not called or failed";
   }
   return "unknown status";
+}
+
+// The largest magnitude of a target, reference, output or disturbance: with every |y_r|, |y| at most
+// this, E_p = sum_i (y_r(t_i) - y(t_i))^2 over s points stays finite.
+template <class Scalar>
+Scalar signal_limit(Index s) {
+  return std::sqrt(std::numeric_limits<Scalar>::max() / (Scalar(4) * Scalar(s < 1 ? 1 : s)));
+}
+
+// Every x[0..count) finite and within signal_limit(s).
+template <class Scalar>
+bool in_range(const Scalar* x, Index count, Index s) {
+  const Scalar limit = signal_limit<Scalar>(s);
+  for (Index i = 0; i < count; ++i)
+    if (!(std::abs(x[i]) <= limit)) return false;  // also false for NaN
+  return true;
+}
+
+// The rule of a signal (targets, reference, memory, disturbance): ok, or `what` when out of range.
+template <class Scalar>
+Status check_range(Status what, const Scalar* x, Index count, Index s) {
+  return in_range(x, count, s) ? Status::ok : what;
+}
+
+// The rule of eqs. (7)-(8): the updating reference moves toward the output only for -2 < lambda0 < 0.
+template <class Scalar>
+Status check_reference(ReferenceMode mode, Scalar lambda0) {
+  return mode == ReferenceMode::fixed || (lambda0 > Scalar(-2) && lambda0 < Scalar(0)) ? Status::ok : Status::lambda0;
 }
 
 // Shift a short history vector by one and put x in front: h = [x, h(0), .., h(len-2)].

@@ -1,0 +1,71 @@
+// _core.Status, _core.message and the core's checks, so that Python asks the core (the one owner of
+// the rules) at construction time instead of writing the rules again; _core.defaults and limits.
+#pragma once
+
+#include "common.hpp"
+
+namespace ipilc_py {
+
+inline void expose_checks(py::module_& m) {
+  py::enum_<ipilc::Status>(m, "Status", "What a check of the C++ core found (ipilc::Status).")
+      .value("ok", ipilc::Status::ok)
+      .value("bad_size", ipilc::Status::bad_size)
+      .value("a_not_finite", ipilc::Status::a_not_finite)
+      .value("b_not_finite", ipilc::Status::b_not_finite)
+      .value("b_all_zero", ipilc::Status::b_all_zero)
+      .value("horizon", ipilc::Status::horizon)
+      .value("q_not_spd", ipilc::Status::q_not_spd)
+      .value("s_not_spd", ipilc::Status::s_not_spd)
+      .value("delay", ipilc::Status::delay)
+      .value("gains_overflow", ipilc::Status::gains_overflow)
+      .value("gains_singular", ipilc::Status::gains_singular)
+      .value("task_length", ipilc::Status::task_length)
+      .value("times", ipilc::Status::times)
+      .value("targets", ipilc::Status::targets)
+      .value("batch_size", ipilc::Status::batch_size)
+      .value("reference", ipilc::Status::reference)
+      .value("memory", ipilc::Status::memory)
+      .value("disturbance", ipilc::Status::disturbance)
+      .value("lambda0", ipilc::Status::lambda0)
+      .value("not_ready", ipilc::Status::not_ready);
+  m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
+  m.def(
+      "check_model", [](const Array<double>& a, const Array<double>& b) { return to_model(a, b).check(); },
+      py::arg("a"), py::arg("b"), "Carima::check: the rules on a CARIMA model.");
+  m.def(
+      "check_design",
+      [](const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S) {
+        return ipilc::Gains<double>::check(to_model(a, b), to_tuning(Q, S));
+      },
+      py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"),
+      "Gains::check: the rules on a model and a tuning, without computing the gains.");
+  m.def(
+      "check_task",
+      [](const Array<long long>& times, const Array<double>& values, Index T) {
+        return TaskData<double>(times, values, T).task().check();
+      },
+      py::arg("times"), py::arg("values"), py::arg("T"), "Task::check: the rules on a point-to-point task.");
+  m.def(
+      "check_range",
+      [](ipilc::Status what, const Array<double>& x, Index s) {
+        return ipilc::check_range(what, x.data(), x.size(), s);
+      },
+      py::arg("what"), py::arg("x"), py::arg("s"),
+      "check_range: `what` unless every value is finite and at most signal_limit(s) in magnitude.");
+  m.def(
+      "check_reference",
+      [](const std::string& reference, double lambda0) { return ipilc::check_reference(to_mode(reference), lambda0); },
+      py::arg("reference"), py::arg("lambda0"), "check_reference: the rule on lambda0 of eqs. (7)-(8).");
+  py::dict defaults;
+  defaults["N"] = ipilc::Defaults::N;
+  defaults["M"] = ipilc::Defaults::M;
+  defaults["Q"] = ipilc::Defaults::Q;
+  defaults["S"] = ipilc::Defaults::S;
+  defaults["lambda0"] = ipilc::Defaults::lambda0;
+  m.attr("defaults") = defaults;
+  m.attr("max_N") = ipilc::max_N;
+  m.attr("max_M") = ipilc::max_M;
+  m.attr("max_T") = ipilc::max_T;
+}
+
+}  // namespace ipilc_py

@@ -1,0 +1,27 @@
+// The point-to-point task of eq. (4): critical times and their targets over a batch t = 0..T. A
+// constant description that views caller-owned arrays (static on a microcontroller).
+#pragma once
+
+#include "ipilc/types.hpp"
+
+namespace ipilc {
+
+template <class Scalar>
+struct Task {
+  const int* times;      // t_1 < .. < t_s, inside 1..T
+  const Scalar* values;  // y_r(t_1), .., y_r(t_s)
+  Index s;
+  Index T;
+
+  Status check() const {
+    if (T < 1 || T > max_T) return Status::task_length;
+    if (s < 1 || times == nullptr) return Status::times;
+    for (Index i = 0; i < s; ++i) {
+      if (times[i] < 1 || times[i] > T) return Status::times;
+      if (i > 0 && times[i] <= times[i - 1]) return Status::times;
+    }
+    return values == nullptr ? Status::targets : check_range(Status::targets, values, s, s);
+  }
+};
+
+}  // namespace ipilc
