@@ -1,5 +1,6 @@
 // The extension module ipilc._core: the expose_*.hpp layers put together.
 #include "expose_checks.hpp"
+#include "expose_gains.hpp"
 #include "expose_online.hpp"
 #include "expose_reference.hpp"
 #include "expose_run.hpp"
@@ -11,4 +12,5 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::expose_online(m);
   ipilc_py::expose_reference(m);
   ipilc_py::expose_checks(m);
+  ipilc_py::expose_gains(m);
 }

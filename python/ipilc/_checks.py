@@ -78,6 +78,13 @@ def weight(name: str, x, size: int) -> np.ndarray:
     return np.ascontiguousarray(w)
 
 
+def weight_repr(w: np.ndarray) -> str:
+    """A weight as it was most likely given: a scalar for a multiple of I, else its shape."""
+    if w.size and np.array_equal(w, w[0, 0] * np.eye(w.shape[0])):
+        return f"{w[0, 0]:g}"
+    return f"<{w.shape[0]}x{w.shape[1]} array>"
+
+
 def positive_definite(name: str, w: np.ndarray) -> np.ndarray:
     """For the Python-only lifted baselines, whose rules are not the core's: w finite and SPD."""
     if not np.all(np.isfinite(w)) or not np.allclose(w, w.T):

@@ -23,8 +23,9 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
 from ._checks import integer, number, positive_definite, weight
-from .controller import check_batches
+from .controller import check_batches, kept_iterations
 from .model import Carima, PointToPoint
+from .results import BatchResult
 
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
 LIFTED = ("rows", "full")
@@ -42,14 +43,17 @@ class LiftedTooLargeError(LiftedMatrixError, MemoryError):
     """The full T x T lifted matrix would exceed the memory cap; it is not formed."""
 
 
-@dataclass(frozen=True)
-class LiftedResult:
-    """What a baseline run returns; row k-1 holds iteration k (k = 1..iterations), as ipilc.Result."""
+@dataclass(frozen=True, repr=False)
+class LiftedResult(BatchResult):
+    """What a baseline's run returns (a :class:`ipilc.BatchResult`), with the point errors.
 
-    errors: np.ndarray  # (iterations,): E_p(k) of eq. (25)
-    y: np.ndarray  # (kept, T+1): outputs
-    u: np.ndarray  # (kept, T): inputs
-    point_errors: np.ndarray  # (iterations, s): e_k = y_r - y_k(t_i)
+    Attributes
+    ----------
+    point_errors : ndarray, shape (iterations, s)
+        ``e_k = y_r - y_k(t_i)`` at each critical time.
+    """
+
+    point_errors: np.ndarray
 
 
 def _require_finite(x: np.ndarray, what: str, hint: str) -> np.ndarray:
@@ -127,6 +131,12 @@ class _LiftedP2P:
         """L (T x s) for this task."""
         raise NotImplementedError
 
+    def _params(self) -> str:
+        return ""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.model!r}{self._params()}, lifted={self.lifted!r})"
+
     def run(self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None,
             keep: str = "all") -> LiftedResult:
         """Run `iterations` batches against `plant` (default: the model) with disturbance w
@@ -148,7 +158,8 @@ class _LiftedP2P:
             E[k] = e
             if keep == "all" or k == iterations - 1:
                 Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u
-        return LiftedResult(errors=np.sum(E**2, axis=1), y=Y, u=U, point_errors=E)
+        return LiftedResult(errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep), task=task,
+                            point_errors=E)
 
 
 class GradientP2P(_LiftedP2P):
@@ -160,6 +171,9 @@ class GradientP2P(_LiftedP2P):
         if beta is not None and not (np.isfinite(number("beta", beta)) and beta > 0):
             raise ValueError(f"beta must be a positive finite number or None, got {beta}")
         self.beta = None if beta is None else float(beta)
+
+    def _params(self) -> str:
+        return f", beta={self.beta}"
 
     def step_size(self, Gp: np.ndarray) -> float:
         """beta: the given one, or 1 / ||G_p||_2^2 (largest eigenvalue of G_p G_p')."""
@@ -189,6 +203,10 @@ class NormOptimalP2P(_LiftedP2P):
             raise ValueError(f"q must be a positive finite scalar or an SPD s x s matrix, got {q}")
         self.q = q
         self.r = float(r)
+
+    def _params(self) -> str:
+        q = f"{float(self.q):g}" if np.ndim(self.q) == 0 else f"<{np.shape(self.q)[0]}x{np.shape(self.q)[1]} array>"
+        return f", q={q}, r={self.r:g}"
 
     def gain(self, task: PointToPoint) -> np.ndarray:
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)

@@ -10,23 +10,63 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from ._checks import array_shape, core, integer, number, weight
+from ._checks import array_shape, core, integer, number, weight, weight_repr
 from .model import Carima, PointToPoint
+from .results import BatchResult
 
 REFERENCES = ("updating", "fixed")
 INITIAL_REFERENCES = ("smooth", "linear", "zero")
 KEEP = ("all", "last")
 
 
-@dataclass(frozen=True)
-class Result:
-    """What a run returns; row k-1 holds iteration k (k = 1..iterations)."""
+@dataclass(frozen=True, repr=False)
+class Result(BatchResult):
+    """What :meth:`IPILC.run` returns (a :class:`BatchResult`), with the reference and the faults.
 
-    errors: np.ndarray  # (iterations,): E_p(k) of eq. (25)
-    y: np.ndarray  # (kept, T+1): outputs
-    u: np.ndarray  # (kept, T): inputs
-    reference: np.ndarray  # (kept, T+1): the reference used in iteration k
-    faults: np.ndarray  # (iterations,): samples whose fallback was used (non-finite values)
+    Attributes
+    ----------
+    reference : ndarray, shape (kept, T+1)
+        The reference ``r(t, k)`` used in each kept iteration (eqs. 7-8).
+    faults : ndarray of int, shape (iterations,)
+        Samples of each batch whose fallback ``u(t, k-1)`` was used (a non-finite value).
+    """
+
+    reference: np.ndarray
+    faults: np.ndarray
+
+    def _signals(self) -> dict:
+        return {"reference": self.reference}
+
+
+@dataclass(frozen=True)
+class Gains:
+    """The gains the C++ core computes once from the model and the tuning (eqs. 18-22, folded).
+
+    For the horizon length ``h = N_t`` (column ``h - 1``), the step of eq. (23) is
+    ``v(t,k) = k[:h, h-1] . (r(t+1..t+h, k) - y(t+1..t+h, k-1)) - cy[:, h-1] . dy_past - cv[:, h-1] . v_past``
+    with ``dy_past = [dy(t), .., dy(t-n+1)]`` and ``v_past = [v(t-1), .., v(t-m+1)]``.
+
+    Attributes
+    ----------
+    markov : ndarray, shape (H,)
+        Markov parameters ``g_1..g_H`` of B/A (eq. 18), H = min(N, T).
+    k : ndarray, shape (H, H)
+        Column ``h - 1``: the first row of ``K_t`` of eq. (22) for ``N_t = h`` (zero below row h).
+    cy : ndarray, shape (n, H)
+        Column ``h - 1``: the free response of eq. (19) from ``dy_past``, folded with that row.
+    cv : ndarray, shape (m-1, H)
+        Column ``h - 1``: the same from ``v_past``.
+    """
+
+    markov: np.ndarray
+    k: np.ndarray
+    cy: np.ndarray
+    cv: np.ndarray
+
+
+def kept_iterations(iterations: int, keep: str) -> np.ndarray:
+    """The iteration numbers k of the rows a run keeps."""
+    return np.arange(1, iterations + 1) if keep == "all" else np.array([iterations])
 
 
 DEFAULTS = _core.defaults  # N, M, Q, S, lambda0: defined once, in the C++ core (ipilc::Defaults)
@@ -109,6 +149,24 @@ class IPILC:
                  S=DEFAULTS["S"]):
         self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
 
+    def __repr__(self) -> str:
+        return f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)})"
+
+    def gains(self, T: int | None = None) -> Gains:
+        """The gains the core computes for a batch of T samples (horizon lengths up to min(N, T)).
+
+        Parameters
+        ----------
+        T : int, optional
+            The batch length; default: all horizon lengths up to N.
+
+        Returns
+        -------
+        Gains
+        """
+        limit = self.N if T is None else integer("T", T)
+        return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, max(min(limit, self.N), 1)))
+
     def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
         """r(.,1): a named shape through (0, 0) and the points, or an array with the targets pinned."""
         if isinstance(initial_reference, str):
@@ -143,7 +201,8 @@ class IPILC:
                 return None if x is None else np.asarray(x, dtype=dtype)
         out = run(cast(self.model.a), cast(self.model.b), cast(self.Q), cast(self.S), task.times, cast(task.values),
                   cast(r0), reference, lam, iterations, cast(plant.a), cast(plant.b), cast(w), kept)
-        return Result(errors=out["errors"], y=out["y"], u=out["u"], reference=out["reference"], faults=out["faults"])
+        return Result(errors=out["errors"], y=out["y"], u=out["u"], k=kept_iterations(iterations, keep), task=task,
+                      reference=out["reference"], faults=out["faults"])
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
                initial_reference="smooth") -> "Online":
@@ -167,6 +226,10 @@ class Online:
         self.iteration = 0  # batches ended so far
         self._open = False
         self._lock = threading.Lock()
+
+    def __repr__(self) -> str:
+        state = f"batch open at t = {self._c.time}" if self._open else "between batches"
+        return f"Online(T={self.task.T}, s={self.task.s}, iterations done={self.iteration}, {state})"
 
     def _enter(self, what: str) -> None:
         if not self._lock.acquire(blocking=False):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller import Result, check_design, check_run
+from .controller import DEFAULTS, Result, check_design, check_run, kept_iterations
 from .model import Carima, PointToPoint
 
 
@@ -59,7 +59,8 @@ def carima_matrices(a: np.ndarray, b: np.ndarray, Nt: int):
 class IPILC:
     """Same constructor and run() as ipilc.IPILC, in plain NumPy."""
 
-    def __init__(self, model: Carima, N: int = 4, M: int = 3, Q=5.0, S=1.0):
+    def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
+                 S=DEFAULTS["S"]):
         self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
 
     def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray) -> float:
@@ -81,7 +82,8 @@ class IPILC:
         K = np.linalg.inv(G.T @ Q @ G + S) @ G.T @ Q  # eq. (22)
         return float(K[0] @ (r[t + 1: t + Nt + 1] - F - H))  # eq. (23)
 
-    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating", lambda0: float = -0.8,
+    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
+            lambda0: float = DEFAULTS["lambda0"],
             initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
             dtype=np.float64) -> Result:
         """As ipilc.IPILC.run; the oracle computes in float64 only."""
@@ -114,5 +116,5 @@ class IPILC:
             r[0] = R[k, 0]
             y_prev, u_prev = y, u
         kept = slice(None) if keep == "all" else slice(-1, None)
-        return Result(errors=task.error(Y), y=Y[kept], u=U[kept], reference=R[kept],
-                      faults=np.zeros(iterations, dtype=np.int64))
+        return Result(errors=task.error(Y), y=Y[kept], u=U[kept], k=kept_iterations(iterations, keep), task=task,
+                      reference=R[kept], faults=np.zeros(iterations, dtype=np.int64))

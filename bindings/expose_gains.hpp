@@ -1,0 +1,32 @@
+// _core.gains: the gains the core computes once (eqs. 18-22, folded), for inspection from Python.
+#pragma once
+
+#include "common.hpp"
+
+namespace ipilc_py {
+
+inline py::dict gains(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
+                      Index limit) {
+  const ipilc::Carima<double> model = to_model(a, b);
+  const ipilc::Tuning<double> tuning = to_tuning(Q, S);
+  ipilc::Gains<double> g;
+  ipilc::Status status;
+  {
+    py::gil_scoped_release release;
+    status = g.compute(model, tuning, limit);
+  }
+  raise_if(status);
+  py::dict out;
+  out["markov"] = ipilc::Vector<double>(g.g);
+  out["k"] = MatrixX<double>(g.k);
+  out["cy"] = MatrixX<double>(g.cy);
+  out["cv"] = MatrixX<double>(g.cv);
+  return out;
+}
+
+inline void expose_gains(py::module_& m) {
+  m.def("gains", &gains, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("limit"),
+        "Gains::compute for horizon lengths 1..min(N, limit): markov, k, cy, cv (column h-1: N_t = h).");
+}
+
+}  // namespace ipilc_py
