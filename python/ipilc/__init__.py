@@ -36,7 +36,21 @@ def get_cmake_dir() -> str:
 
 
 class PaperCase(NamedTuple):
-    """One of the paper's systems (section 4): IPILC(model, **tuning).run(task, lambda0=lambda0)."""
+    """One of the paper's systems (section 4, docs/conventions.md §6).
+
+    Attributes
+    ----------
+    name : str
+        'unstable' (section 4.1) or 'stable' (section 4.2).
+    model : Carima
+        The plant and model.
+    task : PointToPoint
+        The critical times and targets.
+    tuning : dict
+        N, M, Q, S, for ``IPILC(model, **tuning)``.
+    lambda0 : float
+        For ``run(task, lambda0=lambda0)``.
+    """
 
     name: str
     model: Carima
@@ -46,7 +60,23 @@ class PaperCase(NamedTuple):
 
 
 def paper_case(name: str) -> PaperCase:
-    """The paper's case 'unstable' (4.1) or 'stable' (4.2), as defined once in C++ (paper_cases.hpp)."""
+    """The paper's case 'unstable' (4.1) or 'stable' (4.2), as defined once in C++ (paper_cases.hpp).
+
+    Parameters
+    ----------
+    name : {'unstable', 'stable'}
+        Which case.
+
+    Returns
+    -------
+    PaperCase
+
+    Examples
+    --------
+    >>> case = paper_case("stable")
+    >>> IPILC(case.model, **case.tuning).run(case.task, 2, lambda0=case.lambda0).errors.shape
+    (2,)
+    """
     for c in paper_cases:
         if c["name"] == name:
             return PaperCase(name, Carima(c["a"], c["b"]), PointToPoint(c["times"], c["values"], c["T"]),

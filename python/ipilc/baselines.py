@@ -27,6 +27,8 @@ from .controller import check_batches, kept_iterations
 from .model import Carima, PointToPoint
 from .results import BatchResult
 
+__all__ = ["GradientP2P", "NormOptimalP2P", "LiftedResult", "LiftedMatrixError", "LiftedOverflowError",
+           "LiftedTooLargeError", "lifted_matrix", "point_rows"]
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
 LIFTED = ("rows", "full")
 
@@ -75,10 +77,27 @@ def _markov(model: Carima, count: int) -> np.ndarray:
 
 
 def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> np.ndarray:
-    """The full lifted matrix G (T x T, float64): y(1..T) = G u(0..T-1), G[i, j] = g_{i-j+1} (i >= j).
+    """The full lifted matrix G: ``y(1..T) = G u(0..T-1)``, ``G[i, j] = g_{i-j+1}`` for i >= j.
 
-    Refuses (LiftedTooLargeError) when 8 T^2 bytes exceed max_bytes, without allocating; raises
-    LiftedOverflowError when an entry overflows.
+    Parameters
+    ----------
+    model : Carima
+        The model whose Markov parameters fill G.
+    T : int
+        The batch length.
+    max_bytes : int, optional
+        Refuse (LiftedTooLargeError, without allocating) when the ``8 T^2`` bytes exceed this.
+
+    Returns
+    -------
+    ndarray, shape (T, T)
+
+    Raises
+    ------
+    LiftedTooLargeError
+        Above max_bytes.
+    LiftedOverflowError
+        When an entry overflows (an unstable model over a long batch).
     """
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
@@ -95,9 +114,23 @@ def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> n
 
 def point_rows(model: Carima, task: PointToPoint, lifted: str = "rows",
                max_bytes: int = MAX_LIFTED_BYTES) -> np.ndarray:
-    """G_p = Phi G (s x T): the rows t_1..t_s of the lifted matrix, y(t_i) = G_p[i] . u(0..T-1).
+    """``G_p = Phi G``: the rows ``t_1..t_s`` of the lifted matrix, ``y(t_i) = G_p[i] . u(0..T-1)``.
 
-    lifted="rows" forms them from g_1..g_{t_s} only; lifted="full" forms G first and selects rows.
+    Parameters
+    ----------
+    model : Carima
+        The model.
+    task : PointToPoint
+        The critical times.
+    lifted : {'rows', 'full'}, optional
+        'rows' forms them from ``g_1..g_{t_s}`` only; 'full' forms all of G first (the cost
+        comparison).
+    max_bytes : int, optional
+        The cap of :func:`lifted_matrix` for 'full'.
+
+    Returns
+    -------
+    ndarray, shape (s, T)
     """
     if lifted not in LIFTED:
         raise ValueError(f"lifted must be one of {LIFTED}, got {lifted!r}")
@@ -128,7 +161,17 @@ class _LiftedP2P:
         self.max_bytes = integer("max_bytes", max_bytes, 0)
 
     def gain(self, task: PointToPoint) -> np.ndarray:
-        """L (T x s) for this task."""
+        """The learning gain L of ``u_k = u_{k-1} + L e_{k-1}`` for this task.
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times.
+
+        Returns
+        -------
+        ndarray, shape (T, s)
+        """
         raise NotImplementedError
 
     def _params(self) -> str:
@@ -139,8 +182,30 @@ class _LiftedP2P:
 
     def run(self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None,
             keep: str = "all") -> LiftedResult:
-        """Run `iterations` batches against `plant` (default: the model) with disturbance w
-        (iterations, T+1) added to the plant equation. keep="last" keeps y and u of the last iteration."""
+        """Run batches k = 1..iterations of the lifted law against a simulated plant.
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times and targets.
+        iterations : int
+            Number of batches, >= 1.
+        plant : Carima, optional
+            The simulated plant; default: the model.
+        disturbance : array_like, shape (iterations, T+1), optional
+            ``w(t,k)`` added to the plant equation (eq. 1).
+        keep : {'all', 'last'}, optional
+            Keep y and u of every batch, or of the last only.
+
+        Returns
+        -------
+        LiftedResult
+
+        Raises
+        ------
+        LiftedOverflowError
+            When a gain, an input or an output overflows.
+        """
         iterations, plant, w = check_batches(self.model, task, iterations, plant, disturbance, keep)
         L = self.gain(task)
         kept = iterations if keep == "all" else 1
@@ -163,7 +228,26 @@ class _LiftedP2P:
 
 
 class GradientP2P(_LiftedP2P):
-    """Gradient point-to-point ILC (Freeman et al. 2011): L = beta G_p', beta = 1 / ||G_p||_2^2 by default."""
+    """Gradient point-to-point ILC (Freeman et al. 2011): ``L = beta G_p'`` (docs/conventions.md §5).
+
+    Parameters
+    ----------
+    model : Carima
+        The model the lifted matrix is formed from.
+    beta : float, optional
+        The step size; default ``1 / ||G_p||_2^2``.
+    lifted : {'rows', 'full'}, optional
+        See :func:`point_rows`.
+    max_bytes : int, optional
+        See :func:`lifted_matrix`.
+
+    Examples
+    --------
+    >>> case = paper_case("stable")
+    >>> res = GradientP2P(case.model).run(case.task, 3)
+    >>> bool(res.errors[2] < res.errors[0])
+    True
+    """
 
     def __init__(self, model: Carima, beta: float | None = None, *, lifted: str = "rows",
                  max_bytes: int = MAX_LIFTED_BYTES):
@@ -176,7 +260,17 @@ class GradientP2P(_LiftedP2P):
         return f", beta={self.beta}"
 
     def step_size(self, Gp: np.ndarray) -> float:
-        """beta: the given one, or 1 / ||G_p||_2^2 (largest eigenvalue of G_p G_p')."""
+        """beta: the given one, or ``1 / ||G_p||_2^2`` (the largest eigenvalue of ``G_p G_p'``).
+
+        Parameters
+        ----------
+        Gp : ndarray, shape (s, T)
+            The point rows of the lifted matrix.
+
+        Returns
+        -------
+        float
+        """
         if self.beta is not None:
             return self.beta
         return 1.0 / float(np.linalg.eigvalsh(_gram(Gp))[-1])
@@ -187,10 +281,23 @@ class GradientP2P(_LiftedP2P):
 
 
 class NormOptimalP2P(_LiftedP2P):
-    """Norm-optimal point-to-point ILC (Freeman & Tan 2013, no constraints):
-    u_k = argmin ||e_k||_Q^2 + ||u_k - u_{k-1}||_R^2, L = R^-1 G_p' (Q^-1 + G_p R^-1 G_p')^-1.
+    """Norm-optimal point-to-point ILC (Freeman and Tan 2013, without constraints).
 
-    q: a positive scalar (q I) or an SPD s x s matrix Q; r: a positive scalar (R = r I).
+    ``u_k = argmin ||e_k||_Q^2 + ||u_k - u_{k-1}||_R^2``, so
+    ``L = R^-1 G_p' (Q^-1 + G_p R^-1 G_p')^-1`` (docs/conventions.md §5).
+
+    Parameters
+    ----------
+    model : Carima
+        The model the lifted matrix is formed from.
+    q : float or array_like, shape (s, s), optional
+        Q: a positive scalar (that multiple of I) or a symmetric positive definite matrix.
+    r : float, optional
+        R = r I, r > 0.
+    lifted : {'rows', 'full'}, optional
+        See :func:`point_rows`.
+    max_bytes : int, optional
+        See :func:`lifted_matrix`.
     """
 
     def __init__(self, model: Carima, q=1.0, r: float = 1.0, *, lifted: str = "rows",

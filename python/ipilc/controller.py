@@ -142,8 +142,47 @@ def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) 
 
 
 class IPILC:
-    """Integrated predictive ILC (eqs. 9-23): N, M horizons; Q (N x N) and S (M x M) weights,
-    scalars meaning that multiple of the identity."""
+    """Integrated predictive iterative learning control (eqs. 9-23) on a CARIMA model.
+
+    At each sample of batch k, a predictive law on the increments ``v(t,k) = u(t,k) - u(t,k-1)``
+    (eq. 10) uses this batch's measured outputs and the whole previous batch (eqs. 17-23). The
+    C++ core runs it; this object holds the design.
+
+    Parameters
+    ----------
+    model : Carima
+        The model the controller predicts with (the plant of a run may differ).
+    N : int, optional
+        Prediction horizon, ``1 <= N <= 1000`` (default 4). Near the end of a batch it shrinks to
+        ``N_t = min(N, T - t)``; horizons beyond T cost nothing.
+    M : int, optional
+        Control horizon, ``1 <= M <= min(N, 100)`` (default 3).
+    Q : float or array_like, shape (N, N), optional
+        Weight of the predicted errors in the cost of eq. (21); a scalar is that multiple of the
+        identity (default 5). Symmetric positive definite.
+    S : float or array_like, shape (M, M), optional
+        Weight of the moves ``v`` (eq. 21, M x M: docs/conventions.md §2); a scalar is that multiple
+        of the identity (default 1). Symmetric positive definite.
+
+    Raises
+    ------
+    TypeError
+        If model is not a Carima, or N, M, Q, S are not numbers.
+    ValueError
+        With the core's message, if the horizons, weights or the model's delay break its rules.
+
+    See Also
+    --------
+    IPILC.run : many batches against a simulated plant.
+    IPILC.online : the per-sample controller for a real plant.
+
+    Examples
+    --------
+    >>> model = Carima(a=[-1.5, 0.7], b=[1.0, 0.5])
+    >>> ctl = IPILC(model, N=4, M=3, Q=5.0, S=1.0)
+    >>> ctl
+    IPILC(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), N=4, M=3, Q=5, S=1)
+    """
 
     def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
                  S=DEFAULTS["S"]):
@@ -168,7 +207,21 @@ class IPILC:
         return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, max(min(limit, self.N), 1)))
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
-        """r(.,1): a named shape through (0, 0) and the points, or an array with the targets pinned."""
+        """The reference of the first batch, ``r(.,1)``, with the targets pinned (eq. 6).
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times and targets.
+        initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
+            A shape from ``(0, 0)`` through the critical points, held after ``t_s`` ('smooth':
+            half-cosine blends; 'linear'; 'zero' except at the points), or any trajectory, whose
+            values at the critical times are replaced by the targets.
+
+        Returns
+        -------
+        ndarray, shape (T+1,)
+        """
         if isinstance(initial_reference, str):
             if initial_reference not in INITIAL_REFERENCES:
                 raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array")
@@ -181,11 +234,60 @@ class IPILC:
             lambda0: float = DEFAULTS["lambda0"],
             initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
             dtype=np.float64) -> Result:
-        """Run `iterations` batches against `plant` (default: the model), all in C++.
+        """Run batches k = 1..iterations of IPILC against a simulated CARIMA plant.
 
-        keep="last" keeps y, u and reference of the last iteration only (shape (1, ...)), for very
-        long batches; errors and faults are always kept for every iteration. dtype=np.float32 runs
-        the single-precision instantiation.
+        Every batch starts from rest, and iteration 0 is ``u = y = 0`` (docs/conventions.md §1).
+        The whole run is done by the C++ core, with the GIL released.
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times and targets to track.
+        iterations : int, optional
+            Number of batches, >= 1 (default 30).
+        reference : {'updating', 'fixed'}, optional
+            'updating' (UR): after each batch the reference moves toward the output off the
+            critical times, ``r(t,k+1) = r(t,k) + lambda0 (r(t,k) - y(t,k))`` (eqs. 7-8);
+            'fixed' (FR): ``r(.,k) = r(.,1)``.
+        lambda0 : float, optional
+            The rate of eq. (8) for the updating reference, ``-2 < lambda0 < 0`` (default -0.8);
+            ignored with the fixed one.
+        initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
+            ``r(.,1)``, see :meth:`initial_reference` (default 'smooth').
+        plant : Carima, optional
+            The simulated plant; default: the model (no mismatch).
+        disturbance : array_like, shape (iterations, T+1), optional
+            ``w(t,k)`` of eq. (1), row k-1 for batch k; an equation error, so it reaches the output
+            through 1/A. Default zero.
+        keep : {'all', 'last'}, optional
+            Keep y, u and the reference of every batch (default), or of the last only (very long
+            batches); errors and faults are kept for every batch.
+        dtype : {numpy.float64, numpy.float32}, optional
+            The precision of the core instantiation; float32 values are checked after the cast.
+
+        Returns
+        -------
+        Result
+            ``errors`` (E_p of every batch, eq. 25), ``y``, ``u``, ``reference`` of the kept
+            batches, ``faults``; ``k`` numbers the kept rows. ``plot()`` and ``to_pandas()``.
+
+        Raises
+        ------
+        TypeError
+            If an argument has the wrong type.
+        ValueError
+            If a value breaks a rule of the core (its message), a shape is wrong, or the kept
+            arrays would not fit in this machine's memory.
+
+        Examples
+        --------
+        >>> model = Carima(a=[-1.5, 0.7], b=[1.0, 0.5])
+        >>> task = PointToPoint(times=[32, 40, 65, 92], values=[6, 8, -5, 9], T=100)
+        >>> res = IPILC(model).run(task, iterations=30)
+        >>> bool(res.errors[-1] < 1e-12 * res.errors[0])
+        True
+        >>> res.y.shape, res.u.shape
+        ((30, 101), (30, 100))
         """
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
                                                        initial_reference, plant, disturbance, keep)
@@ -206,17 +308,57 @@ class IPILC:
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
                initial_reference="smooth") -> "Online":
-        """A per-sample controller for a real plant: begin_batch(); u = step(y) T times; end_batch(y_T)."""
+        """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times and targets.
+        reference : {'updating', 'fixed'}, optional
+            As in :meth:`run`.
+        lambda0 : float, optional
+            As in :meth:`run`.
+        initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
+            As in :meth:`run`.
+
+        Returns
+        -------
+        Online
+            Per batch: ``begin_batch()``, ``u = step(y)`` for t = 0..T-1, ``E_p = end_batch(y_T)``.
+
+        Examples
+        --------
+        >>> model = Carima(a=[-0.5], b=[1.0])
+        >>> online = IPILC(model, N=2, M=1).online(PointToPoint([3], [1.0], T=5))
+        >>> online.begin_batch()
+        >>> u = [online.step(0.0) for t in range(5)]
+        >>> online.end_batch(0.0)
+        1.0
+        """
         _, lam, r_init, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         return Online(self, task, reference, lam, self.initial_reference(task, r_init))
 
 
 class Online:
-    """The stateful per-sample IPILC for a real plant (same numbers as IPILC.run).
+    """The stateful per-sample IPILC for a real plant; made by :meth:`IPILC.online`.
 
-    Per batch k: begin_batch(); for t = 0..T-1: u(t) = step(y(t)); E_p = end_batch(y(T)).
-    A non-finite y(t) never yields a non-finite u(t): the step uses u(t, k-1) and counts a fault.
-    One thread at a time: a call while another thread is inside one raises RuntimeError.
+    Per batch k: ``begin_batch()``; for t = 0..T-1: ``u(t) = step(y(t))``; ``E_p = end_batch(y(T))``.
+    A non-finite ``y(t)`` never yields a non-finite ``u(t)``: the step uses ``u(t, k-1)``, counts a
+    fault and keeps ``y(t, k-1)`` for the next batch. One thread at a time: a call while another
+    thread is inside one raises RuntimeError.
+
+    Parameters
+    ----------
+    ctl : IPILC
+        The design.
+    task : PointToPoint
+        The critical times and targets.
+    reference : {'updating', 'fixed'}
+        As in :meth:`IPILC.run`.
+    lambda0 : float
+        As in :meth:`IPILC.run`.
+    r0 : ndarray, shape (T+1,)
+        The initial reference ``r(.,1)``.
     """
 
     def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, r0: np.ndarray):
@@ -236,6 +378,13 @@ class Online:
             raise RuntimeError(f"{what}: this Online is in use by another thread; one controller serves one loop")
 
     def begin_batch(self) -> None:
+        """Start batch k (from rest).
+
+        Raises
+        ------
+        RuntimeError
+            If a batch is open already.
+        """
         self._enter("begin_batch()")
         try:
             if self._open:
@@ -246,7 +395,25 @@ class Online:
             self._lock.release()
 
     def step(self, y: float) -> float:
-        """y(t) measured; returns u(t)."""
+        """One sample: the measured ``y(t, k)`` in, the input ``u(t, k)`` of eq. (23) out.
+
+        Parameters
+        ----------
+        y : float
+            The measurement ``y(t, k)``; a non-finite one is a fault (``u(t, k-1)`` is applied).
+
+        Returns
+        -------
+        float
+            ``u(t, k)``.
+
+        Raises
+        ------
+        TypeError
+            If y is not a real number.
+        RuntimeError
+            Outside t = 0..T-1 of an open batch.
+        """
         y = number("y", y)
         self._enter("step()")
         try:
@@ -257,7 +424,25 @@ class Online:
             self._lock.release()
 
     def end_batch(self, y: float) -> float:
-        """y(T) measured; returns E_p of this batch (NaN when a critical output was not finite)."""
+        """The last measurement ``y(T, k)`` in; E_p of the batch (eq. 25) out.
+
+        Parameters
+        ----------
+        y : float
+            The measurement ``y(T, k)``.
+
+        Returns
+        -------
+        float
+            ``E_p(k)``; NaN when a critical output was not finite.
+
+        Raises
+        ------
+        TypeError
+            If y is not a real number (then nothing changes: the batch stays open).
+        RuntimeError
+            Before all T steps of an open batch.
+        """
         y = number("y", y)  # before anything changes: a bad value loses nothing
         self._enter("end_batch()")
         try:
@@ -282,8 +467,10 @@ class Online:
 
     @property
     def y(self) -> np.ndarray:
+        """``y(.,k)`` as the controller keeps it (at a failed measurement, ``y(t,k-1)``); a copy."""
         return self._c.y
 
     @property
     def u(self) -> np.ndarray:
+        """``u(.,k)``, the inputs of the current (or last) batch; a copy."""
         return self._c.u

@@ -13,6 +13,8 @@ import numpy as np
 
 from ._checks import integer, number
 
+__all__ = ["eq27", "white", "sinusoid", "integrated", "MODELS"]
+
 
 def _setup(iterations, T, seed):
     iterations = integer("iterations", iterations, 1)
@@ -33,6 +35,21 @@ def eq27(iterations: int, T: int, *, seed, amplitude: float = 3e12) -> np.ndarra
     For integer t, sin(j pi t) is zero but for the rounding of j*pi*t in double precision, so this
     is rounding noise (conventions §7): deterministic given j, growing roughly with t, of peak about
     0.1 to 0.9 over t <= 100 depending on j = 1..8. Reproduced for the paper's Fig. 6 only.
+
+    Parameters
+    ----------
+    iterations : int
+        Number of batches (rows).
+    T : int
+        The last sample of a batch (T + 1 columns).
+    seed : int or numpy.random.Generator
+        The seed of ``numpy.random.default_rng``: the same seed gives the same array.
+    amplitude : float, optional
+        The factor in front (3e12 in the paper).
+
+    Returns
+    -------
+    ndarray, shape (iterations, T+1)
     """
     iterations, T, rng, t = _setup(iterations, T, seed)
     amplitude = _scale("amplitude", amplitude)
@@ -41,14 +58,55 @@ def eq27(iterations: int, T: int, *, seed, amplitude: float = 3e12) -> np.ndarra
 
 
 def white(iterations: int, T: int, *, seed, sigma: float = 0.1) -> np.ndarray:
-    """Gaussian white noise, w(t, k) ~ N(0, sigma^2), independent over t and k (conventions §7)."""
+    """Gaussian white noise, ``w(t, k) ~ N(0, sigma^2)``, independent over t and k (conventions §7).
+
+    Parameters
+    ----------
+    iterations : int
+        Number of batches (rows).
+    T : int
+        The last sample of a batch (T + 1 columns).
+    seed : int or numpy.random.Generator
+        The seed of ``numpy.random.default_rng``: the same seed gives the same array.
+    sigma : float, optional
+        The standard deviation, >= 0.
+
+    Returns
+    -------
+    ndarray, shape (iterations, T+1)
+
+    Examples
+    --------
+    >>> white(2, 10, seed=0).shape
+    (2, 11)
+    """
     iterations, T, rng, _ = _setup(iterations, T, seed)
     return _scale("sigma", sigma) * rng.standard_normal((iterations, T + 1))
 
 
 def sinusoid(iterations: int, T: int, *, seed, amplitude: float = 0.1, period: float = 25.0) -> np.ndarray:
-    """w(t, k) = amplitude sin(2 pi t / period + phi_k), phi_k ~ U[0, 2 pi) drawn per batch (conventions §7):
-    a periodic disturbance that ILC cannot learn away because its phase changes from batch to batch."""
+    """``w(t, k) = amplitude sin(2 pi t / period + phi_k)``, ``phi_k ~ U[0, 2 pi)`` drawn per batch.
+
+    A periodic disturbance that ILC cannot learn away, because its phase changes from batch to
+    batch (conventions §7).
+
+    Parameters
+    ----------
+    iterations : int
+        Number of batches (rows).
+    T : int
+        The last sample of a batch (T + 1 columns).
+    seed : int or numpy.random.Generator
+        The seed of ``numpy.random.default_rng``: the same seed gives the same array.
+    amplitude : float, optional
+        >= 0.
+    period : float, optional
+        In samples, > 0.
+
+    Returns
+    -------
+    ndarray, shape (iterations, T+1)
+    """
     iterations, T, rng, t = _setup(iterations, T, seed)
     if not (np.isfinite(number("period", period)) and period > 0):
         raise ValueError(f"period must be a positive number of samples, got {period}")
@@ -57,8 +115,26 @@ def sinusoid(iterations: int, T: int, *, seed, amplitude: float = 0.1, period: f
 
 
 def integrated(iterations: int, T: int, *, seed, sigma: float = 0.02) -> np.ndarray:
-    """Integrated (CARIMA) noise w = e / (1 - q^-1) within each batch (conventions §7):
-    w(t, k) = w(t-1, k) + e(t, k), e ~ N(0, sigma^2), from rest (w(-1, k) = 0) in every batch."""
+    """Integrated (CARIMA) noise ``w = e / (1 - q^-1)`` within each batch (conventions §7).
+
+    ``w(t, k) = w(t-1, k) + e(t, k)``, ``e ~ N(0, sigma^2)``, from rest (``w(-1, k) = 0``) in every
+    batch.
+
+    Parameters
+    ----------
+    iterations : int
+        Number of batches (rows).
+    T : int
+        The last sample of a batch (T + 1 columns).
+    seed : int or numpy.random.Generator
+        The seed of ``numpy.random.default_rng``: the same seed gives the same array.
+    sigma : float, optional
+        The standard deviation of e, >= 0.
+
+    Returns
+    -------
+    ndarray, shape (iterations, T+1)
+    """
     iterations, T, rng, _ = _setup(iterations, T, seed)
     return np.cumsum(_scale("sigma", sigma) * rng.standard_normal((iterations, T + 1)), axis=1)
 
