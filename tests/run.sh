@@ -5,7 +5,8 @@
 #    fresh venv that cannot see the system Eigen, each imported and run;
 # 3. the wheel built from the sdist, installed here with the test requirements;
 # 4. the C++ tests (Debug, then ASan + UBSan, then the embedded flavour);
-# 5. pytest against the installed package.
+# 5. the API reference (Sphinx, warnings as errors);
+# 6. pytest against the installed package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p build
@@ -48,5 +49,8 @@ echo "firmware_sim: clean under ASan + UBSan"
 cmake -S . -B build/embedded -DCMAKE_BUILD_TYPE=Release -DIPILC_EMBEDDED=ON -DIPILC_BUILD_TESTS=OFF \
   -DIPILC_BUILD_BENCH=OFF > build/embedded.log || { cat build/embedded.log; exit 1; }
 cmake --build build/embedded -j2
+# The API reference from the installed package's docstrings, with the README and docs/ (warnings are errors).
+python -m sphinx -q -W --keep-going -c docs . build/docs
+echo "docs: build/docs/docs/index.html"
 export IPILC_FIRMWARE_SIM="$PWD/build/embedded/firmware_sim/firmware_sim"
 python -m pytest "$@"

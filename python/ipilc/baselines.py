@@ -11,7 +11,7 @@ of the Markov parameters g_1, g_2, ... of B/A. The task needs only the rows t_1.
 
 By default only the s rows of G are formed (`lifted="rows"`); `lifted="full"` forms all of G with
 lifted_matrix() first, for the cost comparison. For an unstable plant the entries of G grow like
-|pole|^t (case 1: g_t ~ 2^(t/2), infinite in double precision from g_2049 on): any infinite or NaN
+``|pole|^t`` (case 1: g_t ~ 2^(t/2), infinite in double precision from g_2049 on): any infinite or NaN
 entry, gain or output raises LiftedOverflowError instead of being returned.
 """
 
