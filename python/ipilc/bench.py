@@ -23,6 +23,7 @@ import tracemalloc
 import warnings
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
@@ -117,6 +118,7 @@ def _one_point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict
     case = ipilc.paper_case(case_name)
     task = scaled_task(case, T)
     extra = 0  # bytes the C++ core allocates outside NumPy (not seen by tracemalloc)
+    fn: Callable[[], ipilc.BatchResult]
     if method == "ipilc":
         ctl = ipilc.IPILC(case.model, **case.tuning)
         fn = lambda: ctl.run(task, 1, lambda0=case.lambda0, keep="last")  # noqa: E731
@@ -125,8 +127,8 @@ def _one_point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict
         extra = 8 * (T + 1)
     else:
         cls = baselines.GradientP2P if method.startswith("gradient") else baselines.NormOptimalP2P
-        ctl = cls(case.model, lifted=method.split("_")[1], max_bytes=cap)
-        fn = lambda: ctl.run(task, 1, keep="last")  # noqa: E731
+        lifted = cls(case.model, lifted=method.split("_")[1], max_bytes=cap)
+        fn = lambda: lifted.run(task, 1, keep="last")  # noqa: E731
     rss0 = _maxrss()
     t0 = time.perf_counter()
     try:
@@ -277,7 +279,7 @@ def plot(res: dict, path: str) -> None:
 
 def bench(quick: bool = False, json_path: str | None = None, plot_path: str | None = None, Ts=None) -> dict:
     cap = QUICK_MEMORY_CAP if quick else MEMORY_CAP
-    res = {"machine": machine(), "quick": quick, "memory_cap_bytes": cap}
+    res: dict[str, Any] = {"machine": machine(), "quick": quick, "memory_cap_bytes": cap}
     cpp = cpp_steps(quick)
     res["cpp"] = cpp
     res["step_ns"] = cpp["step_ns"]

@@ -9,6 +9,8 @@ random phase per batch, and integrated() CARIMA noise w = e / (1 - q^-1).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from ._checks import integer, number
@@ -139,4 +141,5 @@ def integrated(iterations: int, T: int, *, seed, sigma: float = 0.02) -> np.ndar
     return np.cumsum(_scale("sigma", sigma) * rng.standard_normal((iterations, T + 1)), axis=1)
 
 
-MODELS = {"eq27": eq27, "white": white, "sinusoid": sinusoid, "integrated": integrated}
+MODELS: dict[str, Callable[..., np.ndarray]] = {"eq27": eq27, "white": white, "sinusoid": sinusoid,
+                                               "integrated": integrated}

@@ -1,0 +1,69 @@
+"""Typing: the package ships py.typed and a stub of _core that names exactly what _core defines,
+with the same parameters; mypy accepts the public API's annotations (where mypy is installed)."""
+
+import ast
+import inspect
+import pathlib
+import re
+
+import pytest
+
+import ipilc
+from ipilc import _core
+
+PACKAGE = pathlib.Path(ipilc.__file__).parent
+STUB = ast.parse((PACKAGE / "_core.pyi").read_text())
+
+
+def stub_names(body):
+    out = {}
+    for node in body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            out[node.name] = node
+        elif isinstance(node, ast.AnnAssign):
+            out[node.target.id] = node
+    return out
+
+
+def test_the_package_is_typed():
+    assert (PACKAGE / "py.typed").is_file()
+
+
+def test_the_stub_names_what_core_defines():
+    stub = {n for n in stub_names(STUB.body) if not n.startswith("_")}
+    core = {n for n in dir(_core) if not n.startswith("_")}
+    assert stub == core
+
+
+def pybind_parameters(func):
+    """Parameter names from pybind11's signature line, e.g. 'run(a: ..., b: ...) -> dict'."""
+    first = func.__doc__.splitlines()[0]
+    inside = first[first.index("(") + 1:first.rindex(")")]
+    names = [p.split(":")[0].strip() for p in re.split(r",\s*(?![^\[]*\])", inside) if p.strip()]
+    return [n for n in names if n != "self"]
+
+
+def test_the_stub_has_the_parameters_of_core():
+    stub = stub_names(STUB.body)
+    for name, node in stub.items():
+        if isinstance(node, ast.FunctionDef):
+            assert [a.arg for a in node.args.args] == pybind_parameters(getattr(_core, name)), name
+    online = stub_names(stub["Online"].body)
+    for name, node in online.items():
+        if isinstance(node, ast.FunctionDef) and name != "__init__" and not node.decorator_list:
+            assert [a.arg for a in node.args.args][1:] == pybind_parameters(getattr(_core.Online, name)), name
+    assert [a.arg for a in online["__init__"].args.args][1:] == pybind_parameters(_core.Online.__init__)
+    values = {t.targets[0].id: t.value.value for t in stub["Status"].body}
+    assert values == {name: int(member) for name, member in _core.Status.__members__.items()}
+
+
+def test_public_api_is_annotated():
+    for obj in (ipilc.IPILC.run, ipilc.IPILC.online, ipilc.Online.step, ipilc.BatchResult.plot, ipilc.paper_case):
+        sig = inspect.signature(obj)
+        assert sig.return_annotation is not inspect.Signature.empty, obj
+
+
+def test_mypy_accepts_the_package():
+    api = pytest.importorskip("mypy.api")
+    out, err, status = api.run(["--ignore-missing-imports", "--no-error-summary", "-p", "ipilc"])
+    assert status == 0, out + err
