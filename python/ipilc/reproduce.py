@@ -10,12 +10,13 @@ docs/paper-notes.md.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import baselines, disturbances
-from .controller import IPILC
+from .controller import IPILC, Result
 from .model import PointToPoint
 
 ITERATIONS = 30  # the paper's figures run 30 iterations
@@ -60,86 +61,118 @@ def robustness(case, model_name: str, seeds=SEEDS, iterations: int = ITERATIONS,
     return out
 
 
-def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> dict:
+@dataclass(frozen=True)
+class CaseRuns:
+    """One case run by every method (keys: the method names of _methods)."""
+
+    errors: dict[str, np.ndarray]  # E_p(k), k = 1..iterations
+    max_y: dict[str, float]  # max |y| over all iterations and t
+
+
+@dataclass(frozen=True)
+class LateRuns:
+    """Case 1 with its points near t = 2000: IPILC-UR, and what each lifted computation says."""
+
+    errors: np.ndarray
+    max_y: float
+    lifted: dict[str, str]  # "no error" or the LiftedMatrixError raised
+
+
+@dataclass(frozen=True)
+class Section4:
     """Everything section 4 shows, as arrays (see the figure writers for what goes where)."""
+
+    iterations: int
+    seeds: int
+    unstable: CaseRuns  # Fig. 1
+    stable: CaseRuns  # Fig. 2 (a)
+    stable_smooth: dict[str, np.ndarray]  # Fig. 2 (b): IPILC-UR and -FR from the smooth r(.,1)
+    profiles: Result  # Figs. 3-5: IPILC-UR on case 2
+    study: dict[tuple[str, str], dict[str, int | None]]  # (case, r(.,1)) -> first k with E_p < level
+    eq27: dict[str, np.ndarray]  # Fig. 6 (a): E_p (seeds, iterations) per method
+    white: dict[str, np.ndarray]  # Fig. 6 (b)
+    late: LateRuns
+
+
+def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
+    """Runs section 4: both cases by every method, the studies and the robustness runs."""
     from . import paper_case
 
-    data: dict = {"iterations": iterations, "seeds": len(seeds)}
     unstable, stable = paper_case("unstable"), paper_case("stable")
+    runs = {}
     for key, case in (("unstable", unstable), ("stable", stable)):
-        res = {name: run(case.task, iterations) for name, run in _methods(case).items()}
-        data[key] = {name: r.errors for name, r in res.items()}
-        data[key + " max|y|"] = {name: float(np.abs(r.y).max()) for name, r in res.items()}
-        if key == "stable":
-            data["profiles"] = res["IPILC-UR"]  # Figs. 3-5
-            data["stable task"] = case.task
+        runs[key] = {name: run(case.task, iterations) for name, run in _methods(case).items()}
     m = _methods(stable)
-    data["stable smooth"] = {name: m[name](stable.task, iterations, ir="smooth").errors
-                             for name in ("IPILC-UR", "IPILC-FR")}
+    stable_smooth = {name: m[name](stable.task, iterations, ir="smooth").errors for name in ("IPILC-UR", "IPILC-FR")}
     study = {}
     for key, case in (("unstable", unstable), ("stable", stable)):
         m = _methods(case)
         for ir in ("smooth", "linear", "zero"):
             study[key, ir] = {name: first_below(m[name](case.task, STUDY_ITERATIONS, ir=ir).errors)
                               for name in ("IPILC-UR", "IPILC-FR")}
-    data["study"] = study
-    data["eq27"] = robustness(stable, "eq27", seeds, iterations)
-    data["white"] = robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA)
     late = PointToPoint(LATE_TIMES, 0.3 * np.array(LATE_TIMES), LATE_T)
     r = IPILC(unstable.model, **unstable.tuning).run(late, iterations, lambda0=unstable.lambda0,
                                                       initial_reference=INITIAL_REFERENCE)
-    data["late"] = {"IPILC-UR": r.errors, "max|y|": float(np.abs(r.y).max())}
+    lifted = {}
     for name, call in (("lifted matrix G", lambda: baselines.lifted_matrix(unstable.model, LATE_T)),
                        ("gradient P2P", lambda: baselines.GradientP2P(unstable.model).run(late, iterations)),
                        ("norm-optimal P2P", lambda: baselines.NormOptimalP2P(unstable.model).run(late, iterations))):
         try:
             call()
-            data["late"][name] = "no error"
+            lifted[name] = "no error"
         except baselines.LiftedMatrixError as err:
-            data["late"][name] = f"{type(err).__name__}: {err}"
-    return data
+            lifted[name] = f"{type(err).__name__}: {err}"
+
+    def case_runs(res):
+        return CaseRuns({n: r.errors for n, r in res.items()}, {n: float(np.abs(r.y).max()) for n, r in res.items()})
+
+    return Section4(iterations=iterations, seeds=len(seeds), unstable=case_runs(runs["unstable"]),
+                    stable=case_runs(runs["stable"]), stable_smooth=stable_smooth, profiles=runs["stable"]["IPILC-UR"],
+                    study=study, eq27=robustness(stable, "eq27", seeds, iterations),
+                    white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
+                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted))
 
 
-def table(data: dict) -> str:
+def table(data: Section4) -> str:
     """The text report: E_p at iterations 1, 3, 5, 10, 30 per method and case, then the studies."""
-    cols = [k for k in TABLE_ITERATIONS if k <= data["iterations"]]
+    cols = [k for k in TABLE_ITERATIONS if k <= data.iterations]
     head = f"{'case':<34} {'method':<17}" + "".join(f"{'k=' + str(k):>11}" for k in cols)
     lines = [f"E_p(k) of eq. (25); initial reference '{INITIAL_REFERENCE}' unless said", head, "-" * len(head)]
 
     def row(case, name, e):
         lines.append(f"{case:<34} {name:<17}" + "".join(f"{e[k - 1]:>11.3e}" for k in cols))
 
-    seeds = data["seeds"]
-    for key, label in (("unstable", "1 unstable"), ("stable", "2 stable"),
-                       ("stable smooth", "2 stable, r(.,1) smooth")):
-        for name, e in data[key].items():
+    seeds = data.seeds
+    for errors, label in ((data.unstable.errors, "1 unstable"), (data.stable.errors, "2 stable"),
+                          (data.stable_smooth, "2 stable, r(.,1) smooth")):
+        for name, e in errors.items():
             row(label, name, e)
-    for key, label in (("eq27", f"2 + eq. 27, mean of {seeds} seeds"),
-                       ("white", f"2 + white s={WHITE_SIGMA}, mean of {seeds}")):
-        for name, e in data[key].items():
+    for errors, label in ((data.eq27, f"2 + eq. 27, mean of {seeds} seeds"),
+                          (data.white, f"2 + white s={WHITE_SIGMA}, mean of {seeds}")):
+        for name, e in errors.items():
             row(label, name, e.mean(axis=0))
     lines.append("")
     lines.append("max |y| over all iterations and t: " + "; ".join(
-        f"case {c}: " + ", ".join(f"{n} {v:.3g}" for n, v in data[c + " max|y|"].items())
-        for c in ("unstable", "stable")))
+        f"case {c}: " + ", ".join(f"{n} {v:.3g}" for n, v in runs.max_y.items())
+        for c, runs in (("unstable", data.unstable), ("stable", data.stable))))
     lines.append("")
     lines.append(f"Robustness (case 2): mean E_p over iterations 11-30, averaged over {seeds} seeds, "
                  "and ratio to IPILC-UR")
-    for key, label in (("eq27", "eq. 27 literal (rounding noise)"), ("white", f"white noise sigma = {WHITE_SIGMA}")):
-        means = {n: e[:, ROBUST_WINDOW].mean() for n, e in data[key].items()}
+    for errors, label in ((data.eq27, "eq. 27 literal (rounding noise)"), (data.white, f"white noise sigma = {WHITE_SIGMA}")):
+        means = {n: e[:, ROBUST_WINDOW].mean() for n, e in errors.items()}
         lines.append(f"  {label:<32} " + ", ".join(
             f"{n} {v:.4g} (x{v / means['IPILC-UR']:.2f})" for n, v in means.items()))
     lines.append("")
     lines.append(f"First iteration with E_p < {STUDY_LEVEL:g} (of {STUDY_ITERATIONS}), per initial reference r(.,1)")
-    for (case, ir), hits in data["study"].items():
+    for (case, ir), hits in data.study.items():
         lines.append(f"  {case:<9} {ir:<7} " + ", ".join(f"{n} {'-' if h is None else h}" for n, h in hits.items()))
     lines.append("")
-    late = data["late"]
+    late = data.late
     lines.append(f"Case 1 with points {list(LATE_TIMES)} on y = 0.3 t, T = {LATE_T}: IPILC-UR E_p(1) = "
-                 f"{late['IPILC-UR'][0]:.3e}, E_p({data['iterations']}) = {late['IPILC-UR'][-1]:.3e}, "
-                 f"max |y| = {late['max|y|']:.4g}")
-    for name in ("lifted matrix G", "gradient P2P", "norm-optimal P2P"):
-        lines.append(f"  {name}: {late[name]}")
+                 f"{late.errors[0]:.3e}, E_p({data.iterations}) = {late.errors[-1]:.3e}, "
+                 f"max |y| = {late.max_y:.4g}")
+    for name, outcome in late.lifted.items():
+        lines.append(f"  {name}: {outcome}")
     return "\n".join(lines)
 
 
@@ -156,12 +189,12 @@ STYLE = {"IPILC-UR": dict(color="C0", lw=2), "IPILC-FR": dict(color="C1", lw=2),
          "gradient P2P": dict(color="C3", lw=1.5), "norm-optimal P2P": dict(color="C2", lw=1.5, ls="--")}
 
 
-def write_figures(data: dict, out: Path) -> list[Path]:
+def write_figures(data: Section4, out: Path) -> list[Path]:
     """Figs. 1-6 as out/figN.png with out/figN.csv; returns the paths written."""
     from matplotlib.figure import Figure
 
     out.mkdir(parents=True, exist_ok=True)
-    K = data["iterations"]
+    K = data.iterations
     k = np.arange(1, K + 1)
     paths = []
 
@@ -174,32 +207,33 @@ def write_figures(data: dict, out: Path) -> list[Path]:
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
-        ax.semilogy(k, _positive(data["unstable"][name]), label=f"{name} (max |y| {data['unstable max|y|'][name]:.2g})",
+        ax.semilogy(k, _positive(data.unstable.errors[name]), label=f"{name} (max |y| {data.unstable.max_y[name]:.2g})",
                     **STYLE[name])
     ax.set(xlabel="iteration k", ylabel="E_p(k)", title="Fig. 1: case 1 (unstable), T = 100")
     ax.grid(True, which="major", alpha=0.3)
     ax.legend()
     _save_csv(out / "fig1.csv", ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"],
-              [k] + [data["unstable"][n] for n in ("IPILC-UR", "gradient P2P", "norm-optimal P2P")])
+              [k] + [data.unstable.errors[n] for n in ("IPILC-UR", "gradient P2P", "norm-optimal P2P")])
     save(fig, 1)
 
     # Fig. 2: stable case, UR vs FR from the same initial reference: linear (a) and smooth (b)
     fig = Figure(figsize=(9.6, 4.0), layout="constrained")
-    for i, (key, label) in enumerate((("stable", INITIAL_REFERENCE), ("stable smooth", "smooth"))):
+    for i, (errors, label) in enumerate(((data.stable.errors, INITIAL_REFERENCE), (data.stable_smooth, "smooth"))):
         ax = fig.add_subplot(1, 2, i + 1)
         for name in ("IPILC-UR", "IPILC-FR"):
-            ax.semilogy(k, _positive(data[key][name]), label=name, **STYLE[name])
+            ax.semilogy(k, _positive(errors[name]), label=name, **STYLE[name])
         ax.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ab'[i]}) r(.,1) {label}")
         ax.grid(True, alpha=0.3)
         ax.legend()
     fig.suptitle("Fig. 2: case 2 (stable), updating vs fixed reference")
     _save_csv(out / "fig2.csv", ["k", f"ur_{INITIAL_REFERENCE}", f"fr_{INITIAL_REFERENCE}", "ur_smooth", "fr_smooth"],
-              [k, data["stable"]["IPILC-UR"], data["stable"]["IPILC-FR"],
-               data["stable smooth"]["IPILC-UR"], data["stable smooth"]["IPILC-FR"]])
+              [k, data.stable.errors["IPILC-UR"], data.stable.errors["IPILC-FR"],
+               data.stable_smooth["IPILC-UR"], data.stable_smooth["IPILC-FR"]])
     save(fig, 2)
 
     # Figs. 3-5: reference, output, input of IPILC-UR at iterations 1, 3, 5, 30 (stable case)
-    prof, task = data["profiles"], data["stable task"]
+    prof = data.profiles
+    task = prof.task
     its = [j for j in PROFILE_ITERATIONS if j <= K]
     for n, (field, what) in zip((3, 4, 5), (("reference", "r(t,k)"), ("y", "y(t,k)"), ("u", "u(t,k)"))):
         arr = getattr(prof, field)
@@ -228,7 +262,7 @@ def write_figures(data: dict, out: Path) -> list[Path]:
                                       ("white", f"white noise, sigma = {WHITE_SIGMA}"))):
         ax = fig.add_subplot(1, 2, i + 1)
         for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
-            e = data[key][name]
+            e = getattr(data, key)[name]
             st = STYLE[name]
             q25, q75 = np.percentile(e, [25, 75], axis=0)
             ax.semilogy(k, e.mean(axis=0), label=f"{name} (mean)", **st)
@@ -239,7 +273,7 @@ def write_figures(data: dict, out: Path) -> list[Path]:
         ax.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ab'[i]}) {label}")
         ax.grid(True, alpha=0.3)
         ax.legend()
-    fig.suptitle(f"Fig. 6: case 2 under disturbance, {data['seeds']} seeds "
+    fig.suptitle(f"Fig. 6: case 2 under disturbance, {data.seeds} seeds "
                  "(band: 25-75 percentile over seeds)")
     _save_csv(out / "fig6.csv", header, cols)
     save(fig, 6)
