@@ -63,7 +63,6 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   Scalar* ub = keep ? u.mutable_data() + (keep - 1) * T : us.data();
   ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0.data(), T + 1);
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
-  batch.reset();  // iteration 0
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(), r.mutable_data(), keep};
   const Scalar* wp = w_in.is_none() ? nullptr : w.data();

@@ -178,7 +178,6 @@ class Simulation {
     tuning.Q = Scalar(s.Q) * TuningT::Sz::MatQ::Identity(s.N, s.N);
     tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
     ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_);
-    batch.reset();  // iteration 0
     ipilc::initial_reference(s.initial, task, batch.r);
     return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0));
   }

@@ -112,7 +112,6 @@ __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
   const ipilc::Carima<float, n, m> model = ipilc::model_of<float, n, m>(pc);
   const ipilc::Task<float> task = ipilc::task_of(pc, values);  // the case's times, its targets in float
   ipilc::Batch<float> batch(y_mem, u_mem, r_mem, T);
-  batch.reset();  // iteration 0: y = u = 0
   if (task.check() != ipilc::Status::ok) return task.check();
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);  // r(.,1)
   ctl.emplace();

@@ -128,15 +128,22 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     return iterations, lam, initial_reference, plant, w
 
 
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+PHYSICAL_MEMORY = _physical_memory()  # bytes, or None where the system does not say
+
+
 def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) -> None:
     """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
     faults) would not fit in this machine's memory, with what they would need."""
     need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
-    try:
-        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return
-    if need > have:
+    have = PHYSICAL_MEMORY
+    if have is not None and need > have:
         raise ValueError(f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
                          f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration")
 
@@ -296,13 +303,14 @@ class IPILC:
         kept = iterations if keep == "all" else 1
         check_memory(task, iterations, kept, np.dtype(dtype).itemsize)
         r0 = self.initial_reference(task, r_init)
-        run = _core.run if np.dtype(dtype) == np.float64 else _core.run_float32
-
-        def cast(x):  # here, then the core checks every value again: what is finite in double may not be
+        args = [self.model.a, self.model.b, self.Q, self.S, task.times, task.values, r0, reference, lam, iterations,
+                plant.a, plant.b, w, kept]
+        if np.dtype(dtype) == np.float64:
+            out = _core.run(*args)
+        else:  # cast here, then the core checks every value again: what is finite in double may not be
             with np.errstate(over="ignore"):
-                return None if x is None else np.asarray(x, dtype=dtype)
-        out = run(cast(self.model.a), cast(self.model.b), cast(self.Q), cast(self.S), task.times, cast(task.values),
-                  cast(r0), reference, lam, iterations, cast(plant.a), cast(plant.b), cast(w), kept)
+                args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
+            out = _core.run_float32(*args)
         return Result(errors=out["errors"], y=out["y"], u=out["u"], k=kept_iterations(iterations, keep), task=task,
                       reference=out["reference"], faults=out["faults"])
 

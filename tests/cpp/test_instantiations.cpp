@@ -1,5 +1,6 @@
 // The fixed-size <2,2,4,3>, the dynamic and the float instantiations give the same numbers on the
 // paper's cases (double to 1e-12, float to float accuracy), and the step needs no per-sample solve.
+#include <limits>
 #include <vector>
 
 #include "check.hpp"
@@ -16,7 +17,6 @@ std::vector<double> errors_of(const ipilc::PaperCase& pc, Scalar lambda0, Index 
   std::vector<Scalar> y(T + 1), u(T), r(T + 1), e(K), yk(T + 1), uk(T), rk(T + 1);
   std::vector<Index> faults(K);
   ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
-  batch.reset();
   ipilc::initial_reference(ipilc::InitialReference::linear, task, batch.r);
   ipilc::Controller<Scalar, n, m, N, M> ctl;
   const auto mode = lambda0 == 0 ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
@@ -75,7 +75,20 @@ int main() {
   for (int t = 0; t < 5; ++t) CHECK(ctl.step(0.1 * t) == 0.0);
   CHECK(std::isnan(ctl.end_batch(1.0)));
   CHECK(u[0] == 1 && y[3] == 0 && r[3] == 3);  // untouched
+  // Starting from the memory as the caller left it (a recorded batch): it is checked.
+  y[2] = std::numeric_limits<double>::quiet_NaN();
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+        ipilc::Status::memory);
+  y[2] = 1e200;  // finite, but E_p could overflow
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+        ipilc::Status::memory);
+  y[2] = 0.5;
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+        ipilc::Status::ok);
+  CHECK(y[2] == 0.5 && u[0] == 1);  // kept
+  // From rest (the default), setup writes iteration 0 itself: y = u = 0.
   CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3) == ipilc::Status::ok);
+  CHECK(y[2] == 0 && u[0] == 0);
   CHECK(r[3] == 2.0);  // the target, pinned
   // E_p is measured against the task's targets, not against r.
   r[3] = 7.0;

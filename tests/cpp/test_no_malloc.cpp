@@ -19,7 +19,6 @@ void run_without_malloc(const ipilc::PaperCase& pc) {
   std::vector<double> y(T + 1), u(T), r(T + 1), errors(K), yk(T + 1), uk(T), rk(T + 1);
   std::vector<Index> faults(K);
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
-  batch.reset();
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   ipilc::Controller<double, n, m, N, M> ctl;
   CHECK(ctl.setup(model, ipilc::tuning_of<double, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,

@@ -23,11 +23,17 @@ struct Batch {
     u.setZero();
   }
 
-  // Sized for the task, and every value finite and small enough that E_p cannot overflow.
+  // Sized for the task, with a reference that is finite and small enough that E_p cannot overflow.
   Status check(const Task<Scalar>& task) const {
     if (T != task.T || y.data() == nullptr || u.data() == nullptr || r.data() == nullptr) return Status::batch_size;
-    if (!in_range(y.data(), T + 1, task.s) || !u.allFinite()) return Status::memory;
     return check_range(Status::reference, r.data(), T + 1, task.s);
+  }
+
+  // The previous batch y(.,k-1), u(.,k-1) held here (a recorded or restored batch): finite, and y
+  // within the same bound.
+  Status check_memory(const Task<Scalar>& task) const {
+    const bool ok = in_range(y.data(), T + 1, task.s) && bounded(u.data(), T, std::numeric_limits<Scalar>::max());
+    return ok ? Status::ok : Status::memory;
   }
 };
 

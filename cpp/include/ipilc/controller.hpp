@@ -22,14 +22,15 @@ class Controller {
   using GainsT = Gains<Scalar, n, m, N, M>;
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
-  // against the task (Batch::check), and lambda0 in (-2, 0) for the updating reference (eqs. 7-8;
-  // ignored for the fixed one). Computes the gains up to min(N, T), pins the targets in r (eq. 6).
+  // against the task (Batch::check, and Batch::check_memory unless starting from rest), and lambda0
+  // in (-2, 0) for the updating reference (eqs. 7-8; ignored for the fixed one). Computes the gains
+  // up to min(N, T), pins the targets in r (eq. 6), and from rest zeros y and u (iteration 0).
   // Anything but Status::ok leaves the controller not ready, viewing no memory: step() then
   // returns 0 and end_batch() NaN.
   Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
                const Batch<Scalar>& batch, ReferenceMode mode = ReferenceMode::updating,
-               Scalar lambda0 = Scalar(Defaults::lambda0)) {
-    status_ = setup_(model, tuning, task, batch, mode, lambda0);
+               Scalar lambda0 = Scalar(Defaults::lambda0), Start start = Start::rest) {
+    status_ = setup_(model, tuning, task, batch, mode, lambda0, start);
     return status_;
   }
 
@@ -85,7 +86,7 @@ class Controller {
 
  private:
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0) {
+                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0, Start start) {
     batch_.reset();
     const Status ds = GainsT::check(model, tuning);
     if (ds != Status::ok) return ds;
@@ -93,12 +94,15 @@ class Controller {
     if (ts != Status::ok) return ts;
     const Status bs = batch.check(task);
     if (bs != Status::ok) return bs;
+    const Status ms = start == Start::memory ? batch.check_memory(task) : Status::ok;
+    if (ms != Status::ok) return ms;
     const Status rs = check_reference(mode, lambda0);
     if (rs != Status::ok) return rs;
     const Status gs = gains_.compute(model, tuning, task.T);  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
     task_ = task;
     batch_.emplace(batch);
+    if (start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
     lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
     dy_.setZero(model.order_a());

@@ -65,6 +65,10 @@ struct Defaults {
 // The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
 enum class ReferenceMode : int { updating, fixed };
 
+// Where the first batch starts from: rest (iteration 0 is u = y = 0, conventions §1; setup writes
+// the zeros), or the batch memory as the caller filled it (a recorded or restored batch; checked).
+enum class Start : int { rest, memory };
+
 // What a check found; the core never throws, it reports. message() is the one text of each rule:
 // the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {
@@ -134,13 +138,18 @@ Scalar signal_limit(Index s) {
   return std::sqrt(std::numeric_limits<Scalar>::max() / (Scalar(4) * Scalar(s < 1 ? 1 : s)));
 }
 
-// Every x[0..count) finite and within signal_limit(s).
+// Every x[0..count) at most `limit` in magnitude (so finite).
 template <class Scalar>
-bool in_range(const Scalar* x, Index count, Index s) {
-  const Scalar limit = signal_limit<Scalar>(s);
+bool bounded(const Scalar* x, Index count, Scalar limit) {
   for (Index i = 0; i < count; ++i)
     if (!(std::abs(x[i]) <= limit)) return false;  // also false for NaN
   return true;
+}
+
+// Every x[0..count) finite and within signal_limit(s).
+template <class Scalar>
+bool in_range(const Scalar* x, Index count, Index s) {
+  return bounded(x, count, signal_limit<Scalar>(s));
 }
 
 // The rule of a signal (targets, reference, memory, disturbance): ok, or `what` when out of range.
