@@ -10,6 +10,7 @@ inline void expose_checks(py::module_& m) {
   py::enum_<ipilc::Status>(m, "Status", "What a check of the C++ core found (ipilc::Status).")
       .value("ok", ipilc::Status::ok)
       .value("bad_size", ipilc::Status::bad_size)
+      .value("model_order", ipilc::Status::model_order)
       .value("a_not_finite", ipilc::Status::a_not_finite)
       .value("b_not_finite", ipilc::Status::b_not_finite)
       .value("b_all_zero", ipilc::Status::b_all_zero)
@@ -52,6 +53,8 @@ inline void expose_checks(py::module_& m) {
       },
       py::arg("what"), py::arg("x"), py::arg("s"),
       "check_range: `what` unless every value is finite and at most signal_limit(s) in magnitude.");
+  m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),
+        "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(
       "check_reference",
       [](const std::string& reference, double lambda0) { return ipilc::check_reference(to_mode(reference), lambda0); },

@@ -7,6 +7,7 @@ namespace ipilc_py {
 
 inline py::dict gains(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
                       Index limit) {
+  check_length(limit);  // the batch length the gains are for
   const ipilc::Carima<double> model = to_model(a, b);
   const ipilc::Tuning<double> tuning = to_tuning(Q, S);
   ipilc::Gains<double> g;

@@ -171,12 +171,20 @@ class Simulation {
         (m != ipilc::Dynamic && Index(s.b.size()) != m) || (N != ipilc::Dynamic && s.N != N) ||
         (M != ipilc::Dynamic && s.M != M))
       return ipilc::Status::bad_size;
-    if (s.N < 0 || s.M < 0 || s.N > ipilc::max_N || s.M > ipilc::max_M) return ipilc::Status::horizon;
     const ipilc::Task<Scalar> task{spec_.times.data(), values_.data(), Index(values_.size()), Index(s.T)};
     if (task.check() != ipilc::Status::ok) return task.check();  // before the reference is drawn from it
+    // Q = Q I, S = S I; a horizon outside the core's bounds gives an empty matrix of that many rows
+    // (nothing large is allocated), which Gains::check refuses with the core's message.
+    const auto shaped = [](Index h, Index max) { return h >= 1 && h <= max; };
     TuningT tuning;
-    tuning.Q = Scalar(s.Q) * TuningT::Sz::MatQ::Identity(s.N, s.N);
-    tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
+    if (shaped(s.N, ipilc::max_N))
+      tuning.Q = Scalar(s.Q) * TuningT::Sz::MatQ::Identity(s.N, s.N);
+    else
+      tuning.Q.resize(s.N < 0 ? 0 : s.N, 0);
+    if (shaped(s.M, ipilc::max_M) && s.M <= ipilc::max_N)
+      tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
+    else
+      tuning.S.resize(s.M < 0 ? 0 : s.M, 0);
     ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_);
     ipilc::initial_reference(s.initial, task, batch.r);
     return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0));

@@ -1,32 +1,38 @@
 # Type stub of the extension module ipilc._core (bindings/): the thin layer over the C++ core.
 # tests/python/test_typing.py checks that it names exactly what the module defines.
-import enum
-from typing import Any, TypedDict
+from typing import Any, ClassVar, TypedDict
 
 import numpy as np
 import numpy.typing as npt
 
-class Status(enum.IntEnum):
-    ok = 0
-    bad_size = 1
-    a_not_finite = 2
-    b_not_finite = 3
-    b_all_zero = 4
-    horizon = 5
-    q_not_spd = 6
-    s_not_spd = 7
-    delay = 8
-    gains_overflow = 9
-    gains_singular = 10
-    task_length = 11
-    times = 12
-    targets = 13
-    batch_size = 14
-    reference = 15
-    memory = 16
-    disturbance = 17
-    lambda0 = 18
-    not_ready = 19
+class Status:
+    """A pybind11 enum (not an int subclass): int(status) is its value."""
+
+    ok: ClassVar[Status]
+    bad_size: ClassVar[Status]
+    model_order: ClassVar[Status]
+    a_not_finite: ClassVar[Status]
+    b_not_finite: ClassVar[Status]
+    b_all_zero: ClassVar[Status]
+    horizon: ClassVar[Status]
+    q_not_spd: ClassVar[Status]
+    s_not_spd: ClassVar[Status]
+    delay: ClassVar[Status]
+    gains_overflow: ClassVar[Status]
+    gains_singular: ClassVar[Status]
+    task_length: ClassVar[Status]
+    times: ClassVar[Status]
+    targets: ClassVar[Status]
+    batch_size: ClassVar[Status]
+    reference: ClassVar[Status]
+    memory: ClassVar[Status]
+    disturbance: ClassVar[Status]
+    lambda0: ClassVar[Status]
+    not_ready: ClassVar[Status]
+    __members__: ClassVar[dict[str, Status]]
+    @property
+    def name(self) -> str: ...
+    def __int__(self) -> int: ...
 
 class _Defaults(TypedDict):
     N: int
@@ -73,6 +79,7 @@ def check_design(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.Ar
 def check_task(times: npt.ArrayLike, values: npt.ArrayLike, T: int) -> Status: ...
 def check_range(what: Status, x: npt.ArrayLike, s: int) -> Status: ...
 def check_reference(reference: str, lambda0: float) -> Status: ...
+def signal_limit(s: int) -> float: ...
 def gains(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, limit: int) -> _Gains: ...
 def initial_reference(mode: str, times: npt.ArrayLike, values: npt.ArrayLike, T: int) -> npt.NDArray[np.float64]: ...
 def run(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, times: npt.ArrayLike,

@@ -14,7 +14,6 @@ from ._checks import array_shape, core, integer, number, weight, weight_repr
 from .model import Carima, PointToPoint
 from .results import BatchResult
 
-REFERENCES = ("updating", "fixed")
 INITIAL_REFERENCES = ("smooth", "linear", "zero")
 KEEP = ("all", "last")
 
@@ -110,8 +109,8 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     reference, plant, w or None). Shared by IPILC and the oracle.
     """
     iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
-    if reference not in REFERENCES:
-        raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+    if not isinstance(reference, str):
+        raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
     core(_core.check_reference(reference, lam), f"got {lambda0!r:.40}")
     if isinstance(initial_reference, str):
@@ -177,6 +176,8 @@ class IPILC:
         If model is not a Carima, or N, M, Q, S are not numbers.
     ValueError
         With the core's message, if the horizons, weights or the model's delay break its rules.
+        Gains that overflow or are numerically singular (``G'QG + S``) are found where they are
+        computed: by :meth:`run`, :meth:`online` and :meth:`gains`.
 
     See Also
     --------
@@ -211,7 +212,7 @@ class IPILC:
         Gains
         """
         limit = self.N if T is None else integer("T", T)
-        return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, max(min(limit, self.N), 1)))
+        return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, limit))
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
         """The reference of the first batch, ``r(.,1)``, with the targets pinned (eq. 6).

@@ -27,7 +27,8 @@ class Carima:
     TypeError
         If a or b holds anything but real numbers.
     ValueError
-        If a or b is empty or not 1-D, has a non-finite entry, or b is all zero.
+        If a or b is not 1-D (a shape), or, with the core's message, is empty, has a non-finite
+        entry, or b is all zero.
 
     Examples
     --------
@@ -39,8 +40,6 @@ class Carima:
     def __init__(self, a, b):
         self.a = vector("a", a)
         self.b = vector("b", b)
-        if self.a.size == 0 or self.b.size == 0:
-            raise ValueError(f"a and b must be non-empty (n, m >= 1), got {self.a.size} and {self.b.size} entries")
         core(_core.check_model(self.a, self.b))
         self.a.setflags(write=False)
         self.b.setflags(write=False)
@@ -137,8 +136,6 @@ class PointToPoint:
         self.T = integer("T", T)
         t = vector("times", times)
         raw = np.asarray(times)
-        if t.size == 0:
-            raise ValueError("times must be a non-empty 1-D sequence (s >= 1)")
         # Integers only, as int64 without wrapping (1e300 or 2**63 would wrap): anything that is
         # not a whole number inside the core's int range is marked 0, which the core refuses.
         whole = np.isfinite(t) & (t == np.round(t)) & (np.abs(t) <= _core.max_T + 1)

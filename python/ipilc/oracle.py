@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _core
+from ._checks import core
 from .controller import DEFAULTS, Result, check_design, check_run, kept_iterations
 from .model import Carima, PointToPoint
 
@@ -79,7 +81,14 @@ class IPILC:
         H = y_prev[t + 1: t + Nt + 1]  # eq. (20)
         Q = self.Q[:Nt, :Nt]
         S = self.S[:Mt, :Mt]
-        K = np.linalg.inv(G.T @ Q @ G + S) @ G.T @ Q  # eq. (22)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is found just below
+            W = G.T @ Q @ G + S
+        if not np.all(np.isfinite(W)):  # the core's rule and words, found by the oracle's own numerics
+            core(_core.Status.gains_overflow)
+        try:
+            K = np.linalg.inv(W) @ G.T @ Q  # eq. (22)
+        except np.linalg.LinAlgError:
+            core(_core.Status.gains_singular)
         return float(K[0] @ (r[t + 1: t + Nt + 1] - F - H))  # eq. (23)
 
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",

@@ -83,6 +83,10 @@ int main() {
   CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
         ipilc::Status::memory);
   y[2] = 0.5;
+  u[4] = std::numeric_limits<double>::infinity();
+  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+        ipilc::Status::memory);
+  u[4] = 5;
   CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
         ipilc::Status::ok);
   CHECK(y[2] == 0.5 && u[0] == 1);  // kept
@@ -95,11 +99,19 @@ int main() {
   ctl.begin_batch();
   for (int t = 0; t < 5; ++t) ctl.step(t == 3 ? 1.5 : 0.0);
   CHECK(ctl.end_batch(0.0) == 0.25);
+  // A measurement beyond signal_limit (E_p could overflow) is lost, as a NaN is: counted, y(t,k-1) kept.
+  ctl.begin_batch();
+  for (int t = 0; t < 5; ++t) ctl.step(t == 3 ? 2 * ipilc::signal_limit<double>(1) : 0.0);
+  CHECK(std::isnan(ctl.end_batch(0.0)) && ctl.faults() == 1 && y[3] == 1.5);
   // Horizons beyond T cost nothing: the dynamic gains hold min(N, T) columns.
   ipilc::Gains<double> capped;
   const ipilc::Tuning<double> long_horizon{Eigen::MatrixXd::Identity(800, 800), Eigen::MatrixXd::Identity(3, 3)};
   CHECK(capped.compute(good, long_horizon, 100) == ipilc::Status::ok);
   CHECK(capped.k.rows() == 100 && capped.k.cols() == 100);
+  ipilc::Gains<double> full;  // the same columns as with every horizon length computed
+  CHECK(full.compute(good, long_horizon, 800) == ipilc::Status::ok);
+  CHECK(capped.k == full.k.topLeftCorner(100, 100) && capped.cy == full.cy.leftCols(100) &&
+        capped.cv == full.cv.leftCols(100) && capped.g == full.g.head(100));
   // Overflowing gains are named as such (Q = 1e300: G'QG + S is inf).
   const ipilc::Tuning<double> huge{1e300 * Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Identity(3, 3)};
   ipilc::Carima<double> big_gain{Eigen::VectorXd::Constant(1, -0.5), Eigen::VectorXd::Constant(1, 1e5)};

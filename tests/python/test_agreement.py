@@ -133,3 +133,15 @@ def test_fixed_size_dispatch_matches_dynamic():
     dynamic = ipilc.IPILC(padded, **case.tuning).run(case.task, 20, plant=case.model)
     for field in ("u", "y", "reference", "errors"):
         assert_agree(getattr(fixed, field), getattr(dynamic, field), 1e-12, field)
+
+
+@pytest.mark.parametrize("T", [1, 2, 3, 5])
+def test_paper_sizes_with_a_batch_shorter_than_the_horizon(T):
+    """The fixed-size <2,2,4,3> path with T < N = 4: gains only up to T, horizons N_t = min(N, T - t)."""
+    case = ipilc.paper_case("stable")
+    task = ipilc.PointToPoint([T], [1.5], T)
+    res = ipilc.IPILC(case.model, **case.tuning).run(task, 6)
+    ref = oracle.IPILC(case.model, **case.tuning).run(task, 6)
+    for field in ("errors", "y", "u", "reference"):
+        assert_agree(getattr(res, field), getattr(ref, field), what=field)
+    assert res.errors[-1] < 1e-6 * res.errors[0]

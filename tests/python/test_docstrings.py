@@ -53,14 +53,14 @@ def documented(obj):
         return []
     if not inspect.isclass(obj):
         docs, sections = [FunctionDoc(obj)], ["Parameters"]
-    else:  # a field inherited from a base is documented by the base
-        docs = [ClassDoc(c) for c in obj.__mro__ if c.__module__.startswith("ipilc")]
-        sections = ["Parameters"]
-        if dataclasses.is_dataclass(obj) or hasattr(obj, "_fields"):
+    else:
+        docs, sections = [ClassDoc(obj)], ["Parameters"]
+        if dataclasses.is_dataclass(obj) or hasattr(obj, "_fields"):  # fields: in Attributes, a base's too
             sections.append("Attributes")
+            docs += [ClassDoc(c) for c in obj.__mro__[1:] if dataclasses.is_dataclass(c)]
     names = []
-    for doc in docs:
-        for section in sections:
+    for i, doc in enumerate(docs):
+        for section in sections if i == 0 else ["Attributes"]:
             for p in doc[section]:
                 names += [n.strip() for n in p.name.split(",")]
     return names

@@ -53,8 +53,10 @@ def test_the_stub_has_the_parameters_of_core():
         if isinstance(node, ast.FunctionDef) and name != "__init__" and not node.decorator_list:
             assert [a.arg for a in node.args.args][1:] == pybind_parameters(getattr(_core.Online, name)), name
     assert [a.arg for a in online["__init__"].args.args][1:] == pybind_parameters(_core.Online.__init__)
-    values = {t.targets[0].id: t.value.value for t in stub["Status"].body}
-    assert values == {name: int(member) for name, member in _core.Status.__members__.items()}
+    members = {t.target.id for t in stub["Status"].body if isinstance(t, ast.AnnAssign)} - {"__members__"}
+    assert members == set(_core.Status.__members__)
+    properties = {n for n, node in online.items() if isinstance(node, ast.FunctionDef) and node.decorator_list}
+    assert properties == {n for n, v in vars(_core.Online).items() if isinstance(v, property)}
 
 
 def test_public_api_is_annotated():

@@ -134,6 +134,44 @@ def test_oracle_asks_the_same_rules(cls):
         cls(MODEL).run(TASK, 2, disturbance=np.full((2, 101), 1e300))
 
 
+def test_core_names_an_empty_model_as_python_does():
+    with pytest.raises(ValueError) as py_err:
+        ipilc.Carima([], [1.0])
+    with pytest.raises(ValueError) as core_err:
+        core_run(case(dict(a=[])))
+    assert str(py_err.value) == str(core_err.value) == _core.message(S.model_order)
+
+
+def test_oracle_finds_the_gain_rules_with_its_own_numerics():
+    """The oracle computes K from eq. (22) itself, and says what the core says when it cannot."""
+    big = ipilc.Carima([-0.5], [1e5])
+    with pytest.raises(ValueError, match="^the gains overflow"):
+        oracle.IPILC(big, N=2, M=1, Q=1e300).run(ipilc.PointToPoint([3], [1.0], 5), 1)
+    with pytest.raises(ValueError, match="^the gains overflow"):
+        ipilc.IPILC(big, N=2, M=1, Q=1e300).run(ipilc.PointToPoint([3], [1.0], 5), 1)
+
+
+def test_a_measurement_beyond_the_bound_is_a_fault():
+    """|y| above sqrt(max / (8 s)) could overflow E_p: it is a lost measurement, as a NaN is."""
+    online = ipilc.IPILC(MODEL).online(TASK)
+    online.begin_batch()
+    for t in range(TASK.T):
+        online.step(1e200 if t in (5, 32) else 0.0)  # t = 32: a critical time
+    assert online.faults == 2
+    assert math.isnan(online.end_batch(0.0))
+    assert online.y[32] == 0.0 and online.y[5] == 0.0  # y(t, k-1) kept
+    online.begin_batch()
+    for t in range(TASK.T):
+        online.step(0.0)
+    assert math.isfinite(online.end_batch(0.0)) and online.faults == 0
+
+
+def test_the_limit_keeps_E_p_finite():
+    for s in (1, 3, 4, 1000):
+        limit = _core.signal_limit(s)
+        assert math.isfinite(s * (2 * limit) ** 2)  # every target at +L, every output at -L
+
+
 def test_defaults_are_the_cores():
     ctl = ipilc.IPILC(MODEL)
     assert (ctl.N, ctl.M) == (_core.defaults["N"], _core.defaults["M"]) == (4, 3)
@@ -171,15 +209,16 @@ def test_wrong_types_are_type_errors(make):
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda: ipilc.Carima([], [1.0]), "a and b must be non-empty"),
     (lambda: ipilc.Carima([[0.5]], [1.0]), "a must be a 1-D sequence"),
     (lambda: ipilc.Carima([0.5], [[1.0], [1.0, 2.0]]), "b must be a sequence of real numbers of a rectangular"),
-    (lambda: ipilc.PointToPoint([], [], 10), "times must be a non-empty"),
+    (lambda: ipilc.PointToPoint([], [], 10), "^times must be strictly increasing integers inside 1..T"),
+    (lambda: ipilc.Carima([], [1.0]), "^a and b must each have at least one coefficient"),
+    (lambda: ipilc.IPILC(MODEL).gains(T=-5), "^T must lie in 1..2147483646"),
     (lambda: ipilc.PointToPoint([1.5], [1], 10), "times must be strictly increasing integers"),
     (lambda: ipilc.PointToPoint([3, 5], [1], 10), "values must have one entry per time"),
     (lambda: ipilc.IPILC(MODEL, Q=np.eye(3)), r"Q must be a scalar or a \(4, 4\) array"),
     (lambda: ipilc.IPILC(MODEL).run(TASK, 0), "iterations must be >= 1"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, reference="sliding"), "reference must be one of"),
+    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, reference="sliding"), "reference must be 'updating' or 'fixed'"),
     (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference="cubic"), "initial_reference must be one of"),
     (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference=np.zeros(100)), r"must have shape \(101,\)"),
     (lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.zeros((3, 101))), r"must have shape \(2, 101\)"),

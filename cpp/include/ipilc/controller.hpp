@@ -82,7 +82,10 @@ class Controller {
 
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
   Index time() const { return t_; }
-  const Batch<Scalar>& batch() const { return *batch_; }  // once setup() returned ok
+  const Batch<Scalar>& batch() const {  // once setup() returned ok
+    eigen_assert(batch_.has_value());
+    return *batch_;
+  }
 
  private:
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
@@ -101,6 +104,7 @@ class Controller {
     const Status gs = gains_.compute(model, tuning, task.T);  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
     task_ = task;
+    limit_ = signal_limit<Scalar>(task.s);
     batch_.emplace(batch);
     if (start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
@@ -112,11 +116,12 @@ class Controller {
   }
 
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
-  // since r(t,k) is not needed again in batch k. A non-finite y keeps y(t,k-1) (dy = 0), counted.
+  // since r(t,k) is not needed again in batch k. A y that is not finite, or beyond signal_limit (E_p
+  // could overflow), is a lost measurement: y(t,k-1) is kept (dy = 0), and it is counted.
   bool measure(Index t, Scalar y) {
     const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
     if (critical) ++next_critical_;
-    if (!std::isfinite(y)) {
+    if (!(std::abs(y) <= limit_)) {  // NaN compares false
       ++faults_;
       push_front(dy_, Scalar(0));
       if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
@@ -137,6 +142,7 @@ class Controller {
   Task<Scalar> task_{};
   std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
   Scalar lambda0_ = 0;
+  Scalar limit_ = 0;  // signal_limit(s)
   Status status_ = Status::not_ready;
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)

@@ -24,7 +24,7 @@ struct Carima {
   }
 
   Status check() const {
-    if (a.size() < 1 || b.size() < 1) return Status::bad_size;
+    if (a.size() < 1 || b.size() < 1) return Status::model_order;
     if (!a.allFinite()) return Status::a_not_finite;
     if (!b.allFinite()) return Status::b_not_finite;
     if ((b.array() == Scalar(0)).all()) return Status::b_all_zero;

@@ -55,6 +55,7 @@ using VectorMap = Eigen::Map<Vector<Scalar>>;
 constexpr Index max_N = 1000;
 constexpr Index max_M = 100;
 constexpr Index max_T = 2147483646;
+static_assert(max_N == 1000 && max_M == 100 && max_T == 2147483646, "message(Status::horizon / task_length) quote them");
 
 // The library's default tuning, defined once (Python and firmware_sim read it from here).
 struct Defaults {
@@ -73,7 +74,8 @@ enum class Start : int { rest, memory };
 // the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {
   ok = 0,
-  bad_size,        // a runtime size disagrees with a fixed one
+  bad_size,        // Q not N x N, S not M x M, or a runtime size disagrees with a fixed one
+  model_order,     // a or b empty (n, m >= 1)
   a_not_finite,    // a has a non-finite entry
   b_not_finite,    // b has a non-finite entry
   b_all_zero,      // b is all zero: the input never reaches the output
@@ -97,7 +99,9 @@ enum class Status : int {
 inline const char* message(Status s) {
   switch (s) {
     case Status::ok: return "ok";
-    case Status::bad_size: return "a size disagrees with the fixed size of this instantiation";
+    case Status::bad_size:
+      return "sizes disagree: Q must be N x N and S M x M, and fixed sizes must match the instantiation";
+    case Status::model_order: return "a and b must each have at least one coefficient (n, m >= 1)";
     case Status::a_not_finite: return "a must be finite";
     case Status::b_not_finite: return "b must be finite";
     case Status::b_all_zero: return "b must not be all zero: the input would never reach the output";
@@ -116,15 +120,15 @@ inline const char* message(Status s) {
     case Status::task_length: return "T must lie in 1..2147483646";
     case Status::times: return "times must be strictly increasing integers inside 1..T";
     case Status::targets:
-      return "values (the targets) must be finite and at most sqrt(max / (4 s)) in magnitude, so that E_p "
-             "of eq. (25) cannot overflow (about 3e153 in double, 5e18 in float for s = 4)";
+      return "values (the targets) must be finite and at most sqrt(max / (8 s)) in magnitude, so that E_p "
+             "of eq. (25) cannot overflow (about 2e153 in double, 3e18 in float for s = 4)";
     case Status::batch_size: return "the batch memory must hold T+1 outputs, T inputs and T+1 references";
     case Status::reference:
-      return "the reference must be finite and at most sqrt(max / (4 s)) in magnitude, as the targets";
+      return "the reference must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::memory:
-      return "the batch memory y(.,k-1), u(.,k-1) must be finite, with |y| at most sqrt(max / (4 s))";
+      return "the batch memory y(.,k-1), u(.,k-1) must be finite, with |y| at most sqrt(max / (8 s))";
     case Status::disturbance:
-      return "the disturbance must be finite and at most sqrt(max / (4 s)) in magnitude, as the targets";
+      return "the disturbance must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::lambda0: return "lambda0 must lie in (-2, 0) with the updating reference (eq. 7)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";
   }
@@ -132,10 +136,11 @@ inline const char* message(Status s) {
 }
 
 // The largest magnitude of a target, reference, output or disturbance: with every |y_r|, |y| at most
-// this, E_p = sum_i (y_r(t_i) - y(t_i))^2 over s points stays finite.
+// L = sqrt(max / (8 s)), E_p = sum_i (y_r(t_i) - y(t_i))^2 over s points is at most 4 s L^2 = max / 2,
+// finite with room for the rounding of the sum. A measured |y| above it is a fault (Controller).
 template <class Scalar>
 Scalar signal_limit(Index s) {
-  return std::sqrt(std::numeric_limits<Scalar>::max() / (Scalar(4) * Scalar(s < 1 ? 1 : s)));
+  return std::sqrt(std::numeric_limits<Scalar>::max() / (Scalar(8) * Scalar(s < 1 ? 1 : s)));
 }
 
 // Every x[0..count) at most `limit` in magnitude (so finite).
