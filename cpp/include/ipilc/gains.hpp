@@ -43,8 +43,6 @@ struct Gains {
   typename Sz::GainY cy;  // column h-1: weights of dy_past
   typename Sz::GainV cv;  // column h-1: weights of v_past
 
-  Status status = Status::not_ready;  // ok once compute() succeeded
-
   // The rules on the model and the tuning, without computing anything: the cheap part of compute().
   static Status check(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
     const Status ms = model.check();
@@ -62,12 +60,6 @@ struct Gains {
   // h <= T only (N_t = min(N, T - t)), so horizons beyond T cost nothing. Allocates only when a
   // size is Dynamic (construction time).
   Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit = max_N) {
-    status = compute_(model, tuning, limit);
-    return status;
-  }
-
- private:
-  Status compute_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit) {
     const Status cs = check(model, tuning);
     if (cs != Status::ok) return cs;
     const Index nn = model.order_a(), mm = model.order_b();
@@ -115,6 +107,8 @@ struct Gains {
     if (!k.allFinite() || !cy.allFinite() || !cv.allFinite()) return Status::gains_overflow;
     return Status::ok;
   }
+
+ private:
 
   // Free response f_1..f_len of the increment model A dy = B v (eq. 11 without w) from the past
   // dy_past = [dy(t), .., dy(t-n+1)] and v_past = [v(t-1), .., v(t-m+1)], every future v zero.
