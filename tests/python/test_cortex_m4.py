@@ -91,15 +91,9 @@ def test_runs_thirty_iterations_and_learns(firmware):
     assert np.sqrt(e[-1]) <= TOL  # down to float rounding (double: 1.2e-23)
 
 
-def test_matches_host_float_firmware_sim(firmware):
+def test_matches_host_float_firmware_sim(firmware, fwsim):
     out, _ = firmware
-    sim = os.environ.get("IPILC_FIRMWARE_SIM")
-    if not sim or not Path(sim).is_file():
-        msg = "host firmware_sim not found (IPILC_FIRMWARE_SIM)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(msg)
-        pytest.skip(msg)
-    proc = subprocess.run([sim, "--case", "stable", "--float", "--iterations", str(K)], capture_output=True,
+    proc = subprocess.run([fwsim, "--case", "stable", "--float", "--iterations", str(K)], capture_output=True,
                           text=True, timeout=60, check=True)
     host_k, host_errors = errors_of(proc.stdout)
     np.testing.assert_array_equal(host_k, out["k"])

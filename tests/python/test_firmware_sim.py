@@ -7,7 +7,6 @@ CI (CI=true) and are skipped otherwise.
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 from pathlib import Path
@@ -36,17 +35,6 @@ EPS32 = float(np.finfo(np.float32).eps)
 # so sqrt(E_p) is compared absolutely: by the triangle inequality
 # |sqrt(E_f) - sqrt(E_d)| <= ||y_f(t_i) - y_d(t_i)||_2 <= sqrt(s) max|y_f - y_d|.
 ULPS = 32
-
-
-@pytest.fixture(scope="module")
-def fwsim() -> str:
-    path = os.environ.get("IPILC_FIRMWARE_SIM", "")
-    if not (path and os.access(path, os.X_OK)):
-        msg = f"firmware_sim not found: IPILC_FIRMWARE_SIM={path!r} (tests/run.sh builds it and sets it)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(msg)
-        pytest.skip(msg)
-    return path
 
 
 class Run:

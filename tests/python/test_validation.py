@@ -3,7 +3,6 @@ which must refuse it with the core's own message (the core is the one owner of t
 the Python-only checks (types are TypeErrors, shapes ValueErrors) and the reliability findings."""
 
 import math
-import os
 import subprocess
 import threading
 
@@ -83,16 +82,6 @@ def firmware_args(c):
             "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--lambda0",
             repr(float(c["lambda0"])), "--reference", c["reference"], "--iterations", "2",
             *(["--float"] if c["float32"] else [])]
-
-
-@pytest.fixture(scope="module")
-def fwsim():
-    path = os.environ.get("IPILC_FIRMWARE_SIM", "")
-    if not os.path.isfile(path):
-        if os.environ.get("CI") == "true":
-            pytest.fail("IPILC_FIRMWARE_SIM does not name firmware_sim (tests/run.sh builds it)")
-        pytest.skip("firmware_sim not built (IPILC_FIRMWARE_SIM)")
-    return path
 
 
 def test_the_base_case_is_good(fwsim):
