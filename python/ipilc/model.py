@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+from scipy import signal
 from scipy.signal import lfilter
 
 from . import _core
-from ._checks import core, integer, real_array, vector
+from ._checks import core, integer, number, real_array, vector
 
 
 class Carima:
@@ -21,6 +24,14 @@ class Carima:
         ``a1..an``; the leading 1 of A is implied and is not passed.
     b : array_like, shape (m,)
         ``b1..bm``; leading zeros are extra input dead time, but b must not be all zero.
+    dt : float, optional
+        The sample time in seconds, if known (set by :meth:`from_control`); used by
+        :meth:`to_control` and :meth:`PointToPoint.from_seconds`.
+
+    Warns
+    -----
+    UserWarning
+        If ``a[0] == 1``: the full denominator ``[1, a1, ..]`` may have been passed as a.
 
     Raises
     ------
@@ -37,12 +48,124 @@ class Carima:
     array([1. , 2. , 2.3])
     """
 
-    def __init__(self, a, b):
+    def __init__(self, a, b, *, dt: float | None = None):
         self.a = vector("a", a)
         self.b = vector("b", b)
         core(_core.check_model(self.a, self.b))
+        if self.a[0] == 1.0:
+            warnings.warn("a[0] == 1: a holds a1..an, the leading 1 of A is implied; if this is a full "
+                          "denominator [1, a1, ..], use Carima.from_polynomials or Carima.from_control",
+                          UserWarning, stacklevel=2)
         self.a.setflags(write=False)
         self.b.setflags(write=False)
+        self.dt = None if dt is None else _sample_time(dt)
+
+    @classmethod
+    def from_polynomials(cls, A, B, *, dt: float | None = None) -> "Carima":
+        """The model from full coefficient lists in ``q^-1``: ``A = [A0, A1, ..]``, ``B = [B0, B1, ..]``.
+
+        Parameters
+        ----------
+        A : array_like
+            ``A0 + A1 q^-1 + ...`` with ``A0 != 0``; the model is normalised by A0.
+        B : array_like
+            ``B0 + B1 q^-1 + ...`` with ``B0 == 0``: the input reaches the output one sample later
+            (a non-zero B0 is direct feedthrough, which this CARIMA form has not).
+        dt : float, optional
+            The sample time, kept for :meth:`to_control` and :meth:`PointToPoint.from_seconds`.
+
+        Returns
+        -------
+        Carima
+
+        Examples
+        --------
+        >>> Carima.from_polynomials([2.0, -3.0, 1.4], [0.0, 2.0, 1.0])
+        Carima(a=[-1.5, 0.7], b=[1.0, 0.5])
+        """
+        A, B = vector("A", A), vector("B", B)
+        if A.size < 2 or A[0] == 0 or not np.isfinite(A[0]):
+            raise ValueError(f"A must be [A0, A1, ..] with A0 != 0 and at least one more coefficient, got {A}")
+        if B.size < 2 or B[0] != 0:
+            raise ValueError(f"B must be [0, B1, ..]: B0 = {B[0] if B.size else None} would be direct feedthrough "
+                             "(this CARIMA model has B = b1 q^-1 + ..)")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # a1 = 1 is a legitimate coefficient here
+            return cls(A[1:] / A[0], B[1:] / A[0], dt=dt)
+
+    @classmethod
+    def from_control(cls, sys, delay: int = 0, dt: float | None = None, method: str = "zoh") -> "Carima":
+        """The model of a SISO python-control or SciPy system, discretised if continuous.
+
+        Parameters
+        ----------
+        sys : control.TransferFunction, control.StateSpace, scipy.signal.lti or scipy.signal.dlti
+            A single-input single-output system. A discrete one keeps its own sample time; a
+            continuous one is sampled with `dt` and `method` (``control.sample_system``, or
+            ``to_discrete`` for SciPy's).
+        delay : int, optional
+            Whole samples of input dead time added in front of B (leading zeros of b).
+        dt : float, optional
+            The sample time for a continuous system (required then); for a discrete one it must
+            be its own.
+        method : str, optional
+            The discretisation, 'zoh' (default), 'foh', 'tustin', ... as python-control takes it.
+
+        Returns
+        -------
+        Carima
+            With ``dt`` set to the sample time (None if the discrete system had none).
+
+        Raises
+        ------
+        ImportError
+            For a python-control system when python-control is missing (``pip install ipilc[control]``).
+        ValueError
+            For a MIMO system (naming its sizes), a continuous one without dt, or direct feedthrough
+            (not strictly proper).
+
+        Examples
+        --------
+        >>> import control
+        >>> Carima.from_control(control.tf([1.0, 0.5], [1.0, -1.5, 0.7], dt=1))
+        Carima(a=[-1.5, 0.7], b=[1.0, 0.5], dt=1)
+        """
+        delay = integer("delay", delay, 0)
+        with warnings.catch_warnings():  # SciPy warns of the numerator's leading zeros, trimmed below
+            warnings.simplefilter("ignore", signal.BadCoefficients)
+            num, den, sys_dt = _transfer_function(sys, dt, method)
+        num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+        den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+        if den.size < 2:
+            raise ValueError(f"the system has no pole (denominator {den.tolist()}): it is not a dynamic model")
+        if num.size >= den.size:
+            raise ValueError(f"the system is not strictly proper (numerator degree {num.size - 1}, denominator "
+                             f"degree {den.size - 1}): it has direct feedthrough, and this CARIMA model has "
+                             "B = b1 q^-1 + .., so the input reaches the output one sample later")
+        n = den.size - 1  # num(z)/den(z) = q^-(n-d) num(q^-1 form) / den(q^-1 form), d = deg num
+        b = np.r_[np.zeros(n - num.size), num]  # b_1 .. b_n
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            return cls(den[1:] / den[0], np.r_[np.zeros(delay), b / den[0]], dt=sys_dt)
+
+    def to_control(self, dt: float | None = None):
+        """The model as a python-control ``TransferFunction`` in z (``pip install ipilc[control]``).
+
+        Parameters
+        ----------
+        dt : float, optional
+            The sample time; default the model's own (from :meth:`from_control`), else 1.0.
+
+        Returns
+        -------
+        control.TransferFunction
+            ``B(z^-1) / A(z^-1)`` written in powers of z.
+        """
+        control = _control()
+        L = max(self.n, self.m)
+        den = np.r_[1.0, self.a, np.zeros(L - self.n)]
+        num = np.r_[0.0, self.b, np.zeros(L - self.m)]
+        return control.tf(np.trim_zeros(num, "f"), den, dt if dt is not None else (self.dt or 1.0))
 
     @property
     def n(self) -> int:
@@ -102,7 +225,52 @@ class Carima:
         return lfilter([1.0], A, Bu if w is None else Bu + np.asarray(w, dtype=float))
 
     def __repr__(self) -> str:
-        return f"Carima(a={self.a.tolist()}, b={self.b.tolist()})"
+        return f"Carima(a={self.a.tolist()}, b={self.b.tolist()}" + (")" if self.dt is None else f", dt={self.dt:g})")
+
+
+def _sample_time(dt) -> float:
+    dt = float(real_array("dt", dt, "a positive number"))
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
+    return dt
+
+
+def _control():
+    try:
+        import control
+    except ImportError:
+        raise ImportError("this needs python-control: pip install ipilc[control]") from None
+    return control
+
+
+def _transfer_function(sys, dt, method):
+    """(num, den, dt) in descending powers of z of a SISO discrete system, sampling it if continuous."""
+    if isinstance(sys, (signal.lti, signal.dlti)):  # SciPy: no python-control needed
+        if isinstance(sys, signal.lti):
+            if dt is None:
+                raise ValueError("sys is continuous: give dt, the sample time to discretise it with")
+            sys = sys.to_discrete(_sample_time(dt), method=method)
+        elif dt is not None and not np.isclose(dt, sys.dt):
+            raise ValueError(f"sys is discrete with dt = {sys.dt}; dt = {dt} does not match")
+        tf = sys.to_tf()
+        num = np.asarray(tf.num, dtype=float)
+        if num.ndim > 1 and num.shape[0] != 1:
+            raise ValueError(f"sys must be SISO, got {num.shape[0]} outputs")
+        return num.ravel(), np.asarray(tf.den, dtype=float), float(sys.dt) if sys.dt is not True else None
+    control = _control()
+    if not isinstance(sys, (control.TransferFunction, control.StateSpace)):
+        raise TypeError(f"sys must be a python-control TransferFunction or StateSpace, or a SciPy lti/dlti, "
+                        f"got {type(sys).__name__}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"sys must be SISO, got {sys.noutputs} outputs x {sys.ninputs} inputs")
+    if sys.isctime():
+        if dt is None:
+            raise ValueError("sys is continuous: give dt, the sample time to discretise it with")
+        sys = control.sample_system(sys, _sample_time(dt), method=method)
+    elif dt is not None and sys.dt is not True and not np.isclose(dt, sys.dt):
+        raise ValueError(f"sys is discrete with dt = {sys.dt}; dt = {dt} does not match")
+    num, den = control.tfdata(sys)
+    return num[0][0], den[0][0], None if sys.dt is True else float(sys.dt)
 
 
 class PointToPoint:
@@ -152,6 +320,47 @@ class PointToPoint:
                 else ""))
         self.times.setflags(write=False)
         self.values.setflags(write=False)
+
+    @classmethod
+    def from_seconds(cls, times, values, duration: float, dt: float) -> "PointToPoint":
+        """The task with its critical times and batch length in seconds, on the sample grid of dt.
+
+        Parameters
+        ----------
+        times : array_like
+            Critical times in seconds (``t_i = times[i] / dt`` samples).
+        values : array_like
+            Targets ``y_r(t_i)``.
+        duration : float
+            The batch length in seconds (``T = duration / dt``).
+        dt : float
+            The sample time in seconds (a model's ``dt``).
+
+        Returns
+        -------
+        PointToPoint
+
+        Raises
+        ------
+        ValueError
+            If a time or the duration is not on the sample grid (to 1e-9 of a sample).
+
+        Examples
+        --------
+        >>> PointToPoint.from_seconds([0.5, 1.2], [1.0, 2.0], duration=2.0, dt=0.1)
+        PointToPoint(times=[5, 12], values=[1.0, 2.0], T=20)
+        """
+        dt = _sample_time(dt)
+        samples = vector("times", times) / dt
+        length = number("duration", duration) / dt
+        for name, x, given in (("times", samples, np.asarray(times)), ("duration", np.array([length]),
+                                                                          np.array([duration]))):
+            off = np.abs(x - np.round(x)) > 1e-9 * np.maximum(1.0, np.abs(x))
+            if np.any(off):
+                i = int(np.argmax(off))
+                raise ValueError(f"{name}: {float(given.ravel()[i]):g} s is not on the sample grid of dt = {dt:g} s "
+                                 f"({float(x[i]):.6g} samples)")
+        return cls(np.round(samples).astype(np.int64), values, int(round(length)))
 
     @property
     def s(self) -> int:
