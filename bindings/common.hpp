@@ -91,6 +91,6 @@ inline ipilc::ReferenceMode to_mode(const std::string& reference) {
 }
 
 // T before anything is sized from it (the core's rule, checked again by Task::check).
-inline void check_length(Index T) { raise_if(T >= 1 && T <= ipilc::max_T ? ipilc::Status::ok : ipilc::Status::task_length); }
+inline void check_length(Index T) { raise_if(ipilc::check_length(T)); }
 
 }  // namespace ipilc_py

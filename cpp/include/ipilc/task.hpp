@@ -6,6 +6,9 @@
 
 namespace ipilc {
 
+// The rule on a batch's length T: 1..max_T (the critical times are C ints).
+inline Status check_length(Index T) { return T >= 1 && T <= max_T ? Status::ok : Status::task_length; }
+
 template <class Scalar>
 struct Task {
   const int* times;      // t_1 < .. < t_s, inside 1..T
@@ -14,7 +17,7 @@ struct Task {
   Index T;
 
   Status check() const {
-    if (T < 1 || T > max_T) return Status::task_length;
+    if (check_length(T) != Status::ok) return Status::task_length;
     if (s < 1 || times == nullptr) return Status::times;
     for (Index i = 0; i < s; ++i) {
       if (times[i] < 1 || times[i] > T) return Status::times;
