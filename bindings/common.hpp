@@ -5,7 +5,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <initializer_list>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -55,8 +57,25 @@ ipilc::Carima<Scalar> to_model(const Array<Scalar>& a, const Array<Scalar>& b) {
 }
 
 template <class Scalar>
-ipilc::Tuning<Scalar> to_tuning(const Array<Scalar>& Q, const Array<Scalar>& S) {
-  return ipilc::Tuning<Scalar>{to_matrix(Q, "Q"), to_matrix(S, "S")};
+ipilc::Tuning<Scalar> to_tuning(const Array<Scalar>& Q, const Array<Scalar>& S, Scalar gamma = Scalar(1)) {
+  return ipilc::Tuning<Scalar>{to_matrix(Q, "Q"), to_matrix(S, "S"), gamma};
+}
+
+// An optional array argument (None: absent) of the given shape, or ValueError naming it.
+template <class Scalar>
+std::optional<Array<Scalar>> optional_array(const py::object& x, std::initializer_list<Index> shape,
+                                            const char* name) {
+  if (x.is_none()) return std::nullopt;
+  Array<Scalar> a = Array<Scalar>::ensure(x);
+  if (!a) throw py::value_error(std::string(name) + " must be a numeric array or None");
+  bool same = a.ndim() == py::ssize_t(shape.size());
+  for (size_t i = 0; same && i < shape.size(); ++i) same = a.shape(py::ssize_t(i)) == *(shape.begin() + i);
+  if (!same) {
+    std::string s;
+    for (Index d : shape) s += (s.empty() ? "" : ", ") + std::to_string(d);
+    throw py::value_error(std::string(name) + " must have shape (" + s + ")");
+  }
+  return a;
 }
 
 // Critical times as C ints; one outside int's range breaks the core's rule on times.

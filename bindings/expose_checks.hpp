@@ -28,6 +28,9 @@ inline void expose_checks(py::module_& m) {
       .value("memory", ipilc::Status::memory)
       .value("disturbance", ipilc::Status::disturbance)
       .value("lambda0", ipilc::Status::lambda0)
+      .value("learning_gain", ipilc::Status::learning_gain)
+      .value("noise", ipilc::Status::noise)
+      .value("no_undo", ipilc::Status::no_undo)
       .value("not_ready", ipilc::Status::not_ready);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
@@ -35,10 +38,9 @@ inline void expose_checks(py::module_& m) {
       py::arg("a"), py::arg("b"), "Carima::check: the rules on a CARIMA model.");
   m.def(
       "check_design",
-      [](const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S) {
-        return ipilc::Gains<double>::check(to_model(a, b), to_tuning(Q, S));
-      },
-      py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"),
+      [](const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
+         double gamma) { return ipilc::Gains<double>::check(to_model(a, b), to_tuning(Q, S, gamma)); },
+      py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma") = 1.0,
       "Gains::check: the rules on a model and a tuning, without computing the gains.");
   m.def(
       "check_task",
@@ -53,6 +55,19 @@ inline void expose_checks(py::module_& m) {
       },
       py::arg("what"), py::arg("x"), py::arg("s"),
       "check_range: `what` unless every value is finite and at most signal_limit(s) in magnitude.");
+  m.def(
+      "check_memory",
+      [](Array<double> y, Array<double> u, Index s) {
+        expect(y, 1, "y");
+        expect(u, 1, "u");
+        const Index T = u.shape(0);
+        if (y.shape(0) != T + 1) return ipilc::Status::batch_size;
+        const ipilc::Batch<double> batch(const_cast<double*>(y.data()), const_cast<double*>(u.data()), nullptr,
+                                         T);  // check_memory only reads
+        return batch.check_memory(ipilc::Task<double>{nullptr, nullptr, s, T});
+      },
+      py::arg("y"), py::arg("u"), py::arg("s"),
+      "Batch::check_memory: the rule on a recorded or restored batch y(.,k-1), u(.,k-1).");
   m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),
         "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(
@@ -65,6 +80,7 @@ inline void expose_checks(py::module_& m) {
   defaults["Q"] = ipilc::Defaults::Q;
   defaults["S"] = ipilc::Defaults::S;
   defaults["lambda0"] = ipilc::Defaults::lambda0;
+  defaults["gamma"] = ipilc::Defaults::gamma;
   m.attr("defaults") = defaults;
   m.attr("max_N") = ipilc::max_N;
   m.attr("max_M") = ipilc::max_M;

@@ -7,25 +7,32 @@
 
 namespace ipilc_py {
 
-// Owns the batch memory and the task that its controller views; not copyable, so the views stay
-// valid.
+// Owns the batch memory (with its undo storage, for abort_batch) and the task that its controller
+// views; not copyable, so the views stay valid. u0, y0: iteration 0 as recorded (None: from rest).
 class Online {
  public:
   Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
-         const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
-         const std::string& reference, double lambda0)
+         double gamma, const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
+         const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in)
       : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")) {
     check_length(task_.T);
-    y_.setZero(task_.T + 1);
-    u_.setZero(task_.T);
+    const Index T = task_.T;
+    const auto u0 = optional_array<double>(u0_in, {T}, "initial_batch u0");
+    const auto y0 = optional_array<double>(y0_in, {T + 1}, "initial_batch y0");
+    if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
+    y_ = y0 ? to_vector(*y0, "y0") : ipilc::Vector<double>::Zero(T + 1);
+    u_ = u0 ? to_vector(*u0, "u0") : ipilc::Vector<double>::Zero(T);
+    undo_.setZero(3 * T + 2);
     const ipilc::Carima<double> model = to_model(a, b);
-    const ipilc::Tuning<double> tuning = to_tuning(Q, S);
+    const ipilc::Tuning<double> tuning = to_tuning(Q, S, gamma);
     const ipilc::ReferenceMode mode = to_mode(reference);
+    const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
     ipilc::Status status;
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
-      status = ctl_.setup(model, tuning, task_.task(), ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), task_.T),
-                          mode, lambda0);
+      status = ctl_.setup(model, tuning, task_.task(),
+                          ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
+                          start);
     }
     raise_if(status);
   }
@@ -35,6 +42,7 @@ class Online {
   void begin_batch() { ctl_.begin_batch(); }
   double step(double y) { return ctl_.step(y); }
   double end_batch(double y) { return ctl_.end_batch(y); }
+  void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
   Index time() const { return ctl_.time(); }
   Index T() const { return task_.T; }
@@ -45,20 +53,22 @@ class Online {
 
  private:
   TaskData<double> task_;
-  ipilc::Vector<double> y_, u_, r_;
+  ipilc::Vector<double> y_, u_, r_, undo_;
   ipilc::Controller<double> ctl_;
 };
 
 inline void expose_online(py::module_& m) {
   py::class_<Online>(m, "Online")
-      .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&,
-                    const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&,
-                    double>(),
-           py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("times"), py::arg("values"),
-           py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"))
+      .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&, double,
+                    const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&, double,
+                    const py::object&, const py::object&>(),
+           py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"), py::arg("times"),
+           py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"), py::arg("u0"),
+           py::arg("y0"))
       .def("begin_batch", &Online::begin_batch)
       .def("step", &Online::step, py::arg("y"))
       .def("end_batch", &Online::end_batch, py::arg("y"))
+      .def("abort_batch", &Online::abort_batch)
       .def_property_readonly("faults", &Online::faults)
       .def_property_readonly("time", &Online::time)
       .def_property_readonly("T", &Online::T)

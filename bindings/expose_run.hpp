@@ -1,6 +1,8 @@
 // _core.run / run_float32: the whole multi-iteration run in C++, GIL released.
 #pragma once
 
+#include <algorithm>
+
 #include "common.hpp"
 
 namespace ipilc_py {
@@ -10,28 +12,33 @@ namespace ipilc_py {
 template <class Scalar, int n, int m, int N, int M, int pn, int pm>
 void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& tuning,
                const ipilc::Carima<Scalar>& plant_model, const ipilc::Task<Scalar>& task,
-               const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, Index iterations,
-               const Scalar* w, const ipilc::Record<Scalar>& rec) {
+               const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, ipilc::Start start,
+               Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec) {
   ipilc::Controller<Scalar, n, m, N, M> ctl;
   ipilc::CarimaPlant<Scalar, pn, pm> plant(ipilc::Carima<Scalar, pn, pm>{plant_model.a, plant_model.b});
   ipilc::Status status;
   {
     py::gil_scoped_release release;
-    status = ctl.setup(ipilc::Carima<Scalar, n, m>{model.a, model.b}, ipilc::Tuning<Scalar, N, M>{tuning.Q, tuning.S},
-                       task, batch, mode, lambda0);
-    if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec);
+    status = ctl.setup(ipilc::Carima<Scalar, n, m>{model.a, model.b},
+                       ipilc::Tuning<Scalar, N, M>{tuning.Q, tuning.S, tuning.gamma}, task, batch, mode, lambda0,
+                       start);
+    if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise);
   }
   raise_if(status);
 }
 
+// initial_batch: (u0, y0) as iteration 0, or (None, None) for rest. noise: added to the measured
+// output only (then "y_plant" holds the plant's own output). Returns the arrays of the kept
+// iterations and the batch memory after the last one ("memory_y", "memory_u", "next_reference").
 template <class Scalar>
 py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>& Q, const Array<Scalar>& S,
-             const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
+             Scalar gamma, const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
              const std::string& reference, Scalar lambda0, Index iterations, const Array<Scalar>& plant_a,
-             const Array<Scalar>& plant_b, const py::object& w_in, Index keep) {
+             const Array<Scalar>& plant_b, const py::object& w_in, const py::object& noise_in,
+             const py::object& u0_in, const py::object& y0_in, Index keep) {
   const ipilc::Carima<Scalar> model = to_model(a, b), plant_model = to_model(plant_a, plant_b);
   raise_if(plant_model.check());  // the plant is a simulator: only its own rules
-  const ipilc::Tuning<Scalar> tuning = to_tuning(Q, S);
+  const ipilc::Tuning<Scalar> tuning = to_tuning(Q, S, gamma);
   expect(r0, 1, "initial_reference");
   const Index T = r0.shape(0) - 1;
   check_length(T);
@@ -40,17 +47,17 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   const ipilc::ReferenceMode mode = to_mode(reference);
   if (iterations < 1) throw py::value_error("iterations must be >= 1");
   if (keep < 0 || keep > iterations) throw py::value_error("keep must lie in 0..iterations");
-  Array<Scalar> w;
-  if (!w_in.is_none()) {
-    w = Array<Scalar>::ensure(w_in);
-    if (!w) throw py::value_error("disturbance must be a numeric array or None");
-    expect(w, 2, "disturbance");
-    if (w.shape(0) != iterations || w.shape(1) != T + 1)
-      throw py::value_error("disturbance must have shape (iterations, T+1)");
-    raise_if(ipilc::check_range(ipilc::Status::disturbance, w.data(), w.size(), task.task().s));
-  }
+  const Index s = task.task().s;
+  const auto w = optional_array<Scalar>(w_in, {iterations, T + 1}, "disturbance");
+  if (w) raise_if(ipilc::check_range(ipilc::Status::disturbance, w->data(), w->size(), s));
+  const auto noise = optional_array<Scalar>(noise_in, {iterations, T + 1}, "noise");
+  if (noise) raise_if(ipilc::check_range(ipilc::Status::noise, noise->data(), noise->size(), s));
+  const auto u0 = optional_array<Scalar>(u0_in, {T}, "initial_batch u0");
+  const auto y0 = optional_array<Scalar>(y0_in, {T + 1}, "initial_batch y0");
+  if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
 
   Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
+  Array<Scalar> y_plant(noise ? std::vector<py::ssize_t>{keep, T + 1} : std::vector<py::ssize_t>{0, T + 1});
   py::array_t<Index> faults(iterations);
   // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
   // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
@@ -61,35 +68,47 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   }
   Scalar* yb = keep ? y.mutable_data() + (keep - 1) * (T + 1) : ys.data();
   Scalar* ub = keep ? u.mutable_data() + (keep - 1) * T : us.data();
+  if (u0) {  // iteration 0 as the plant ran it; Controller::setup checks it (Start::memory)
+    std::copy(y0->data(), y0->data() + T + 1, yb);
+    std::copy(u0->data(), u0->data() + T, ub);
+  }
   ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0.data(), T + 1);
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
-                                  u.mutable_data(), r.mutable_data(), keep};
-  const Scalar* wp = w_in.is_none() ? nullptr : w.data();
+                                  u.mutable_data(),      r.mutable_data(),      keep,
+                                  noise ? y_plant.mutable_data() : nullptr};
+  const Scalar* wp = w ? w->data() : nullptr;
+  const Scalar* np = noise ? noise->data() : nullptr;
+  const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
   constexpr int D = ipilc::Dynamic;
   const bool paper_sizes = model.order_a() == 2 && model.order_b() == 2 && tuning.Q.rows() == 4 &&
                            tuning.Q.cols() == 4 && tuning.S.cols() == 3 &&
                            tuning.S.rows() == 3 && plant_model.order_a() == 2 && plant_model.order_b() == 2;
   if (paper_sizes)
-    run_sized<Scalar, 2, 2, 4, 3, 2, 2>(model, tuning, plant_model, task.task(), batch, mode, lambda0, iterations,
-                                        wp, rec);
+    run_sized<Scalar, 2, 2, 4, 3, 2, 2>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
+                                        iterations, wp, np, rec);
   else
-    run_sized<Scalar, D, D, D, D, D, D>(model, tuning, plant_model, task.task(), batch, mode, lambda0, iterations,
-                                        wp, rec);
+    run_sized<Scalar, D, D, D, D, D, D>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
+                                        iterations, wp, np, rec);
   py::dict out;
   out["errors"] = errors;
   out["faults"] = faults;
   out["y"] = y;
   out["u"] = u;
   out["reference"] = r;
+  if (noise) out["y_plant"] = y_plant;
+  out["memory_y"] = ipilc::Vector<Scalar>(batch.y);
+  out["memory_u"] = ipilc::Vector<Scalar>(batch.u);
+  out["next_reference"] = rs;
   return out;
 }
 
 template <class Scalar>
 void expose_run(py::module_& m, const char* name) {
-  m.def(name, &run<Scalar>, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("times"),
-        py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"),
-        py::arg("iterations"), py::arg("plant_a"), py::arg("plant_b"), py::arg("disturbance"), py::arg("keep"),
+  m.def(name, &run<Scalar>, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"),
+        py::arg("times"), py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"),
+        py::arg("iterations"), py::arg("plant_a"), py::arg("plant_b"), py::arg("disturbance"), py::arg("noise"),
+        py::arg("u0"), py::arg("y0"), py::arg("keep"),
         "Run `iterations` batches of IPILC against a CARIMA plant; returns a dict of arrays.");
 }
 

@@ -21,7 +21,7 @@ namespace ipilc {
   template class Controller<S, n, m, N, M>;                                                            \
   template class CarimaPlant<S, n, m>;                                                                 \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
-      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&);
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
 IPILC_INSTANTIATE(double, 2, 2, 4, 3)
@@ -41,9 +41,10 @@ template struct Task<float>;
 template struct Task<double>;
 template struct Batch<float>;
 template struct Batch<double>;
-template void initial_reference<float, VectorMap<float>>(InitialReference, const Task<float>&, VectorMap<float>&);
+template void initial_reference<float, VectorMap<float>>(InitialReference, const Task<float>&, VectorMap<float>&,
+                                                           float);
 template void initial_reference<double, VectorMap<double>>(InitialReference, const Task<double>&,
-                                                             VectorMap<double>&);
+                                                             VectorMap<double>&, double);
 template Task<float> task_of<float>(const PaperCase&, float*);
 template Carima<float, 2, 2> model_of<float, 2, 2>(const PaperCase&);
 template Carima<double, Dynamic, Dynamic> model_of<double, Dynamic, Dynamic>(const PaperCase&);

@@ -21,12 +21,13 @@ const char* const usage_text =
     "usage: firmware_sim --case unstable|stable|stable-fixed|stable-disturbed [options]\n"
     "       firmware_sim --a A1,..,An --b B1,..,Bm --points T1:Y1,..,Ts:Ys --T T [case flags] [options]\n"
     "case flags (not with --case; defaults in brackets):\n"
-    "  --N N [4]  --M M [3]  --Q Q [5]  --S S [1] (multiples of the identity)\n"
+    "  --N N [4]  --M M [3]  --Q Q [5]  --S S [1] (multiples of the identity)  --gamma G [1]\n"
     "  --lambda0 L [-0.8]  --reference updating|fixed [updating]  --disturbance none|eq27 [none]\n"
     "options:\n"
     "  --iterations K [30]  --float  --csv FILE  --initial-reference smooth|linear|zero [smooth]\n"
     "  --seed S [1] (eq. 27's generator)\n"
     "  --fault-samples T1,..,Tj --fault-iteration K [--fault-value nan|inf|-inf [nan]]\n"
+    "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
     "line on stderr; --csv FILE: a header and k,t,y,u,r,w for t = 0..T of every iteration.\n"
@@ -136,6 +137,9 @@ int execute(const Spec& spec, const char* csv_path) {
   }
   sim.run();
   const Index T = sim.T();
+  if (spec.abort_iteration)
+    std::fprintf(stderr, "firmware_sim: iteration %d: aborted after %d step(s), undone, run again\n",
+                 spec.abort_iteration, spec.abort_sample);
   for (Index k = 0; k < sim.iterations(); ++k) {
     std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
     if (sim.faults()[size_t(k)] > 0)
@@ -200,6 +204,7 @@ const Flag flags[] = {
      [](const char* v, Options& o) { return parse_int(v, -1000000, 1000000, o.spec.M); }},
     {"--Q", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.Q); }},
     {"--S", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.S); }},
+    {"--gamma", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.gamma); }},
     {"--lambda0", "a number", Flag::case_flag,
      [](const char* v, Options& o) { return parse_double(v, o.spec.lambda0); }},
     {"--reference", "updating or fixed", Flag::case_flag,
@@ -237,6 +242,14 @@ const Flag flags[] = {
     {"--fault-iteration", "an iteration >= 1", Flag::option,
      [](const char* v, Options& o) {
        return o.have_fault_iteration = parse_int(v, 1, 1000000, o.spec.fault_iteration);
+     }},
+    {"--abort-at", "K:T, an iteration >= 1 and a sample count >= 0", Flag::option,
+     [](const char* v, Options& o) {
+       const char* colon = std::strchr(v, ':');
+       if (!colon) return false;
+       const std::string k(v, size_t(colon - v));
+       return parse_int(k.c_str(), 1, 1000000, o.spec.abort_iteration) &&
+              parse_int(colon + 1, 0, std::numeric_limits<int>::max(), o.spec.abort_sample);
      }},
     {"--fault-value", "nan, inf or -inf", Flag::option,
      [](const char* v, Options& o) {
@@ -289,10 +302,11 @@ int main(int argc, char** argv) {
   if (o.have_fault_iteration && spec.fault_iteration > spec.iterations)
     return bad("--fault-iteration: must lie in 1..iterations");
   if (o.fixed) spec.reference = ipilc::ReferenceMode::fixed;
+  if (spec.abort_iteration > spec.iterations) return bad("--abort-at: the iteration must lie in 1..iterations");
 
   if (o.name) {
-    if (case_flags) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --lambda0 "
-                               "--reference --disturbance)");
+    if (case_flags) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --gamma "
+                               "--lambda0 --reference --disturbance)");
     const std::string c = o.name;
     const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");
@@ -302,12 +316,15 @@ int main(int argc, char** argv) {
     s.fault_samples = spec.fault_samples;
     s.fault_iteration = spec.fault_iteration;
     s.fault_value = spec.fault_value;
+    s.abort_iteration = spec.abort_iteration;
+    s.abort_sample = spec.abort_sample;
     spec = s;
   } else if (required != 4) {
     return bad("give --case, or all of --a, --b, --points and --T");
   }
   for (int t : spec.fault_samples)
     if (t > spec.T) return bad("--fault-samples: sample times must lie in 0..T");
+  if (spec.abort_iteration && spec.abort_sample > spec.T) return bad("--abort-at: the sample count must lie in 0..T");
   const double samples = double(spec.iterations) * double(spec.T + 1);
   if (samples > max_samples) return bad("--iterations x (--T + 1) must not exceed 2e9 samples (about 10 s)");
   if ((spec.eq27 || o.csv != nullptr) && samples > max_stored_samples)

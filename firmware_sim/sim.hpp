@@ -23,6 +23,7 @@ struct Spec {
   int T = 0;
   int N = ipilc::Defaults::N, M = ipilc::Defaults::M;
   double Q = ipilc::Defaults::Q, S = ipilc::Defaults::S;  // multiples of the identity
+  double gamma = ipilc::Defaults::gamma;                  // learning gain
   ipilc::ReferenceMode reference = ipilc::ReferenceMode::updating;
   double lambda0 = ipilc::Defaults::lambda0;
   ipilc::InitialReference initial = ipilc::InitialReference::smooth;
@@ -32,6 +33,8 @@ struct Spec {
   std::vector<int> fault_samples;   // samples t of iteration fault_iteration whose measurement fails
   int fault_iteration = 0;          // 0: no fault
   double fault_value = std::numeric_limits<double>::quiet_NaN();
+  int abort_iteration = 0;          // 0: none; else batch k is interrupted after abort_sample steps,
+  int abort_sample = 0;             // undone (Controller::abort_batch) and run again
 };
 
 // A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference.
@@ -126,7 +129,8 @@ class Simulation {
         T_(spec.T >= 1 ? spec.T : 1),  // sizes stay valid when the spec is refused
         K_(spec.iterations >= 1 ? spec.iterations : 1),
         keep_(record ? K_ : 0),
-        y_(T_ + 1), u_(T_), r_(T_ + 1), values_(spec.values.begin(), spec.values.end()),
+        y_(T_ + 1), u_(T_), r_(T_ + 1), undo_(spec.abort_iteration ? 3 * T_ + 2 : 0),
+        values_(spec.values.begin(), spec.values.end()),
         errors_(K_), faults_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
         w_(spec.eq27 ? K_ * (T_ + 1) : 0),
         plant_(model_),
@@ -145,10 +149,18 @@ class Simulation {
 
   ipilc::Status status() const { return status_; }
 
-  // Iterations 1..K from the initial reference: ipilc::run through the sensor.
+  // Iterations 1..K from the initial reference: ipilc::run through the sensor. With an abort, batch
+  // k starts, runs abort_sample steps on the plant, is undone, and then runs again with the rest.
   void run() {
-    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), Y_.data(), U_.data(), R_.data(), keep_};
-    ipilc::run(ctl_, sensor_, K_, spec_.eq27 ? w_.data() : static_cast<const Scalar*>(nullptr), rec);
+    const Index ka = spec_.abort_iteration;
+    if (ka == 0) return run_part(0, K_);
+    run_part(0, ka - 1);
+    ctl_.begin_batch();
+    plant_.reset();  // not through the sensor: its faults count whole batches
+    const Scalar* wk = spec_.eq27 ? w_.data() + (ka - 1) * (T_ + 1) : nullptr;
+    for (Index t = 0; t < spec_.abort_sample; ++t) plant_.input(ctl_.step(plant_.output(wk ? wk[t] : Scalar(0))));
+    ctl_.abort_batch();
+    run_part(ka - 1, K_ - ka + 1);
   }
 
   Index T() const { return T_; }
@@ -163,6 +175,15 @@ class Simulation {
   const std::vector<Scalar>& w() const { return w_; }
 
  private:
+  // Iterations first+1..first+count into their rows of the record.
+  void run_part(Index first, Index count) {
+    const auto at = [&](auto& v, Index width) { return keep_ ? v.data() + first * width : v.data(); };
+    const ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
+                                    at(R_, T_ + 1), keep_ ? count : 0};
+    ipilc::run(ctl_, sensor_, count, spec_.eq27 ? w_.data() + first * (T_ + 1) : static_cast<const Scalar*>(nullptr),
+               rec);
+  }
+
   // What only a Spec can get wrong (the sizes a fixed instantiation takes, a target per time), then
   // the core's one setup for all the rest.
   ipilc::Status setup() {
@@ -185,7 +206,8 @@ class Simulation {
       tuning.S = Scalar(s.S) * TuningT::Sz::MatS::Identity(s.M, s.M);
     else
       tuning.S.resize(s.M < 0 ? 0 : s.M, 0);
-    ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_);
+    tuning.gamma = Scalar(s.gamma);
+    ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_, undo_.empty() ? nullptr : undo_.data());
     ipilc::initial_reference(s.initial, task, batch.r);
     return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0));
   }
@@ -204,7 +226,7 @@ class Simulation {
   ipilc::Status status_ = ipilc::Status::not_ready;
   Model model_;
   Index T_, K_, keep_;
-  std::vector<Scalar> y_, u_, r_, values_;
+  std::vector<Scalar> y_, u_, r_, undo_, values_;
   std::vector<Scalar> errors_;
   std::vector<Index> faults_;
   std::vector<Scalar> Y_, U_, R_, w_;

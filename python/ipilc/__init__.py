@@ -10,8 +10,9 @@ from ._core import paper_cases
 from .controller import IPILC, Online, Result
 from .model import Carima, PointToPoint
 from .results import BatchResult
+from .state import State
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "BatchResult", "baselines", "disturbances", "oracle",
+__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "BatchResult", "State", "baselines", "disturbances", "oracle",
            "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
 __version__ = _version("ipilc")  # the one version: project(ipilc VERSION ...) in CMakeLists.txt
 

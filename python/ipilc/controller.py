@@ -13,6 +13,7 @@ from . import _core
 from ._checks import array_shape, core, integer, number, weight, weight_repr
 from .model import Carima, PointToPoint
 from .results import BatchResult
+from .state import State
 
 INITIAL_REFERENCES = ("smooth", "linear", "zero")
 KEEP = ("all", "last")
@@ -28,10 +29,18 @@ class Result(BatchResult):
         The reference ``r(t, k)`` used in each kept iteration (eqs. 7-8).
     faults : ndarray of int, shape (iterations,)
         Samples of each batch whose fallback ``u(t, k-1)`` was used (a non-finite value).
+    y_measured : ndarray, shape (kept, T+1)
+        What the controller measured: ``y + noise`` with measurement noise (`y` is then the plant's
+        own output), else `y` itself. ``errors`` are computed, as on a plant, from it; the E_p of
+        the true output is ``task.error(y)``.
+    state : State
+        The learned state after the last batch: ``run(..., state=result.state)`` continues the run.
     """
 
     reference: np.ndarray
     faults: np.ndarray
+    y_measured: np.ndarray
+    state: State
 
     def _signals(self) -> dict:
         return {"reference": self.reference}
@@ -71,16 +80,26 @@ def kept_iterations(iterations: int, keep: str) -> np.ndarray:
 DEFAULTS = _core.defaults  # N, M, Q, S, lambda0: defined once, in the C++ core (ipilc::Defaults)
 
 
-def check_design(model: Carima, N, M, Q, S):
+def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     """Coerce the constructor's arguments and ask the core's rules (Gains::check); returns
-    (model, N, M, Q, S) with Q, S as matrices. Shared by IPILC and the oracle."""
+    (model, N, M, Q, S, gamma) with Q, S as matrices. Shared by IPILC and the oracle."""
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
     N = integer("N", N)
     M = integer("M", M)
     Q, S = weight("Q", Q, N), weight("S", S, M)
-    core(_core.check_design(model.a, model.b, Q, S), f"got N = {N}, M = {M}")
-    return model, N, M, Q, S
+    gamma = number("gamma", gamma)
+    core(_core.check_design(model.a, model.b, Q, S, gamma), f"got N = {N}, M = {M}, gamma = {gamma:g}")
+    return model, N, M, Q, S, gamma
+
+
+def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | None:
+    """None, or x as a float array of this shape whose values pass the core's range rule `status`."""
+    if x is None:
+        return None
+    x = array_shape(name, x, shape)
+    core(_core.check_range(status, x, s), f"in {name}")
+    return x
 
 
 def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturbance, keep="all"):
@@ -94,10 +113,7 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     plant = model if plant is None else plant
     if not isinstance(plant, Carima):
         raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
-    w = None
-    if disturbance is not None:
-        w = array_shape("disturbance", disturbance, (iterations, task.T + 1))
-        core(_core.check_range(_core.Status.disturbance, w, task.s))
+    w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
     if keep not in KEEP:
         raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
     return iterations, plant, w
@@ -108,6 +124,8 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     """Coerce and check the arguments of run(); returns (iterations, lambda0 to apply, initial
     reference, plant, w or None). Shared by IPILC and the oracle.
     """
+    if initial_reference is None:
+        initial_reference = "smooth"
     iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
     if not isinstance(reference, str):
         raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
@@ -125,6 +143,40 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
         warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
                       f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
     return iterations, lam, initial_reference, plant, w
+
+
+@dataclass(frozen=True)
+class Start:
+    """Where a run or an Online starts: iteration 0's memory (None: rest), r(., 1) and the count."""
+
+    u0: np.ndarray | None
+    y0: np.ndarray | None
+    reference: np.ndarray
+    iteration: int
+
+
+def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch,
+                state: State | None) -> Start:
+    """The start of a run or an Online: from rest, from a recorded batch (u0, y0), or from a State
+    that belongs to this design, task and reference. Shared by IPILC and the oracle."""
+    T = task.T
+    if state is not None:
+        if not isinstance(state, State):
+            raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")
+        if initial_batch is not None or initial_reference is not None:
+            raise ValueError("state= holds the batch memory and the reference: give neither initial_batch nor "
+                             "initial_reference with it")
+        state.check(ctl, task, reference, lam)
+        return Start(state.u, state.y, state.reference, state.iteration)
+    r_init = "smooth" if initial_reference is None else initial_reference
+    if initial_batch is None:
+        return Start(None, None, ctl.initial_reference(task, r_init), 0)
+    if isinstance(initial_batch, np.ndarray) or not hasattr(initial_batch, "__len__") or len(initial_batch) != 2:
+        raise TypeError("initial_batch must be a pair (u0, y0): u0 of length T, y0 of length T+1")
+    u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
+    y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))
+    core(_core.check_memory(y0, u0, task.s), "in initial_batch")
+    return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
 
 
 def _physical_memory() -> int | None:
@@ -169,6 +221,10 @@ class IPILC:
     S : float or array_like, shape (M, M), optional
         Weight of the moves ``v`` (eq. 21, M x M: docs/conventions.md §2); a scalar is that multiple
         of the identity (default 1). Symmetric positive definite.
+    gamma : float, optional
+        Learning gain in (0, 1]: the increment of eq. (23) is applied scaled,
+        ``u(t,k) = u(t,k-1) + gamma v(t,k)`` (default 1, the paper). Below 1 it learns more slowly
+        and passes less measurement noise into the next batch (docs/operations.md).
 
     Raises
     ------
@@ -193,11 +249,13 @@ class IPILC:
     """
 
     def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
-                 S=DEFAULTS["S"]):
-        self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
+                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"]):
+        self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
 
     def __repr__(self) -> str:
-        return f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)})"
+        g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
+        return (f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}"
+                f"{g})")
 
     def gains(self, T: int | None = None) -> Gains:
         """The gains the core computes for a batch of T samples (horizon lengths up to min(N, T)).
@@ -214,7 +272,7 @@ class IPILC:
         limit = self.N if T is None else integer("T", T)
         return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, limit))
 
-    def initial_reference(self, task: PointToPoint, initial_reference="smooth") -> np.ndarray:
+    def initial_reference(self, task: PointToPoint, initial_reference="smooth", start: float = 0.0) -> np.ndarray:
         """The reference of the first batch, ``r(.,1)``, with the targets pinned (eq. 6).
 
         Parameters
@@ -222,9 +280,12 @@ class IPILC:
         task : PointToPoint
             The critical times and targets.
         initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
-            A shape from ``(0, 0)`` through the critical points, held after ``t_s`` ('smooth':
-            half-cosine blends; 'linear'; 'zero' except at the points), or any trajectory, whose
-            values at the critical times are replaced by the targets.
+            A shape from ``(0, start)`` through the critical points, held after ``t_s`` ('smooth':
+            half-cosine blends; 'linear'; 'zero': `start` except at the points), or any trajectory,
+            whose values at the critical times are replaced by the targets.
+        start : float, optional
+            ``y(0, 0)``, the first output of iteration 0: 0 from rest (default), the recorded one
+            with an initial batch, so that a constant offset (absolute units) offsets r alike.
 
         Returns
         -------
@@ -233,19 +294,20 @@ class IPILC:
         if isinstance(initial_reference, str):
             if initial_reference not in INITIAL_REFERENCES:
                 raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array")
-            return _core.initial_reference(initial_reference, task.times, task.values, task.T)
+            return _core.initial_reference(initial_reference, task.times, task.values, task.T, number("start", start))
         r = array_shape("initial_reference", initial_reference, (task.T + 1,)).copy()
         r[task.times] = task.values
         return r
 
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
-            lambda0: float = DEFAULTS["lambda0"],
-            initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
+            lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
+            disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
             dtype=np.float64) -> Result:
-        """Run batches k = 1..iterations of IPILC against a simulated CARIMA plant.
+        """Run batches of IPILC against a simulated CARIMA plant.
 
-        Every batch starts from rest, and iteration 0 is ``u = y = 0`` (docs/conventions.md §1).
-        The whole run is done by the C++ core, with the GIL released.
+        Every batch starts from rest. Iteration 0 is ``u = y = 0`` (docs/conventions.md §1), or the
+        batch the plant ran (`initial_batch`), or where a previous run stopped (`state`). The whole
+        run is done by the C++ core, with the GIL released.
 
         Parameters
         ----------
@@ -261,12 +323,23 @@ class IPILC:
             The rate of eq. (8) for the updating reference, ``-2 < lambda0 < 0`` (default -0.8);
             ignored with the fixed one.
         initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
-            ``r(.,1)``, see :meth:`initial_reference` (default 'smooth').
+            ``r(.,1)``, see :meth:`initial_reference` (default 'smooth', starting from ``y0[0]``
+            with an initial batch).
         plant : Carima, optional
             The simulated plant; default: the model (no mismatch).
         disturbance : array_like, shape (iterations, T+1), optional
-            ``w(t,k)`` of eq. (1), row k-1 for batch k; an equation error, so it reaches the output
-            through 1/A. Default zero.
+            ``w(t,k)`` of eq. (1), row k-1 for batch k: an equation error, which reaches the output
+            through 1/A (a load or process disturbance). Default zero.
+        noise : array_like, shape (iterations, T+1), optional
+            Measurement noise, added to the output the controller measures only (what a sensor
+            does); the plant runs on. ``Result.y`` is then the plant's output and
+            ``Result.y_measured`` what the controller saw. Default zero.
+        initial_batch : (u0, y0), optional
+            Iteration 0 as the plant ran it: u0 of length T, y0 of length T+1, in the plant's own
+            units (the increments of eq. 11 cancel an offset that repeats every batch).
+        state : State, optional
+            Continue from a learned state (``Result.state``, ``Online.state()``, ``State.load``):
+            iterations are numbered on from it. It must belong to this design, task and reference.
         keep : {'all', 'last'}, optional
             Keep y, u and the reference of every batch (default), or of the last only (very long
             batches); errors and faults are kept for every batch.
@@ -276,16 +349,17 @@ class IPILC:
         Returns
         -------
         Result
-            ``errors`` (E_p of every batch, eq. 25), ``y``, ``u``, ``reference`` of the kept
-            batches, ``faults``; ``k`` numbers the kept rows. ``plot()`` and ``to_pandas()``.
+            ``errors`` (E_p of every batch from the measured output, eq. 25), ``y``, ``u``,
+            ``reference``, ``y_measured`` of the kept batches, ``faults``, ``state``; ``k`` numbers
+            the kept rows. ``plot()`` and ``to_pandas()``.
 
         Raises
         ------
         TypeError
             If an argument has the wrong type.
         ValueError
-            If a value breaks a rule of the core (its message), a shape is wrong, or the kept
-            arrays would not fit in this machine's memory.
+            If a value breaks a rule of the core (its message), a shape is wrong, a state belongs
+            to another design or task, or the kept arrays would not fit in this machine's memory.
 
         Examples
         --------
@@ -296,27 +370,35 @@ class IPILC:
         True
         >>> res.y.shape, res.u.shape
         ((30, 101), (30, 100))
+        >>> more = IPILC(model).run(task, iterations=5, state=res.state)
+        >>> more.k.tolist()
+        [31, 32, 33, 34, 35]
         """
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
                                                        initial_reference, plant, disturbance, keep)
+        noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
+        start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
-        check_memory(task, iterations, kept, np.dtype(dtype).itemsize)
-        r0 = self.initial_reference(task, r_init)
-        args = [self.model.a, self.model.b, self.Q, self.S, task.times, task.values, r0, reference, lam, iterations,
-                plant.a, plant.b, w, kept]
+        check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
+        args = [self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
+                reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept]
         if np.dtype(dtype) == np.float64:
             out = _core.run(*args)
         else:  # cast here, then the core checks every value again: what is finite in double may not be
             with np.errstate(over="ignore"):
                 args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
             out = _core.run_float32(*args)
-        return Result(errors=out["errors"], y=out["y"], u=out["u"], k=kept_iterations(iterations, keep), task=task,
-                      reference=out["reference"], faults=out["faults"])
+        end = State(y=out["memory_y"], u=out["memory_u"], reference=out["next_reference"],
+                    iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q,
+                    S=self.S, gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
+        return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],
+                      k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
+                      faults=out["faults"], y_measured=out["y"], state=end)
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
-               initial_reference="smooth") -> "Online":
+               initial_reference=None, initial_batch=None, state: State | None = None) -> "Online":
         """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
 
         Parameters
@@ -329,6 +411,10 @@ class IPILC:
             As in :meth:`run`.
         initial_reference : {'smooth', 'linear', 'zero'} or array_like, shape (T+1,), optional
             As in :meth:`run`.
+        initial_batch : (u0, y0), optional
+            As in :meth:`run`: the batch the plant ran with a nominal input, in its own units.
+        state : State, optional
+            As in :meth:`run`: restart where a controller was (``Online.state()``, ``State.load``).
 
         Returns
         -------
@@ -344,8 +430,9 @@ class IPILC:
         >>> online.end_batch(0.0)
         1.0
         """
-        _, lam, r_init, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
-        return Online(self, task, reference, lam, self.initial_reference(task, r_init))
+        _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
+        return Online(self, task, reference, lam, check_start(self, task, reference, lam, initial_reference,
+                                                               initial_batch, state))
 
 
 class Online:
@@ -353,8 +440,12 @@ class Online:
 
     Per batch k: ``begin_batch()``; for t = 0..T-1: ``u(t) = step(y(t))``; ``E_p = end_batch(y(T))``.
     A non-finite ``y(t)`` never yields a non-finite ``u(t)``: the step uses ``u(t, k-1)``, counts a
-    fault and keeps ``y(t, k-1)`` for the next batch. One thread at a time: a call while another
-    thread is inside one raises RuntimeError.
+    fault and keeps ``y(t, k-1)`` for the next batch. An interrupted batch is undone by
+    ``abort_batch()``. Between batches, ``state()`` (or ``save(path)``, or ``pickle``) keeps what
+    was learned, and ``IPILC.online(task, state=...)`` restarts from it, bit for bit.
+
+    One batch at a time, from one thread at a time: a call while another thread is inside one
+    raises RuntimeError (the core is not re-entrant; serve each loop with its own Online).
 
     Parameters
     ----------
@@ -365,16 +456,21 @@ class Online:
     reference : {'updating', 'fixed'}
         As in :meth:`IPILC.run`.
     lambda0 : float
-        As in :meth:`IPILC.run`.
-    r0 : ndarray, shape (T+1,)
-        The initial reference ``r(.,1)``.
+        As in :meth:`IPILC.run` (0 with the fixed reference).
+    start : Start
+        Iteration 0's memory (or rest), ``r(.,1)`` and the batches already run, from
+        :meth:`IPILC.online`.
     """
 
-    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, r0: np.ndarray):
+    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start):
+        self._begin(ctl, task, reference, lambda0, start)
+
+    def _begin(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start) -> None:
         self.task = task
-        self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, task.times, task.values, r0, reference,
-                               lambda0)
-        self.iteration = 0  # batches ended so far
+        self._ctl, self._reference, self._lambda0 = ctl, reference, lambda0
+        self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, ctl.gamma, task.times, task.values,
+                               start.reference, reference, lambda0, start.u0, start.y0)
+        self.iteration = start.iteration  # batches ended so far
         self._open = False
         self._lock = threading.Lock()
 
@@ -392,12 +488,13 @@ class Online:
         Raises
         ------
         RuntimeError
-            If a batch is open already.
+            If a batch is open already (end it, or abort it with :meth:`abort_batch`).
         """
         self._enter("begin_batch()")
         try:
             if self._open:
-                raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T) first")
+                raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T), or abort it "
+                                   "with abort_batch(), first")
             self._c.begin_batch()
             self._open = True
         finally:
@@ -463,6 +560,58 @@ class Online:
             return ep
         finally:
             self._lock.release()
+
+    def abort_batch(self) -> None:
+        """Undo the open batch (an alarm, an operator stop): the next batch is as if it never ran.
+
+        The batch memory ``y(.,k-1)``, ``u(.,k-1)`` and ``r(.,k)`` is put back bit for bit from
+        the undo storage the step fills (3T+2 values beside the 3T+2 of the memory). Between
+        batches there is nothing to undo, and nothing changes.
+        """
+        self._enter("abort_batch()")
+        try:
+            if self._open:
+                self._c.abort_batch()
+                self._open = False
+        finally:
+            self._lock.release()
+
+    def state(self) -> State:
+        """What was learned after the batches ended so far, to restart from (``IPILC.online(task,
+        state=...)``) or keep (:meth:`State.save`).
+
+        Raises
+        ------
+        RuntimeError
+            During a batch: end it or abort it first.
+        """
+        self._enter("state()")
+        try:
+            if self._open:
+                raise RuntimeError("state() during a batch: end it with end_batch(y_T), or abort_batch(), first")
+            ctl = self._ctl
+            return State(y=self._c.y, u=self._c.u, reference=self._c.reference, iteration=self.iteration,
+                         model=ctl.model, N=ctl.N, M=ctl.M, Q=ctl.Q, S=ctl.S, gamma=ctl.gamma, task=self.task,
+                         reference_mode=self._reference, lambda0=self._lambda0)
+        finally:
+            self._lock.release()
+
+    def save(self, path) -> None:
+        """``state().save(path)``: the learned state to a ``.npz`` file, between batches.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file (see :meth:`State.save`).
+        """
+        self.state().save(path)
+
+    def __getstate__(self) -> dict:  # pickle: the design and the learned state, between batches
+        return {"ctl": self._ctl, "state": self.state()}
+
+    def __setstate__(self, d: dict) -> None:
+        st = d["state"]
+        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start(st.u, st.y, st.reference, st.iteration))
 
     @property
     def faults(self) -> int:

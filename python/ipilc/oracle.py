@@ -12,23 +12,25 @@ import numpy as np
 
 from . import _core
 from ._checks import core
-from .controller import DEFAULTS, Result, check_design, check_run, kept_iterations
+from .controller import (DEFAULTS, Result, Start, check_design, check_run, check_signal, check_start,
+                         kept_iterations)
 from .model import Carima, PointToPoint
+from .state import State
 
 
-def reference_init(task: PointToPoint, mode) -> np.ndarray:
-    """r(.,1) (conventions §3): through (0, 0) and the points, held after t_s, targets pinned."""
+def reference_init(task: PointToPoint, mode, start: float = 0.0) -> np.ndarray:
+    """r(.,1) (conventions §3): through (0, start) and the points, held after t_s, targets pinned."""
     T = task.T
     if isinstance(mode, np.ndarray):
         r = mode.copy()
     else:
         kt = np.r_[0, task.times]
-        kv = np.r_[0.0, task.values]
+        kv = np.r_[start, task.values]
         t = np.arange(T + 1)
         seg = np.clip(np.searchsorted(kt, t, side="left"), 1, kt.size - 1)  # knot interval (kt[seg-1], kt[seg]]
         x = np.clip((t - kt[seg - 1]) / (kt[seg] - kt[seg - 1]), 0.0, 1.0)
         shape = {"linear": x, "smooth": (1.0 - np.cos(np.pi * x)) / 2.0, "zero": None}[mode]
-        r = np.zeros(T + 1) if shape is None else kv[seg - 1] + shape * (kv[seg] - kv[seg - 1])
+        r = np.full(T + 1, start) if shape is None else kv[seg - 1] + shape * (kv[seg] - kv[seg - 1])
     r[task.times] = task.values
     return r
 
@@ -62,8 +64,14 @@ class IPILC:
     """Same constructor and run() as ipilc.IPILC, in plain NumPy."""
 
     def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
-                 S=DEFAULTS["S"]):
-        self.model, self.N, self.M, self.Q, self.S = check_design(model, N, M, Q, S)
+                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"]):
+        self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
+
+    def initial_reference(self, task: PointToPoint, initial_reference="smooth", start: float = 0.0) -> np.ndarray:
+        """r(.,1), the oracle's own construction (reference_init)."""
+        if not isinstance(initial_reference, str):
+            initial_reference = np.asarray(initial_reference, dtype=float)
+        return reference_init(task, initial_reference, start)
 
     def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray) -> float:
         """v(t,k) of eq. (23). dy(tau), v(tau) are indexed tau + pad (pad = max(n, m) zeros before t = 0)."""
@@ -92,38 +100,51 @@ class IPILC:
         return float(K[0] @ (r[t + 1: t + Nt + 1] - F - H))  # eq. (23)
 
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
-            lambda0: float = DEFAULTS["lambda0"],
-            initial_reference="smooth", plant: Carima | None = None, disturbance=None, keep: str = "all",
+            lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
+            disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
             dtype=np.float64) -> Result:
         """As ipilc.IPILC.run; the oracle computes in float64 only."""
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
                                                        initial_reference, plant, disturbance, keep)
+        noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
+        start: Start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) != np.float64:
             raise ValueError(f"dtype: the oracle computes in float64 only, got {dtype}")
         T = task.T
         pad = max(self.model.n, self.model.m)
         lam_t = np.full(T + 1, lam)  # eq. (8)
         lam_t[task.times] = 0.0
-        r = reference_init(task, r_init)
-        y_prev, u_prev = np.zeros(T + 1), np.zeros(T)  # iteration 0
+        r = start.reference.copy()
+        r[task.times] = task.values  # eq. (6)
+        if start.u0 is None or start.y0 is None:
+            y_prev, u_prev = np.zeros(T + 1), np.zeros(T)  # iteration 0
+        else:
+            y_prev, u_prev = start.y0.copy(), start.u0.copy()
         Y, U, R = np.zeros((iterations, T + 1)), np.zeros((iterations, T)), np.zeros((iterations, T + 1))
+        Ym = np.zeros((iterations, T + 1))
         pa, pb = plant.a, plant.b
         for k in range(iterations):
             wk = np.zeros(T + 1) if w is None else w[k]
-            y, u = np.zeros(T + 1), np.zeros(T)
+            nk = np.zeros(T + 1) if noise is None else noise[k]
+            y, ym, u = np.zeros(T + 1), np.zeros(T + 1), np.zeros(T)
             dy, v = np.zeros(pad + T + 1), np.zeros(pad + T)
             for t in range(T + 1):
                 # plant, eq. (1): y(t) = -sum a_i y(t-i) + sum b_j u(t-j) + w(t)
                 y[t] = wk[t] - sum(pa[i - 1] * y[t - i] for i in range(1, pa.size + 1) if t - i >= 0) \
                     + sum(pb[j - 1] * u[t - j] for j in range(1, pb.size + 1) if t - j >= 0)
-                dy[pad + t] = y[t] - y_prev[t]
+                ym[t] = y[t] + nk[t]  # what the sensor reports; the controller knows only this
+                dy[pad + t] = ym[t] - y_prev[t]
                 if t < T:
-                    v[pad + t] = self.control(t, T, r, y_prev, dy, v)
+                    v[pad + t] = self.gamma * self.control(t, T, r, y_prev, dy, v)  # applied increment
                     u[t] = u_prev[t] + v[pad + t]  # eq. (9)
-            Y[k], U[k], R[k] = y, u, r
-            r = r + lam_t * (r - y)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
+            Y[k], Ym[k], U[k], R[k] = y, ym, u, r
+            r = r + lam_t * (r - ym)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
             r[0] = R[k, 0]
-            y_prev, u_prev = y, u
+            y_prev, u_prev = ym, u
         kept = slice(None) if keep == "all" else slice(-1, None)
-        return Result(errors=task.error(Y), y=Y[kept], u=U[kept], k=kept_iterations(iterations, keep), task=task,
-                      reference=R[kept], faults=np.zeros(iterations, dtype=np.int64))
+        end = State(y=y_prev, u=u_prev, reference=r, iteration=start.iteration + iterations, model=self.model,
+                    N=self.N, M=self.M, Q=self.Q, S=self.S, gamma=self.gamma, task=task, reference_mode=reference,
+                    lambda0=lam)
+        return Result(errors=task.error(Ym), y=Y[kept], u=U[kept],
+                      k=start.iteration + kept_iterations(iterations, keep), task=task, reference=R[kept],
+                      faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end)

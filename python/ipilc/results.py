@@ -102,7 +102,7 @@ class BatchResult:
             raise ValueError(f"iterations {missing} were not kept (kept: {self.k.tolist()}); run with keep='all'")
         signals = {"y": self.y, "u": self.u, **self._signals()}
         fig, axes = plt.subplots(1 + len(signals), 1, figsize=(7, 2.2 * (1 + len(signals))), constrained_layout=True)
-        k_axis = np.arange(1, self.iterations + 1)
+        k_axis = np.arange(self.iterations) + int(self.k[-1]) - self.iterations + 1  # k[-1]: the last batch
         positive = np.where(self.errors > 0, self.errors, np.nan)
         axes[0].semilogy(k_axis, positive, "o-", ms=3)
         axes[0].set(xlabel="iteration k", ylabel="E_p(k), eq. (25)")

@@ -6,26 +6,7 @@ import numpy as np
 import pytest
 
 import ipilc
-
-
-def drive(online, model, iterations, fault=None):
-    """Run `iterations` batches of `online` against `model`; fault(k, t) -> replacement measurement."""
-    T = online.task.T
-    errors, us, faults = [], [], []
-    for k in range(iterations):
-        online.begin_batch()
-        u = np.zeros(T)
-        y = np.zeros(T + 1)
-        for t in range(T + 1):  # plant recursion, conventions §1
-            y[t] = -sum(model.a[i] * y[t - 1 - i] for i in range(model.n) if t - 1 - i >= 0) \
-                + sum(model.b[j] * u[t - 1 - j] for j in range(model.m) if t - 1 - j >= 0)
-            meas = fault(k, t, y[t]) if fault else y[t]
-            if t < T:
-                u[t] = online.step(meas)
-        errors.append(online.end_batch(meas))
-        faults.append(online.faults)
-        us.append(u)
-    return np.array(errors), np.array(us), np.array(faults)
+from loop import drive
 
 
 @pytest.mark.parametrize("name", ["unstable", "stable"])

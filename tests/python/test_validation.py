@@ -15,8 +15,8 @@ from ipilc import _core, oracle
 S = _core.Status
 MODEL = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 TASK = ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 9], T=100)
-BASE = dict(a=[0.5], b=[1.0], times=[3], values=[1.0], T=5, N=2, M=1, Q=1.0, S=1.0, reference="updating",
-            lambda0=-0.5, float32=False)
+BASE = dict(a=[0.5], b=[1.0], times=[3], values=[1.0], T=5, N=2, M=1, Q=1.0, S=1.0, gamma=1.0,
+            reference="updating", lambda0=-0.5, float32=False)
 
 # Each case: what differs from BASE, and the Status the core gives. Scalar Q and S (multiples of the
 # identity), so that firmware_sim's flags can say every case too.
@@ -47,6 +47,9 @@ TABLE = [
     ("lambda0 = -2", dict(lambda0=-2.0), S.lambda0),
     ("lambda0 not finite", dict(lambda0=math.nan), S.lambda0),
     ("lambda0 = -1e-50 is -0 in float", dict(lambda0=-1e-50, float32=True), S.lambda0),
+    ("gamma = 0", dict(gamma=0.0), S.learning_gain),
+    ("gamma > 1", dict(gamma=1.5), S.learning_gain),
+    ("gamma not finite", dict(gamma=math.nan), S.learning_gain),
 ]
 IDS = [row[0] for row in TABLE]
 
@@ -56,7 +59,7 @@ def case(diff):
 
 
 def python_run(c):
-    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"])
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], gamma=c["gamma"])
     task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
     ctl.run(task, 2, reference=c["reference"], lambda0=c["lambda0"], dtype=np.float32 if c["float32"] else np.float64)
 
@@ -70,16 +73,17 @@ def core_run(c):
         with np.errstate(over="ignore"):  # 1e39 is inf in float32: the core must say so
             return np.asarray(x, dtype=dt)
 
-    run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))),
+    run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))), c["gamma"],
         np.asarray(c["times"]), arr(c["values"]), arr(np.zeros(max(c["T"], 0) + 1)), c["reference"], c["lambda0"], 2,
-        arr([0.5]), arr([1.0]), None, 1)
+        arr([0.5]), arr([1.0]), None, None, None, None, 1)
 
 
 def firmware_args(c):
     join = lambda xs: ",".join(repr(float(x)) for x in xs)  # noqa: E731
     points = ",".join(f"{t}:{float(v)!r}" for t, v in zip(c["times"], c["values"]))
     return ["--a", join(c["a"]), "--b", join(c["b"]), "--points", points, "--T", str(c["T"]), "--N", str(c["N"]),
-            "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--lambda0",
+            "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--gamma",
+            repr(float(c["gamma"])), "--lambda0",
             repr(float(c["lambda0"])), "--reference", c["reference"], "--iterations", "2",
             *(["--float"] if c["float32"] else [])]
 

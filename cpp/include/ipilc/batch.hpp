@@ -12,10 +12,16 @@ struct Batch {
   // y: T+1 outputs, u: T inputs, r: T+1 reference values.
   // Before batch k they hold y(.,k-1), u(.,k-1), r(.,k); during it, samples tau <= t hold batch k.
   // Between batches the caller may overwrite u with the input the actuator really applied.
-  Batch(Scalar* y_, Scalar* u_, Scalar* r_, Index T_) : y(y_, T_ + 1), u(u_, T_), r(r_, T_ + 1), T(T_) {}
+  // These three are the whole learned state: kept (in retained RAM, flash, a file), they restart
+  // the controller where it was (setup with Start::memory).
+  // undo (optional, 3T+2 values): where the step saves each sample of y, r and u before it
+  // overwrites it, so that Controller::abort_batch() can put batch k-1 back; nullptr: no abort.
+  Batch(Scalar* y_, Scalar* u_, Scalar* r_, Index T_, Scalar* undo_ = nullptr)
+      : y(y_, T_ + 1), u(u_, T_), r(r_, T_ + 1), T(T_), undo(undo_) {}
 
   VectorMap<Scalar> y, u, r;
   Index T;
+  Scalar* undo;  // [y(0..T), r(0..T), u(0..T-1)] as before the batch, for the samples it has reached
 
   // Iteration 0 is not run: u(.,0) = 0, y(.,0) = 0 (conventions §1).
   void reset() {

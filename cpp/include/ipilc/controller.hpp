@@ -13,8 +13,8 @@ namespace ipilc {
 
 // Set up once: setup(model, tuning, task, batch, mode, lambda0) checks everything and computes the
 // gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
-// t = 0..T-1; E_p = end_batch(y(T)). The step reads and overwrites the batch memory in place and
-// allocates nothing.
+// t = 0..T-1; E_p = end_batch(y(T)); or, at any point of an open batch, abort_batch(). The step
+// reads and overwrites the batch memory in place and allocates nothing.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
 class Controller {
  public:
@@ -55,9 +55,11 @@ class Controller {
     const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
     Scalar v = 0;
     if (measured) {
-      // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in.
-      v = gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
-          gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
+      // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in,
+      // scaled by the learning gain (exactly v at gamma = 1); the applied increment is what the
+      // free response of eq. (19) remembers.
+      v = gamma_ * (gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
+                    gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_));
     }
     Scalar u = batch_->u[t] + v;  // eq. (9)
     if (!std::isfinite(u)) {     // overflow: fall back to the previous batch's input
@@ -65,6 +67,7 @@ class Controller {
       v = 0;
       u = batch_->u[t];
     }
+    if (batch_->undo) batch_->undo[2 * (batch_->T + 1) + t] = batch_->u[t];
     batch_->u[t] = u;
     push_front(v_, v);
     t_ = t + 1;
@@ -78,6 +81,25 @@ class Controller {
     measure(batch_->T, y);
     t_ = batch_->T + 1;
     return ep_;
+  }
+
+  // Undoes the open batch: y(.,k-1), u(.,k-1), r(.,k) back as they were before begin_batch(), bit
+  // for bit, then begins it again, so that the next batch is as if this one never ran. Costs the
+  // batch's undo storage (3T+2 values, Batch::undo; Status::no_undo without it) and at most 3T+2
+  // copies. Between batches (after end_batch) there is nothing to undo: ok, nothing changes.
+  Status abort_batch() {
+    if (!batch_) return Status::not_ready;
+    Scalar* undo = batch_->undo;
+    if (!undo) return Status::no_undo;
+    const Index T = batch_->T;
+    if (t_ > T) return Status::ok;
+    for (Index t = 0; t < t_; ++t) {  // samples 0..t_-1 were measured (y, r) and stepped (u)
+      batch_->y[t] = undo[t];
+      batch_->r[t] = undo[T + 1 + t];
+      batch_->u[t] = undo[2 * (T + 1) + t];
+    }
+    begin_batch();
+    return Status::ok;
   }
 
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
@@ -109,6 +131,7 @@ class Controller {
     if (start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
     lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    gamma_ = tuning.gamma;
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
     begin_batch();
@@ -121,6 +144,10 @@ class Controller {
   bool measure(Index t, Scalar y) {
     const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
     if (critical) ++next_critical_;
+    if (batch_->undo) {
+      batch_->undo[t] = batch_->y[t];
+      batch_->undo[batch_->T + 1 + t] = batch_->r[t];
+    }
     if (!(std::abs(y) <= limit_)) {  // NaN compares false
       ++faults_;
       push_front(dy_, Scalar(0));
@@ -142,6 +169,7 @@ class Controller {
   Task<Scalar> task_{};
   std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
   Scalar lambda0_ = 0;
+  Scalar gamma_ = 1;
   Scalar limit_ = 0;  // signal_limit(s)
   Status status_ = Status::not_ready;
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)

@@ -8,12 +8,15 @@
 
 namespace ipilc {
 
-// Constant tuning: weights of the cost (21). Q is N x N, S is M x M; Q_t, S_t are their leading blocks.
+// Constant tuning: weights of the cost (21). Q is N x N, S is M x M; Q_t, S_t are their leading
+// blocks. gamma in (0, 1] scales the increment the law of eq. (23) computes before it is applied,
+// u(t,k) = u(t,k-1) + gamma v(t,k) (eq. 9 at gamma = 1, the paper): slower learning, less noise.
 template <class Scalar, int N = Dynamic, int M = Dynamic>
 struct Tuning {
   using Sz = Sizes<Scalar, 1, 1, N, M>;
   typename Sz::MatQ Q;
   typename Sz::MatS S;
+  Scalar gamma = Scalar(Defaults::gamma);
 };
 
 namespace detail {
@@ -53,6 +56,7 @@ struct Gains {
     if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
     if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;
     if (NN <= model.delay()) return Status::delay;
+    if (!(tuning.gamma > Scalar(0) && tuning.gamma <= Scalar(1))) return Status::learning_gain;  // NaN too
     return Status::ok;
   }
 

@@ -13,16 +13,20 @@ template <class Scalar>
 struct Record {
   Scalar* errors;  // iterations
   Index* faults;   // iterations
-  Scalar* y;       // keep x (T+1)
+  Scalar* y;       // keep x (T+1): y as the controller kept it (the batch memory: measured)
   Scalar* u;       // keep x T
   Scalar* r;       // keep x (T+1): the reference used in that iteration
   Index keep;
+  Scalar* y_plant = nullptr;  // keep x (T+1), or null: the plant's own output, before the noise
 };
 
-// Runs iterations k = 1..K from the batch memory's current contents; w (K x (T+1), row-major,
-// w(t,k) at w[(k-1)(T+1) + t]) may be null for w = 0. Runs nothing unless ctl is set up.
+// Runs iterations k = 1..K from the batch memory's current contents. w (K x (T+1), row-major,
+// w(t,k) at w[(k-1)(T+1) + t]) is the equation error of eq. (1), through 1/A; noise (the same
+// layout) is added to the measurement only, what a sensor does: the controller gets y + noise,
+// the plant runs on. Either may be null for zero. Runs nothing unless ctl is set up.
 template <class Ctl, class Plant, class Scalar>
-Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out) {
+Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out,
+           const Scalar* noise = nullptr) {
   if (ctl.status() != Status::ok) return ctl.status();
   const Batch<Scalar>& b = ctl.batch();
   const Index T = b.T;
@@ -30,10 +34,17 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     const Index row = k - (iterations - out.keep);
     if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1), T + 1) = b.r;
     const Scalar* wk = w ? w + k * (T + 1) : nullptr;
+    const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
+    Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) : nullptr;
+    const auto measure = [&](Index t) {  // y(t) of the plant, and what the sensor reports
+      const Scalar y = plant.output(wk ? wk[t] : Scalar(0));
+      if (yp) yp[t] = y;
+      return nk ? y + nk[t] : y;
+    };
     ctl.begin_batch();
     plant.reset();
-    for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(wk ? wk[t] : Scalar(0))));
-    out.errors[k] = ctl.end_batch(plant.output(wk ? wk[T] : Scalar(0)));
+    for (Index t = 0; t < T; ++t) plant.input(ctl.step(measure(t)));
+    out.errors[k] = ctl.end_batch(measure(T));
     out.faults[k] = ctl.faults();
     if (row >= 0) {
       VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;

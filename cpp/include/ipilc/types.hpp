@@ -60,7 +60,7 @@ static_assert(max_N == 1000 && max_M == 100 && max_T == 2147483646, "message(Sta
 // The library's default tuning, defined once (Python and firmware_sim read it from here).
 struct Defaults {
   static constexpr int N = 4, M = 3;
-  static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8;
+  static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8, gamma = 1.0;
 };
 
 // The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
@@ -93,6 +93,9 @@ enum class Status : int {
   memory,          // the batch memory y(.,k-1), u(.,k-1) is not finite, or y so large that E_p could overflow
   disturbance,     // a disturbance value is not finite, or so large that E_p could overflow
   lambda0,         // updating reference with lambda0 outside (-2, 0)
+  learning_gain,   // the learning gain gamma outside (0, 1]
+  noise,           // a measurement-noise value is not finite, or so large that E_p could overflow
+  no_undo,         // abort_batch() without undo storage in the batch memory
   not_ready,       // setup() was not called, or failed
 };
 
@@ -130,6 +133,12 @@ inline const char* message(Status s) {
     case Status::disturbance:
       return "the disturbance must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::lambda0: return "lambda0 must lie in (-2, 0) with the updating reference (eq. 7)";
+    case Status::learning_gain:
+      return "the learning gain gamma must lie in (0, 1]: u(t,k) = u(t,k-1) + gamma v(t,k), gamma = 1 is the paper";
+    case Status::noise:
+      return "the measurement noise must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
+    case Status::no_undo:
+      return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";
   }
   return "unknown status";

@@ -1,0 +1,180 @@
+"""What a controller has learned, and what it belongs to: kept in a file, it restarts the controller
+where it was, bit for bit (docs/operations.md)."""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Carima, PointToPoint
+
+FORMAT = "ipilc-state"
+VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """The learned state after batch ``k = iteration``, with the design and task it belongs to.
+
+    The batch memory (eq. 11 works on increments from it) is the whole of what IPILC learns:
+    ``y(., k)`` as the controller kept it (measured), ``u(., k)`` and the reference ``r(., k+1)``
+    the next batch tracks. :meth:`IPILC.run` and :meth:`IPILC.online` take it as ``state=`` and
+    continue with batch ``k + 1``, refusing a state that belongs to another model, tuning, task or
+    reference. Get one from ``Result.state`` or ``Online.state()``; keep it with :meth:`save`.
+
+    Attributes
+    ----------
+    y : ndarray, shape (T+1,)
+        ``y(t, k)`` as the controller kept it.
+    u : ndarray, shape (T,)
+        ``u(t, k)``.
+    reference : ndarray, shape (T+1,)
+        ``r(t, k+1)``, the reference of the next batch (eqs. 7-8).
+    iteration : int
+        ``k``, the batches run so far (0: none; the memory is iteration 0).
+    model : Carima
+        The controller's model.
+    N, M : int
+        The horizons.
+    Q, S : ndarray
+        The weights, (N, N) and (M, M).
+    gamma : float
+        The learning gain.
+    task : PointToPoint
+        The task.
+    reference_mode : {'updating', 'fixed'}
+        The reference of eqs. (7)-(8).
+    lambda0 : float
+        The rate of eq. (8) (0 with the fixed reference).
+    """
+
+    y: np.ndarray
+    u: np.ndarray
+    reference: np.ndarray
+    iteration: int
+    model: Carima
+    N: int
+    M: int
+    Q: np.ndarray
+    S: np.ndarray
+    gamma: float
+    task: PointToPoint
+    reference_mode: str
+    lambda0: float
+
+    def __repr__(self) -> str:
+        return (f"State(iteration={self.iteration}, T={self.task.T}, reference={self.reference_mode!r}, "
+                f"model={self.model!r})")
+
+    def differences(self, ctl, task: PointToPoint, reference_mode: str, lambda0: float) -> list[str]:
+        """What differs between this state's design and task and the given ones.
+
+        Parameters
+        ----------
+        ctl : IPILC
+            The design (model, N, M, Q, S, gamma).
+        task : PointToPoint
+            The task.
+        reference_mode : {'updating', 'fixed'}
+            The reference.
+        lambda0 : float
+            The rate of eq. (8) as applied (0 with the fixed reference).
+
+        Returns
+        -------
+        list of str
+            The names that differ (a, b, N, M, Q, S, gamma, times, values, T, reference_mode,
+            lambda0); empty when the state belongs to them.
+        """
+        mine = self._identity()
+        theirs = _identity(ctl.model, ctl.N, ctl.M, ctl.Q, ctl.S, ctl.gamma, task, reference_mode, lambda0)
+        return [name for name in mine if not np.array_equal(mine[name], theirs[name])]
+
+    def check(self, ctl, task: PointToPoint, reference_mode: str, lambda0: float) -> None:
+        """ValueError naming each difference, unless this state belongs to this design and task.
+
+        Parameters
+        ----------
+        ctl, task, reference_mode, lambda0
+            As in :meth:`differences`.
+        """
+        diff = self.differences(ctl, task, reference_mode, lambda0)
+        if diff:
+            raise ValueError(f"this state belongs to another design or task: {', '.join(diff)} differ "
+                             f"(the state's: {self!r})")
+
+    def _identity(self) -> dict:
+        return _identity(self.model, self.N, self.M, self.Q, self.S, self.gamma, self.task, self.reference_mode,
+                         self.lambda0)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the state to a ``.npz`` file (NumPy's zip of arrays, CRC-checked, no pickle).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file; NumPy adds ``.npz`` when the name lacks it.
+        """
+        np.savez(path, format=np.array(FORMAT), version=np.array(VERSION), y=self.y, u=self.u,
+                 reference=self.reference, iteration=np.array(self.iteration), **self._identity())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "State":
+        """Read a state written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.npz`` file.
+
+        Returns
+        -------
+        State
+
+        Raises
+        ------
+        ValueError
+            If the file is not an ipilc state (truncated, corrupted, another format or version), or
+            its arrays do not fit together.
+        """
+        with open(path, "rb") as fh:  # ours to close, whatever np.load finds (FileNotFoundError as is)
+            try:
+                with np.load(fh, allow_pickle=False) as f:
+                    d = {name: f[name] for name in f.files}
+            except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+                raise ValueError(f"{os.fspath(path)!r} is not a readable ipilc state file: {e}") from None
+        need = {"format", "version", "y", "u", "reference", "iteration", *_IDENTITY}
+        missing = sorted(need - d.keys())
+        if missing or str(d["format"]) != FORMAT:
+            raise ValueError(f"{os.fspath(path)!r} is not an ipilc state file (missing {missing or 'its format tag'})")
+        if int(d["version"]) != VERSION:
+            raise ValueError(f"{os.fspath(path)!r} is an ipilc state of version {int(d['version'])}; "
+                             f"this ipilc reads version {VERSION}")
+        try:
+            model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]])
+            task = PointToPoint(d["times"], d["values"], int(d["T"]))
+            state = cls(y=d["y"], u=d["u"], reference=d["reference"], iteration=int(d["iteration"]), model=model,
+                        N=int(d["N"]), M=int(d["M"]), Q=d["Q"], S=d["S"], gamma=float(d["gamma"]), task=task,
+                        reference_mode=str(d["reference_mode"]), lambda0=float(d["lambda0"]))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{os.fspath(path)!r}: the state's values do not fit together: {e}") from None
+        T = task.T
+        shapes = {"y": (T + 1,), "u": (T,), "reference": (T + 1,), "Q": (state.N, state.N), "S": (state.M, state.M)}
+        for name, shape in shapes.items():
+            if getattr(state, name).shape != shape:
+                raise ValueError(f"{os.fspath(path)!r}: {name} has shape {getattr(state, name).shape}, "
+                                 f"the task and tuning need {shape}")
+        return state
+
+
+_IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0")
+
+
+def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0) -> dict:
+    """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY)."""
+    values = (model.a, model.b, np.array(N), np.array(M), Q, S, np.array(float(gamma)), task.times, task.values,
+              np.array(task.T), np.array(reference_mode), np.array(float(lambda0)))
+    return dict(zip(_IDENTITY, values))
