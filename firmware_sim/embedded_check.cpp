@@ -2,6 +2,7 @@
 // template instantiated, float and double, the paper's fixed sizes <2, 2, 4, 3> and dynamic sizes,
 // so that all of the core's code meets the embedded flags, not only what firmware_sim calls.
 #include "ipilc.hpp"
+#include "retained.hpp"
 
 #if defined(_GLIBCXX_IOSTREAM) || defined(_LIBCPP_IOSTREAM)
 #error "the core headers must not include <iostream>"
@@ -52,3 +53,10 @@ template Tuning<float, 4, 3> tuning_of<float, 4, 3>(const PaperCase&);
 template Tuning<double, Dynamic, Dynamic> tuning_of<double, Dynamic, Dynamic>(const PaperCase&);
 
 }  // namespace ipilc
+
+namespace fwsim {  // the firmware's side of a restart (retained.hpp)
+template struct Retained<float, 100>;
+template struct Retained<double, 100>;
+template std::uint32_t fingerprint<float, 2, 2, 4, 3>(const ipilc::Carima<float, 2, 2>&, const ipilc::Tuning<float, 4, 3>&,
+                                                      const ipilc::Task<float>&, ipilc::ReferenceMode, float);
+}  // namespace fwsim

@@ -36,7 +36,7 @@ ctest --test-dir build/asan --output-on-failure
 fw=build/asan/firmware_sim/firmware_sim
 for c in unstable stable stable-fixed stable-disturbed; do
   for p in "" --float; do
-    "$fw" --case "$c" $p --fault-samples 0,10,40,100 --fault-iteration 2 --csv build/asan/fw.csv \
+    "$fw" --case "$c" $p --fault-samples 0,10,40,100 --fault-iteration 2 --abort-at 3:40 --csv build/asan/fw.csv \
       > /dev/null 2> build/asan/fw.err || { cat build/asan/fw.err; exit 1; }
   done
 done

@@ -1,10 +1,20 @@
-"""Disturbance models: seeded generators of the (iterations, T+1) array w(t, k) that
-`run(disturbance=...)` adds to the plant equation, A y = B u + w (eq. 1). Row k-1 is iteration k,
-column t is t = 0..T. The same seed gives the same array (numpy.random.default_rng).
+"""Disturbance models: seeded generators of an (iterations, T+1) array, row k-1 for iteration k,
+column t for t = 0..T. The same seed gives the same array (numpy.random.default_rng).
 
-eq27() is the paper's eq. (27) taken literally, which is rounding noise (conventions §7); the
-others are honest disturbance models beside it (conventions §7): white(), sinusoid() with a
-random phase per batch, and integrated() CARIMA noise w = e / (1 - q^-1).
+Each array can enter a run in one of two places, and they are different physics:
+
+- ``run(disturbance=w)``: an **equation error** (process or load disturbance), added to the plant
+  equation ``A y = B u + w`` (eq. 1), so it reaches the output through 1/A: filtered and, for a
+  slow plant, amplified. On the paper's case 2, white w of sigma 0.01 gives an output of standard
+  deviation about 0.03 (sigma times the 2-norm of the impulse response of 1/A, 2.98).
+- ``run(noise=w)``: **measurement noise**, what a sensor adds: the controller measures
+  ``y + w``, the plant runs on unaffected.
+
+eq27() is the paper's eq. (27) taken literally, which is rounding noise (conventions §7), an
+equation error in the paper; the others are honest models beside it (conventions §7): white()
+(the usual model of sensor noise, or of a fast load), sinusoid() with a random phase per batch (a
+periodic load), and integrated() CARIMA noise w = e / (1 - q^-1) (a drifting load, the noise the
+CARIMA model is built for: an equation error).
 """
 
 from __future__ import annotations

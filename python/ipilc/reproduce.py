@@ -28,6 +28,9 @@ STUDY_ITERATIONS, STUDY_LEVEL = 60, 1e-6  # iterations to reach E_p < 1e-6, per 
 WHITE_SIGMA = 0.1  # white noise of about eq. (27)'s size (its RMS over t <= 100 is 0.04..0.29)
 ROBUST_WINDOW = slice(10, 30)  # iterations 11-30
 LATE_TIMES, LATE_T = (1970, 1980, 1990, 2000), 2100  # case 1 with its points near t = 2000, on y = 0.3 t
+# Fig. 9 (beyond the paper): the learning gain against measurement noise on case 2.
+GAINS, NOISE_SIGMA, NOISE_ITERATIONS = (1.0, 0.5, 0.2), 0.05, 50
+NOISE_WINDOW = slice(10, 50)  # iterations 11-50
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -79,6 +82,27 @@ class LateRuns:
 
 
 @dataclass(frozen=True)
+class NoiseRuns:
+    """Case 2 under measurement noise, per learning gain: the true E_p (seeds, iterations), and the
+    noise-free E_p (iterations) for the speed each gain costs."""
+
+    noisy: dict[float, np.ndarray]
+    clean: dict[float, np.ndarray]
+
+
+def noise_study(case, seeds=SEEDS, iterations: int = NOISE_ITERATIONS, sigma: float = NOISE_SIGMA) -> NoiseRuns:
+    """IPILC-UR with gamma in GAINS; measurement noise white(sigma), the same draws for every gamma."""
+    noisy, clean = {}, {}
+    for gamma in GAINS:
+        ctl = IPILC(case.model, **case.tuning, gamma=gamma)
+        runs = [ctl.run(case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE,
+                        noise=disturbances.white(iterations, case.task.T, seed=seed, sigma=sigma)) for seed in seeds]
+        noisy[gamma] = np.array([case.task.error(r.y) for r in runs])  # of the plant's output, not the measured one
+        clean[gamma] = ctl.run(case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE).errors
+    return NoiseRuns(noisy, clean)
+
+
+@dataclass(frozen=True)
 class Section4:
     """Everything section 4 shows, as arrays (see the figure writers for what goes where)."""
 
@@ -92,6 +116,7 @@ class Section4:
     eq27: dict[str, np.ndarray]  # Fig. 6 (a): E_p (seeds, iterations) per method
     white: dict[str, np.ndarray]  # Fig. 6 (b)
     late: LateRuns
+    noise: NoiseRuns  # Fig. 9, beyond the paper
 
 
 def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
@@ -130,7 +155,7 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
                     stable=case_runs(runs["stable"]), stable_smooth=stable_smooth, profiles=runs["stable"]["IPILC-UR"],
                     study=study, eq27=robustness(stable, "eq27", seeds, iterations),
                     white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
-                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted))
+                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted), noise=noise_study(stable, seeds))
 
 
 def table(data: Section4) -> str:
@@ -173,6 +198,12 @@ def table(data: Section4) -> str:
                  f"max |y| = {late.max_y:.4g}")
     for name, outcome in late.lifted.items():
         lines.append(f"  {name}: {outcome}")
+    lines.append("")
+    lines.append(f"Learning gain (case 2, IPILC-UR, measurement noise sigma = {NOISE_SIGMA}, {seeds} seeds): mean true "
+                 f"E_p over iterations 11-{NOISE_ITERATIONS}, and the first k with E_p < {STUDY_LEVEL:g} without noise")
+    for gamma, e in data.noise.noisy.items():
+        hit = first_below(data.noise.clean[gamma])
+        lines.append(f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   noise-free k = {'-' if hit is None else hit}")
     return "\n".join(lines)
 
 
@@ -190,7 +221,8 @@ STYLE = {"IPILC-UR": dict(color="C0", lw=2), "IPILC-FR": dict(color="C1", lw=2),
 
 
 def write_figures(data: Section4, out: Path) -> list[Path]:
-    """Figs. 1-6 as out/figN.png with out/figN.csv; returns the paths written."""
+    """Figs. 1-6 (the paper's) and 9 (the learning gain) as out/figN.png with out/figN.csv; returns the
+    paths written."""
     from matplotlib.figure import Figure
 
     out.mkdir(parents=True, exist_ok=True)
@@ -277,6 +309,32 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
                  "(band: 25-75 percentile over seeds)")
     _save_csv(out / "fig6.csv", header, cols)
     save(fig, 6)
+
+    # Fig. 9: the learning gain trades speed (noise-free, a) for noise (b: iterations 11-50)
+    noise = data.noise
+    kn = np.arange(1, NOISE_ITERATIONS + 1)
+    fig = Figure(figsize=(9.6, 4.0), layout="constrained")
+    ax, bx = fig.subplots(1, 2)
+    header, cols = ["k"], [kn]
+    for gamma, color in zip(GAINS, ("C0", "C1", "C2")):
+        ax.semilogy(kn, _positive(noise.clean[gamma]), color=color, lw=2, label=f"gamma = {gamma:g}")
+        e = noise.noisy[gamma]
+        q25, q75 = np.percentile(e, [25, 75], axis=0)
+        w = NOISE_WINDOW
+        bx.semilogy(kn[w], e.mean(axis=0)[w], color=color, lw=2, label=f"gamma = {gamma:g} (mean)")
+        bx.fill_between(kn[w], q25[w], q75[w], color=color, alpha=0.2, lw=0)
+        header += [f"clean_gamma{gamma:g}", f"noisy_gamma{gamma:g}_mean", f"noisy_gamma{gamma:g}_p25",
+                   f"noisy_gamma{gamma:g}_p75"]
+        cols += [noise.clean[gamma], e.mean(axis=0), q25, q75]
+    ax.set(xlabel="iteration k", ylabel="E_p(k)", title="(a) no noise: speed")
+    bx.set(xlabel="iteration k", ylabel="E_p(k) of the true output",
+           title=f"(b) measurement noise sigma = {NOISE_SIGMA}, {data.seeds} seeds")
+    for a in (ax, bx):
+        a.grid(True, alpha=0.3)
+        a.legend()
+    fig.suptitle("Fig. 9: case 2, IPILC-UR, learning gain u = u(t,k-1) + gamma v (band: 25-75 percentile)")
+    _save_csv(out / "fig9.csv", header, cols)
+    save(fig, 9)
     return paths
 
 

@@ -69,6 +69,21 @@ void check_case(const Spec& base) {
     CHECK(clean.errors()[size_t(K - 1)] < Scalar(1e-4) * clean.errors()[0]);
 }
 
+// An interrupted batch (Spec::abort_*: abort_batch with the batch's undo storage), with the learning
+// gain below 1: with the heap closed, the same numbers as the run without the abort, bit for bit.
+template <class Scalar, int n, int m, int N, int M>
+void check_abort(Spec base) {
+  base.gamma = 0.5;
+  for (int stop : {0, 1, 37, base.T}) {
+    Spec aborted = base;
+    aborted.abort_iteration = 4;
+    aborted.abort_sample = stop;
+    fwsim::Simulation<Scalar, n, m, N, M> plain(base, true), sim(aborted, true);
+    CHECK(run_closed(plain) && run_closed(sim));
+    CHECK(sim.errors() == plain.errors() && sim.u() == plain.u() && sim.y() == plain.y() && sim.r() == plain.r());
+  }
+}
+
 int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
@@ -89,6 +104,8 @@ int main() {
       check_case<float, 2, 2, 4, 3>(s);
       check_case<double, D, D, D, D>(s);
       check_case<float, D, D, D, D>(s);
+      check_abort<double, 2, 2, 4, 3>(s);
+      check_abort<float, D, D, D, D>(s);
     }
   }
 

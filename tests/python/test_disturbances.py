@@ -78,3 +78,24 @@ def test_feeds_run(name):
 def test_bad_arguments(call):
     with pytest.raises(ValueError):
         call()
+
+
+def test_an_equation_error_reaches_the_output_through_one_over_A():
+    """The module's figure: on case 2, white w of sigma 0.01 gives y of std about 0.03 = 2.98 sigma,
+    while as measurement noise (run(noise=)) it does not enter the plant at all."""
+    case = ipilc.paper_case("stable")
+    a = case.model.a
+    h = np.zeros(3000)
+    h[0] = 1.0
+    for j in range(1, h.size):  # impulse response of 1/A
+        h[j] = -sum(a[i] * h[j - 1 - i] for i in range(a.size) if j - 1 - i >= 0)
+    gain = np.sqrt(np.sum(h**2))
+    assert abs(gain - 2.98) < 0.005
+    w = disturbances.white(400, case.task.T, seed=5, sigma=0.01)
+    y = np.array([case.model.simulate(np.zeros(case.task.T), row) for row in w])
+    assert abs(y[:, 50:].std() / (0.01 * gain) - 1) < 0.05
+    ctl = ipilc.IPILC(case.model, **case.tuning)
+    noisy = ctl.run(case.task, 3, noise=w[:3])
+    for k in range(3):  # the plant's output is its response to the applied input alone
+        np.testing.assert_allclose(noisy.y[k], case.model.simulate(noisy.u[k]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(noisy.y_measured, noisy.y + w[:3])

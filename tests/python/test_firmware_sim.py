@@ -239,6 +239,13 @@ def online_with_faults(name, K, samples, kf, value):
     (["--case", "stable", "--fault-samples", "5"], "go together"),
     (["--case", "stable", "--fault-samples", "101", "--fault-iteration", "1"], "0..T"),
     (["--case", "stable", "--seed", "-3"], "--seed"),
+    (["--case", "stable", "--abort-at", "5"], "--abort-at: expected K:T"),
+    (["--case", "stable", "--abort-at", "0:3"], "--abort-at: expected K:T"),
+    (["--case", "stable", "--abort-at", "3:-1"], "--abort-at: expected K:T"),
+    (["--case", "stable", "--abort-at", "31:3"], "--abort-at: the iteration must lie in 1..iterations"),
+    (["--case", "stable", "--abort-at", "3:101"], "--abort-at: the sample count must lie in 0..T"),
+    (["--case", "stable", "--gamma", "0.5"], "--case takes no case flags"),
+    ([*FLAG_ARGS, "--gamma", "1.5"], "the learning gain gamma must lie in (0, 1]"),
     ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "lambda0 must lie in (-2, 0) with the updating reference"),
     ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "lambda0 must lie in (-2, 0)"),
     ([*FLAG_ARGS[:-2], "--lambda0", "-0.5x"], "--lambda0: expected a number, got '-0.5x'"),
@@ -316,3 +323,26 @@ def test_named_case_against_the_numpy_oracle(fwsim, tmp_path, name):
     # sqrt(E_p) is an output error in output units: relatively to 1e-9, down to the outputs'
     # rounding (|y| <= 12, about 1e-14 absolute, well below 1e-12).
     np.testing.assert_allclose(np.sqrt(run.errors), np.sqrt(ref.errors), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("at", ["1:0", "5:0", "5:37", "5:100", "12:99"])
+@pytest.mark.parametrize("name", ["stable", "stable-disturbed"])
+def test_an_aborted_batch_is_undone(fwsim, tmp_path, name, at):
+    """--abort-at K:T: batch K stops after T steps, abort_batch() undoes it, it runs again; the
+    output equals the run without the abort, bit for bit (%.17g)."""
+    plain = Run(fwsim, ["--case", name, "--iterations", "12"], tmp_path, "plain")
+    aborted = Run(fwsim, ["--case", name, "--iterations", "12", "--abort-at", at], tmp_path, "aborted")
+    for what in ("errors", "y", "u", "r"):
+        np.testing.assert_array_equal(getattr(aborted, what), getattr(plain, what), err_msg=what)
+    k, t = at.split(":")
+    assert f"iteration {k}: aborted after {t} step(s), undone, run again" in aborted.stderr
+
+
+@pytest.mark.parametrize("gamma", ["0.5", "0.2"])
+def test_gamma_flag_agrees_with_python(fwsim, tmp_path, gamma):
+    run = Run(fwsim, [*FLAG_ARGS, "--gamma", gamma, "--iterations", "20"], tmp_path, "gamma")
+    c = FLAG_CASE
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], gamma=float(gamma))
+    res = ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), 20, lambda0=c["lambda0"])
+    assert_agree_double(run, res)
+    assert not np.allclose(run.u, python_flag(20).u)  # gamma changed something

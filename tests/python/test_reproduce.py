@@ -1,4 +1,5 @@
-"""`ipilc reproduce`: the six figures with their CSV data, and the printed table, from one run."""
+"""`ipilc reproduce`: the paper's six figures and Fig. 9 with their CSV data, and the printed table,
+from one run."""
 
 import contextlib
 import io
@@ -28,15 +29,18 @@ def csv(path):
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-def test_writes_six_figures_with_data(run):
+FIGURES = (1, 2, 3, 4, 5, 6, 9)
+
+
+def test_writes_the_figures_with_data(run):
     rc, out, _ = run
     assert rc == 0
-    for n in range(1, 7):
+    for n in FIGURES:
         png = (out / f"fig{n}.png").read_bytes()
         assert png[:8] == PNG_MAGIC and len(png) > 20_000  # a drawn figure, not an empty canvas
         header, data = csv(out / f"fig{n}.csv")
         assert data.shape[1] == len(header) and np.all(np.isfinite(data))
-    assert sorted(p.name for p in out.iterdir()) == sorted(f"fig{n}.{e}" for n in range(1, 7) for e in ("png", "csv"))
+    assert sorted(p.name for p in out.iterdir()) == sorted(f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv"))
 
 
 def test_figure_data_show_the_claims(run):
@@ -59,6 +63,12 @@ def test_figure_data_show_the_claims(run):
     col = {s: d[:, h.index(f"white_ipilc_ur_{s}")] for s in ("min", "p25", "mean", "p75", "max")}
     assert np.all(col["min"] <= col["p25"]) and np.all(col["p75"] <= col["max"])
     assert np.all(col["p25"] < col["p75"]) and np.all(col["min"] < col["mean"]) and np.all(col["mean"] < col["max"])
+    h, d = csv(out / "fig9.csv")  # the learning gain: slower without noise, quieter with it
+    assert d.shape == (50, 13)
+    clean = {g: d[:, h.index(f"clean_gamma{g}")] for g in ("1", "0.5", "0.2")}
+    noisy = {g: d[:, h.index(f"noisy_gamma{g}_mean")] for g in ("1", "0.5", "0.2")}
+    assert clean["1"][9] < clean["0.5"][9] < clean["0.2"][9]
+    assert noisy["0.2"][40:].mean() < noisy["0.5"][40:].mean() < noisy["1"][40:].mean()
 
 
 def test_prints_the_table(run):
@@ -72,6 +82,7 @@ def test_prints_the_table(run):
     row = next(line for line in text.splitlines() if line.startswith("1 unstable") and "IPILC-UR" in line)
     np.testing.assert_allclose([float(x) for x in row.split()[-5:]], d[[0, 2, 4, 9, 29], 1], rtol=1e-3)
     assert "LiftedOverflowError" in text and "in all" in text
+    assert sum(line.strip().startswith("gamma = ") for line in text.splitlines()) == 3
 
 
 def test_package_import_does_not_load_matplotlib_and_cli_is_wired():
