@@ -29,7 +29,8 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
 
 // initial_batch: (u0, y0) as iteration 0, or (None, None) for rest. noise: added to the measured
 // output only (then "y_plant" holds the plant's own output). Returns the arrays of the kept
-// iterations and the batch memory after the last one ("memory_y", "memory_u", "next_reference").
+// iterations, and r(.,K+1) ("next_reference"); the batch memory after the last one is the last
+// kept row of y and u (with keep = 0, "memory_y" and "memory_u").
 template <class Scalar>
 py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>& Q, const Array<Scalar>& S,
              Scalar gamma, const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
@@ -57,7 +58,8 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
 
   Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
-  Array<Scalar> y_plant(noise ? std::vector<py::ssize_t>{keep, T + 1} : std::vector<py::ssize_t>{0, T + 1});
+  std::optional<Array<Scalar>> y_plant;
+  if (noise) y_plant.emplace(std::vector<py::ssize_t>{keep, T + 1});
   py::array_t<Index> faults(iterations);
   // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
   // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
@@ -76,7 +78,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(),      r.mutable_data(),      keep,
-                                  noise ? y_plant.mutable_data() : nullptr};
+                                  y_plant ? y_plant->mutable_data() : nullptr};
   const Scalar* wp = w ? w->data() : nullptr;
   const Scalar* np = noise ? noise->data() : nullptr;
   const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
@@ -96,10 +98,12 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   out["y"] = y;
   out["u"] = u;
   out["reference"] = r;
-  if (noise) out["y_plant"] = y_plant;
-  out["memory_y"] = ipilc::Vector<Scalar>(batch.y);
-  out["memory_u"] = ipilc::Vector<Scalar>(batch.u);
-  out["next_reference"] = rs;
+  if (y_plant) out["y_plant"] = *y_plant;
+  if (keep == 0) {  // else the memory is the last kept row of y and u
+    out["memory_y"] = std::move(ys);
+    out["memory_u"] = std::move(us);
+  }
+  out["next_reference"] = std::move(rs);  // moved into NumPy's ownership, not copied
   return out;
 }
 

@@ -52,7 +52,7 @@ class _RunOutput(TypedDict, total=False):
     u: npt.NDArray[np.floating[Any]]
     reference: npt.NDArray[np.floating[Any]]
     y_plant: npt.NDArray[np.floating[Any]]  # only with noise
-    memory_y: npt.NDArray[np.floating[Any]]
+    memory_y: npt.NDArray[np.floating[Any]]  # only with keep = 0
     memory_u: npt.NDArray[np.floating[Any]]
     next_reference: npt.NDArray[np.floating[Any]]
 

@@ -390,7 +390,7 @@ class IPILC:
             with np.errstate(over="ignore"):
                 args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
             out = _core.run_float32(*args)
-        end = State(y=out["memory_y"], u=out["memory_u"], reference=out["next_reference"],
+        end = State(y=out["y"][-1], u=out["u"][-1], reference=out["next_reference"],  # the batch memory's rows
                     iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q,
                     S=self.S, gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
         return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],

@@ -120,7 +120,7 @@ def test_no_heap_during_the_batches(firmware):
 def test_stack_and_instructions_per_step(firmware):
     out, _ = firmware
     stack_setup, stack_batches = out["stack"]
-    assert 0 < stack_batches <= 256  # measured 24 bytes: the step's frames
+    assert 0 < stack_batches <= 256  # measured 28 bytes: the step's frames
     assert 0 < stack_setup <= 4096  # Gains::compute with its LLT: about 1.4 KB
     _, passes, loop_ticks = out["loop"]
     # -icount shift=10: 1024 ns per instruction, SysTick at 25 MHz: 25.6 ticks per instruction.

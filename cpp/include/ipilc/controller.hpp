@@ -50,16 +50,22 @@ class Controller {
     if (!batch_) return Scalar(0);  // never set up: there is no memory to read
     const Index t = t_;
     if (t >= batch_->T) return Scalar(0);
+    if (undo_) {  // sample t of y(.,k-1), r(.,k), u(.,k-1), before measure() and eq. (9) overwrite it
+      const Index T = batch_->T;
+      undo_[t] = batch_->y[t];
+      undo_[T + 1 + t] = batch_->r[t];
+      undo_[2 * (T + 1) + t] = batch_->u[t];
+    }
     const bool measured = measure(t, y);
     const Index NN = gains_.k.rows();
     const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
     Scalar v = 0;
     if (measured) {
       // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in,
-      // scaled by the learning gain (exactly v at gamma = 1); the applied increment is what the
-      // free response of eq. (19) remembers.
-      v = gamma_ * (gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
-                    gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_));
+      // and the learning gain too (setup scales the gains by gamma); the applied increment is
+      // what the free response of eq. (19) remembers.
+      v = gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
+          gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
     }
     Scalar u = batch_->u[t] + v;  // eq. (9)
     if (!std::isfinite(u)) {     // overflow: fall back to the previous batch's input
@@ -67,7 +73,6 @@ class Controller {
       v = 0;
       u = batch_->u[t];
     }
-    if (batch_->undo) batch_->undo[2 * (batch_->T + 1) + t] = batch_->u[t];
     batch_->u[t] = u;
     push_front(v_, v);
     t_ = t + 1;
@@ -89,7 +94,7 @@ class Controller {
   // copies. Between batches (after end_batch) there is nothing to undo: ok, nothing changes.
   Status abort_batch() {
     if (!batch_) return Status::not_ready;
-    Scalar* undo = batch_->undo;
+    Scalar* undo = undo_;
     if (!undo) return Status::no_undo;
     const Index T = batch_->T;
     if (t_ > T) return Status::ok;
@@ -113,6 +118,7 @@ class Controller {
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
                 const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0, Start start) {
     batch_.reset();
+    undo_ = nullptr;
     const Status ds = GainsT::check(model, tuning);
     if (ds != Status::ok) return ds;
     const Status ts = task.check();
@@ -125,13 +131,18 @@ class Controller {
     if (rs != Status::ok) return rs;
     const Status gs = gains_.compute(model, tuning, task.T);  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
+    if (tuning.gamma != Scalar(1)) {  // u = u(t,k-1) + gamma v: eq. (23) is linear, so scale its gains
+      gains_.k *= tuning.gamma;
+      gains_.cy *= tuning.gamma;
+      gains_.cv *= tuning.gamma;
+    }
     task_ = task;
     limit_ = signal_limit<Scalar>(task.s);
     batch_.emplace(batch);
+    undo_ = batch.undo;
     if (start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
     lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
-    gamma_ = tuning.gamma;
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
     begin_batch();
@@ -144,10 +155,6 @@ class Controller {
   bool measure(Index t, Scalar y) {
     const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
     if (critical) ++next_critical_;
-    if (batch_->undo) {
-      batch_->undo[t] = batch_->y[t];
-      batch_->undo[batch_->T + 1 + t] = batch_->r[t];
-    }
     if (!(std::abs(y) <= limit_)) {  // NaN compares false
       ++faults_;
       push_front(dy_, Scalar(0));
@@ -169,7 +176,7 @@ class Controller {
   Task<Scalar> task_{};
   std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
   Scalar lambda0_ = 0;
-  Scalar gamma_ = 1;
+  Scalar* undo_ = nullptr;  // Batch::undo, or null
   Scalar limit_ = 0;  // signal_limit(s)
   Status status_ = Status::not_ready;
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)

@@ -36,15 +36,22 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     const Scalar* wk = w ? w + k * (T + 1) : nullptr;
     const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
     Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) : nullptr;
-    const auto measure = [&](Index t) {  // y(t) of the plant, and what the sensor reports
-      const Scalar y = plant.output(wk ? wk[t] : Scalar(0));
-      if (yp) yp[t] = y;
-      return nk ? y + nk[t] : y;
-    };
     ctl.begin_batch();
     plant.reset();
-    for (Index t = 0; t < T; ++t) plant.input(ctl.step(measure(t)));
-    out.errors[k] = ctl.end_batch(measure(T));
+    if (!nk && !yp) {  // the plain loop, kept free of the branches below (it is the hot one)
+      for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(wk ? wk[t] : Scalar(0))));
+      out.errors[k] = ctl.end_batch(plant.output(wk ? wk[T] : Scalar(0)));
+    } else {
+      for (Index t = 0; t <= T; ++t) {
+        const Scalar y = plant.output(wk ? wk[t] : Scalar(0));  // the plant's own output
+        if (yp) yp[t] = y;
+        const Scalar measured = nk ? y + nk[t] : y;  // what the sensor reports
+        if (t < T)
+          plant.input(ctl.step(measured));
+        else
+          out.errors[k] = ctl.end_batch(measured);
+      }
+    }
     out.faults[k] = ctl.faults();
     if (row >= 0) {
       VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
