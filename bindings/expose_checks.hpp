@@ -31,6 +31,7 @@ inline void expose_checks(py::module_& m) {
       .value("learning_gain", ipilc::Status::learning_gain)
       .value("noise", ipilc::Status::noise)
       .value("no_undo", ipilc::Status::no_undo)
+      .value("adaptation", ipilc::Status::adaptation)
       .value("not_ready", ipilc::Status::not_ready);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
@@ -68,6 +69,13 @@ inline void expose_checks(py::module_& m) {
       },
       py::arg("y"), py::arg("u"), py::arg("s"),
       "Batch::check_memory: the rule on a recorded or restored batch y(.,k-1), u(.,k-1).");
+  m.def(
+      "check_adaptation",
+      [](double forgetting, double initial_covariance, double min_information) {
+        return ipilc::RlsSettings<double>{forgetting, initial_covariance, min_information}.check();
+      },
+      py::arg("forgetting"), py::arg("initial_covariance"), py::arg("min_information"),
+      "RlsSettings::check: the rules on the settings of adaptive IPILC.");
   m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),
         "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(
@@ -81,6 +89,9 @@ inline void expose_checks(py::module_& m) {
   defaults["S"] = ipilc::Defaults::S;
   defaults["lambda0"] = ipilc::Defaults::lambda0;
   defaults["gamma"] = ipilc::Defaults::gamma;
+  defaults["forgetting"] = ipilc::Defaults::forgetting;
+  defaults["initial_covariance"] = ipilc::Defaults::initial_covariance;
+  defaults["min_information"] = ipilc::Defaults::min_information;
   m.attr("defaults") = defaults;
   m.attr("max_N") = ipilc::max_N;
   m.attr("max_M") = ipilc::max_M;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "common.hpp"
 
@@ -13,7 +14,8 @@ class Online {
  public:
   Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
          double gamma, const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
-         const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in)
+         const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in,
+         const py::object& adapt_in)
       : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")) {
     check_length(task_.T);
     const Index T = task_.T;
@@ -27,12 +29,17 @@ class Online {
     const ipilc::Tuning<double> tuning = to_tuning(Q, S, gamma);
     const ipilc::ReferenceMode mode = to_mode(reference);
     const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
+    std::optional<ipilc::RlsSettings<double>> rls;  // adapt: None or (forgetting, covariance, information)
+    if (!adapt_in.is_none()) {
+      const py::tuple s3 = adapt_in.cast<py::tuple>();
+      rls.emplace(ipilc::RlsSettings<double>{s3[0].cast<double>(), s3[1].cast<double>(), s3[2].cast<double>()});
+    }
     ipilc::Status status;
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
       status = ctl_.setup(model, tuning, task_.task(),
                           ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
-                          start);
+                          start, rls ? &*rls : nullptr);
     }
     raise_if(status);
   }
@@ -46,6 +53,13 @@ class Online {
   Index faults() const { return ctl_.faults(); }
   Index time() const { return ctl_.time(); }
   Index T() const { return task_.T; }
+  ipilc::Vector<double> model() const {  // a1..an, b1..bm of the model in use
+    ipilc::Vector<double> th(ctl_.model().a.size() + ctl_.model().b.size());
+    th << ctl_.model().a, ctl_.model().b;
+    return th;
+  }
+  Index unexcited() const { return ctl_.unexcited(); }
+  Index rejected() const { return ctl_.rejected(); }
   // Copies: Python never holds a pointer into this object's memory.
   ipilc::Vector<double> y() const { return y_; }
   ipilc::Vector<double> u() const { return u_; }
@@ -54,17 +68,17 @@ class Online {
  private:
   TaskData<double> task_;
   ipilc::Vector<double> y_, u_, r_, undo_;
-  ipilc::Controller<double> ctl_;
+  ipilc::Adaptive<double> ctl_;  // without adaptation, the Controller itself
 };
 
 inline void expose_online(py::module_& m) {
   py::class_<Online>(m, "Online")
       .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&, double,
                     const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&, double,
-                    const py::object&, const py::object&>(),
+                    const py::object&, const py::object&, const py::object&>(),
            py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"), py::arg("times"),
            py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"), py::arg("u0"),
-           py::arg("y0"))
+           py::arg("y0"), py::arg("adapt"))
       .def("begin_batch", &Online::begin_batch)
       .def("step", &Online::step, py::arg("y"))
       .def("end_batch", &Online::end_batch, py::arg("y"))
@@ -72,6 +86,9 @@ inline void expose_online(py::module_& m) {
       .def_property_readonly("faults", &Online::faults)
       .def_property_readonly("time", &Online::time)
       .def_property_readonly("T", &Online::T)
+      .def_property_readonly("model", &Online::model)
+      .def_property_readonly("unexcited", &Online::unexcited)
+      .def_property_readonly("rejected", &Online::rejected)
       .def_property_readonly("y", &Online::y)
       .def_property_readonly("u", &Online::u)
       .def_property_readonly("reference", &Online::r);

@@ -7,23 +7,48 @@
 
 namespace ipilc_py {
 
+// With adaptation: the model of each batch (row k-1 of `models`: a1..an, b1..bm) and the two counts.
+template <class Scalar>
+struct Adaptation {
+  ipilc::RlsSettings<Scalar> settings;
+  Scalar* models;
+  Index unexcited = 0, rejected = 0;
+};
+
 // Setup and loop for one instantiation: sizes fixed (<2,2,4,3> with a <2,2> plant, the paper's) or
 // Dynamic. The setup (checks and gains) and the run go without the GIL; a failed setup raises.
+// Adaptive runs go batch by batch, to record the model each batch used.
 template <class Scalar, int n, int m, int N, int M, int pn, int pm>
 void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& tuning,
                const ipilc::Carima<Scalar>& plant_model, const ipilc::Task<Scalar>& task,
                const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, ipilc::Start start,
-               Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec) {
-  ipilc::Controller<Scalar, n, m, N, M> ctl;
+               Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec,
+               Adaptation<Scalar>* adapt) {
   ipilc::CarimaPlant<Scalar, pn, pm> plant(ipilc::Carima<Scalar, pn, pm>{plant_model.a, plant_model.b});
+  const ipilc::Carima<Scalar, n, m> mdl{model.a, model.b};
+  const ipilc::Tuning<Scalar, N, M> tun{tuning.Q, tuning.S, tuning.gamma};
   ipilc::Status status;
-  {
-    py::gil_scoped_release release;
-    status = ctl.setup(ipilc::Carima<Scalar, n, m>{model.a, model.b},
-                       ipilc::Tuning<Scalar, N, M>{tuning.Q, tuning.S, tuning.gamma}, task, batch, mode, lambda0,
-                       start);
+  py::gil_scoped_release release;  // reacquired for raise_if below
+  if (!adapt) {
+    ipilc::Controller<Scalar, n, m, N, M> ctl;
+    status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start);
     if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise);
+  } else {
+    ipilc::Adaptive<Scalar, n, m, N, M> ctl;
+    status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start, &adapt->settings);
+    const Index T = task.T, p = model.order_a() + model.order_b();
+    for (Index k = 0; status == ipilc::Status::ok && k < iterations; ++k) {
+      Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << ctl.model().a, ctl.model().b;
+      const Index row = k - (iterations - rec.keep);
+      const auto at = [&](Scalar* x, Index width) { return row >= 0 && x ? x + row * width : nullptr; };
+      const ipilc::Record<Scalar> one{rec.errors + k, rec.faults + k, at(rec.y, T + 1), at(rec.u, T),
+                                      at(rec.r, T + 1),    row >= 0 ? 1 : 0, at(rec.y_plant, T + 1)};
+      ipilc::run(ctl, plant, 1, w ? w + k * (T + 1) : w, one, noise ? noise + k * (T + 1) : noise);
+    }
+    adapt->unexcited = ctl.unexcited();
+    adapt->rejected = ctl.rejected();
   }
+  py::gil_scoped_acquire acquire;
   raise_if(status);
 }
 
@@ -36,7 +61,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
              Scalar gamma, const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
              const std::string& reference, Scalar lambda0, Index iterations, const Array<Scalar>& plant_a,
              const Array<Scalar>& plant_b, const py::object& w_in, const py::object& noise_in,
-             const py::object& u0_in, const py::object& y0_in, Index keep) {
+             const py::object& u0_in, const py::object& y0_in, Index keep, const py::object& adapt_in) {
   const ipilc::Carima<Scalar> model = to_model(a, b), plant_model = to_model(plant_a, plant_b);
   raise_if(plant_model.check());  // the plant is a simulator: only its own rules
   const ipilc::Tuning<Scalar> tuning = to_tuning(Q, S, gamma);
@@ -79,6 +104,14 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(),      r.mutable_data(),      keep,
                                   y_plant ? y_plant->mutable_data() : nullptr};
+  // adapt: None, or (forgetting, initial_covariance, min_information)
+  std::optional<Adaptation<Scalar>> adapt;
+  Array<Scalar> models({adapt_in.is_none() ? Index(0) : iterations, model.order_a() + model.order_b()});
+  if (!adapt_in.is_none()) {
+    const py::tuple s3 = adapt_in.cast<py::tuple>();
+    adapt.emplace(Adaptation<Scalar>{{s3[0].cast<Scalar>(), s3[1].cast<Scalar>(), s3[2].cast<Scalar>()},
+                                     models.mutable_data()});
+  }
   const Scalar* wp = w ? w->data() : nullptr;
   const Scalar* np = noise ? noise->data() : nullptr;
   const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
@@ -88,10 +121,10 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
                            tuning.S.rows() == 3 && plant_model.order_a() == 2 && plant_model.order_b() == 2;
   if (paper_sizes)
     run_sized<Scalar, 2, 2, 4, 3, 2, 2>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr);
   else
     run_sized<Scalar, D, D, D, D, D, D>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr);
   py::dict out;
   out["errors"] = errors;
   out["faults"] = faults;
@@ -104,6 +137,11 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
     out["memory_u"] = std::move(us);
   }
   out["next_reference"] = std::move(rs);  // moved into NumPy's ownership, not copied
+  if (adapt) {
+    out["models"] = models;
+    out["unexcited"] = adapt->unexcited;
+    out["rejected"] = adapt->rejected;
+  }
   return out;
 }
 
@@ -112,7 +150,7 @@ void expose_run(py::module_& m, const char* name) {
   m.def(name, &run<Scalar>, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"),
         py::arg("times"), py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"),
         py::arg("iterations"), py::arg("plant_a"), py::arg("plant_b"), py::arg("disturbance"), py::arg("noise"),
-        py::arg("u0"), py::arg("y0"), py::arg("keep"),
+        py::arg("u0"), py::arg("y0"), py::arg("keep"), py::arg("adapt"),
         "Run `iterations` batches of IPILC against a CARIMA plant; returns a dict of arrays.");
 }
 

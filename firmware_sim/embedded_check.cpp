@@ -20,6 +20,8 @@ namespace ipilc {
   template struct Carima<S, n, m>;                                                                     \
   template struct Gains<S, n, m, N, M>;                                                                \
   template class Controller<S, n, m, N, M>;                                                            \
+  template class Adaptive<S, n, m, N, M>;                                                              \
+  template class Rls<S, n, m>;                                                                         \
   template class CarimaPlant<S, n, m>;                                                                 \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
       Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*);

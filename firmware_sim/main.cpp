@@ -23,6 +23,8 @@ const char* const usage_text =
     "case flags (not with --case; defaults in brackets):\n"
     "  --N N [4]  --M M [3]  --Q Q [5]  --S S [1] (multiples of the identity)  --gamma G [1]\n"
     "  --lambda0 L [-0.8]  --reference updating|fixed [updating]  --disturbance none|eq27 [none]\n"
+    "  --plant-a A1,..,An --plant-b B1,..,Bm (the simulated plant, if not the model)\n"
+    "  --adapt none|rls [none] --forgetting F [1] --initial-covariance C [1e4] (adaptive IPILC)\n"
     "options:\n"
     "  --iterations K [30]  --float  --csv FILE  --initial-reference smooth|linear|zero [smooth]\n"
     "  --seed S [1] (eq. 27's generator)\n"
@@ -140,6 +142,14 @@ int execute(const Spec& spec, const char* csv_path) {
   if (spec.abort_iteration)
     std::fprintf(stderr, "firmware_sim: iteration %d: aborted after %d step(s), undone, run again\n",
                  spec.abort_iteration, spec.abort_sample);
+  if (spec.adapt) {  // the model the next batch would use, and what the estimator refused
+    std::fprintf(stderr, "firmware_sim: adapted model a =");
+    for (Index i = 0; i < sim.model().a.size(); ++i) std::fprintf(stderr, " %.17g", double(sim.model().a[i]));
+    std::fprintf(stderr, ", b =");
+    for (Index i = 0; i < sim.model().b.size(); ++i) std::fprintf(stderr, " %.17g", double(sim.model().b[i]));
+    std::fprintf(stderr, "; %d batch(es) without excitation, %d estimate(s) rejected\n", int(sim.unexcited()),
+                 int(sim.rejected()));
+  }
   for (Index k = 0; k < sim.iterations(); ++k) {
     std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
     if (sim.faults()[size_t(k)] > 0)
@@ -217,6 +227,19 @@ const Flag flags[] = {
        o.spec.eq27 = !std::strcmp(v, "eq27");
        return o.spec.eq27 || !std::strcmp(v, "none");
      }},
+    {"--plant-a", "numbers a1,..,an", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_doubles(v, o.spec.plant_a); }},
+    {"--plant-b", "numbers b1,..,bm", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_doubles(v, o.spec.plant_b); }},
+    {"--adapt", "none or rls", Flag::case_flag,
+     [](const char* v, Options& o) {
+       o.spec.adapt = !std::strcmp(v, "rls");
+       return o.spec.adapt || !std::strcmp(v, "none");
+     }},
+    {"--forgetting", "a number", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.forgetting); }},
+    {"--initial-covariance", "a number", Flag::case_flag,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.initial_covariance); }},
     {"--iterations", "an integer in 1..1000000", Flag::option,
      [](const char* v, Options& o) { return parse_int(v, 1, 1000000, o.spec.iterations); }},
     {"--csv", "a file name", Flag::option, [](const char* v, Options& o) { return (o.csv = v) != nullptr; }},
@@ -306,7 +329,8 @@ int main(int argc, char** argv) {
 
   if (o.name) {
     if (case_flags) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --gamma "
-                               "--lambda0 --reference --disturbance)");
+                               "--lambda0 --reference --disturbance --plant-a --plant-b --adapt --forgetting "
+                               "--initial-covariance)");
     const std::string c = o.name;
     const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");

@@ -35,6 +35,10 @@ struct Spec {
   double fault_value = std::numeric_limits<double>::quiet_NaN();
   int abort_iteration = 0;          // 0: none; else batch k is interrupted after abort_sample steps,
   int abort_sample = 0;             // undone (Controller::abort_batch) and run again
+  std::vector<double> plant_a, plant_b;  // the simulated plant, if not the model (model mismatch)
+  bool adapt = false;               // adaptive IPILC (ipilc::Adaptive): RLS between batches
+  double forgetting = ipilc::Defaults::forgetting;
+  double initial_covariance = ipilc::Defaults::initial_covariance;
 };
 
 // A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference.
@@ -133,7 +137,7 @@ class Simulation {
         values_(spec.values.begin(), spec.values.end()),
         errors_(K_), faults_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
         w_(spec.eq27 ? K_ * (T_ + 1) : 0),
-        plant_(model_),
+        plant_(make_model(spec, true)),
         sensor_(plant_, spec_.fault_samples.data(), Index(spec_.fault_samples.size()), spec.fault_iteration,
                 Scalar(spec.fault_value)) {
     status_ = setup();
@@ -173,6 +177,9 @@ class Simulation {
   const std::vector<Scalar>& u() const { return U_; }
   const std::vector<Scalar>& r() const { return R_; }
   const std::vector<Scalar>& w() const { return w_; }
+  const Model& model() const { return ctl_.model(); }  // the model of the next batch (adapted)
+  Index unexcited() const { return ctl_.unexcited(); }
+  Index rejected() const { return ctl_.rejected(); }
 
  private:
   // Iterations first+1..first+count into their rows of the record.
@@ -192,6 +199,11 @@ class Simulation {
         (m != ipilc::Dynamic && Index(s.b.size()) != m) || (N != ipilc::Dynamic && s.N != N) ||
         (M != ipilc::Dynamic && s.M != M))
       return ipilc::Status::bad_size;
+    if ((n != ipilc::Dynamic && !s.plant_a.empty() && Index(s.plant_a.size()) != n) ||
+        (m != ipilc::Dynamic && !s.plant_b.empty() && Index(s.plant_b.size()) != m))
+      return ipilc::Status::bad_size;
+    const Model plant = make_model(s, true);  // a simulator: only its own rules
+    if (plant.check() != ipilc::Status::ok) return plant.check();
     const ipilc::Task<Scalar> task{spec_.times.data(), values_.data(), Index(values_.size()), Index(s.T)};
     if (task.check() != ipilc::Status::ok) return task.check();  // before the reference is drawn from it
     // Q = Q I, S = S I; a horizon outside the core's bounds gives an empty matrix of that many rows
@@ -209,16 +221,22 @@ class Simulation {
     tuning.gamma = Scalar(s.gamma);
     ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T_, undo_.empty() ? nullptr : undo_.data());
     ipilc::initial_reference(s.initial, task, batch.r);
-    return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0));
+    const ipilc::RlsSettings<Scalar> rls{Scalar(s.forgetting), Scalar(s.initial_covariance),
+                                         Scalar(ipilc::Defaults::min_information)};
+    return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0), ipilc::Start::rest,
+                      s.adapt ? &rls : nullptr);
   }
 
-  static Model make_model(const Spec& s) {
+  // The model, or (plant = true) the simulated plant: plant_a, plant_b where given.
+  static Model make_model(const Spec& s, bool plant = false) {
+    const std::vector<double>& a = plant && !s.plant_a.empty() ? s.plant_a : s.a;
+    const std::vector<double>& b = plant && !s.plant_b.empty() ? s.plant_b : s.b;
     Model model;
-    const Index na = n == ipilc::Dynamic ? Index(s.a.size()) : n, nb = m == ipilc::Dynamic ? Index(s.b.size()) : m;
+    const Index na = n == ipilc::Dynamic ? Index(a.size()) : n, nb = m == ipilc::Dynamic ? Index(b.size()) : m;
     model.a.setZero(na);
     model.b.setZero(nb);
-    for (Index i = 0; i < na && i < Index(s.a.size()); ++i) model.a[i] = Scalar(s.a[size_t(i)]);
-    for (Index i = 0; i < nb && i < Index(s.b.size()); ++i) model.b[i] = Scalar(s.b[size_t(i)]);
+    for (Index i = 0; i < na && i < Index(a.size()); ++i) model.a[i] = Scalar(a[size_t(i)]);
+    for (Index i = 0; i < nb && i < Index(b.size()); ++i) model.b[i] = Scalar(b[size_t(i)]);
     return model;
   }
 
@@ -230,7 +248,7 @@ class Simulation {
   std::vector<Scalar> errors_;
   std::vector<Index> faults_;
   std::vector<Scalar> Y_, U_, R_, w_;
-  ipilc::Controller<Scalar, n, m, N, M> ctl_;
+  ipilc::Adaptive<Scalar, n, m, N, M> ctl_;  // without --adapt, the Controller itself
   Plant plant_;
   FaultySensor<Plant, Scalar> sensor_;
 };

@@ -8,6 +8,7 @@
 #include "ipilc/batch.hpp"
 #include "ipilc/reference.hpp"
 #include "ipilc/controller.hpp"
+#include "ipilc/adaptive.hpp"
 #include "ipilc/plant.hpp"
 #include "ipilc/run.hpp"
 #include "ipilc/paper_cases.hpp"

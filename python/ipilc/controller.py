@@ -11,6 +11,7 @@ import numpy as np
 
 from . import _core
 from ._checks import array_shape, core, integer, number, weight, weight_repr
+from .adaptive import RLS
 from .model import Carima, PointToPoint
 from .results import BatchResult
 from .state import State
@@ -33,14 +34,23 @@ class Result(BatchResult):
         What the controller measured: ``y + noise`` with measurement noise (`y` is then the plant's
         own output), else `y` itself. ``errors`` are computed, as on a plant, from it; the E_p of
         the true output is ``task.error(y)``.
-    state : State
+    state : State or None
         The learned state after the last batch: ``run(..., state=result.state)`` continues the run.
+        None after an adaptive run (the estimator's state is not kept in a State).
+    models : list of Carima or None
+        With ``adapt=``: the model the controller used in each batch (index k-1), the first the
+        design's; None without adaptation.
+    adaptation : dict or None
+        With ``adapt=``: ``unexcited`` (batches not learnt from) and ``rejected`` (estimates whose
+        gains could not be formed); None without adaptation.
     """
 
     reference: np.ndarray
     faults: np.ndarray
     y_measured: np.ndarray
-    state: State
+    state: State | None
+    models: list | None = None
+    adaptation: dict | None = None
 
     def _signals(self) -> dict:
         return {"reference": self.reference}
@@ -179,6 +189,18 @@ def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_ref
     return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
 
 
+def check_adapt(adapt) -> None:
+    """None or an ipilc.RLS (its values were checked by the core when it was made)."""
+    if adapt is not None and not isinstance(adapt, RLS):
+        raise TypeError(f"adapt must be an ipilc.RLS or None, got {type(adapt).__name__}")
+
+
+def _model(design: Carima, theta: np.ndarray) -> Carima:
+    """The Carima of theta = [a1..an, b1..bm] (an estimate of the design's orders)."""
+    n = design.n
+    return Carima.from_polynomials(np.r_[1.0, theta[:n]], np.r_[0.0, theta[n:]], dt=design.dt)
+
+
 def _physical_memory() -> int | None:
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
@@ -302,7 +324,7 @@ class IPILC:
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
             lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
             disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
-            dtype=np.float64) -> Result:
+            dtype=np.float64, adapt: RLS | None = None) -> Result:
         """Run batches of IPILC against a simulated CARIMA plant.
 
         Every batch starts from rest. Iteration 0 is ``u = y = 0`` (docs/conventions.md §1), or the
@@ -345,13 +367,17 @@ class IPILC:
             batches); errors and faults are kept for every batch.
         dtype : {numpy.float64, numpy.float32}, optional
             The precision of the core instantiation; float32 values are checked after the cast.
+        adapt : RLS, optional
+            Estimate the model between batches (adaptive IPILC): the model the next batch uses is
+            fitted to the increments of the batches so far. Default: the model is fixed.
 
         Returns
         -------
         Result
             ``errors`` (E_p of every batch from the measured output, eq. 25), ``y``, ``u``,
             ``reference``, ``y_measured`` of the kept batches, ``faults``, ``state``; ``k`` numbers
-            the kept rows. ``plot()`` and ``to_pandas()``.
+            the kept rows; with `adapt`, ``models`` and ``adaptation``. ``plot()`` and
+            ``to_pandas()``.
 
         Raises
         ------
@@ -382,23 +408,30 @@ class IPILC:
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
         check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
+        check_adapt(adapt)
         args = [self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
-                reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept]
+                reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
+                None if adapt is None else adapt._core()]
         if np.dtype(dtype) == np.float64:
             out = _core.run(*args)
         else:  # cast here, then the core checks every value again: what is finite in double may not be
             with np.errstate(over="ignore"):
                 args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
             out = _core.run_float32(*args)
-        end = State(y=out["y"][-1], u=out["u"][-1], reference=out["next_reference"],  # the batch memory's rows
-                    iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q,
-                    S=self.S, gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
+        end = None if adapt is not None else State(
+            y=np.asarray(out["y"][-1], dtype=np.float64), u=np.asarray(out["u"][-1], dtype=np.float64),  # the memory
+            reference=np.asarray(out["next_reference"], dtype=np.float64),
+            iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q, S=self.S,
+            gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
+        models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
+        adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]))
         return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
-                      faults=out["faults"], y_measured=out["y"], state=end)
+                      faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation)
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
-               initial_reference=None, initial_batch=None, state: State | None = None) -> "Online":
+               initial_reference=None, initial_batch=None, state: State | None = None,
+               adapt: RLS | None = None) -> "Online":
         """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
 
         Parameters
@@ -415,6 +448,8 @@ class IPILC:
             As in :meth:`run`: the batch the plant ran with a nominal input, in its own units.
         state : State, optional
             As in :meth:`run`: restart where a controller was (``Online.state()``, ``State.load``).
+        adapt : RLS, optional
+            As in :meth:`run`: the model is estimated between batches (``Online.model``).
 
         Returns
         -------
@@ -431,8 +466,9 @@ class IPILC:
         1.0
         """
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
+        check_adapt(adapt)
         return Online(self, task, reference, lam, check_start(self, task, reference, lam, initial_reference,
-                                                               initial_batch, state))
+                                                               initial_batch, state), adapt)
 
 
 class Online:
@@ -445,7 +481,9 @@ class Online:
     was learned, and ``IPILC.online(task, state=...)`` restarts from it, bit for bit.
 
     One batch at a time, from one thread at a time: a call while another thread is inside one
-    raises RuntimeError (the core is not re-entrant; serve each loop with its own Online).
+    raises RuntimeError (the core is not re-entrant; serve each loop with its own Online). The
+    properties (`y`, `u`, `reference`, `faults`, `model`) are copies read without that guard: from
+    another thread during a batch they may show it half run.
 
     Parameters
     ----------
@@ -460,16 +498,21 @@ class Online:
     start : Start
         Iteration 0's memory (or rest), ``r(.,1)`` and the batches already run, from
         :meth:`IPILC.online`.
+    adapt : RLS, optional
+        Estimate the model between batches (see :class:`RLS`).
     """
 
-    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start):
-        self._begin(ctl, task, reference, lambda0, start)
+    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
+                 adapt: RLS | None = None):
+        self._begin(ctl, task, reference, lambda0, start, adapt)
 
-    def _begin(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start) -> None:
+    def _begin(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
+               adapt: RLS | None = None) -> None:
         self.task = task
-        self._ctl, self._reference, self._lambda0 = ctl, reference, lambda0
+        self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
         self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, ctl.gamma, task.times, task.values,
-                               start.reference, reference, lambda0, start.u0, start.y0)
+                               start.reference, reference, lambda0, start.u0, start.y0,
+                               None if adapt is None else adapt._core())
         self.iteration = start.iteration  # batches ended so far
         self._open = False
         self._lock = threading.Lock()
@@ -583,12 +626,17 @@ class Online:
         Raises
         ------
         RuntimeError
-            During a batch: end it or abort it first.
+            During a batch: end it or abort it first; or for an adaptive Online (its estimator's
+            state is not kept in a State).
         """
         self._enter("state()")
         try:
             if self._open:
                 raise RuntimeError("state() during a batch: end it with end_batch(y_T), or abort_batch(), first")
+            if self._adapt is not None:
+                raise RuntimeError("state() of an adaptive Online: the estimate and its covariance are not kept in a "
+                                   "State; save the batch memory and restart from initial_batch=(u, y) with the "
+                                   "model of Online.model instead")
             ctl = self._ctl
             return State(y=self._c.y, u=self._c.u, reference=self._c.reference, iteration=self.iteration,
                          model=ctl.model, N=ctl.N, M=ctl.M, Q=ctl.Q, S=ctl.S, gamma=ctl.gamma, task=self.task,
@@ -615,8 +663,20 @@ class Online:
 
     @property
     def faults(self) -> int:
-        """Samples of the current (or last) batch where the fallback u(t, k-1) was used."""
+        """Samples of the current (or last ended) batch where the fallback u(t, k-1) was used; 0 after
+        ``abort_batch()``."""
         return self._c.faults
+
+    @property
+    def model(self) -> Carima:
+        """The model the controller predicts with now: the design's, or with ``adapt=`` the estimate
+        in use for the next batch."""
+        return _model(self._ctl.model, self._c.model) if self._adapt is not None else self._ctl.model
+
+    @property
+    def adaptation(self) -> dict | None:
+        """With ``adapt=``: ``unexcited`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
+        return None if self._adapt is None else dict(unexcited=self._c.unexcited, rejected=self._c.rejected)
 
     @property
     def reference(self) -> np.ndarray:

@@ -15,6 +15,7 @@ from ._checks import core
 from .controller import (DEFAULTS, Result, Start, check_design, check_run, check_signal, check_start,
                          kept_iterations)
 from .model import Carima, PointToPoint
+from .adaptive import RLS
 from .state import State
 
 
@@ -73,9 +74,12 @@ class IPILC:
             initial_reference = np.asarray(initial_reference, dtype=float)
         return reference_init(task, initial_reference, start)
 
-    def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray) -> float:
-        """v(t,k) of eq. (23). dy(tau), v(tau) are indexed tau + pad (pad = max(n, m) zeros before t = 0)."""
-        a, b = self.model.a, self.model.b
+    def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray,
+                model: Carima | None = None) -> float:
+        """v(t,k) of eq. (23) for `model` (default: the design's). dy(tau), v(tau) are indexed tau + pad
+        (pad = max(n, m) zeros before t = 0)."""
+        model = self.model if model is None else model
+        a, b = model.a, model.b
         n, m = a.size, b.size
         pad = max(n, m)
         Nt = min(self.N, T - t)
@@ -102,8 +106,9 @@ class IPILC:
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
             lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
             disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
-            dtype=np.float64) -> Result:
-        """As ipilc.IPILC.run; the oracle computes in float64 only."""
+            dtype=np.float64, adapt: RLS | None = None) -> Result:
+        """As ipilc.IPILC.run; the oracle computes in float64 only. With `adapt`, its own recursive
+        least squares on the increments of eq. (11), written from the equations below."""
         iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
                                                        initial_reference, plant, disturbance, keep)
         noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
@@ -123,7 +128,12 @@ class IPILC:
         Y, U, R = np.zeros((iterations, T + 1)), np.zeros((iterations, T)), np.zeros((iterations, T + 1))
         Ym = np.zeros((iterations, T + 1))
         pa, pb = plant.a, plant.b
+        rls = _Rls(self, T, adapt) if adapt is not None else None
+        model, models = self.model, []
         for k in range(iterations):
+            models.append(model)
+            if rls is not None:
+                rls.begin()
             wk = np.zeros(T + 1) if w is None else w[k]
             nk = np.zeros(T + 1) if noise is None else noise[k]
             y, ym, u = np.zeros(T + 1), np.zeros(T + 1), np.zeros(T)
@@ -134,17 +144,88 @@ class IPILC:
                     + sum(pb[j - 1] * u[t - j] for j in range(1, pb.size + 1) if t - j >= 0)
                 ym[t] = y[t] + nk[t]  # what the sensor reports; the controller knows only this
                 dy[pad + t] = ym[t] - y_prev[t]
+                if rls is not None:
+                    rls.sample(dy, v, pad + t)
                 if t < T:
-                    v[pad + t] = self.gamma * self.control(t, T, r, y_prev, dy, v)  # applied increment
+                    v[pad + t] = self.gamma * self.control(t, T, r, y_prev, dy, v, model)  # applied increment
                     u[t] = u_prev[t] + v[pad + t]  # eq. (9)
             Y[k], Ym[k], U[k], R[k] = y, ym, u, r
             r = r + lam_t * (r - ym)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
             r[0] = R[k, 0]
             y_prev, u_prev = ym, u
+            if rls is not None:
+                model = rls.end(model)
         kept = slice(None) if keep == "all" else slice(-1, None)
         end = State(y=y_prev, u=u_prev, reference=r, iteration=start.iteration + iterations, model=self.model,
                     N=self.N, M=self.M, Q=self.Q, S=self.S, gamma=self.gamma, task=task, reference_mode=reference,
                     lambda0=lam)
         return Result(errors=task.error(Ym), y=Y[kept], u=U[kept],
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=R[kept],
-                      faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end)
+                      faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end,
+                      models=models if rls is not None else None,
+                      adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected))
+
+
+class _Rls:
+    """Recursive least squares on the increments, dy(t) = -a1 dy(t-1) - .. + b1 v(t-1) + .. (eq. 11),
+    one equation per measured sample t = 0..T of a batch, each batch from rest (zeros before t = 0):
+
+        phi = [-dy(t-1..t-n), v(t-1..t-m)],  e = dy(t) - phi' theta,  K = P phi / (1 + phi' P phi),
+        theta += K e,  P -= K phi' P;
+
+    at the end of a batch: if sum phi' P phi < min_information (no excitation) the batch is undone;
+    else P /= forgetting, and the estimate replaces the model unless its gains cannot be formed."""
+
+    def __init__(self, ctl: IPILC, T: int, settings: RLS):
+        self.ctl, self.T, self.s = ctl, T, settings
+        self.n, self.m = ctl.model.n, ctl.model.m
+        self.theta = np.r_[ctl.model.a, ctl.model.b]
+        self.P = settings.initial_covariance * np.eye(self.n + self.m)
+        self.unexcited = self.rejected = 0
+
+    def begin(self):
+        self.saved = (self.theta.copy(), self.P.copy())
+        self.information = 0.0
+
+    def sample(self, dy: np.ndarray, v: np.ndarray, i: int):
+        phi = np.r_[-dy[i - self.n: i][::-1], v[i - self.m: i][::-1]]
+        Pphi = self.P @ phi
+        q = float(phi @ Pphi)
+        self.information += q
+        gain = Pphi / (1.0 + q)
+        self.theta = self.theta + gain * (dy[i] - phi @ self.theta)
+        self.P = self.P - np.outer(gain, Pphi)
+        self.P = (self.P + self.P.T) / 2
+
+    def end(self, model: Carima) -> Carima:
+        if not self.information >= self.s.min_information:
+            self.theta, self.P = self.saved
+            self.unexcited += 1
+            return model
+        self.P = self.P / self.s.forgetting
+        a, b = self.theta[: self.n], self.theta[self.n:]
+        if not self._usable(a, b):
+            self.rejected += 1
+            return model
+        return Carima.from_polynomials(np.r_[1.0, a], np.r_[0.0, b])
+
+    def _usable(self, a, b) -> bool:
+        """The core's rules on a model (check_design) and gains that can be formed (eq. 22) for every
+        horizon length the batch uses, found by the oracle's own numerics."""
+        c = self.ctl
+        if _core.check_design(a, b, c.Q, c.S, c.gamma) != _core.Status.ok:
+            return False
+        H = min(c.N, self.T)
+        g = Carima.from_polynomials(np.r_[1.0, a], np.r_[0.0, b]).markov(H)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for h in range(1, H + 1):
+                Mh = min(c.M, h)
+                G = np.array([[g[i - j] if i >= j else 0.0 for j in range(Mh)] for i in range(h)])
+                W = G.T @ c.Q[:h, :h] @ G + c.S[:Mh, :Mh]
+                if not np.all(np.isfinite(W)):
+                    return False
+                try:
+                    np.linalg.cholesky(W)
+                except np.linalg.LinAlgError:
+                    return False
+        return True

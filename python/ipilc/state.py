@@ -4,7 +4,6 @@ where it was, bit for bit (docs/operations.md)."""
 from __future__ import annotations
 
 import os
-import zipfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +23,9 @@ class State:
     the next batch tracks. :meth:`IPILC.run` and :meth:`IPILC.online` take it as ``state=`` and
     continue with batch ``k + 1``, refusing a state that belongs to another model, tuning, task or
     reference. Get one from ``Result.state`` or ``Online.state()``; keep it with :meth:`save`.
+
+    Its arrays are float64 whatever the precision of the run that made it (float32 values are exact
+    in float64), so a float32 run continued from it in float32 is bit for bit too.
 
     Attributes
     ----------
@@ -101,6 +103,9 @@ class State:
         ctl, task, reference_mode, lambda0
             As in :meth:`differences`.
         """
+        problem = self.problem()
+        if problem:
+            raise ValueError(problem)
         diff = self.differences(ctl, task, reference_mode, lambda0)
         if diff:
             raise ValueError(f"this state belongs to another design or task: {', '.join(diff)} differ "
@@ -140,34 +145,44 @@ class State:
             If the file is not an ipilc state (truncated, corrupted, another format or version), or
             its arrays do not fit together.
         """
+        name = repr(os.fspath(path))
         with open(path, "rb") as fh:  # ours to close, whatever np.load finds (FileNotFoundError as is)
             try:
                 with np.load(fh, allow_pickle=False) as f:
-                    d = {name: f[name] for name in f.files}
-            except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, TypeError, AttributeError) as e:
-                raise ValueError(f"{os.fspath(path)!r} is not a readable ipilc state file: {e}") from None
+                    d = {key: f[key] for key in f.files}
+            except Exception as e:  # a damaged zip can raise nearly anything (zipfile: NotImplementedError, ..)
+                raise ValueError(f"{name} is not a readable ipilc state file: {type(e).__name__}: {e}") from None
         need = {"format", "version", "y", "u", "reference", "iteration", *_IDENTITY}
         missing = sorted(need - d.keys())
-        if missing or str(d["format"]) != FORMAT:
-            raise ValueError(f"{os.fspath(path)!r} is not an ipilc state file (missing {missing or 'its format tag'})")
-        if int(d["version"]) != VERSION:
-            raise ValueError(f"{os.fspath(path)!r} is an ipilc state of version {int(d['version'])}; "
-                             f"this ipilc reads version {VERSION}")
+        if missing or d["format"].shape != () or str(d["format"]) != FORMAT:
+            raise ValueError(f"{name} is not an ipilc state file (missing {missing or 'its format tag'})")
+        if d["version"].shape != () or d["version"].dtype.kind not in "iu" or int(d["version"]) != VERSION:
+            raise ValueError(f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads "
+                             f"version {VERSION}")
         try:
             model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]])
             task = PointToPoint(d["times"], d["values"], int(d["T"]))
             state = cls(y=d["y"], u=d["u"], reference=d["reference"], iteration=int(d["iteration"]), model=model,
                         N=int(d["N"]), M=int(d["M"]), Q=d["Q"], S=d["S"], gamma=float(d["gamma"]), task=task,
                         reference_mode=str(d["reference_mode"]), lambda0=float(d["lambda0"]))
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"{os.fspath(path)!r}: the state's values do not fit together: {e}") from None
-        T = task.T
-        shapes = {"y": (T + 1,), "u": (T,), "reference": (T + 1,), "Q": (state.N, state.N), "S": (state.M, state.M)}
-        for name, shape in shapes.items():
-            if getattr(state, name).shape != shape:
-                raise ValueError(f"{os.fspath(path)!r}: {name} has shape {getattr(state, name).shape}, "
-                                 f"the task and tuning need {shape}")
+        except (TypeError, ValueError, OverflowError) as e:
+            raise ValueError(f"{name}: the state's values do not fit together: {e}") from None
+        problem = state.problem()
+        if problem:
+            raise ValueError(f"{name}: {problem}")
         return state
+
+    def problem(self) -> str:
+        """What is wrong with this state by itself (shapes, count), or '' when nothing is."""
+        T = self.task.T
+        shapes = {"y": (T + 1,), "u": (T,), "reference": (T + 1,), "Q": (self.N, self.N), "S": (self.M, self.M)}
+        for field, shape in shapes.items():
+            have = np.shape(getattr(self, field))
+            if have != shape:
+                return f"the state's {field} has shape {have}, its task and tuning need {shape}"
+        if self.iteration < 0:
+            return f"the state's iteration must be >= 0, got {self.iteration}"
+        return ""
 
 
 _IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0")

@@ -84,6 +84,24 @@ void check_abort(Spec base) {
   }
 }
 
+// Adaptive IPILC (ipilc::Adaptive) on a plant other than the model, fixed sizes: the RLS update and
+// the gains recomputed between batches allocate nothing, and the run converges where the fixed
+// model diverges (FR) -- float and double.
+template <class Scalar>
+void check_adaptive(const ipilc::PaperCase& pc) {
+  Spec s = fwsim::paper_spec(pc, /*fixed=*/true, /*disturbed=*/false);
+  s.plant_b = {0.4, 0.9};
+  s.iterations = 30;
+  fwsim::Simulation<Scalar, 2, 2, 4, 3> fixed(s, false);
+  s.adapt = true;
+  fwsim::Simulation<Scalar, 2, 2, 4, 3> adaptive(s, false);
+  CHECK(fixed.status() == ipilc::Status::ok && adaptive.status() == ipilc::Status::ok);
+  CHECK(run_closed(fixed) && run_closed(adaptive));
+  CHECK(fixed.errors()[29] > Scalar(1e6));       // the wrong model diverges
+  CHECK(adaptive.errors()[29] < Scalar(1e-4));  // the estimated one converges
+  CHECK(std::abs(adaptive.model().b[0] - Scalar(0.4)) < Scalar(1e-2));
+}
+
 int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
@@ -108,6 +126,9 @@ int main() {
       check_abort<float, D, D, D, D>(s);
     }
   }
+
+  check_adaptive<double>(ipilc::paper_cases[1]);
+  check_adaptive<float>(ipilc::paper_cases[1]);
 
   // m = 1, fixed sizes: the instantiation without past inputs agrees with the dynamic one.
   Spec first;

@@ -36,6 +36,22 @@ Scalar batch(Ctl& ctl, Plant& plant, Index steps, std::vector<Scalar>& u_out) {
   return steps == T ? ctl.end_batch(plant.output(Scalar(0))) : Scalar(0);
 }
 
+// A new controller set up from restored memory: batches done+1..K equal the ones the controller
+// that never stopped ran, bit for bit.
+template <class Scalar, int n, int m, int N, int M>
+void run_on(const ipilc::Carima<Scalar, n, m>& model, const ipilc::Tuning<Scalar, N, M>& tuning,
+            const ipilc::Task<Scalar>& task, const ipilc::Batch<Scalar>& b, ipilc::ReferenceMode mode, Scalar lambda0,
+            long done, int K, const std::vector<Scalar>& errors, const std::vector<std::vector<Scalar>>& inputs) {
+  ipilc::CarimaPlant<Scalar, n, m> plant(model);
+  ipilc::Controller<Scalar, n, m, N, M> after;
+  CHECK(after.setup(model, tuning, task, b, mode, lambda0, ipilc::Start::memory) == ipilc::Status::ok);
+  std::vector<Scalar> us(T);
+  for (long k = done; k < K; ++k) {
+    CHECK(batch(after, plant, T, us) == errors[size_t(k)]);
+    CHECK(std::memcmp(us.data(), inputs[size_t(k)].data(), sizeof(Scalar) * T) == 0);
+  }
+}
+
 template <class Scalar, int n, int m, int N, int M>
 void check_case(const ipilc::PaperCase& pc) {
   Scalar values[4];
@@ -60,9 +76,10 @@ void check_case(const ipilc::PaperCase& pc) {
 
   // The firmware: a snapshot after every batch, then a reset 40 samples into batch 7.
   static fwsim::Retained<Scalar, T> keep;  // in a firmware: __attribute__((section(".noinit")))
+  keep = fwsim::Retained<Scalar, T>{};
   std::vector<Scalar> y(T + 1), u(T), r(T + 1);
+  ipilc::Batch<Scalar> b(y.data(), u.data(), r.data(), T);
   {
-    ipilc::Batch<Scalar> b(y.data(), u.data(), r.data(), T);
     ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
     ipilc::Controller<Scalar, n, m, N, M> before;
     CHECK(before.setup(model, tuning, task, b, mode, lambda0) == ipilc::Status::ok);
@@ -77,30 +94,63 @@ void check_case(const ipilc::PaperCase& pc) {
     batch(before, plant, 40, us);  // the working memory now mixes batches 6 and 7
   }
   for (Scalar& x : y) x = Scalar(1e30);  // and is lost with the reset
+  for (Scalar& x : u) x = Scalar(-1e30);
 
-  // After the reset: restore, set up from memory, run on.
-  ipilc::Batch<Scalar> b(y.data(), u.data(), r.data(), T);
-  CHECK(keep.valid(design) && keep.iteration == std::uint32_t(reset_after));
+  // After the reset: the newest snapshot back, set up from memory, run on.
   const long news = heap_news;
   Eigen::internal::set_is_malloc_allowed(false);
-  CHECK(keep.restore(b, design));
+  const long done = keep.restore(b, design);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(heap_news == news);
-  ipilc::Controller<Scalar, n, m, N, M> after;
-  CHECK(after.setup(model, tuning, task, b, mode, lambda0, ipilc::Start::memory) == ipilc::Status::ok);
-  for (int k = reset_after; k < K; ++k) {
-    CHECK(batch(after, plant, T, us) == errors[size_t(k)]);  // bit for bit
-    CHECK(std::memcmp(us.data(), inputs[size_t(k)].data(), sizeof(Scalar) * T) == 0);
-  }
+  CHECK(done == reset_after);
+  run_on(model, tuning, task, b, mode, lambda0, done, K, errors, inputs);
 
-  // Refused: another design (lambda0), a flipped bit anywhere, another layout.
-  CHECK(!keep.valid(fwsim::fingerprint(model, tuning, task, mode, Scalar(-0.5))));
+  // A reset while the snapshot of batch 6 was written: that slot is damaged, the other (batch 5)
+  // comes back, and batch 6 runs again as it first ran.
+  fwsim::Retained<Scalar, T> torn = keep;
+  torn.slot[reset_after % 2].u[3] += Scalar(1);  // half written: its CRC no longer matches
+  CHECK(torn.restore(b, design) == reset_after - 1);
+  run_on(model, tuning, task, b, mode, lambda0, reset_after - 1, K, errors, inputs);
+
+  // Refused: another design; a flipped bit in both slots; another layout version, even with its CRC.
+  CHECK(keep.restore(b, fwsim::fingerprint(model, tuning, task, mode, Scalar(-0.5))) == -1);
   fwsim::Retained<Scalar, T> damaged = keep;
-  reinterpret_cast<unsigned char*>(damaged.u)[17] ^= 0x10;
-  CHECK(!damaged.valid(design) && !damaged.restore(b, design));
+  for (auto& slot : damaged.slot) reinterpret_cast<unsigned char*>(slot.u)[17] ^= 0x10;
+  CHECK(damaged.restore(b, design) == -1);
   damaged = keep;
-  damaged.version = 2;
-  CHECK(!damaged.valid(design));
+  using Slot = typename fwsim::Retained<Scalar, T>::Slot;
+  for (auto& slot : damaged.slot) {
+    slot.version = 2;
+    slot.crc = fwsim::crc32(&slot, offsetof(Slot, crc));
+  }
+  CHECK(damaged.restore(b, design) == -1);
+
+  // The fingerprint changes with every part of the design, and ignores lambda0 with the fixed reference.
+  const auto differs = [&](const auto& mdl, const auto& tun, const ipilc::Task<Scalar>& tsk, ipilc::ReferenceMode md) {
+    return fwsim::fingerprint(mdl, tun, tsk, md, lambda0) != design;
+  };
+  auto tun = tuning;
+  tun.gamma = Scalar(0.5);
+  CHECK(differs(model, tun, task, mode));
+  tun = tuning;
+  tun.Q(1, 1) *= Scalar(2);
+  CHECK(differs(model, tun, task, mode));
+  tun = tuning;
+  tun.S(0, 0) *= Scalar(2);
+  CHECK(differs(model, tun, task, mode));
+  auto mdl = model;
+  mdl.a[0] += Scalar(0.1);
+  CHECK(differs(mdl, tuning, task, mode));
+  mdl = model;
+  mdl.b[1] += Scalar(0.1);
+  CHECK(differs(mdl, tuning, task, mode));
+  Scalar values2[4] = {values[0], values[1], values[2], values[3] + Scalar(1)};
+  CHECK(differs(model, tuning, ipilc::Task<Scalar>{task.times, values2, task.s, task.T}, mode));
+  const int times2[4] = {task.times[0], task.times[1], task.times[2], task.times[3] - 1};
+  CHECK(differs(model, tuning, ipilc::Task<Scalar>{times2, values, task.s, task.T}, mode));
+  CHECK(differs(model, tuning, task, ipilc::ReferenceMode::fixed));
+  CHECK(fwsim::fingerprint(model, tuning, task, ipilc::ReferenceMode::fixed, lambda0) ==
+        fwsim::fingerprint(model, tuning, task, ipilc::ReferenceMode::fixed, Scalar(-0.3)));
 }
 
 int main() {

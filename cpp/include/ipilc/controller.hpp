@@ -107,6 +107,18 @@ class Controller {
     return Status::ok;
   }
 
+  // Between batches: the gains for another model of the same orders (an adaptive estimate,
+  // adaptive.hpp), computed as setup computes them. Anything but ok leaves the gains as they were.
+  // Fixed sizes: no heap (the new gains are built on the stack); dynamic sizes allocate them.
+  Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
+    if (!batch_) return Status::not_ready;
+    if (model.order_a() != dy_.size() || model.order_b() != v_.size() + 1) return Status::bad_size;
+    GainsT fresh;
+    const Status s = make_gains(fresh, model, tuning, batch_->T);
+    if (s == Status::ok) gains_ = fresh;
+    return s;
+  }
+
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
   Index time() const { return t_; }
   const Batch<Scalar>& batch() const {  // once setup() returned ok
@@ -129,13 +141,8 @@ class Controller {
     if (ms != Status::ok) return ms;
     const Status rs = check_reference(mode, lambda0);
     if (rs != Status::ok) return rs;
-    const Status gs = gains_.compute(model, tuning, task.T);  // eqs. (18)-(22), once
+    const Status gs = make_gains(gains_, model, tuning, task.T);  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
-    if (tuning.gamma != Scalar(1)) {  // u = u(t,k-1) + gamma v: eq. (23) is linear, so scale its gains
-      gains_.k *= tuning.gamma;
-      gains_.cy *= tuning.gamma;
-      gains_.cv *= tuning.gamma;
-    }
     task_ = task;
     limit_ = signal_limit<Scalar>(task.s);
     batch_.emplace(batch);
@@ -146,6 +153,18 @@ class Controller {
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
     begin_batch();
+    return Status::ok;
+  }
+
+  // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
+  // (u = u(t,k-1) + gamma v: eq. 23 is linear, so its gains are scaled).
+  static Status make_gains(GainsT& gains, const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning,
+                           Index T) {
+    const Status gs = gains.compute(model, tuning, T);
+    if (gs != Status::ok || tuning.gamma == Scalar(1)) return gs;
+    gains.k *= tuning.gamma;
+    gains.cy *= tuning.gamma;
+    gains.cv *= tuning.gamma;
     return Status::ok;
   }
 

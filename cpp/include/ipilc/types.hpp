@@ -61,6 +61,8 @@ static_assert(max_N == 1000 && max_M == 100 && max_T == 2147483646, "message(Sta
 struct Defaults {
   static constexpr int N = 4, M = 3;
   static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8, gamma = 1.0;
+  // Adaptive IPILC (adaptive.hpp): recursive least squares on the increments.
+  static constexpr double forgetting = 1.0, initial_covariance = 1e4, min_information = 1e-9;
 };
 
 // The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
@@ -96,6 +98,7 @@ enum class Status : int {
   learning_gain,   // the learning gain gamma outside (0, 1]
   noise,           // a measurement-noise value is not finite, or so large that E_p could overflow
   no_undo,         // abort_batch() without undo storage in the batch memory
+  adaptation,      // RLS settings out of range (forgetting, initial covariance, min information)
   not_ready,       // setup() was not called, or failed
 };
 
@@ -137,6 +140,9 @@ inline const char* message(Status s) {
       return "the learning gain gamma must lie in (0, 1]: u(t,k) = u(t,k-1) + gamma v(t,k), gamma = 1 is the paper";
     case Status::noise:
       return "the measurement noise must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
+    case Status::adaptation:
+      return "the RLS settings must have forgetting in (0, 1], initial_covariance finite and > 0, and "
+             "min_information finite and >= 0";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";

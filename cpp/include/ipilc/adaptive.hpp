@@ -1,0 +1,213 @@
+// Adaptive IPILC: the model learns between batches, by recursive least squares on the iteration
+// increments of eq. (11), A dy = B v (a disturbance that repeats every batch cancels in them).
+#pragma once
+
+#include <cmath>
+
+#include "ipilc/controller.hpp"
+
+namespace ipilc {
+
+// Settings of the estimator (constant description).
+template <class Scalar>
+struct RlsSettings {
+  Scalar forgetting = Scalar(Defaults::forgetting);                  // in (0, 1], per batch
+  Scalar initial_covariance = Scalar(Defaults::initial_covariance);  // P(0) = c I
+  Scalar min_information = Scalar(Defaults::min_information);        // below: the batch is not learnt from
+
+  Status check() const {
+    const bool ok = forgetting > Scalar(0) && forgetting <= Scalar(1) && std::isfinite(initial_covariance) &&
+                    initial_covariance > Scalar(0) && std::isfinite(min_information) && min_information >= Scalar(0);
+    return ok ? Status::ok : Status::adaptation;
+  }
+};
+
+// Recursive least squares for theta = [a1..an, b1..bm] of dy(t) = phi(t)' theta + e(t), with
+// phi(t) = [-dy(t-1), .., -dy(t-n), v(t-1), .., v(t-m)] (zero before t = 0: every batch from rest):
+//   K = P phi / (1 + phi' P phi),  theta += K (dy(t) - phi' theta),  P -= K phi' P.
+// A batch is staged: end() keeps it (then P /= forgetting) or, when it carried no information
+// (sum of phi' P phi below min_information), undoes it. No heap after reset(); bounded work.
+template <class Scalar, int n = Dynamic, int m = Dynamic>
+class Rls {
+ public:
+  static constexpr int p = n == Dynamic || m == Dynamic ? Dynamic : n + m;
+  using Vec = Eigen::Matrix<Scalar, p, 1>;
+  using Mat = Eigen::Matrix<Scalar, p, p>;
+  using Model = Carima<Scalar, n, m>;
+
+  void reset(const Model& model, Scalar initial_covariance) {
+    na_ = model.order_a();
+    const Index pp = na_ + model.order_b();
+    theta_.resize(pp);
+    theta_ << model.a, model.b;
+    P_.setIdentity(pp, pp);
+    P_ *= initial_covariance;
+    phi_.setZero(pp);
+    Pphi_.setZero(pp);
+    gain_.setZero(pp);
+    saved_theta_ = theta_;
+    saved_P_ = P_;
+    information_ = 0;
+  }
+
+  // A batch starts from rest; what it learns is staged until end().
+  void begin() {
+    phi_.setZero();
+    saved_theta_ = theta_;
+    saved_P_ = P_;
+    information_ = 0;
+  }
+
+  // The measured increment dy(t): one equation.
+  void sample(Scalar dy) {
+    Pphi_.noalias() = P_ * phi_;
+    const Scalar q = phi_.dot(Pphi_);
+    information_ += q;
+    gain_ = Pphi_ / (Scalar(1) + q);
+    theta_ += gain_ * (dy - phi_.dot(theta_));
+    P_.noalias() -= gain_ * Pphi_.transpose();
+    for (Index i = 0; i < P_.rows(); ++i)  // symmetric against rounding
+      for (Index j = 0; j < i; ++j) P_(i, j) = P_(j, i) = Scalar(0.5) * (P_(i, j) + P_(j, i));
+    shift(0, na_, -dy);
+  }
+
+  // A lost measurement: no equation; dy(t) = 0 in the history, as the controller takes it.
+  void skip() { shift(0, na_, Scalar(0)); }
+
+  // The applied increment v(t) = u(t,k) - u(t,k-1).
+  void input(Scalar v) { shift(na_, theta_.size() - na_, v); }
+
+  // End of a batch: true if it was kept (learnt from), false if undone for want of information.
+  bool end(const RlsSettings<Scalar>& s) {
+    if (!(information_ >= s.min_information)) {
+      theta_ = saved_theta_;
+      P_ = saved_P_;
+      return false;
+    }
+    P_ /= s.forgetting;
+    return true;
+  }
+
+  // An aborted batch: as if it never ran.
+  void abort() {
+    theta_ = saved_theta_;
+    P_ = saved_P_;
+  }
+
+  Model model() const { return Model{theta_.head(na_), theta_.tail(theta_.size() - na_)}; }
+  const Vec& theta() const { return theta_; }
+  const Mat& covariance() const { return P_; }
+
+ private:
+  // phi[first..first+len) = [x, phi[first], .., phi[first+len-2]]
+  void shift(Index first, Index len, Scalar x) {
+    for (Index i = len - 1; i > 0; --i) phi_[first + i] = phi_[first + i - 1];
+    if (len > 0) phi_[first] = x;
+  }
+
+  Index na_ = 0;
+  Vec theta_, phi_, saved_theta_, Pphi_, gain_;  // Pphi_, gain_: scratch of sample()
+  Mat P_, saved_P_;
+  Scalar information_ = 0;
+};
+
+// The controller with its model estimated between batches: the same interface as Controller
+// (setup, begin_batch, step, end_batch, abort_batch), plus the model in use and two counts. Given
+// no RlsSettings it adapts nothing and is the Controller, to the bit.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
+class Adaptive {
+ public:
+  using Ctl = Controller<Scalar, n, m, N, M>;
+  using Model = Carima<Scalar, n, m>;
+  using TuningT = Tuning<Scalar, N, M>;
+
+  // Controller::setup, then the estimator from the model (rls = nullptr: no adaptation).
+  Status setup(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
+               ReferenceMode mode = ReferenceMode::updating, Scalar lambda0 = Scalar(Defaults::lambda0),
+               Start start = Start::rest, const RlsSettings<Scalar>* rls = nullptr) {
+    adapt_ = false;
+    if (rls && rls->check() != Status::ok) return status_ = rls->check();
+    status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start);
+    if (status_ != Status::ok) return status_;
+    model_ = model;
+    tuning_ = tuning;
+    if (rls) {
+      settings_ = *rls;
+      rls_.reset(model, rls->initial_covariance);
+      adapt_ = true;
+    }
+    unexcited_ = rejected_ = 0;
+    return status_;
+  }
+
+  Status status() const { return status_; }
+
+  void begin_batch() {
+    ctl_.begin_batch();
+    if (adapt_) rls_.begin();
+  }
+
+  Scalar step(Scalar y) {
+    if (!adapt_ || status_ != Status::ok || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
+    const Index t = ctl_.time();
+    const Batch<Scalar>& b = ctl_.batch();
+    const Scalar y_prev = b.y[t], u_prev = b.u[t];
+    const Scalar u = ctl_.step(y);
+    learn(b.y[t] == y, y - y_prev);  // the controller keeps exactly y unless it lost the measurement
+    rls_.input(u - u_prev);
+    return u;
+  }
+
+  // E_p of the batch, as Controller::end_batch; then the estimate: kept or undone, and used for the
+  // next batch's gains unless they cannot be formed.
+  Scalar end_batch(Scalar y) {
+    if (!adapt_ || status_ != Status::ok || ctl_.time() != ctl_.batch().T) return ctl_.end_batch(y);
+    const Index T = ctl_.batch().T;
+    const Scalar y_prev = ctl_.batch().y[T];
+    const Scalar ep = ctl_.end_batch(y);
+    learn(ctl_.batch().y[T] == y, y - y_prev);
+    if (!rls_.end(settings_)) {
+      ++unexcited_;
+      return ep;
+    }
+    const Model estimate = rls_.model();
+    if (ctl_.update_model(estimate, tuning_) == Status::ok)
+      model_ = estimate;
+    else
+      ++rejected_;
+    return ep;
+  }
+
+  Status abort_batch() {
+    const Status s = ctl_.abort_batch();
+    if (s == Status::ok && adapt_) rls_.abort();
+    return s;
+  }
+
+  Index faults() const { return ctl_.faults(); }
+  Index time() const { return ctl_.time(); }
+  const Batch<Scalar>& batch() const { return ctl_.batch(); }
+  const Model& model() const { return model_; }  // the model of the current (next) batch
+  const Rls<Scalar, n, m>& estimator() const { return rls_; }
+  Index unexcited() const { return unexcited_; }  // batches not learnt from (no excitation)
+  Index rejected() const { return rejected_; }    // estimates whose gains could not be formed
+
+ private:
+  void learn(bool measured, Scalar dy) {
+    if (measured)
+      rls_.sample(dy);
+    else
+      rls_.skip();
+  }
+
+  Ctl ctl_;
+  Rls<Scalar, n, m> rls_;
+  RlsSettings<Scalar> settings_{};
+  Model model_{};
+  TuningT tuning_{};
+  Status status_ = Status::not_ready;
+  bool adapt_ = false;
+  Index unexcited_ = 0, rejected_ = 0;
+};
+
+}  // namespace ipilc

@@ -1,0 +1,56 @@
+"""Adaptive IPILC: the model learns between batches, by recursive least squares on the increments
+of eq. (11), in the C++ core (ipilc::Adaptive, cpp/include/ipilc/adaptive.hpp)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import _core
+from ._checks import core, number
+
+__all__ = ["RLS"]
+
+
+@dataclass(frozen=True)
+class RLS:
+    """Recursive least squares on the iteration increments, for ``run(..., adapt=RLS())`` and
+    ``online(..., adapt=RLS())``.
+
+    During batch k every measured sample t gives one equation of eq. (11),
+    ``dy(t) = -a1 dy(t-1) - .. - an dy(t-n) + b1 v(t-1) + .. + bm v(t-m)`` (the increments from
+    batch k-1, zero before t = 0), which updates the estimate ``theta = [a; b]`` and its covariance
+    ``P``; a disturbance that repeats every batch cancels in it. At the end of the batch:
+
+    - if the batch carried no information (``sum phi' P phi < min_information``: no excitation,
+      as once the run has converged), its updates are undone and the model is kept;
+    - else ``P /= forgetting``, and the estimate becomes the model of the next batch, its gains
+      computed as at setup, unless they cannot be formed (the previous model is kept, counted).
+
+    Parameters
+    ----------
+    forgetting : float, optional
+        In (0, 1]: 1 (default) keeps all batches; lower weighs the older ones down, per batch.
+    initial_covariance : float, optional
+        ``P`` at the start, that multiple of the identity (default 1e4): how little the initial
+        model is trusted.
+    min_information : float, optional
+        The excitation below which a batch is not learnt from (default 1e-9).
+
+    Raises
+    ------
+    ValueError
+        With the core's message, if a value is outside its range.
+    """
+
+    forgetting: float = _core.defaults["forgetting"]  # the defaults are the core's (ipilc::Defaults)
+    initial_covariance: float = _core.defaults["initial_covariance"]
+    min_information: float = _core.defaults["min_information"]
+
+    def _core(self) -> tuple[float, float, float]:
+        return (self.forgetting, self.initial_covariance, self.min_information)
+
+    def __post_init__(self):
+        values = [number(name, getattr(self, name)) for name in ("forgetting", "initial_covariance", "min_information")]
+        core(_core.check_adaptation(*values), f"got {self!r}")
+        for name, v in zip(("forgetting", "initial_covariance", "min_information"), values):
+            object.__setattr__(self, name, v)

@@ -1,0 +1,294 @@
+"""A CARIMA model from recorded batches: ARX by least squares, and a choice of its orders.
+
+Each batch starts at rest (conventions §1): the regressors before t = 0 are zero. A batch holds
+inputs ``u(0..T-1)`` and outputs ``y(0..T)`` (as ``Result.u`` and ``Result.y``; outputs of the
+same length as the inputs are accepted too). The model is the one of eq. (1):
+
+    y(t) = -a1 y(t-1) - .. - a_na y(t-na) + b1 u(t-d-1) + .. + b_nb u(t-d-nb) + e(t)
+
+with ``d`` samples of extra dead time (``Carima.b`` then starts with d zeros). With
+``increments=True`` it is fitted to the differences between consecutive batches,
+``A dy = B du`` (eq. 11): the model the controller itself uses, blind to any disturbance that
+repeats every batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from ._checks import integer, real_array
+from .model import Carima
+
+__all__ = ["ArxResult", "arx", "select_order", "OrderTable"]
+
+
+@dataclass(frozen=True)
+class ArxResult:
+    """What :func:`arx` found.
+
+    Attributes
+    ----------
+    model : Carima
+        The fitted model (``b`` starts with ``delay`` zeros).
+    parameters : ndarray, shape (na + nb,)
+        ``[a1..a_na, b1..b_nb]`` (the b after the dead time).
+    covariance : ndarray, shape (na + nb, na + nb)
+        Their covariance, ``sigma^2 (Phi' Phi)^-1``.
+    sigma : float
+        The residual standard deviation (``RSS / (rows - parameters)``, square root).
+    fit : float
+        MATLAB ``compare``'s fit in percent, of the model simulated from the inputs (not one step
+        ahead): ``100 (1 - ||y - y_sim|| / ||y - mean(y)||)`` over every sample used.
+    na, nb, delay : int
+        The orders and the dead time.
+    rows : int
+        The number of equations (samples t >= 1 of every batch used).
+    rss : float
+        The residual sum of squares.
+    increments : bool
+        Whether it was fitted on the differences of consecutive batches.
+    """
+
+    model: Carima
+    parameters: np.ndarray
+    covariance: np.ndarray
+    sigma: float
+    fit: float
+    na: int
+    nb: int
+    delay: int
+    rows: int
+    rss: float
+    increments: bool
+
+    @property
+    def std(self) -> np.ndarray:
+        """The standard deviation of each parameter (the square root of the covariance's diagonal)."""
+        return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def aic(self) -> float:
+        """Akaike's criterion, ``rows log(RSS / rows) + 2 (na + nb)``."""
+        return float(self.rows * np.log(max(self.rss, np.finfo(float).tiny) / self.rows) + 2 * (self.na + self.nb))
+
+    def __repr__(self) -> str:
+        return (f"ArxResult(na={self.na}, nb={self.nb}, delay={self.delay}, fit={self.fit:.2f}%, "
+                f"sigma={self.sigma:.3g}, model={self.model!r})")
+
+
+def _batches(name: str, x) -> list[np.ndarray]:
+    """One batch (1-D), many of one length (2-D, a batch a row) or a list of unequal lengths."""
+    if isinstance(x, np.ndarray) or (isinstance(x, Sequence) and x and np.ndim(x[0]) == 0):
+        arr = real_array(name, x)
+        rows = [arr] if arr.ndim == 1 else list(arr) if arr.ndim == 2 else None
+        if rows is None:
+            raise ValueError(f"{name} must be one batch (1-D), a 2-D array (a batch a row) or a list of batches, "
+                             f"got shape {arr.shape}")
+    elif isinstance(x, Sequence):
+        rows = [real_array(f"{name}[{i}]", b) for i, b in enumerate(x)]
+    else:
+        raise TypeError(f"{name} must be an array or a list of batches, got {type(x).__name__}")
+    for i, b in enumerate(rows):
+        if b.ndim != 1:
+            raise ValueError(f"{name}[{i}] must be 1-D, got shape {b.shape}")
+        bad = np.flatnonzero(~np.isfinite(b))
+        if bad.size:
+            raise ValueError(f"{name} is not finite in batch {i} at t = {int(bad[0])} ({b[bad[0]]})")
+    if not rows:
+        raise ValueError(f"{name} holds no batch")
+    return rows
+
+
+def _data(u, y, increments: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    us, ys = _batches("u", u), _batches("y", y)
+    if len(us) != len(ys):
+        raise ValueError(f"u has {len(us)} batches and y {len(ys)}")
+    for i, (ub, yb) in enumerate(zip(us, ys)):
+        if yb.size not in (ub.size, ub.size + 1):
+            raise ValueError(f"batch {i}: y must have as many samples as u, or one more (T+1 outputs for T inputs); "
+                             f"got {yb.size} and {ub.size}")
+    if increments:
+        if len(us) < 2:
+            raise ValueError("increments=True needs at least two batches (it fits their differences)")
+        if len({b.size for b in us}) > 1 or len({b.size for b in ys}) > 1:
+            raise ValueError("increments=True needs batches of one length (the differences are taken sample by sample)")
+        us = [us[k] - us[k - 1] for k in range(1, len(us))]
+        ys = [ys[k] - ys[k - 1] for k in range(1, len(ys))]
+    return us, ys
+
+
+def _regressors(ub: np.ndarray, yb: np.ndarray, na: int, nb: int, delay: int) -> np.ndarray:
+    """Rows t = 1..len(y)-1: [-y(t-1)..-y(t-na), u(t-d-1)..u(t-d-nb)], zero before t = 0."""
+    L = yb.size
+    t = np.arange(1, L)
+    cols = []
+    for i in range(1, na + 1):
+        cols.append(np.where(t - i >= 0, -yb[np.clip(t - i, 0, None)], 0.0))
+    for j in range(1, nb + 1):
+        lag = t - delay - j
+        cols.append(np.where((lag >= 0) & (lag < ub.size), ub[np.clip(lag, 0, ub.size - 1)], 0.0))
+    return np.column_stack(cols) if cols else np.zeros((L - 1, 0))
+
+
+def _orders(na, nb, delay) -> tuple[int, int, int]:
+    na, nb, delay = integer("na", na), integer("nb", nb), integer("delay", delay)
+    if na < 1 or nb < 1 or delay < 0:
+        raise ValueError(f"na >= 1, nb >= 1 and delay >= 0 (a CARIMA model has n, m >= 1), got na = {na}, "
+                         f"nb = {nb}, delay = {delay}")
+    return na, nb, delay
+
+
+def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> ArxResult:
+    """Fit an ARX model to recorded batches by least squares.
+
+    Parameters
+    ----------
+    u : array_like
+        The inputs: one batch (1-D), a 2-D array with a batch a row, or a list of batches of any
+        lengths.
+    y : array_like
+        The outputs, laid out as u; each batch as long as its u, or one sample longer.
+    na, nb : int
+        The orders of A and B (>= 1).
+    delay : int, optional
+        Extra dead time in samples (B = q^-(delay+1) (b1 + b2 q^-1 + ..)); default 0.
+    increments : bool, optional
+        Fit the differences of consecutive batches (eq. 11), which removes a disturbance that
+        repeats every batch; needs at least two batches of one length.
+
+    Returns
+    -------
+    ArxResult
+
+    Raises
+    ------
+    ValueError
+        If the data hold a NaN or inf (it says where), there are too few samples for the
+        parameters, or the regressors are rank-deficient (an input that does not excite the
+        model, such as a constant or zero input, or orders too high for the data).
+
+    Examples
+    --------
+    >>> plant = Carima(a=[-0.8], b=[0.5])
+    >>> u = np.sin(np.arange(50) / 3.0)
+    >>> fit = arx(u, plant.simulate(u), na=1, nb=1)
+    >>> np.round(fit.parameters, 10).tolist()
+    [-0.8, 0.5]
+    """
+    na, nb, delay = _orders(na, nb, delay)
+    us, ys = _data(u, y, bool(increments))
+    Phi = np.vstack([_regressors(ub, yb, na, nb, delay) for ub, yb in zip(us, ys)])
+    target = np.concatenate([yb[1:] for yb in ys])
+    p = na + nb
+    rows = target.size
+    if rows <= p:
+        raise ValueError(f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
+                         f"record more or longer batches, or lower the orders")
+    s = np.linalg.svd(Phi, compute_uv=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise ValueError(f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the input "
+                         "does not excite a model of these orders (a constant or zero input, or orders too high for "
+                         "the data); use a richer input or lower orders")
+    theta, *_ = np.linalg.lstsq(Phi, target, rcond=None)
+    resid = target - Phi @ theta
+    rss = float(resid @ resid)
+    dof = rows - p
+    sigma2 = rss / dof
+    cov = sigma2 * np.linalg.inv(Phi.T @ Phi)
+    model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]])
+    fit = _fit(model, us, ys)
+    return ArxResult(model=model, parameters=theta, covariance=cov, sigma=float(np.sqrt(sigma2)), fit=fit, na=na,
+                     nb=nb, delay=delay, rows=rows, rss=rss, increments=bool(increments))
+
+
+def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
+    """MATLAB compare's fit (percent) of the simulated model over all batches, t >= 1."""
+    err, dev = [], []
+    mean = np.concatenate([yb[1:] for yb in ys]).mean()
+    for ub, yb in zip(us, ys):
+        T = yb.size - 1
+        uu = np.zeros(T)
+        uu[: min(T, ub.size)] = ub[:T]
+        sim = model.simulate(uu)
+        err.append(yb[1:] - sim[1:])
+        dev.append(yb[1:] - mean)
+    num, den = np.linalg.norm(np.concatenate(err)), np.linalg.norm(np.concatenate(dev))
+    return float(100.0 * (1.0 - num / den)) if den > 0 else float("nan")
+
+
+@dataclass(frozen=True)
+class OrderTable:
+    """What :func:`select_order` tried: one row per (na, nb, delay), best first.
+
+    Attributes
+    ----------
+    best : ArxResult
+        The chosen fit.
+    rows : list of dict
+        na, nb, delay, aic, fit (on the fitting data), validation_fit (on the held-out batches, or
+        NaN), and error (why a point could not be fitted, else '').
+    criterion : str
+        'aic' or 'validation'.
+    """
+
+    best: ArxResult
+    rows: list[dict[str, Any]]
+    criterion: str
+
+
+def select_order(u, y, na: Iterable[int] = (1, 2, 3, 4), nb: Iterable[int] = (1, 2, 3, 4),
+                 delay: Iterable[int] = (0, 1, 2), criterion: str = "aic", validation=None,
+                 increments: bool = False) -> OrderTable:
+    """Fit :func:`arx` over a grid of orders and dead times and keep the best.
+
+    Parameters
+    ----------
+    u, y : array_like
+        The fitting batches, as for :func:`arx`.
+    na, nb, delay : iterable of int, optional
+        The grid.
+    criterion : {'aic', 'validation'}, optional
+        The lowest AIC on the fitting data (default), or the highest fit on held-out batches.
+    validation : (u_val, y_val), optional
+        The held-out batches (needed for 'validation'; reported for 'aic' too).
+    increments : bool, optional
+        As for :func:`arx`.
+
+    Returns
+    -------
+    OrderTable
+
+    Raises
+    ------
+    ValueError
+        If no point of the grid can be fitted, or the criterion needs data that were not given.
+    """
+    if criterion not in ("aic", "validation"):
+        raise ValueError(f"criterion must be 'aic' or 'validation', got {criterion!r}")
+    if criterion == "validation" and validation is None:
+        raise ValueError("criterion='validation' needs validation=(u_val, y_val), batches not used for the fit")
+    val = _data(validation[0], validation[1], bool(increments)) if validation is not None else None
+    rows: list[dict[str, Any]] = []
+    fits: list[tuple[ArxResult, float]] = []
+    for a, b, d in product(na, nb, delay):
+        try:
+            res = arx(u, y, a, b, d, increments)
+        except ValueError as e:
+            rows.append(dict(na=a, nb=b, delay=d, aic=np.nan, fit=np.nan, validation_fit=np.nan, error=str(e)))
+            continue
+        vf = _fit(res.model, *val) if val is not None else np.nan
+        rows.append(dict(na=a, nb=b, delay=d, aic=res.aic, fit=res.fit, validation_fit=vf, error=""))
+        fits.append((res, vf))
+    if not fits:
+        raise ValueError("no point of the grid could be fitted: " + "; ".join(str(r["error"]) for r in rows[:3]))
+    if criterion == "aic":
+        best, _ = min(fits, key=lambda rv: rv[0].aic)
+        rows.sort(key=lambda r: np.inf if np.isnan(r["aic"]) else float(r["aic"]))
+    else:
+        best, _ = max(fits, key=lambda rv: -np.inf if np.isnan(rv[1]) else rv[1])
+        rows.sort(key=lambda r: np.inf if np.isnan(r["validation_fit"]) else -float(r["validation_fit"]))
+    return OrderTable(best=best, rows=rows, criterion=criterion)
