@@ -196,6 +196,30 @@ def test_a_damaged_file_is_refused(tmp_path):
         ipilc.State.load(tmp_path / "missing.npz")
 
 
+def test_every_flipped_byte_is_refused_or_harmless(tmp_path):
+    """A state file with any one byte flipped (by 0x01 or 0xFF, alternately) loads as the same state or
+    is a ValueError: never another exception, never a different state."""
+    path = tmp_path / "s.npz"
+    good = CTL.run(TASK, 3).state
+    good.save(path)
+    data = bytearray(path.read_bytes())
+    bad = tmp_path / "flipped.npz"
+    refused = 0
+    for i in range(len(data)):
+        flipped = bytearray(data)
+        flipped[i] ^= 0x01 if i % 2 else 0xFF
+        bad.write_bytes(flipped)
+        try:
+            st = ipilc.State.load(bad)
+        except ValueError:
+            refused += 1
+            continue
+        for name in ("y", "u", "reference", "Q", "S"):
+            np.testing.assert_array_equal(getattr(st, name), getattr(good, name))
+        assert st.iteration == good.iteration and not st.differences(CTL, TASK, "updating", -0.8)
+    assert refused > len(data) // 2  # most flips are caught (by the zip's CRC-32 on the arrays)
+
+
 # --- interrupted batches -----------------------------------------------------------------------
 
 @pytest.mark.parametrize("stops", [0, 1, 37, T - 1, T, [40, 0], [T, 12, 99]])
@@ -229,14 +253,15 @@ def test_abort_between_batches_changes_nothing():
     assert after.iteration == 2
 
 
-def test_one_batch_at_a_time_from_one_thread():
+def test_one_batch_at_a_time_from_one_thread(tmp_path):
     on = CTL.online(TASK)
     on.begin_batch()
     with pytest.raises(RuntimeError, match="begin_batch\\(\\) called twice"):
         on.begin_batch()
     on._lock.acquire()  # another thread inside a call
     try:
-        for call in (on.abort_batch, on.state, lambda: on.step(0.0)):
+        for call in (on.begin_batch, on.abort_batch, on.state, lambda: on.step(0.0), lambda: on.end_batch(0.0),
+                     lambda: on.save(tmp_path / "s.npz")):
             with pytest.raises(RuntimeError, match="in use by another thread"):
                 call()
     finally:
@@ -273,10 +298,6 @@ def test_oracle_agrees_from_a_recorded_batch_and_a_state():
         for what in ("u", "y", "reference", "errors"):
             assert_agree(getattr(res, what), getattr(ref, what), 1e-9, what)
         assert res.k.tolist() == ref.k.tolist()
-
-
-def test_gamma_one_is_the_paper_bit_for_bit():
-    assert_same(ipilc.IPILC(CASE.model, **CASE.tuning, gamma=1.0).run(TASK, 10), CTL.run(TASK, 10))
 
 
 def test_a_lower_gain_trades_speed_for_noise():
@@ -340,3 +361,33 @@ def test_initial_batch_must_be_a_pair():
             CTL.run(TASK, 2, initial_batch=bad)
     with pytest.raises(TypeError):
         ipilc.IPILC(CASE.model, gamma="0.5")
+
+
+# --- the paper's numbers did not move ----------------------------------------------------------
+
+def golden_hashes():
+    """SHA-256 of E_p, u, y (float64 bytes) of run() on the paper's cases, 30 iterations, UR and FR."""
+    import hashlib
+
+    out = {}
+    for name in ("unstable", "stable"):
+        case = ipilc.paper_case(name)
+        ctl = ipilc.IPILC(case.model, **case.tuning)
+        for reference in ("updating", "fixed"):
+            res = ctl.run(case.task, 30, reference=reference, lambda0=case.lambda0)
+            out[f"{name}-{reference}"] = {
+                k: hashlib.sha256(np.ascontiguousarray(getattr(res, k), dtype=np.float64).tobytes()).hexdigest()
+                for k in ("errors", "u", "y")}
+    return out
+
+
+@pytest.mark.skipif(__import__("platform").machine() != "x86_64", reason="the hashes are of an x86-64 build")
+def test_gamma_one_and_the_undo_log_leave_the_paper_bit_for_bit():
+    """data/paper_golden.json was written by this same function with ipilc 0.2.0 at commit eac2fd4,
+    before the learning gain, the undo log and the measurement noise existed (built by pip with
+    g++ 12 -O3, x86-64 baseline): the default path must still give those bits."""
+    import json
+    import pathlib
+
+    golden = json.loads((pathlib.Path(__file__).parent / "data" / "paper_golden.json").read_text())
+    assert golden_hashes() == golden

@@ -1,0 +1,42 @@
+"""docs/models.md runs as written: its Python blocks, in order, in one namespace (each asserts what
+it claims); the numbers its text quotes are checked here."""
+
+import pathlib
+import re
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PAGE = (ROOT / "docs" / "models.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def scope():
+    pytest.importorskip("control")
+    ns = {}
+    for code in re.findall(r"```python\n(.*?)```", PAGE, re.S):
+        exec(compile(code, "docs/models.md", "exec"), ns)
+    return ns
+
+
+def test_the_examples_run(scope):
+    assert scope["fit"].na == 3 and scope["fit"].delay == 1
+    assert f"fit={scope['fit'].fit:.2f}%" in PAGE
+    assert f"sigma={scope['fit'].sigma:.3g}" in PAGE
+
+
+def test_the_quoted_numbers(scope):
+    import ipilc
+
+    learnt, fixed = scope["learnt"], scope["fixed"]
+    assert f"{fixed.errors[-1]:.0e}".replace("e+0", "e") in PAGE      # 6e8
+    assert f"{learnt.errors[-1]:.0e}".replace("e-0", "e-") in PAGE    # 1e-9
+    m = learnt.models[-1]
+    assert f"a=[{m.a[0]:.5f}, {m.a[1]:.5f}], b=[{m.b[0]:.5f}, {m.b[1]:.5f}]" in PAGE
+    truth = np.r_[scope["real"].a, scope["real"].b]
+    for c, text in ((1e4, "8e-4"), (1e12, "8e-12")):
+        r = scope["ctl"].run(scope["task"], 30, reference="fixed", plant=scope["real"],
+                             adapt=ipilc.RLS(initial_covariance=c))
+        err = np.abs(np.r_[r.models[-1].a, r.models[-1].b] - truth).max()
+        assert f"{err:.0e}".replace("e-0", "e-") == text
