@@ -23,7 +23,7 @@ LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc
            -Wl,-Map=$@.map $(addprefix -Wl$(comma)--wrap=,$(WRAP))
 
 .PHONY: all
-all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf
+all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf
 
 $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/main.o $(BUILD)/startup.o
@@ -32,11 +32,18 @@ $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 $(BUILD)/baseline.elf: $(BUILD)/baseline.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/baseline.o $(BUILD)/startup.o
 
+# Adaptive IPILC on a mismatched plant (main.cpp, IPILC_M4_ADAPTIVE): what adaptation adds.
+$(BUILD)/adaptive.elf: $(BUILD)/adaptive.o $(BUILD)/startup.o $(HERE)/link.ld
+	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/adaptive.o $(BUILD)/startup.o
+
+$(BUILD)/adaptive.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DIPILC_M4_ADAPTIVE -c -o $@ $<
+
 $(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
-size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf
+size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf
 	$(SIZE) $^
 
 $(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)

@@ -1,5 +1,6 @@
 // firmware_sim for a Cortex-M4F (QEMU mps2-an386): the paper's case 2 ("stable") with the updating
-// reference, 30 iterations, in single precision, batch storage in static arrays, no heap.
+// reference, 30 iterations, in single precision, batch storage in static arrays, no heap (and, with
+// IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant).
 // Prints `k E_p` lines like the host `firmware_sim --case stable --float`, then `# ` lines with the
 // heap count, the stack high-water mark and SysTick counts (instructions under `qemu -icount`).
 #include <cstdint>
@@ -8,6 +9,7 @@
 #include <cstring>
 #include <new>
 #include <optional>
+#include <type_traits>
 
 #include "ipilc.hpp"
 
@@ -19,6 +21,14 @@ extern "C" void initialise_monitor_handles(void);
 constexpr bool baseline = true;
 #else
 constexpr bool baseline = false;
+#endif
+// -DIPILC_M4_ADAPTIVE: adaptive IPILC (ipilc::Adaptive, RLS between batches) with the fixed
+// reference on a plant other than the model (b = 0.4, 0.9 instead of 1, 0.5), where the fixed
+// model diverges: the flash, RAM, stack and instructions that adaptation adds.
+#ifdef IPILC_M4_ADAPTIVE
+constexpr bool adaptive = true;
+#else
+constexpr bool adaptive = false;
 #endif
 
 // ---- Heap counter: every allocation entry point of newlib and libstdc++ (-Wl,--wrap=...) -------
@@ -91,7 +101,7 @@ constexpr int n = 2, m = 2, N = 4, M = 3, T = 100, s = 4, K = 30;
 static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ipilc::paper_cases[1].M == M,
               "the static storage below is sized for case 2");
 
-using Ctl = ipilc::Controller<float, n, m, N, M>;
+using Ctl = std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>, ipilc::Controller<float, n, m, N, M>>;
 using Plant = ipilc::CarimaPlant<float, n, m>;
 
 // Batch memory (y: T+1, u: T, r: T+1) and the task's targets, in static arrays.
@@ -107,6 +117,31 @@ __attribute__((noinline)) void ctl_begin() { ctl->begin_batch(); }
 __attribute__((noinline)) float ctl_step(float y) { return ctl->step(y); }
 __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
 
+// The plain image: case 2 with the updating reference, the plant the model.
+[[maybe_unused]] ipilc::Status start(ipilc::Controller<float, n, m, N, M>& c, const ipilc::Carima<float, n, m>& model,
+                    const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
+                    const ipilc::Batch<float>& batch, float lambda0) {
+  plant.emplace(model);
+  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::updating, lambda0);
+}
+[[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M>&) {}
+
+// The adaptive image: the fixed reference, a plant with b = 0.4, 0.9, RLS with the core's defaults.
+[[maybe_unused]] ipilc::Status start(ipilc::Adaptive<float, n, m, N, M>& c, const ipilc::Carima<float, n, m>& model,
+                    const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
+                    const ipilc::Batch<float>& batch, float lambda0) {
+  ipilc::Carima<float, n, m> real = model;
+  real.b << 0.4f, 0.9f;
+  plant.emplace(real);
+  const ipilc::RlsSettings<float> rls{};
+  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::fixed, lambda0, ipilc::Start::rest, &rls);
+}
+[[maybe_unused]] void print_adaptation(const ipilc::Adaptive<float, n, m, N, M>& c) {
+  const auto& est = c.model();
+  std::printf("# adapted model: a %.9g %.9g, b %.9g %.9g; unexcited %d, rejected %d\n", double(est.a[0]),
+              double(est.a[1]), double(est.b[0]), double(est.b[1]), int(c.unexcited()), int(c.rejected()));
+}
+
 // The one setup (checks, gains of eqs. 18-22) once, at start-up.
 __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
   const ipilc::Carima<float, n, m> model = ipilc::model_of<float, n, m>(pc);
@@ -115,11 +150,7 @@ __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
   if (task.check() != ipilc::Status::ok) return task.check();
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);  // r(.,1)
   ctl.emplace();
-  const ipilc::Status st = ctl->setup(model, ipilc::tuning_of<float, N, M>(pc), task, batch,
-                                      ipilc::ReferenceMode::updating, float(pc.lambda0));
-  if (st != ipilc::Status::ok) return st;
-  plant.emplace(model);
-  return ipilc::Status::ok;
+  return start(*ctl, model, ipilc::tuning_of<float, N, M>(pc), task, batch, float(pc.lambda0));
 }
 
 // Overhead of one ticks()..ticks() pair with nothing between, and SysTick ticks per instruction
@@ -210,6 +241,7 @@ int main() {
   if (steps > 0)
     std::printf("# instructions per step: mean %.1f, min %.1f, max %.1f\n",
                 double(step_ticks) / steps / ticks_per_insn, step_min / ticks_per_insn, step_max / ticks_per_insn);
+  if (!baseline) print_adaptation(*ctl);
   const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0;
   std::printf("# %s\n", ok ? "ok" : "FAILED");
   return ok ? 0 : 1;

@@ -5,7 +5,8 @@
 # Output: the firmware's semihosting output on stdout (`k E_p` lines, then `# ` lines); exit status
 # that of the firmware (0: ok), 124 if QEMU was stopped by the time limit, 77 if a tool is missing.
 # Environment: IPILC_M4_BUILD (build directory), IPILC_M4_TIMEOUT (seconds, default 120),
-# IPILC_PYTHON (the Python whose site-packages may hold cmeel-eigen).
+# IPILC_PYTHON (the Python whose site-packages may hold cmeel-eigen), IPILC_M4_IMAGE (ipilc-m4,
+# the default, or adaptive).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -27,4 +28,4 @@ make -s -C "$here" BUILD="$build" EIGEN="$eigen" -j2 all >&2
 # -icount shift=10: every instruction advances virtual time by 2^10 ns, so SysTick (25 MHz core
 # clock on this board) counts 25.6 ticks per instruction; the firmware divides it out.
 timeout "${IPILC_M4_TIMEOUT:-120}" qemu-system-arm -M mps2-an386 -nographic -semihosting \
-  -icount shift=10 -kernel "$build/ipilc-m4.elf" < /dev/null
+  -icount shift=10 -kernel "$build/${IPILC_M4_IMAGE:-ipilc-m4}.elf" < /dev/null

@@ -32,6 +32,14 @@ CASE = ipilc.paper_case("stable")
 TOL = 8 * np.finfo(np.float32).eps * np.abs(CASE.task.values).max()  # on sqrt(E_p), see above
 
 
+def run_image(build, image="ipilc-m4"):
+    env = dict(os.environ, IPILC_M4_BUILD=str(build), IPILC_M4_TIMEOUT="120", IPILC_PYTHON=sys.executable,
+               IPILC_M4_IMAGE=image)
+    proc = subprocess.run(["bash", str(RUN)], capture_output=True, text=True, env=env, timeout=900)
+    assert proc.returncode == 0, f"run.sh exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout
+
+
 @pytest.fixture(scope="module")
 def firmware(tmp_path_factory):
     """Builds and runs the image once; returns (parsed output, build directory)."""
@@ -42,10 +50,15 @@ def firmware(tmp_path_factory):
             pytest.fail(reason)
         pytest.skip(reason)
     build = tmp_path_factory.mktemp("cortex-m4")
-    env = dict(os.environ, IPILC_M4_BUILD=str(build), IPILC_M4_TIMEOUT="120", IPILC_PYTHON=sys.executable)
-    proc = subprocess.run(["bash", str(RUN)], capture_output=True, text=True, env=env, timeout=900)
-    assert proc.returncode == 0, f"run.sh exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
-    return parse(proc.stdout), build
+    return parse(run_image(build)), build
+
+
+@pytest.fixture(scope="module")
+def adaptive(firmware):
+    """The adaptive image (built with the others by run.sh), run once: (parsed output, its text)."""
+    _, build = firmware
+    text = run_image(build, "adaptive")
+    return parse(text), text
 
 
 def errors_of(text):
@@ -150,3 +163,30 @@ def test_flash_and_ram_of_the_controller(firmware):
     assert batch_memory <= ram - ram0 <= batch_memory + 1024  # measured: 1628 bytes
     assert 0 < flash - flash0 <= 64 * 1024  # measured: about 20 KB, mostly Gains::compute's LLT
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407 (168 MHz M4F)
+
+
+def test_adaptive_image_learns_the_plant_without_heap(adaptive, fwsim):
+    """ipilc::Adaptive on the M4 (fixed reference, plant b = 0.4, 0.9 against the model's 1, 0.5, where
+    the fixed model diverges): no heap in the set-up nor in the batches, where each end_batch updates
+    the estimate and recomputes the gains; the same E_p as the host firmware_sim in float."""
+    out, text = adaptive
+    assert out["last"] == "# ok" and out["faults"] == 0
+    probe, setup, batches = out["heap"]
+    assert probe >= 1 and setup == 0 and batches == 0
+    assert out["errors"][-1] < 1e-6
+    est = [float(x) for x in re.search(r"# adapted model: a (\S+) (\S+), b (\S+) (\S+);", text).groups()]
+    np.testing.assert_allclose(est, [-1.5, 0.7, 0.4, 0.9], atol=2e-3)
+    host = subprocess.run([fwsim, "--a", "-1.5,0.7", "--b", "1,0.5", "--plant-b", "0.4,0.9", "--points",
+                           "32:6,40:8,65:-5,92:9", "--T", "100", "--reference", "fixed", "--adapt", "rls", "--float",
+                           "--iterations", str(K)], capture_output=True, text=True, timeout=60, check=True)
+    assert_errors_close(out["errors"], errors_of(host.stdout)[1], "adaptive M4 vs host firmware_sim --float")
+    _, _, _, peak = out["step"]
+    assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 442 instructions a step (RLS included)
+
+
+def test_flash_and_ram_added_by_adaptation(firmware):
+    _, build = firmware
+    flash, ram = section_sizes(build / "ipilc-m4.elf")
+    flash_a, ram_a = section_sizes(build / "adaptive.elf")
+    assert 0 < flash_a - flash <= 16 * 1024  # measured: see README
+    assert 0 < ram_a - ram <= 1024  # the estimator: theta, P and their staged copies, the tuning

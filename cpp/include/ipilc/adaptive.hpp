@@ -65,9 +65,10 @@ class Rls {
     information_ += q;
     gain_ = Pphi_ / (Scalar(1) + q);
     theta_ += gain_ * (dy - phi_.dot(theta_));
-    P_.noalias() -= gain_ * Pphi_.transpose();
-    for (Index i = 0; i < P_.rows(); ++i)  // symmetric against rounding
-      for (Index j = 0; j < i; ++j) P_(i, j) = P_(j, i) = Scalar(0.5) * (P_(i, j) + P_(j, i));
+    // P -= K phi' P = gain Pphi': symmetric, so one triangle is computed and mirrored (exactly
+    // symmetric whatever the rounding).
+    for (Index j = 0; j < P_.cols(); ++j)
+      for (Index i = 0; i <= j; ++i) P_(j, i) = P_(i, j) -= gain_[i] * Pphi_[j];
     shift(0, na_, -dy);
   }
 
