@@ -60,6 +60,7 @@ class Online {
   }
   Index unexcited() const { return ctl_.unexcited(); }
   Index rejected() const { return ctl_.rejected(); }
+  Index faulty() const { return ctl_.faulty(); }
   // Copies: Python never holds a pointer into this object's memory.
   ipilc::Vector<double> y() const { return y_; }
   ipilc::Vector<double> u() const { return u_; }
@@ -89,6 +90,7 @@ inline void expose_online(py::module_& m) {
       .def_property_readonly("model", &Online::model)
       .def_property_readonly("unexcited", &Online::unexcited)
       .def_property_readonly("rejected", &Online::rejected)
+      .def_property_readonly("faulty", &Online::faulty)
       .def_property_readonly("y", &Online::y)
       .def_property_readonly("u", &Online::u)
       .def_property_readonly("reference", &Online::r);

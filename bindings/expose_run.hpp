@@ -12,7 +12,7 @@ template <class Scalar>
 struct Adaptation {
   ipilc::RlsSettings<Scalar> settings;
   Scalar* models;
-  Index unexcited = 0, rejected = 0;
+  Index unexcited = 0, rejected = 0, faulty = 0;
 };
 
 // Setup and loop for one instantiation: sizes fixed (<2,2,4,3> with a <2,2> plant, the paper's) or
@@ -47,6 +47,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
     }
     adapt->unexcited = ctl.unexcited();
     adapt->rejected = ctl.rejected();
+    adapt->faulty = ctl.faulty();
   }
   py::gil_scoped_acquire acquire;
   raise_if(status);
@@ -141,6 +142,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
     out["models"] = models;
     out["unexcited"] = adapt->unexcited;
     out["rejected"] = adapt->rejected;
+    out["faulty"] = adapt->faulty;
   }
   return out;
 }

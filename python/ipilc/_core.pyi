@@ -62,6 +62,7 @@ class _RunOutput(TypedDict, total=False):
     models: npt.NDArray[np.floating[Any]]  # only with adapt: (iterations, n + m)
     unexcited: int
     rejected: int
+    faulty: int
 
 class _Gains(TypedDict):
     markov: npt.NDArray[np.float64]
@@ -132,6 +133,8 @@ class Online:
     def unexcited(self) -> int: ...
     @property
     def rejected(self) -> int: ...
+    @property
+    def faulty(self) -> int: ...
     @property
     def y(self) -> npt.NDArray[np.float64]: ...
     @property

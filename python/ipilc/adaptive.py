@@ -22,9 +22,16 @@ class RLS:
     ``P``; a disturbance that repeats every batch cancels in it. At the end of the batch:
 
     - if the batch carried no information (``sum phi' P phi < min_information``: no excitation,
-      as once the run has converged), its updates are undone and the model is kept;
-    - else ``P /= forgetting``, and the estimate becomes the model of the next batch, its gains
-      computed as at setup, unless they cannot be formed (the previous model is kept, counted).
+      as once the run has converged), its updates are undone and the model is kept; so they are
+      when a measurement was lost in it or in the batch before (its increments then span two
+      batches);
+    - else ``P /= forgetting`` (only while the trace of P stays within that of P(0): no windup),
+      and the estimate becomes the model of the next batch, its gains computed as at setup,
+      unless they cannot be formed (the previous model is kept, counted).
+
+    Under measurement noise the estimate is biased (the noise is in the regressors ``dy`` too: an
+    errors-in-variables problem); noise-free it converges to the plant up to the pull of the
+    prior, proportional to ``1 / initial_covariance``.
 
     Parameters
     ----------

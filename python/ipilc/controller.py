@@ -41,8 +41,9 @@ class Result(BatchResult):
         With ``adapt=``: the model the controller used in each batch (index k-1), the first the
         design's; None without adaptation.
     adaptation : dict or None
-        With ``adapt=``: ``unexcited`` (batches not learnt from) and ``rejected`` (estimates whose
-        gains could not be formed); None without adaptation.
+        With ``adapt=``: ``unexcited`` (batches not learnt from for want of excitation), ``faulty``
+        (not learnt from: a lost measurement in it or in the batch before) and ``rejected``
+        (estimates whose gains could not be formed); None without adaptation.
     """
 
     reference: np.ndarray
@@ -424,7 +425,8 @@ class IPILC:
             iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q, S=self.S,
             gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
         models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
-        adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]))
+        adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]),
+                                                     faulty=int(out["faulty"]))
         return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
                       faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation)
@@ -675,8 +677,9 @@ class Online:
 
     @property
     def adaptation(self) -> dict | None:
-        """With ``adapt=``: ``unexcited`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
-        return None if self._adapt is None else dict(unexcited=self._c.unexcited, rejected=self._c.rejected)
+        """With ``adapt=``: ``unexcited``, ``faulty`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
+        return None if self._adapt is None else dict(unexcited=self._c.unexcited, rejected=self._c.rejected,
+                                                     faulty=self._c.faulty)
 
     @property
     def reference(self) -> np.ndarray:

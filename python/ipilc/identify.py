@@ -37,12 +37,16 @@ class ArxResult:
     parameters : ndarray, shape (na + nb,)
         ``[a1..a_na, b1..b_nb]`` (the b after the dead time).
     covariance : ndarray, shape (na + nb, na + nb)
-        Their covariance, ``sigma^2 (Phi' Phi)^-1``.
+        Their covariance, ``sigma^2 (Phi' Phi)^-1`` (for white equation errors; with
+        ``increments=True`` consecutive differences share a batch's noise, and it is optimistic:
+        the normalised errors spread about 1.1-1.25 instead of 1).
     sigma : float
         The residual standard deviation (``RSS / (rows - parameters)``, square root).
     fit : float
         MATLAB ``compare``'s fit in percent, of the model simulated from the inputs (not one step
-        ahead): ``100 (1 - ||y - y_sim|| / ||y - mean(y)||)`` over every sample used.
+        ahead): ``100 (1 - ||y - y_sim|| / ||y - mean(y)||)``, pooled over every sample t >= 1 of
+        every batch (``compare`` gives one per experiment); with ``increments=True``, of the
+        differences.
     na, nb, delay : int
         The orders and the dead time.
     rows : int
@@ -168,8 +172,9 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     ------
     ValueError
         If the data hold a NaN or inf (it says where), there are too few samples for the
-        parameters, or the regressors are rank-deficient (an input that does not excite the
-        model, such as a constant or zero input, or orders too high for the data).
+        parameters, or the regressors are rank-deficient (data that do not determine the model:
+        a zero input, data constant from the first sample, or orders too high for the data). A
+        step from rest does determine it.
 
     Examples
     --------
@@ -188,17 +193,21 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     if rows <= p:
         raise ValueError(f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
                          f"record more or longer batches, or lower the orders")
-    s = np.linalg.svd(Phi, compute_uv=False)
+    scale = np.linalg.norm(Phi, axis=0)  # columns to unit norm: the rank test is blind to units
+    scale[scale == 0] = 1.0
+    Phis = Phi / scale
+    s = np.linalg.svd(Phis, compute_uv=False)
     if s[-1] <= 1e-10 * s[0]:
-        raise ValueError(f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the input "
-                         "does not excite a model of these orders (a constant or zero input, or orders too high for "
-                         "the data); use a richer input or lower orders")
-    theta, *_ = np.linalg.lstsq(Phi, target, rcond=None)
+        raise ValueError(f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the data "
+                         "do not determine a model of these orders (a zero input, data constant from the first "
+                         "sample, or orders too high for the data); use a richer input or lower orders")
+    theta_s, *_ = np.linalg.lstsq(Phis, target, rcond=None)
+    theta = theta_s / scale
     resid = target - Phi @ theta
     rss = float(resid @ resid)
     dof = rows - p
     sigma2 = rss / dof
-    cov = sigma2 * np.linalg.inv(Phi.T @ Phi)
+    cov = sigma2 * np.linalg.inv(Phis.T @ Phis) / np.outer(scale, scale)
     model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]])
     fit = _fit(model, us, ys)
     return ArxResult(model=model, parameters=theta, covariance=cov, sigma=float(np.sqrt(sigma2)), fit=fit, na=na,

@@ -163,7 +163,8 @@ class IPILC:
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=R[kept],
                       faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end,
                       models=models if rls is not None else None,
-                      adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected))
+                      adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected,
+                                                               faulty=0))
 
 
 class _Rls:
@@ -174,7 +175,8 @@ class _Rls:
         theta += K e,  P -= K phi' P;
 
     at the end of a batch: if sum phi' P phi < min_information (no excitation) the batch is undone;
-    else P /= forgetting, and the estimate replaces the model unless its gains cannot be formed."""
+    else P /= forgetting (while trace P / forgetting <= p initial_covariance), and the estimate
+    replaces the model unless its gains cannot be formed. (The oracle's plant loses no measurement.)"""
 
     def __init__(self, ctl: IPILC, T: int, settings: RLS):
         self.ctl, self.T, self.s = ctl, T, settings
@@ -202,7 +204,8 @@ class _Rls:
             self.theta, self.P = self.saved
             self.unexcited += 1
             return model
-        self.P = self.P / self.s.forgetting
+        if np.trace(self.P) / self.s.forgetting <= self.s.initial_covariance * self.P.shape[0]:
+            self.P = self.P / self.s.forgetting  # bounded trace: no windup through poor batches
         a, b = self.theta[: self.n], self.theta[self.n:]
         if not self._usable(a, b):
             self.rejected += 1

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <limits>
 #include <new>
+#include <vector>
 
 #include "check.hpp"
 #include "sim.hpp"
@@ -102,6 +103,60 @@ void check_adaptive(const ipilc::PaperCase& pc) {
   CHECK(std::abs(adaptive.model().b[0] - Scalar(0.4)) < Scalar(1e-2));
 }
 
+// ipilc::Adaptive directly: an abort between batches changes nothing (model, estimate), an abort in
+// the middle of a batch followed by more steps (Controller's "begins it again") equals the batch
+// run once; a failed setup leaves it not ready (step 0, end_batch NaN), as Controller.
+void check_adaptive_contract() {
+  using A = ipilc::Adaptive<double, 2, 2, 4, 3>;
+  const ipilc::PaperCase& pc = ipilc::paper_cases[1];
+  double values[4];
+  const ipilc::Task<double> task = ipilc::task_of(pc, values);
+  const auto model = ipilc::model_of<double, 2, 2>(pc);
+  const auto tuning = ipilc::tuning_of<double, 4, 3>(pc);
+  ipilc::Carima<double, 2, 2> real = model;
+  real.b << 0.4, 0.9;
+  const ipilc::RlsSettings<double> rls{};
+  std::vector<double> y1(101), u1(100), r1(101), d1(302), y2(101), u2(100), r2(101), d2(302);
+  ipilc::Batch<double> b1(y1.data(), u1.data(), r1.data(), 100, d1.data()), b2(y2.data(), u2.data(), r2.data(), 100, d2.data());
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b1.r);
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b2.r);
+  A plain, aborted;
+  CHECK(plain.setup(model, tuning, task, b1, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &rls) ==
+        ipilc::Status::ok);
+  CHECK(aborted.setup(model, tuning, task, b2, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &rls) ==
+        ipilc::Status::ok);
+  ipilc::CarimaPlant<double, 2, 2> p1(real), p2(real);
+  const auto batch = [](A& c, ipilc::CarimaPlant<double, 2, 2>& p, int steps, bool begin) {
+    if (begin) {
+      c.begin_batch();
+      p.reset();
+    }
+    for (int t = 0; t < steps; ++t) p.input(c.step(p.output(0.0)));
+    return steps == 100 ? c.end_batch(p.output(0.0)) : 0.0;
+  };
+  for (int k = 0; k < 6; ++k) {
+    const double e1 = batch(plain, p1, 100, true);
+    if (k == 3) {  // batch 4: 40 steps, abort, then the whole batch again without begin_batch
+      batch(aborted, p2, 40, true);
+      CHECK(aborted.abort_batch() == ipilc::Status::ok);
+      p2.reset();
+    }
+    const double e2 = batch(aborted, p2, 100, k != 3);
+    CHECK(e1 == e2);
+    if (k == 1) {  // between batches: nothing to undo
+      const auto theta = aborted.estimator().theta();
+      CHECK(aborted.abort_batch() == ipilc::Status::ok);
+      CHECK(aborted.estimator().theta() == theta && aborted.model().b == plain.model().b);
+    }
+  }
+  CHECK(aborted.model().b == plain.model().b && aborted.estimator().theta() == plain.estimator().theta());
+  const ipilc::RlsSettings<double> bad{2.0, 1e4, 1e-9};
+  CHECK(plain.setup(model, tuning, task, b1, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &bad) ==
+        ipilc::Status::adaptation);
+  plain.begin_batch();
+  CHECK(plain.step(1.0) == 0.0 && std::isnan(plain.end_batch(1.0)));
+}
+
 int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
@@ -127,6 +182,7 @@ int main() {
     }
   }
 
+  check_adaptive_contract();
   check_adaptive<double>(ipilc::paper_cases[1]);
   check_adaptive<float>(ipilc::paper_cases[1]);
 

@@ -85,7 +85,7 @@ def test_a_batch_without_excitation_keeps_the_model():
     last = [np.r_[m.a, m.b] for m in res.models[-5:]]
     assert all(np.array_equal(x, last[0]) for x in last)
     no_mismatch = ipilc.IPILC(MODEL).run(TASK, 10, adapt=ipilc.RLS(min_information=1e300))
-    assert no_mismatch.adaptation == {"unexcited": 10, "rejected": 0}
+    assert no_mismatch.adaptation == {"unexcited": 10, "rejected": 0, "faulty": 0}
     np.testing.assert_array_equal(no_mismatch.errors, ipilc.IPILC(MODEL).run(TASK, 10).errors)
 
 
@@ -97,6 +97,8 @@ def test_an_estimate_whose_gains_overflow_is_rejected():
         res = cls(small, N=2, M=1, Q=1e301).run(task, 5, plant=big, adapt=ipilc.RLS())
         assert res.adaptation["rejected"] >= 1
         assert all(np.array_equal(m.b, small.b) for m in res.models)
+        plain = cls(small, N=2, M=1, Q=1e301).run(task, 5, plant=big)
+        np.testing.assert_array_equal(res.errors, plain.errors)  # the gains were kept, to the bit
 
 
 def test_online_adapts_as_run_does():
@@ -108,7 +110,7 @@ def test_online_adapts_as_run_does():
     assert_agree(*scaled(us, res.u), 1e-9, "u")
     final = res.models[-1]  # the model of batch 10; Online.model is that of batch 11
     assert np.abs(online.model.b - final.b).max() < 1e-3
-    assert online.adaptation == {"unexcited": 0, "rejected": 0}
+    assert online.adaptation == {"unexcited": 0, "rejected": 0, "faulty": 0}
     with pytest.raises(RuntimeError, match="state\\(\\) of an adaptive Online"):
         online.state()
 
@@ -157,3 +159,36 @@ def test_firmware_sim_adapts_as_python_does(fwsim):
     assert "firmware_sim: adapted model a = " in p.stderr and "0 estimate(s) rejected" in p.stderr
     p = subprocess.run([fwsim, *args[:-4], "--forgetting", "2"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stderr.startswith("firmware_sim: " + _core.message(_core.Status.adaptation))
+
+
+def test_a_lost_measurement_teaches_nothing():
+    """A NaN at t in batch 3 keeps y(t, 2): batch 3's and batch 4's increments there span two batches,
+    and neither is learnt from; the estimate stays as precise as without the fault."""
+    truth = np.r_[FR_PLANT.a, FR_PLANT.b]
+    rls = ipilc.RLS(initial_covariance=1e12)
+    clean = ipilc.IPILC(MODEL).online(TASK, reference="fixed", adapt=rls)
+    drive(clean, FR_PLANT, 15)
+    faulty = ipilc.IPILC(MODEL).online(TASK, reference="fixed", adapt=rls)
+    lost = {(2, 10), (2, 11), (2, 50)}
+    drive(faulty, FR_PLANT, 15, fault=lambda k, t, y: np.nan if (k, t) in lost else y)
+    assert faulty.adaptation["faulty"] == 2
+    for on in (clean, faulty):
+        assert np.abs(np.r_[on.model.a, on.model.b] - truth).max() < 1e-9
+
+
+def test_forgetting_does_not_wind_up_under_noise():
+    """lambda = 0.9 with measurement noise 1e-3 over 300 batches: the covariance stays bounded (its
+    trace within that of P(0)). Without the bound (the oracle's RLS with it removed, measured once)
+    the estimate winds up to b = [17.7, 13.7]; with it, it stays at [3.8, 3.5] (biased by the noise
+    in the regressors, as RLS documents, but bounded)."""
+    rng = np.random.default_rng(1)
+    K = 300
+    res = ipilc.IPILC(MODEL).run(TASK, K, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (K, 101)),
+                                 adapt=ipilc.RLS(forgetting=0.9))
+    b = np.array([m.b for m in res.models])
+    assert np.abs(b).max() < 5
+    ref = oracle.IPILC(MODEL).run(TASK, 30, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (30, 101)),
+                                  adapt=ipilc.RLS(forgetting=0.9))
+    mine = ipilc.IPILC(MODEL).run(TASK, 30, plant=UR_PLANT, noise=ref.y_measured - ref.y,
+                                  adapt=ipilc.RLS(forgetting=0.9))
+    assert_agree(*scaled(mine.u, ref.u), 1e-9, "u with forgetting, against the oracle")

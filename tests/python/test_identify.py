@@ -111,7 +111,7 @@ def test_select_order_finds_the_true_structure():
 
 @pytest.mark.parametrize("u, y, kw, match", [
     (np.zeros((2, 30)), np.zeros((2, 31)), {}, "rank-deficient"),
-    (np.ones((2, 30)), np.ones((2, 31)), {}, "rank-deficient"),  # a constant input at steady state
+    (np.ones((2, 30)), np.ones((2, 31)), {}, "rank-deficient"),  # constant from t = 0: not from rest
     (np.ones((1, 3)), np.ones((1, 4)), dict(na=2, nb=2), "too few samples: 3 equations"),
     (np.r_[np.ones(5), np.nan], np.ones(7), {}, r"u is not finite in batch 0 at t = 5"),
     (np.ones(6), np.r_[np.ones(3), np.inf, 1, 1, 1], {}, r"y is not finite in batch 0 at t = 3"),
@@ -136,3 +136,18 @@ def test_select_order_reports_the_points_it_cannot_fit():
     assert table.best.na == 1
     with pytest.raises(ValueError, match="needs validation"):
         identify.select_order(U, Y, criterion="validation")
+
+
+def test_the_rank_test_is_blind_to_units():
+    """A plant of gain 1e-8 (y near 1e-8 for u near 1) is as identifiable as one of gain 1."""
+    plant = ipilc.Carima([-0.8], [1e-8])
+    U, Y = batches(plant, 2, 50, np.random.default_rng(6))
+    res = identify.arx(U, Y, na=1, nb=1)
+    np.testing.assert_allclose(res.parameters, [-0.8, 1e-8], rtol=1e-8)
+
+
+def test_a_step_from_rest_determines_the_model():
+    plant = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
+    u = np.ones(100)
+    res = identify.arx(u, plant.simulate(u), na=2, nb=2)
+    np.testing.assert_allclose(res.parameters, [-1.5, 0.7, 1.0, 0.5], atol=1e-9)

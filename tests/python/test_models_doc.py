@@ -21,7 +21,8 @@ def scope():
 
 
 def test_the_examples_run(scope):
-    assert scope["fit"].na == 3 and scope["fit"].delay == 1
+    assert (scope["fit"].na, scope["fit"].nb, scope["fit"].delay) == (3, 2, 1)
+    assert "ArxResult(na=3, nb=2, delay=1," in PAGE
     assert f"fit={scope['fit'].fit:.2f}%" in PAGE
     assert f"sigma={scope['fit'].sigma:.3g}" in PAGE
 
@@ -30,8 +31,8 @@ def test_the_quoted_numbers(scope):
     import ipilc
 
     learnt, fixed = scope["learnt"], scope["fixed"]
-    assert f"{fixed.errors[-1]:.0e}".replace("e+0", "e") in PAGE      # 6e8
-    assert f"{learnt.errors[-1]:.0e}".replace("e-0", "e-") in PAGE    # 1e-9
+    assert f"E_p(30) = {fixed.errors[-1]:.0e}, diverging".replace("e+0", "e") in PAGE      # 6e8
+    assert f"E_p(30) = {learnt.errors[-1]:.0e}".replace("e-0", "e-") in PAGE              # 1e-9
     m = learnt.models[-1]
     assert f"a=[{m.a[0]:.5f}, {m.a[1]:.5f}], b=[{m.b[0]:.5f}, {m.b[1]:.5f}]" in PAGE
     truth = np.r_[scope["real"].a, scope["real"].b]

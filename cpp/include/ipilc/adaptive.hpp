@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include "ipilc/controller.hpp"
 
@@ -79,20 +80,22 @@ class Rls {
   void input(Scalar v) { shift(na_, theta_.size() - na_, v); }
 
   // End of a batch: true if it was kept (learnt from), false if undone for want of information.
+  // Forgetting divides P by the factor only while its trace stays within that of P(0), so that P
+  // cannot wind up through batches that carry little information (a bounded-trace RLS).
   bool end(const RlsSettings<Scalar>& s) {
     if (!(information_ >= s.min_information)) {
-      theta_ = saved_theta_;
-      P_ = saved_P_;
+      abort();
       return false;
     }
-    P_ /= s.forgetting;
+    if (P_.trace() / s.forgetting <= s.initial_covariance * Scalar(P_.rows())) P_ /= s.forgetting;
     return true;
   }
 
-  // An aborted batch: as if it never ran.
+  // An aborted (or unusable) batch: as if it never ran, and begun again.
   void abort() {
     theta_ = saved_theta_;
     P_ = saved_P_;
+    begin();
   }
 
   Model model() const { return Model{theta_.head(na_), theta_.tail(theta_.size() - na_)}; }
@@ -127,9 +130,9 @@ class Adaptive {
                ReferenceMode mode = ReferenceMode::updating, Scalar lambda0 = Scalar(Defaults::lambda0),
                Start start = Start::rest, const RlsSettings<Scalar>* rls = nullptr) {
     adapt_ = false;
-    if (rls && rls->check() != Status::ok) return status_ = rls->check();
-    status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start);
-    if (status_ != Status::ok) return status_;
+    status_ = rls ? rls->check() : Status::ok;
+    if (status_ == Status::ok) status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start);
+    if (status_ != Status::ok) return status_;  // not ready: step 0, end_batch NaN (as Controller)
     model_ = model;
     tuning_ = tuning;
     if (rls) {
@@ -137,19 +140,22 @@ class Adaptive {
       rls_.reset(model, rls->initial_covariance);
       adapt_ = true;
     }
-    unexcited_ = rejected_ = 0;
+    unexcited_ = rejected_ = faulty_ = 0;
+    tainted_ = false;
     return status_;
   }
 
   Status status() const { return status_; }
 
   void begin_batch() {
+    if (status_ != Status::ok) return;
     ctl_.begin_batch();
     if (adapt_) rls_.begin();
   }
 
   Scalar step(Scalar y) {
-    if (!adapt_ || status_ != Status::ok || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
+    if (status_ != Status::ok) return Scalar(0);  // a failed setup: not even the previous one acts
+    if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
     const Index t = ctl_.time();
     const Batch<Scalar>& b = ctl_.batch();
     const Scalar y_prev = b.y[t], u_prev = b.u[t];
@@ -162,35 +168,50 @@ class Adaptive {
   // E_p of the batch, as Controller::end_batch; then the estimate: kept or undone, and used for the
   // next batch's gains unless they cannot be formed.
   Scalar end_batch(Scalar y) {
-    if (!adapt_ || status_ != Status::ok || ctl_.time() != ctl_.batch().T) return ctl_.end_batch(y);
+    if (status_ != Status::ok) return std::numeric_limits<Scalar>::quiet_NaN();
+    if (!adapt_ || ctl_.time() != ctl_.batch().T) return ctl_.end_batch(y);
     const Index T = ctl_.batch().T;
     const Scalar y_prev = ctl_.batch().y[T];
     const Scalar ep = ctl_.end_batch(y);
     learn(ctl_.batch().y[T] == y, y - y_prev);
+    // A lost measurement (a fault) keeps y(t,k-1): this batch's and the next one's increments at t
+    // are then not those of eq. (11) (dy spans two batches, v one). Neither is learnt from.
+    const bool faulty = ctl_.faults() > 0 || tainted_;
+    tainted_ = ctl_.faults() > 0;
+    if (faulty) {
+      rls_.abort();
+      ++faulty_;
+      return ep;
+    }
     if (!rls_.end(settings_)) {
       ++unexcited_;
       return ep;
     }
     const Model estimate = rls_.model();
-    if (ctl_.update_model(estimate, tuning_) == Status::ok)
+    if (ctl_.update_model(estimate, tuning_, scratch_) == Status::ok)
       model_ = estimate;
     else
       ++rejected_;
     return ep;
   }
 
+  // Controller::abort_batch; the estimator forgets the aborted samples too. Between batches there
+  // is nothing to undo, for either.
   Status abort_batch() {
+    if (status_ != Status::ok) return Status::not_ready;
+    const bool open = ctl_.time() <= ctl_.batch().T;
     const Status s = ctl_.abort_batch();
-    if (s == Status::ok && adapt_) rls_.abort();
+    if (s == Status::ok && adapt_ && open) rls_.abort();
     return s;
   }
 
   Index faults() const { return ctl_.faults(); }
   Index time() const { return ctl_.time(); }
-  const Batch<Scalar>& batch() const { return ctl_.batch(); }
+  const Batch<Scalar>& batch() const { return ctl_.batch(); }  // once setup() returned ok
   const Model& model() const { return model_; }  // the model of the current (next) batch
   const Rls<Scalar, n, m>& estimator() const { return rls_; }
-  Index unexcited() const { return unexcited_; }  // batches not learnt from (no excitation)
+  Index unexcited() const { return unexcited_; }  // batches not learnt from: no excitation
+  Index faulty() const { return faulty_; }        // batches not learnt from: a lost measurement in it or the one before
   Index rejected() const { return rejected_; }    // estimates whose gains could not be formed
 
  private:
@@ -207,8 +228,9 @@ class Adaptive {
   Model model_{};
   TuningT tuning_{};
   Status status_ = Status::not_ready;
-  bool adapt_ = false;
-  Index unexcited_ = 0, rejected_ = 0;
+  typename Ctl::GainsT scratch_;  // the next gains, computed here before they replace the controller's
+  bool adapt_ = false, tainted_ = false;  // tainted_: the last batch had a fault
+  Index unexcited_ = 0, rejected_ = 0, faulty_ = 0;
 };
 
 }  // namespace ipilc

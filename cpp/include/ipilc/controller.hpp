@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <utility>
 
 #include "ipilc/batch.hpp"
 #include "ipilc/gains.hpp"
@@ -108,14 +109,14 @@ class Controller {
   }
 
   // Between batches: the gains for another model of the same orders (an adaptive estimate,
-  // adaptive.hpp), computed as setup computes them. Anything but ok leaves the gains as they were.
-  // Fixed sizes: no heap (the new gains are built on the stack); dynamic sizes allocate them.
-  Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
+  // adaptive.hpp), computed as setup computes them into the caller's `scratch`, then swapped in.
+  // Anything but ok leaves the gains as they were. Fixed sizes: no heap; dynamic sizes allocate
+  // scratch the first time.
+  Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, GainsT& scratch) {
     if (!batch_) return Status::not_ready;
     if (model.order_a() != dy_.size() || model.order_b() != v_.size() + 1) return Status::bad_size;
-    GainsT fresh;
-    const Status s = make_gains(fresh, model, tuning, batch_->T);
-    if (s == Status::ok) gains_ = fresh;
+    const Status s = make_gains(scratch, model, tuning, batch_->T);
+    if (s == Status::ok) std::swap(gains_, scratch);
     return s;
   }
 
