@@ -1,4 +1,4 @@
-"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them), as PNG figures
+"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them) and Fig. 9, as PNG figures
 with the data behind each as CSV, and a table of E_p printed to the terminal.
 
 compute() does the numerics (no matplotlib); write_figures() draws with matplotlib's Agg canvas
