@@ -78,6 +78,26 @@ std::optional<Array<Scalar>> optional_array(const py::object& x, std::initialize
   return a;
 }
 
+// initial_batch (u0 of T values, y0 of T+1), or neither: iteration 0 from rest.
+template <class Scalar>
+struct InitialBatch {
+  std::optional<Array<Scalar>> u0, y0;
+  InitialBatch(const py::object& u0_in, const py::object& y0_in, Index T)
+      : u0(optional_array<Scalar>(u0_in, {T}, "initial_batch u0")),
+        y0(optional_array<Scalar>(y0_in, {T + 1}, "initial_batch y0")) {
+    if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
+  }
+  ipilc::Start start() const { return u0 ? ipilc::Start::memory : ipilc::Start::rest; }
+};
+
+// adapt: None, or (forgetting, initial_covariance, min_information) of ipilc::RlsSettings.
+template <class Scalar>
+std::optional<ipilc::RlsSettings<Scalar>> to_rls(const py::object& adapt) {
+  if (adapt.is_none()) return std::nullopt;
+  const py::tuple s = adapt.cast<py::tuple>();
+  return ipilc::RlsSettings<Scalar>{s[0].cast<Scalar>(), s[1].cast<Scalar>(), s[2].cast<Scalar>()};
+}
+
 // Critical times as C ints; one outside int's range breaks the core's rule on times.
 inline std::vector<int> to_times(const Array<long long>& times) {
   expect(times, 1, "times");

@@ -19,27 +19,20 @@ class Online {
       : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")) {
     check_length(task_.T);
     const Index T = task_.T;
-    const auto u0 = optional_array<double>(u0_in, {T}, "initial_batch u0");
-    const auto y0 = optional_array<double>(y0_in, {T + 1}, "initial_batch y0");
-    if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
-    y_ = y0 ? to_vector(*y0, "y0") : ipilc::Vector<double>::Zero(T + 1);
-    u_ = u0 ? to_vector(*u0, "u0") : ipilc::Vector<double>::Zero(T);
+    const InitialBatch<double> first(u0_in, y0_in, T);
+    y_ = first.y0 ? to_vector(*first.y0, "y0") : ipilc::Vector<double>::Zero(T + 1);
+    u_ = first.u0 ? to_vector(*first.u0, "u0") : ipilc::Vector<double>::Zero(T);
     undo_.setZero(3 * T + 2);
     const ipilc::Carima<double> model = to_model(a, b);
     const ipilc::Tuning<double> tuning = to_tuning(Q, S, gamma);
     const ipilc::ReferenceMode mode = to_mode(reference);
-    const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
-    std::optional<ipilc::RlsSettings<double>> rls;  // adapt: None or (forgetting, covariance, information)
-    if (!adapt_in.is_none()) {
-      const py::tuple s3 = adapt_in.cast<py::tuple>();
-      rls.emplace(ipilc::RlsSettings<double>{s3[0].cast<double>(), s3[1].cast<double>(), s3[2].cast<double>()});
-    }
+    const auto rls = to_rls<double>(adapt_in);
     ipilc::Status status;
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
       status = ctl_.setup(model, tuning, task_.task(),
                           ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
-                          start, rls ? &*rls : nullptr);
+                          first.start(), rls ? &*rls : nullptr);
     }
     raise_if(status);
   }

@@ -79,9 +79,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   if (w) raise_if(ipilc::check_range(ipilc::Status::disturbance, w->data(), w->size(), s));
   const auto noise = optional_array<Scalar>(noise_in, {iterations, T + 1}, "noise");
   if (noise) raise_if(ipilc::check_range(ipilc::Status::noise, noise->data(), noise->size(), s));
-  const auto u0 = optional_array<Scalar>(u0_in, {T}, "initial_batch u0");
-  const auto y0 = optional_array<Scalar>(y0_in, {T + 1}, "initial_batch y0");
-  if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
+  const InitialBatch<Scalar> first(u0_in, y0_in, T);
 
   Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
   std::optional<Array<Scalar>> y_plant;
@@ -96,26 +94,22 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   }
   Scalar* yb = keep ? y.mutable_data() + (keep - 1) * (T + 1) : ys.data();
   Scalar* ub = keep ? u.mutable_data() + (keep - 1) * T : us.data();
-  if (u0) {  // iteration 0 as the plant ran it; Controller::setup checks it (Start::memory)
-    std::copy(y0->data(), y0->data() + T + 1, yb);
-    std::copy(u0->data(), u0->data() + T, ub);
+  if (first.u0) {  // iteration 0 as the plant ran it; Controller::setup checks it (Start::memory)
+    std::copy(first.y0->data(), first.y0->data() + T + 1, yb);
+    std::copy(first.u0->data(), first.u0->data() + T, ub);
   }
   ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0.data(), T + 1);
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(),      r.mutable_data(),      keep,
                                   y_plant ? y_plant->mutable_data() : nullptr};
-  // adapt: None, or (forgetting, initial_covariance, min_information)
+  const auto rls = to_rls<Scalar>(adapt_in);
   std::optional<Adaptation<Scalar>> adapt;
-  Array<Scalar> models({adapt_in.is_none() ? Index(0) : iterations, model.order_a() + model.order_b()});
-  if (!adapt_in.is_none()) {
-    const py::tuple s3 = adapt_in.cast<py::tuple>();
-    adapt.emplace(Adaptation<Scalar>{{s3[0].cast<Scalar>(), s3[1].cast<Scalar>(), s3[2].cast<Scalar>()},
-                                     models.mutable_data()});
-  }
+  Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
+  if (rls) adapt.emplace(Adaptation<Scalar>{*rls, models.mutable_data()});
   const Scalar* wp = w ? w->data() : nullptr;
   const Scalar* np = noise ? noise->data() : nullptr;
-  const ipilc::Start start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
+  const ipilc::Start start = first.start();
   constexpr int D = ipilc::Dynamic;
   const bool paper_sizes = model.order_a() == 2 && model.order_b() == 2 && tuning.Q.rows() == 4 &&
                            tuning.Q.cols() == 4 && tuning.S.cols() == 3 &&

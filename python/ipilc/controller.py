@@ -165,6 +165,11 @@ class Start:
     reference: np.ndarray
     iteration: int
 
+    @classmethod
+    def of(cls, state: State) -> "Start":
+        """Where a learned state goes on from."""
+        return cls(state.u, state.y, state.reference, state.iteration)
+
 
 def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch,
                 state: State | None) -> Start:
@@ -178,7 +183,7 @@ def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_ref
             raise ValueError("state= holds the batch memory and the reference: give neither initial_batch nor "
                              "initial_reference with it")
         state.check(ctl, task, reference, lam)
-        return Start(state.u, state.y, state.reference, state.iteration)
+        return Start.of(state)
     r_init = "smooth" if initial_reference is None else initial_reference
     if initial_batch is None:
         return Start(None, None, ctl.initial_reference(task, r_init), 0)
@@ -401,8 +406,8 @@ class IPILC:
         >>> more.k.tolist()
         [31, 32, 33, 34, 35]
         """
-        iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                       initial_reference, plant, disturbance, keep)
+        iterations, lam, _, plant, w = check_run(self.model, task, iterations, reference, lambda0,
+                                                  initial_reference, plant, disturbance, keep)
         noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
         start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) not in (np.float64, np.float32):
@@ -419,11 +424,9 @@ class IPILC:
             with np.errstate(over="ignore"):
                 args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
             out = _core.run_float32(*args)
-        end = None if adapt is not None else State(
-            y=np.asarray(out["y"][-1], dtype=np.float64), u=np.asarray(out["u"][-1], dtype=np.float64),  # the memory
-            reference=np.asarray(out["next_reference"], dtype=np.float64),
-            iteration=start.iteration + iterations, model=self.model, N=self.N, M=self.M, Q=self.Q, S=self.S,
-            gamma=self.gamma, task=task, reference_mode=reference, lambda0=lam)
+        end = None if adapt is not None else State.of(  # the batch memory: the last kept rows
+            self, task, reference, lam, out["y"][-1], out["u"][-1], out["next_reference"],
+            start.iteration + iterations)
         models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
         adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]),
                                                      faulty=int(out["faulty"]))
@@ -640,9 +643,8 @@ class Online:
                                    "State; save the batch memory and restart from initial_batch=(u, y) with the "
                                    "model of Online.model instead")
             ctl = self._ctl
-            return State(y=self._c.y, u=self._c.u, reference=self._c.reference, iteration=self.iteration,
-                         model=ctl.model, N=ctl.N, M=ctl.M, Q=ctl.Q, S=ctl.S, gamma=ctl.gamma, task=self.task,
-                         reference_mode=self._reference, lambda0=self._lambda0)
+            return State.of(self._ctl, self.task, self._reference, self._lambda0, self._c.y, self._c.u,
+                            self._c.reference, self.iteration)
         finally:
             self._lock.release()
 
@@ -661,7 +663,7 @@ class Online:
 
     def __setstate__(self, d: dict) -> None:
         st = d["state"]
-        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start(st.u, st.y, st.reference, st.iteration))
+        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st))
 
     @property
     def faults(self) -> int:

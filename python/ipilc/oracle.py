@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _core
 from ._checks import core
-from .controller import (DEFAULTS, Result, Start, check_design, check_run, check_signal, check_start,
+from .controller import (DEFAULTS, Result, Start, _model, check_design, check_run, check_signal, check_start,
                          kept_iterations)
 from .model import Carima, PointToPoint
 from .adaptive import RLS
@@ -109,8 +109,8 @@ class IPILC:
             dtype=np.float64, adapt: RLS | None = None) -> Result:
         """As ipilc.IPILC.run; the oracle computes in float64 only. With `adapt`, its own recursive
         least squares on the increments of eq. (11), written from the equations below."""
-        iterations, lam, r_init, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                       initial_reference, plant, disturbance, keep)
+        iterations, lam, _, plant, w = check_run(self.model, task, iterations, reference, lambda0,
+                                                  initial_reference, plant, disturbance, keep)
         noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
         start: Start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) != np.float64:
@@ -156,9 +156,7 @@ class IPILC:
             if rls is not None:
                 model = rls.end(model)
         kept = slice(None) if keep == "all" else slice(-1, None)
-        end = State(y=y_prev, u=u_prev, reference=r, iteration=start.iteration + iterations, model=self.model,
-                    N=self.N, M=self.M, Q=self.Q, S=self.S, gamma=self.gamma, task=task, reference_mode=reference,
-                    lambda0=lam)
+        end = State.of(self, task, reference, lam, y_prev, u_prev, r, start.iteration + iterations)
         return Result(errors=task.error(Ym), y=Y[kept], u=U[kept],
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=R[kept],
                       faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end,
@@ -206,20 +204,19 @@ class _Rls:
             return model
         if np.trace(self.P) / self.s.forgetting <= self.s.initial_covariance * self.P.shape[0]:
             self.P = self.P / self.s.forgetting  # bounded trace: no windup through poor batches
-        a, b = self.theta[: self.n], self.theta[self.n:]
-        if not self._usable(a, b):
+        if not self._usable(self.theta[: self.n], self.theta[self.n:]):
             self.rejected += 1
             return model
-        return Carima.from_polynomials(np.r_[1.0, a], np.r_[0.0, b])
+        return _model(model, self.theta)
 
-    def _usable(self, a, b) -> bool:
+    def _usable(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The core's rules on a model (check_design) and gains that can be formed (eq. 22) for every
         horizon length the batch uses, found by the oracle's own numerics."""
         c = self.ctl
         if _core.check_design(a, b, c.Q, c.S, c.gamma) != _core.Status.ok:
             return False
         H = min(c.N, self.T)
-        g = Carima.from_polynomials(np.r_[1.0, a], np.r_[0.0, b]).markov(H)
+        g = _model(c.model, np.r_[a, b]).markov(H)
         with np.errstate(over="ignore", invalid="ignore"):
             for h in range(1, H + 1):
                 Mh = min(c.M, h)

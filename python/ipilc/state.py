@@ -67,6 +67,36 @@ class State:
     reference_mode: str
     lambda0: float
 
+    @classmethod
+    def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference,
+           iteration: int) -> "State":
+        """The state of a design after `iteration` batches: the batch memory y, u and the reference
+        r(., k+1), kept as float64, with what `ctl` (an IPILC), the task and the reference are.
+
+        Parameters
+        ----------
+        ctl : IPILC
+            The design (model, N, M, Q, S, gamma).
+        task : PointToPoint
+            The task.
+        reference_mode : {'updating', 'fixed'}
+            The reference.
+        lambda0 : float
+            The rate of eq. (8) as applied (0 with the fixed reference).
+        y, u, reference : array_like
+            ``y(., k)``, ``u(., k)`` and ``r(., k+1)``.
+        iteration : int
+            ``k``.
+
+        Returns
+        -------
+        State
+        """
+        return cls(y=np.asarray(y, dtype=np.float64), u=np.asarray(u, dtype=np.float64),
+                   reference=np.asarray(reference, dtype=np.float64), iteration=int(iteration), model=ctl.model,
+                   N=ctl.N, M=ctl.M, Q=ctl.Q, S=ctl.S, gamma=ctl.gamma, task=task, reference_mode=reference_mode,
+                   lambda0=lambda0)
+
     def __repr__(self) -> str:
         return (f"State(iteration={self.iteration}, T={self.task.T}, reference={self.reference_mode!r}, "
                 f"model={self.model!r})")

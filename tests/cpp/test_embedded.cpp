@@ -6,23 +6,12 @@
 // EIGEN_RUNTIME_NO_MALLOC (live only without NDEBUG), all others by a counting operator new.
 #include "no_malloc.hpp"  // first: before Eigen
 
-#include <cstdlib>
 #include <limits>
-#include <new>
 #include <vector>
 
 #include "check.hpp"
+#include "heap_count.hpp"
 #include "sim.hpp"
-
-// Every heap allocation through operator new (std::vector, std::string, ..) is counted.
-static long heap_news = 0;
-void* operator new(std::size_t size) {
-  ++heap_news;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  std::abort();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 using fwsim::Index;
 using fwsim::Spec;

@@ -1,25 +1,16 @@
 // The learned state across a reset (firmware_sim/retained.hpp): a snapshot taken after each batch,
-// a reset in the middle of the next batch, and a new controller restored from the snapshot runs on
-// bit for bit as the one that never stopped; a damaged snapshot or one of another design is refused.
+// a reset in the middle of the next batch (or while a snapshot is written), and a new controller
+// restored from the newest intact snapshot runs on bit for bit as the one that never stopped; a
+// damaged snapshot, another layout or another design is refused.
 // Saving and restoring allocate nothing (EIGEN_RUNTIME_NO_MALLOC and a counting operator new).
 #include "no_malloc.hpp"  // first: before Eigen
 
-#include <cstdlib>
 #include <cstring>
-#include <new>
 #include <vector>
 
 #include "check.hpp"
+#include "heap_count.hpp"
 #include "retained.hpp"
-
-static long heap_news = 0;
-void* operator new(std::size_t size) {
-  ++heap_news;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  std::abort();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 using ipilc::Index;
 constexpr int T = 100;  // the paper's cases

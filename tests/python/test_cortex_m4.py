@@ -181,7 +181,7 @@ def test_adaptive_image_learns_the_plant_without_heap(adaptive, fwsim):
                            "--iterations", str(K)], capture_output=True, text=True, timeout=60, check=True)
     assert_errors_close(out["errors"], errors_of(host.stdout)[1], "adaptive M4 vs host firmware_sim --float")
     _, _, _, peak = out["step"]
-    assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 442 instructions a step (RLS included)
+    assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 440 instructions a step (RLS included)
 
 
 def test_flash_and_ram_added_by_adaptation(firmware):

@@ -70,14 +70,17 @@ class Rls {
     // symmetric whatever the rounding).
     for (Index j = 0; j < P_.cols(); ++j)
       for (Index i = 0; i <= j; ++i) P_(j, i) = P_(i, j) -= gain_[i] * Pphi_[j];
-    shift(0, na_, -dy);
+    push_dy(-dy);
   }
 
   // A lost measurement: no equation; dy(t) = 0 in the history, as the controller takes it.
-  void skip() { shift(0, na_, Scalar(0)); }
+  void skip() { push_dy(Scalar(0)); }
 
   // The applied increment v(t) = u(t,k) - u(t,k-1).
-  void input(Scalar v) { shift(na_, theta_.size() - na_, v); }
+  void input(Scalar v) {
+    auto past_v = phi_.tail(phi_.size() - na_);  // v(t-1), .., v(t-m)
+    push_front(past_v, v);
+  }
 
   // End of a batch: true if it was kept (learnt from), false if undone for want of information.
   // Forgetting divides P by the factor only while its trace stays within that of P(0), so that P
@@ -103,10 +106,9 @@ class Rls {
   const Mat& covariance() const { return P_; }
 
  private:
-  // phi[first..first+len) = [x, phi[first], .., phi[first+len-2]]
-  void shift(Index first, Index len, Scalar x) {
-    for (Index i = len - 1; i > 0; --i) phi_[first + i] = phi_[first + i - 1];
-    if (len > 0) phi_[first] = x;
+  void push_dy(Scalar x) {  // -dy(t-1), .., -dy(t-n)
+    auto past_dy = phi_.head(na_);
+    push_front(past_dy, x);
   }
 
   Index na_ = 0;
