@@ -62,6 +62,7 @@ def test_an_offset_that_repeats_is_harmless_from_a_recorded_batch():
     recorded = VESSEL_CTL.run(DEGREES, K, noise=offset, initial_batch=(np.zeros(100), np.full(101, 20.0)))
     peak = np.abs(deviation.u).max()
     assert np.abs(naive.u).max() > 50 * peak  # the spike of the issue
+    assert (f"{np.abs(naive.u).max():.0f}", f"{peak:.2f}") == ("99", "1.35")  # as docs/operations.md quotes
     assert abs(np.abs(recorded.u).max() - peak) <= 0.1 * peak
     assert_agree(recorded.u, deviation.u, 1e-9, "u")
     assert_agree(recorded.errors, deviation.errors, 1e-9, "E_p")

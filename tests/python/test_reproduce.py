@@ -69,6 +69,10 @@ def test_figure_data_show_the_claims(run):
     noisy = {g: d[:, h.index(f"noisy_gamma{g}_mean")] for g in ("1", "0.5", "0.2")}
     assert clean["1"][9] < clean["0.5"][9] < clean["0.2"][9]
     assert noisy["0.2"][40:].mean() < noisy["0.5"][40:].mean() < noisy["1"][40:].mean()
+    # docs/operations.md: gamma = 0.2 is below 0.004 from iteration 28 on, 0.0028 on average over 30-50
+    assert noisy["0.2"][27:].max() < 0.004 and f"{noisy['0.2'][29:].mean():.4f}" == "0.0028"
+    window = {g: noisy[g][10:].mean() for g in noisy}  # iterations 11-50: 0.023, 0.009, 0.064
+    assert [f"{window[g]:.3f}" for g in ("1", "0.5", "0.2")] == ["0.023", "0.009", "0.064"]
 
 
 def test_prints_the_table(run):
