@@ -32,6 +32,8 @@ inline void expose_checks(py::module_& m) {
       .value("noise", ipilc::Status::noise)
       .value("no_undo", ipilc::Status::no_undo)
       .value("adaptation", ipilc::Status::adaptation)
+      .value("divergence", ipilc::Status::divergence)
+      .value("diverging", ipilc::Status::diverging)
       .value("not_ready", ipilc::Status::not_ready);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
@@ -82,6 +84,9 @@ inline void expose_checks(py::module_& m) {
       "check_reference",
       [](const std::string& reference, double lambda0) { return ipilc::check_reference(to_mode(reference), lambda0); },
       py::arg("reference"), py::arg("lambda0"), "check_reference: the rule on lambda0 of eqs. (7)-(8).");
+  m.def(
+      "check_divergence", [](double factor) { return ipilc::Controller<double>().guard(factor); },
+      py::arg("factor"), "Controller::guard: the rule on the divergence guard's factor.");
   py::dict defaults;
   defaults["N"] = ipilc::Defaults::N;
   defaults["M"] = ipilc::Defaults::M;
@@ -92,6 +97,7 @@ inline void expose_checks(py::module_& m) {
   defaults["forgetting"] = ipilc::Defaults::forgetting;
   defaults["initial_covariance"] = ipilc::Defaults::initial_covariance;
   defaults["min_information"] = ipilc::Defaults::min_information;
+  defaults["divergence"] = ipilc::Defaults::divergence;
   m.attr("defaults") = defaults;
   m.attr("max_N") = ipilc::max_N;
   m.attr("max_M") = ipilc::max_M;

@@ -15,7 +15,7 @@ class Online {
   Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
          double gamma, const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
          const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in,
-         const py::object& adapt_in)
+         const py::object& adapt_in, double divergence)
       : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")) {
     check_length(task_.T);
     const Index T = task_.T;
@@ -33,6 +33,7 @@ class Online {
       status = ctl_.setup(model, tuning, task_.task(),
                           ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
                           first.start(), rls ? &*rls : nullptr);
+      if (status == ipilc::Status::ok) status = ctl_.guard(divergence);
     }
     raise_if(status);
   }
@@ -44,6 +45,8 @@ class Online {
   double end_batch(double y) { return ctl_.end_batch(y); }
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
+  bool diverging() const { return ctl_.batch_status() == ipilc::Status::diverging; }  // the last ended batch
+  double best() const { return ctl_.best(); }
   Index time() const { return ctl_.time(); }
   Index T() const { return task_.T; }
   ipilc::Vector<double> model() const {  // a1..an, b1..bm of the model in use
@@ -69,15 +72,17 @@ inline void expose_online(py::module_& m) {
   py::class_<Online>(m, "Online")
       .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&, double,
                     const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&, double,
-                    const py::object&, const py::object&, const py::object&>(),
+                    const py::object&, const py::object&, const py::object&, double>(),
            py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"), py::arg("times"),
            py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"), py::arg("u0"),
-           py::arg("y0"), py::arg("adapt"))
+           py::arg("y0"), py::arg("adapt"), py::arg("divergence"))
       .def("begin_batch", &Online::begin_batch)
       .def("step", &Online::step, py::arg("y"))
       .def("end_batch", &Online::end_batch, py::arg("y"))
       .def("abort_batch", &Online::abort_batch)
       .def_property_readonly("faults", &Online::faults)
+      .def_property_readonly("diverging", &Online::diverging)
+      .def_property_readonly("best", &Online::best)
       .def_property_readonly("time", &Online::time)
       .def_property_readonly("T", &Online::T)
       .def_property_readonly("model", &Online::model)

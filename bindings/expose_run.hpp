@@ -23,7 +23,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
                const ipilc::Carima<Scalar>& plant_model, const ipilc::Task<Scalar>& task,
                const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, ipilc::Start start,
                Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec,
-               Adaptation<Scalar>* adapt) {
+               Adaptation<Scalar>* adapt, Scalar divergence, bool stop) {
   ipilc::CarimaPlant<Scalar, pn, pm> plant(ipilc::Carima<Scalar, pn, pm>{plant_model.a, plant_model.b});
   const ipilc::Carima<Scalar, n, m> mdl{model.a, model.b};
   const ipilc::Tuning<Scalar, N, M> tun{tuning.Q, tuning.S, tuning.gamma};
@@ -32,11 +32,14 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
   if (!adapt) {
     ipilc::Controller<Scalar, n, m, N, M> ctl;
     status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start);
-    if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise);
+    if (status == ipilc::Status::ok) status = ctl.guard(divergence);
+    if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise, stop);
   } else {
     ipilc::Adaptive<Scalar, n, m, N, M> ctl;
     status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start, &adapt->settings);
+    if (status == ipilc::Status::ok) status = ctl.guard(divergence);
     const Index T = task.T, p = model.order_a() + model.order_b();
+    *rec.diverged_at = 0;
     for (Index k = 0; status == ipilc::Status::ok && k < iterations; ++k) {
       Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << ctl.model().a, ctl.model().b;
       const Index row = k - (iterations - rec.keep);
@@ -44,6 +47,10 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
       const ipilc::Record<Scalar> one{rec.errors + k, rec.faults + k, at(rec.y, T + 1), at(rec.u, T),
                                       at(rec.r, T + 1),    row >= 0 ? 1 : 0, at(rec.y_plant, T + 1)};
       ipilc::run(ctl, plant, 1, w ? w + k * (T + 1) : w, one, noise ? noise + k * (T + 1) : noise);
+      if (ctl.batch_status() == ipilc::Status::diverging) {
+        if (*rec.diverged_at == 0) *rec.diverged_at = k + 1;
+        if (stop) break;
+      }
     }
     adapt->unexcited = ctl.unexcited();
     adapt->rejected = ctl.rejected();
@@ -62,7 +69,8 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
              Scalar gamma, const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
              const std::string& reference, Scalar lambda0, Index iterations, const Array<Scalar>& plant_a,
              const Array<Scalar>& plant_b, const py::object& w_in, const py::object& noise_in,
-             const py::object& u0_in, const py::object& y0_in, Index keep, const py::object& adapt_in) {
+             const py::object& u0_in, const py::object& y0_in, Index keep, const py::object& adapt_in,
+             Scalar divergence, bool stop) {
   const ipilc::Carima<Scalar> model = to_model(a, b), plant_model = to_model(plant_a, plant_b);
   raise_if(plant_model.check());  // the plant is a simulator: only its own rules
   const ipilc::Tuning<Scalar> tuning = to_tuning(Q, S, gamma);
@@ -85,6 +93,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   std::optional<Array<Scalar>> y_plant;
   if (noise) y_plant.emplace(std::vector<py::ssize_t>{keep, T + 1});
   py::array_t<Index> faults(iterations);
+  Index diverged_at = 0;
   // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
   // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
   ipilc::Vector<Scalar> ys, us;
@@ -102,7 +111,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(),      r.mutable_data(),      keep,
-                                  y_plant ? y_plant->mutable_data() : nullptr};
+                                  y_plant ? y_plant->mutable_data() : nullptr, &diverged_at};
   const auto rls = to_rls<Scalar>(adapt_in);
   std::optional<Adaptation<Scalar>> adapt;
   Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
@@ -116,13 +125,14 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
                            tuning.S.rows() == 3 && plant_model.order_a() == 2 && plant_model.order_b() == 2;
   if (paper_sizes)
     run_sized<Scalar, 2, 2, 4, 3, 2, 2>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop);
   else
     run_sized<Scalar, D, D, D, D, D, D>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop);
   py::dict out;
   out["errors"] = errors;
   out["faults"] = faults;
+  out["diverged_at"] = diverged_at;  // with stop, the run ended there: later rows were not run
   out["y"] = y;
   out["u"] = u;
   out["reference"] = r;
@@ -146,7 +156,7 @@ void expose_run(py::module_& m, const char* name) {
   m.def(name, &run<Scalar>, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"),
         py::arg("times"), py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"),
         py::arg("iterations"), py::arg("plant_a"), py::arg("plant_b"), py::arg("disturbance"), py::arg("noise"),
-        py::arg("u0"), py::arg("y0"), py::arg("keep"), py::arg("adapt"),
+        py::arg("u0"), py::arg("y0"), py::arg("keep"), py::arg("adapt"), py::arg("divergence"), py::arg("stop"),
         "Run `iterations` batches of IPILC against a CARIMA plant; returns a dict of arrays.");
 }
 

@@ -1,4 +1,5 @@
 // The extension module ipilc._core: the expose_*.hpp layers put together.
+#include "expose_analysis.hpp"
 #include "expose_checks.hpp"
 #include "expose_gains.hpp"
 #include "expose_online.hpp"
@@ -13,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::expose_reference(m);
   ipilc_py::expose_checks(m);
   ipilc_py::expose_gains(m);
+  ipilc_py::expose_analysis(m);
 }

@@ -32,7 +32,8 @@ const char* const usage_text =
     "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
-    "line on stderr; --csv FILE: a header and k,t,y,u,r,w for t = 0..T of every iteration.\n"
+    "line on stderr, and one for the first iteration the divergence guard flags; --csv FILE: a\n"
+    "header and k,t,y,u,r,w for t = 0..T of every iteration.\n"
     "exit status: 0 done, 2 bad flag or value.\n";
 
 // What is wrong, then the usage, on stderr; exit status 2.
@@ -156,6 +157,9 @@ int execute(const Spec& spec, const char* csv_path) {
       std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
                    int(k + 1), int(sim.faults()[size_t(k)]));
   }
+  if (sim.diverged_at())  // the core's divergence guard (Controller::batch_status), once
+    std::fprintf(stderr, "firmware_sim: iteration %d: %s\n", int(sim.diverged_at()),
+                 ipilc::message(ipilc::Status::diverging));
   if (csv) {
     // y: the outputs the controller kept (at a failed measurement, y(t,k-1)); r: the reference used
     // in iteration k; u(T) does not exist (conventions §1) and is written as nan; w: the disturbance.

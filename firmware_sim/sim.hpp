@@ -179,16 +179,20 @@ class Simulation {
   const std::vector<Scalar>& w() const { return w_; }
   const Model& model() const { return ctl_.model(); }  // the model of the next batch (adapted)
   Index unexcited() const { return ctl_.unexcited(); }
+  Index diverged_at() const { return diverged_at_; }  // the first iteration judged diverging (batch_status), or 0
+  Scalar best() const { return ctl_.best(); }
   Index rejected() const { return ctl_.rejected(); }
 
  private:
   // Iterations first+1..first+count into their rows of the record.
   void run_part(Index first, Index count) {
     const auto at = [&](auto& v, Index width) { return keep_ ? v.data() + first * width : v.data(); };
+    Index diverged = 0;
     const ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
-                                    at(R_, T_ + 1), keep_ ? count : 0};
+                                    at(R_, T_ + 1), keep_ ? count : 0, nullptr, &diverged};
     ipilc::run(ctl_, sensor_, count, spec_.eq27 ? w_.data() + first * (T_ + 1) : static_cast<const Scalar*>(nullptr),
                rec);
+    if (diverged_at_ == 0 && diverged != 0) diverged_at_ = first + diverged;
   }
 
   // What only a Spec can get wrong (the sizes a fixed instantiation takes, a target per time), then
@@ -242,6 +246,7 @@ class Simulation {
 
   Spec spec_;
   ipilc::Status status_ = ipilc::Status::not_ready;
+  Index diverged_at_ = 0;
   Model model_;
   Index T_, K_, keep_;
   std::vector<Scalar> y_, u_, r_, undo_, values_;

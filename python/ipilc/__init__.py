@@ -5,15 +5,15 @@ from importlib.metadata import version as _version
 from pathlib import Path as _Path
 from typing import NamedTuple
 
-from . import baselines, disturbances, identify, oracle  # reproduce (matplotlib) is imported by the CLI only
+from . import analysis, baselines, disturbances, identify, oracle  # reproduce (matplotlib) is imported by the CLI only
 from ._core import paper_cases
 from .adaptive import RLS
-from .controller import IPILC, Online, Result
+from .controller import IPILC, DivergenceWarning, Online, Result
 from .model import Carima, PointToPoint
 from .results import BatchResult
 from .state import State
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "BatchResult", "State", "RLS", "identify", "baselines", "disturbances", "oracle",
+__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS", "analysis", "identify", "baselines", "disturbances", "oracle",
            "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
 __version__ = _version("ipilc")  # the one version: project(ipilc VERSION ...) in CMakeLists.txt
 

@@ -32,6 +32,8 @@ class Status:
     noise: ClassVar[Status]
     no_undo: ClassVar[Status]
     adaptation: ClassVar[Status]
+    divergence: ClassVar[Status]
+    diverging: ClassVar[Status]
     not_ready: ClassVar[Status]
     __members__: ClassVar[dict[str, Status]]
     @property
@@ -48,10 +50,12 @@ class _Defaults(TypedDict):
     forgetting: float
     initial_covariance: float
     min_information: float
+    divergence: float
 
 class _RunOutput(TypedDict, total=False):
     errors: npt.NDArray[np.floating[Any]]
     faults: npt.NDArray[np.int64]
+    diverged_at: int  # the first batch the divergence guard flagged, 0 for none
     y: npt.NDArray[np.floating[Any]]
     u: npt.NDArray[np.floating[Any]]
     reference: npt.NDArray[np.floating[Any]]
@@ -105,24 +109,38 @@ def run(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, 
         values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str, lambda0: float, iterations: int,
         plant_a: npt.ArrayLike, plant_b: npt.ArrayLike, disturbance: npt.ArrayLike | None,
         noise: npt.ArrayLike | None, u0: npt.ArrayLike | None, y0: npt.ArrayLike | None, keep: int,
-        adapt: tuple[float, float, float] | None) -> _RunOutput: ...
+        adapt: tuple[float, float, float] | None, divergence: float, stop: bool) -> _RunOutput: ...
 def run_float32(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
                 times: npt.ArrayLike, values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str,
                 lambda0: float, iterations: int, plant_a: npt.ArrayLike, plant_b: npt.ArrayLike,
                 disturbance: npt.ArrayLike | None, noise: npt.ArrayLike | None, u0: npt.ArrayLike | None,
-                y0: npt.ArrayLike | None, keep: int, adapt: tuple[float, float, float] | None) -> _RunOutput: ...
+                y0: npt.ArrayLike | None, keep: int, adapt: tuple[float, float, float] | None, divergence: float,
+                stop: bool) -> _RunOutput: ...
+def check_divergence(factor: float) -> Status: ...
+
+class _BatchMap(TypedDict):
+    map: npt.NDArray[np.float64]
+    faults: npt.NDArray[np.int64]
+
+def batch_map(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
+              times: npt.ArrayLike, reference: str, lambda0: float, plant_a: npt.ArrayLike, plant_b: npt.ArrayLike,
+              E: npt.ArrayLike) -> _BatchMap: ...
 
 class Online:
     def __init__(self, a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
                  times: npt.ArrayLike, values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str,
                  lambda0: float, u0: npt.ArrayLike | None, y0: npt.ArrayLike | None,
-                 adapt: tuple[float, float, float] | None) -> None: ...
+                 adapt: tuple[float, float, float] | None, divergence: float) -> None: ...
     def begin_batch(self) -> None: ...
     def step(self, y: float) -> float: ...
     def end_batch(self, y: float) -> float: ...
     def abort_batch(self) -> None: ...
     @property
     def faults(self) -> int: ...
+    @property
+    def diverging(self) -> bool: ...
+    @property
+    def best(self) -> float: ...
     @property
     def time(self) -> int: ...
     @property

@@ -6,6 +6,7 @@ import os
 import threading
 import warnings
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -18,6 +19,13 @@ from .state import State
 
 INITIAL_REFERENCES = ("smooth", "linear", "zero")
 KEEP = ("all", "last")
+ON_DIVERGENCE = ("warn", "stop", "ignore")
+
+
+class DivergenceWarning(RuntimeWarning):
+    """A run diverges: a batch's E_p rose by the divergence factor above its best so far (and above
+    the first batch's and sum y_r^2), or an input overflowed (the core's guard, ``Controller::batch_status``).
+    Issued once per run or Online."""
 
 
 @dataclass(frozen=True, repr=False)
@@ -44,6 +52,9 @@ class Result(BatchResult):
         With ``adapt=``: ``unexcited`` (batches not learnt from for want of excitation), ``faulty``
         (not learnt from: a lost measurement in it or in the batch before) and ``rejected``
         (estimates whose gains could not be formed); None without adaptation.
+    diverged_at : int or None
+        The first batch k the divergence guard flagged (E_p above ``divergence`` times its best so
+        far, or an input overflow), or None. With ``on_divergence='stop'`` the run ended there.
     """
 
     reference: np.ndarray
@@ -52,6 +63,7 @@ class Result(BatchResult):
     state: State | None
     models: list | None = None
     adaptation: dict | None = None
+    diverged_at: int | None = None
 
     def _signals(self) -> dict:
         return {"reference": self.reference}
@@ -195,6 +207,22 @@ def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_ref
     return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
 
 
+def check_divergence(divergence, on_divergence) -> float:
+    """The guard's factor (the core's rule: > 1, inf for none) and what to do when it trips."""
+    divergence = number("divergence", divergence)
+    core(_core.check_divergence(divergence), f"got {divergence!r}")
+    if on_divergence not in ON_DIVERGENCE:
+        raise ValueError(f"on_divergence must be one of {ON_DIVERGENCE}, got {on_divergence!r:.40}")
+    return divergence
+
+
+def warn_divergence(k: int, ep: float, best: float, divergence: float, stacklevel: int) -> None:
+    """The one DivergenceWarning of a run or an Online: batch k, its E_p and the best before it."""
+    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g}, more than {divergence:g} times the best so far "
+                  f"({best:.3g}), or an input overflowed; check the model against the plant "
+                  f"(ipilc.analysis.convergence) or lower the gains", DivergenceWarning, stacklevel=stacklevel)
+
+
 def check_adapt(adapt) -> None:
     """None or an ipilc.RLS (its values were checked by the core when it was made)."""
     if adapt is not None and not isinstance(adapt, RLS):
@@ -330,7 +358,8 @@ class IPILC:
     def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
             lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
             disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
-            dtype=np.float64, adapt: RLS | None = None) -> Result:
+            dtype=np.float64, adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"],
+            on_divergence: str = "warn") -> Result:
         """Run batches of IPILC against a simulated CARIMA plant.
 
         Every batch starts from rest. Iteration 0 is ``u = y = 0`` (docs/conventions.md §1), or the
@@ -376,14 +405,23 @@ class IPILC:
         adapt : RLS, optional
             Estimate the model between batches (adaptive IPILC): the model the next batch uses is
             fitted to the increments of the batches so far. Default: the model is fixed.
+        divergence : float, optional
+            The divergence guard's factor, > 1 (default 1e3; inf: no guard): a batch diverges when
+            an input overflowed, or its E_p exceeds this factor times the best E_p so far and is
+            also worse than the run's first E_p and than ``sum y_r^2`` (E_p of no output at all),
+            which a disturbance after convergence, or rounding, does not reach.
+        on_divergence : {'warn', 'stop', 'ignore'}, optional
+            At the first diverging batch: issue a :class:`DivergenceWarning` (default), stop the run
+            there (the result ends with that batch; also warns), or neither. It is recorded in
+            ``Result.diverged_at`` in every case.
 
         Returns
         -------
         Result
             ``errors`` (E_p of every batch from the measured output, eq. 25), ``y``, ``u``,
-            ``reference``, ``y_measured`` of the kept batches, ``faults``, ``state``; ``k`` numbers
-            the kept rows; with `adapt`, ``models`` and ``adaptation``. ``plot()`` and
-            ``to_pandas()``.
+            ``reference``, ``y_measured`` of the kept batches, ``faults``, ``state``,
+            ``diverged_at``; ``k`` numbers the kept rows; with `adapt`, ``models`` and
+            ``adaptation``. ``plot()`` and ``to_pandas()``.
 
         Raises
         ------
@@ -415,15 +453,28 @@ class IPILC:
         kept = iterations if keep == "all" else 1
         check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
         check_adapt(adapt)
+        divergence = check_divergence(divergence, on_divergence)
+        stop = on_divergence == "stop"
         args = [self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
                 reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
-                None if adapt is None else adapt._core()]
+                None if adapt is None else adapt._core(), divergence, stop]
         if np.dtype(dtype) == np.float64:
             out = _core.run(*args)
         else:  # cast here, then the core checks every value again: what is finite in double may not be
             with np.errstate(over="ignore"):
                 args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
             out = _core.run_float32(*args)
+        diverged = int(out["diverged_at"]) or None
+        if diverged is not None and stop and diverged < iterations:  # the batches after it were not run
+            iterations = diverged
+            arrays = cast("dict[str, Any]", out)
+            for key in ("errors", "faults", "models") + (("y", "u", "reference", "y_plant") if keep == "all" else ()):
+                if key in arrays:
+                    arrays[key] = arrays[key][:diverged]
+        if diverged is not None and on_divergence != "ignore":
+            before = out["errors"][:diverged - 1]
+            best = np.nanmin(before) if np.isfinite(before).any() else np.inf
+            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], best, divergence, stacklevel=3)
         end = None if adapt is not None else State.of(  # the batch memory: the last kept rows
             self, task, reference, lam, out["y"][-1], out["u"][-1], out["next_reference"],
             start.iteration + iterations)
@@ -432,11 +483,13 @@ class IPILC:
                                                      faulty=int(out["faulty"]))
         return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
-                      faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation)
+                      faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation,
+                      diverged_at=None if diverged is None else start.iteration + diverged)
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
                initial_reference=None, initial_batch=None, state: State | None = None,
-               adapt: RLS | None = None) -> "Online":
+               adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"],
+               on_divergence: str = "warn") -> "Online":
         """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
 
         Parameters
@@ -455,6 +508,11 @@ class IPILC:
             As in :meth:`run`: restart where a controller was (``Online.state()``, ``State.load``).
         adapt : RLS, optional
             As in :meth:`run`: the model is estimated between batches (``Online.model``).
+        divergence : float, optional
+            As in :meth:`run`: the divergence guard's factor (default 1e3).
+        on_divergence : {'warn', 'stop', 'ignore'}, optional
+            At the first diverging batch, ``end_batch`` warns (default); 'stop' also makes the next
+            ``begin_batch`` raise RuntimeError; 'ignore' only records it (``Online.diverged_at``).
 
         Returns
         -------
@@ -472,8 +530,9 @@ class IPILC:
         """
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
+        check_divergence(divergence, on_divergence)
         return Online(self, task, reference, lam, check_start(self, task, reference, lam, initial_reference,
-                                                               initial_batch, state), adapt)
+                                                               initial_batch, state), adapt, divergence, on_divergence)
 
 
 class Online:
@@ -505,20 +564,32 @@ class Online:
         :meth:`IPILC.online`.
     adapt : RLS, optional
         Estimate the model between batches (see :class:`RLS`).
+    divergence : float, optional
+        The divergence guard's factor (see :meth:`IPILC.run`).
+    on_divergence : {'warn', 'stop', 'ignore'}, optional
+        What the first diverging batch does (see :meth:`IPILC.online`).
+
+    Attributes
+    ----------
+    diverged_at : int or None
+        The first batch the divergence guard flagged, or None.
     """
 
     def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
-                 adapt: RLS | None = None):
-        self._begin(ctl, task, reference, lambda0, start, adapt)
+                 adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"], on_divergence: str = "warn"):
+        self._begin(ctl, task, reference, lambda0, start, adapt, divergence, on_divergence)
 
     def _begin(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
-               adapt: RLS | None = None) -> None:
+               adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"], on_divergence: str = "warn",
+               diverged_at: int | None = None) -> None:
         self.task = task
         self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
+        self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
         self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, ctl.gamma, task.times, task.values,
                                start.reference, reference, lambda0, start.u0, start.y0,
-                               None if adapt is None else adapt._core())
+                               None if adapt is None else adapt._core(), self._divergence)
         self.iteration = start.iteration  # batches ended so far
+        self.diverged_at = diverged_at
         self._open = False
         self._lock = threading.Lock()
 
@@ -543,6 +614,9 @@ class Online:
             if self._open:
                 raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T), or abort it "
                                    "with abort_batch(), first")
+            if self.diverged_at is not None and self._on_divergence == "stop":
+                raise RuntimeError(f"stopped: batch {self.diverged_at} diverged (on_divergence='stop'); restart from "
+                                   "a saved state or another design")
             self._c.begin_batch()
             self._open = True
         finally:
@@ -605,6 +679,10 @@ class Online:
             ep = self._c.end_batch(y)
             self._open = False
             self.iteration += 1
+            if self._c.diverging and self.diverged_at is None:
+                self.diverged_at = self.iteration
+                if self._on_divergence != "ignore":
+                    warn_divergence(self.iteration, ep, self._c.best, self._divergence, stacklevel=3)
             return ep
         finally:
             self._lock.release()
@@ -659,11 +737,13 @@ class Online:
         self.state().save(path)
 
     def __getstate__(self) -> dict:  # pickle: the design and the learned state, between batches
-        return {"ctl": self._ctl, "state": self.state()}
+        return {"ctl": self._ctl, "state": self.state(), "divergence": self._divergence,
+                "on_divergence": self._on_divergence, "diverged_at": self.diverged_at}
 
     def __setstate__(self, d: dict) -> None:
         st = d["state"]
-        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st))
+        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st), None, d["divergence"],
+                    d["on_divergence"], d["diverged_at"])
 
     @property
     def faults(self) -> int:

@@ -146,6 +146,58 @@ void check_adaptive_contract() {
   CHECK(plain.step(1.0) == 0.0 && std::isnan(plain.end_batch(1.0)));
 }
 
+// The divergence guard (Controller::batch_status, issue 12): the wrong model with the fixed reference
+// is flagged at the first batch whose E_p exceeds 1e3 times the best before it and the first;
+// the paper's cases, converged to rounding over 300 batches, are never flagged (float and double);
+// an input that overflows is flagged at once; the factor's rule.
+template <class Scalar>
+void check_divergence(const ipilc::PaperCase& pc) {
+  Spec s = fwsim::paper_spec(pc, /*fixed=*/true, /*disturbed=*/false);
+  s.plant_b = {0.4, 0.9};
+  s.iterations = 30;
+  fwsim::Simulation<Scalar, 2, 2, 4, 3> wrong(s, false);
+  CHECK(run_closed(wrong));
+  const Index d = wrong.diverged_at();
+  CHECK(d >= 2 && d < 30);
+  const std::vector<Scalar>& e = wrong.errors();
+  Scalar best = e[0];  // the rule, written again (sum y_r^2 is far below these E_p)
+  for (Index k = 1; k < d; ++k) {
+    const bool rule = e[size_t(k)] > Scalar(1e3) * best && e[size_t(k)] > e[0];
+    CHECK(rule == (k == d - 1));
+    best = std::min(best, e[size_t(k)]);
+  }
+  for (bool fixed : {false, true}) {
+    Spec ok = fwsim::paper_spec(pc, fixed, /*disturbed=*/false);
+    ok.iterations = 300;
+    fwsim::Simulation<Scalar, 2, 2, 4, 3> converged(ok, false);
+    CHECK(run_closed(converged));
+    CHECK(converged.diverged_at() == 0 && converged.errors()[299] < Scalar(1e-6) * converged.errors()[0]);
+  }
+  // An input that overflows: the largest gain the weights allow (1 / (2 sqrt S) for b1^2 = S),
+  // a target at the signal limit, and u(.,k-1) at the top of the range: u(t,k-1) + v is inf, the
+  // fallback is used, and that is divergence.
+  const int times[1] = {3};
+  const double target[1] = {4e153};
+  const ipilc::Task<double> task{times, target, 1, 5};
+  std::vector<double> y(6, 0.0), u(5, std::numeric_limits<double>::max()), r(6, 0.0);
+  const ipilc::Batch<double> batch(y.data(), u.data(), r.data(), 5);
+  ipilc::Carima<double> model;
+  model.a = Eigen::VectorXd::Constant(1, -0.5);
+  model.b = Eigen::VectorXd::Constant(1, 1e-150);
+  const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Constant(1, 1, 1e-300)};
+  ipilc::Controller<double> ctl;
+  CHECK(ctl.setup(model, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.0, ipilc::Start::memory) ==
+        ipilc::Status::ok);
+  CHECK(ctl.guard(1.0) == ipilc::Status::divergence && ctl.guard(std::nan("")) == ipilc::Status::divergence);
+  CHECK(ctl.guard(std::numeric_limits<double>::infinity()) == ipilc::Status::ok);  // off: overflow still counts
+  ctl.begin_batch();
+  for (Index t = 0; t < 5; ++t) CHECK(std::isfinite(ctl.step(0.0)));
+  ctl.end_batch(0.0);
+  CHECK(ctl.faults() > 0 && ctl.batch_status() == ipilc::Status::diverging);
+  ctl.begin_batch();
+  CHECK(ctl.batch_status() == ipilc::Status::ok);  // a verdict per batch
+}
+
 int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
@@ -173,6 +225,10 @@ int main() {
 
   check_adaptive_contract();
   check_adaptive<double>(ipilc::paper_cases[1]);
+  for (const ipilc::PaperCase& pc : ipilc::paper_cases) {
+    check_divergence<double>(pc);
+    check_divergence<float>(pc);
+  }
   check_adaptive<float>(ipilc::paper_cases[1]);
 
   // m = 1, fixed sizes: the instantiation without past inputs agrees with the dynamic one.

@@ -40,6 +40,7 @@ def test_adaptive_agrees_with_the_oracle(reference, plant, rls):
     np.testing.assert_array_equal(np.r_[res.models[0].a, res.models[0].b], np.r_[MODEL.a, MODEL.b])
 
 
+@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_adaptive_agrees_with_the_oracle_under_noise_and_a_repeating_disturbance():
     rng = np.random.default_rng(2)
     K = 12
@@ -52,6 +53,7 @@ def test_adaptive_agrees_with_the_oracle_under_noise_and_a_repeating_disturbance
     assert_agree(res.errors, ref.errors, 1e-9, "E_p")
 
 
+@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 @pytest.mark.parametrize("reference, plant", CASES)
 def test_adaptive_converges_where_the_wrong_model_does_not(reference, plant):
     ctl = ipilc.IPILC(MODEL)
@@ -89,6 +91,7 @@ def test_a_batch_without_excitation_keeps_the_model():
     np.testing.assert_array_equal(no_mismatch.errors, ipilc.IPILC(MODEL).run(TASK, 10).errors)
 
 
+@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_an_estimate_whose_gains_overflow_is_rejected():
     """Q = 1e301 works for b = 1e-4 but G'QG overflows for the plant's b = 1e4: kept, counted."""
     small, big = ipilc.Carima([-0.5], [1e-4]), ipilc.Carima([-0.5], [1e4])

@@ -44,6 +44,7 @@ def test_with_mismatched_plant():
     assert res.errors[-1] < 1e-8 * res.errors[0]  # learning absorbs the mismatch
 
 
+@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_with_unmodelled_dead_time():
     # One sample of dead time the model does not know: the same numbers in both, and it diverges
     # (reported, not hidden: ILC needs the model's delay right).

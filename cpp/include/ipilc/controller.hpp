@@ -14,8 +14,9 @@ namespace ipilc {
 
 // Set up once: setup(model, tuning, task, batch, mode, lambda0) checks everything and computes the
 // gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
-// t = 0..T-1; E_p = end_batch(y(T)); or, at any point of an open batch, abort_batch(). The step
-// reads and overwrites the batch memory in place and allocates nothing.
+// t = 0..T-1; E_p = end_batch(y(T)), then batch_status() says whether the run diverges; or, at any
+// point of an open batch, abort_batch(). The step reads and overwrites the batch memory in place and
+// allocates nothing.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
 class Controller {
  public:
@@ -41,7 +42,8 @@ class Controller {
     t_ = 0;
     next_critical_ = 0;
     ep_ = 0;
-    faults_ = 0;
+    faults_ = overflows_ = 0;
+    verdict_ = Status::ok;
     dy_.setZero();
     v_.setZero();
   }
@@ -70,7 +72,10 @@ class Controller {
     }
     Scalar u = batch_->u[t] + v;  // eq. (9)
     if (!std::isfinite(u)) {     // overflow: fall back to the previous batch's input
-      if (measured) ++faults_;
+      if (measured) {
+        ++faults_;
+        ++overflows_;
+      }
       v = 0;
       u = batch_->u[t];
     }
@@ -86,7 +91,26 @@ class Controller {
     if (!batch_ || t_ != batch_->T) return std::numeric_limits<Scalar>::quiet_NaN();
     measure(batch_->T, y);
     t_ = batch_->T + 1;
+    judge();
     return ep_;
+  }
+
+  // The divergence guard's verdict on the last ended batch: Status::diverging when an input of it
+  // overflowed, or its E_p exceeds `factor` times the smallest E_p since setup and is also worse
+  // than where the run started (the first E_p since setup) and than no output at all (sum
+  // y_r(t_i)^2, E_p of y = 0): a disturbance after convergence, or the rounding of a converged run,
+  // rises by the factor too, but stays below these. Else ok. A NaN E_p (a lost critical
+  // measurement) is a fault, not divergence. A few comparisons per batch; the run goes on unless
+  // the caller stops it.
+  Status batch_status() const { return verdict_; }
+  Scalar best() const { return best_; }  // the smallest finite E_p since setup (inf before any)
+
+  // The guard's factor (Defaults::divergence; inf: never diverging), kept across setups; anything
+  // but a factor > 1 is Status::divergence and changes nothing.
+  Status guard(Scalar factor) {
+    if (!(factor > Scalar(1))) return Status::divergence;
+    factor_ = factor;
+    return Status::ok;
   }
 
   // Undoes the open batch: y(.,k-1), u(.,k-1), r(.,k) back as they were before begin_batch(), bit
@@ -153,8 +177,26 @@ class Controller {
     lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
+    best_ = std::numeric_limits<Scalar>::infinity();
+    Scalar targets = 0;
+    for (Index i = 0; i < task.s; ++i) targets += task.values[i] * task.values[i];  // <= max / 8: checked
+    floor_ = targets;
     begin_batch();
     return Status::ok;
+  }
+
+  // The divergence guard (batch_status): after each batch, against the best E_p so far.
+  void judge() {
+    if (overflows_ > 0) {
+      verdict_ = Status::diverging;
+      return;
+    }
+    if (!(ep_ == ep_)) return;  // NaN: a lost critical measurement, counted as a fault
+    if (best_ == std::numeric_limits<Scalar>::infinity())
+      first_ = ep_;
+    else if (ep_ > factor_ * best_ && ep_ > first_ && ep_ > floor_)
+      verdict_ = Status::diverging;
+    if (ep_ < best_) best_ = ep_;
   }
 
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
@@ -201,8 +243,12 @@ class Controller {
   Status status_ = Status::not_ready;
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
-  Index t_ = 0, next_critical_ = 0, faults_ = 0;
+  Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
   Scalar ep_ = 0;
+  // The divergence guard: its factor, the best and the first E_p since setup, sum y_r^2, the verdict.
+  Scalar factor_ = Scalar(Defaults::divergence), best_ = std::numeric_limits<Scalar>::infinity(), first_ = 0,
+         floor_ = 0;
+  Status verdict_ = Status::ok;
 };
 
 }  // namespace ipilc

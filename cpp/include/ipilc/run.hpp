@@ -18,20 +18,25 @@ struct Record {
   Scalar* r;       // keep x (T+1): the reference used in that iteration
   Index keep;
   Scalar* y_plant = nullptr;  // keep x (T+1), or null: the plant's own output, before the noise
+  Index* diverged_at = nullptr;  // or null: the first iteration 1..K the guard judged diverging, else 0
 };
 
 // Runs iterations k = 1..K from the batch memory's current contents. w (K x (T+1), row-major,
 // w(t,k) at w[(k-1)(T+1) + t]) is the equation error of eq. (1), through 1/A; noise (the same
 // layout) is added to the measurement only, what a sensor does: the controller gets y + noise,
 // the plant runs on. Either may be null for zero. Runs nothing unless ctl is set up.
+// stop: end the run after the first batch the divergence guard judges diverging (batch_status);
+// the last kept row then holds that batch (rows of iterations not run are not written).
 template <class Ctl, class Plant, class Scalar>
 Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out,
-           const Scalar* noise = nullptr) {
+           const Scalar* noise = nullptr, bool stop = false) {
   if (ctl.status() != Status::ok) return ctl.status();
   const Batch<Scalar>& b = ctl.batch();
   const Index T = b.T;
+  if (out.diverged_at) *out.diverged_at = 0;
   for (Index k = 0; k < iterations; ++k) {
-    const Index row = k - (iterations - out.keep);
+    const Index late = k - (iterations - out.keep);  // the row of batch k if it is kept
+    const Index row = late >= 0 || !stop || out.keep == 0 ? late : out.keep - 1;  // stop: it may be the last
     if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1), T + 1) = b.r;
     const Scalar* wk = w ? w + k * (T + 1) : nullptr;
     const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
@@ -56,6 +61,10 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     if (row >= 0) {
       VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
       VectorMap<Scalar>(out.u + row * T, T) = b.u;
+    }
+    if (ctl.batch_status() == Status::diverging) {
+      if (out.diverged_at && *out.diverged_at == 0) *out.diverged_at = k + 1;
+      if (stop) break;
     }
   }
   return Status::ok;

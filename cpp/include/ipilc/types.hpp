@@ -63,6 +63,9 @@ struct Defaults {
   static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8, gamma = 1.0;
   // Adaptive IPILC (adaptive.hpp): recursive least squares on the increments.
   static constexpr double forgetting = 1.0, initial_covariance = 1e4, min_information = 1e-9;
+  // The divergence guard (Controller::guard): a batch whose E_p exceeds this factor times the best so
+  // far (at least its floor) is diverging.
+  static constexpr double divergence = 1e3;
 };
 
 // The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
@@ -99,6 +102,8 @@ enum class Status : int {
   noise,           // a measurement-noise value is not finite, or so large that E_p could overflow
   no_undo,         // abort_batch() without undo storage in the batch memory
   adaptation,      // RLS settings out of range (forgetting, initial covariance, min information)
+  divergence,      // the divergence guard's factor is not > 1 (inf turns the guard off)
+  diverging,       // not a rule broken: end_batch's verdict on a batch (Controller::batch_status)
   not_ready,       // setup() was not called, or failed
 };
 
@@ -143,6 +148,11 @@ inline const char* message(Status s) {
     case Status::adaptation:
       return "the RLS settings must have forgetting in (0, 1], initial_covariance finite and > 0, and "
              "min_information finite and >= 0";
+    case Status::divergence:
+      return "the divergence factor must be > 1 (E_p rising by it above its best so far is divergence; inf: no guard)";
+    case Status::diverging:
+      return "the run diverges: E_p rose by more than the divergence factor above its best so far, or an input "
+             "overflowed (the fallback u(t,k-1) was used)";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";

@@ -1,0 +1,594 @@
+"""Convergence before a run: the exact batch-to-batch map of IPILC, its certificate, plant sets and
+tuning sweeps (docs/tuning.md).
+
+Without noise, disturbance, faults or adaptation every batch starts from rest and its in-batch
+closed loop is linear, so the error ``e_k = r(., k) - y(., k-1)`` over t = 1..T obeys an exact
+linear map ``e_{k+1} = W e_k``: ``W = I - P L`` with the fixed reference, ``W = Lambda (I - P L)``
+with the updating one (``Lambda = diag(1 at the critical times, 1 + lambda0 elsewhere)``, eqs. 7-8),
+where L is the controller's in-batch loop from the model and P the plant. E_p(k) of eq. (25) is
+``sum_i e_{k+1}(t_i)^2``. W is computed by the C++ core itself (``_core.batch_map``: one batch from
+rest per column), never from the lifted plant, which overflows on unstable plants.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from . import _core
+from ._checks import integer, number
+from .controller import DEFAULTS, IPILC, check_run
+from .identify import ArxResult
+from .model import Carima, PointToPoint
+
+__all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "DENSE_LIMIT"]
+
+DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T columns cost T batches and T^2 values)
+ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
+POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
+
+
+def _plants(plant, model: Carima) -> list[Carima]:
+    """None (the model), one Carima, or a non-empty sequence of them."""
+    if plant is None:
+        return [model]
+    if isinstance(plant, Carima):
+        return [plant]
+    if isinstance(plant, (str, bytes)) or not isinstance(plant, Sequence):
+        raise TypeError(f"plant must be a Carima, a sequence of them, or None, got {type(plant).__name__}")
+    plants = list(plant)
+    if not plants:
+        raise ValueError("plant is an empty plant set: give at least one Carima (ipilc.analysis.plant_set)")
+    for i, p in enumerate(plants):
+        if not isinstance(p, Carima):
+            raise TypeError(f"plant[{i}] must be an ipilc.Carima, got {type(p).__name__}")
+    return plants
+
+
+@dataclass(frozen=True, repr=False)
+class _Map:
+    """The map e_k -> e_{k+1} of one design, task and plant, run by the core (picklable)."""
+
+    ctl: IPILC
+    task: PointToPoint
+    reference: str
+    lambda0: float
+    plant: Carima
+
+    def __call__(self, E: np.ndarray) -> np.ndarray:
+        """Rows of E as e_k; rows of the result e_{k+1}. ValueError if a batch lost samples."""
+        c = self.ctl
+        out = _core.batch_map(c.model.a, c.model.b, c.Q, c.S, c.gamma, self.task.times, self.reference, self.lambda0,
+                              self.plant.a, self.plant.b, np.ascontiguousarray(E, dtype=float))
+        if out["faults"].any():
+            raise OverflowError("a batch of the map overflowed (the output left the core's signal range): the in-batch "
+                                "loop on this plant is violently unstable")
+        return out["map"]
+
+
+@dataclass(frozen=True, repr=False)
+class Convergence:
+    """The convergence certificate of one design, task and reference, on a plant or a plant set.
+
+    Attributes
+    ----------
+    rho : float
+        The spectral radius of W: the asymptotic rate, ``|e_k|`` shrinks by about rho per batch and
+        E_p by about ``rho**2``. On a plant set, the largest over the set (inf: a batch overflowed).
+    norm : float or None
+        ``||W||_2``; below 1, ``|e_k|_2`` decays monotonically from any start. None on the
+        matrix-free path (it needs the adjoint of the map).
+    eigenvalues : ndarray of complex
+        All eigenvalues of W (dense), or the largest few in magnitude (matrix-free).
+    method : {'dense', 'arpack', 'power'}
+        W formed column by column (T <= DENSE_LIMIT), or ARPACK on the map, or, where ARPACK
+        cannot separate a cluster of eigenvalues at the top (the fixed reference's non-critical
+        samples), the power estimate: the mean growth of 300 batches of the map (no eigenvalues).
+    plant : Carima
+        The plant this certificate is for: on a set, the worst (largest rho).
+    worst : int or None
+        On a plant set, the index of that plant; else None.
+    rhos : ndarray or None
+        On a plant set, rho of every plant; else None.
+    cases : tuple of Convergence
+        On a plant set, the certificate of every plant; else empty.
+    """
+
+    rho: float
+    norm: float | None
+    eigenvalues: np.ndarray
+    method: str
+    plant: Carima
+    _map: _Map
+    _e1: np.ndarray
+    _W: np.ndarray | None = None
+    worst: int | None = None
+    rhos: np.ndarray | None = None
+    cases: tuple = field(default=())
+
+    @property
+    def converges(self) -> bool:
+        """rho < 1: the error of every batch tends to zero (on every plant of a set)."""
+        return bool(self.rho < 1)
+
+    @property
+    def monotone(self) -> bool | None:
+        """``||W||_2 < 1`` (on every plant of a set): ``|e_k|_2`` falls every batch; None if unknown."""
+        if self.cases:
+            norms = [c.norm for c in self.cases]
+            return None if any(n is None for n in norms) else bool(max(norms) < 1)
+        return None if self.norm is None else bool(self.norm < 1)
+
+    @property
+    def rate(self) -> float:
+        """The predicted asymptotic ratio E_p(k+1) / E_p(k), ``rho**2``."""
+        return float(self.rho) ** 2
+
+    @property
+    def W(self) -> np.ndarray | None:
+        """The map itself, T x T (dense path, one plant), else None."""
+        return self._W
+
+    def __repr__(self) -> str:
+        norm = "None" if self.norm is None else f"{self.norm:.4g}"
+        on = f", worst plant {self.worst} of {len(self.cases)}" if self.cases else ""
+        return (f"Convergence(rho={self.rho:.6g}, norm={norm}, converges={self.converges}, "
+                f"monotone={self.monotone}, method={self.method!r}{on})")
+
+    def predicted(self, iterations: int = 30) -> np.ndarray:
+        """E_p(1..iterations) of eq. (25) from the map, from the run's first reference.
+
+        On a plant set, the worst plant's. With no noise, disturbance or faults, a run of the same
+        design on that plant gives the same numbers to rounding.
+
+        Parameters
+        ----------
+        iterations : int, optional
+            How many batches (default 30).
+
+        Returns
+        -------
+        ndarray, shape (iterations,)
+        """
+        iterations = integer("iterations", iterations, 1)
+        out = np.empty(iterations)
+        e = self._e1
+        idx = self._map.task.times - 1  # e over t = 1..T
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(iterations):
+                e = self._W @ e if self._W is not None else self._map(e[None, :])[0]
+                out[k] = float(np.sum(e[idx] ** 2))
+        return out
+
+    def iterations_to(self, tol: float = 1e-6, limit: int = 10_000) -> int | None:
+        """The first batch k whose predicted E_p is at most `tol`, or None within `limit` batches.
+
+        On a plant set, the largest over the set (None if any plant does not get there).
+
+        Parameters
+        ----------
+        tol : float, optional
+            The E_p to reach (absolute, in the targets' units squared; default 1e-6).
+        limit : int, optional
+            How many batches to predict at most (default 10000).
+
+        Returns
+        -------
+        int or None
+        """
+        tol = number("tol", tol)
+        limit = integer("limit", limit, 1)
+        if self.cases:
+            ks = [c.iterations_to(tol, limit) for c in self.cases]
+            return None if any(k is None for k in ks) else max(ks)  # type: ignore[type-var]
+        if not np.isfinite(self.rho):
+            return None
+        e = self._e1
+        idx = self._map.task.times - 1
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(1, limit + 1):
+                e = self._W @ e if self._W is not None else self._map(e[None, :])[0]
+                ep = float(np.sum(e[idx] ** 2))
+                if ep <= tol:
+                    return k
+                if not np.isfinite(ep):
+                    return None
+        return None
+
+    def plot(self, iterations: int = 30, simulate: bool = True):
+        """The spectrum of W with the unit circle, and E_p predicted by the map against a simulation.
+
+        Parameters
+        ----------
+        iterations : int, optional
+            How many batches to predict and simulate (default 30).
+        simulate : bool, optional
+            Also run the design on the plant (``IPILC.run``) and draw its E_p (default True).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        import matplotlib.pyplot as plt
+
+        fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+        circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
+        ax0.plot(circle.real, circle.imag, "k:", lw=1, label="|z| = 1")
+        ax0.plot(self.eigenvalues.real, self.eigenvalues.imag, "x", label="eigenvalues of W")
+        ax0.set(xlabel="Re", ylabel="Im", aspect="equal",
+                title=f"rho = {self.rho:.4g}" + ("" if self.norm is None else f", ||W|| = {self.norm:.4g}"))
+        ax0.legend(loc="upper right", fontsize=8)
+        k = np.arange(1, iterations + 1)
+        ax1.semilogy(k, _positive(self.predicted(iterations)), "-", label="predicted (map)")
+        if simulate:
+            m = self._map
+            run = m.ctl.run(m.task, iterations, reference=m.reference,
+                            lambda0=m.lambda0 if m.reference == "updating" else DEFAULTS["lambda0"],
+                            initial_reference=np.r_[0.0, self._e1], plant=m.plant, on_divergence="ignore")
+            ax1.semilogy(k, _positive(run.errors), "o", ms=3, label="simulated (IPILC.run)")
+        ax1.set(xlabel="iteration k", ylabel="E_p(k), eq. (25)")
+        ax1.legend(fontsize=8)
+        return fig
+
+
+def _positive(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, x, np.nan)
+
+
+def _power(m: _Map, T: int) -> float:
+    """The asymptotic rate of the map by power iteration: the geometric mean of |W e| / |e| over the
+    last half of POWER_BATCHES batches from a fixed random start (an estimate of rho)."""
+    e = np.random.default_rng(0).standard_normal(T)
+    logs = np.empty(POWER_BATCHES)
+    for k in range(POWER_BATCHES):
+        e = m(e[None, :])[0]
+        norm = float(np.linalg.norm(e))
+        if not (np.isfinite(norm) and norm > 0):
+            return float("inf") if not np.isfinite(norm) else 0.0
+        logs[k] = np.log(norm)
+        e /= norm
+    return float(np.exp(logs[POWER_BATCHES // 2:].mean()))
+
+
+def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
+    """rho, norm and the spectrum of one map."""
+    T = m.task.T
+    try:
+        if method == "dense":
+            W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
+            if not np.isfinite(W).all():
+                raise OverflowError
+            eig = np.linalg.eigvals(W)
+            return Convergence(float(np.max(np.abs(eig))), float(np.linalg.norm(W, 2)), eig, method, m.plant, m, e1, W)
+        from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+
+        op = LinearOperator((T, T), matvec=lambda x: m(np.real(x)[None, :])[0], dtype=float)
+        k = min(ARPACK_EIGENVALUES, T - 2)
+        try:
+            eig = eigs(op, k=k, which="LM", ncv=min(T, 40), maxiter=30, tol=1e-10, return_eigenvectors=False,
+                       v0=np.ones(T))
+        except ArpackNoConvergence:
+            return Convergence(_power(m, T), None, np.array([], complex), "power", m.plant, m, e1)
+        eig = eig[np.argsort(-np.abs(eig))]
+        return Convergence(float(np.abs(eig[0])), None, eig, method, m.plant, m, e1)
+    except OverflowError:
+        return Convergence(float("inf"), None if method == "arpack" else float("inf"), np.array([], complex),
+                           method, m.plant, m, e1)
+
+
+def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
+                plant=None, initial_reference=None, method: str = "auto") -> Convergence:
+    """The convergence certificate of a design: rho(W), ||W||_2 and the predicted E_p, before a run.
+
+    Parameters
+    ----------
+    ctl : IPILC
+        The design (its model is what the controller predicts with).
+    task : PointToPoint
+        The critical times (and targets, for the predicted E_p).
+    reference : {'updating', 'fixed'}, optional
+        As in :meth:`IPILC.run` (default 'updating').
+    lambda0 : float, optional
+        As in :meth:`IPILC.run`, in (-2, 0) for the updating reference (default -0.8).
+    plant : Carima or sequence of Carima, optional
+        The plant (default: the model), or a plant set (:func:`plant_set`): then the worst case
+        is reported, with which plant gave it.
+    initial_reference : {'smooth', 'linear', 'zero'} or array_like, optional
+        ``r(., 1)`` of the run the predicted E_p is for (default 'smooth'); rho does not depend on it.
+    method : {'auto', 'dense', 'arpack'}, optional
+        Form W (T columns, T batches) and use all its eigenvalues, or find the largest with ARPACK
+        on the map (one batch a product; the power estimate where ARPACK does not converge); 'auto'
+        is dense up to T = DENSE_LIMIT (1000).
+
+    Returns
+    -------
+    Convergence
+        ``rho``, ``norm``, ``converges``, ``monotone``, ``rate``, ``iterations_to(tol)``,
+        ``predicted(k)``, ``plot()``.
+
+    Raises
+    ------
+    TypeError
+        If an argument has the wrong type.
+    ValueError
+        With the core's message for a bad lambda0, task or design; for an empty plant set.
+
+    Notes
+    -----
+    The certificate is exact for the linear loop: no noise or disturbance, no faults, no actuator
+    limits, the model fixed (no ``adapt=``), every batch from rest. ``rho < 1`` is convergence of
+    the error at the critical times and of the relaxed reference; the full state (u, y, r) also has
+    T - s eigenvalues at exactly 1, a family of fixed points, which rho(W) leaves out.
+
+    Examples
+    --------
+    >>> from ipilc import paper_case
+    >>> case = paper_case("stable")
+    >>> cert = convergence(IPILC(case.model, **case.tuning), case.task)
+    >>> cert.converges, round(cert.rho, 4)
+    (True, 0.2)
+    """
+    if not isinstance(ctl, IPILC):
+        raise TypeError(f"ctl must be an ipilc.IPILC, got {type(ctl).__name__}")
+    _, lam, r_init, _, _ = check_run(ctl.model, task, 1, reference, lambda0, initial_reference, None, None)
+    plants = _plants(plant, ctl.model)
+    if method not in ("auto", "dense", "arpack"):
+        raise ValueError(f"method must be 'auto', 'dense' or 'arpack', got {method!r:.40}")
+    T = task.T
+    if method == "auto":
+        method = "dense" if T <= DENSE_LIMIT else "arpack"
+    if method == "arpack" and T < 4:
+        method = "dense"
+    e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
+    certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
+    if len(certs) == 1 and (plant is None or isinstance(plant, Carima)):
+        return certs[0]
+    rhos = np.array([c.rho for c in certs])
+    worst = int(np.argmax(rhos))
+    w = certs[worst]
+    return Convergence(w.rho, w.norm, w.eigenvalues, method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs))
+
+
+def _integers(name: str, pair) -> tuple[int, int]:
+    lo, hi = (integer(name, x) for x in pair)
+    if lo > hi:
+        raise ValueError(f"{name} = ({lo}, {hi}): the lower bound exceeds the upper")
+    return lo, hi
+
+
+def _bounds(name: str, pair) -> tuple[float, float]:
+    if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+        raise TypeError(f"{name} must be a pair (low, high), got {pair!r:.40}")
+    lo, hi = (number(name, x) for x in pair)
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+        raise ValueError(f"{name} = ({lo}, {hi}) must be finite with low <= high")
+    return lo, hi
+
+
+def _shifted(model: Carima, gain: float, delay: int, a_factor=None, b_factor=None) -> Carima:
+    a = model.a * (1.0 if a_factor is None else a_factor)
+    b = model.b * gain * (1.0 if b_factor is None else b_factor)
+    if delay > 0:
+        b = np.r_[np.zeros(delay), b]
+    elif delay < 0:
+        b = b[-delay:]
+    return Carima(a, b, dt=model.dt)
+
+
+def plant_set(model, gain=None, delay=None, coefficients=None, samples: int | None = None, seed=None,
+              sigma: float = 1.0) -> list[Carima]:
+    """Plants around a nominal model, for a robust certificate (``convergence(..., plant=set)``).
+
+    Parameters
+    ----------
+    model : Carima or identify.ArxResult
+        The nominal model, or a fitted one: then the plants are drawn from the normal distribution
+        of its parameters (``covariance``, scaled by `sigma`), and `samples` is required.
+    gain : (low, high), optional
+        Relative bounds on the gain: b scaled by a factor in [low, high] (e.g. (0.8, 1.2)).
+    delay : (low, high) of int, optional
+        Extra dead time in samples, added to b's (negative: removes leading zeros of b).
+    coefficients : float, optional
+        Relative bound on each coefficient: every a_i, b_i scaled by its own factor in
+        [1 - c, 1 + c]; needs `samples`.
+    samples : int, optional
+        Draw this many plants at random (uniform in the bounds). Default: the grid of the bounds'
+        corners, the nominal gain included (gain in {low, 1, high} if 1 lies between), every delay.
+    seed : int or numpy.random.Generator, optional
+        For the draws.
+    sigma : float, optional
+        With a fitted model: how many standard deviations the draws spread (default 1).
+
+    Returns
+    -------
+    list of Carima
+
+    Raises
+    ------
+    ValueError
+        For bounds out of order, a delay that removes more than b's leading zeros, or
+        coefficients (or a fitted model) without samples.
+    """
+    rng = np.random.default_rng(seed)
+    if isinstance(model, ArxResult):
+        if samples is None:
+            raise ValueError("plants from a fitted model are drawn: give samples=")
+        if gain is not None or delay is not None or coefficients is not None:
+            raise ValueError("with a fitted model, the plants come from its covariance: give no gain, delay or "
+                             "coefficients")
+        samples = integer("samples", samples, 1)
+        sigma = number("sigma", sigma)
+        thetas = rng.multivariate_normal(model.parameters, sigma ** 2 * model.covariance, size=samples)
+        na, dead = model.na, model.delay
+        return [Carima(th[:na], np.r_[np.zeros(dead), th[na:]], dt=model.model.dt) for th in thetas]
+    if not isinstance(model, Carima):
+        raise TypeError(f"model must be an ipilc.Carima or an identify.ArxResult, got {type(model).__name__}")
+    g = (1.0, 1.0) if gain is None else _bounds("gain", gain)
+    if g[0] <= 0:
+        raise ValueError(f"gain = {g}: the factors must be positive (a sign change is not a neighbour)")
+    d = (0, 0) if delay is None else _integers("delay", delay)
+    if d[0] < -model.delay:
+        raise ValueError(f"delay low = {d[0]} removes more than the model's {model.delay} sample(s) of dead time")
+    c = None if coefficients is None else number("coefficients", coefficients)
+    if c is not None and not (0 <= c < 1):
+        raise ValueError(f"coefficients = {c} must lie in [0, 1)")
+    if samples is None:
+        if c is not None:
+            raise ValueError("coefficients= draws each coefficient: give samples=")
+        gains = sorted({g[0], g[1]} | ({1.0} if g[0] <= 1 <= g[1] else set()))
+        return [_shifted(model, gi, di) for di in range(d[0], d[1] + 1) for gi in gains]
+    samples = integer("samples", samples, 1)
+    out = []
+    for _ in range(samples):
+        gi = rng.uniform(*g)
+        di = int(rng.integers(d[0], d[1] + 1))
+        fa = None if c is None else rng.uniform(1 - c, 1 + c, model.n)
+        fb = None if c is None else rng.uniform(1 - c, 1 + c, model.m)
+        out.append(_shifted(model, gi, di, fa, fb))
+    return out
+
+
+def _grid(name: str, x) -> list:
+    return list(x) if isinstance(x, (Sequence, np.ndarray)) and not isinstance(x, str) else [x]
+
+
+def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: float, point: dict) -> dict:
+    """One tuning of the grid: its certificate's numbers, or the reason it is invalid (picklable)."""
+    row: dict[str, Any] = dict(point, rho=np.nan, norm=np.nan, iterations=np.nan, worst=-1, error="")
+    try:
+        ctl = IPILC(model, N=point["N"], M=point["M"], Q=point["Q"], S=point["S"], gamma=point["gamma"])
+        cert = convergence(ctl, task, reference, point["lambda0"], plant=plants)
+    except (ValueError, TypeError, OverflowError) as exc:
+        row["error"] = str(exc)
+        return row
+    k = cert.iterations_to(tol) if cert.converges else None
+    norms = [c.norm for c in cert.cases] if cert.cases else [cert.norm]
+    known = [n for n in norms if n is not None]
+    row.update(rho=cert.rho, norm=max(known) if len(known) == len(norms) else np.nan,
+               iterations=np.nan if k is None else k, worst=-1 if cert.worst is None else cert.worst)
+    return row
+
+
+@dataclass(frozen=True, repr=False)
+class Tuned:
+    """What :func:`tune` found.
+
+    Attributes
+    ----------
+    ctl : IPILC or None
+        The best design of the grid (None if no point was valid).
+    lambda0 : float or None
+        Its lambda0.
+    certificate : Convergence or None
+        Its certificate (on the plant set, if one was given).
+    table : pandas.DataFrame or numpy.recarray
+        One row per grid point: N, M, Q, S, lambda0, gamma, rho, norm, iterations (to `tol`,
+        NaN if not reached), worst (plant index, -1 for none), error (why a point is invalid, or '').
+    objective : str
+        'rho' or 'iterations'.
+    """
+
+    ctl: IPILC | None
+    lambda0: float | None
+    certificate: Convergence | None
+    table: Any
+    objective: str
+
+    def __repr__(self) -> str:
+        return f"Tuned({self.ctl!r}, lambda0={self.lambda0}, {self.certificate!r}, {len(self.table)} points)"
+
+
+def _table(rows: list[dict]):
+    columns = ["N", "M", "Q", "S", "lambda0", "gamma", "rho", "norm", "iterations", "worst", "error"]
+    try:
+        import pandas as pd
+    except ImportError:
+        return np.rec.fromrecords([tuple(r[c] for c in columns) for r in rows], names=columns)  # type: ignore[call-overload]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def tune(model: Carima, task: PointToPoint, plants=None, N=DEFAULTS["N"], M=DEFAULTS["M"], Q=DEFAULTS["Q"],
+         S=DEFAULTS["S"], lambda0=DEFAULTS["lambda0"], gamma=DEFAULTS["gamma"], reference: str = "updating",
+         objective: str = "rho", tol: float = 1e-6, executor=None) -> Tuned:
+    """The best tuning over a grid, by its convergence certificate, serially, on threads or a cluster.
+
+    Parameters
+    ----------
+    model : Carima
+        The model the controller predicts with.
+    task : PointToPoint
+        The critical times and targets.
+    plants : Carima or sequence of Carima, optional
+        The plant or plant set each tuning is certified on (default: the model); the worst case
+        counts.
+    N, M : int or sequence of int, optional
+        Horizons to try (default 4 and 3).
+    Q, S : float or sequence of float, optional
+        Weights to try, as multiples of the identity (default 5 and 1).
+    lambda0 : float or sequence of float, optional
+        Rates of the updating reference to try (default -0.8; ignored with the fixed one).
+    gamma : float or sequence of float, optional
+        Learning gains to try (default 1).
+    reference : {'updating', 'fixed'}, optional
+        As in :meth:`IPILC.run`.
+    objective : {'rho', 'iterations'}, optional
+        Minimise rho (worst case), or the predicted batches to reach E_p <= `tol` (ties: rho).
+    tol : float, optional
+        The E_p of the 'iterations' column and objective (default 1e-6).
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where the points run: None (serially), any Executor (a ThreadPoolExecutor uses every core:
+        the map and LAPACK release the GIL), or a Dask Client (``pip install ipilc[distributed]``).
+
+    Returns
+    -------
+    Tuned
+        ``ctl``, ``lambda0``, ``certificate`` and the whole ``table``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown objective or reference, or an empty grid. Invalid grid points are reported
+        in the table (``error``), not raised.
+    """
+    if not isinstance(model, Carima):
+        raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+    if not isinstance(task, PointToPoint):
+        raise TypeError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
+    if objective not in ("rho", "iterations"):
+        raise ValueError(f"objective must be 'rho' or 'iterations', got {objective!r:.40}")
+    if reference not in ("updating", "fixed"):
+        raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
+    tol = number("tol", tol)
+    plants = None if plants is None else _plants(plants, model)
+    lambdas = _grid("lambda0", lambda0) if reference == "updating" else [DEFAULTS["lambda0"]]
+    names = ("N", "M", "Q", "S", "lambda0", "gamma")
+    axes = [_grid("N", N), _grid("M", M), _grid("Q", Q), _grid("S", S), lambdas, _grid("gamma", gamma)]
+    points = [dict(zip(names, p)) for p in itertools.product(*axes)]
+    if not points:
+        raise ValueError("the grid is empty: every parameter needs at least one value")
+    fn: Callable[[dict], dict] = functools.partial(_evaluate, model, task, plants, reference, tol)
+    if executor is None:
+        rows = [fn(p) for p in points]
+    else:
+        if hasattr(executor, "get_executor"):  # a dask.distributed Client
+            executor = executor.get_executor()
+        rows = list(executor.map(fn, points))
+    valid = [i for i, r in enumerate(rows) if not r["error"]]
+    table = _table(rows)
+    if not valid:
+        return Tuned(None, None, None, table, objective)
+
+    def key(i: int) -> tuple:
+        r = rows[i]
+        it = r["iterations"] if np.isfinite(r["iterations"]) else np.inf
+        return (it, r["rho"], i) if objective == "iterations" else (r["rho"], i)
+
+    best = rows[min(valid, key=key)]
+    ctl = IPILC(model, N=best["N"], M=best["M"], Q=best["Q"], S=best["S"], gamma=best["gamma"])
+    lam = best["lambda0"] if reference == "updating" else None
+    cert = convergence(ctl, task, reference, DEFAULTS["lambda0"] if lam is None else lam, plant=plants)
+    return Tuned(ctl, lam, cert, table, objective)

@@ -1,0 +1,266 @@
+"""ipilc.analysis: the batch-to-batch map against two independent constructions (the lifted formula
+from the gains, and unit-vector batches through the NumPy oracle), the certificate against
+simulation, plant sets, and tune() serially, on threads and on a Dask LocalCluster."""
+
+from __future__ import annotations
+
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import ipilc
+from ipilc import IPILC, Carima, PointToPoint, analysis, oracle
+from ipilc.bench import scaled_task
+
+STABLE, UNSTABLE = ipilc.paper_case("stable"), ipilc.paper_case("unstable")
+
+
+def lifted(ctl: IPILC, plant: Carima, task: PointToPoint, reference: str, lambda0: float) -> np.ndarray:
+    """W = Lambda (I - P L) from the lifted plant P (its Markov parameters) and the in-batch loop L
+    written row by row from the gains (eq. 23 with dy = P v): independent of the core's loop, and
+    well conditioned on stable plants only."""
+    T = task.T
+    g = ctl.gains(T)
+    p = plant.markov(T)  # p[i] = g_{i+1}: y(t) = sum_{j<t} p[t-j-1] v(j)
+    P = np.zeros((T, T))
+    for t in range(1, T + 1):
+        P[t - 1, :t] = p[t - 1::-1]
+    n, mv = g.cy.shape[0], g.cv.shape[0]
+    L = np.zeros((T, T))  # v(0..T-1) from e over t = 1..T
+    for t in range(T):
+        h = min(ctl.N, T - t)
+        row = np.zeros(T)
+        row[t:t + h] = g.k[:h, h - 1]
+        for i in range(n):  # dy(t - i), t - i >= 1
+            if t - i >= 1:
+                row -= g.cy[i, h - 1] * (P[t - i - 1, :t - i] @ L[:t - i])
+        for j in range(mv):
+            if t - 1 - j >= 0:
+                row -= g.cv[j, h - 1] * L[t - 1 - j]
+        L[t] = ctl.gamma * row
+    lam = np.full(T, 1.0 + (lambda0 if reference == "updating" else 0.0))
+    lam[task.times - 1] = 1.0
+    return lam[:, None] * (np.eye(T) - P @ L)
+
+
+def oracle_map(ctl: IPILC, plant: Carima, task: PointToPoint, reference: str, lambda0: float) -> np.ndarray:
+    """W column by column: e_j as r(., 1) (and as the targets at the critical times) of one oracle batch."""
+    T = task.T
+    orc = oracle.IPILC(ctl.model, ctl.N, ctl.M, ctl.Q, ctl.S, gamma=ctl.gamma)
+    W = np.zeros((T, T))
+    for j in range(T):
+        e = np.zeros(T)
+        e[j] = 1.0
+        unit = PointToPoint(task.times, e[task.times - 1], T)
+        res = orc.run(unit, 1, reference=reference, lambda0=lambda0, initial_reference=np.r_[0.0, e], plant=plant)
+        W[:, j] = res.state.reference[1:] - res.y[0, 1:]
+    return W
+
+
+def eigenvalue_condition(W: np.ndarray) -> float:
+    """The condition number of W's largest eigenvalue (1 / |y'x| of its unit eigenvectors)."""
+    import scipy.linalg
+
+    w, vl, vr = scipy.linalg.eig(W, left=True, right=True)
+    i = int(np.argmax(np.abs(w)))
+    return float(1.0 / abs(vl[:, i].conj() @ vr[:, i]))
+
+
+CASES = [("stable", "updating", None), ("stable", "fixed", None), ("unstable", "updating", None),
+         ("unstable", "fixed", None), ("stable", "updating", Carima([-1.5, 0.7], [1.2, 0.5])),
+         ("stable", "fixed", Carima([-1.45, 0.68], [0.9, 0.55]))]
+
+
+@pytest.mark.parametrize("name, reference, plant", CASES)
+def test_map_matches_the_oracle(name, reference, plant):
+    case = ipilc.paper_case(name)
+    ctl = IPILC(case.model, **case.tuning)
+    cert = analysis.convergence(ctl, case.task, reference, case.lambda0, plant=plant)
+    W = oracle_map(ctl, plant or case.model, case.task, reference, case.lambda0)
+    scale = np.abs(W).max()
+    np.testing.assert_allclose(cert.W, W, rtol=0, atol=1e-12 * scale)
+    rho = np.abs(np.linalg.eigvals(W)).max()
+    # An eigenvalue moves by at most about its condition number times the perturbation.
+    bound = max(1e-10, 10 * eigenvalue_condition(W) * np.linalg.norm(cert.W - W, 2))
+    assert abs(cert.rho - rho) <= bound
+    assert cert.norm == pytest.approx(np.linalg.norm(W, 2), rel=1e-10)
+
+
+@pytest.mark.parametrize("reference", ["updating", "fixed"])
+def test_map_matches_the_lifted_formula_on_the_stable_case(reference):
+    for plant in (STABLE.model, Carima([-1.5, 0.7], [1.2, 0.5])):
+        ctl = IPILC(STABLE.model, **STABLE.tuning)
+        cert = analysis.convergence(ctl, STABLE.task, reference, STABLE.lambda0, plant=plant)
+        W = lifted(ctl, plant, STABLE.task, reference, STABLE.lambda0)
+        np.testing.assert_allclose(cert.W, W, rtol=0, atol=1e-10 * np.abs(W).max())
+        if reference == "updating":  # its top eigenvalue is well conditioned
+            assert eigenvalue_condition(W) < 1e3
+            assert cert.rho == pytest.approx(np.abs(np.linalg.eigvals(W)).max(), rel=1e-10)
+
+
+@pytest.mark.parametrize("name, reference, plant", CASES)
+def test_predicted_errors_are_the_simulated_ones(name, reference, plant):
+    case = ipilc.paper_case(name)
+    ctl = IPILC(case.model, **case.tuning)
+    cert = analysis.convergence(ctl, case.task, reference, case.lambda0, plant=plant)
+    run = ctl.run(case.task, 25, reference=reference, lambda0=case.lambda0, plant=plant)
+    predicted = cert.predicted(25)
+    big = run.errors > 1e-16 * run.errors[0]  # above the rounding of E_p's own terms
+    np.testing.assert_allclose(predicted[big], run.errors[big], rtol=1e-6)
+    assert big.sum() >= 5
+
+
+def test_rate_is_the_simulated_ratio_where_one_real_eigenvalue_leads():
+    task = PointToPoint([30], [5.0], 40)  # one critical point: one leading eigenvalue, the rest <= 1 + lambda0
+    for plant in (None, Carima([-1.5, 0.7], [1.2, 0.6])):
+        ctl = IPILC(STABLE.model, S=10.0)
+        cert = analysis.convergence(ctl, task, "updating", -0.8, plant=plant)
+        ev = cert.eigenvalues[np.argsort(-np.abs(cert.eigenvalues))]
+        assert ev[0].imag == 0 and abs(ev[1]) < 0.4 * abs(ev[0])
+        e = ctl.run(task, 31, lambda0=-0.8, plant=plant).errors
+        ratio = e[15:31] / e[14:30]  # iterations 15..30
+        np.testing.assert_allclose(ratio, cert.rate, rtol=1e-6)
+
+
+def test_converges_and_diverges_as_simulated():
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    task = STABLE.task
+    twice, four = Carima([-1.5, 0.7], [2.0, 1.0]), Carima([-1.5, 0.7], [4.0, 2.0])  # the plant's gain 2x, 4x
+    for reference, plant, converges in [("updating", None, True), ("fixed", None, True), ("updating", twice, True),
+                                        ("fixed", twice, False), ("updating", four, False), ("fixed", four, False)]:
+        cert = analysis.convergence(ctl, task, reference, plant=plant)
+        e = ctl.run(task, 60, reference=reference, plant=plant, on_divergence="ignore").errors
+        assert cert.converges == converges, (reference, plant)
+        if converges:
+            assert cert.rho < 0.9 and e[-1] < 1e-6 * e[0]
+        else:
+            assert cert.rho > 1.2 and not e[-1] < 1e6 * e[0]  # grown a million-fold, or overflowed (NaN)
+
+
+def test_a_converging_certificate_with_a_huge_transient_is_not_monotone():
+    """The model's dead time one sample longer than the plant's: rho < 1 with the updating reference,
+    but ||W|| ~ 1e21, and E_p first climbs to 1e36; the map and the run agree while both can."""
+    model, plant = Carima([-1.5, 0.7], [0.0, 1.0, 0.5]), Carima([-1.5, 0.7], [1.0, 0.5])
+    cert = analysis.convergence(IPILC(model), STABLE.task, plant=plant)
+    assert cert.converges and cert.monotone is False and cert.norm > 1e20
+    e = IPILC(model).run(STABLE.task, 60, plant=plant, on_divergence="ignore").errors
+    np.testing.assert_allclose(cert.predicted(60)[:30], e[:30], rtol=1e-6)
+    fixed = analysis.convergence(IPILC(model), STABLE.task, "fixed", plant=plant)
+    assert not fixed.converges
+
+
+def test_iterations_to_counts_the_predicted_batches():
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    cert = analysis.convergence(ctl, STABLE.task)
+    k = cert.iterations_to(1e-6)
+    p = cert.predicted(k)
+    assert p[-1] <= 1e-6 < p[:-1].min()
+    run = ctl.run(STABLE.task, k)
+    assert run.errors[-1] <= 1e-6 < run.errors[:-1].min()
+    assert analysis.convergence(ctl, STABLE.task, plant=Carima([-1.5, 0.7], [4.0, 2.0])).iterations_to() is None
+
+
+def test_plant_sets_report_the_worst_plant():
+    plants = analysis.plant_set(STABLE.model, gain=(0.8, 1.2), delay=(0, 1))
+    assert len(plants) == 6 and plants[0].b.tolist() == pytest.approx([0.8, 0.4])
+    assert plants[3].b.tolist() == pytest.approx([0.0, 0.8, 0.4])
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    cert = analysis.convergence(ctl, STABLE.task, plant=plants)
+    single = [analysis.convergence(ctl, STABLE.task, plant=p).rho for p in plants]
+    assert cert.rhos.tolist() == single
+    assert cert.rho == max(single) and cert.plant is plants[cert.worst] and cert.worst == int(np.argmax(single))
+    assert cert.converges and cert.monotone is False  # one more sample of dead time: a transient first
+    assert cert.iterations_to() == max(c.iterations_to() for c in cert.cases)  # the slowest, not always the worst rho
+    drawn = analysis.plant_set(STABLE.model, gain=(0.9, 1.1), coefficients=0.02, samples=5, seed=1)
+    assert len(drawn) == 5 and drawn[0].b.tolist() != STABLE.model.b.tolist()
+    assert [p.a.tolist() for p in drawn] == [p.a.tolist() for p in analysis.plant_set(
+        STABLE.model, gain=(0.9, 1.1), coefficients=0.02, samples=5, seed=1)]
+
+
+def test_plant_sets_from_a_fitted_model():
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((5, 100))
+    y = np.array([STABLE.model.simulate(ub, 0.01 * rng.standard_normal(101)) for ub in u])
+    fit = ipilc.identify.arx(u, y, 2, 2)
+    plants = analysis.plant_set(fit, samples=50, seed=0)
+    theta = np.array([np.r_[p.a, p.b] for p in plants])
+    assert np.all(np.abs(theta.mean(axis=0) - fit.parameters) < 4 * fit.std / np.sqrt(50) + 1e-12)
+    cert = analysis.convergence(IPILC(fit.model, **STABLE.tuning), STABLE.task, plant=plants)
+    assert cert.converges and len(cert.cases) == 50
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(lambda0=0.1), "lambda0"), (dict(lambda0=-2.0), "lambda0"), (dict(plant=[]), "empty plant set"),
+    (dict(method="qr"), "method"),
+])
+def test_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        analysis.convergence(IPILC(STABLE.model), STABLE.task, **kwargs)
+
+
+def test_bad_plant_sets():
+    with pytest.raises(TypeError, match="plant"):
+        analysis.convergence(IPILC(STABLE.model), STABLE.task, plant="stable")
+    with pytest.raises(ValueError, match="removes more"):
+        analysis.plant_set(STABLE.model, delay=(-1, 0))
+    with pytest.raises(ValueError, match="samples"):
+        analysis.plant_set(STABLE.model, coefficients=0.1)
+    with pytest.raises(ValueError, match="low <= high"):
+        analysis.plant_set(STABLE.model, gain=(1.2, 0.8))
+
+
+def test_large_T_takes_the_matrix_free_path():
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    task = scaled_task(STABLE, 20_000)  # a dense W would be 3.2 GB
+    cert = analysis.convergence(ctl, task)
+    assert cert.method == "arpack" and cert.W is None and cert.norm is None and cert.monotone is None
+    dense = analysis.convergence(ctl, scaled_task(STABLE, 300), method="dense")
+    arpack = analysis.convergence(ctl, scaled_task(STABLE, 300), method="arpack")
+    assert arpack.rho == pytest.approx(dense.rho, rel=1e-10) and cert.rho == pytest.approx(dense.rho, rel=1e-8)
+    fixed = analysis.convergence(ctl, scaled_task(STABLE, 2000), "fixed")  # a cluster at the top: power estimate
+    assert fixed.method == "power" and 0.85 < fixed.rho < 0.9
+
+
+def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
+    grid = dict(N=[2, 4, 6], M=[1, 3], Q=[5.0], S=[1e-3, 1.0], lambda0=[-0.8, -0.5])
+    serial = analysis.tune(STABLE.model, STABLE.task, **grid)
+    with ThreadPoolExecutor(2) as pool:
+        threaded = analysis.tune(STABLE.model, STABLE.task, executor=pool, **grid)
+    assert serial.table.equals(threaded.table)
+    invalid = serial.table[serial.table.error != ""]
+    assert len(invalid) == 4 and (invalid.N == 2).all() and (invalid.M == 3).all()  # M > N, for each S, lambda0
+    assert all("M <= N" in e for e in invalid.error) and invalid.rho.isna().all()
+    valid = serial.table[serial.table.error == ""]
+    assert serial.certificate.rho == valid.rho.min() == pytest.approx(
+        analysis.convergence(serial.ctl, STABLE.task, lambda0=serial.lambda0).rho)
+    by_k = analysis.tune(STABLE.model, STABLE.task, objective="iterations", **grid)
+    assert by_k.certificate.iterations_to(1e-6) == valid.iterations.min()
+
+
+def test_tune_on_a_dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    grid = dict(N=[4, 6], S=[1e-3, 1.0], lambda0=[-0.8, -0.3])
+    plants = analysis.plant_set(STABLE.model, gain=(0.8, 1.2))
+    serial = analysis.tune(STABLE.model, STABLE.task, plants=plants, **grid)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the cluster's own start-up notices
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
+                distributed.Client(lc) as client:
+            clustered = analysis.tune(STABLE.model, STABLE.task, plants=plants, executor=client, **grid)
+    assert serial.table.equals(clustered.table)
+    assert (serial.table.worst >= 0).all()
+
+
+def test_plot_draws_the_spectrum_and_both_error_curves():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    cert = analysis.convergence(IPILC(STABLE.model, **STABLE.tuning), STABLE.task)
+    fig = cert.plot(20)
+    spectrum, errors = fig.axes
+    assert len(spectrum.lines[1].get_xdata()) == STABLE.task.T
+    predicted, simulated = errors.lines
+    np.testing.assert_allclose(predicted.get_ydata()[:8], simulated.get_ydata()[:8], rtol=1e-6)
