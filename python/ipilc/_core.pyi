@@ -122,6 +122,11 @@ class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]
     faults: npt.NDArray[np.int64]
 
+class _Spectrum(TypedDict):
+    eigenvalues: npt.NDArray[np.complex128]
+    norm: float
+
+def spectrum(W: npt.ArrayLike) -> _Spectrum: ...
 def batch_map(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
               times: npt.ArrayLike, reference: str, lambda0: float, plant_a: npt.ArrayLike, plant_b: npt.ArrayLike,
               E: npt.ArrayLike) -> _BatchMap: ...

@@ -262,8 +262,9 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
             W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
             if not np.isfinite(W).all():
                 raise OverflowError
-            eig = np.linalg.eigvals(W)
-            return Convergence(float(np.max(np.abs(eig))), float(np.linalg.norm(W, 2)), eig, method, m.plant, m, e1, W)
+            spec = _core.spectrum(W)  # Eigen, without the GIL (LAPACK through NumPy holds it)
+            eig = spec["eigenvalues"]
+            return Convergence(float(np.max(np.abs(eig))), float(spec["norm"]), eig, method, m.plant, m, e1, W)
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
         op = LinearOperator((T, T), matvec=lambda x: m(np.real(x)[None, :])[0], dtype=float)
@@ -473,6 +474,14 @@ def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: fl
     return row
 
 
+def _evaluate_many(model: Carima, task: PointToPoint, plants, reference: str, tol: float, points: list) -> list:
+    """A chunk of grid points: one task of an executor (fewer, larger tasks than one per point)."""
+    return [_evaluate(model, task, plants, reference, tol, p) for p in points]
+
+
+TUNE_TASKS = 64  # an executor gets the grid in about this many chunks
+
+
 @dataclass(frozen=True, repr=False)
 class Tuned:
     """What :func:`tune` found.
@@ -541,7 +550,8 @@ def tune(model: Carima, task: PointToPoint, plants=None, N=DEFAULTS["N"], M=DEFA
         The E_p of the 'iterations' column and objective (default 1e-6).
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Where the points run: None (serially), any Executor (a ThreadPoolExecutor uses every core:
-        the map and LAPACK release the GIL), or a Dask Client (``pip install ipilc[distributed]``).
+        the map and LAPACK release the GIL, and BLAS is held to one thread per task while it runs),
+        or a Dask Client (``pip install ipilc[distributed]``). The grid goes in about 64 chunks.
 
     Returns
     -------
@@ -570,13 +580,18 @@ def tune(model: Carima, task: PointToPoint, plants=None, N=DEFAULTS["N"], M=DEFA
     points = [dict(zip(names, p)) for p in itertools.product(*axes)]
     if not points:
         raise ValueError("the grid is empty: every parameter needs at least one value")
-    fn: Callable[[dict], dict] = functools.partial(_evaluate, model, task, plants, reference, tol)
+    fn: Callable[[list], list] = functools.partial(_evaluate_many, model, task, plants, reference, tol)
     if executor is None:
-        rows = [fn(p) for p in points]
+        rows = fn(points)
     else:
-        if hasattr(executor, "get_executor"):  # a dask.distributed Client
+        from threadpoolctl import threadpool_limits
+
+        if hasattr(executor, "get_executor"):  # a dask.distributed Client (its workers run BLAS on one thread)
             executor = executor.get_executor()
-        rows = list(executor.map(fn, points))
+        size = -(-len(points) // TUNE_TASKS)
+        chunks = [points[i:i + size] for i in range(0, len(points), size)]
+        with threadpool_limits(1):  # one BLAS thread per task: threads of this process share the cores
+            rows = [row for part in executor.map(fn, chunks) for row in part]
     valid = [i for i, r in enumerate(rows) if not r["error"]]
     table = _table(rows)
     if not valid:

@@ -4,7 +4,9 @@
   with Release flags), ns per controller step with the plant simulation timed apart;
 - run_us, oracle_ratio: IPILC.run and ipilc.oracle.IPILC.run on the stable case, 30 iterations;
 - scaling: one iteration of IPILC and of the lifted baselines for T = 1e2..1e7, time and memory,
-  each point in a forked child process, up to where a method fails.
+  each point in a forked child process, up to where a method fails;
+- analysis: ipilc.analysis.convergence on case 2 (T = 100 dense, T = 1e4 matrix-free), and tune()
+  over a grid of tunings serially, on 2 threads and on a 2-worker Dask LocalCluster.
 
 Every number is a median of at least 5 repetitions. Benchmarks are not tests: nothing here asserts
 a time.
@@ -104,6 +106,64 @@ def scaled_task(case, T: int):
 
     times = np.maximum(1, np.round(case.task.times * (T / case.task.T)).astype(np.int64))
     return ipilc.PointToPoint(times, case.task.values, T)
+
+
+TUNE_GRID: dict[str, Any] = dict(N=[2, 3, 4, 5, 6, 8, 10, 12, 16, 20], M=[1, 2], S=list(np.logspace(-4, 1, 10)),
+                                  lambda0=[-0.5, -0.8, -1.0, -1.2, -1.5])  # 1000 tunings
+QUICK_TUNE_GRID: dict[str, Any] = dict(N=[3, 4], M=[1, 2], S=[1e-2, 1.0], lambda0=[-0.8, -1.0])
+
+
+def analysis_runs(quick: bool) -> dict:
+    """convergence() seconds on case 2, and tune() tunings per second: serial, 2 threads, Dask."""
+    import ipilc
+    from concurrent.futures import ThreadPoolExecutor
+
+    from . import analysis
+
+    case = ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(case.model, **case.tuning)
+    reps = REPS
+    out: dict[str, Any] = {}
+    for key, T, ref in (("dense_T100_s", 100, "updating"), ("arpack_T1e4_s", 10_000, "updating"),
+                        ("power_T1e4_fixed_s", 10_000, "fixed")):
+        if quick and T > 100:
+            T = 2000
+        task = scaled_task(case, T)
+        cert = analysis.convergence(ctl, task, ref)
+        out[key] = median_seconds(lambda: analysis.convergence(ctl, task, ref), reps if T <= 2000 else 3)
+        out[key.replace("_s", "_method")] = cert.method
+        out[key.replace("_s", "_rho")] = cert.rho
+    grid = QUICK_TUNE_GRID if quick else TUNE_GRID
+    points = 1
+    for values in grid.values():
+        points *= len(values)
+    runs = {}
+    t0 = time.perf_counter()
+    serial = analysis.tune(case.model, case.task, **grid)
+    runs["serial"] = time.perf_counter() - t0
+    with ThreadPoolExecutor(2) as pool:
+        t0 = time.perf_counter()
+        threaded = analysis.tune(case.model, case.task, executor=pool, **grid)
+        runs["threads2"] = time.perf_counter() - t0
+    same = {"threads2": bool(serial.table.equals(threaded.table))}
+    try:
+        import distributed
+    except ImportError:
+        runs["dask2"] = float("nan")
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                          dashboard_address=None) as lc, distributed.Client(lc) as client:
+                analysis.tune(case.model, case.task, executor=client, **QUICK_TUNE_GRID)  # warm the workers
+                t0 = time.perf_counter()
+                clustered = analysis.tune(case.model, case.task, executor=client, **grid)
+                runs["dask2"] = time.perf_counter() - t0
+        same["dask2"] = bool(serial.table.equals(clustered.table))
+    out["tune"] = {"points": points, "seconds": runs, "per_second": {k: points / v for k, v in runs.items()},
+                   "speedup_threads2": runs["serial"] / runs["threads2"], "same_table": same,
+                   "invalid_points": int((serial.table["error"] != "").sum())}
+    return out
 
 
 def _maxrss() -> int:
@@ -234,6 +294,16 @@ def table(res: dict) -> str:
                  f"{t['closed_loop_fixed_double']['median']:.3g} ns per sample (fixed double)")
     lines.append(f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
                  f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}")
+    a = res.get("analysis")
+    if a:
+        lines.append(f"analysis.convergence, case 2: T = 100 dense {a['dense_T100_s'] * 1e3:.3g} ms; T = 1e4 "
+                     f"UR {a['arpack_T1e4_method']} {a['arpack_T1e4_s']:.3g} s; T = 1e4 FR {a['power_T1e4_fixed_method']} "
+                     f"{a['power_T1e4_fixed_s']:.3g} s")
+        tu = a["tune"]
+        ps = tu["per_second"]
+        lines.append(f"analysis.tune, {tu['points']} tunings of case 2: {ps['serial']:.0f}/s serial, "
+                     f"{ps['threads2']:.0f}/s on 2 threads ({tu['speedup_threads2']:.2f} x), "
+                     f"{ps['dask2']:.0f}/s on a 2-worker Dask LocalCluster; same table: {tu['same_table']}")
     for key, title in (("ms", "One iteration vs T: median time [ms]"),
                        ("traced_bytes", "peak allocated memory [MiB] (tracemalloc peak + the C++ core's buffers)"),
                        ("rss_bytes", "peak RSS rise of the process [MiB] (ru_maxrss, coarse below ~1 MiB)")):
@@ -286,6 +356,7 @@ def bench(quick: bool = False, json_path: str | None = None, plot_path: str | No
     res["madds_per_step"] = cpp["madds_per_step"]
     res["step_ns_straightforward"] = cpp["step_ns_straightforward"]
     res.update(python_runs(quick))
+    res["analysis"] = analysis_runs(quick)
     res["scaling"] = scaling(quick, cap, Ts)
     res["machine"]["load_average_end"] = list(os.getloadavg())
     print(table(res))

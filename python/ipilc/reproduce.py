@@ -1,4 +1,4 @@
-"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them) and Fig. 9, as PNG figures
+"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them), Figs. 8 and 9, as PNG figures
 with the data behind each as CSV, and a table of E_p printed to the terminal.
 
 compute() does the numerics (no matplotlib); write_figures() draws with matplotlib's Agg canvas
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import baselines, disturbances
+from . import analysis, baselines, disturbances
 from .controller import IPILC, Result
 from .model import PointToPoint
 
@@ -31,6 +31,10 @@ LATE_TIMES, LATE_T = (1970, 1980, 1990, 2000), 2100  # case 1 with its points ne
 # Fig. 9 (beyond the paper): the learning gain against measurement noise on case 2.
 GAINS, NOISE_SIGMA, NOISE_ITERATIONS = (1.0, 0.5, 0.2), 0.05, 50
 NOISE_WINDOW = slice(10, 50)  # iterations 11-50
+# Fig. 8 (beyond the paper): the convergence certificate, rho(W) of ipilc.analysis.
+CERT_LAMBDAS = np.linspace(-1.95, -0.05, 39)  # lambda0 for rho(W) of each case
+HEAT_LAMBDAS = np.linspace(-1.9, -0.1, 19)
+HEAT_RATIOS = np.logspace(-2, 4, 13)  # Q/S, with Q = 5: S = 5 / ratio
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -52,16 +56,28 @@ def _methods(case):
     }
 
 
-def robustness(case, model_name: str, seeds=SEEDS, iterations: int = ITERATIONS, **kwargs) -> dict:
-    """E_p (len(seeds), iterations) per method under disturbances.MODELS[model_name] (stable case)."""
-    gen = disturbances.MODELS[model_name]
-    runs = _methods(case)
-    out = {name: np.zeros((len(seeds), iterations)) for name in runs}
-    for i, seed in enumerate(seeds):
-        w = gen(iterations, case.task.T, seed=seed, **kwargs)
-        for name, run in runs.items():
-            out[name][i] = run(case.task, iterations, w).errors
-    return out
+def _robust_seed(case, model_name: str, iterations: int, kwargs: dict, seed: int) -> dict:
+    """E_p per method for one seed (a module-level function: an executor may pickle it)."""
+    w = disturbances.MODELS[model_name](iterations, case.task.T, seed=seed, **kwargs)
+    return {name: run(case.task, iterations, w).errors for name, run in _methods(case).items()}
+
+
+def robustness(case, model_name: str, seeds=SEEDS, iterations: int = ITERATIONS, executor=None, **kwargs) -> dict:
+    """E_p (len(seeds), iterations) per method under disturbances.MODELS[model_name] (stable case).
+
+    executor: None (serially) or a concurrent.futures.Executor / dask.distributed Client, as in
+    ipilc.analysis.tune: one task per seed.
+    """
+    import functools
+
+    one = functools.partial(_robust_seed, case, model_name, iterations, kwargs)
+    if executor is None:
+        rows = [one(seed) for seed in seeds]
+    else:
+        if hasattr(executor, "get_executor"):
+            executor = executor.get_executor()
+        rows = list(executor.map(one, seeds))
+    return {name: np.array([r[name] for r in rows]) for name in _methods(case)}
 
 
 @dataclass(frozen=True)
@@ -103,6 +119,33 @@ def noise_study(case, seeds=SEEDS, iterations: int = NOISE_ITERATIONS, sigma: fl
 
 
 @dataclass(frozen=True)
+class Certificates:
+    """Fig. 8: rho(W) against lambda0 per case (UR) and with the fixed reference; E_p predicted by the
+    map for the runs of Figs. 1-2; rho over (lambda0, Q/S) for case 2."""
+
+    rho_ur: dict[str, np.ndarray]  # case -> rho at CERT_LAMBDAS
+    rho_fr: dict[str, float]
+    predicted: dict[str, np.ndarray]  # case -> E_p(1..K) of IPILC-UR from the map
+    heat: np.ndarray  # (len(HEAT_RATIOS), len(HEAT_LAMBDAS)), case 2, UR
+
+
+def certificates(cases: dict, iterations: int) -> Certificates:
+    """The certificates of Fig. 8, each from ipilc.analysis (the map the core computes)."""
+    rho_ur, rho_fr, predicted = {}, {}, {}
+    for key, case in cases.items():
+        ctl = IPILC(case.model, **case.tuning)
+        rho_ur[key] = np.array([analysis.convergence(ctl, case.task, lambda0=lam).rho for lam in CERT_LAMBDAS])
+        rho_fr[key] = analysis.convergence(ctl, case.task, "fixed").rho
+        predicted[key] = analysis.convergence(ctl, case.task, lambda0=case.lambda0,
+                                              initial_reference=INITIAL_REFERENCE).predicted(iterations)
+    stable = cases["stable"]
+    tuned = analysis.tune(stable.model, stable.task, N=stable.tuning["N"], M=stable.tuning["M"], Q=5.0,
+                          S=list(5.0 / HEAT_RATIOS), lambda0=list(HEAT_LAMBDAS))
+    rho = np.asarray(tuned.table["rho"], dtype=float)  # the grid in order: S outer, lambda0 inner
+    return Certificates(rho_ur, rho_fr, predicted, rho.reshape(len(HEAT_RATIOS), len(HEAT_LAMBDAS)))
+
+
+@dataclass(frozen=True)
 class Section4:
     """Everything section 4 shows, as arrays (see the figure writers for what goes where)."""
 
@@ -117,6 +160,7 @@ class Section4:
     white: dict[str, np.ndarray]  # Fig. 6 (b)
     late: LateRuns
     noise: NoiseRuns  # Fig. 9, beyond the paper
+    certificates: Certificates  # Fig. 8, beyond the paper
 
 
 def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
@@ -155,7 +199,8 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
                     stable=case_runs(runs["stable"]), stable_smooth=stable_smooth, profiles=runs["stable"]["IPILC-UR"],
                     study=study, eq27=robustness(stable, "eq27", seeds, iterations),
                     white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
-                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted), noise=noise_study(stable, seeds))
+                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted), noise=noise_study(stable, seeds),
+                    certificates=certificates({"unstable": unstable, "stable": stable}, iterations))
 
 
 def table(data: Section4) -> str:
@@ -335,6 +380,37 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     fig.suptitle("Fig. 9: case 2, IPILC-UR, learning gain u = u(t,k-1) + gamma v (band: 25-75 percentile)")
     _save_csv(out / "fig9.csv", header, cols)
     save(fig, 9)
+
+    # Fig. 8: the convergence certificate against lambda0, against the runs, and over (lambda0, Q/S)
+    cert = data.certificates
+    fig = Figure(figsize=(13.5, 4.2), layout="constrained")
+    ax, bx, cx = fig.subplots(1, 3)
+    header, cols = ["lambda0"], [np.asarray(CERT_LAMBDAS, dtype=float)]
+    for key, color in (("unstable", "C3"), ("stable", "C0")):
+        ax.plot(CERT_LAMBDAS, cert.rho_ur[key], color=color, lw=2, label=f"case {'12'[key == 'stable']} ({key}), UR")
+        ax.axhline(cert.rho_fr[key], color=color, ls="--", lw=1.2, label=f"case {'12'[key == 'stable']}, FR")
+        header += [f"rho_ur_{key}"]
+        cols += [cert.rho_ur[key]]
+        runs = data.stable if key == "stable" else data.unstable
+        bx.semilogy(k, _positive(cert.predicted[key]), color=color, lw=1.5, label=f"case {'12'[key == 'stable']}: predicted")
+        bx.semilogy(k, _positive(runs.errors["IPILC-UR"]), "o", color=color, ms=3, label="simulated")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set(xlabel="lambda0", ylabel="rho(W)", title="(a) rho(W) against lambda0 (FR: dashed)")
+    bx.set(xlabel="iteration k", ylabel="E_p(k)", title=f"(b) IPILC-UR, lambda0 = -0.8, r(.,1) {INITIAL_REFERENCE}")
+    im = cx.pcolormesh(HEAT_LAMBDAS, HEAT_RATIOS, cert.heat, shading="nearest", cmap="viridis")
+    cx.contour(HEAT_LAMBDAS, HEAT_RATIOS, cert.heat, levels=[0.5, 0.9], colors="w", linewidths=1)
+    cx.set(yscale="log", xlabel="lambda0", ylabel="Q / S (Q = 5)", title="(c) case 2: rho(W) (white: 0.5, 0.9)")
+    fig.colorbar(im, ax=cx, label="rho(W)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="lower left")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=8)
+    fig.suptitle("Fig. 8: convergence certificate rho(W) of the batch-to-batch map (ipilc.analysis)")
+    _save_csv(out / "fig8.csv", header, cols)
+    heat_header = ["q_over_s"] + [f"lambda0_{lam:.2f}" for lam in HEAT_LAMBDAS]
+    _save_csv(out / "fig8_heat.csv", heat_header, [HEAT_RATIOS] + list(cert.heat.T))
+    save(fig, 8)
+    paths.append(out / "fig8_heat.csv")
     return paths
 
 

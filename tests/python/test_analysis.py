@@ -240,7 +240,7 @@ def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
 
 
 def test_tune_on_a_dask_cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # ipilc[test] installs it (ipilc[distributed] for users)
     grid = dict(N=[4, 6], S=[1e-3, 1.0], lambda0=[-0.8, -0.3])
     plants = analysis.plant_set(STABLE.model, gain=(0.8, 1.2))
     serial = analysis.tune(STABLE.model, STABLE.task, plants=plants, **grid)
@@ -264,3 +264,26 @@ def test_plot_draws_the_spectrum_and_both_error_curves():
     assert len(spectrum.lines[1].get_xdata()) == STABLE.task.T
     predicted, simulated = errors.lines
     np.testing.assert_allclose(predicted.get_ydata()[:8], simulated.get_ydata()[:8], rtol=1e-6)
+
+
+def test_the_core_spectrum_is_lapacks():
+    """_core.spectrum (Eigen, balanced, without the GIL) against NumPy's LAPACK, on maps that are
+    well scaled and on one whose entries span 1e21 (unbalanced, Eigen's solver gets rho = 7e12)."""
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    mats = [analysis.convergence(ctl, STABLE.task, ref, plant=p).W for ref in ("updating", "fixed")
+            for p in (None, Carima([-1.5, 0.7], [2.0, 1.0]))]
+    mats.append(analysis.convergence(IPILC(Carima([-1.5, 0.7], [0.0, 1.0, 0.5])), STABLE.task,
+                                     plant=Carima([-1.5, 0.7], [1.0, 0.5])).W)
+    rng = np.random.default_rng(0)
+    mats += [rng.standard_normal((n, n)) * np.logspace(-8, 8, n)[:, None] for n in (1, 2, 7, 60)]
+    for W in mats:
+        spec = ipilc._core.spectrum(W)
+        ref = np.linalg.eigvals(W)
+        assert abs(np.abs(spec["eigenvalues"]).max() - np.abs(ref).max()) <= 1e-9 * np.abs(ref).max() + \
+            10 * eigenvalue_condition(W) * 1e-15 * np.linalg.norm(W, 2)
+        assert spec["norm"] == pytest.approx(np.linalg.norm(W, 2), rel=1e-12)
+    assert np.abs(ipilc._core.spectrum(mats[4])["eigenvalues"]).max() == pytest.approx(0.770571, rel=1e-5)
+    with pytest.raises(ValueError, match="square"):
+        ipilc._core.spectrum(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        ipilc._core.spectrum(np.full((2, 2), np.nan))

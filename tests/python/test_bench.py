@@ -35,6 +35,10 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
     assert res["cpp"]["checks"]["replay_max_du"] == [0, 0, 0]
     assert res["cpp"]["checks"]["straightforward_max_du"] < 1e-9
     assert res["cpp"]["repetitions"] >= 5
+    a = res["analysis"]  # the convergence timings and the tune() sweep (quick grid: 16 points)
+    assert a["dense_T100_method"] == "dense" and a["dense_T100_s"] > 0
+    assert a["tune"]["points"] == 16 and a["tune"]["same_table"] == {"threads2": True, "dask2": True}
+    assert a["tune"]["invalid_points"] == 0 and a["arpack_T1e4_method"] == "arpack"  # quick: T = 2000
     rows = {(r["case"], r["T"]): r for r in res["scaling"]}
     assert set(rows) == {(c, T) for c in ("stable", "unstable") for T in (100, 1000)}
     # E_p of one IPILC iteration at T = 100 on the stable case, as IPILC.run gives it.

@@ -1,5 +1,5 @@
-"""`ipilc reproduce`: the paper's six figures and Fig. 9 with their CSV data, and the printed table,
-from one run."""
+"""`ipilc reproduce`: the paper's six figures and Figs. 8 and 9 with their CSV data, and the printed
+table, from one run."""
 
 import contextlib
 import io
@@ -29,7 +29,7 @@ def csv(path):
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-FIGURES = (1, 2, 3, 4, 5, 6, 9)
+FIGURES = (1, 2, 3, 4, 5, 6, 8, 9)
 
 
 def test_writes_the_figures_with_data(run):
@@ -40,7 +40,8 @@ def test_writes_the_figures_with_data(run):
         assert png[:8] == PNG_MAGIC and len(png) > 20_000  # a drawn figure, not an empty canvas
         header, data = csv(out / f"fig{n}.csv")
         assert data.shape[1] == len(header) and np.all(np.isfinite(data))
-    assert sorted(p.name for p in out.iterdir()) == sorted(f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv"))
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv"])
 
 
 def test_figure_data_show_the_claims(run):
@@ -73,6 +74,26 @@ def test_figure_data_show_the_claims(run):
     assert noisy["0.2"][27:].max() < 0.004 and f"{noisy['0.2'][29:].mean():.4f}" == "0.0028"
     window = {g: noisy[g][10:].mean() for g in noisy}  # iterations 11-50: 0.023, 0.009, 0.064
     assert [f"{window[g]:.3f}" for g in ("1", "0.5", "0.2")] == ["0.023", "0.009", "0.064"]
+
+
+def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
+    import ipilc
+    from ipilc import analysis
+
+    _, out, _ = run
+    h, d = csv(out / "fig8.csv")
+    assert h == ["lambda0", "rho_ur_unstable", "rho_ur_stable"] and d.shape == (39, 3)
+    stable = ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(stable.model, **stable.tuning)
+    i = int(np.argmin(np.abs(d[:, 0] + 0.8)))
+    assert d[i, 0] == pytest.approx(-0.8)
+    assert d[i, 2] == analysis.convergence(ctl, stable.task, lambda0=-0.8).rho
+    assert np.all(d[:, 1:] < 1)  # both cases converge for every lambda0 in (-2, 0) with the paper's tuning
+    _, f1 = csv(out / "fig1.csv")
+    assert np.all(d[:, 1] > 0.5)  # the unstable case is never faster than rho 0.5
+    h, heat = csv(out / "fig8_heat.csv")
+    assert heat.shape == (13, 20) and h[0] == "q_over_s"
+    assert np.isfinite(heat).all() and heat[:, 1:].min() < 0.3 and heat[:, 1:].max() > 0.9
 
 
 def test_prints_the_table(run):

@@ -1,0 +1,47 @@
+"""docs/tuning.md runs as written: its Python blocks, in order, in one namespace (each asserts what it
+claims); the numbers its text quotes are checked here."""
+
+import pathlib
+import re
+
+import numpy as np
+import pytest
+
+import ipilc
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PAGE = (ROOT / "docs" / "tuning.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def scope():
+    ns = {}
+    for code in re.findall(r"```python\n(.*?)```", PAGE, re.S):
+        exec(compile(code, "docs/tuning.md", "exec"), ns)
+    return ns
+
+
+def test_the_quoted_numbers(scope):
+    assert repr(scope["cert"]) in PAGE
+    assert f"{scope['cert'].iterations_to()} batches to E_p <= 1e-6" in PAGE
+    best = scope["best"]
+    assert (best.ctl.N, best.ctl.M, float(best.ctl.S[0, 0]), best.lambda0) == (4, 3, 1e-4, -1.2)
+    assert f"{best.certificate.rho:.4f}" in PAGE
+    fast, robust = scope["fast"], scope["robust"]
+    assert f"rho={fast.rho:.5f}" in PAGE and f"worst plant {fast.worst} of {len(fast.cases)}" in PAGE
+    assert (robust.ctl.N, robust.ctl.M, float(robust.ctl.S[0, 0]), robust.lambda0) == (4, 1, 1e-2, -1.2)
+    assert f"rho <= {robust.certificate.rho:.3f}" in PAGE
+    assert "Q G'G = " + f"{5 * np.sum(scope['model'].markov(4) ** 2):.2f} S" in PAGE
+    assert "g_1..g_4 = " + ", ".join(f"{g:.3g}" for g in scope["model"].markov(4)) in PAGE
+
+
+def test_the_transient_example():
+    model, plant = ipilc.Carima([-1.5, 0.7], [0.0, 1.0, 0.5]), ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
+    stable = ipilc.paper_case("stable")
+    cert = ipilc.analysis.convergence(ipilc.IPILC(model), stable.task, plant=plant)
+    assert f"rho = {cert.rho:.2f}" in PAGE and 1e21 <= cert.norm < 3e21  # "||W|| ~ 1e21"
+    assert 1e36 < cert.predicted(1)[0] < 1e37  # "E_p first climbs to 1e36"
+    rho = ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task,
+                                     lambda0=-1.3).rho
+    assert rho <= min(ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task,
+                                                 lambda0=lam).rho for lam in (-1.5, -1.1, -0.8))  # "near -1.3"
