@@ -12,6 +12,7 @@ rest per column), never from the lifted plant, which overflows on unstable plant
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from .model import Carima, PointToPoint
 __all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "DENSE_LIMIT"]
 
 DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T columns cost T batches and T^2 values)
+KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iterations_to) only up to this
 ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
 POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
 
@@ -346,6 +348,8 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
         method = "dense"
     e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
     certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
+    if len(certs) > 1 and 8 * T * T * len(certs) > KEEP_W_BYTES:  # predictions then run batches of the map
+        certs = [dataclasses.replace(c, _W=None) for c in certs]
     if len(certs) == 1 and (plant is None or isinstance(plant, Carima)):
         return certs[0]
     rhos = np.array([c.rho for c in certs])

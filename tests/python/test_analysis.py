@@ -287,3 +287,27 @@ def test_the_core_spectrum_is_lapacks():
         ipilc._core.spectrum(np.zeros((2, 3)))
     with pytest.raises(ValueError, match="finite"):
         ipilc._core.spectrum(np.full((2, 2), np.nan))
+
+
+def test_the_robustness_study_runs_on_an_executor():
+    from ipilc import reproduce
+
+    seeds = (0, 1, 2, 3)
+    serial = reproduce.robustness(STABLE, "white", seeds, 8, sigma=0.1)
+    with ThreadPoolExecutor(2) as pool:
+        threaded = reproduce.robustness(STABLE, "white", seeds, 8, executor=pool, sigma=0.1)
+    assert serial.keys() == threaded.keys()
+    for name in serial:
+        assert serial[name].shape == (4, 8)
+        np.testing.assert_array_equal(serial[name], threaded[name])
+
+
+def test_a_large_plant_set_predicts_without_keeping_every_map(monkeypatch):
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    plants = analysis.plant_set(STABLE.model, gain=(0.8, 1.2))
+    kept = analysis.convergence(ctl, STABLE.task, plant=plants)
+    monkeypatch.setattr(analysis, "KEEP_W_BYTES", 0)
+    lean = analysis.convergence(ctl, STABLE.task, plant=plants)
+    assert all(c.W is None for c in lean.cases) and all(c.W is not None for c in kept.cases)
+    np.testing.assert_allclose(lean.predicted(12), kept.predicted(12), rtol=1e-9)
+    assert lean.iterations_to() == kept.iterations_to() and lean.rho == kept.rho
