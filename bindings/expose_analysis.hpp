@@ -4,8 +4,8 @@
 
 #include <pybind11/complex.h>
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
+#include <string>
+#include <vector>
 
 #include "common.hpp"
 
@@ -61,61 +61,62 @@ inline py::dict batch_map(const Array<double>& a, const Array<double>& b, const 
   return d;
 }
 
-// Balancing, as LAPACK's dgebal does before its eigensolver (scaling only, after Parlett and
-// Reinsch): A <- D^-1 A D, D a diagonal of powers of 2 that brings each row's and column's
-// off-diagonal norms together. The eigenvalues do not change (and powers of 2 round nothing); the
-// real Schur form of the balanced matrix is accurate where A is badly scaled, as the map of a plant
-// with a large transient is (entries 1e20 apart): unbalanced, Eigen's solver is wrong there.
-inline void balance(MatrixX<double>& A) {
-  const Index n = A.rows();
-  for (int sweep = 0; sweep < 100; ++sweep) {  // converges in a few sweeps; bounded regardless
-    bool changed = false;
-    for (Index i = 0; i < n; ++i) {
-      const double c0 = A.col(i).cwiseAbs().sum() - std::abs(A(i, i));
-      const double r = A.row(i).cwiseAbs().sum() - std::abs(A(i, i));
-      if (c0 == 0 || r == 0) continue;
-      double c = c0, f = 1;
-      while (c < r / 2) {
-        f *= 2;
-        c *= 4;
-      }
-      while (c > r * 2) {
-        f /= 2;
-        c /= 4;
-      }
-      if ((c + r) / f < 0.95 * (c0 + r)) {  // scaling column i by f and row i by 1/f lowers their norm
-        A.row(i) /= f;
-        A.col(i) *= f;
-        changed = true;
-      }
-    }
-    if (!changed) return;
-  }
+// LAPACK's dgeev and dgesdd, the ones SciPy links (scipy.linalg.cython_lapack exports their
+// addresses as capsules): the same balanced, permuted eigensolver NumPy calls, but called here with
+// the GIL released, so that certificates computed on a thread pool run at once.
+using Dgeev = void(char*, char*, int*, double*, int*, double*, double*, double*, int*, double*, int*, double*, int*,
+                   int*);
+using Dgesdd = void(char*, int*, int*, double*, int*, double*, double*, int*, double*, int*, double*, int*, int*, int*);
+
+template <class F>
+F* scipy_lapack(const char* name) {
+  const py::object capi = py::module_::import("scipy.linalg.cython_lapack").attr("__pyx_capi__");
+  PyObject* capsule = py::object(capi[name]).ptr();
+  void* f = PyCapsule_GetPointer(capsule, PyCapsule_GetName(capsule));
+  if (!f) throw py::error_already_set();
+  return reinterpret_cast<F*>(f);
 }
 
-// The eigenvalues of a square W (balanced first, then Eigen's real Schur form) and its largest
-// singular value (||W||_2, divide-and-conquer SVD of W itself), GIL released: NumPy's and SciPy's
-// LAPACK calls hold it, so a thread pool of certificates would run one at a time.
-// tests/python/test_analysis.py checks both against NumPy. ValueError if W is not square and finite.
+// The eigenvalues of a square W and its largest singular value (||W||_2), by LAPACK (dgeev, dgesdd)
+// without the GIL. W is read row-major, which LAPACK sees as W': the same eigenvalues and singular
+// values. ValueError if W is not square and finite, or LAPACK reports a failure.
 inline py::dict spectrum(const Array<double>& W) {
   expect(W, 2, "W");
   if (W.shape(0) != W.shape(1) || W.shape(0) < 1) throw py::value_error("W must be square");
-  const MatrixX<double> A = to_matrix(W, "W");
-  if (!A.allFinite()) throw py::value_error("W must be finite");
-  Eigen::VectorXcd eigenvalues;
+  const Index n = W.shape(0);
+  if (n > 46340) throw py::value_error("W is too large for LAPACK's int sizes");
+  if (!Eigen::Map<const ipilc::Vector<double>>(W.data(), n * n).allFinite()) throw py::value_error("W must be finite");
+  Dgeev* dgeev = scipy_lapack<Dgeev>("dgeev");
+  Dgesdd* dgesdd = scipy_lapack<Dgesdd>("dgesdd");
+  Eigen::VectorXcd eigenvalues(n);
   double norm = 0;
-  bool ok = false;
+  int info_eig = 0, info_svd = 0;
   {
     py::gil_scoped_release release;
-    MatrixX<double> B = A;
-    balance(B);
-    const Eigen::EigenSolver<MatrixX<double>> es(B, /*computeEigenvectors=*/false);
-    ok = es.info() == Eigen::Success;
-    if (ok) eigenvalues = es.eigenvalues();
-    const Eigen::BDCSVD<MatrixX<double>> svd(A);  // singular values only
-    norm = svd.singularValues()(0);
+    int N = int(n), lwork = -1, one = 1;
+    char no = 'N';
+    const size_t count = static_cast<size_t>(n);
+    std::vector<double> a(W.data(), W.data() + n * n), wr(count), wi(count), sv(count);
+    double query = 0, dummy = 0;
+    dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, &query, &lwork, &info_eig);
+    lwork = int(query);
+    std::vector<double> work(size_t(lwork > 1 ? lwork : 1));
+    dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, work.data(), &lwork,
+          &info_eig);
+    for (size_t i = 0; i < count; ++i) eigenvalues[Index(i)] = std::complex<double>(wr[i], wi[i]);
+    a.assign(W.data(), W.data() + n * n);
+    std::vector<int> iwork(8 * count);
+    lwork = -1;
+    dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, &query, &lwork, iwork.data(),
+           &info_svd);
+    lwork = int(query);
+    work.assign(size_t(lwork > 1 ? lwork : 1), 0.0);
+    dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, work.data(), &lwork, iwork.data(),
+           &info_svd);
+    norm = sv[0];
   }
-  if (!ok) throw py::value_error("the eigenvalues of W did not converge");
+  if (info_eig != 0) throw py::value_error("LAPACK dgeev failed on W (info " + std::to_string(info_eig) + ")");
+  if (info_svd != 0) throw py::value_error("LAPACK dgesdd failed on W (info " + std::to_string(info_svd) + ")");
   py::dict d;
   d["eigenvalues"] = eigenvalues;
   d["norm"] = norm;

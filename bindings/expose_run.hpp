@@ -42,7 +42,8 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
     *rec.diverged_at = 0;
     for (Index k = 0; status == ipilc::Status::ok && k < iterations; ++k) {
       Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << ctl.model().a, ctl.model().b;
-      const Index row = k - (iterations - rec.keep);
+      const Index late = k - (iterations - rec.keep);  // as ipilc::run: with stop, the last row holds the latest
+      const Index row = late >= 0 || !stop || rec.keep == 0 ? late : rec.keep - 1;
       const auto at = [&](Scalar* x, Index width) { return row >= 0 && x ? x + row * width : nullptr; };
       const ipilc::Record<Scalar> one{rec.errors + k, rec.faults + k, at(rec.y, T + 1), at(rec.u, T),
                                       at(rec.r, T + 1),    row >= 0 ? 1 : 0, at(rec.y_plant, T + 1)};

@@ -80,10 +80,12 @@ class Convergence:
     ----------
     rho : float
         The spectral radius of W: the asymptotic rate, ``|e_k|`` shrinks by about rho per batch and
-        E_p by about ``rho**2``. On a plant set, the largest over the set (inf: a batch overflowed).
+        E_p by about ``rho**2``. Of the samples after the plant's dead time (before it, no input
+        reaches the output; see :func:`convergence`). On a plant set, the largest over the set (inf:
+        a batch overflowed).
     norm : float or None
-        ``||W||_2``; below 1, ``|e_k|_2`` decays monotonically from any start. None on the
-        matrix-free path (it needs the adjoint of the map).
+        ``||W||_2``; below 1, ``|e_k|_2`` decays monotonically from any start. On a plant set, the
+        largest over the set. None on the matrix-free path (it needs the adjoint of the map).
     eigenvalues : ndarray of complex
         All eigenvalues of W (dense), or the largest few in magnitude (matrix-free).
     method : {'dense', 'arpack', 'power'}
@@ -120,9 +122,6 @@ class Convergence:
     @property
     def monotone(self) -> bool | None:
         """``||W||_2 < 1`` (on every plant of a set): ``|e_k|_2`` falls every batch; None if unknown."""
-        if self.cases:
-            norms = [c.norm for c in self.cases]
-            return None if any(n is None for n in norms) else bool(max(norms) < 1)
         return None if self.norm is None else bool(self.norm < 1)
 
     @property
@@ -241,13 +240,13 @@ def _positive(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x, np.nan)
 
 
-def _power(m: _Map, T: int) -> float:
+def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
     """The asymptotic rate of the map by power iteration: the geometric mean of |W e| / |e| over the
     last half of POWER_BATCHES batches from a fixed random start (an estimate of rho)."""
-    e = np.random.default_rng(0).standard_normal(T)
+    e = np.random.default_rng(0).standard_normal(n)
     logs = np.empty(POWER_BATCHES)
     for k in range(POWER_BATCHES):
-        e = m(e[None, :])[0]
+        e = apply(e)
         norm = float(np.linalg.norm(e))
         if not (np.isfinite(norm) and norm > 0):
             return float("inf") if not np.isfinite(norm) else 0.0
@@ -257,25 +256,39 @@ def _power(m: _Map, T: int) -> float:
 
 
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
-    """rho, norm and the spectrum of one map."""
+    """rho, norm and the spectrum of one map, on the samples the input reaches.
+
+    y(t) for t <= d, the plant's dead time, never depends on u: those rows of W are e(t) ->
+    (1 + lambda(t)) e(t) alone (W is block triangular), an eigenvalue 1 with the fixed reference
+    that no tuning moves and that E_p does not see (a critical time there is warned about). The
+    certificate is of the rest, W[d:, d:]; predictions use the whole W.
+    """
     T = m.task.T
+    d = min(m.plant.delay, T - 1)
     try:
         if method == "dense":
             W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
             if not np.isfinite(W).all():
                 raise OverflowError
-            spec = _core.spectrum(W)  # Eigen, without the GIL (LAPACK through NumPy holds it)
+            spec = _core.spectrum(np.ascontiguousarray(W[d:, d:]))  # LAPACK without the GIL
             eig = spec["eigenvalues"]
             return Convergence(float(np.max(np.abs(eig))), float(spec["norm"]), eig, method, m.plant, m, e1, W)
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
-        op = LinearOperator((T, T), matvec=lambda x: m(np.real(x)[None, :])[0], dtype=float)
-        k = min(ARPACK_EIGENVALUES, T - 2)
+        R = T - d
+
+        def reach(x: np.ndarray) -> np.ndarray:  # W[d:, d:] x: the map with zeros on the dead samples
+            e = np.zeros(T)
+            e[d:] = np.real(x)
+            return m(e[None, :])[0, d:]
+
+        op = LinearOperator((R, R), matvec=reach, dtype=float)
+        k = min(ARPACK_EIGENVALUES, R - 2)
         try:
-            eig = eigs(op, k=k, which="LM", ncv=min(T, 40), maxiter=30, tol=1e-10, return_eigenvectors=False,
-                       v0=np.ones(T))
+            eig = eigs(op, k=k, which="LM", ncv=min(R, 40), maxiter=30, tol=1e-10, return_eigenvectors=False,
+                       v0=np.ones(R))
         except ArpackNoConvergence:
-            return Convergence(_power(m, T), None, np.array([], complex), "power", m.plant, m, e1)
+            return Convergence(_power(reach, R), None, np.array([], complex), "power", m.plant, m, e1)
         eig = eig[np.argsort(-np.abs(eig))]
         return Convergence(float(np.abs(eig[0])), None, eig, method, m.plant, m, e1)
     except OverflowError:
@@ -325,7 +338,12 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     The certificate is exact for the linear loop: no noise or disturbance, no faults, no actuator
     limits, the model fixed (no ``adapt=``), every batch from rest. ``rho < 1`` is convergence of
     the error at the critical times and of the relaxed reference; the full state (u, y, r) also has
-    T - s eigenvalues at exactly 1, a family of fixed points, which rho(W) leaves out.
+    T - s eigenvalues at exactly 1, a family of fixed points, which rho(W) leaves out. So are the
+    samples t <= d of the plant's dead time d: no input reaches them, their rows of W are
+    ``(1 + lambda(t)) e(t)`` alone, and with the fixed reference they would put an eigenvalue 1
+    in W that no tuning can move. Eigenvalues of a very non-normal W (``norm`` orders of
+    magnitude above 1) are sensitive to rounding: there rho can change with T, and the transient,
+    not rho, decides what a run does (docs/tuning.md).
 
     Examples
     --------
@@ -344,7 +362,7 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     T = task.T
     if method == "auto":
         method = "dense" if T <= DENSE_LIMIT else "arpack"
-    if method == "arpack" and T < 4:
+    if method == "arpack" and T - min(max(p.delay for p in plants), T - 1) < 4:
         method = "dense"
     e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
     certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
@@ -355,7 +373,9 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     rhos = np.array([c.rho for c in certs])
     worst = int(np.argmax(rhos))
     w = certs[worst]
-    return Convergence(w.rho, w.norm, w.eigenvalues, method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs))
+    norms = [c.norm for c in certs]
+    norm = None if any(n is None for n in norms) else max(n for n in norms if n is not None)  # the largest
+    return Convergence(w.rho, norm, w.eigenvalues, w.method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs))
 
 
 def _integers(name: str, pair) -> tuple[int, int]:
@@ -427,6 +447,8 @@ def plant_set(model, gain=None, delay=None, coefficients=None, samples: int | No
                              "coefficients")
         samples = integer("samples", samples, 1)
         sigma = number("sigma", sigma)
+        if not (np.isfinite(sigma) and sigma > 0):
+            raise ValueError(f"sigma = {sigma} must be finite and > 0")
         thetas = rng.multivariate_normal(model.parameters, sigma ** 2 * model.covariance, size=samples)
         na, dead = model.na, model.delay
         return [Carima(th[:na], np.r_[np.zeros(dead), th[na:]], dt=model.model.dt) for th in thetas]

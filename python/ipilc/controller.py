@@ -23,9 +23,9 @@ ON_DIVERGENCE = ("warn", "stop", "ignore")
 
 
 class DivergenceWarning(RuntimeWarning):
-    """A run diverges: a batch's E_p rose by the divergence factor above its best so far (and above
-    the first batch's and sum y_r^2), or an input overflowed (the core's guard, ``Controller::batch_status``).
-    Issued once per run or Online."""
+    """A run diverges: a batch's E_p rose above the divergence factor times the run's level (``sum
+    y_r^2``, or the first E_p if larger), or an input overflowed (the core's guard,
+    ``Controller::batch_status``). Issued once per run or Online."""
 
 
 @dataclass(frozen=True, repr=False)
@@ -53,8 +53,9 @@ class Result(BatchResult):
         (not learnt from: a lost measurement in it or in the batch before) and ``rejected``
         (estimates whose gains could not be formed); None without adaptation.
     diverged_at : int or None
-        The first batch k the divergence guard flagged (E_p above ``divergence`` times its best so
-        far, or an input overflow), or None. With ``on_divergence='stop'`` the run ended there.
+        The first batch k the divergence guard flagged (E_p above ``divergence`` times ``sum
+        y_r^2``, or the first E_p if larger; or an input overflow), or None. With
+        ``on_divergence='stop'`` the run ended there.
     """
 
     reference: np.ndarray
@@ -216,10 +217,11 @@ def check_divergence(divergence, on_divergence) -> float:
     return divergence
 
 
-def warn_divergence(k: int, ep: float, best: float, divergence: float, stacklevel: int) -> None:
-    """The one DivergenceWarning of a run or an Online: batch k, its E_p and the best before it."""
-    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g}, more than {divergence:g} times the best so far "
-                  f"({best:.3g}), or an input overflowed; check the model against the plant "
+def warn_divergence(k: int, ep: float, first: float, task: PointToPoint, divergence: float, stacklevel: int) -> None:
+    """The one DivergenceWarning of a run or an Online: batch k, its E_p, and what it is judged against."""
+    targets = float(np.sum(np.asarray(task.values) ** 2))
+    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g} (the guard's factor {divergence:g}; sum y_r^2 = {targets:.3g}, "
+                  f"the first E_p {first:.3g}), or an input overflowed; check the model against the plant "
                   f"(ipilc.analysis.convergence) or lower the gains", DivergenceWarning, stacklevel=stacklevel)
 
 
@@ -406,10 +408,9 @@ class IPILC:
             Estimate the model between batches (adaptive IPILC): the model the next batch uses is
             fitted to the increments of the batches so far. Default: the model is fixed.
         divergence : float, optional
-            The divergence guard's factor, > 1 (default 1e3; inf: no guard): a batch diverges when
-            an input overflowed, or its E_p exceeds this factor times the best E_p so far and is
-            also worse than the run's first E_p and than ``sum y_r^2`` (E_p of no output at all),
-            which a disturbance after convergence, or rounding, does not reach.
+            The divergence guard's factor, > 1 (default 1e3): a batch diverges when an input
+            overflowed, or its E_p exceeds this factor times ``sum y_r^2`` (the E_p of no output at
+            all), or times the run's first E_p if that is larger. inf: only an overflow counts.
         on_divergence : {'warn', 'stop', 'ignore'}, optional
             At the first diverging batch: issue a :class:`DivergenceWarning` (default), stop the run
             there (the result ends with that batch; also warns), or neither. It is recorded in
@@ -472,9 +473,9 @@ class IPILC:
                 if key in arrays:
                     arrays[key] = arrays[key][:diverged]
         if diverged is not None and on_divergence != "ignore":
-            before = out["errors"][:diverged - 1]
-            best = np.nanmin(before) if np.isfinite(before).any() else np.inf
-            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], best, divergence, stacklevel=3)
+            finite = out["errors"][np.isfinite(out["errors"])]
+            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], finite[0] if finite.size else np.nan,
+                            task, divergence, stacklevel=3)
         end = None if adapt is not None else State.of(  # the batch memory: the last kept rows
             self, task, reference, lam, out["y"][-1], out["u"][-1], out["next_reference"],
             start.iteration + iterations)
@@ -590,6 +591,7 @@ class Online:
                                None if adapt is None else adapt._core(), self._divergence)
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
+        self._first = float("nan")  # the first E_p since this Online was made (for the warning's text)
         self._open = False
         self._lock = threading.Lock()
 
@@ -679,10 +681,12 @@ class Online:
             ep = self._c.end_batch(y)
             self._open = False
             self.iteration += 1
+            if np.isnan(self._first):
+                self._first = ep
             if self._c.diverging and self.diverged_at is None:
                 self.diverged_at = self.iteration
                 if self._on_divergence != "ignore":
-                    warn_divergence(self.iteration, ep, self._c.best, self._divergence, stacklevel=3)
+                    warn_divergence(self.iteration, ep, self._first, self.task, self._divergence, stacklevel=3)
             return ep
         finally:
             self._lock.release()
@@ -742,8 +746,8 @@ class Online:
 
     def __setstate__(self, d: dict) -> None:
         st = d["state"]
-        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st), None, d["divergence"],
-                    d["on_divergence"], d["diverged_at"])
+        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st), None,
+                    d.get("divergence", DEFAULTS["divergence"]), d.get("on_divergence", "warn"), d.get("diverged_at"))
 
     @property
     def faults(self) -> int:

@@ -147,7 +147,7 @@ void check_adaptive_contract() {
 }
 
 // The divergence guard (Controller::batch_status, issue 12): the wrong model with the fixed reference
-// is flagged at the first batch whose E_p exceeds 1e3 times the best before it and the first;
+// is flagged at the first batch whose E_p exceeds 1e3 times max(sum y_r^2, E_p(1));
 // the paper's cases, converged to rounding over 300 batches, are never flagged (float and double);
 // an input that overflows is flagged at once; the factor's rule.
 template <class Scalar>
@@ -160,12 +160,10 @@ void check_divergence(const ipilc::PaperCase& pc) {
   const Index d = wrong.diverged_at();
   CHECK(d >= 2 && d < 30);
   const std::vector<Scalar>& e = wrong.errors();
-  Scalar best = e[0];  // the rule, written again (sum y_r^2 is far below these E_p)
-  for (Index k = 1; k < d; ++k) {
-    const bool rule = e[size_t(k)] > Scalar(1e3) * best && e[size_t(k)] > e[0];
-    CHECK(rule == (k == d - 1));
-    best = std::min(best, e[size_t(k)]);
-  }
+  Scalar level = 0;  // the rule, written again: from batch 2 on, 1e3 x max(sum y_r^2, E_p(1))
+  for (double v : pc.values) level += Scalar(v * v);
+  level = std::max(level, e[0]);
+  for (Index k = 1; k < d; ++k) CHECK((e[size_t(k)] > Scalar(1e3) * level) == (k == d - 1));
   for (bool fixed : {false, true}) {
     Spec ok = fwsim::paper_spec(pc, fixed, /*disturbed=*/false);
     ok.iterations = 300;

@@ -65,7 +65,8 @@ def eigenvalue_condition(W: np.ndarray) -> float:
 
     w, vl, vr = scipy.linalg.eig(W, left=True, right=True)
     i = int(np.argmax(np.abs(w)))
-    return float(1.0 / abs(vl[:, i].conj() @ vr[:, i]))
+    overlap = abs(vl[:, i].conj() @ vr[:, i])
+    return float(1.0 / overlap) if overlap > 0 else float("inf")  # 0: defective
 
 
 CASES = [("stable", "updating", None), ("stable", "fixed", None), ("unstable", "updating", None),
@@ -267,26 +268,56 @@ def test_plot_draws_the_spectrum_and_both_error_curves():
 
 
 def test_the_core_spectrum_is_lapacks():
-    """_core.spectrum (Eigen, balanced, without the GIL) against NumPy's LAPACK, on maps that are
-    well scaled and on one whose entries span 1e21 (unbalanced, Eigen's solver gets rho = 7e12)."""
+    """_core.spectrum (SciPy's LAPACK dgeev and dgesdd, called without the GIL) against NumPy's, on
+    maps that are well scaled, one whose entries span 1e21, an exactly triangular one (N = M = 1,
+    FR: its eigenvalues are its diagonal, which only LAPACK's permutation finds exactly), and
+    matrices scaled 1e-20..1e20."""
     ctl = IPILC(STABLE.model, **STABLE.tuning)
     mats = [analysis.convergence(ctl, STABLE.task, ref, plant=p).W for ref in ("updating", "fixed")
             for p in (None, Carima([-1.5, 0.7], [2.0, 1.0]))]
     mats.append(analysis.convergence(IPILC(Carima([-1.5, 0.7], [0.0, 1.0, 0.5])), STABLE.task,
                                      plant=Carima([-1.5, 0.7], [1.0, 0.5])).W)
+    tri = analysis.convergence(IPILC(STABLE.model, N=1, M=1), STABLE.task, "fixed").W
+    assert np.array_equal(tri, np.tril(tri))
+    mats.append(tri)
+    D = np.diag([1e-20, 1.0, 1e20])
+    mats.append(np.linalg.inv(D) @ np.array([[1.0, 1, 1], [1, 2, 1], [1, 1, 3]]) @ D)
     rng = np.random.default_rng(0)
     mats += [rng.standard_normal((n, n)) * np.logspace(-8, 8, n)[:, None] for n in (1, 2, 7, 60)]
-    for W in mats:
+    for W in mats:  # NumPy's LAPACK build may round differently: within the top eigenvalue's condition
         spec = ipilc._core.spectrum(W)
         ref = np.linalg.eigvals(W)
-        assert abs(np.abs(spec["eigenvalues"]).max() - np.abs(ref).max()) <= 1e-9 * np.abs(ref).max() + \
-            10 * eigenvalue_condition(W) * 1e-15 * np.linalg.norm(W, 2)
+        rho = np.abs(ref).max()
+        assert abs(np.abs(spec["eigenvalues"]).max() - rho) <= 1e-12 * rho + 1e-15 * eigenvalue_condition(W) * np.linalg.norm(W, 2)
         assert spec["norm"] == pytest.approx(np.linalg.norm(W, 2), rel=1e-12)
     assert np.abs(ipilc._core.spectrum(mats[4])["eigenvalues"]).max() == pytest.approx(0.770571, rel=1e-5)
+    assert np.abs(ipilc._core.spectrum(tri)["eigenvalues"]).max() == pytest.approx(np.abs(np.diag(tri)).max(), rel=1e-14)
+    np.testing.assert_allclose(np.sort(ipilc._core.spectrum(mats[6])["eigenvalues"].real),
+                               np.sort(np.linalg.eigvals(mats[6]).real), rtol=1e-9)
     with pytest.raises(ValueError, match="square"):
         ipilc._core.spectrum(np.zeros((2, 3)))
     with pytest.raises(ValueError, match="finite"):
         ipilc._core.spectrum(np.full((2, 2), np.nan))
+
+
+def test_the_dead_time_is_left_out_of_the_certificate():
+    """With the fixed reference, the samples within the plant's dead time keep their error forever
+    (no input reaches them): an eigenvalue 1 of W that E_p never sees. The certificate is of the
+    rest, and says what the run does."""
+    plant = Carima([-0.9], [0.0, 0.0, 0.5])
+    task = PointToPoint([10, 20], [1.0, 2.0], 30)
+    for reference in ("updating", "fixed"):
+        ctl = IPILC(plant)
+        cert = analysis.convergence(ctl, task, reference)
+        W = cert.W
+        np.testing.assert_allclose(W[:2, :2], np.diag(np.full(2, 1.0 if reference == "fixed" else 1 - 0.8)), rtol=1e-15)
+        assert not W[:2, 2:].any()  # block triangular: the dead samples feed nothing back
+        assert cert.converges and cert.rho == pytest.approx(np.abs(np.linalg.eigvals(W[2:, 2:])).max(), rel=1e-12)
+        e = ctl.run(task, 30, reference=reference).errors
+        k = cert.iterations_to()
+        assert k is not None and e[k - 1] <= 1e-6 < e[:k - 1].min()
+    tuned = analysis.tune(plant, task, reference="fixed", N=[3, 4, 6], S=[1e-2, 1.0])
+    assert (tuned.table.rho < 1).all() and tuned.table.iterations.notna().all()
 
 
 def test_the_robustness_study_runs_on_an_executor():

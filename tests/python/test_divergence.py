@@ -14,53 +14,71 @@ import ipilc
 from ipilc import IPILC, Carima, DivergenceWarning
 
 STABLE = ipilc.paper_case("stable")
-WRONG = Carima([-1.5, 0.7], [0.0, 1.0, 0.5])  # one sample more dead time than the plant
-PLANT = STABLE.model
+WRONG = STABLE.model  # the model; the plant has twice its gain: the fixed reference diverges (rho 1.23)
+PLANT = Carima([-1.5, 0.7], [2.0, 1.0])
+DELAYED = Carima([-1.5, 0.7], [0.0, 1.0, 0.5])  # one sample more dead time than PLANT's twin STABLE.model
 
 
 def first_diverging(errors: np.ndarray, values: np.ndarray, factor: float = 1e3) -> int | None:
-    """The rule, written again: the first k whose E_p exceeds factor x the best before it, the first
-    E_p, and sum y_r^2."""
-    floor = np.sum(values.astype(errors.dtype) ** 2)
+    """The rule, written again: the first k >= 2 whose E_p exceeds factor x max(sum y_r^2, E_p(1))."""
+    level = max(float(np.sum(np.asarray(values, dtype=float) ** 2)), float(errors[0]))
     for k in range(1, len(errors)):
-        if errors[k] > factor * np.min(errors[:k]) and errors[k] > errors[0] and errors[k] > floor:
+        if level > 0 and errors[k] > factor * level:
             return k + 1
     return None
 
 
-@pytest.mark.parametrize("reference", ["updating", "fixed"])
-def test_a_diverging_run_warns_once_and_records_the_batch(reference):
+def test_a_diverging_run_warns_once_and_records_the_batch():
     ctl = IPILC(WRONG)
     with pytest.warns(DivergenceWarning, match=r"batch \d+ diverges") as caught:
-        res = ctl.run(STABLE.task, 40, reference="fixed", plant=PLANT)
+        res = ctl.run(STABLE.task, 60, reference="fixed", plant=PLANT)
     assert len([w for w in caught if w.category is DivergenceWarning]) == 1
-    assert res.diverged_at == first_diverging(res.errors, STABLE.task.values) == 4
-    assert len(res.errors) == 40  # warn: the run goes on
+    assert res.diverged_at == first_diverging(res.errors, STABLE.task.values) == 36
+    assert len(res.errors) == 60  # warn: the run goes on
+    # The model's dead time one sample longer than the plant's: E_p(1) = 2.7e36 and growing (FR).
+    with pytest.warns(DivergenceWarning, match="batch 4 diverges"):
+        first = IPILC(DELAYED).run(STABLE.task, 5, reference="fixed", plant=STABLE.model)
+    assert first.diverged_at == 4 == first_diverging(first.errors, STABLE.task.values)
+    assert IPILC(STABLE.model).run(STABLE.task, 60, reference="updating", plant=PLANT).diverged_at is None
 
 
 def test_stop_ends_the_run_at_that_batch_bit_for_bit():
     ctl = IPILC(WRONG)
-    full = ctl.run(STABLE.task, 40, reference="fixed", plant=PLANT, on_divergence="ignore")
+    full = ctl.run(STABLE.task, 60, reference="fixed", plant=PLANT, on_divergence="ignore")
     d = full.diverged_at
     with pytest.warns(DivergenceWarning):
-        stopped = ctl.run(STABLE.task, 40, reference="fixed", plant=PLANT, on_divergence="stop")
+        stopped = ctl.run(STABLE.task, 60, reference="fixed", plant=PLANT, on_divergence="stop")
     assert stopped.diverged_at == d and stopped.k.tolist() == list(range(1, d + 1))
     for name in ("errors", "faults", "y", "u", "reference"):
         np.testing.assert_array_equal(getattr(stopped, name), getattr(full, name)[:d])
     with pytest.warns(DivergenceWarning):
-        last = ctl.run(STABLE.task, 40, reference="fixed", plant=PLANT, on_divergence="stop", keep="last")
+        last = ctl.run(STABLE.task, 60, reference="fixed", plant=PLANT, on_divergence="stop", keep="last")
     assert last.k.tolist() == [d]
     for name in ("y", "u", "reference"):
         np.testing.assert_array_equal(getattr(last, name)[0], getattr(full, name)[d - 1])
-    more = ctl.run(STABLE.task, 40 - d, reference="fixed", plant=PLANT, state=stopped.state, on_divergence="ignore")
+    more = ctl.run(STABLE.task, 60 - d, reference="fixed", plant=PLANT, state=stopped.state, on_divergence="ignore")
     np.testing.assert_array_equal(more.errors, full.errors[d:])
+
+
+def test_stop_with_adaptation_keeps_the_last_batch():
+    ctl = IPILC(WRONG)
+    kw = dict(reference="fixed", plant=Carima([-1.5, 0.7], [4.0, 2.0]), adapt=ipilc.RLS(forgetting=0.9),
+              noise=np.zeros((40, 101)))
+    full = ctl.run(STABLE.task, 40, on_divergence="ignore", **kw)
+    d = full.diverged_at
+    assert d is not None
+    with pytest.warns(DivergenceWarning):
+        last = ctl.run(STABLE.task, 40, on_divergence="stop", keep="last", **kw)
+    assert last.k.tolist() == [d] and len(last.models) == d
+    for name in ("y", "u", "reference", "y_measured"):
+        np.testing.assert_array_equal(getattr(last, name)[0], getattr(full, name)[d - 1])
 
 
 def test_ignore_records_without_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        res = IPILC(WRONG).run(STABLE.task, 10, reference="fixed", plant=PLANT, on_divergence="ignore")
-    assert res.diverged_at == 4
+        res = IPILC(WRONG).run(STABLE.task, 60, reference="fixed", plant=PLANT, on_divergence="ignore")
+    assert res.diverged_at == 36
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
@@ -75,15 +93,15 @@ def test_no_false_alarm_on_runs_that_converge_to_rounding(name, reference, dtype
 
 def test_factor_and_numbering():
     ctl = IPILC(WRONG)
-    res = ctl.run(STABLE.task, 10, reference="fixed", plant=PLANT, divergence=1e9, on_divergence="ignore")
-    assert res.diverged_at == first_diverging(res.errors, STABLE.task.values, 1e9)
-    assert IPILC(WRONG).run(STABLE.task, 10, reference="fixed", plant=PLANT, divergence=np.inf).diverged_at is None
-    first = ctl.run(STABLE.task, 2, reference="fixed", plant=PLANT)
-    on = ctl.run(STABLE.task, 5, reference="fixed", plant=PLANT, state=first.state, divergence=10.0,
+    res = ctl.run(STABLE.task, 80, reference="fixed", plant=PLANT, divergence=1e9, on_divergence="ignore")
+    assert res.diverged_at == first_diverging(res.errors, STABLE.task.values, 1e9) > 36
+    assert IPILC(WRONG).run(STABLE.task, 60, reference="fixed", plant=PLANT, divergence=np.inf).diverged_at is None
+    first = ctl.run(STABLE.task, 30, reference="fixed", plant=PLANT)
+    on = ctl.run(STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0,
                  on_divergence="ignore")
-    assert on.diverged_at == 2 + first_diverging(on.errors, STABLE.task.values, 10.0)  # numbered on from the state
+    assert on.diverged_at == 30 + first_diverging(on.errors, STABLE.task.values, 10.0)  # numbered on from the state
     with pytest.warns(DivergenceWarning, match=f"batch {on.diverged_at} diverges"):
-        ctl.run(STABLE.task, 5, reference="fixed", plant=PLANT, state=first.state, divergence=10.0)
+        ctl.run(STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0)
 
 
 def test_an_overflowing_input_is_divergence():
@@ -126,20 +144,20 @@ def drive(online, plant: Carima, batches: int) -> list[float]:
 
 def test_online_warns_once_and_stop_refuses_the_next_batch():
     on = IPILC(WRONG).online(STABLE.task, reference="fixed", on_divergence="stop")
-    with pytest.warns(DivergenceWarning, match="batch 4 diverges") as caught:
-        errors = drive(on, PLANT, 4)
-    assert len(caught) == 1 and on.diverged_at == 4 == first_diverging(np.array(errors), STABLE.task.values)
-    with pytest.raises(RuntimeError, match="stopped: batch 4 diverged"):
+    with pytest.warns(DivergenceWarning, match="batch 36 diverges") as caught:
+        errors = drive(on, PLANT, 36)
+    assert len(caught) == 1 and on.diverged_at == 36 == first_diverging(np.array(errors), STABLE.task.values)
+    with pytest.raises(RuntimeError, match="stopped: batch 36 diverged"):
         on.begin_batch()
     again = pickle.loads(pickle.dumps(on))
-    assert again.diverged_at == 4
+    assert again.diverged_at == 36
     with pytest.raises(RuntimeError, match="stopped"):
         again.begin_batch()
     quiet = IPILC(WRONG).online(STABLE.task, reference="fixed", on_divergence="ignore")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        drive(quiet, PLANT, 6)
-    assert quiet.diverged_at == 4
+        drive(quiet, PLANT, 40)
+    assert quiet.diverged_at == 36
 
 
 def test_firmware_sim_prints_the_diverging_batch(fwsim):
@@ -149,5 +167,10 @@ def test_firmware_sim_prints_the_diverging_batch(fwsim):
     assert p.returncode == 0
     lines = [line for line in p.stderr.splitlines() if "diverges" in line]
     assert lines == ["firmware_sim: iteration 4: " + ipilc._core.message(ipilc._core.Status.diverging)]
+    args = ["--a", "-1.5,0.7", "--b", "1,0.5", "--plant-a", "-1.5,0.7", "--plant-b", "2,1",
+            "--points", "32:6,40:8,65:-5,92:9", "--T", "100", "--reference", "fixed", "--iterations", "60"]
+    p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
+    assert [line for line in p.stderr.splitlines() if "diverges" in line] == [
+        "firmware_sim: iteration 36: " + ipilc._core.message(ipilc._core.Status.diverging)]
     clean = subprocess.run([fwsim, "--case", "stable", "--iterations", "300"], capture_output=True, text=True, timeout=60)
     assert "diverges" not in clean.stderr

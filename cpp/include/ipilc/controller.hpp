@@ -96,17 +96,18 @@ class Controller {
   }
 
   // The divergence guard's verdict on the last ended batch: Status::diverging when an input of it
-  // overflowed, or its E_p exceeds `factor` times the smallest E_p since setup and is also worse
-  // than where the run started (the first E_p since setup) and than no output at all (sum
-  // y_r(t_i)^2, E_p of y = 0): a disturbance after convergence, or the rounding of a converged run,
-  // rises by the factor too, but stays below these. Else ok. A NaN E_p (a lost critical
-  // measurement) is a fault, not divergence. A few comparisons per batch; the run goes on unless
-  // the caller stops it.
+  // overflowed, or, from the second batch since setup on, its E_p exceeds `factor` times the run's
+  // level: the larger of sum y_r(t_i)^2 (the E_p of no output at all) and the first E_p since
+  // setup. Not the best E_p so far: after convergence, noise or a disturbance lifts E_p by any
+  // factor above a best near zero. The first batch has nothing to grow from (a large first E_p is
+  // a large disturbance or a bad start as often as an unstable loop). Else ok. A NaN E_p (a lost
+  // critical measurement) is a fault, not divergence. Two comparisons per batch; the run goes on
+  // unless the caller stops it.
   Status batch_status() const { return verdict_; }
   Scalar best() const { return best_; }  // the smallest finite E_p since setup (inf before any)
 
-  // The guard's factor (Defaults::divergence; inf: never diverging), kept across setups; anything
-  // but a factor > 1 is Status::divergence and changes nothing.
+  // The guard's factor (Defaults::divergence; inf: E_p never diverges, an overflowing input still
+  // does), kept across setups; anything but a factor > 1 is Status::divergence and changes nothing.
   Status guard(Scalar factor) {
     if (!(factor > Scalar(1))) return Status::divergence;
     factor_ = factor;
@@ -178,9 +179,8 @@ class Controller {
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
     best_ = std::numeric_limits<Scalar>::infinity();
-    Scalar targets = 0;
-    for (Index i = 0; i < task.s; ++i) targets += task.values[i] * task.values[i];  // <= max / 8: checked
-    floor_ = targets;
+    level_ = 0;
+    for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
     begin_batch();
     return Status::ok;
   }
@@ -192,10 +192,9 @@ class Controller {
       return;
     }
     if (!(ep_ == ep_)) return;  // NaN: a lost critical measurement, counted as a fault
-    if (best_ == std::numeric_limits<Scalar>::infinity())
-      first_ = ep_;
-    else if (ep_ > factor_ * best_ && ep_ > first_ && ep_ > floor_)
-      verdict_ = Status::diverging;
+    const bool first = best_ == std::numeric_limits<Scalar>::infinity();
+    if (first && ep_ > level_) level_ = ep_;
+    if (!first && level_ > 0 && ep_ > factor_ * level_) verdict_ = Status::diverging;
     if (ep_ < best_) best_ = ep_;
   }
 
@@ -245,9 +244,9 @@ class Controller {
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
   Scalar ep_ = 0;
-  // The divergence guard: its factor, the best and the first E_p since setup, sum y_r^2, the verdict.
-  Scalar factor_ = Scalar(Defaults::divergence), best_ = std::numeric_limits<Scalar>::infinity(), first_ = 0,
-         floor_ = 0;
+  // The divergence guard: its factor, the best E_p since setup, the level (sum y_r^2, or the first E_p
+  // if larger), the verdict.
+  Scalar factor_ = Scalar(Defaults::divergence), best_ = std::numeric_limits<Scalar>::infinity(), level_ = 0;
   Status verdict_ = Status::ok;
 };
 

@@ -63,8 +63,8 @@ struct Defaults {
   static constexpr double Q = 5.0, S = 1.0, lambda0 = -0.8, gamma = 1.0;
   // Adaptive IPILC (adaptive.hpp): recursive least squares on the increments.
   static constexpr double forgetting = 1.0, initial_covariance = 1e4, min_information = 1e-9;
-  // The divergence guard (Controller::guard): a batch whose E_p exceeds this factor times the best so
-  // far (at least its floor) is diverging.
+  // The divergence guard (Controller::guard): a batch whose E_p exceeds this factor times the run's
+  // level (sum y_r^2, or the first E_p if larger) is diverging.
   static constexpr double divergence = 1e3;
 };
 
@@ -151,8 +151,8 @@ inline const char* message(Status s) {
     case Status::divergence:
       return "the divergence factor must be > 1 (E_p rising by it above its best so far is divergence; inf: no guard)";
     case Status::diverging:
-      return "the run diverges: E_p rose by more than the divergence factor above its best so far, or an input "
-             "overflowed (the fallback u(t,k-1) was used)";
+      return "the run diverges: E_p rose above the divergence factor times the larger of sum y_r^2 and the first "
+             "E_p, or an input overflowed (the fallback u(t,k-1) was used)";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";
