@@ -24,7 +24,7 @@ namespace ipilc {
   template class Rls<S, n, m>;                                                                         \
   template class CarimaPlant<S, n, m>;                                                                 \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
-      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*);
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, bool);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
 IPILC_INSTANTIATE(double, 2, 2, 4, 3)

@@ -185,7 +185,7 @@ class Controller {
     return Status::ok;
   }
 
-  // The divergence guard (batch_status): after each batch, against the best E_p so far.
+  // The divergence guard (batch_status): after each batch, against the level (see batch_status).
   void judge() {
     if (overflows_ > 0) {
       verdict_ = Status::diverging;

@@ -149,7 +149,8 @@ inline const char* message(Status s) {
       return "the RLS settings must have forgetting in (0, 1], initial_covariance finite and > 0, and "
              "min_information finite and >= 0";
     case Status::divergence:
-      return "the divergence factor must be > 1 (E_p rising by it above its best so far is divergence; inf: no guard)";
+      return "the divergence factor must be > 1 (E_p rising above it times max(sum y_r^2, E_p(1)) is divergence; inf: "
+             "only an overflowing input is)";
     case Status::diverging:
       return "the run diverges: E_p rose above the divergence factor times the larger of sum y_r^2 and the first "
              "E_p, or an input overflowed (the fallback u(t,k-1) was used)";
