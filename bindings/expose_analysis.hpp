@@ -4,6 +4,8 @@
 
 #include <pybind11/complex.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -79,7 +81,9 @@ F* scipy_lapack(const char* name) {
 
 // The eigenvalues of a square W and its largest singular value (||W||_2), by LAPACK (dgeev, dgesdd)
 // without the GIL. W is read row-major, which LAPACK sees as W': the same eigenvalues and singular
-// values. ValueError if W is not square and finite, or LAPACK reports a failure.
+// values. W is first scaled by a power of 2 to a largest entry in [1, 2) and the results scaled back,
+// exactly: SciPy's dgeev is wrong when every entry is beyond about 1e+-138 (NumPy's is not).
+// ValueError if W is not square and finite, or LAPACK reports a failure.
 inline py::dict spectrum(const Array<double>& W) {
   expect(W, 2, "W");
   if (W.shape(0) != W.shape(1) || W.shape(0) < 1) throw py::value_error("W must be square");
@@ -97,14 +101,20 @@ inline py::dict spectrum(const Array<double>& W) {
     char no = 'N';
     const size_t count = static_cast<size_t>(n);
     std::vector<double> a(W.data(), W.data() + n * n), wr(count), wi(count), sv(count);
+    double largest = 0;
+    for (double x : a) largest = std::max(largest, std::abs(x));
+    const int exponent = largest > 0 ? std::ilogb(largest) : 0;
+    for (double& x : a) x = std::ldexp(x, -exponent);
+    const std::vector<double> scaled = a;
     double query = 0, dummy = 0;
     dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, &query, &lwork, &info_eig);
     lwork = int(query);
     std::vector<double> work(size_t(lwork > 1 ? lwork : 1));
     dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, work.data(), &lwork,
           &info_eig);
-    for (size_t i = 0; i < count; ++i) eigenvalues[Index(i)] = std::complex<double>(wr[i], wi[i]);
-    a.assign(W.data(), W.data() + n * n);
+    for (size_t i = 0; i < count; ++i)
+      eigenvalues[Index(i)] = std::complex<double>(std::ldexp(wr[i], exponent), std::ldexp(wi[i], exponent));
+    a = scaled;
     std::vector<int> iwork(8 * count);
     lwork = -1;
     dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, &query, &lwork, iwork.data(),
@@ -113,7 +123,7 @@ inline py::dict spectrum(const Array<double>& W) {
     work.assign(size_t(lwork > 1 ? lwork : 1), 0.0);
     dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, work.data(), &lwork, iwork.data(),
            &info_svd);
-    norm = sv[0];
+    norm = std::ldexp(sv[0], exponent);
   }
   if (info_eig != 0) throw py::value_error("LAPACK dgeev failed on W (info " + std::to_string(info_eig) + ")");
   if (info_svd != 0) throw py::value_error("LAPACK dgesdd failed on W (info " + std::to_string(info_svd) + ")");

@@ -80,8 +80,8 @@ class Convergence:
     ----------
     rho : float
         The spectral radius of W: the asymptotic rate, ``|e_k|`` shrinks by about rho per batch and
-        E_p by about ``rho**2``. Of the samples after the plant's dead time (before it, no input
-        reaches the output; see :func:`convergence`). On a plant set, the largest over the set (inf:
+        E_p by about ``rho**2``. Without the relaxed samples inside the plant's dead time (no input
+        reaches them; see :func:`convergence`). On a plant set, the largest over the set (inf:
         a batch overflowed).
     norm : float or None
         ``||W||_2``; below 1, ``|e_k|_2`` decays monotonically from any start. On a plant set, the
@@ -256,31 +256,34 @@ def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
 
 
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
-    """rho, norm and the spectrum of one map, on the samples the input reaches.
+    """rho, norm and the spectrum of one map, without the relaxed samples no input reaches.
 
     y(t) for t <= d, the plant's dead time, never depends on u: those rows of W are e(t) ->
-    (1 + lambda(t)) e(t) alone (W is block triangular), an eigenvalue 1 with the fixed reference
-    that no tuning moves and that E_p does not see (a critical time there is warned about). The
-    certificate is of the rest, W[d:, d:]; predictions use the whole W.
+    (1 + lambda(t)) e(t) alone, so W is, up to a permutation, block triangular, and leaving them
+    out leaves the other eigenvalues as they are. Off the critical times they are an eigenvalue 1
+    with the fixed reference that no tuning moves and that E_p does not see; a critical time there
+    stays in (its eigenvalue 1 is real: that target can never be learnt). Predictions use all of W.
     """
     T = m.task.T
-    d = min(m.plant.delay, T - 1)
+    dead = m.plant.delay
+    critical = set(m.task.times.tolist())
+    keep = np.array([j for j in range(T) if j + 1 > dead or j + 1 in critical])
     try:
         if method == "dense":
             W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
             if not np.isfinite(W).all():
                 raise OverflowError
-            spec = _core.spectrum(np.ascontiguousarray(W[d:, d:]))  # LAPACK without the GIL
+            spec = _core.spectrum(np.ascontiguousarray(W[np.ix_(keep, keep)]))  # LAPACK without the GIL
             eig = spec["eigenvalues"]
             return Convergence(float(np.max(np.abs(eig))), float(spec["norm"]), eig, method, m.plant, m, e1, W)
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
-        R = T - d
+        R = len(keep)
 
-        def reach(x: np.ndarray) -> np.ndarray:  # W[d:, d:] x: the map with zeros on the dead samples
+        def reach(x: np.ndarray) -> np.ndarray:  # W[keep, keep] x: the map with zeros on the samples left out
             e = np.zeros(T)
-            e[d:] = np.real(x)
-            return m(e[None, :])[0, d:]
+            e[keep] = np.real(x)
+            return m(e[None, :])[0, keep]
 
         op = LinearOperator((R, R), matvec=reach, dtype=float)
         k = min(ARPACK_EIGENVALUES, R - 2)
@@ -339,9 +342,10 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     limits, the model fixed (no ``adapt=``), every batch from rest. ``rho < 1`` is convergence of
     the error at the critical times and of the relaxed reference; the full state (u, y, r) also has
     T - s eigenvalues at exactly 1, a family of fixed points, which rho(W) leaves out. So are the
-    samples t <= d of the plant's dead time d: no input reaches them, their rows of W are
+    relaxed samples t <= d of the plant's dead time d: no input reaches them, their rows of W are
     ``(1 + lambda(t)) e(t)`` alone, and with the fixed reference they would put an eigenvalue 1
-    in W that no tuning can move. Eigenvalues of a very non-normal W (``norm`` orders of
+    in W that no tuning can move. A critical time inside the dead time stays in: its eigenvalue 1
+    is real (that target can never be learnt), and the certificate says it does not converge. Eigenvalues of a very non-normal W (``norm`` orders of
     magnitude above 1) are sensitive to rounding: there rho can change with T, and the transient,
     not rho, decides what a run does (docs/tuning.md).
 
@@ -362,7 +366,7 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     T = task.T
     if method == "auto":
         method = "dense" if T <= DENSE_LIMIT else "arpack"
-    if method == "arpack" and T - min(max(p.delay for p in plants), T - 1) < 4:
+    if method == "arpack" and T - max(p.delay for p in plants) < 4 + task.s:
         method = "dense"
     e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
     certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]

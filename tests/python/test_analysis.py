@@ -291,6 +291,11 @@ def test_the_core_spectrum_is_lapacks():
         assert abs(np.abs(spec["eigenvalues"]).max() - rho) <= 1e-12 * rho + 1e-15 * eigenvalue_condition(W) * np.linalg.norm(W, 2)
         assert spec["norm"] == pytest.approx(np.linalg.norm(W, 2), rel=1e-12)
     assert np.abs(ipilc._core.spectrum(mats[4])["eigenvalues"]).max() == pytest.approx(0.770571, rel=1e-5)
+    A = rng.standard_normal((6, 6))  # every entry beyond 1e+-138: SciPy's dgeev alone gets these wrong
+    for scale in (1e140, 1e150, 1e-150, 1e300):
+        spec = ipilc._core.spectrum(A * scale)
+        assert np.abs(spec["eigenvalues"]).max() == pytest.approx(np.abs(np.linalg.eigvals(A)).max() * scale, rel=1e-12)
+        assert spec["norm"] == pytest.approx(np.linalg.norm(A, 2) * scale, rel=1e-12)
     assert np.abs(ipilc._core.spectrum(tri)["eigenvalues"]).max() == pytest.approx(np.abs(np.diag(tri)).max(), rel=1e-14)
     np.testing.assert_allclose(np.sort(ipilc._core.spectrum(mats[6])["eigenvalues"].real),
                                np.sort(np.linalg.eigvals(mats[6]).real), rtol=1e-9)
@@ -318,6 +323,14 @@ def test_the_dead_time_is_left_out_of_the_certificate():
         assert k is not None and e[k - 1] <= 1e-6 < e[:k - 1].min()
     tuned = analysis.tune(plant, task, reference="fixed", N=[3, 4, 6], S=[1e-2, 1.0])
     assert (tuned.table.rho < 1).all() and tuned.table.iterations.notna().all()
+    # A critical time inside the plant's dead time stays in: that target is never learnt.
+    late = Carima([-0.9], np.r_[np.zeros(10), 0.5])
+    for reference in ("updating", "fixed"):
+        cert = analysis.convergence(IPILC(Carima([-0.9], [0.5])), task, reference, plant=late)
+        assert not cert.converges and cert.rho == pytest.approx(1.0, abs=1e-12)
+        e = IPILC(Carima([-0.9], [0.5])).run(task, 20, reference=reference, plant=late,
+                                             on_divergence="ignore").errors
+        assert e[-1] >= 1.0  # y(10) = 0 for ever: E_p >= y_r(10)^2 = 1
 
 
 def test_the_robustness_study_runs_on_an_executor():
