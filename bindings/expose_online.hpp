@@ -46,7 +46,7 @@ class Online {
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
   bool diverging() const { return ctl_.batch_status() == ipilc::Status::diverging; }  // the last ended batch
-  double best() const { return ctl_.best(); }
+  double level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
   Index T() const { return task_.T; }
   ipilc::Vector<double> model() const {  // a1..an, b1..bm of the model in use
@@ -82,7 +82,7 @@ inline void expose_online(py::module_& m) {
       .def("abort_batch", &Online::abort_batch)
       .def_property_readonly("faults", &Online::faults)
       .def_property_readonly("diverging", &Online::diverging)
-      .def_property_readonly("best", &Online::best)
+      .def_property_readonly("level", &Online::level)
       .def_property_readonly("time", &Online::time)
       .def_property_readonly("T", &Online::T)
       .def_property_readonly("model", &Online::model)

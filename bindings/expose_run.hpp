@@ -23,7 +23,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
                const ipilc::Carima<Scalar>& plant_model, const ipilc::Task<Scalar>& task,
                const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, ipilc::Start start,
                Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec,
-               Adaptation<Scalar>* adapt, Scalar divergence, bool stop) {
+               Adaptation<Scalar>* adapt, Scalar divergence, bool stop, Scalar& level) {
   ipilc::CarimaPlant<Scalar, pn, pm> plant(ipilc::Carima<Scalar, pn, pm>{plant_model.a, plant_model.b});
   const ipilc::Carima<Scalar, n, m> mdl{model.a, model.b};
   const ipilc::Tuning<Scalar, N, M> tun{tuning.Q, tuning.S, tuning.gamma};
@@ -34,6 +34,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
     status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start);
     if (status == ipilc::Status::ok) status = ctl.guard(divergence);
     if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise, stop);
+    level = ctl.level();
   } else {
     ipilc::Adaptive<Scalar, n, m, N, M> ctl;
     status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start, &adapt->settings);
@@ -42,8 +43,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
     *rec.diverged_at = 0;
     for (Index k = 0; status == ipilc::Status::ok && k < iterations; ++k) {
       Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << ctl.model().a, ctl.model().b;
-      const Index late = k - (iterations - rec.keep);  // as ipilc::run: with stop, the last row holds the latest
-      const Index row = late >= 0 || !stop || rec.keep == 0 ? late : rec.keep - 1;
+      const Index row = ipilc::kept_row(k, iterations, rec.keep, stop);
       const auto at = [&](Scalar* x, Index width) { return row >= 0 && x ? x + row * width : nullptr; };
       const ipilc::Record<Scalar> one{rec.errors + k, rec.faults + k, at(rec.y, T + 1), at(rec.u, T),
                                       at(rec.r, T + 1),    row >= 0 ? 1 : 0, at(rec.y_plant, T + 1)};
@@ -53,6 +53,7 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
         if (stop) break;
       }
     }
+    level = ctl.level();
     adapt->unexcited = ctl.unexcited();
     adapt->rejected = ctl.rejected();
     adapt->faulty = ctl.faulty();
@@ -95,6 +96,7 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   if (noise) y_plant.emplace(std::vector<py::ssize_t>{keep, T + 1});
   py::array_t<Index> faults(iterations);
   Index diverged_at = 0;
+  Scalar level = 0;
   // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
   // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
   ipilc::Vector<Scalar> ys, us;
@@ -126,14 +128,15 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
                            tuning.S.rows() == 3 && plant_model.order_a() == 2 && plant_model.order_b() == 2;
   if (paper_sizes)
     run_sized<Scalar, 2, 2, 4, 3, 2, 2>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop, level);
   else
     run_sized<Scalar, D, D, D, D, D, D>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop);
+                                        iterations, wp, np, rec, adapt ? &*adapt : nullptr, divergence, stop, level);
   py::dict out;
   out["errors"] = errors;
   out["faults"] = faults;
   out["diverged_at"] = diverged_at;  // with stop, the run ended there: later rows were not run
+  out["level"] = level;
   out["y"] = y;
   out["u"] = u;
   out["reference"] = r;

@@ -180,7 +180,6 @@ class Simulation {
   const Model& model() const { return ctl_.model(); }  // the model of the next batch (adapted)
   Index unexcited() const { return ctl_.unexcited(); }
   Index diverged_at() const { return diverged_at_; }  // the first iteration judged diverging (batch_status), or 0
-  Scalar best() const { return ctl_.best(); }
   Index rejected() const { return ctl_.rejected(); }
 
  private:

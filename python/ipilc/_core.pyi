@@ -56,6 +56,7 @@ class _RunOutput(TypedDict, total=False):
     errors: npt.NDArray[np.floating[Any]]
     faults: npt.NDArray[np.int64]
     diverged_at: int  # the first batch the divergence guard flagged, 0 for none
+    level: float  # the guard's level after the run (Controller::level)
     y: npt.NDArray[np.floating[Any]]
     u: npt.NDArray[np.floating[Any]]
     reference: npt.NDArray[np.floating[Any]]
@@ -145,7 +146,7 @@ class Online:
     @property
     def diverging(self) -> bool: ...
     @property
-    def best(self) -> float: ...
+    def level(self) -> float: ...
     @property
     def time(self) -> int: ...
     @property

@@ -16,7 +16,7 @@ import dataclasses
 import functools
 import itertools
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from .controller import DEFAULTS, IPILC, check_run
 from .identify import ArxResult
 from .model import Carima, PointToPoint
 
-__all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "DENSE_LIMIT"]
+__all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "map_on", "DENSE_LIMIT"]
 
 DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T columns cost T batches and T^2 values)
 KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iterations_to) only up to this
@@ -156,14 +156,7 @@ class Convergence:
         ndarray, shape (iterations,)
         """
         iterations = integer("iterations", iterations, 1)
-        out = np.empty(iterations)
-        e = self._e1
-        idx = self._map.task.times - 1  # e over t = 1..T
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k in range(iterations):
-                e = self._W @ e if self._W is not None else self._map(e[None, :])[0]
-                out[k] = float(np.sum(e[idx] ** 2))
-        return out
+        return np.fromiter(itertools.islice(self._errors(), iterations), float, iterations)
 
     def iterations_to(self, tol: float = 1e-6, limit: int = 10_000) -> int | None:
         """The first batch k whose predicted E_p is at most `tol`, or None within `limit` batches.
@@ -188,17 +181,21 @@ class Convergence:
             return None if any(k is None for k in ks) else max(ks)  # type: ignore[type-var]
         if not np.isfinite(self.rho):
             return None
-        e = self._e1
-        idx = self._map.task.times - 1
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k in range(1, limit + 1):
+        for k, ep in enumerate(itertools.islice(self._errors(), limit), 1):
+            if ep <= tol:
+                return k
+            if not np.isfinite(ep):
+                return None
+        return None
+
+    def _errors(self) -> Iterator[float]:
+        """E_p(1), E_p(2), .. from the map (W, or batches of it), from the run's first reference."""
+        e, idx = self._e1, self._map.task.times - 1  # e over t = 1..T
+        while True:
+            with np.errstate(over="ignore", invalid="ignore"):
                 e = self._W @ e if self._W is not None else self._map(e[None, :])[0]
                 ep = float(np.sum(e[idx] ** 2))
-                if ep <= tol:
-                    return k
-                if not np.isfinite(ep):
-                    return None
-        return None
+            yield ep
 
     def plot(self, iterations: int = 30, simulate: bool = True):
         """The spectrum of W with the unit circle, and E_p predicted by the map against a simulation.
@@ -483,7 +480,7 @@ def plant_set(model, gain=None, delay=None, coefficients=None, samples: int | No
     return out
 
 
-def _grid(name: str, x) -> list:
+def _grid(x) -> list:
     return list(x) if isinstance(x, (Sequence, np.ndarray)) and not isinstance(x, str) else [x]
 
 
@@ -504,9 +501,41 @@ def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: fl
     return row
 
 
-def _evaluate_many(model: Carima, task: PointToPoint, plants, reference: str, tol: float, points: list) -> list:
-    """A chunk of grid points: one task of an executor (fewer, larger tasks than one per point)."""
-    return [_evaluate(model, task, plants, reference, tol, p) for p in points]
+def _apply(fn: Callable, chunk: list) -> list:
+    return [fn(x) for x in chunk]
+
+
+def map_on(executor, fn: Callable, items: list, tasks: int | None = None) -> list:
+    """``[fn(x) for x in items]``, serially or on an executor: the one place where :func:`tune` and
+    ``reproduce.robustness`` go parallel.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor or dask.distributed.Client or None
+        None runs serially. Otherwise BLAS is held to one thread per task in this process while it
+        runs; a Client is used through its ``get_executor()``.
+    fn : callable
+        Applied to each item; it must pickle for a process-based executor.
+    items : list
+        The arguments.
+    tasks : int, optional
+        Send the items in about this many chunks (default: one task an item).
+
+    Returns
+    -------
+    list
+        The results, in the order of `items`.
+    """
+    if executor is None:
+        return [fn(x) for x in items]
+    from threadpoolctl import threadpool_limits
+
+    if hasattr(executor, "get_executor"):  # a dask.distributed Client (its workers run BLAS on one thread)
+        executor = executor.get_executor()
+    size = 1 if tasks is None else max(1, -(-len(items) // tasks))
+    chunks = [items[i:i + size] for i in range(0, len(items), size)]
+    with threadpool_limits(1):  # one BLAS thread per task: threads of this process share the cores
+        return [y for part in executor.map(functools.partial(_apply, fn), chunks) for y in part]
 
 
 TUNE_TASKS = 64  # an executor gets the grid in about this many chunks
@@ -604,24 +633,13 @@ def tune(model: Carima, task: PointToPoint, plants=None, N=DEFAULTS["N"], M=DEFA
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     tol = number("tol", tol)
     plants = None if plants is None else _plants(plants, model)
-    lambdas = _grid("lambda0", lambda0) if reference == "updating" else [DEFAULTS["lambda0"]]
+    lambdas = _grid(lambda0) if reference == "updating" else [DEFAULTS["lambda0"]]
     names = ("N", "M", "Q", "S", "lambda0", "gamma")
-    axes = [_grid("N", N), _grid("M", M), _grid("Q", Q), _grid("S", S), lambdas, _grid("gamma", gamma)]
+    axes = [_grid(N), _grid(M), _grid(Q), _grid(S), lambdas, _grid(gamma)]
     points = [dict(zip(names, p)) for p in itertools.product(*axes)]
     if not points:
         raise ValueError("the grid is empty: every parameter needs at least one value")
-    fn: Callable[[list], list] = functools.partial(_evaluate_many, model, task, plants, reference, tol)
-    if executor is None:
-        rows = fn(points)
-    else:
-        from threadpoolctl import threadpool_limits
-
-        if hasattr(executor, "get_executor"):  # a dask.distributed Client (its workers run BLAS on one thread)
-            executor = executor.get_executor()
-        size = -(-len(points) // TUNE_TASKS)
-        chunks = [points[i:i + size] for i in range(0, len(points), size)]
-        with threadpool_limits(1):  # one BLAS thread per task: threads of this process share the cores
-            rows = [row for part in executor.map(fn, chunks) for row in part]
+    rows = map_on(executor, functools.partial(_evaluate, model, task, plants, reference, tol), points, TUNE_TASKS)
     valid = [i for i, r in enumerate(rows) if not r["error"]]
     table = _table(rows)
     if not valid:

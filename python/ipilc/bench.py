@@ -134,9 +134,6 @@ def analysis_runs(quick: bool) -> dict:
         out[key.replace("_s", "_method")] = cert.method
         out[key.replace("_s", "_rho")] = cert.rho
     grid = QUICK_TUNE_GRID if quick else TUNE_GRID
-    points = 1
-    for values in grid.values():
-        points *= len(values)
     runs = {}
     t0 = time.perf_counter()
     serial = analysis.tune(case.model, case.task, **grid)
@@ -160,6 +157,7 @@ def analysis_runs(quick: bool) -> dict:
                 clustered = analysis.tune(case.model, case.task, executor=client, **grid)
                 runs["dask2"] = time.perf_counter() - t0
         same["dask2"] = bool(serial.table.equals(clustered.table))
+    points = len(serial.table)
     out["tune"] = {"points": points, "seconds": runs, "per_second": {k: points / v for k, v in runs.items()},
                    "speedup_threads2": runs["serial"] / runs["threads2"], "same_table": same,
                    "invalid_points": int((serial.table["error"] != "").sum())}

@@ -217,11 +217,10 @@ def check_divergence(divergence, on_divergence) -> float:
     return divergence
 
 
-def warn_divergence(k: int, ep: float, first: float, task: PointToPoint, divergence: float, stacklevel: int) -> None:
-    """The one DivergenceWarning of a run or an Online: batch k, its E_p, and what it is judged against."""
-    targets = float(np.sum(np.asarray(task.values) ** 2))
-    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g} (the guard's factor {divergence:g}; sum y_r^2 = {targets:.3g}, "
-                  f"the first E_p {first:.3g}), or an input overflowed; check the model against the plant "
+def warn_divergence(k: int, ep: float, level: float, divergence: float, stacklevel: int) -> None:
+    """The one DivergenceWarning of a run or an Online: batch k, its E_p, and the core's level."""
+    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
+                  f"larger of sum y_r^2 and the first E_p), or an input overflowed; check the model against the plant "
                   f"(ipilc.analysis.convergence) or lower the gains", DivergenceWarning, stacklevel=stacklevel)
 
 
@@ -473,9 +472,8 @@ class IPILC:
                 if key in arrays:
                     arrays[key] = arrays[key][:diverged]
         if diverged is not None and on_divergence != "ignore":
-            finite = out["errors"][np.isfinite(out["errors"])]
-            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], finite[0] if finite.size else np.nan,
-                            task, divergence, stacklevel=3)
+            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], out["level"], divergence,
+                            stacklevel=3)
         end = None if adapt is not None else State.of(  # the batch memory: the last kept rows
             self, task, reference, lam, out["y"][-1], out["u"][-1], out["next_reference"],
             start.iteration + iterations)
@@ -591,7 +589,6 @@ class Online:
                                None if adapt is None else adapt._core(), self._divergence)
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
-        self._first = float("nan")  # the first E_p since this Online was made (for the warning's text)
         self._open = False
         self._lock = threading.Lock()
 
@@ -681,12 +678,10 @@ class Online:
             ep = self._c.end_batch(y)
             self._open = False
             self.iteration += 1
-            if np.isnan(self._first):
-                self._first = ep
             if self._c.diverging and self.diverged_at is None:
                 self.diverged_at = self.iteration
                 if self._on_divergence != "ignore":
-                    warn_divergence(self.iteration, ep, self._first, self.task, self._divergence, stacklevel=3)
+                    warn_divergence(self.iteration, ep, self._c.level, self._divergence, stacklevel=3)
             return ep
         finally:
             self._lock.release()

@@ -66,17 +66,11 @@ def robustness(case, model_name: str, seeds=SEEDS, iterations: int = ITERATIONS,
     """E_p (len(seeds), iterations) per method under disturbances.MODELS[model_name] (stable case).
 
     executor: None (serially) or a concurrent.futures.Executor / dask.distributed Client, as in
-    ipilc.analysis.tune: one task per seed.
+    ipilc.analysis.tune (analysis.map_on): one task per seed.
     """
     import functools
 
-    one = functools.partial(_robust_seed, case, model_name, iterations, kwargs)
-    if executor is None:
-        rows = [one(seed) for seed in seeds]
-    else:
-        if hasattr(executor, "get_executor"):
-            executor = executor.get_executor()
-        rows = list(executor.map(one, seeds))
+    rows = analysis.map_on(executor, functools.partial(_robust_seed, case, model_name, iterations, kwargs), list(seeds))
     return {name: np.array([r[name] for r in rows]) for name in _methods(case)}
 
 

@@ -74,14 +74,21 @@ void check_abort(Spec base) {
   }
 }
 
+// Case pc with the fixed reference on a plant with b = 0.4, 0.9 against the model's 1, 0.5, where
+// the fixed model diverges; 30 batches.
+Spec wrong_plant(const ipilc::PaperCase& pc) {
+  Spec s = fwsim::paper_spec(pc, /*fixed=*/true, /*disturbed=*/false);
+  s.plant_b = {0.4, 0.9};
+  s.iterations = 30;
+  return s;
+}
+
 // Adaptive IPILC (ipilc::Adaptive) on a plant other than the model, fixed sizes: the RLS update and
 // the gains recomputed between batches allocate nothing, and the run converges where the fixed
 // model diverges (FR) -- float and double.
 template <class Scalar>
 void check_adaptive(const ipilc::PaperCase& pc) {
-  Spec s = fwsim::paper_spec(pc, /*fixed=*/true, /*disturbed=*/false);
-  s.plant_b = {0.4, 0.9};
-  s.iterations = 30;
+  Spec s = wrong_plant(pc);
   fwsim::Simulation<Scalar, 2, 2, 4, 3> fixed(s, false);
   s.adapt = true;
   fwsim::Simulation<Scalar, 2, 2, 4, 3> adaptive(s, false);
@@ -148,13 +155,10 @@ void check_adaptive_contract() {
 
 // The divergence guard (Controller::batch_status, issue 12): the wrong model with the fixed reference
 // is flagged at the first batch whose E_p exceeds 1e3 times max(sum y_r^2, E_p(1));
-// the paper's cases, converged to rounding over 300 batches, are never flagged (float and double);
-// an input that overflows is flagged at once; the factor's rule.
+// the paper's cases, converged to rounding over 300 batches, are never flagged (float and double).
 template <class Scalar>
 void check_divergence(const ipilc::PaperCase& pc) {
-  Spec s = fwsim::paper_spec(pc, /*fixed=*/true, /*disturbed=*/false);
-  s.plant_b = {0.4, 0.9};
-  s.iterations = 30;
+  const Spec s = wrong_plant(pc);
   fwsim::Simulation<Scalar, 2, 2, 4, 3> wrong(s, false);
   CHECK(run_closed(wrong));
   const Index d = wrong.diverged_at();
@@ -171,6 +175,12 @@ void check_divergence(const ipilc::PaperCase& pc) {
     CHECK(run_closed(converged));
     CHECK(converged.diverged_at() == 0 && converged.errors()[299] < Scalar(1e-6) * converged.errors()[0]);
   }
+}
+
+
+
+// The guard's other case, and its factor's rule (double only: the range is the point).
+void check_overflow_is_divergence() {
   // An input that overflows: the largest gain the weights allow (1 / (2 sqrt S) for b1^2 = S),
   // a target at the signal limit, and u(.,k-1) at the top of the range: u(t,k-1) + v is inf, the
   // fallback is used, and that is divergence.
@@ -227,6 +237,7 @@ int main() {
     check_divergence<double>(pc);
     check_divergence<float>(pc);
   }
+  check_overflow_is_divergence();
   check_adaptive<float>(ipilc::paper_cases[1]);
 
   // m = 1, fixed sizes: the instantiation without past inputs agrees with the dynamic one.

@@ -209,7 +209,7 @@ class Adaptive {
 
   Index faults() const { return ctl_.faults(); }
   Status batch_status() const { return ctl_.batch_status(); }  // Controller::batch_status
-  Scalar best() const { return ctl_.best(); }
+  Scalar level() const { return ctl_.level(); }
   Status guard(Scalar factor) { return ctl_.guard(factor); }
   Index time() const { return ctl_.time(); }
   const Batch<Scalar>& batch() const { return ctl_.batch(); }  // once setup() returned ok

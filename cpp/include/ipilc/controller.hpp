@@ -104,7 +104,7 @@ class Controller {
   // critical measurement) is a fault, not divergence. Two comparisons per batch; the run goes on
   // unless the caller stops it.
   Status batch_status() const { return verdict_; }
-  Scalar best() const { return best_; }  // the smallest finite E_p since setup (inf before any)
+  Scalar level() const { return level_; }  // the guard's level: sum y_r^2, or the first E_p if larger
 
   // The guard's factor (Defaults::divergence; inf: E_p never diverges, an overflowing input still
   // does), kept across setups; anything but a factor > 1 is Status::divergence and changes nothing.
@@ -178,7 +178,7 @@ class Controller {
     lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
-    best_ = std::numeric_limits<Scalar>::infinity();
+    judged_ = false;
     level_ = 0;
     for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
     begin_batch();
@@ -192,10 +192,9 @@ class Controller {
       return;
     }
     if (!(ep_ == ep_)) return;  // NaN: a lost critical measurement, counted as a fault
-    const bool first = best_ == std::numeric_limits<Scalar>::infinity();
-    if (first && ep_ > level_) level_ = ep_;
-    if (!first && level_ > 0 && ep_ > factor_ * level_) verdict_ = Status::diverging;
-    if (ep_ < best_) best_ = ep_;
+    if (!judged_ && ep_ > level_) level_ = ep_;  // the first finite E_p since setup
+    if (judged_ && level_ > 0 && ep_ > factor_ * level_) verdict_ = Status::diverging;
+    judged_ = true;
   }
 
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
@@ -244,9 +243,10 @@ class Controller {
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
   Scalar ep_ = 0;
-  // The divergence guard: its factor, the best E_p since setup, the level (sum y_r^2, or the first E_p
-  // if larger), the verdict.
-  Scalar factor_ = Scalar(Defaults::divergence), best_ = std::numeric_limits<Scalar>::infinity(), level_ = 0;
+  // The divergence guard: its factor, the level (sum y_r^2, or the first E_p if larger), whether a
+  // finite E_p has set it, the verdict.
+  Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
+  bool judged_ = false;
   Status verdict_ = Status::ok;
 };
 

@@ -21,6 +21,14 @@ struct Record {
   Index* diverged_at = nullptr;  // or null: the first iteration 1..K the guard judged diverging, else 0
 };
 
+// The row of a Record that batch k (0-based) of a run of `iterations` writes, or < 0 (not kept). With
+// stop, a batch that is not kept writes the last row, so that the last kept row always holds the
+// last batch run.
+inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
+  const Index late = k - (iterations - keep);
+  return late >= 0 || !stop || keep == 0 ? late : keep - 1;
+}
+
 // Runs iterations k = 1..K from the batch memory's current contents. w (K x (T+1), row-major,
 // w(t,k) at w[(k-1)(T+1) + t]) is the equation error of eq. (1), through 1/A; noise (the same
 // layout) is added to the measurement only, what a sensor does: the controller gets y + noise,
@@ -35,8 +43,7 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
   const Index T = b.T;
   if (out.diverged_at) *out.diverged_at = 0;
   for (Index k = 0; k < iterations; ++k) {
-    const Index late = k - (iterations - out.keep);  // the row of batch k if it is kept
-    const Index row = late >= 0 || !stop || out.keep == 0 ? late : out.keep - 1;  // stop: it may be the last
+    const Index row = kept_row(k, iterations, out.keep, stop);
     if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1), T + 1) = b.r;
     const Scalar* wk = w ? w + k * (T + 1) : nullptr;
     const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
