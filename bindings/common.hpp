@@ -123,6 +123,34 @@ struct TaskData {
   ipilc::Task<Scalar> task() const { return {times.data(), values.data(), Index(times.size()), T}; }
 };
 
+// The actuator limits (conventions §10): u_min, u_max, du_max, v_max, each None, or an array of 1
+// (every sample) or T values (Python has coerced them); the core's Constraints views the arrays.
+template <class Scalar>
+struct ConstraintsData {
+  std::optional<Array<Scalar>> x[4];
+  explicit ConstraintsData(const py::tuple& bounds) {
+    if (bounds.size() != 4) throw py::value_error("constraints: (u_min, u_max, du_max, v_max)");
+    for (size_t i = 0; i < 4; ++i)
+      if (!bounds[i].is_none()) x[i] = expect(Array<Scalar>::ensure(bounds[i]), 1, "a bound");
+  }
+  ipilc::Constraints<Scalar> constraints() const {
+    const auto view = [](const std::optional<Array<Scalar>>& a) {
+      return a ? ipilc::Bound<Scalar>{a->data(), a->shape(0)} : ipilc::Bound<Scalar>{};
+    };
+    return {view(x[0]), view(x[1]), view(x[2]), view(x[3])};
+  }
+};
+
+// actuator: None, or (u_min, u_max, du_max, feedback) of ipilc::Actuator.
+template <class Scalar>
+std::optional<ipilc::Actuator<Scalar>> to_actuator(const py::object& actuator) {
+  if (actuator.is_none()) return std::nullopt;
+  const py::tuple a = actuator.cast<py::tuple>();
+  const ipilc::Actuator<Scalar> out{a[0].cast<Scalar>(), a[1].cast<Scalar>(), a[2].cast<Scalar>(), a[3].cast<bool>()};
+  raise_if(out.check());
+  return out;
+}
+
 inline ipilc::ReferenceMode to_mode(const std::string& reference) {
   if (reference == "updating") return ipilc::ReferenceMode::updating;
   if (reference == "fixed") return ipilc::ReferenceMode::fixed;

@@ -33,6 +33,13 @@ inline void expose_checks(py::module_& m) {
       .value("no_undo", ipilc::Status::no_undo)
       .value("adaptation", ipilc::Status::adaptation)
       .value("divergence", ipilc::Status::divergence)
+      .value("bound_length", ipilc::Status::bound_length)
+      .value("amplitude_bounds", ipilc::Status::amplitude_bounds)
+      .value("rate_bound", ipilc::Status::rate_bound)
+      .value("increment_bound", ipilc::Status::increment_bound)
+      .value("actuator", ipilc::Status::actuator)
+      .value("applied", ipilc::Status::applied)
+      .value("unbounded", ipilc::Status::unbounded)
       .value("diverging", ipilc::Status::diverging)
       .value("not_ready", ipilc::Status::not_ready);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
@@ -87,6 +94,40 @@ inline void expose_checks(py::module_& m) {
   m.def(
       "check_divergence", [](double factor) { return ipilc::Controller<double>().guard(factor); },
       py::arg("factor"), "Controller::guard: the rule on the divergence guard's factor.");
+  m.def(
+      "check_constraints",
+      [](const py::tuple& bounds, Index T) { return ConstraintsData<double>(bounds).constraints().check(T); },
+      py::arg("bounds"), py::arg("T"), "Constraints::check: the rules on the actuator limits (u_min, u_max, du_max, v_max).");
+  m.def(
+      "check_actuator",
+      [](double u_min, double u_max, double du_max) { return ipilc::Actuator<double>{u_min, u_max, du_max}.check(); },
+      py::arg("u_min"), py::arg("u_max"), py::arg("du_max"), "Actuator::check: the rules on a simulated actuator.");
+  m.def(
+      "sample_qp",
+      [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, double u_last,
+         const py::tuple& bounds) {
+        // One sample's QP (qp.hpp), as the step solves it: t = 0, the bounds given over its M_t rows.
+        const MatrixX<double> w = to_matrix(W, "W");
+        const Index Mt = w.rows();
+        ipilc::Vector<double> x = to_vector(vstar, "vstar");
+        if (w.cols() != Mt || x.size() != Mt || up.size() != Mt || Mt < 1)
+          throw py::value_error("W must be M x M, vstar and up of M values");
+        const ConstraintsData<double> data(bounds);
+        const ipilc::Constraints<double> c = data.constraints();
+        raise_if(c.check(Mt));
+        Eigen::LLT<MatrixX<double>> llt(w);
+        if (llt.info() != Eigen::Success) raise_if(ipilc::Status::gains_singular);
+        MatrixX<double> J = MatrixX<double>::Identity(Mt, Mt);
+        llt.matrixL().solveInPlace(J);  // as Gains::compute: J = L^-T
+        J.transposeInPlace();
+        ipilc::SampleQp<double> qp;
+        qp.reserve(Mt);
+        const ipilc::QpOutcome o = qp.solve(c, 0, Mt, up.data(), u_last, J, x);
+        const double u0 = qp.clamp(up.data()[0] + x[0]);
+        return py::make_tuple(x, int(o.kept), o.iterations, o.solved, u0);
+      },
+      py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("bounds"),
+      "SampleQp::solve on one sample: returns (V, kept, iterations, solved, u0 clamped).");
   py::dict defaults;
   defaults["N"] = ipilc::Defaults::N;
   defaults["M"] = ipilc::Defaults::M;

@@ -15,8 +15,9 @@ class Online {
   Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
          double gamma, const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
          const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in,
-         const py::object& adapt_in, double divergence)
-      : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")) {
+         const py::object& adapt_in, double divergence, const py::tuple& bounds)
+      : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")),
+        bounds_(bounds), limits_(bounds_.constraints()) {
     check_length(task_.T);
     const Index T = task_.T;
     const InitialBatch<double> first(u0_in, y0_in, T);
@@ -32,7 +33,7 @@ class Online {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
       status = ctl_.setup(model, tuning, task_.task(),
                           ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
-                          first.start(), rls ? &*rls : nullptr);
+                          first.start(), rls ? &*rls : nullptr, &limits_);
       if (status == ipilc::Status::ok) status = ctl_.guard(divergence);
     }
     raise_if(status);
@@ -43,6 +44,8 @@ class Online {
   void begin_batch() { ctl_.begin_batch(); }
   double step(double y) { return ctl_.step(y); }
   double end_batch(double y) { return ctl_.end_batch(y); }
+  void applied(double u) { raise_if(ctl_.applied(u)); }
+  Index relaxed() const { return ctl_.relaxed(); }
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
   bool diverging() const { return ctl_.batch_status() == ipilc::Status::diverging; }  // the last ended batch
@@ -65,21 +68,25 @@ class Online {
  private:
   TaskData<double> task_;
   ipilc::Vector<double> y_, u_, r_, undo_;
-  ipilc::Adaptive<double> ctl_;  // without adaptation, the Controller itself
+  ConstraintsData<double> bounds_;
+  ipilc::Constraints<double> limits_;  // views bounds_
+  ipilc::Adaptive<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, true> ctl_;
 };
 
 inline void expose_online(py::module_& m) {
   py::class_<Online>(m, "Online")
       .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&, double,
                     const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&, double,
-                    const py::object&, const py::object&, const py::object&, double>(),
+                    const py::object&, const py::object&, const py::object&, double, const py::tuple&>(),
            py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"), py::arg("times"),
            py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"), py::arg("u0"),
-           py::arg("y0"), py::arg("adapt"), py::arg("divergence"))
+           py::arg("y0"), py::arg("adapt"), py::arg("divergence"), py::arg("bounds"))
       .def("begin_batch", &Online::begin_batch)
       .def("step", &Online::step, py::arg("y"))
       .def("end_batch", &Online::end_batch, py::arg("y"))
       .def("abort_batch", &Online::abort_batch)
+      .def("applied", &Online::applied, py::arg("u"))
+      .def_property_readonly("relaxed", &Online::relaxed)
       .def_property_readonly("faults", &Online::faults)
       .def_property_readonly("diverging", &Online::diverging)
       .def_property_readonly("level", &Online::level)

@@ -5,6 +5,8 @@
 #include "ipilc/model.hpp"
 #include "ipilc/task.hpp"
 #include "ipilc/gains.hpp"
+#include "ipilc/constraints.hpp"
+#include "ipilc/qp.hpp"
 #include "ipilc/batch.hpp"
 #include "ipilc/reference.hpp"
 #include "ipilc/controller.hpp"

@@ -8,12 +8,13 @@ from typing import NamedTuple
 from . import analysis, baselines, disturbances, identify, oracle  # reproduce (matplotlib) is imported by the CLI only
 from ._core import paper_cases
 from .adaptive import RLS
+from .constraints import Actuator, Constraints
 from .controller import IPILC, DivergenceWarning, Online, Result
 from .model import Carima, PointToPoint
 from .results import BatchResult
 from .state import State
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS", "analysis", "identify", "baselines", "disturbances", "oracle",
+__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS", "Constraints", "Actuator", "analysis", "identify", "baselines", "disturbances", "oracle",
            "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
 __version__ = _version("ipilc")  # the one version: project(ipilc VERSION ...) in CMakeLists.txt
 

@@ -13,6 +13,7 @@ import numpy as np
 from . import _core
 from ._checks import array_shape, core, integer, number, weight, weight_repr
 from .adaptive import RLS
+from .constraints import Actuator, Constraints
 from .model import Carima, PointToPoint
 from .results import BatchResult
 from .state import State
@@ -56,6 +57,12 @@ class Result(BatchResult):
         The first batch k the divergence guard flagged (E_p above ``divergence`` times ``sum
         y_r^2``, or the first E_p if larger; or an input overflow), or None. With
         ``on_divergence='stop'`` the run ended there.
+    relaxed : ndarray of int, shape (iterations,)
+        Samples of each batch whose bounds admitted no solution and were relaxed (``v_max`` first,
+        then ``du_max``; :class:`Constraints`); zeros without constraints.
+    u_commanded : ndarray, shape (kept, T) or None
+        With an ``actuator=`` that does not report back (``feedback=False``): what the controller
+        commanded and remembers; ``u`` is what the plant got. None otherwise (they are the same).
     """
 
     reference: np.ndarray
@@ -65,6 +72,8 @@ class Result(BatchResult):
     models: list | None = None
     adaptation: dict | None = None
     diverged_at: int | None = None
+    relaxed: np.ndarray | None = None
+    u_commanded: np.ndarray | None = None
 
     def _signals(self) -> dict:
         return {"reference": self.reference}
@@ -208,6 +217,22 @@ def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_ref
     return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
 
 
+def check_constraints(constraints) -> Constraints | None:
+    """None, or a Constraints (none given counts as None)."""
+    if constraints is None:
+        return None
+    if not isinstance(constraints, Constraints):
+        raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
+    return constraints if constraints.any() else None
+
+
+def check_actuator(actuator) -> Actuator | None:
+    """None, or an Actuator."""
+    if actuator is not None and not isinstance(actuator, Actuator):
+        raise TypeError(f"actuator must be an ipilc.Actuator, got {type(actuator).__name__}")
+    return actuator
+
+
 def check_divergence(divergence, on_divergence) -> float:
     """The guard's factor (the core's rule: > 1, inf for none) and what to do when it trips."""
     divergence = number("divergence", divergence)
@@ -282,6 +307,9 @@ class IPILC:
         Learning gain in (0, 1]: the increment of eq. (23) is applied scaled,
         ``u(t,k) = u(t,k-1) + gamma v(t,k)`` (default 1, the paper). Below 1 it learns more slowly
         and passes less measurement noise into the next batch (docs/operations.md).
+    constraints : Constraints, optional
+        Actuator limits (amplitude, rate, increment): every step then solves its sample's QP, and
+        the input never leaves them (docs/conventions.md §10). Default: none.
 
     Raises
     ------
@@ -306,13 +334,19 @@ class IPILC:
     """
 
     def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
-                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"]):
+                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"], constraints: Constraints | None = None):
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
+        self.constraints = check_constraints(constraints)
 
     def __repr__(self) -> str:
         g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
+        c = "" if self.constraints is None else f", constraints={self.constraints!r}"
         return (f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}"
-                f"{g})")
+                f"{g}{c})")
+
+    def _bounds(self, task: PointToPoint) -> tuple:
+        """The constraints as the core takes them for this task (checked against its T)."""
+        return (None,) * 4 if self.constraints is None else self.constraints.for_task(task.T)
 
     def gains(self, T: int | None = None) -> Gains:
         """The gains the core computes for a batch of T samples (horizon lengths up to min(N, T)).
@@ -360,7 +394,7 @@ class IPILC:
             lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
             disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
             dtype=np.float64, adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"],
-            on_divergence: str = "warn") -> Result:
+            on_divergence: str = "warn", actuator: Actuator | None = None) -> Result:
         """Run batches of IPILC against a simulated CARIMA plant.
 
         Every batch starts from rest. Iteration 0 is ``u = y = 0`` (docs/conventions.md §1), or the
@@ -414,6 +448,10 @@ class IPILC:
             At the first diverging batch: issue a :class:`DivergenceWarning` (default), stop the run
             there (the result ends with that batch; also warns), or neither. It is recorded in
             ``Result.diverged_at`` in every case.
+        actuator : Actuator, optional
+            A saturating, rate-limited actuator before the plant, unknown to the controller;
+            ``Result.u`` is what it applied. With its ``feedback`` the controller learns from the
+            applied input (anti-windup); without, from its own command (``Result.u_commanded``).
 
         Returns
         -------
@@ -454,10 +492,12 @@ class IPILC:
         check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
         check_adapt(adapt)
         divergence = check_divergence(divergence, on_divergence)
+        actuator = check_actuator(actuator)
         stop = on_divergence == "stop"
         args = [self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
                 reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
-                None if adapt is None else adapt._core(), divergence, stop]
+                None if adapt is None else adapt._core(), divergence, stop, self._bounds(task),
+                None if actuator is None else actuator._core()]
         if np.dtype(dtype) == np.float64:
             out = _core.run(*args)
         else:  # cast here, then the core checks every value again: what is finite in double may not be
@@ -468,7 +508,8 @@ class IPILC:
         if diverged is not None and stop and diverged < iterations:  # the batches after it were not run
             iterations = diverged
             arrays = cast("dict[str, Any]", out)
-            for key in ("errors", "faults", "models") + (("y", "u", "reference", "y_plant") if keep == "all" else ()):
+            for key in ("errors", "faults", "relaxed", "models") + (("y", "u", "reference", "y_plant", "u_plant")
+                                                                   if keep == "all" else ()):
                 if key in arrays:
                     arrays[key] = arrays[key][:diverged]
         if diverged is not None and on_divergence != "ignore":
@@ -480,10 +521,12 @@ class IPILC:
         models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
         adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]),
                                                      faulty=int(out["faulty"]))
-        return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out["u"],
+        commanded = None if actuator is None or actuator.feedback else out["u"]
+        return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out.get("u_plant", out["u"]),
                       k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
                       faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation,
-                      diverged_at=None if diverged is None else start.iteration + diverged)
+                      diverged_at=None if diverged is None else start.iteration + diverged, relaxed=out["relaxed"],
+                      u_commanded=commanded)
 
     def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
                initial_reference=None, initial_batch=None, state: State | None = None,
@@ -586,7 +629,7 @@ class Online:
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
         self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, ctl.gamma, task.times, task.values,
                                start.reference, reference, lambda0, start.u0, start.y0,
-                               None if adapt is None else adapt._core(), self._divergence)
+                               None if adapt is None else adapt._core(), self._divergence, ctl._bounds(task))
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
         self._open = False
@@ -647,6 +690,34 @@ class Online:
             if not self._open or self._c.time >= self.task.T:
                 raise RuntimeError(f"step() outside t = 0..T-1 of an open batch (T = {self.task.T})")
             return self._c.step(y)
+        finally:
+            self._lock.release()
+
+    def applied(self, u: float) -> None:
+        """Report the input the actuator really applied at the last step (saturated, rate-limited,
+        overridden by hand), so that the controller learns from it and not from its command
+        (anti-windup): the next steps and the next batch use it as ``u(t, k)``.
+
+        Parameters
+        ----------
+        u : float
+            The applied ``u(t, k)`` of the last :meth:`step`; finite.
+
+        Raises
+        ------
+        TypeError
+            If u is not a real number.
+        ValueError
+            If u is not finite.
+        RuntimeError
+            Before the first step of an open batch.
+        """
+        u = number("u", u)
+        self._enter("applied()")
+        try:
+            if not self._open or self._c.time == 0:
+                raise RuntimeError("applied() reports the input of the last step: call it after step() in an open batch")
+            self._c.applied(u)
         finally:
             self._lock.release()
 
@@ -749,6 +820,11 @@ class Online:
         """Samples of the current (or last ended) batch where the fallback u(t, k-1) was used; 0 after
         ``abort_batch()``."""
         return self._c.faults
+
+    @property
+    def relaxed(self) -> int:
+        """Samples of the current (or last ended) batch whose bounds were relaxed (see :class:`Constraints`)."""
+        return self._c.relaxed
 
     @property
     def model(self) -> Carima:

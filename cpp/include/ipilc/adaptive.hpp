@@ -73,6 +73,9 @@ class Rls {
     push_dy(-dy);
   }
 
+  // The applied v(t-1) in place of the one input() was given (an applied input reported after the step).
+  void replace_input(Scalar v) { phi_[na_] = v; }
+
   // A lost measurement: no equation; dy(t) = 0 in the history, as the controller takes it.
   void skip() { push_dy(Scalar(0)); }
 
@@ -120,20 +123,21 @@ class Rls {
 // The controller with its model estimated between batches: the same interface as Controller
 // (setup, begin_batch, step, end_batch, abort_batch), plus the model in use and two counts. Given
 // no RlsSettings it adapts nothing and is the Controller, to the bit.
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
 class Adaptive {
  public:
-  using Ctl = Controller<Scalar, n, m, N, M>;
+  using Ctl = Controller<Scalar, n, m, N, M, Bounded>;
   using Model = Carima<Scalar, n, m>;
   using TuningT = Tuning<Scalar, N, M>;
 
   // Controller::setup, then the estimator from the model (rls = nullptr: no adaptation).
   Status setup(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
                ReferenceMode mode = ReferenceMode::updating, Scalar lambda0 = Scalar(Defaults::lambda0),
-               Start start = Start::rest, const RlsSettings<Scalar>* rls = nullptr) {
+               Start start = Start::rest, const RlsSettings<Scalar>* rls = nullptr,
+               const Constraints<Scalar>* constraints = nullptr) {
     adapt_ = false;
     status_ = rls ? rls->check() : Status::ok;
-    if (status_ == Status::ok) status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start);
+    if (status_ == Status::ok) status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start, constraints);
     if (status_ != Status::ok) return status_;  // not ready: step 0, end_batch NaN (as Controller)
     model_ = model;
     tuning_ = tuning;
@@ -160,10 +164,13 @@ class Adaptive {
     if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
     const Index t = ctl_.time();
     const Batch<Scalar>& b = ctl_.batch();
+    if (t > 0 && b.u[t - 1] != u_last_) rls_.replace_input(b.u[t - 1] - up_last_);  // an applied input reported
     const Scalar y_prev = b.y[t], u_prev = b.u[t];
     const Scalar u = ctl_.step(y);
     learn(b.y[t] == y, y - y_prev);  // the controller keeps exactly y unless it lost the measurement
     rls_.input(u - u_prev);
+    u_last_ = u;
+    up_last_ = u_prev;
     return u;
   }
 
@@ -208,6 +215,8 @@ class Adaptive {
   }
 
   Index faults() const { return ctl_.faults(); }
+  Index relaxed() const { return ctl_.relaxed(); }
+  Status applied(Scalar u) { return status_ == Status::ok ? ctl_.applied(u) : Status::not_ready; }
   Status batch_status() const { return ctl_.batch_status(); }  // Controller::batch_status
   Scalar level() const { return ctl_.level(); }
   Status guard(Scalar factor) { return ctl_.guard(factor); }
@@ -235,6 +244,7 @@ class Adaptive {
   Status status_ = Status::not_ready;
   typename Ctl::GainsT scratch_;  // the next gains, computed here before they replace the controller's
   bool adapt_ = false, tainted_ = false;  // tainted_: the last batch had a fault
+  Scalar u_last_ = 0, up_last_ = 0;       // the last step's u(t,k) and u(t,k-1), as Controller keeps them
   Index unexcited_ = 0, rejected_ = 0, faulty_ = 0;
 };
 

@@ -7,7 +7,9 @@
 #include <utility>
 
 #include "ipilc/batch.hpp"
+#include "ipilc/constraints.hpp"
 #include "ipilc/gains.hpp"
+#include "ipilc/qp.hpp"
 #include "ipilc/reference.hpp"
 
 namespace ipilc {
@@ -16,23 +18,29 @@ namespace ipilc {
 // gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
 // t = 0..T-1; E_p = end_batch(y(T)), then batch_status() says whether the run diverges; or, at any
 // point of an open batch, abort_batch(). The step reads and overwrites the batch memory in place and
-// allocates nothing.
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
+// allocates nothing. After a step the caller may report the input the actuator really applied
+// (applied(u), or by writing batch.u[t]): the controller then learns from it (anti-windup).
+// Bounded: room for actuator limits (setup's constraints, conventions §10): each step then solves
+// the QP of its sample (qp.hpp) whenever the unconstrained step would break a bound.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
 class Controller {
  public:
   using Sz = Sizes<Scalar, n, m, N, M>;
-  using GainsT = Gains<Scalar, n, m, N, M>;
+  using GainsT = Gains<Scalar, n, m, N, M, Bounded>;
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
   // against the task (Batch::check, and Batch::check_memory unless starting from rest), and lambda0
   // in (-2, 0) for the updating reference (eqs. 7-8; ignored for the fixed one). Computes the gains
   // up to min(N, T), pins the targets in r (eq. 6), and from rest zeros y and u (iteration 0).
   // Anything but Status::ok leaves the controller not ready, viewing no memory: step() then
-  // returns 0 and end_batch() NaN.
+  // returns 0 and end_batch() NaN. constraints (viewed, not copied: its values must outlive the
+  // controller): the actuator limits (Constraints::check against T; Status::unbounded unless
+  // Bounded); null or none given: the unconstrained step.
   Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
                const Batch<Scalar>& batch, ReferenceMode mode = ReferenceMode::updating,
-               Scalar lambda0 = Scalar(Defaults::lambda0), Start start = Start::rest) {
-    status_ = setup_(model, tuning, task, batch, mode, lambda0, start);
+               Scalar lambda0 = Scalar(Defaults::lambda0), Start start = Start::rest,
+               const Constraints<Scalar>* constraints = nullptr) {
+    status_ = setup_(model, tuning, task, batch, mode, lambda0, start, constraints);
     return status_;
   }
 
@@ -42,7 +50,8 @@ class Controller {
     t_ = 0;
     next_critical_ = 0;
     ep_ = 0;
-    faults_ = overflows_ = 0;
+    faults_ = overflows_ = relaxed_ = 0;
+    u_last_ = up_last_ = 0;
     verdict_ = Status::ok;
     dy_.setZero();
     v_.setZero();
@@ -59,6 +68,8 @@ class Controller {
       undo_[T + 1 + t] = batch_->r[t];
       undo_[2 * (T + 1) + t] = batch_->u[t];
     }
+    if (t > 0 && batch_->u[t - 1] != u_last_ && v_.size() > 0)  // the caller reported the applied input:
+      v_[0] = batch_->u[t - 1] - up_last_;                        // the free response remembers it
     const bool measured = measure(t, y);
     const Index NN = gains_.k.rows();
     const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
@@ -70,19 +81,37 @@ class Controller {
       v = gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
           gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
     }
-    Scalar u = batch_->u[t] + v;  // eq. (9)
-    if (!std::isfinite(u)) {     // overflow: fall back to the previous batch's input
+    const Scalar up = batch_->u[t];  // u(t,k-1)
+    Scalar u = up + v;                // eq. (9)
+    const bool finite = std::isfinite(u);
+    if (!finite) {  // overflow: fall back to the previous batch's input
       if (measured) {
         ++faults_;
         ++overflows_;
       }
       v = 0;
-      u = batch_->u[t];
+      u = up;
     }
+    if constexpr (Bounded)
+      if (bounded_) u = bound(t, h, measured && finite, v);
     batch_->u[t] = u;
     push_front(v_, v);
+    u_last_ = u;
+    up_last_ = up;
     t_ = t + 1;
     return u;
+  }
+
+  // The input the actuator really applied at the last step of this batch (saturated, rate-limited,
+  // or set by hand): written into the batch memory, u(t,k), which is what the next steps (the free
+  // response of eq. 19 and the rate bound) and the next batch learn from. The same as writing
+  // batch.u[t] between step() calls. Status::applied before the batch's first step, or for a
+  // non-finite u; nothing changes then.
+  Status applied(Scalar u) {
+    if (!batch_) return Status::not_ready;
+    if (t_ == 0 || !std::isfinite(u)) return Status::applied;
+    batch_->u[(t_ > batch_->T ? batch_->T : t_) - 1] = u;
+    return Status::ok;
   }
 
   // y = y(T,k), the last output of the batch; returns E_p(k) of eq. (25), NaN when a critical
@@ -140,12 +169,13 @@ class Controller {
   Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, GainsT& scratch) {
     if (!batch_) return Status::not_ready;
     if (model.order_a() != dy_.size() || model.order_b() != v_.size() + 1) return Status::bad_size;
-    const Status s = make_gains(scratch, model, tuning, batch_->T);
+    const Status s = make_gains(scratch, model, tuning, batch_->T, bounded_);
     if (s == Status::ok) std::swap(gains_, scratch);
     return s;
   }
 
   Index faults() const { return faults_; }  // samples of this batch whose fallback was used
+  Index relaxed() const { return relaxed_; }  // samples of this batch whose bounds were relaxed (§10)
   Index time() const { return t_; }
   const Batch<Scalar>& batch() const {  // once setup() returned ok
     eigen_assert(batch_.has_value());
@@ -154,9 +184,12 @@ class Controller {
 
  private:
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0, Start start) {
+                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0, Start start,
+                const Constraints<Scalar>* constraints) {
     batch_.reset();
     undo_ = nullptr;
+    bounded_ = constraints && constraints->any();
+    if (bounded_ && !Bounded) return Status::unbounded;
     const Status ds = GainsT::check(model, tuning);
     if (ds != Status::ok) return ds;
     const Status ts = task.check();
@@ -167,8 +200,17 @@ class Controller {
     if (ms != Status::ok) return ms;
     const Status rs = check_reference(mode, lambda0);
     if (rs != Status::ok) return rs;
-    const Status gs = make_gains(gains_, model, tuning, task.T);  // eqs. (18)-(22), once
+    const Status cs = bounded_ ? constraints->check(task.T) : Status::ok;
+    if (cs != Status::ok) return cs;
+    const Status gs = make_gains(gains_, model, tuning, task.T, bounded_);  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
+    if constexpr (Bounded) {
+      if (bounded_) {
+        limits_ = *constraints;
+        qp_.reserve(tuning.S.rows());
+        x_.setZero(tuning.S.rows());
+      }
+    }
     task_ = task;
     limit_ = signal_limit<Scalar>(task.s);
     batch_.emplace(batch);
@@ -200,13 +242,58 @@ class Controller {
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
   // (u = u(t,k-1) + gamma v: eq. 23 is linear, so its gains are scaled).
   static Status make_gains(GainsT& gains, const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning,
-                           Index T) {
-    const Status gs = gains.compute(model, tuning, T);
+                           Index T, bool full) {
+    const Status gs = gains.compute(model, tuning, T, full);
     if (gs != Status::ok || tuning.gamma == Scalar(1)) return gs;
     gains.k *= tuning.gamma;
     gains.cy *= tuning.gamma;
     gains.cv *= tuning.gamma;
+    if constexpr (Bounded) {  // the QP's target is gamma V*: the moves the unconstrained law would apply
+      gains.full.k *= tuning.gamma;
+      gains.full.cy *= tuning.gamma;
+      gains.full.cv *= tuning.gamma;
+    }
     return Status::ok;
+  }
+
+  // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
+  // whose u did not overflow): the QP from V* (its first move is v); else the fallback, u(t,k-1)
+  // moved into the bounds of sample t. Returns u(t,k) inside the kept bounds and makes v the applied
+  // increment; when V* breaks no bound, u = u(t,k-1) + v and v as it came: bit for bit.
+  Scalar bound(Index t, Index h, bool solve, Scalar& v) {
+    const Scalar up = batch_->u[t];
+    const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);  // u(t-1,k), as applied
+    bool relaxed = false;
+    if (solve) {
+      const Index MM = gains_.full.M_, Mt = h < MM ? h : MM, at = (h - 1) * MM;
+      const auto e = batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h);  // r - H, eq. (20)
+      x_[0] = v;
+      for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
+        Scalar x = gains_.full.k.row(at + j).head(h).dot(e.transpose()) -
+                   gains_.full.cy.row(at + j).dot(dy_.transpose());
+        if constexpr (Sz::mv != 0) x -= gains_.full.cv.row(at + j).dot(v_.transpose());
+        x_[j] = x;
+      }
+      if (x_.head(Mt).allFinite()) {
+        const QpOutcome o = qp_.solve(limits_, t, Mt, batch_->u.data() + t, u_last,
+                                      gains_.full.J.block(at, 0, Mt, Mt), x_);
+        relaxed = o.kept != Kept::all;
+        if (o.solved && std::isfinite(x_[0])) {
+          const Scalar u = qp_.clamp(up + x_[0]);
+          if (u != up + v) v = u - up;
+          relaxed_ += relaxed;
+          return u;
+        }
+      } else {
+        ++overflows_;  // a later move overflowed: as an overflow of the step's own
+      }
+      ++faults_;  // the QP did not finish (or overflowed): the fallback
+    }
+    relaxed = qp_.fallback(limits_, t, up, u_last) != Kept::all || relaxed;
+    relaxed_ += relaxed;
+    const Scalar u = qp_.clamp(up);
+    v = u - up;
+    return u;
   }
 
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
@@ -242,6 +329,13 @@ class Controller {
   typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
   typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
+  Index relaxed_ = 0;
+  Scalar u_last_ = 0, up_last_ = 0;  // the last step's u(t,k) and u(t,k-1): an applied input differs
+  bool bounded_ = false;              // constraints given (Bounded only)
+  struct NoQp {};
+  std::conditional_t<Bounded, Constraints<Scalar>, NoQp> limits_{};
+  std::conditional_t<Bounded, SampleQp<Scalar, M>, NoQp> qp_{};
+  std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};  // V* in, V out
   Scalar ep_ = 0;
   // The divergence guard: its factor, the level (sum y_r^2, or the first E_p if larger), whether a
   // finite E_p has set it, the verdict.

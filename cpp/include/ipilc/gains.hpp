@@ -3,6 +3,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <type_traits>
 
 #include "ipilc/model.hpp"
 
@@ -33,18 +34,36 @@ bool symmetric_positive_definite(const Mat& A) {
 
 }  // namespace detail
 
+// What the constrained step needs beyond the first row (Bounded controllers only, conventions §10):
+// for N_t = h, block h-1 holds every row of K_t (M_t x h), the free response folded into each row
+// (M_t x n and M_t x (m-1)), and J = L^-T for G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
+//   V* = K_t (r - H) - cy dy_past - cv v_past
+// is the unconstrained optimum of all M_t moves and the QP (qp.hpp) starts from it.
+template <class Scalar, int n, int m, int N, int M>
+struct FullGains {
+  using Sz = Sizes<Scalar, n, m, N, M>;
+  typename Sz::StackK k;
+  typename Sz::StackY cy;
+  typename Sz::StackV cv;
+  typename Sz::StackJ J;
+  Index M_ = 0;  // the control horizon: block h-1 starts at row (h-1) M_
+};
+struct NoFullGains {};
+
 // Gains computed once from the model and the tuning. For horizon length h = N_t (column h-1):
 //   v(t,k) = k_h . (r(t+1..t+h) - H) - cy_h . dy_past - cv_h . v_past                 eq. (23)
 // where k_h is the first row of K_t of eq. (22), and the free response F = Fy dy_past + Fv v_past
 // (eq. 19: F = A1^-1 (B0 v_past - A0 dy_past)) is folded in: cy_h = Fy' k_h, cv_h = Fv' k_h.
 // dy_past = [dy(t), .., dy(t-n+1)], v_past = [v(t-1), .., v(t-m+1)].
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic>
+// Bounded: room for the constrained step's gains (full), computed when compute() is asked for them.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
 struct Gains {
   using Sz = Sizes<Scalar, n, m, N, M>;
   typename Sz::VecN g;    // Markov parameters g_1..g_N, eq. (18)
   typename Sz::GainK k;   // column h-1: first row of K_t for N_t = h, zero below row h
   typename Sz::GainY cy;  // column h-1: weights of dy_past
   typename Sz::GainV cv;  // column h-1: weights of v_past
+  std::conditional_t<Bounded, FullGains<Scalar, n, m, N, M>, NoFullGains> full;
 
   // The rules on the model and the tuning, without computing anything: the cheap part of compute().
   static Status check(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
@@ -63,7 +82,9 @@ struct Gains {
   // Fills every member for the horizon lengths h = 1..min(N, limit): a batch of T samples needs
   // h <= T only (N_t = min(N, T - t)), so horizons beyond T cost nothing. Allocates only when a
   // size is Dynamic (construction time).
-  Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit = max_N) {
+  // with_full (Bounded only): also the constrained step's gains (FullGains).
+  Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit = max_N,
+                 bool with_full = false) {
     const Status cs = check(model, tuning);
     if (cs != Status::ok) return cs;
     const Index nn = model.order_a(), mm = model.order_b();
@@ -75,6 +96,14 @@ struct Gains {
     cy.setZero(nn, rows);
     cv.setZero(mm - 1, rows);
     model.markov(g);
+    if constexpr (Bounded) {
+      const Index stack = with_full ? rows * MM : 0;  // empty unless asked for (dynamic sizes allocate nothing)
+      full.M_ = MM;
+      full.k.setZero(stack, rows);
+      full.cy.setZero(stack, nn);
+      full.cv.setZero(stack, mm - 1);
+      full.J.setZero(stack, MM);
+    }
 
     // Free-response maps of eq. (19): column c of fy is f_1..f_rows for dy_past = e_c and
     // v_past = 0; column c of fv for dy_past = 0 and v_past = e_c.
@@ -107,7 +136,25 @@ struct Gains {
       // v = k.(r - H - F), F = fy dy_past + fv v_past: fold F into the weights.
       cy.col(h - 1).noalias() = fy.topRows(h).transpose() * k.col(h - 1).head(h);
       cv.col(h - 1).noalias() = fv.topRows(h).transpose() * k.col(h - 1).head(h);
+      if constexpr (Bounded) {
+        if (with_full) {
+          const Index at = (h - 1) * MM;
+          // K_t = W^-1 G'Q (every row), its rows folded with the free response, and J = L^-T.
+          auto K = full.k.block(at, 0, Mh, h);
+          K = QG.transpose();
+          llt.solveInPlace(K);
+          full.cy.block(at, 0, Mh, nn).noalias() = K * fy.topRows(h);
+          if constexpr (Sz::mv != 0) full.cv.block(at, 0, Mh, mm - 1).noalias() = K * fv.topRows(h);
+          auto J = full.J.block(at, 0, Mh, Mh);
+          J.setIdentity();
+          llt.matrixL().solveInPlace(J);  // L^-1
+          J.transposeInPlace();
+        }
+      }
     }
+    if constexpr (Bounded)
+      if (!full.k.allFinite() || !full.cy.allFinite() || !full.cv.allFinite() || !full.J.allFinite())
+        return Status::gains_overflow;
     if (!k.allFinite() || !cy.allFinite() || !cv.allFinite()) return Status::gains_overflow;
     return Status::ok;
   }

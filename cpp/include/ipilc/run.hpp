@@ -1,6 +1,7 @@
 // A whole multi-iteration run of a controller against a plant: the host's and firmware_sim's loop.
 #pragma once
 
+#include "ipilc/constraints.hpp"
 #include "ipilc/controller.hpp"
 #include "ipilc/plant.hpp"
 
@@ -19,6 +20,8 @@ struct Record {
   Index keep;
   Scalar* y_plant = nullptr;  // keep x (T+1), or null: the plant's own output, before the noise
   Index* diverged_at = nullptr;  // or null: the first iteration 1..K the guard judged diverging, else 0
+  Scalar* u_plant = nullptr;  // keep x T, or null: the input the actuator applied (run's actuator)
+  Index* relaxed = nullptr;   // iterations, or null: samples whose bounds were relaxed (conventions §10)
 };
 
 // The row of a Record that batch k (0-based) of a run of `iterations` writes, or < 0 (not kept). With
@@ -35,10 +38,13 @@ inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
 // the plant runs on. Either may be null for zero. Runs nothing unless ctl is set up.
 // stop: end the run after the first batch the divergence guard judges diverging (batch_status);
 // the last kept row then holds that batch (rows of iterations not run are not written).
+// actuator (or null): the plant gets the command through it (Actuator::apply), and with its feedback
+// the controller is told what was applied (Controller::applied).
 template <class Ctl, class Plant, class Scalar>
 Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out,
-           const Scalar* noise = nullptr, bool stop = false) {
+           const Scalar* noise = nullptr, bool stop = false, const Actuator<Scalar>* actuator = nullptr) {
   if (ctl.status() != Status::ok) return ctl.status();
+  if (actuator && actuator->check() != Status::ok) return actuator->check();
   const Batch<Scalar>& b = ctl.batch();
   const Index T = b.T;
   if (out.diverged_at) *out.diverged_at = 0;
@@ -48,23 +54,33 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     const Scalar* wk = w ? w + k * (T + 1) : nullptr;
     const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
     Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) : nullptr;
+    Scalar* up = row >= 0 && out.u_plant ? out.u_plant + row * T : nullptr;
     ctl.begin_batch();
     plant.reset();
-    if (!nk && !yp) {  // the plain loop, kept free of the branches below (it is the hot one)
+    if (!nk && !yp && !actuator) {  // the plain loop, kept free of the branches below (it is the hot one)
       for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(wk ? wk[t] : Scalar(0))));
       out.errors[k] = ctl.end_batch(plant.output(wk ? wk[T] : Scalar(0)));
     } else {
+      Scalar last = 0;  // the actuator's previous input: at rest before t = 0
       for (Index t = 0; t <= T; ++t) {
         const Scalar y = plant.output(wk ? wk[t] : Scalar(0));  // the plant's own output
         if (yp) yp[t] = y;
         const Scalar measured = nk ? y + nk[t] : y;  // what the sensor reports
-        if (t < T)
-          plant.input(ctl.step(measured));
-        else
+        if (t == T) {
           out.errors[k] = ctl.end_batch(measured);
+          break;
+        }
+        Scalar u = ctl.step(measured);
+        if (actuator) {
+          u = last = actuator->apply(u, last);
+          if (actuator->feedback) ctl.applied(u);
+        }
+        if (up) up[t] = u;
+        plant.input(u);
       }
     }
     out.faults[k] = ctl.faults();
+    if (out.relaxed) out.relaxed[k] = ctl.relaxed();
     if (row >= 0) {
       VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
       VectorMap<Scalar>(out.u + row * T, T) = b.u;

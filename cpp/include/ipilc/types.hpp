@@ -14,6 +14,9 @@ constexpr int Dynamic = Eigen::Dynamic;
 // m - 1 that keeps Eigen::Dynamic dynamic: the past-input window v(t-m+1..t-1) of eq. (19).
 constexpr int minus_one(int m) { return m == Dynamic ? Dynamic : m - 1; }
 
+// a b that keeps Eigen::Dynamic dynamic.
+constexpr int times(int a, int b) { return a == Dynamic || b == Dynamic ? Dynamic : a * b; }
+
 // The sizes of one controller instantiation, with every alias it uses (conventions §2).
 // n, m: orders of A and B; N, M: prediction and control horizons. Any of them may be Dynamic.
 template <class Scalar_, int n_, int m_, int N_, int M_>
@@ -42,6 +45,11 @@ struct Sizes {
   using ScratchMM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
   using ScratchM = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
   using ScratchN = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, N, 1>;
+  // The constrained step's gains (Gains::full): block h-1 of rows (h-1)M .. (h-1)M + M_t - 1 for N_t = h.
+  using StackK = Eigen::Matrix<Scalar, times(N, M), N>;
+  using StackY = Eigen::Matrix<Scalar, times(N, M), n>;
+  using StackV = Eigen::Matrix<Scalar, times(N, M), mv>;
+  using StackJ = Eigen::Matrix<Scalar, times(N, M), M>;
 };
 
 // Host-side dynamic vector and a view of caller-owned memory.
@@ -103,6 +111,13 @@ enum class Status : int {
   no_undo,         // abort_batch() without undo storage in the batch memory
   adaptation,      // RLS settings out of range (forgetting, initial covariance, min information)
   divergence,      // the divergence guard's factor is not > 1 (inf turns the guard off)
+  bound_length,    // a bound of Constraints has neither 1 value nor T values
+  amplitude_bounds,  // u_min > u_max somewhere, a NaN, u_min = inf or u_max = -inf
+  rate_bound,      // du_max negative or NaN somewhere
+  increment_bound,  // v_max negative or NaN somewhere
+  actuator,        // the simulated actuator's limits are empty or NaN
+  applied,         // Controller::applied: no step of this batch to report, or a non-finite input
+  unbounded,       // bounds given to a Controller instantiated without room for them (Bounded = false)
   diverging,       // not a rule broken: end_batch's verdict on a batch (Controller::batch_status)
   not_ready,       // setup() was not called, or failed
 };
@@ -154,6 +169,18 @@ inline const char* message(Status s) {
     case Status::diverging:
       return "the run diverges: E_p rose above the divergence factor times the larger of sum y_r^2 and the first "
              "E_p, or an input overflowed (the fallback u(t,k-1) was used)";
+    case Status::bound_length:
+      return "each bound (u_min, u_max, du_max, v_max) must be a scalar (1 value) or have one value per sample (T values)";
+    case Status::amplitude_bounds:
+      return "u_min and u_max must not be NaN, with u_min <= u_max at every sample, u_min < inf and u_max > -inf";
+    case Status::rate_bound: return "du_max must be >= 0 at every sample, not NaN (inf: no rate bound)";
+    case Status::increment_bound: return "v_max must be >= 0 at every sample, not NaN (inf: no increment bound)";
+    case Status::actuator:
+      return "the actuator needs u_min <= u_max (u_min < inf, u_max > -inf) and du_max >= 0, none NaN";
+    case Status::applied:
+      return "applied() reports the input of the last step of this batch: call it after step(), with a finite input";
+    case Status::unbounded:
+      return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, true>";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready: return "the controller is not set up: setup() was not called or failed";

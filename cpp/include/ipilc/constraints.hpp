@@ -1,0 +1,77 @@
+// Actuator limits (conventions §10): the bounds of the constrained step, a constant description that
+// views caller-owned values, and the actuator model of a simulated run.
+#pragma once
+
+#include <limits>
+
+#include "ipilc/types.hpp"
+
+namespace ipilc {
+
+// One bound over the batch: absent (size 0), one value for every sample (size 1), or one value per
+// sample t = 0..T-1 (size T).
+template <class Scalar>
+struct Bound {
+  const Scalar* values = nullptr;
+  Index size = 0;
+
+  bool given() const { return size > 0; }
+  // The bound at sample t; `none` when absent.
+  Scalar at(Index t, Scalar none) const { return size == 0 ? none : values[size == 1 ? 0 : t]; }
+};
+
+// The bounds of the constrained step (conventions §10), each optional:
+//   amplitude  u_min(t) <= u(t,k) <= u_max(t)              (hard: never relaxed)
+//   rate       |u(t,k) - u(t-1,k)| <= du_max(t)            (u(-1,k) = 0: every batch starts at rest)
+//   increment  |u(t,k) - u(t,k-1)| <= v_max(t)
+// An infinite value is no bound at that sample.
+template <class Scalar>
+struct Constraints {
+  Bound<Scalar> u_min, u_max, du_max, v_max;
+
+  bool any() const { return u_min.given() || u_max.given() || du_max.given() || v_max.given(); }
+
+  // Sizes 0, 1 or T; u_min < inf, u_max > -inf and u_min <= u_max at every t; du_max, v_max >= 0
+  // (inf allowed); no NaN anywhere.
+  Status check(Index T) const {
+    for (const Bound<Scalar>* b : {&u_min, &u_max, &du_max, &v_max})
+      if (b->size < 0 || (b->size > 1 && b->size != T) || (b->size > 0 && b->values == nullptr))
+        return Status::bound_length;
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    const Index count = u_min.size > 1 || u_max.size > 1 ? T : 1;
+    for (Index t = 0; t < count; ++t) {
+      const Scalar lo = u_min.at(t, -inf), hi = u_max.at(t, inf);
+      if (!(lo <= hi) || lo == inf || hi == -inf) return Status::amplitude_bounds;  // NaN too
+    }
+    for (Index t = 0; t < du_max.size; ++t)
+      if (!(du_max.values[t] >= Scalar(0))) return Status::rate_bound;
+    for (Index t = 0; t < v_max.size; ++t)
+      if (!(v_max.values[t] >= Scalar(0))) return Status::increment_bound;
+    return Status::ok;
+  }
+};
+
+// A simulated actuator (run()): the plant receives the command rate-limited against the input it
+// received at the previous sample (0 at t = 0), then saturated,
+//   u_a(t) = clamp(clamp(u(t), u_a(t-1) - du_max, u_a(t-1) + du_max), u_min, u_max);
+// the controller does not know these limits. feedback: the applied input is written back into the
+// batch memory (Controller::applied), so that the controller learns from what the plant got.
+template <class Scalar>
+struct Actuator {
+  Scalar u_min = -std::numeric_limits<Scalar>::infinity();
+  Scalar u_max = std::numeric_limits<Scalar>::infinity();
+  Scalar du_max = std::numeric_limits<Scalar>::infinity();
+  bool feedback = true;
+
+  Status check() const {
+    const bool ok = u_min <= u_max && u_min != std::numeric_limits<Scalar>::infinity() &&
+                    u_max != -std::numeric_limits<Scalar>::infinity() && du_max >= Scalar(0);
+    return ok ? Status::ok : Status::actuator;
+  }
+  Scalar apply(Scalar u, Scalar last) const {
+    const Scalar rated = u < last - du_max ? last - du_max : (u > last + du_max ? last + du_max : u);
+    return rated < u_min ? u_min : (rated > u_max ? u_max : rated);
+  }
+};
+
+}  // namespace ipilc

@@ -1,0 +1,300 @@
+// The QP of one constrained sample (conventions §10): minimise (V - V*)' W (V - V*) over the M_t moves
+// V, W = G_t'Q_tG_t + S_t of eq. (22) and V* its unconstrained optimum, subject to the bounds at
+// t..t+M_t-1. Solved by the dual active-set method of Goldfarb and Idnani (1983), started from V*
+// with the Cholesky factor of W computed once per horizon length (Gains::full), in fixed-size
+// workspace; bounded iterations, no heap, no exceptions.
+#pragma once
+
+#include <cmath>
+#include <limits>
+
+#include "ipilc/constraints.hpp"
+
+namespace ipilc {
+
+// Which kinds of bound a sample's problem keeps. When the bounds admit no solution they are relaxed
+// in this order: the increment bound v_max first, then the rate bound du_max; the amplitude bounds
+// alone always admit one (u_min <= u_max).
+enum class Kept : int { all = 0, no_increment = 1, amplitude = 2 };
+
+// What solve() did: the kinds kept, the iterations (constraints added or dropped) and whether the
+// method finished (false: its iteration bound was reached, or rounding made the problem look
+// infeasible; the caller then falls back, see Controller::step).
+struct QpOutcome {
+  Kept kept = Kept::all;
+  int iterations = 0;
+  bool solved = true;
+};
+
+template <class Scalar, int M = Dynamic>
+class SampleQp {
+ public:
+  static constexpr int M2 = M == Dynamic ? Dynamic : 2 * M;
+  using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
+  using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
+  using Flags = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, M2, 1>;
+
+  // The iteration bound for M_t moves: each of the 2 M_t - 1 two-sided constraints may enter and
+  // leave a few times; the method needs at most M_t + (drops) in practice.
+  static int max_iterations(Index Mt) { return int(8 * Mt + 8); }
+
+  // Workspace for control horizons up to Mmax (allocates only when M is Dynamic: construction time).
+  void reserve(Index Mmax) {
+    J_.setZero(Mmax, Mmax);
+    R_.setZero(Mmax, Mmax);
+    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &amin_, &amax_, &du_, &vm_, &up_, &n_, &d_, &z_, &r_, &mu_})
+      v->setZero(Mmax);
+    active_.setZero(Mmax);
+    state_.setZero(2 * Mmax);
+  }
+
+  // Minimises (V - V*)' W (V - V*) for the sample t: x holds V* on entry (its first M_t entries) and
+  // V on return; J0 is L^-T for W = L L' (upper triangular, M_t x M_t); up[j] = u(t+j,k-1); u_last
+  // = u(t-1,k), the input applied at the previous sample (0 at t = 0).
+  template <class JMat, class XVec>
+  QpOutcome solve(const Constraints<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
+                  XVec& x) {
+    gather(c, t, Mt, up, u_last);
+    QpOutcome out;
+    form(Kept::all);
+    if (satisfied(x)) return out;  // V* is feasible: the unconstrained step, bit for bit
+    while (!feasible() && out.kept != Kept::amplitude) form(out.kept = Kept(int(out.kept) + 1));
+    out.solved = dual_active_set(J0, x, out.iterations);
+    return out;
+  }
+
+  // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
+  // feasible()): where the applied input is clamped, and where a fallback input is put.
+  Scalar clamp(Scalar u) const { return u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u); }
+
+  // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
+  // into the bounds of sample t alone, relaxed as solve() relaxes them.
+  Kept fallback(const Constraints<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
+    gather(c, t, 1, &up0, u_last);
+    Kept kept = Kept::all;
+    form(kept);
+    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+    return kept;
+  }
+
+ private:
+  static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
+
+  // The raw bounds of the rows j = 0..Mt-1 (samples t+j), and the previous batch's inputs there.
+  void gather(const Constraints<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
+    mt_ = Mt;
+    u_last_ = u_last;
+    for (Index j = 0; j < Mt; ++j) {
+      amin_[j] = c.u_min.at(t + j, -inf());
+      amax_[j] = c.u_max.at(t + j, inf());
+      du_[j] = c.du_max.at(t + j, inf());
+      vm_[j] = c.v_max.at(t + j, inf());
+      up_[j] = up[j];
+    }
+  }
+
+  // The rows of the kept kinds in the moves V: a box lo_j <= V_j <= hi_j (amplitude, increment, and
+  // the rate against u(t-1,k) at j = 0), a difference dlo_j <= V_j - V_{j-1} <= dhi_j (rate, j >= 1);
+  // and the chain of the u(t+j,k) the bounds let the sample reach,
+  //   I_0 = A_0 & [u_last -+ du_0],  I_j = A_j & (I_{j-1} -+ du_j),  A_j amplitude & increment:
+  // the bounds admit a solution exactly when no I_j is empty (they couple neighbours only).
+  void form(Kept kept) {
+    const bool rate = kept != Kept::amplitude, increment = kept == Kept::all;
+    for (Index j = 0; j < mt_; ++j) {
+      Scalar a = amin_[j], b = amax_[j];
+      if (increment) {
+        a = std::fmax(a, up_[j] - vm_[j]);
+        b = std::fmin(b, up_[j] + vm_[j]);
+      }
+      Scalar ca = a, cb = b;  // the chain's link
+      if (rate) {
+        const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
+        ca = std::fmax(a, from_lo - du_[j]);
+        cb = std::fmin(b, from_hi + du_[j]);
+      }
+      ulo_[j] = ca;
+      uhi_[j] = cb;
+      lo_[j] = (j == 0 ? ca : a) - up_[j];
+      hi_[j] = (j == 0 ? cb : b) - up_[j];
+      if (j > 0) {
+        const Scalar step = up_[j] - up_[j - 1];
+        dlo_[j] = rate ? -du_[j] - step : -inf();
+        dhi_[j] = rate ? du_[j] - step : inf();
+      }
+    }
+  }
+
+  bool feasible() const {
+    for (Index j = 0; j < mt_; ++j)
+      if (!(ulo_[j] <= uhi_[j])) return false;
+    return true;
+  }
+
+  template <class XVec>
+  bool satisfied(const XVec& x) const {
+    for (Index i = 0; i < 2 * mt_ - 1; ++i)
+      for (int side = 0; side < 2; ++side)
+        if (slack(i, side, x) < Scalar(0)) return false;
+    return true;
+  }
+
+  // Constraint (row i, side): rows 0..Mt-1 the box on V_i, rows Mt..2Mt-2 the difference
+  // V_j - V_{j-1}, j = i - Mt + 1; side 0 the lower bound (n'V >= b), side 1 the upper (-n'V >= -b).
+  template <class XVec>
+  Scalar slack(Index i, int side, const XVec& x) const {
+    if (i < mt_) return side == 0 ? x[i] - lo_[i] : hi_[i] - x[i];
+    const Index j = i - mt_ + 1;
+    const Scalar diff = x[j] - x[j - 1];
+    return side == 0 ? diff - dlo_[j] : dhi_[j] - diff;
+  }
+
+  // The rounding allowance of a slack: a few ulps of the terms it is made of (an infinite bound is
+  // never violated, and allows nothing).
+  template <class XVec>
+  Scalar allowance(Index i, int side, const XVec& x) const {
+    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+    if (i < mt_) return Scalar(8) * eps * (std::abs(x[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
+    const Index j = i - mt_ + 1;
+    return Scalar(8) * eps * (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(side == 0 ? dlo_[j] : dhi_[j]));
+  }
+
+  void normal(Index i, int side) {
+    auto n = n_.head(mt_);
+    n.setZero();
+    const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
+    if (i < mt_) {
+      n[i] = sign;
+    } else {
+      const Index j = i - mt_ + 1;
+      n[j] = sign;
+      n[j - 1] = -sign;
+    }
+  }
+
+  // Goldfarb-Idnani: from the unconstrained optimum, add the most violated constraint, stepping in
+  // the primal (along z) and the dual (multipliers mu), dropping an active constraint whose
+  // multiplier would turn negative; J'N = [R; 0] is kept by Givens rotations (N: the active
+  // normals), so that G^-1 = J J' is never refactored.
+  template <class JMat, class XVec>
+  bool dual_active_set(const JMat& J0, XVec& x, int& iterations) {
+    const Index nv = mt_;
+    auto J = J_.topLeftCorner(nv, nv);
+    J = J0.topLeftCorner(nv, nv);
+    Index q = 0;
+    for (Index i = 0; i < 2 * nv - 1; ++i) state_[i] = -1;  // -1 inactive, else the active side
+    const int limit = max_iterations(nv);
+    for (;;) {
+      Index p = -1;
+      int ps = 0;
+      Scalar worst = 0;
+      for (Index i = 0; i < 2 * nv - 1; ++i) {
+        if (state_[i] >= 0) continue;
+        for (int side = 0; side < 2; ++side) {
+          const Scalar s = slack(i, side, x);
+          if (s < worst && s < -allowance(i, side, x)) {
+            worst = s;
+            p = i;
+            ps = side;
+          }
+        }
+      }
+      if (p < 0) return true;
+      normal(p, ps);
+      Scalar added = 0;  // the multiplier of p
+      for (;;) {
+        if (++iterations > limit) return false;
+        auto d = d_.head(nv);
+        d.noalias() = J.transpose() * n_.head(nv);
+        auto z = z_.head(nv);
+        z.noalias() = J.rightCols(nv - q) * d.tail(nv - q);
+        auto r = r_.head(q);
+        r = d.head(q);
+        R_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().solveInPlace(r);
+        Scalar t1 = inf();  // the step at which an active multiplier reaches zero
+        Index drop = -1;
+        for (Index i = 0; i < q; ++i)
+          if (r[i] > Scalar(0) && mu_[i] / r[i] < t1) {
+            t1 = mu_[i] / r[i];
+            drop = i;
+          }
+        const Scalar zn = d.tail(nv - q).squaredNorm();  // z'n, >= 0
+        const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+        const Scalar t2 = zn > Scalar(64) * eps * eps * d.squaredNorm() ? -slack(p, ps, x) / zn : inf();
+        if (t1 == inf() && t2 == inf()) return false;  // no solution: by rounding (feasible() held)
+        const Scalar step = t1 < t2 ? t1 : t2;
+        if (t2 != inf()) x.head(nv) += step * z;
+        mu_.head(q) -= step * r;
+        added += step;
+        if (t2 <= t1) {  // full step: p joins the active set
+          add(q, d);
+          active_[q] = int(2 * p + ps);
+          mu_[q] = added;
+          state_[p] = ps;
+          ++q;
+          break;
+        }
+        remove(q, drop);  // partial step: drop, then try p again
+        --q;
+      }
+    }
+  }
+
+  // d = J'n of the new constraint: rotate J's columns q..nv-1 so that d(q+1..) = 0; R gets column q.
+  template <class DVec>
+  void add(Index q, DVec& d) {
+    const Index nv = mt_;
+    for (Index j = nv - 1; j > q; --j) {
+      const Scalar a = d[j - 1], b = d[j];
+      if (b == Scalar(0)) continue;
+      const Scalar h = std::hypot(a, b), c = a / h, s = b / h;
+      d[j - 1] = h;
+      d[j] = 0;
+      for (Index i = 0; i < nv; ++i) {
+        const Scalar ji = J_(i, j - 1), jj = J_(i, j);
+        J_(i, j - 1) = c * ji + s * jj;
+        J_(i, j) = -s * ji + c * jj;
+      }
+    }
+    for (Index i = 0; i <= q; ++i) R_(i, q) = d[i];
+    for (Index i = q + 1; i < nv; ++i) R_(i, q) = 0;
+  }
+
+  // Drops active constraint l of q: R loses column l and is made triangular again by rotations of
+  // its rows, applied to J's columns alike.
+  void remove(Index q, Index l) {
+    const Index nv = mt_;
+    const int gone = active_[l];
+    state_[gone / 2] = -1;
+    for (Index i = l; i + 1 < q; ++i) {
+      active_[i] = active_[i + 1];
+      mu_[i] = mu_[i + 1];
+      R_.col(i).head(q) = R_.col(i + 1).head(q);
+    }
+    for (Index i = l; i + 1 < q; ++i) {
+      const Scalar a = R_(i, i), b = R_(i + 1, i);
+      if (b == Scalar(0)) continue;
+      const Scalar h = std::hypot(a, b), c = a / h, s = b / h;
+      for (Index k = i; k + 1 < q; ++k) {
+        const Scalar ri = R_(i, k), rj = R_(i + 1, k);
+        R_(i, k) = c * ri + s * rj;
+        R_(i + 1, k) = -s * ri + c * rj;
+      }
+      for (Index r = 0; r < nv; ++r) {
+        const Scalar ji = J_(r, i), jj = J_(r, i + 1);
+        J_(r, i) = c * ji + s * jj;
+        J_(r, i + 1) = -s * ji + c * jj;
+      }
+    }
+    R_.col(q - 1).head(q).setZero();
+  }
+
+  Mat J_, R_;
+  Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_;  // the rows of form(), and the chain
+  Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
+  Vec n_, d_, z_, r_, mu_;                // the method's vectors
+  Flags active_, state_;                  // active_: 2 row + side of each active constraint
+  Index mt_ = 0;
+  Scalar u_last_ = 0;
+};
+
+}  // namespace ipilc
