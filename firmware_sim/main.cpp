@@ -1,5 +1,6 @@
 // firmware_sim: the paper's cases, or any case given by flags, run by the header-only core alone.
-// Named cases use the fixed-size instantiation <2, 2, 4, 3>; flag cases the dynamic one.
+// Named cases use the fixed-size instantiation <2, 2, 4, 3>; flag cases the dynamic one; with
+// actuator limits (--u-min --u-max --du-max --v-max), the Bounded instantiation of either.
 // No exceptions, no RTTI, no iostream: it builds with the embedded flags (IPILC_EMBEDDED).
 #include <cerrno>
 #include <cmath>
@@ -30,10 +31,14 @@ const char* const usage_text =
     "  --seed S [1] (eq. 27's generator)\n"
     "  --fault-samples T1,..,Tj --fault-iteration K [--fault-value nan|inf|-inf [nan]]\n"
     "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
+    "  --u-min X --u-max X (u_min <= u <= u_max)  --du-max X (|u(t,k) - u(t-1,k)| <= du_max, u(-1,k) = 0)\n"
+    "  --v-max X (|u(t,k) - u(t,k-1)| <= v_max): actuator limits, each optional, for every sample; the\n"
+    "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
-    "line on stderr, and one for the first iteration the divergence guard flags; --csv FILE: a\n"
-    "header and k,t,y,u,r,w for t = 0..T of every iteration.\n"
+    "line on stderr, one for each iteration with relaxed bounds, and one for the first iteration the\n"
+    "divergence guard flags; --csv FILE: a header and k,t,y,u,r,w for t = 0..T of every iteration\n"
+    "(u: the input applied, inside the limits).\n"
     "exit status: 0 done, 2 bad flag or value.\n";
 
 // What is wrong, then the usage, on stderr; exit status 2.
@@ -128,10 +133,10 @@ bool parse_points(const char* s, std::vector<int>& times, std::vector<double>& v
   });
 }
 
-template <class Scalar, int n, int m, int N, int M>
+template <class Scalar, int n, int m, int N, int M, bool Bounded>
 int execute(const Spec& spec, const char* csv_path) {
   const bool csv = csv_path != nullptr;
-  fwsim::Simulation<Scalar, n, m, N, M> sim(spec, csv);
+  fwsim::Simulation<Scalar, n, m, N, M, Bounded> sim(spec, csv);
   if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));  // the core's words
   std::FILE* f = nullptr;
   if (csv) {
@@ -156,6 +161,11 @@ int execute(const Spec& spec, const char* csv_path) {
     if (sim.faults()[size_t(k)] > 0)
       std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
                    int(k + 1), int(sim.faults()[size_t(k)]));
+    if (sim.relaxed()[size_t(k)] > 0)  // Controller::relaxed: no input met every bound there
+      std::fprintf(stderr,
+                   "firmware_sim: iteration %d: %d sample(s) with relaxed bounds: no input met them all "
+                   "(v_max relaxed first, then du_max)\n",
+                   int(k + 1), int(sim.relaxed()[size_t(k)]));
   }
   if (sim.diverged_at())  // the core's divergence guard (Controller::batch_status), once
     std::fprintf(stderr, "firmware_sim: iteration %d: %s\n", int(sim.diverged_at()),
@@ -278,6 +288,16 @@ const Flag flags[] = {
        return parse_int(k.c_str(), 1, 1000000, o.spec.abort_iteration) &&
               parse_int(colon + 1, 0, std::numeric_limits<int>::max(), o.spec.abort_sample);
      }},
+    // The actuator limits: numbers (nan and inf included); what they may be is the core's rule
+    // (Constraints::check), reported with its message.
+    {"--u-min", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.u_min.emplace()); }},
+    {"--u-max", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.u_max.emplace()); }},
+    {"--du-max", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.du_max.emplace()); }},
+    {"--v-max", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.v_max.emplace()); }},
     {"--fault-value", "nan, inf or -inf", Flag::option,
      [](const char* v, Options& o) {
        double& x = o.spec.fault_value;
@@ -293,6 +313,17 @@ const Flag flags[] = {
 constexpr double max_samples = 2.0e9;
 // eq. 27's w and --csv's records hold iterations x (T+1) values.
 constexpr double max_stored_samples = 2.0e8;
+
+// Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
+template <bool Bounded>
+int dispatch(const Options& o) {
+  constexpr int D = ipilc::Dynamic;
+  if (o.name)
+    return o.use_float ? execute<float, 2, 2, 4, 3, Bounded>(o.spec, o.csv)
+                       : execute<double, 2, 2, 4, 3, Bounded>(o.spec, o.csv);
+  return o.use_float ? execute<float, D, D, D, D, Bounded>(o.spec, o.csv)
+                     : execute<double, D, D, D, D, Bounded>(o.spec, o.csv);
+}
 
 }  // namespace
 
@@ -346,6 +377,10 @@ int main(int argc, char** argv) {
     s.fault_value = spec.fault_value;
     s.abort_iteration = spec.abort_iteration;
     s.abort_sample = spec.abort_sample;
+    s.u_min = spec.u_min;
+    s.u_max = spec.u_max;
+    s.du_max = spec.du_max;
+    s.v_max = spec.v_max;
     spec = s;
   } else if (required != 4) {
     return bad("give --case, or all of --a, --b, --points and --T");
@@ -358,7 +393,6 @@ int main(int argc, char** argv) {
   if ((spec.eq27 || o.csv != nullptr) && samples > max_stored_samples)
     return bad("with eq. 27 or --csv, --iterations x (--T + 1) must not exceed 2e8 samples");
 
-  constexpr int D = ipilc::Dynamic;
-  if (o.name) return o.use_float ? execute<float, 2, 2, 4, 3>(spec, o.csv) : execute<double, 2, 2, 4, 3>(spec, o.csv);
-  return o.use_float ? execute<float, D, D, D, D>(spec, o.csv) : execute<double, D, D, D, D>(spec, o.csv);
+  if (spec.bounded()) return dispatch<true>(o);
+  return dispatch<false>(o);
 }

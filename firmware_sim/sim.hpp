@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -39,6 +40,11 @@ struct Spec {
   bool adapt = false;               // adaptive IPILC (ipilc::Adaptive): RLS between batches
   double forgetting = ipilc::Defaults::forgetting;
   double initial_covariance = ipilc::Defaults::initial_covariance;
+  // Actuator limits of the constrained step (conventions §10), one value for every sample, each
+  // optional: any given runs the Bounded instantiation with ipilc::Constraints.
+  std::optional<double> u_min, u_max, du_max, v_max;
+
+  bool bounded() const { return u_min || u_max || du_max || v_max; }
 };
 
 // A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference.
@@ -115,8 +121,9 @@ class FaultySensor {
 };
 
 // One run of a Spec: the constructor sets everything up (the core's Controller::setup checks it)
-// and allocates; run() allocates nothing.
-template <class Scalar, int n, int m, int N, int M>
+// and allocates; run() allocates nothing. Bounded: the instantiation with room for the Spec's
+// actuator limits (without it, a Spec with limits is the core's Status::unbounded).
+template <class Scalar, int n, int m, int N, int M, bool Bounded = false>
 class Simulation {
  public:
   using Model = ipilc::Carima<Scalar, n, m>;
@@ -135,7 +142,7 @@ class Simulation {
         keep_(record ? K_ : 0),
         y_(T_ + 1), u_(T_), r_(T_ + 1), undo_(spec.abort_iteration ? 3 * T_ + 2 : 0),
         values_(spec.values.begin(), spec.values.end()),
-        errors_(K_), faults_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
+        errors_(K_), faults_(K_), relaxed_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
         w_(spec.eq27 ? K_ * (T_ + 1) : 0),
         plant_(make_model(spec, true)),
         sensor_(plant_, spec_.fault_samples.data(), Index(spec_.fault_samples.size()), spec.fault_iteration,
@@ -172,6 +179,8 @@ class Simulation {
   Index kept() const { return keep_; }
   const std::vector<Scalar>& errors() const { return errors_; }
   const std::vector<Index>& faults() const { return faults_; }
+  // Per iteration: the samples whose bounds were relaxed (Controller::relaxed; 0 without limits).
+  const std::vector<Index>& relaxed() const { return relaxed_; }
   // Row k-1 (iteration k), row-major: y, r (T+1 values), u (T values), w (T+1 values, if eq. 27).
   const std::vector<Scalar>& y() const { return Y_; }
   const std::vector<Scalar>& u() const { return U_; }
@@ -187,8 +196,9 @@ class Simulation {
   void run_part(Index first, Index count) {
     const auto at = [&](auto& v, Index width) { return keep_ ? v.data() + first * width : v.data(); };
     Index diverged = 0;
-    const ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
-                                    at(R_, T_ + 1), keep_ ? count : 0, nullptr, &diverged};
+    ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
+                              at(R_, T_ + 1), keep_ ? count : 0, nullptr, &diverged};
+    rec.relaxed = relaxed_.data() + first;
     ipilc::run(ctl_, sensor_, count, spec_.eq27 ? w_.data() + first * (T_ + 1) : static_cast<const Scalar*>(nullptr),
                rec);
     if (diverged_at_ == 0 && diverged != 0) diverged_at_ = first + diverged;
@@ -226,8 +236,27 @@ class Simulation {
     ipilc::initial_reference(s.initial, task, batch.r);
     const ipilc::RlsSettings<Scalar> rls{Scalar(s.forgetting), Scalar(s.initial_covariance),
                                          Scalar(ipilc::Defaults::min_information)};
+    // The limits, each one value for every sample (a Bound of size 1) viewing limits_, which
+    // outlives the controller; their rules are the core's (Constraints::check against T), applied
+    // to the values as given (in double: a float run must not accept a du_max of -1e-300 because
+    // it rounds to -0) and again, by setup, as the controller holds them.
+    const std::optional<double>* given[4] = {&s.u_min, &s.u_max, &s.du_max, &s.v_max};
+    double as_given[4];
+    ipilc::Constraints<double> check;
+    ipilc::Bound<double>* checked[4] = {&check.u_min, &check.u_max, &check.du_max, &check.v_max};
+    for (int i = 0; i < 4; ++i) {
+      as_given[i] = *given[i] ? **given[i] : 0.0;
+      *checked[i] = ipilc::Bound<double>{*given[i] ? &as_given[i] : nullptr, *given[i] ? 1 : 0};
+    }
+    if (check.check(Index(s.T)) != ipilc::Status::ok) return check.check(Index(s.T));
+    ipilc::Bound<Scalar>* bounds[4] = {&constraints_.u_min, &constraints_.u_max, &constraints_.du_max,
+                                       &constraints_.v_max};
+    for (int i = 0; i < 4; ++i) {
+      limits_[i] = *given[i] ? Scalar(**given[i]) : Scalar(0);
+      *bounds[i] = ipilc::Bound<Scalar>{*given[i] ? &limits_[i] : nullptr, *given[i] ? 1 : 0};
+    }
     return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0), ipilc::Start::rest,
-                      s.adapt ? &rls : nullptr);
+                      s.adapt ? &rls : nullptr, s.bounded() ? &constraints_ : nullptr);
   }
 
   // The model, or (plant = true) the simulated plant: plant_a, plant_b where given.
@@ -250,9 +279,11 @@ class Simulation {
   Index T_, K_, keep_;
   std::vector<Scalar> y_, u_, r_, undo_, values_;
   std::vector<Scalar> errors_;
-  std::vector<Index> faults_;
+  std::vector<Index> faults_, relaxed_;
   std::vector<Scalar> Y_, U_, R_, w_;
-  ipilc::Adaptive<Scalar, n, m, N, M> ctl_;  // without --adapt, the Controller itself
+  Scalar limits_[4] = {};  // u_min, u_max, du_max, v_max as given (constraints_ views them)
+  ipilc::Constraints<Scalar> constraints_{};
+  ipilc::Adaptive<Scalar, n, m, N, M, Bounded> ctl_;  // without --adapt, the Controller itself
   Plant plant_;
   FaultySensor<Plant, Scalar> sensor_;
 };

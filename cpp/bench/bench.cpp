@@ -12,7 +12,18 @@
 // matrices A0, A1, B0, B1, G, F and K formed by matrix products every sample (Eigen::Dynamic).
 // It is the benchmark's reference, not library code.
 //
-// Usage: ipilc_bench [--quick] [--reps R] [--case stable|unstable] [--iterations K]
+// The constrained step (Controller<double,2,2,4,3,Bounded=true>, "constrained" in the JSON), replayed
+// the same way: with bounds given but never active (+-1e9 on u and du), against the unconstrained
+// step, interleaved (ratio: median of the per-repetition ratios); and with bounds that bind
+// (bench_constrained: 60% of the converged run's peak |u|, and a rate bound), its own closed loop.
+// Per-step times of the binding run: the steady clock read around every step of many replays, less
+// the median cost of two back-to-back reads; reported pooled (median, p99, p99.9, max: the max is
+// the machine's, preemption included) and per sample (k, t) as the median over replays, whose
+// largest is the step's structural worst case. Each sample's QP is recomputed beside the controller
+// from the gains and the batch memory (checked bit for bit against its inputs), which gives the
+// samples where the QP ran, its iterations, and the QPs of one batch, timed alone (SampleQp::solve).
+//
+// Usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -20,6 +31,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -76,13 +88,15 @@ struct Recording {
   std::vector<double> y, u, ep;
 };
 
-// The library's controller on one paper case, for one instantiation.
-template <class Scalar, int n, int m, int N, int M>
+// The library's controller on one paper case, for one instantiation (Bounded: with room for the
+// actuator limits `limits`, which setup() passes when set).
+template <class Scalar, int n, int m, int N, int M, bool Bounded = false>
 struct Library {
   using ScalarT = Scalar;
   static constexpr int nn = n, mm = m;
-  using Ctl = ipilc::Controller<Scalar, n, m, N, M>;
+  using Ctl = ipilc::Controller<Scalar, n, m, N, M, Bounded>;
   const ipilc::PaperCase& pc;
+  const ipilc::Constraints<Scalar>* limits = nullptr;
   ipilc::Carima<Scalar, n, m> model;
   Scalar values[4];
   ipilc::Task<Scalar> task;
@@ -104,7 +118,7 @@ struct Library {
   void setup(Ctl& ctl) {
     const ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
     if (ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
-                  Scalar(pc.lambda0)) != ipilc::Status::ok)
+                  Scalar(pc.lambda0), ipilc::Start::rest, limits) != ipilc::Status::ok)
       std::abort();
   }
 
@@ -323,30 +337,441 @@ void print_timing(const char* key, const Timing& t, bool last = false) {
               key, t.median_ns, t.min_ns, t.max_ns, t.reps, t.samples_per_rep, last ? "" : ",");
 }
 
+// ---- The constrained step (conventions §10) ------------------------------------------------------
+
+// A compiler barrier: memory written before it is written, and read after it is read again.
+inline void clobber() {
+#if defined(__GNUC__) || defined(__clang__)
+  asm volatile("" ::: "memory");
+#endif
+}
+
+// Several functions over the same samples, timed interleaved: repetition r runs each once (inner
+// times), in an order rotated by r, so that a slow phase of the shared machine hits them alike.
+// ratio[i]: the median over repetitions of (time of fn i) / (time of fn 0) within a repetition.
+struct Interleaved {
+  std::vector<Timing> t;
+  std::vector<double> ratio;
+};
+
+Interleaved time_interleaved(const std::vector<std::function<void()>>& fns, long long samples, int reps,
+                             double min_seconds) {
+  const size_t F = fns.size();
+  for (const auto& f : fns) f();
+  long long inner = 1;
+  for (;;) {  // calibrated on the slowest
+    double slowest = 0;
+    for (const auto& f : fns) {
+      const auto t0 = Clock::now();
+      for (long long i = 0; i < inner; ++i) f();
+      slowest = std::max(slowest, seconds_since(t0));
+    }
+    if (slowest >= min_seconds || inner >= (1LL << 30)) break;
+    inner *= 2;
+  }
+  std::vector<std::vector<double>> ns(F, std::vector<double>(reps));
+  for (int r = 0; r < reps; ++r)
+    for (size_t j = 0; j < F; ++j) {
+      const size_t i = (j + size_t(r)) % F;
+      const auto t0 = Clock::now();
+      for (long long q = 0; q < inner; ++q) fns[i]();
+      ns[i][r] = seconds_since(t0) * 1e9 / double(inner * samples);
+    }
+  Interleaved out;
+  for (size_t i = 0; i < F; ++i) {
+    out.t.push_back({median(ns[i]), *std::min_element(ns[i].begin(), ns[i].end()),
+                     *std::max_element(ns[i].begin(), ns[i].end()), reps, inner * samples});
+    std::vector<double> q(reps);
+    for (int r = 0; r < reps; ++r) q[r] = ns[i][r] / ns[0][r];
+    out.ratio.push_back(median(q));
+  }
+  return out;
+}
+
+double quantile(std::vector<double> x, double p) {  // nearest rank
+  std::sort(x.begin(), x.end());
+  const size_t i = size_t(std::ceil(p * double(x.size())));
+  return x[std::min(x.size() - 1, i == 0 ? 0 : i - 1)];
+}
+
+struct Summary {
+  double mean = 0, min = 0, max = 0, last = 0;
+};
+Summary summarize(const std::vector<double>& x) {
+  Summary s;
+  if (x.empty()) return s;
+  for (double v : x) s.mean += v;
+  s.mean /= double(x.size());
+  s.min = *std::min_element(x.begin(), x.end());
+  s.max = *std::max_element(x.begin(), x.end());
+  s.last = x.back();
+  return s;
+}
+
+// One sample's QP as the constrained step forms it (Controller::bound), kept to be timed alone.
+template <int M>
+struct SampleProblem {
+  Index k, t, Mt;
+  double up[M], xstar[M];
+  double u_last;
+  bool ran;  // V* broke a bound: the dual active set ran (else solve() returned V* as it came)
+};
+
+struct ConstrainedResult {
+  double fraction, peak_u, peak_du, peak_du_amplitude, u_max, du_max, inactive;
+  Interleaved steps;  // unconstrained, inactive bounds, binding bounds: whole replays
+  double clock_overhead_ns;
+  int step_reps;
+  long long steps_per_rep;
+  double pooled_median, pooled_p99, pooled_p999, pooled_max;      // every timed step, every repetition
+  double sample_median_mean, worst_sample_median;                 // per (k, t): median over repetitions
+  Index worst_k, worst_t;
+  double active_median, active_worst, inactive_median, inactive_worst;  // per-sample medians, split
+  std::vector<double> active_per_batch, amplitude_per_batch, rate_per_batch;
+  double iter_mean = 0;
+  int iter_max = 0, unsolved = 0;
+  long long relaxed = 0;
+  Index qp_batch = 0;
+  int qp_count = 0;
+  double qp_median = 0, qp_max = 0, qp_mean = 0;
+  int check_count = 0;
+  double check_median = 0;
+  double replay_diff, inactive_diff, mirror_diff, ep_last, ep_last_unconstrained;
+};
+
+// The constrained step on a paper case (fixed sizes, double). Bounds that never bind (+-inactive)
+// and bounds that bind: u_max = -u_min = fraction x the peak |u| of the converged unconstrained run
+// (its last iteration), du_max = fraction x the peak |u(t) - u(t-1)| (u(-1) = 0) of the last
+// iteration of the run with those amplitude bounds alone.
+template <int n, int m, int N, int M>
+ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int reps, double min_s, int step_reps) {
+  using Lib = Library<double, n, m, N, M, true>;
+  using Plain = Library<double, n, m, N, M, false>;
+  using Sz = ipilc::Sizes<double, n, m, N, M>;
+  const Index T = pc.T;
+  ConstrainedResult out{};
+  out.fraction = 0.6;
+  out.inactive = 1e9;
+
+  // The converged unconstrained run, and the bounds derived from it.
+  Plain plain(pc);
+  const Recording rec = record(plain, K);
+  out.ep_last_unconstrained = rec.ep.back();
+  for (Index t = 0; t < T; ++t) {
+    const double u = rec.u[(K - 1) * T + t], prev = t > 0 ? rec.u[(K - 1) * T + t - 1] : 0.0;
+    out.peak_u = std::max(out.peak_u, std::fabs(u));
+    out.peak_du = std::max(out.peak_du, std::fabs(u - prev));
+  }
+  out.u_max = out.fraction * out.peak_u;
+  const double big = out.inactive, neg_big = -out.inactive, lo = -out.u_max, hi = out.u_max;
+  // The rate bound from the run with the amplitude bounds alone: the saturated inputs move less than
+  // the unconstrained ones, so a fraction of those would not bind.
+  ipilc::Constraints<double> amplitude;
+  amplitude.u_min = {&lo, 1};
+  amplitude.u_max = {&hi, 1};
+  {
+    Lib alib(pc);
+    alib.limits = &amplitude;
+    const Recording arec = record(alib, K);
+    for (Index t = 0; t < T; ++t) {
+      const double u = arec.u[(K - 1) * T + t], prev = t > 0 ? arec.u[(K - 1) * T + t - 1] : 0.0;
+      out.peak_du_amplitude = std::max(out.peak_du_amplitude, std::fabs(u - prev));
+    }
+  }
+  out.du_max = out.fraction * out.peak_du_amplitude;
+  const double dmax = out.du_max;
+  ipilc::Constraints<double> loose, tight;
+  loose.u_min = {&neg_big, 1};
+  loose.u_max = {&big, 1};
+  loose.du_max = {&big, 1};
+  tight.u_min = {&lo, 1};
+  tight.u_max = {&hi, 1};
+  tight.du_max = {&dmax, 1};
+
+  // Inactive bounds: the same inputs as the unconstrained step, bit for bit.
+  const std::vector<double> ys(rec.y.begin(), rec.y.end());
+  typename Plain::Ctl pctl;
+  plain.restart();
+  plain.setup(pctl);
+  Lib loose_lib(pc);
+  loose_lib.limits = &loose;
+  typename Lib::Ctl lctl;
+  loose_lib.restart();
+  loose_lib.setup(lctl);
+  out.inactive_diff = replay(lctl, ys, rec, true);
+
+  // Binding bounds: their own closed loop, replayed (bit for bit).
+  Lib lib(pc);
+  lib.limits = &tight;
+  const Recording crec = record(lib, K);
+  out.ep_last = crec.ep.back();
+  const std::vector<double> cys(crec.y.begin(), crec.y.end());
+  typename Lib::Ctl ctl;
+  lib.restart();
+  lib.setup(ctl);
+  out.replay_diff = replay(ctl, cys, crec, true);
+
+  // Whole replays, interleaved: ns per step of the three.
+  const long long samples = (long long)(K * T);
+  out.steps = time_interleaved({[&] { plain.restart(); replay(pctl, ys, rec, false); },
+                                [&] { loose_lib.restart(); replay(lctl, ys, rec, false); },
+                                [&] { lib.restart(); replay(ctl, cys, crec, false); }},
+                               samples, reps, min_s);
+
+  // Each sample's QP recomputed beside the controller, from the batch memory and the gains, as
+  // Controller::bound forms it (untimed): which samples break a bound (the QP runs), how many
+  // iterations it takes, and the problems of one batch to time alone. Checked against the
+  // controller's inputs.
+  ipilc::Gains<double, n, m, N, M, true> gains;
+  if (gains.compute(lib.model, ipilc::tuning_of<double, N, M>(pc), T, true) != ipilc::Status::ok) std::abort();
+  ipilc::SampleQp<double, M> qp;
+  qp.reserve(pc.M);
+  typename Sz::ScratchM x;
+  x.setZero(pc.M);
+  std::vector<char> active(size_t(K * T), 0);
+  std::vector<SampleProblem<M>> problems;  // every sample of every batch
+  long long iters = 0, qps = 0;
+  lib.restart();
+  lib.setup(ctl);
+  ipilc::VectorMap<double> r(lib.r.data(), T + 1), y(lib.y.data(), T + 1);
+  const double tol = 1e-9 * (1 + out.u_max + out.du_max);
+  for (Index k = 0; k < K; ++k) {
+    typename Sz::VecA dy = Sz::VecA::Zero(lib.model.order_a());
+    typename Sz::VecPastV vp = Sz::VecPastV::Zero(lib.model.order_b() - 1);
+    const double* yk = cys.data() + k * (T + 1);
+    ctl.begin_batch();
+    double nact = 0, namp = 0, nrate = 0;
+    for (Index t = 0; t < T; ++t) {
+      const double yold = lib.y[t], up0 = lib.u[t];
+      const double u = ctl.step(yk[t]);
+      for (Index i = dy.size() - 1; i > 0; --i) dy[i] = dy[i - 1];
+      dy[0] = yk[t] - yold;
+      const Index h = std::min<Index>(pc.N, T - t), Mt = std::min<Index>(h, pc.M), at = (h - 1) * pc.M;
+      const auto e = r.segment(t + 1, h) - y.segment(t + 1, h);
+      x[0] = gains.k.col(h - 1).head(h).dot(r.segment(t + 1, h) - y.segment(t + 1, h)) -
+             gains.cy.col(h - 1).dot(dy) - gains.cv.col(h - 1).dot(vp);
+      for (Index j = 1; j < Mt; ++j) {
+        double xj = gains.full.k.row(at + j).head(h).dot(e.transpose()) - gains.full.cy.row(at + j).dot(dy.transpose());
+        if constexpr (Sz::mv != 0) xj -= gains.full.cv.row(at + j).dot(vp.transpose());
+        x[j] = xj;
+      }
+      SampleProblem<M> p{k, t, Mt, {}, {}, t > 0 ? lib.u[t - 1] : 0.0, false};
+      for (Index j = 0; j < Mt; ++j) {
+        p.up[j] = j == 0 ? up0 : lib.u[t + j];  // u(t+j, k-1): not yet overwritten
+        p.xstar[j] = x[j];
+      }
+      const ipilc::QpOutcome o = qp.solve(tight, t, Mt, p.up, p.u_last, gains.full.J.block(at, 0, Mt, Mt), x);
+      const double um = qp.clamp(up0 + x[0]);
+      out.unsolved += !o.solved;
+      out.relaxed += o.kept != ipilc::Kept::all;
+      out.mirror_diff = std::max(out.mirror_diff, std::fabs(um - u));
+      const bool ran = o.kept != ipilc::Kept::all || o.iterations > 0;
+      active[size_t(k * T + t)] = ran;
+      p.ran = ran;
+      problems.push_back(p);
+      if (ran) {
+        ++nact;
+        ++qps;
+        iters += o.iterations;
+        out.iter_max = std::max(out.iter_max, o.iterations);
+      }
+      const double prev = t > 0 ? lib.u[t - 1] : 0.0;
+      namp += std::fabs(std::fabs(u) - out.u_max) <= tol;
+      nrate += std::fabs(std::fabs(u - prev) - out.du_max) <= tol;
+      for (Index i = vp.size() - 1; i > 0; --i) vp[i] = vp[i - 1];
+      if (vp.size() > 0) vp[0] = u != up0 + p.xstar[0] ? u - up0 : p.xstar[0];  // the applied increment, as bound()
+    }
+    ctl.end_batch(yk[T]);
+    out.active_per_batch.push_back(nact);
+    out.amplitude_per_batch.push_back(namp);
+    out.rate_per_batch.push_back(nrate);
+  }
+  out.iter_mean = qps ? double(iters) / double(qps) : 0.0;
+
+  // The QPs of one batch (the last with an active sample), each timed alone: SampleQp::solve from
+  // V*, with the factor J of the controller's gains; per QP the median of repetitions.
+  // Beside them, for the inactive samples of that batch, solve() finding V* feasible (its early
+  // return: the bounds gathered, the rows formed, the slacks checked).
+  out.qp_batch = -1;
+  for (const auto& p : problems)
+    if (p.ran) out.qp_batch = p.k;
+  std::vector<double> qp_ns, check_ns;
+  for (const auto& p : problems) {
+    if (p.k != out.qp_batch) continue;
+    const Index h = std::min<Index>(pc.N, T - p.t), at = (h - 1) * pc.M;
+    const auto J = gains.full.J.block(at, 0, p.Mt, p.Mt);
+    const Timing tq = time_per_sample(
+        [&] {
+          for (Index j = 0; j < p.Mt; ++j) x[j] = p.xstar[j];
+          clobber();
+          qp.solve(tight, p.t, p.Mt, p.up, p.u_last, J, x);
+          sink = x[0];
+        },
+        1, reps, min_s / 20);
+    (p.ran ? qp_ns : check_ns).push_back(tq.median_ns);
+  }
+  out.check_count = int(check_ns.size());
+  if (!check_ns.empty()) out.check_median = median(check_ns);
+  out.qp_count = int(qp_ns.size());
+  if (!qp_ns.empty()) {
+    out.qp_median = median(qp_ns);
+    out.qp_max = *std::max_element(qp_ns.begin(), qp_ns.end());
+    out.qp_mean = summarize(qp_ns).mean;
+  }
+
+  // Per-step times: a steady clock read around every step of step_reps replays of the binding run,
+  // less the clock's own cost (the median of back-to-back reads).
+  {
+    std::vector<double> empty(100000);
+    for (double& e : empty) {
+      const auto t0 = Clock::now();
+      clobber();
+      const auto t1 = Clock::now();
+      e = double(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
+    }
+    out.clock_overhead_ns = median(empty);
+  }
+  out.step_reps = step_reps;
+  out.steps_per_rep = K * T;
+  const size_t S = size_t(K * T);
+  std::vector<float> per(size_t(step_reps) * S);
+  lib.restart();
+  lib.setup(ctl);
+  double acc = 0;
+  for (int rep = -1; rep < step_reps; ++rep) {  // rep -1: warm-up, not kept
+    lib.restart();
+    for (Index k = 0; k < K; ++k) {
+      const double* yk = cys.data() + k * (T + 1);
+      ctl.begin_batch();
+      for (Index t = 0; t < T; ++t) {
+        const auto t0 = Clock::now();
+        clobber();
+        const double u = ctl.step(yk[t]);
+        clobber();
+        const auto t1 = Clock::now();
+        acc += u;
+        if (rep >= 0)
+          per[size_t(rep) * S + size_t(k * T + t)] =
+              float(double(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()) -
+                    out.clock_overhead_ns);
+      }
+      acc += ctl.end_batch(yk[T]);
+    }
+  }
+  sink = acc;
+  {
+    std::vector<double> pooled(per.begin(), per.end());
+    std::sort(pooled.begin(), pooled.end());
+    out.pooled_median = median(pooled);
+    out.pooled_p99 = quantile(pooled, 0.99);
+    out.pooled_p999 = quantile(pooled, 0.999);
+    out.pooled_max = pooled.back();
+  }
+  std::vector<double> col(step_reps), act, inact;
+  out.worst_sample_median = -1e300;
+  for (size_t i = 0; i < S; ++i) {
+    for (int rep = 0; rep < step_reps; ++rep) col[rep] = per[size_t(rep) * S + i];
+    const double md = median(col);
+    out.sample_median_mean += md / double(S);
+    if (md > out.worst_sample_median) {
+      out.worst_sample_median = md;
+      out.worst_k = Index(i) / T;
+      out.worst_t = Index(i) % T;
+    }
+    (active[i] ? act : inact).push_back(md);
+  }
+  if (!act.empty()) {
+    out.active_median = median(act);
+    out.active_worst = *std::max_element(act.begin(), act.end());
+  }
+  if (!inact.empty()) {
+    out.inactive_median = median(inact);
+    out.inactive_worst = *std::max_element(inact.begin(), inact.end());
+  }
+  return out;
+}
+
+void print_summary(const char* key, const std::vector<double>& x, bool last = false) {
+  const Summary s = summarize(x);
+  std::printf("    \"%s\": {\"mean\": %.4g, \"min\": %.4g, \"max\": %.4g, \"last\": %.4g}%s\n", key, s.mean, s.min,
+              s.max, s.last, last ? "" : ",");
+}
+
+void print_constrained(const ConstrainedResult& c) {
+  const Timing &un = c.steps.t[0], &in = c.steps.t[1], &ac = c.steps.t[2];
+  std::printf("  \"constrained\": {\n");
+  std::printf("    \"instantiation\": \"Controller<double,2,2,4,3,Bounded=true>\",\n");
+  std::printf("    \"bounds\": {\"fraction\": %.4g, \"peak_u_unconstrained\": %.17g, \"peak_du_unconstrained\": %.17g, "
+              "\"peak_du_amplitude_bounded\": %.17g, \"u_min\": %.17g, \"u_max\": %.17g, \"du_max\": %.17g, "
+              "\"inactive\": %.4g},\n",
+              c.fraction, c.peak_u, c.peak_du, c.peak_du_amplitude, -c.u_max, c.u_max, c.du_max, c.inactive);
+  std::printf("    \"step_ns\": {\"unconstrained\": %.4g, \"inactive\": %.4g, \"active\": %.4g},\n", un.median_ns,
+              in.median_ns, ac.median_ns);
+  std::printf("    \"ratio_inactive_vs_unconstrained\": %.4g,\n", c.steps.ratio[1]);
+  std::printf("    \"ratio_active_vs_unconstrained\": %.4g,\n", c.steps.ratio[2]);
+  std::printf("    \"timings_ns_per_sample\": {\n");
+  print_timing("unconstrained", un);
+  print_timing("inactive", in);
+  print_timing("active", ac, true);
+  std::printf("    },\n");
+  std::printf("    \"per_step_ns\": {\"method\": \"steady_clock around each step, less the median back-to-back read\", "
+              "\"clock_overhead_ns\": %.4g, \"reps\": %d, \"steps_per_rep\": %lld,\n",
+              c.clock_overhead_ns, c.step_reps, c.steps_per_rep);
+  std::printf("      \"median\": %.4g, \"p99\": %.4g, \"p999\": %.4g, \"max\": %.4g,\n", c.pooled_median, c.pooled_p99,
+              c.pooled_p999, c.pooled_max);
+  std::printf("      \"sample_median_mean\": %.4g, \"worst_sample_median\": %.4g, \"worst_sample\": [%d, %d],\n",
+              c.sample_median_mean, c.worst_sample_median, int(c.worst_k), int(c.worst_t));
+  std::printf("      \"active_sample_median\": %.4g, \"active_worst_sample_median\": %.4g, "
+              "\"inactive_sample_median\": %.4g, \"inactive_worst_sample_median\": %.4g},\n",
+              c.active_median, c.active_worst, c.inactive_median, c.inactive_worst);
+  std::printf("    \"samples_per_batch\": {\n");
+  print_summary("qp_ran", c.active_per_batch);
+  print_summary("at_amplitude_bound", c.amplitude_per_batch);
+  print_summary("at_rate_bound", c.rate_per_batch, true);
+  std::printf("    },\n");
+  std::printf("    \"qp_iterations\": {\"mean\": %.4g, \"max\": %d},\n", c.iter_mean, c.iter_max);
+  std::printf("    \"qp_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g, \"mean\": %.4g, \"max\": %.4g},\n",
+              int(c.qp_batch), c.qp_count, c.qp_median, c.qp_mean, c.qp_max);
+  std::printf("    \"qp_feasible_check_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g},\n", int(c.qp_batch),
+              c.check_count, c.check_median);
+  std::printf("    \"relaxed_samples\": %lld, \"ep_last\": %.6g, \"ep_last_unconstrained\": %.3g,\n", c.relaxed, c.ep_last,
+              c.ep_last_unconstrained);
+  std::printf("    \"checks\": {\"replay_max_du\": %.3g, \"inactive_vs_unconstrained_max_du\": %.3g, "
+              "\"qp_mirror_max_du\": %.3g, \"qp_unsolved\": %d}\n",
+              c.replay_diff, c.inactive_diff, c.mirror_diff, c.unsolved);
+  std::printf("  },\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int reps = 21;
   double min_s = 0.02;  // at least 20 ms per repetition
+  int step_reps = 1000;  // replays of the binding run with every step timed alone
   Index K = 30;
   std::string name = "stable";
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) {
       reps = 5;
       min_s = 0.002;
+      step_reps = 50;
     } else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) {
       reps = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--step-reps") && i + 1 < argc) {
+      step_reps = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--case") && i + 1 < argc) {
       name = argv[++i];
     } else if (!std::strcmp(argv[i], "--iterations") && i + 1 < argc) {
       K = std::atoi(argv[++i]);
     } else {
-      std::fprintf(stderr, "usage: ipilc_bench [--quick] [--reps R] [--case stable|unstable] [--iterations K]\n");
+      std::fprintf(stderr,
+                   "usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]\n");
       return 2;
     }
   }
   if (reps < 5) reps = 5;  // medians of at least 5 repetitions
   if (K < 1) K = 1;
+  if (step_reps < 5) step_reps = 5;
   const ipilc::PaperCase* pc = nullptr;
   for (const ipilc::PaperCase& c : ipilc::paper_cases)
     if (name == c.name) pc = &c;
@@ -359,6 +784,9 @@ int main(int argc, char** argv) {
   const StepResult fd = bench_library<double, 2, 2, 4, 3>(*pc, K, reps, min_s);
   const StepResult ff = bench_library<float, 2, 2, 4, 3>(*pc, K, reps, min_s);
   const StepResult dd = bench_library<double, D, D, D, D>(*pc, K, reps, min_s);
+
+  // The constrained step: bounds that never bind, and bounds that bind.
+  const ConstrainedResult cons = bench_constrained<2, 2, 4, 3>(*pc, K, reps, min_s, step_reps);
 
   // The straightforward form, replayed on the fixed-double recording; its inputs must agree.
   Library<double, 2, 2, 4, 3> lib(*pc);
@@ -376,6 +804,7 @@ int main(int argc, char** argv) {
               fd.step.median_ns, ff.step.median_ns, dd.step.median_ns);
   std::printf("  \"step_ns_straightforward\": %.4g,\n", sft.median_ns);
   std::printf("  \"speedup_fixed_double_vs_straightforward\": %.4g,\n", sft.median_ns / fd.step.median_ns);
+  print_constrained(cons);
   std::printf("  \"timings_ns_per_sample\": {\n");
   print_timing("step_fixed_double", fd.step);
   print_timing("step_fixed_float", ff.step);

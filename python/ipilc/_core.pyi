@@ -33,6 +33,13 @@ class Status:
     no_undo: ClassVar[Status]
     adaptation: ClassVar[Status]
     divergence: ClassVar[Status]
+    bound_length: ClassVar[Status]
+    amplitude_bounds: ClassVar[Status]
+    rate_bound: ClassVar[Status]
+    increment_bound: ClassVar[Status]
+    actuator: ClassVar[Status]
+    applied: ClassVar[Status]
+    unbounded: ClassVar[Status]
     diverging: ClassVar[Status]
     not_ready: ClassVar[Status]
     __members__: ClassVar[dict[str, Status]]
@@ -55,6 +62,8 @@ class _Defaults(TypedDict):
 class _RunOutput(TypedDict, total=False):
     errors: npt.NDArray[np.floating[Any]]
     faults: npt.NDArray[np.int64]
+    relaxed: npt.NDArray[np.int64]  # samples per batch whose bounds were relaxed
+    u_plant: npt.NDArray[np.floating[Any]]  # only with an actuator: the input it applied
     diverged_at: int  # the first batch the divergence guard flagged, 0 for none
     level: float  # the guard's level after the run (Controller::level)
     y: npt.NDArray[np.floating[Any]]
@@ -94,6 +103,9 @@ max_M: int
 max_T: int
 paper_cases: list[_PaperCase]
 
+# (u_min, u_max, du_max, v_max): each None, or 1 or T values
+_Bounds = tuple[npt.ArrayLike | None, npt.ArrayLike | None, npt.ArrayLike | None, npt.ArrayLike | None]
+
 def message(status: Status) -> str: ...
 def check_model(a: npt.ArrayLike, b: npt.ArrayLike) -> Status: ...
 def check_design(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float = ...) -> Status: ...
@@ -110,14 +122,19 @@ def run(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, 
         values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str, lambda0: float, iterations: int,
         plant_a: npt.ArrayLike, plant_b: npt.ArrayLike, disturbance: npt.ArrayLike | None,
         noise: npt.ArrayLike | None, u0: npt.ArrayLike | None, y0: npt.ArrayLike | None, keep: int,
-        adapt: tuple[float, float, float] | None, divergence: float, stop: bool) -> _RunOutput: ...
+        adapt: tuple[float, float, float] | None, divergence: float, stop: bool, bounds: _Bounds,
+        actuator: tuple[float, float, float, bool] | None) -> _RunOutput: ...
 def run_float32(a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
                 times: npt.ArrayLike, values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str,
                 lambda0: float, iterations: int, plant_a: npt.ArrayLike, plant_b: npt.ArrayLike,
                 disturbance: npt.ArrayLike | None, noise: npt.ArrayLike | None, u0: npt.ArrayLike | None,
                 y0: npt.ArrayLike | None, keep: int, adapt: tuple[float, float, float] | None, divergence: float,
-                stop: bool) -> _RunOutput: ...
+                stop: bool, bounds: _Bounds, actuator: tuple[float, float, float, bool] | None) -> _RunOutput: ...
 def check_divergence(factor: float) -> Status: ...
+def check_constraints(bounds: _Bounds, T: int) -> Status: ...
+def check_actuator(u_min: float, u_max: float, du_max: float) -> Status: ...
+def sample_qp(W: npt.ArrayLike, vstar: npt.ArrayLike, up: npt.ArrayLike, u_last: float,
+              bounds: _Bounds) -> tuple[npt.NDArray[np.float64], int, int, bool, float]: ...
 
 class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]
@@ -136,11 +153,14 @@ class Online:
     def __init__(self, a: npt.ArrayLike, b: npt.ArrayLike, Q: npt.ArrayLike, S: npt.ArrayLike, gamma: float,
                  times: npt.ArrayLike, values: npt.ArrayLike, initial_reference: npt.ArrayLike, reference: str,
                  lambda0: float, u0: npt.ArrayLike | None, y0: npt.ArrayLike | None,
-                 adapt: tuple[float, float, float] | None, divergence: float) -> None: ...
+                 adapt: tuple[float, float, float] | None, divergence: float, bounds: _Bounds) -> None: ...
     def begin_batch(self) -> None: ...
     def step(self, y: float) -> float: ...
     def end_batch(self, y: float) -> float: ...
     def abort_batch(self) -> None: ...
+    def applied(self, u: float) -> None: ...
+    @property
+    def relaxed(self) -> int: ...
     @property
     def faults(self) -> int: ...
     @property

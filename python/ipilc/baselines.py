@@ -8,6 +8,13 @@ of the Markov parameters g_1, g_2, ... of B/A. The task needs only the rows t_1.
 - GradientP2P (Freeman et al. 2011): `L = beta G_p'`, default `beta = 1 / ||G_p||_2^2`.
 - NormOptimalP2P (Freeman & Tan 2013, without constraints): `L = R^-1 G_p' (Q^-1 + G_p R^-1 G_p')^-1`,
   an s x s solve.
+- ConstrainedNormOptimalP2P (Freeman & Tan 2013 with actuator bounds; IterativeLearningControl2.jl's
+  ConstrainedILC): the same cost, minimised over the whole batch as one QP per iteration subject to
+  the bounds of an :class:`ipilc.Constraints` (amplitude, rate with `u(-1) = 0`, batch-to-batch
+  increment), solved by OSQP through qpsolvers (``pip install ipilc[qp]``). The QP is sparse: with
+  `d = u - u_{k-1}` and `z = G_p d` its Hessian is `blockdiag(r I_T, Q)`, its constraints the s dense
+  rows `G_p d - z = 0` and the banded bound rows; a QP solver that finds no solution raises
+  LiftedSolverError.
 
 By default only the s rows of G are formed (`lifted="rows"`); `lifted="full"` forms all of G with
 lifted_matrix() first, for the cost comparison. For an unstable plant the entries of G grow like
@@ -17,24 +24,29 @@ entry, gain or output raises LiftedOverflowError instead of being returned.
 
 from __future__ import annotations
 
+import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
 from ._checks import integer, number, positive_definite, weight
+from .constraints import Constraints
 from .controller import check_batches, kept_iterations
 from .model import Carima, PointToPoint
 from .results import BatchResult
 
-__all__ = ["GradientP2P", "NormOptimalP2P", "LiftedResult", "LiftedMatrixError", "LiftedOverflowError",
-           "LiftedTooLargeError", "lifted_matrix", "point_rows"]
+__all__ = ["GradientP2P", "NormOptimalP2P", "ConstrainedNormOptimalP2P", "LiftedResult", "ConstrainedLiftedResult",
+           "LiftedMatrixError", "LiftedOverflowError", "LiftedTooLargeError", "LiftedSolverError", "lifted_matrix",
+           "point_rows"]
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
 LIFTED = ("rows", "full")
 
 
 class LiftedMatrixError(ValueError):
-    """A lifted-model computation that cannot be done: base of the two errors below."""
+    """A lifted-model computation that cannot be done: base of the three errors below."""
 
 
 class LiftedOverflowError(LiftedMatrixError, OverflowError):
@@ -43,6 +55,12 @@ class LiftedOverflowError(LiftedMatrixError, OverflowError):
 
 class LiftedTooLargeError(LiftedMatrixError, MemoryError):
     """The full T x T lifted matrix would exceed the memory cap; it is not formed."""
+
+
+class LiftedSolverError(LiftedMatrixError):
+    """The QP solver of ConstrainedNormOptimalP2P found no solution for an iteration, or failed (its
+    message names the iteration and the solver's status): bounds that admit no input, or a QP too badly
+    scaled for the solver (an unstable plant) that stops at its iteration limit or fails to factorise."""
 
 
 @dataclass(frozen=True, repr=False)
@@ -56,6 +74,22 @@ class LiftedResult(BatchResult):
     """
 
     point_errors: np.ndarray
+
+
+@dataclass(frozen=True, repr=False)
+class ConstrainedLiftedResult(LiftedResult):
+    """What :meth:`ConstrainedNormOptimalP2P.run` returns: a :class:`LiftedResult` with the QP solves.
+
+    Attributes
+    ----------
+    solve_time : ndarray, shape (iterations,)
+        Wall-clock seconds of each iteration's QP (building the solver's problem and solving it).
+    status : tuple of str
+        The solver's status of each iteration's QP (``'solved'`` for OSQP; any other raised).
+    """
+
+    solve_time: np.ndarray
+    status: tuple
 
 
 def _require_finite(x: np.ndarray, what: str, hint: str) -> np.ndarray:
@@ -177,6 +211,14 @@ class _LiftedP2P:
     def _params(self) -> str:
         return ""
 
+    def _stepper(self, task: PointToPoint):
+        """``step(k, u_{k-1}, e_{k-1}) -> u_k`` for iterations k = 1.. (k passed 0-based)."""
+        L = self.gain(task)
+        return lambda k, u, e: u + L @ e
+
+    def _result(self, step, **fields) -> LiftedResult:
+        return LiftedResult(**fields)
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.model!r}{self._params()}, lifted={self.lifted!r})"
 
@@ -207,14 +249,14 @@ class _LiftedP2P:
             When a gain, an input or an output overflows.
         """
         iterations, plant, w = check_batches(self.model, task, iterations, plant, disturbance, keep)
-        L = self.gain(task)
+        step = self._stepper(task)
         kept = iterations if keep == "all" else 1
         Y, U = np.zeros((kept, task.T + 1)), np.zeros((kept, task.T))
         E = np.zeros((iterations, task.s))
         u, e = np.zeros(task.T), task.values.copy()  # iteration 0: u_0 = 0, e_0 = y_r
         for k in range(iterations):
             with np.errstate(over="ignore", invalid="ignore"):
-                u = u + L @ e
+                u = step(k, u, e)
                 y = plant.simulate(u, None if w is None else w[k])
             _require_finite(u, f"input u of iteration {k + 1}", "the lifted update overflowed")
             _require_finite(y, f"plant output y(0..{task.T}) of iteration {k + 1}",
@@ -223,8 +265,8 @@ class _LiftedP2P:
             E[k] = e
             if keep == "all" or k == iterations - 1:
                 Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u
-        return LiftedResult(errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep), task=task,
-                            point_errors=E)
+        return self._result(step, errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep),
+                            task=task, point_errors=E)
 
 
 class GradientP2P(_LiftedP2P):
@@ -280,6 +322,21 @@ class GradientP2P(_LiftedP2P):
         return self.step_size(Gp) * Gp.T
 
 
+def _weights(q, r) -> tuple:
+    """Check the norm-optimal weights: q a positive scalar or an (s x s) array (checked SPD with the task)."""
+    if not (np.isfinite(number("r", r)) and r > 0):
+        raise ValueError(f"r must be a positive finite scalar (R = r I), got {r}")
+    q_arr = np.asarray(q, dtype=float)
+    if q_arr.ndim == 0 and not (np.isfinite(q_arr) and q_arr > 0):
+        raise ValueError(f"q must be a positive finite scalar or an SPD s x s matrix, got {q}")
+    return q, float(r)
+
+
+def _show_weights(q, r: float) -> str:
+    q = f"{float(q):g}" if np.ndim(q) == 0 else f"<{np.shape(q)[0]}x{np.shape(q)[1]} array>"
+    return f", q={q}, r={r:g}"
+
+
 class NormOptimalP2P(_LiftedP2P):
     """Norm-optimal point-to-point ILC (Freeman and Tan 2013, without constraints).
 
@@ -303,20 +360,264 @@ class NormOptimalP2P(_LiftedP2P):
     def __init__(self, model: Carima, q=1.0, r: float = 1.0, *, lifted: str = "rows",
                  max_bytes: int = MAX_LIFTED_BYTES):
         super().__init__(model, lifted, max_bytes)
-        if not (np.isfinite(number("r", r)) and r > 0):
-            raise ValueError(f"r must be a positive finite scalar (R = r I), got {r}")
-        q_arr = np.asarray(q, dtype=float)
-        if q_arr.ndim == 0 and not (np.isfinite(q_arr) and q_arr > 0):
-            raise ValueError(f"q must be a positive finite scalar or an SPD s x s matrix, got {q}")
-        self.q = q
-        self.r = float(r)
+        self.q, self.r = _weights(q, r)
 
     def _params(self) -> str:
-        q = f"{float(self.q):g}" if np.ndim(self.q) == 0 else f"<{np.shape(self.q)[0]}x{np.shape(self.q)[1]} array>"
-        return f", q={q}, r={self.r:g}"
+        return _show_weights(self.q, self.r)
 
     def gain(self, task: PointToPoint) -> np.ndarray:
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
         Q = positive_definite("q", weight("q", self.q, task.s))
         M = np.linalg.inv(Q) + _gram(Gp) / self.r  # Q^-1 + G_p R^-1 G_p' (s x s, SPD)
         return cho_solve(cho_factor(M), Gp).T / self.r  # R^-1 G_p' M^-1 (M symmetric)
+
+
+# Solver settings, per qpsolvers solver name (any other solver runs with its defaults). OSQP stops when
+# the primal and dual residuals are below eps_abs + eps_rel * (scale of the problem's terms), then
+# polishes: it guesses the active set and solves that equality-constrained KKT system directly, so a
+# polished solution satisfies its active bounds to round-off and the others to eps_abs = 1e-9 (in
+# practice; the guarantee is OSQP's tolerance). On the stable paper case OSQP takes 200-450 ADMM
+# iterations per QP for T = 100..10^4 with binding bounds, on the unstable one (T = 100) up to ~11000:
+# max_iter = 50000 leaves room for these tight tolerances, and bounds the time spent before
+# "maximum iterations reached" (which raises LiftedSolverError) on a QP too badly scaled to solve.
+# Clarabel (interior point) gets u to about the square root of its gap tolerance (on the stable
+# case: 1e-6 at 1e-12; at 1e-15 it stops "AlmostSolved", which raises).
+QP_SETTINGS = {
+    "osqp": dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=50_000),
+    "clarabel": dict(tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12, tol_ktratio=1e-12, max_iter=500),
+}
+
+
+def _qpsolvers():
+    try:
+        import qpsolvers
+    except ImportError:
+        raise ImportError("ConstrainedNormOptimalP2P needs qpsolvers with OSQP: pip install ipilc[qp]") from None
+    return qpsolvers
+
+
+def _solver_settings(qpsolvers, solver: str) -> dict:
+    settings = dict(QP_SETTINGS.get(solver, {}))
+    if solver == "osqp":
+        import osqp
+
+        if int(str(getattr(osqp, "__version__", "1")).split(".")[0]) < 1:  # OSQP 0.6 named it polish
+            settings["polish"] = settings.pop("polishing")
+    return settings
+
+
+def _status(solution) -> str:
+    extras = solution.extras or {}
+    status = getattr(extras.get("info"), "status", None)  # OSQP
+    if status is None:
+        status = extras.get("status")  # Clarabel and others
+    if status is None:
+        return "found" if solution.found else "not found"
+    return str(status)
+
+
+_INFEASIBLE = ("the bounds admit no input (from u_{k-1}, u_0 = 0: each u(t) must be within v_max(t) of it, "
+               "in [u_min(t), u_max(t)] and within du_max(t) of u(t-1), u(-1) = 0)")
+_ILL = ("the lifted rows may be too badly scaled for the solver (an unstable plant: |g_t| grows like "
+        "|pole|^t over the batch)")
+
+
+class _BatchQP:
+    """One iteration's QP of ConstrainedNormOptimalP2P, its structure built once per run.
+
+    Variables ``x = [d; z]``, ``d = u - u_{k-1}`` (T), ``z = G_p d`` (s): minimise
+    ``1/2 (r d'd + z'Qz) - e'Qz`` (half the cost, less a constant) subject to ``G_p d - z = 0`` and
+    the finite bounds as one-sided rows ``G x <= h``: amplitude and increment merged per sample
+    (``max(u_min - u_{k-1}, -v_max) <= d <= min(u_max - u_{k-1}, v_max)``), then the rate
+    ``|D (u_{k-1} + d)| <= du_max`` with D the first difference and ``u(-1) = 0``.
+    """
+
+    def __init__(self, Gp: np.ndarray, Q: np.ndarray, r: float, bounds: dict, solver: str, qpsolvers):
+        s, T = Gp.shape
+        self.T, self.Q, self.solver, self.qpsolvers = T, Q, solver, qpsolvers
+        self.settings = _solver_settings(qpsolvers, solver)
+        self.P = sp.block_diag((r * sp.identity(T, format="csc"), sp.csc_matrix(Q)), format="csc")
+        self.A = sp.hstack((sp.csc_matrix(Gp), -sp.identity(s, format="csc")), format="csc")
+        self.b = np.zeros(s)
+        self.bounds = bounds
+        self.hi = np.isfinite(bounds["u_max"]) | np.isfinite(bounds["v_max"])  # rows e_t' d <= hi_t
+        self.lo = np.isfinite(bounds["u_min"]) | np.isfinite(bounds["v_max"])  # rows -e_t' d <= -lo_t
+        self.rate = np.isfinite(bounds["du_max"])  # rows +-(d_t - d_{t-1}) <= ...
+        eye = sp.identity(T, format="csr")
+        D = (eye - sp.eye(T, k=-1, format="csr")).tocsr()
+        rows = [eye[self.hi], -eye[self.lo], D[self.rate], -D[self.rate]]
+        C = sp.vstack(rows, format="csr")
+        self.G = sp.hstack((C, sp.csr_matrix((C.shape[0], s))), format="csc") if C.shape[0] else None
+        self.times: list = []
+        self.status: list = []
+
+    def h(self, u: np.ndarray) -> np.ndarray | None:
+        if self.G is None:
+            return None
+        b = self.bounds
+        du = np.diff(u, prepend=0.0)  # u(t) - u(t-1), u(-1) = 0
+        hi = np.minimum(b["u_max"] - u, b["v_max"])
+        lo = np.maximum(b["u_min"] - u, -b["v_max"])
+        rate = b["du_max"][self.rate]
+        return np.concatenate((hi[self.hi], -lo[self.lo], rate - du[self.rate], rate + du[self.rate]))
+
+    def __call__(self, k: int, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        q = np.concatenate((np.zeros(self.T), -self.Q @ e))
+        problem = self.qpsolvers.Problem(self.P, q, self.G, self.h(u), self.A, self.b)
+        start = time.perf_counter()
+        with warnings.catch_warnings():  # the solver's "no solution" warnings: its status is raised below
+            warnings.simplefilter("ignore")
+            try:
+                solution = self.qpsolvers.solve_problem(problem, solver=self.solver, **self.settings)
+            except Exception as err:  # e.g. OSQP's failed KKT factorisation (entries ~1e100, unstable plant)
+                raise LiftedSolverError(f"{self.solver} failed on the QP of iteration {k + 1} "
+                                        f"({type(err).__name__}: {err}); {_ILL}") from err
+        self.times.append(time.perf_counter() - start)
+        status = _status(solution)
+        self.status.append(status)
+        x = solution.x
+        if not solution.found or x is None or not np.all(np.isfinite(x)):
+            hint = (_INFEASIBLE if "infeasib" in status.lower() else
+                    f"{_ILL}, or the solver stopped at its iteration limit (QP_SETTINGS)")
+            raise LiftedSolverError(f"{self.solver} found no solution for the QP of iteration {k + 1} "
+                                    f"(status {status!r}): {hint}")
+        return u + x[:self.T]
+
+
+class ConstrainedNormOptimalP2P(_LiftedP2P):
+    """Norm-optimal point-to-point ILC with actuator bounds: one QP over the whole batch per iteration.
+
+    Freeman and Tan (2013) with constraints, as IterativeLearningControl2.jl's ConstrainedILC:
+
+    ``u_k = argmin (e_{k-1} - G_p (u - u_{k-1}))' Q (e_{k-1} - G_p (u - u_{k-1})) + r ||u - u_{k-1}||^2``
+
+    subject to, for t = 0..T-1, ``u_min(t) <= u(t) <= u_max(t)``, ``|u(t) - u(t-1)| <= du_max(t)``
+    with ``u(-1) = 0``, and ``|u(t) - u_{k-1}(t)| <= v_max(t)``; ``e_{k-1} = y_r - Phi y_{k-1}`` is
+    the measured point error of the previous batch and ``u_0 = 0``. Without bounds (or where none
+    binds) this is :class:`NormOptimalP2P`'s update. The QP is solved by OSQP through qpsolvers, in
+    a sparse form (module docstring) with tolerances ``eps_abs = eps_rel = 1e-9`` and polishing
+    (``QP_SETTINGS``): bounds hold to about 1e-9. Unlike IPILC's constrained step (one small QP per
+    sample), the QP has T + s variables and its constraint matrix s dense rows of length T; memory
+    grows like s T, time like T (about 1 s per iteration at T = 10^4 on the stable paper case). On an
+    unstable plant the lifted rows grow like ``|pole|^t``: OSQP then fails to converge
+    (LiftedSolverError) long before they overflow (LiftedOverflowError).
+
+    Parameters
+    ----------
+    model : Carima
+        The model the lifted matrix is formed from.
+    constraints : Constraints
+        The actuator bounds (:class:`ipilc.Constraints`); arrays must have T values for the task.
+    q : float or array_like, shape (s, s), optional
+        Q: a positive scalar (that multiple of I) or a symmetric positive definite matrix.
+    r : float, optional
+        R = r I, r > 0.
+    lifted : {'rows', 'full'}, optional
+        See :func:`point_rows`.
+    max_bytes : int, optional
+        See :func:`lifted_matrix`.
+    solver : str, optional
+        The qpsolvers solver: 'osqp' (default) or 'clarabel' with the settings of ``QP_SETTINGS``,
+        any other of ``qpsolvers.available_solvers`` with its defaults.
+
+    Raises
+    ------
+    TypeError
+        If constraints is not an :class:`ipilc.Constraints`, or model not a Carima.
+    ValueError
+        If q, r or lifted is invalid, or solver is not a string.
+
+    Examples
+    --------
+    >>> case = paper_case("stable")
+    >>> ilc = ConstrainedNormOptimalP2P(case.model, Constraints(u_min=-0.8, u_max=0.8, du_max=0.3))
+    >>> res = ilc.run(case.task, 5)
+    >>> bool(np.abs(res.u).max() <= 0.8 + 1e-7), res.status[-1]
+    (True, 'solved')
+    """
+
+    def __init__(self, model: Carima, constraints: Constraints, q=1.0, r: float = 1.0, *, lifted: str = "rows",
+                 max_bytes: int = MAX_LIFTED_BYTES, solver: str = "osqp"):
+        super().__init__(model, lifted, max_bytes)
+        if not isinstance(constraints, Constraints):
+            raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
+        if not isinstance(solver, str):
+            raise ValueError(f"solver must be the name of a qpsolvers solver, got {solver!r:.40}")
+        self.constraints = constraints
+        self.q, self.r = _weights(q, r)
+        self.solver = solver
+
+    def _params(self) -> str:
+        return f", {self.constraints!r}{_show_weights(self.q, self.r)}, solver={self.solver!r}"
+
+    def gain(self, task: PointToPoint) -> np.ndarray:
+        """Not defined: the constrained update is a QP, not a linear gain (NormOptimalP2P's is its unconstrained one).
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times.
+
+        Returns
+        -------
+        ndarray
+            Never.
+
+        Raises
+        ------
+        NotImplementedError
+            Always.
+        """
+        raise NotImplementedError("ConstrainedNormOptimalP2P has no linear gain: its update is a QP; "
+                                  "NormOptimalP2P(model, q, r).gain(task) is its unconstrained one")
+
+    def _stepper(self, task: PointToPoint) -> _BatchQP:
+        qpsolvers = _qpsolvers()
+        if self.solver not in qpsolvers.available_solvers:
+            raise ValueError(f"solver {self.solver!r} is not one of qpsolvers' available solvers "
+                             f"{qpsolvers.available_solvers}")
+        bounds = self.constraints.arrays(task.T)  # ValueError naming a bound of the wrong length
+        Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
+        Q = positive_definite("q", weight("q", self.q, task.s))
+        _gram(Gp)  # the same overflow check as NormOptimalP2P: rows too large to square
+        return _BatchQP(Gp, Q, self.r, bounds, self.solver, qpsolvers)
+
+    def _result(self, step, **fields) -> ConstrainedLiftedResult:
+        return ConstrainedLiftedResult(**fields, solve_time=np.array(step.times), status=tuple(step.status))
+
+    def run(self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None,
+            keep: str = "all") -> ConstrainedLiftedResult:
+        """Run batches k = 1..iterations, each input the solution of the batch QP, against a simulated plant.
+
+        Parameters
+        ----------
+        task : PointToPoint
+            The critical times and targets.
+        iterations : int
+            Number of batches, >= 1.
+        plant : Carima, optional
+            The simulated plant; default: the model.
+        disturbance : array_like, shape (iterations, T+1), optional
+            ``w(t,k)`` added to the plant equation (eq. 1).
+        keep : {'all', 'last'}, optional
+            Keep y and u of every batch, or of the last only.
+
+        Returns
+        -------
+        ConstrainedLiftedResult
+            A LiftedResult with each QP's solve time and solver status.
+
+        Raises
+        ------
+        ImportError
+            Without qpsolvers (``pip install ipilc[qp]``).
+        ValueError
+            If a bound array does not have T values (naming it), or the solver is not available.
+        LiftedOverflowError
+            When the lifted rows, an input or an output overflow (an unstable plant over a long batch).
+        LiftedTooLargeError
+            With ``lifted='full'`` above max_bytes.
+        LiftedSolverError
+            When the solver finds no solution for an iteration's QP (named, with the solver's status).
+        """
+        return super().run(task, iterations, plant, disturbance, keep)  # type: ignore[return-value]

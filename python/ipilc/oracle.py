@@ -206,7 +206,10 @@ def sample_qp(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, u
     ``u_min_j <= u_j <= u_max_j``, ``|u_j - u_{j-1}| <= du_max_j``, ``|V_j| <= v_max_j``; when that
     admits no solution (a linear program decides), without the increment bounds, then without the
     rate bounds too. Returns (V, kept) with kept in {'all', 'no_increment', 'amplitude'}."""
-    import qpsolvers  # a test dependency (ipilc[qp])
+    try:
+        import qpsolvers
+    except ImportError:
+        raise ImportError("the oracle's constrained step needs qpsolvers with Clarabel: pip install ipilc[qp]") from None
     from scipy.optimize import linprog
 
     Mt = W.shape[0]

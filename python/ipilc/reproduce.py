@@ -35,6 +35,9 @@ NOISE_WINDOW = slice(10, 50)  # iterations 11-50
 CERT_LAMBDAS = np.linspace(-1.95, -0.05, 39)  # lambda0 for rho(W) of each case
 HEAT_LAMBDAS = np.linspace(-1.9, -0.1, 19)
 HEAT_RATIOS = np.logspace(-2, 4, 13)  # Q/S, with Q = 5: S = 5 / ratio
+# Fig. 7 (beyond the paper): actuator limits at a fraction of the unconstrained run's peak |u| and of
+# its largest sample-to-sample change; the applied-input study over WINDUP_ITERATIONS batches.
+LIMIT_AMPLITUDE, LIMIT_RATE, WINDUP_ITERATIONS = 0.6, 0.6, 150
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -123,6 +126,55 @@ class Certificates:
     heat: np.ndarray  # (len(HEAT_RATIOS), len(HEAT_LAMBDAS)), case 2, UR
 
 
+@dataclass(frozen=True)
+class LimitRuns:
+    """Fig. 7: per case, E_p of unconstrained IPILC-UR, constrained IPILC-UR and the constrained lifted
+    baseline (None when qpsolvers is missing, or a LiftedMatrixError's text), their last inputs and the
+    bounds; and case 2 against an actuator the controller does not know, with and without feedback."""
+
+    bounds: dict[str, tuple[float, float]]  # case -> (u_max = -u_min, du_max)
+    errors: dict[str, dict[str, np.ndarray]]  # case -> method -> E_p(1..K)
+    inputs: dict[str, dict[str, np.ndarray]]  # case -> method -> u(., K)
+    lifted: dict[str, str]  # case -> "no error" or why the lifted baseline did not run
+    windup: dict[str, np.ndarray]  # "feedback"/"no feedback" -> E_p(1..WINDUP); "*_u": max |u| commanded per batch
+
+
+def limits(cases: dict, iterations: int) -> LimitRuns:
+    """Fig. 7: IPILC-UR with actuator limits, against the constrained lifted baseline."""
+    from .constraints import Actuator, Constraints
+
+    bounds, errors, inputs, lifted = {}, {}, {}, {}
+    for key, case in cases.items():
+        free = IPILC(case.model, **case.tuning).run(case.task, iterations, lambda0=case.lambda0,
+                                                   initial_reference=INITIAL_REFERENCE)
+        amp = LIMIT_AMPLITUDE * float(np.abs(free.u).max())
+        rate = LIMIT_RATE * float(np.abs(np.diff(np.c_[np.zeros(iterations), free.u], axis=1)).max())
+        c = Constraints(u_min=-amp, u_max=amp, du_max=rate)
+        bounded = IPILC(case.model, **case.tuning, constraints=c).run(case.task, iterations, lambda0=case.lambda0,
+                                                                       initial_reference=INITIAL_REFERENCE)
+        bounds[key] = (amp, rate)
+        errors[key] = {"IPILC-UR": free.errors, "IPILC-UR, bounded": bounded.errors}
+        inputs[key] = {"IPILC-UR": free.u[-1], "IPILC-UR, bounded": bounded.u[-1]}
+        try:
+            res = baselines.ConstrainedNormOptimalP2P(case.model, c).run(case.task, iterations)
+            errors[key]["lifted QP (OSQP)"], inputs[key]["lifted QP (OSQP)"] = res.errors, res.u[-1]
+            lifted[key] = "no error"
+        except ImportError as err:
+            lifted[key] = str(err)
+        except baselines.LiftedMatrixError as err:
+            lifted[key] = f"{type(err).__name__}: {err}"
+    stable = cases["stable"]
+    amp = bounds["stable"][0]
+    windup = {}
+    for label, feedback in (("feedback", True), ("no feedback", False)):
+        r = IPILC(stable.model, **stable.tuning).run(
+            stable.task, WINDUP_ITERATIONS, reference="fixed", lambda0=stable.lambda0, on_divergence="ignore",
+            initial_reference=INITIAL_REFERENCE, actuator=Actuator(u_min=-amp, u_max=amp, feedback=feedback))
+        windup[label] = r.errors
+        windup[label + "_u"] = np.abs(r.u if r.u_commanded is None else r.u_commanded).max(axis=1)
+    return LimitRuns(bounds, errors, inputs, lifted, windup)
+
+
 def certificates(cases: dict, iterations: int) -> Certificates:
     """The certificates of Fig. 8, each from ipilc.analysis (the map the core computes)."""
     rho_ur, rho_fr, predicted = {}, {}, {}
@@ -155,6 +207,7 @@ class Section4:
     late: LateRuns
     noise: NoiseRuns  # Fig. 9, beyond the paper
     certificates: Certificates  # Fig. 8, beyond the paper
+    limits: LimitRuns  # Fig. 7, beyond the paper
 
 
 def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
@@ -194,7 +247,8 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
                     study=study, eq27=robustness(stable, "eq27", seeds, iterations),
                     white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
                     late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted), noise=noise_study(stable, seeds),
-                    certificates=certificates({"unstable": unstable, "stable": stable}, iterations))
+                    certificates=certificates({"unstable": unstable, "stable": stable}, iterations),
+                    limits=limits({"stable": stable, "unstable": unstable}, iterations))
 
 
 def table(data: Section4) -> str:
@@ -260,7 +314,7 @@ STYLE = {"IPILC-UR": dict(color="C0", lw=2), "IPILC-FR": dict(color="C1", lw=2),
 
 
 def write_figures(data: Section4, out: Path) -> list[Path]:
-    """Figs. 1-6 (the paper's) and 9 (the learning gain) as out/figN.png with out/figN.csv; returns the
+    """Figs. 1-6 (the paper's), 7 (actuator limits), 8 and 9 as out/figN.png with out/figN.csv; returns the
     paths written."""
     from matplotlib.figure import Figure
 
@@ -405,6 +459,55 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     _save_csv(out / "fig8_heat.csv", heat_header, [HEAT_RATIOS] + list(cert.heat.T))
     save(fig, 8)
     paths.append(out / "fig8_heat.csv")
+
+    # Fig. 7: what actuator limits cost in convergence, and learning from the applied input
+    lim = data.limits
+    fig = Figure(figsize=(13.5, 7.6), layout="constrained")
+    axes = fig.subplots(2, 3)
+    header, cols = ["k"], [k]
+    styles = {"IPILC-UR": ("C0", "-"), "IPILC-UR, bounded": ("C1", "-"), "lifted QP (OSQP)": ("C2", "--")}
+    for row, key in enumerate(("stable", "unstable")):
+        ex, ux = axes[row, 0], axes[row, 1]
+        amp, rate = lim.bounds[key]
+        number = "12"[key == "stable"]
+        for name, e in lim.errors[key].items():
+            color, ls = styles[name]
+            ex.semilogy(k, _positive(e), color=color, ls=ls, lw=2, label=name)
+            ux.step(np.arange(lim.inputs[key][name].size), lim.inputs[key][name], where="post",
+                    color=color, ls=ls, lw=1.5, label=name)
+            header.append(f"{key}_{name.replace(', ', '_').replace(' ', '_')}")
+            cols.append(e)
+        ux.axhline(amp, color="k", lw=0.8, ls=":")
+        ux.axhline(-amp, color="k", lw=0.8, ls=":", label=f"|u| <= {amp:.3g}, |du| <= {rate:.3g}")
+        ex.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ad'[row]}) case {number} ({key}): E_p")
+        ux.set(xlabel="t", ylabel=f"u(t, {data.iterations})", title=f"({'be'[row]}) case {number}: inputs, k = "
+               f"{data.iterations}")
+        if lim.lifted[key] != "no error":
+            ex.text(0.02, 0.02, "lifted QP: " + lim.lifted[key][:60], transform=ex.transAxes, fontsize=7)
+        for a in (ex, ux):
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=8)
+    kw = np.arange(1, WINDUP_ITERATIONS + 1)
+    wx, cx = axes[0, 2], axes[1, 2]
+    for label, color in (("feedback", "C1"), ("no feedback", "C3")):
+        wx.semilogy(kw, _positive(lim.windup[label]), color=color, lw=2, label=f"applied input: {label}")
+        cx.semilogy(kw, lim.windup[label + "_u"], color=color, lw=2, label=f"{label}")
+    cx.axhline(lim.bounds["stable"][0], color="k", lw=0.8, ls=":", label="actuator limit")
+    wx.set(xlabel="iteration k", ylabel="E_p(k)", title="(c) case 2, FR, a saturating actuator the controller does "
+           "not know")
+    cx.set(xlabel="iteration k", ylabel="max |u| the controller remembers", title="(f) the commands wind up "
+           "without feedback")
+    for a in (wx, cx):
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"Fig. 7: actuator limits, |u| <= {LIMIT_AMPLITUDE:.0%} of the unconstrained peak, |du| <= "
+                 f"{LIMIT_RATE:.0%} of its largest step (conventions §10)")
+    _save_csv(out / "fig7.csv", header, cols)
+    save(fig, 7)
+    _save_csv(out / "fig7_windup.csv", ["k", "feedback", "no_feedback", "feedback_max_u", "no_feedback_max_u"],
+              [kw, lim.windup["feedback"], lim.windup["no feedback"], lim.windup["feedback_u"],
+               lim.windup["no feedback_u"]])
+    paths.append(out / "fig7_windup.csv")
     return paths
 
 

@@ -346,3 +346,162 @@ def test_gamma_flag_agrees_with_python(fwsim, tmp_path, gamma):
     res = ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), 20, lambda0=c["lambda0"])
     assert_agree_double(run, res)
     assert not np.allclose(run.u, python_flag(20).u)  # gamma changed something
+
+
+# ---- Actuator limits (--u-min --u-max --du-max --v-max: the Bounded instantiation) -------------------
+# Limits that bind. Paper case 2: its unconstrained peak |u| is 1.2708 (30 iterations), its peak rate
+# |u(t) - u(t-1)| 0.415 and its peak increment |u(t,k) - u(t,k-1)| 0.033; the flag case: 0.828, 0.246
+# and 0.084. None of these runs relaxes a bound (Result.relaxed all zero); BOUNDED_RELAXED does.
+BOUNDED = {
+    "stable": (["--case", "stable"], dict(u_min=-0.76, u_max=0.76, du_max=0.25, v_max=0.1)),
+    "stable-rate": (["--case", "stable"], dict(u_min=-0.76, u_max=0.76, du_max=0.25)),
+    "flag": (FLAG_ARGS, dict(u_min=-0.6, u_max=0.6, du_max=0.15, v_max=0.05)),
+    "flag-increment": (FLAG_ARGS, dict(u_min=-0.7, u_max=0.7, v_max=0.05)),
+}
+# From u(., 0) = 0, u >= 0.2 is out of reach of v_max = 0.1 (and at t = 0 of du_max = 0.3 from rest):
+# every sample of the first batch relaxes v_max.
+BOUNDED_RELAXED = (["--case", "stable"], dict(u_min=0.2, u_max=2.0, du_max=0.3, v_max=0.1))
+
+
+def bound_flags(bounds: dict) -> list[str]:
+    return [a for name, v in bounds.items() for a in (f"--{name.replace('_', '-')}", repr(v))]
+
+
+def python_bounded(args: list[str], bounds: dict, K: int, dtype=np.float64) -> ipilc.Result:
+    constraints = ipilc.Constraints(**bounds)
+    if args[:1] == ["--case"]:
+        pc = ipilc.paper_case(args[1])
+        ctl = ipilc.IPILC(pc.model, **pc.tuning, constraints=constraints)
+        return ctl.run(pc.task, iterations=K, lambda0=pc.lambda0, dtype=dtype)
+    c = FLAG_CASE
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], constraints=constraints)
+    return ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), iterations=K, lambda0=c["lambda0"],
+                   dtype=dtype)
+
+
+def relaxed_of(stderr: str, K: int) -> np.ndarray:
+    """The per-iteration relaxed-sample counts of firmware_sim's stderr lines (0 where none)."""
+    counts = np.zeros(K, dtype=int)
+    for k, n in re.findall(r"iteration (\d+): (\d+) sample\(s\) with relaxed bounds", stderr):
+        counts[int(k) - 1] = int(n)
+    return counts
+
+
+def assert_within_bounds(u: np.ndarray, bounds: dict, dtype=np.float64, increment=True):
+    """The applied inputs of the CSV (K x T) against the limits as the run holds them (rounded to
+    dtype): the amplitude exactly (it is never relaxed, and the applied input is clamped into it),
+    the rate (u(-1,k) = 0) and the increment (u(t,0) = 0) up to the QP's rounding allowance, a few
+    ulps of the terms."""
+    eps = float(np.finfo(dtype).eps)
+    b = {name: float(dtype(v)) for name, v in bounds.items()}
+    assert np.all(np.isfinite(u))
+    assert u.min() >= b.get("u_min", -np.inf) and u.max() <= b.get("u_max", np.inf)
+    scale = 16 * eps * np.abs(u).max()
+    if "du_max" in b:
+        assert np.abs(np.diff(u, axis=1, prepend=0.0)).max() <= b["du_max"] * (1 + 16 * eps) + scale
+    if "v_max" in b and increment:
+        assert np.abs(np.diff(u, axis=0, prepend=0.0)).max() <= b["v_max"] * (1 + 16 * eps) + scale
+
+
+@pytest.mark.parametrize("case", BOUNDED)
+def test_bounded_case_agrees_with_python_in_double(fwsim, tmp_path, case):
+    """Named cases take the fixed-size Bounded <2,2,4,3> path, flag cases the dynamic one; E_p to
+    1e-12 against ipilc.IPILC(..., constraints=...), the signals to 1e-9, the limits kept."""
+    args, bounds = BOUNDED[case]
+    K = 30
+    run = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", str(K)], tmp_path, case)
+    res = python_bounded(args, bounds, K)
+    assert_close(run.errors, res.errors, 1e-12)
+    assert_agree_double(run, res)
+    assert not res.relaxed.any() and "relaxed" not in run.stderr
+    assert_within_bounds(run.u, bounds)
+    # The limits bind: the unconstrained run breaks them, and the constrained one touches them.
+    free = (python_named(args[1], K) if args[0] == "--case" else python_flag(K)).u
+    assert np.abs(free).max() > max(-bounds["u_min"], bounds["u_max"])
+    assert np.isclose(run.u.max(), bounds["u_max"]) or np.isclose(run.u.min(), bounds["u_min"])
+    assert not np.allclose(run.u, free)
+
+
+@pytest.mark.parametrize("case", BOUNDED)
+def test_bounded_case_float_agrees_to_float_accuracy(fwsim, tmp_path, case):
+    """--float against the Python package's float32 run (and its double one). The QP's active set
+    is decided on rounded numbers, so the tolerance is looser than the unconstrained ULPS: measured
+    at most 7.3 eps32 max|y| on sqrt(E_p) against float32, 21 against double; 64 sqrt(s) allowed."""
+    args, bounds = BOUNDED[case]
+    K = 30
+    run = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", str(K), "--float"], tmp_path, case)
+    s = 4 if args[0] == "--case" else len(FLAG_CASE["times"])
+    for dtype in (np.float32, np.float64):
+        res = python_bounded(args, bounds, K, dtype=dtype)
+        tol = np.sqrt(s) * 2 * ULPS * EPS32 * max(1.0, np.abs(res.y).max())
+        assert np.abs(np.sqrt(run.errors) - np.sqrt(res.errors)).max() <= tol, dtype
+    assert np.abs(run.y - res.y).max() > 0  # float is not double
+    assert_within_bounds(run.u, bounds, np.float32)
+
+
+def test_relaxed_bounds_are_reported_per_iteration(fwsim, tmp_path):
+    args, bounds = BOUNDED_RELAXED
+    K = 10
+    run = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", str(K)], tmp_path, "relaxed")
+    res = python_bounded(args, bounds, K)
+    assert_close(run.errors, res.errors, 1e-12)
+    assert_agree_double(run, res)
+    T = run.u.shape[1]
+    assert res.relaxed[0] == T  # every sample of the first batch
+    np.testing.assert_array_equal(relaxed_of(run.stderr, K), res.relaxed)
+    assert "fault" not in run.stderr
+    # The amplitude is hard (never relaxed); the rate and increment hold wherever nothing was relaxed.
+    assert_within_bounds(run.u, bounds, increment=False)
+    ok = res.relaxed[1:] == 0
+    assert np.abs(np.diff(run.u, axis=0))[ok].max() <= bounds["v_max"] * (1 + 1e-12)
+
+
+def test_bounds_with_an_abort_are_undone_too(fwsim, tmp_path):
+    """The constrained step through abort_batch(): the same output as without the abort, bit for bit."""
+    args, bounds = BOUNDED["stable"]
+    plain = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", "8"], tmp_path, "plain")
+    aborted = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", "8", "--abort-at", "4:50"], tmp_path, "ab")
+    for what in ("errors", "y", "u", "r"):
+        np.testing.assert_array_equal(getattr(aborted, what), getattr(plain, what), err_msg=what)
+
+
+def core_message(**bounds) -> str:
+    """The core's message (ipilc::message(Constraints::check(T))) as the Python package raises it."""
+    pc = ipilc.paper_case("stable")
+    with pytest.raises(ValueError) as e:
+        ipilc.IPILC(pc.model, **pc.tuning, constraints=ipilc.Constraints(**bounds)).run(pc.task, 1)
+    return str(e.value)
+
+
+@pytest.mark.parametrize("flags,bounds", [
+    (["--u-min", "1", "--u-max", "0"], dict(u_min=1.0, u_max=0.0)),
+    (["--u-min", "nan"], dict(u_min=float("nan"))),
+    (["--u-min", "inf"], dict(u_min=float("inf"))),
+    (["--u-max", "-inf"], dict(u_max=-float("inf"))),
+    (["--du-max", "-0.5"], dict(du_max=-0.5)),
+    (["--du-max", "nan"], dict(du_max=float("nan"))),
+    (["--v-max", "-1e-300"], dict(v_max=-1e-300)),
+    (["--v-max", "nan"], dict(v_max=float("nan"))),
+])
+@pytest.mark.parametrize("where", ["named", "flags", "float"])
+def test_bad_bound_exits_2_with_the_core_message(fwsim, flags, bounds, where):
+    base = {"named": ["--case", "stable"], "flags": FLAG_ARGS, "float": ["--case", "stable", "--float"]}[where]
+    p = subprocess.run([fwsim, *base, *flags], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    first, usage = p.stderr.split("\n", 1)
+    assert first == "firmware_sim: " + core_message(**bounds)
+    assert usage.startswith("usage: firmware_sim --case")
+
+
+@pytest.mark.parametrize("flag", ["--u-min", "--u-max", "--du-max", "--v-max"])
+@pytest.mark.parametrize("value", ["x", "", "0.5,1", "1e"])
+def test_bound_that_is_not_a_number_exits_2(fwsim, flag, value):
+    p = subprocess.run([fwsim, "--case", "stable", flag, value], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.split("\n", 1)[0] == f"firmware_sim: {flag}: expected a number, got '{value}'"
+
+
+def test_usage_names_the_bound_flags(fwsim):
+    p = subprocess.run([fwsim, "--help"], capture_output=True, text=True, timeout=60)
+    for flag in ("--u-min", "--u-max", "--du-max", "--v-max"):
+        assert flag in p.stdout

@@ -29,7 +29,7 @@ def csv(path):
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-FIGURES = (1, 2, 3, 4, 5, 6, 8, 9)
+FIGURES = (1, 2, 3, 4, 5, 6, 7, 8, 9)
 
 
 def test_writes_the_figures_with_data(run):
@@ -41,7 +41,7 @@ def test_writes_the_figures_with_data(run):
         header, data = csv(out / f"fig{n}.csv")
         assert data.shape[1] == len(header) and np.all(np.isfinite(data))
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv"])
+        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv", "fig7_windup.csv"])
 
 
 def test_figure_data_show_the_claims(run):
@@ -94,6 +94,24 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
     h, heat = csv(out / "fig8_heat.csv")
     assert heat.shape == (13, 20) and h[0] == "q_over_s"
     assert np.isfinite(heat).all() and heat[:, 1:].min() < 0.3 and heat[:, 1:].max() > 0.9
+
+
+def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
+    _, out, _ = run
+    h, d = csv(out / "fig7.csv")
+    assert h == ["k", "stable_IPILC-UR", "stable_IPILC-UR_bounded", "stable_lifted_QP_(OSQP)",
+                 "unstable_IPILC-UR", "unstable_IPILC-UR_bounded", "unstable_lifted_QP_(OSQP)"]
+    col = {name: d[:, i] for i, name in enumerate(h)}
+    for key in ("stable", "unstable"):
+        assert col[f"{key}_IPILC-UR"][-1] < 1e-8  # unconstrained: the targets are reached
+        bounded = col[f"{key}_IPILC-UR_bounded"]
+        assert bounded[-1] > 1e3 * col[f"{key}_IPILC-UR"][-1]  # 60 % of the peak |u| cannot reach them
+        assert abs(bounded[-1] - bounded[-2]) <= 1e-6 * bounded[-1]  # but the bounded run has settled
+    h, w = csv(out / "fig7_windup.csv")
+    assert w.shape == (150, 5)
+    assert w[-1, 3] <= w[0, 3] + 1e-12  # with feedback the remembered input stays at the limit
+    assert w[-1, 4] > 10 * w[-1, 3]  # without, the commands wind up
+    assert w[-1, 1] < w[-1, 2]
 
 
 def test_prints_the_table(run):
