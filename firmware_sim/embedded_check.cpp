@@ -20,11 +20,17 @@ namespace ipilc {
   template struct Carima<S, n, m>;                                                                     \
   template struct Gains<S, n, m, N, M>;                                                                \
   template class Controller<S, n, m, N, M>;                                                            \
+  template class Controller<S, n, m, N, M, true>;                                                      \
   template class Adaptive<S, n, m, N, M>;                                                              \
+  template class Adaptive<S, n, m, N, M, true>;                                                        \
   template class Rls<S, n, m>;                                                                         \
   template class CarimaPlant<S, n, m>;                                                                 \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
-      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, bool);
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, bool,  \
+      const Actuator<S>*);                                                                             \
+  template Status run<Controller<S, n, m, N, M, true>, CarimaPlant<S, n, m>, S>(                       \
+      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, \
+      bool, const Actuator<S>*);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
 IPILC_INSTANTIATE(double, 2, 2, 4, 3)
@@ -36,6 +42,10 @@ IPILC_INSTANTIATE(double, Dynamic, Dynamic, Dynamic, Dynamic)
 IPILC_INSTANTIATE(float, 1, 1, 4, 3)
 #undef IPILC_INSTANTIATE
 
+template class SampleQp<float, 3>;
+template class SampleQp<double, 3>;
+template class SampleQp<float, Dynamic>;
+template class SampleQp<double, Dynamic>;
 template struct Tuning<float, 4, 3>;
 template struct Tuning<double, 4, 3>;
 template struct Tuning<float, Dynamic, Dynamic>;

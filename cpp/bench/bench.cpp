@@ -436,6 +436,7 @@ struct ConstrainedResult {
   double qp_median = 0, qp_max = 0, qp_mean = 0;
   int check_count = 0;
   double check_median = 0;
+  std::vector<Index> qp_samples;  // the samples t of those QPs
   double replay_diff, inactive_diff, mirror_diff, ep_last, ep_last_unconstrained;
 };
 
@@ -609,6 +610,7 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
         },
         1, reps, min_s / 20);
     (p.ran ? qp_ns : check_ns).push_back(tq.median_ns);
+    if (p.ran) out.qp_samples.push_back(p.t);
   }
   out.check_count = int(check_ns.size());
   if (!check_ns.empty()) out.check_median = median(check_ns);
@@ -730,8 +732,10 @@ void print_constrained(const ConstrainedResult& c) {
   print_summary("at_rate_bound", c.rate_per_batch, true);
   std::printf("    },\n");
   std::printf("    \"qp_iterations\": {\"mean\": %.4g, \"max\": %d},\n", c.iter_mean, c.iter_max);
-  std::printf("    \"qp_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g, \"mean\": %.4g, \"max\": %.4g},\n",
+  std::printf("    \"qp_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g, \"mean\": %.4g, \"max\": %.4g, \"samples\": [",
               int(c.qp_batch), c.qp_count, c.qp_median, c.qp_mean, c.qp_max);
+  for (size_t i = 0; i < c.qp_samples.size(); ++i) std::printf("%s%d", i ? ", " : "", int(c.qp_samples[i]));
+  std::printf("]},\n");
   std::printf("    \"qp_feasible_check_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g},\n", int(c.qp_batch),
               c.check_count, c.check_median);
   std::printf("    \"relaxed_samples\": %lld, \"ep_last\": %.6g, \"ep_last_unconstrained\": %.3g,\n", c.relaxed, c.ep_last,

@@ -23,7 +23,7 @@ LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc
            -Wl,-Map=$@.map $(addprefix -Wl$(comma)--wrap=,$(WRAP))
 
 .PHONY: all
-all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf
+all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf
 
 $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/main.o $(BUILD)/startup.o
@@ -39,11 +39,18 @@ $(BUILD)/adaptive.elf: $(BUILD)/adaptive.o $(BUILD)/startup.o $(HERE)/link.ld
 $(BUILD)/adaptive.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_ADAPTIVE -c -o $@ $<
 
+# Case 2 with actuator limits that bind (main.cpp, IPILC_M4_CONSTRAINED): what the sample QP adds.
+$(BUILD)/constrained.elf: $(BUILD)/constrained.o $(BUILD)/startup.o $(HERE)/link.ld
+	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/constrained.o $(BUILD)/startup.o
+
+$(BUILD)/constrained.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DIPILC_M4_CONSTRAINED -c -o $@ $<
+
 $(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
-size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf
+size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf
 	$(SIZE) $^
 
 $(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)

@@ -1,6 +1,7 @@
 // firmware_sim for a Cortex-M4F (QEMU mps2-an386): the paper's case 2 ("stable") with the updating
 // reference, 30 iterations, in single precision, batch storage in static arrays, no heap (and, with
-// IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant).
+// IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant; with IPILC_M4_CONSTRAINED, the same case
+// with actuator limits that bind, solved by the core's sample QP).
 // Prints `k E_p` lines like the host `firmware_sim --case stable --float`, then `# ` lines with the
 // heap count, the stack high-water mark and SysTick counts (instructions under `qemu -icount`).
 #include <cstdint>
@@ -30,6 +31,14 @@ constexpr bool adaptive = true;
 #else
 constexpr bool adaptive = false;
 #endif
+// -DIPILC_M4_CONSTRAINED: the plain image's case with actuator limits (conventions §10) that bind,
+// Controller<..., Bounded = true>: the flash, RAM, stack and instructions that the QP adds.
+#ifdef IPILC_M4_CONSTRAINED
+constexpr bool constrained = true;
+#else
+constexpr bool constrained = false;
+#endif
+static_assert(!(adaptive && constrained), "one image at a time");
 
 // ---- Heap counter: every allocation entry point of newlib and libstdc++ (-Wl,--wrap=...) -------
 extern "C" {
@@ -101,7 +110,8 @@ constexpr int n = 2, m = 2, N = 4, M = 3, T = 100, s = 4, K = 30;
 static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ipilc::paper_cases[1].M == M,
               "the static storage below is sized for case 2");
 
-using Ctl = std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>, ipilc::Controller<float, n, m, N, M>>;
+using Ctl = std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>,
+                               ipilc::Controller<float, n, m, N, M, constrained>>;
 using Plant = ipilc::CarimaPlant<float, n, m>;
 
 // Batch memory (y: T+1, u: T, r: T+1) and the task's targets, in static arrays.
@@ -125,6 +135,31 @@ __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
   return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::updating, lambda0);
 }
 [[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M>&) {}
+
+// The constrained image's limits: 60% of what the run without them uses, so that both bind.
+// peak_u: max |u(t,k)| over k = 1..30, t = 0..99 of the plain image's (unconstrained) run;
+// peak_du: max |u(t,k) - u(t-1,k)| (u(-1,k) = 0) of the run with the amplitude bounds alone (the
+// unconstrained run's peak rate, 0.415077 at k = 1, t = 99, does not bind once the amplitude is
+// limited: 60% of it is never reached). Computed once on the host with the Python package,
+// pc = ipilc.paper_case("stable"):
+//   u = ipilc.IPILC(pc.model, **pc.tuning).run(pc.task, 30, lambda0=pc.lambda0, dtype=numpy.float32).u
+//   abs(u).max() = 1.270805 (k = 2, t = 98; the double run: 1.270807);
+//   the same with constraints=ipilc.Constraints(u_min=-0.6 * peak_u, u_max=0.6 * peak_u) (in float):
+//   abs(diff(u, prepend=0)).max() = 0.2443223 (k = 8, t = 47).
+constexpr float peak_u = 1.270805f, peak_du = 0.2443223f;
+const float u_lo = -0.6f * peak_u, u_hi = 0.6f * peak_u, du_hi = 0.6f * peak_du;
+// One value for every sample (Bound size 1), no increment bound; viewed by the controller.
+const ipilc::Constraints<float> limits{{&u_lo, 1}, {&u_hi, 1}, {&du_hi, 1}, {}};
+
+[[maybe_unused]] ipilc::Status start(ipilc::Controller<float, n, m, N, M, true>& c,
+                                     const ipilc::Carima<float, n, m>& model, const ipilc::Tuning<float, N, M>& tuning,
+                                     const ipilc::Task<float>& task, const ipilc::Batch<float>& batch, float lambda0) {
+  plant.emplace(model);
+  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::updating, lambda0, ipilc::Start::rest, &limits);
+}
+[[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M, true>&) {
+  std::printf("# bounds: u_min %.9g, u_max %.9g, du_max %.9g\n", double(u_lo), double(u_hi), double(du_hi));
+}
 
 // The adaptive image: the fixed reference, a plant with b = 0.4, 0.9, RLS with the core's defaults.
 [[maybe_unused]] ipilc::Status start(ipilc::Adaptive<float, n, m, N, M>& c, const ipilc::Carima<float, n, m>& model,
@@ -200,25 +235,46 @@ int main() {
   const std::uint32_t overhead = empty_interval();
   std::uint64_t step_ticks = 0;
   std::uint32_t step_max = 0, step_min = 0xFFFFFFu, steps = 0;
-  std::uint32_t faults = 0;
+  std::uint32_t faults = 0, relaxed = 0;
+  // Per batch: the largest mean step (its ticks) and the worst single step, with where they were.
+  std::uint32_t batch_worst_ticks = 0, batch_worst_k = 0, worst_k = 0, worst_t = 0;
+  // The inputs applied (what the plant got): their range and largest rate, u(-1,k) = 0.
+  float u_min_seen = 0.0f, u_max_seen = 0.0f, rate_max_seen = 0.0f;
   const std::uint32_t heap_batches0 = heap_calls;
   if constexpr (!baseline) {
     for (int k = 0; k < K; ++k) {
       ctl_begin();
       plant->reset();
+      std::uint32_t batch_ticks = 0;
+      float u_last = 0.0f;
       for (int t = 0; t < T; ++t) {
         const float y = plant->output(0.0f);
         const std::uint32_t a = ticks();
         const float u = ctl_step(y);
         const std::uint32_t d = elapsed(a, ticks()) - overhead;
         step_ticks += d;
-        step_max = d > step_max ? d : step_max;
+        batch_ticks += d;
+        if (d > step_max) {
+          step_max = d;
+          worst_k = std::uint32_t(k + 1);
+          worst_t = std::uint32_t(t);
+        }
         step_min = d < step_min ? d : step_min;
         ++steps;
+        u_min_seen = u < u_min_seen ? u : u_min_seen;
+        u_max_seen = u > u_max_seen ? u : u_max_seen;
+        const float rate = u > u_last ? u - u_last : u_last - u;
+        rate_max_seen = rate > rate_max_seen ? rate : rate_max_seen;
+        u_last = u;
         plant->input(u);
       }
       errors[k] = ctl_end(plant->output(0.0f));
       faults += static_cast<std::uint32_t>(ctl->faults());
+      relaxed += static_cast<std::uint32_t>(ctl->relaxed());
+      if (batch_ticks > batch_worst_ticks) {
+        batch_worst_ticks = batch_ticks;
+        batch_worst_k = std::uint32_t(k + 1);
+      }
     }
   }
   const std::uint32_t heap_batches = heap_calls - heap_batches0;
@@ -238,11 +294,20 @@ int main() {
               static_cast<unsigned long>(steps), static_cast<unsigned long>(step_min),
               static_cast<unsigned long>(step_max));
   const double ticks_per_insn = double(loop_ticks) / (2.0 * loop_passes);  // 25.6 under -icount shift=10
-  if (steps > 0)
+  if (steps > 0) {
     std::printf("# instructions per step: mean %.1f, min %.1f, max %.1f\n",
                 double(step_ticks) / steps / ticks_per_insn, step_min / ticks_per_insn, step_max / ticks_per_insn);
+    std::printf("# instructions per step by batch: worst batch mean %.1f (batch %lu), worst step %.1f (batch %lu, t %lu)\n",
+                double(batch_worst_ticks) / T / ticks_per_insn, static_cast<unsigned long>(batch_worst_k),
+                step_max / ticks_per_insn, static_cast<unsigned long>(worst_k), static_cast<unsigned long>(worst_t));
+  }
+  std::printf("# inputs: min %.9g, max %.9g, max rate %.9g; relaxed %lu\n", double(u_min_seen), double(u_max_seen),
+              double(rate_max_seen), static_cast<unsigned long>(relaxed));
   if (!baseline) print_adaptation(*ctl);
-  const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0;
+  bool within = true;  // the constrained image: amplitude exactly, rate up to the QP's rounding allowance
+  if constexpr (constrained)
+    within = u_min_seen >= u_lo && u_max_seen <= u_hi && rate_max_seen <= du_hi * (1.0f + 64.0f * __FLT_EPSILON__);
+  const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0 && within;
   std::printf("# %s\n", ok ? "ok" : "FAILED");
   return ok ? 0 : 1;
 }

@@ -104,7 +104,7 @@ max_T: int
 paper_cases: list[_PaperCase]
 
 # (u_min, u_max, du_max, v_max): each None, or 1 or T values
-_Bounds = tuple[npt.ArrayLike | None, npt.ArrayLike | None, npt.ArrayLike | None, npt.ArrayLike | None]
+_Bounds = tuple[npt.ArrayLike | None, ...]
 
 def message(status: Status) -> str: ...
 def check_model(a: npt.ArrayLike, b: npt.ArrayLike) -> Status: ...

@@ -2,6 +2,10 @@
 
 - step_ns: the C++ benchmark binary ipilc_bench (cpp/bench/bench.cpp, installed as ipilc/bin/ipilc_bench
   with Release flags), ns per controller step with the plant simulation timed apart;
+- constrained: the constrained step from ipilc_bench (bounds given but never active, and bounds that
+  bind: ns per step, per-step percentiles and worst sample, samples where the QP ran, its
+  iterations), and the core's per-sample QP against every solver qpsolvers has here, on the QPs of
+  one constrained batch (constrained_qps);
 - run_us, oracle_ratio: IPILC.run and ipilc.oracle.IPILC.run on the stable case, 30 iterations;
 - scaling: one iteration of IPILC and of the lifted baselines for T = 1e2..1e7, time and memory,
   each point in a forked child process, up to where a method fails;
@@ -74,6 +78,20 @@ def cpp_steps(quick: bool) -> dict:
     return json.loads(out.stdout)
 
 
+def constrained_summary(cs: dict) -> dict:
+    """The headline numbers of the constrained step (ipilc_bench's "constrained", in full in res["cpp"])."""
+    ps = cs["per_step_ns"]
+    return {"step_ns_unconstrained": cs["step_ns"]["unconstrained"], "step_ns_inactive": cs["step_ns"]["inactive"],
+            "ratio_inactive_vs_unconstrained": cs["ratio_inactive_vs_unconstrained"],
+            "step_ns_active": cs["step_ns"]["active"], "per_step_median_ns": ps["median"],
+            "per_step_p99_ns": ps["p99"], "per_step_max_ns": ps["max"],
+            "worst_sample_median_ns": ps["worst_sample_median"], "qp_sample_median_ns": ps["active_sample_median"],
+            "active_samples_per_batch": cs["samples_per_batch"]["qp_ran"]["mean"],
+            "active_samples_per_batch_max": cs["samples_per_batch"]["qp_ran"]["max"],
+            "qp_iterations_mean": cs["qp_iterations"]["mean"], "qp_iterations_max": cs["qp_iterations"]["max"],
+            "qp_ns": cs["qp_ns"]["median"]}
+
+
 def median_seconds(fn, reps: int) -> float:
     times = []
     for _ in range(reps):
@@ -98,6 +116,143 @@ def python_runs(quick: bool) -> dict:
     oracle_s = median_seconds(oracle, n_oracle)
     return {"run_us": run_s * 1e6, "oracle_us": oracle_s * 1e6, "oracle_ratio": oracle_s / run_s,
             "run_reps": n_run, "oracle_reps": n_oracle}
+
+
+def _qp_rows(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, window: dict, kept: int):
+    """One sample's QP as ``min 1/2 V'PV + q'V s.t. GV <= h`` (P = W, q = -W V*): the bounds of
+    oracle.sample_qp, the kinds the core kept (0 all, 1 no increment, 2 amplitude), finite rows only."""
+    Mt = W.shape[0]
+    eye = np.eye(Mt)
+    diff = eye - np.eye(Mt, k=-1)
+    step = up - np.r_[u_last, up[:-1]]
+    rows = [(np.r_[eye, -eye], np.r_[window["u_max"] - up, up - window["u_min"]])]
+    if kept <= 1:
+        rows.append((np.r_[diff, -diff], np.r_[window["du_max"] - step, window["du_max"] + step]))
+    if kept == 0:
+        rows.append((np.r_[eye, -eye], np.r_[window["v_max"], window["v_max"]]))
+    G = np.vstack([g for g, _ in rows])
+    h = np.concatenate([b for _, b in rows])
+    finite = np.isfinite(h)
+    return W, -(W @ vstar), G[finite], h[finite]
+
+
+def batch_qps(cpp: dict) -> tuple[list, float]:
+    """The per-sample QPs of the constrained batch ipilc_bench timed its QPs on (cpp["constrained"]):
+    the run with the same bounds by the core (IPILC.run), each sample's problem formed by
+    ipilc.oracle (law: K, e, W; V* = gamma K e), kept at the samples where ipilc_bench's QP ran
+    (its qp_ns.samples), else where V* breaks a bound here (the core's QP runs, _core.sample_qp
+    says). Each entry: P, q, G, h, the core's solution V, and whether V* breaks a bound here: at a
+    converged sample on the bound, V* is rounding residue (1e-17) whose sign decides. Also returns
+    the largest |u(t) - u from the QP| of the batch, a check that the problems are the run's."""
+    import ipilc
+
+    from . import _core, oracle
+
+    c = cpp["constrained"]
+    b = c["bounds"]
+    case = ipilc.paper_case(cpp["case"])
+    cons = ipilc.Constraints(u_min=b["u_min"], u_max=b["u_max"], du_max=b["du_max"])
+    k = int(c["qp_ns"]["batch"])
+    res = ipilc.IPILC(case.model, **case.tuning, constraints=cons).run(
+        case.task, k + 1, lambda0=case.lambda0, initial_reference="smooth")
+    ora = oracle.IPILC(case.model, **case.tuning, constraints=cons)
+    T = case.task.T
+    ym = res.y_measured if res.y_measured is not None else res.y
+    y, u, r = ym[k], res.u[k], res.reference[k]
+    y_prev, u_prev = (ym[k - 1], res.u[k - 1]) if k > 0 else (np.zeros(T + 1), np.zeros(T))
+    pad = max(case.model.n, case.model.m)
+    dy, v = np.zeros(pad + T + 1), np.zeros(pad + T)
+    dy[pad:] = y - y_prev
+    v[pad:] = u - u_prev
+    bounds = cons.arrays(T)
+    samples = c["qp_ns"].get("samples")
+    qps, worst = [], 0.0
+    for t in range(T):
+        K, e, W = ora.law(t, T, r, y_prev, dy, v)
+        Mt = W.shape[0]
+        vstar = ora.gamma * (K @ e)
+        window = {name: np.ascontiguousarray(a[t: t + Mt]) for name, a in bounds.items()}
+        given = tuple(None if getattr(cons, name) is None else window[name] for name in ("u_min", "u_max", "du_max",
+                                                                                          "v_max"))
+        up, u_last = np.ascontiguousarray(u_prev[t: t + Mt]), float(u[t - 1]) if t else 0.0
+        V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, given)
+        worst = max(worst, abs(u0 - u[t]))
+        ran = kept != 0 or iterations > 0
+        if (t in samples) if samples is not None else ran:
+            P, q, G, h = _qp_rows(W, vstar, up, u_last, window, kept)
+            qps.append(dict(t=t, P=P, q=q, G=G, h=h, V=np.asarray(V).ravel(), ran=ran,
+                            args=(W, vstar, up, u_last, given)))
+    return qps, worst
+
+
+def _median_ns(fn, reps: int) -> float:
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter_ns()
+        fn()
+        times.append(time.perf_counter_ns() - t0)
+    return float(np.median(times))
+
+
+def constrained_qps(cpp: dict, quick: bool) -> dict:
+    """The core's per-sample QP against qpsolvers on the QPs of one constrained batch (batch_qps):
+    every solver in qpsolvers.available_solvers, called through qpsolvers.solve_qp with its default
+    settings, dense matrices where it takes them (else CSC, converted beforehand), nothing warm;
+    per solver the median over the QPs of the median of `reps` calls per QP. ratio: the core's
+    median ns per QP (ipilc_bench, SampleQp::solve on the same batch) / the fastest solver's."""
+    out: dict[str, Any] = {}
+    try:
+        import qpsolvers
+    except ImportError:
+        return {"error": "qpsolvers is not installed (pip install ipilc[qp])"}
+    from scipy import sparse
+
+    from . import _core
+
+    qps, worst = batch_qps(cpp)
+    out["batch"] = int(cpp["constrained"]["qp_ns"]["batch"])
+    out["count"] = len(qps)
+    out["count_cpp"] = int(cpp["constrained"]["qp_ns"]["count"])
+    out["count_breaking_a_bound_here"] = sum(p["ran"] for p in qps)
+    out["check_max_du"] = float(worst)
+    if not qps:
+        return dict(out, error="no sample of the batch broke a bound")
+    reps = REPS if quick else 21
+    out["reps_per_qp"] = reps
+    solvers: dict[str, dict] = {}
+    for name in qpsolvers.available_solvers:
+        dense = name in qpsolvers.dense_solvers
+        per, err, failed = [], 0.0, 0
+        for p in qps:
+            P, G = (p["P"], p["G"]) if dense else (sparse.csc_matrix(p["P"]), sparse.csc_matrix(p["G"]))
+            call = lambda: qpsolvers.solve_qp(P, p["q"], G, p["h"], solver=name)  # noqa: E731
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    x = call()
+                    if x is None:
+                        failed += 1
+                        continue
+                    err = max(err, float(np.abs(x - p["V"]).max()))
+                    per.append(_median_ns(call, reps))
+            except Exception:  # a solver that cannot take the problem: counted, not fatal
+                failed += 1
+        solvers[name] = {"median_ns": float(np.median(per)) if per else float("nan"),
+                         "mean_ns": float(np.mean(per)) if per else float("nan"),
+                         "max_ns": float(np.max(per)) if per else float("nan"),
+                         "inputs": "dense" if dense else "csc", "max_abs_dV_vs_core": err, "failed": failed}
+    out["solvers"] = solvers
+    ok = {k: v for k, v in solvers.items() if v["failed"] == 0 and np.isfinite(v["median_ns"])}
+    core_ns = float(cpp["constrained"]["qp_ns"]["median"])
+    out["core_ns"] = core_ns
+    out["core_python_ns"] = float(np.median([_median_ns(lambda: _core.sample_qp(*p["args"]), reps) for p in qps]))
+    if ok:
+        fastest = min(ok, key=lambda k: ok[k]["median_ns"])
+        out["fastest_solver"] = fastest
+        out["fastest_ns"] = ok[fastest]["median_ns"]
+        out["ratio_core_vs_fastest"] = core_ns / ok[fastest]["median_ns"]
+        out["ratio_core_python_vs_fastest"] = out["core_python_ns"] / ok[fastest]["median_ns"]
+    return out
 
 
 def scaled_task(case, T: int):
@@ -290,6 +445,9 @@ def table(res: dict) -> str:
     t = c["timings_ns_per_sample"]
     lines.append(f"  plant alone {t['plant_fixed_double']['median']:.3g} ns, closed loop "
                  f"{t['closed_loop_fixed_double']['median']:.3g} ns per sample (fixed double)")
+    cs = c.get("constrained")
+    if cs:
+        lines.extend(constrained_table(cs, res.get("constrained_qp", {})))
     lines.append(f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
                  f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}")
     a = res.get("analysis")
@@ -310,6 +468,39 @@ def table(res: dict) -> str:
         for row in res["scaling"]:
             lines.append(f"  {row['case']:<9}{row['T']:>8.0e}" + "".join(f"{_cell(row[m], key):>15}" for m in METHODS))
     return "\n".join(lines)
+
+
+def constrained_table(cs: dict, qp: dict) -> list[str]:
+    """The constrained step's lines of table()."""
+    b, st, ps, sp = cs["bounds"], cs["step_ns"], cs["per_step_ns"], cs["samples_per_batch"]
+    lines = [f"Constrained step, {cs['instantiation']}, same replay (interleaved with the unconstrained one):",
+             f"  bounds never active (+-{b['inactive']:g}): {st['inactive']:.3g} ns/step vs {st['unconstrained']:.3g} "
+             f"unconstrained, ratio {cs['ratio_inactive_vs_unconstrained']:.2f} (target <= 2)",
+             f"  bounds that bind (|u| <= {b['u_max']:.4g} = {b['fraction']:.0%} of the peak, "
+             f"|du| <= {b['du_max']:.4g}): {st['active']:.3g} ns/step over the run",
+             f"  per step ({ps['reps']} replays, clock {ps['clock_overhead_ns']:.3g} ns subtracted): median "
+             f"{ps['median']:.3g}, p99 {ps['p99']:.3g}, p99.9 {ps['p999']:.3g}, max {ps['max']:.3g} ns; worst sample "
+             f"(median over replays) {ps['worst_sample_median']:.3g} ns at (k, t) = {tuple(ps['worst_sample'])} "
+             f"(target <= 150); QP samples {ps['active_sample_median']:.3g} ns median, others "
+             f"{ps['inactive_sample_median']:.3g}",
+             f"  QP ran at {sp['qp_ran']['mean']:.1f} samples per batch (min {sp['qp_ran']['min']:.0f}, max "
+             f"{sp['qp_ran']['max']:.0f}); at the amplitude bound {sp['at_amplitude_bound']['mean']:.1f}, at the rate "
+             f"bound {sp['at_rate_bound']['mean']:.1f}; iterations mean {cs['qp_iterations']['mean']:.2f}, max "
+             f"{cs['qp_iterations']['max']}"]
+    q = cs["qp_ns"]
+    lines.append(f"  one QP alone (SampleQp::solve, batch {q['batch']}, {q['count']} QPs): median {q['median']:.3g} "
+                 f"ns, max {q['max']:.3g}; V* feasible (early return) {cs['qp_feasible_check_ns']['median']:.3g} ns")
+    if qp.get("solvers"):
+        names = sorted(qp["solvers"], key=lambda k: qp["solvers"][k]["median_ns"])
+        lines.append("  qpsolvers on the same QPs (median ns per QP): " + ", ".join(
+            f"{k} {qp['solvers'][k]['median_ns']:.3g}" for k in names))
+        if "fastest_solver" in qp:
+            lines.append(f"  core / fastest ({qp['fastest_solver']}): {qp['ratio_core_vs_fastest']:.3g} "
+                         f"({qp['fastest_ns'] / qp['core_ns']:.0f} x faster); through pybind11 (_core.sample_qp) "
+                         f"{qp['core_python_ns']:.3g} ns, ratio {qp['ratio_core_python_vs_fastest']:.3g}")
+    elif qp.get("error"):
+        lines.append(f"  qpsolvers: {qp['error']}")
+    return lines
 
 
 def plot(res: dict, path: str) -> None:
@@ -353,6 +544,14 @@ def bench(quick: bool = False, json_path: str | None = None, plot_path: str | No
     res["step_ns"] = cpp["step_ns"]
     res["madds_per_step"] = cpp["madds_per_step"]
     res["step_ns_straightforward"] = cpp["step_ns_straightforward"]
+    if "constrained" in cpp:
+        res["constrained"] = constrained_summary(cpp["constrained"])
+        q = res["constrained_qp"] = constrained_qps(cpp, quick)
+        if "ratio_core_vs_fastest" in q:
+            res["constrained"].update(qp_fastest_solver=q["fastest_solver"], qp_fastest_ns=q["fastest_ns"],
+                                      qp_ratio_core_vs_fastest=q["ratio_core_vs_fastest"])
+    else:  # an ipilc_bench from before the constrained step
+        res["constrained"] = {"error": f"{find_binary()} has no constrained step: rebuild ipilc_bench"}
     res.update(python_runs(quick))
     res["analysis"] = analysis_runs(quick)
     res["scaling"] = scaling(quick, cap, Ts)

@@ -11,6 +11,8 @@ bounds admit a solution is asked of a linear program (SciPy's HiGHS).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from . import _core
@@ -237,9 +239,8 @@ def sample_qp(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, u
     # The solver on a scaled problem (V = c x, W / |W|): the minimiser is the same, the numbers O(1).
     c = max(1.0, np.abs(vstar).max(), np.abs(h).max())
     w = np.abs(W).max()
-    x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver,
-                           **({"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel"
-                              else {}))
+    tight: dict[str, Any] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
+    x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
     return _polish(W, vstar, G, h, c * x), kept

@@ -1,5 +1,6 @@
 """The benchmark command writes the keys BENCHMARKS.md relies on (tiny sizes; no timed assertions)."""
 
+import importlib.util
 import json
 import os
 
@@ -35,6 +36,30 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
     assert res["cpp"]["checks"]["replay_max_du"] == [0, 0, 0]
     assert res["cpp"]["checks"]["straightforward_max_du"] < 1e-9
     assert res["cpp"]["repetitions"] >= 5
+    # The constrained step (bounds never active, bounds that bind): every headline number measured.
+    c = res["constrained"]
+    for key in ("step_ns_unconstrained", "step_ns_inactive", "ratio_inactive_vs_unconstrained", "step_ns_active",
+                "per_step_median_ns", "per_step_p99_ns", "per_step_max_ns", "worst_sample_median_ns",
+                "qp_sample_median_ns", "active_samples_per_batch", "active_samples_per_batch_max",
+                "qp_iterations_mean", "qp_iterations_max", "qp_ns"):
+        assert np.isfinite(c[key]) and c[key] > 0, key
+    cc = res["cpp"]["constrained"]
+    # Bit for bit: the replay, inactive bounds against the unconstrained step; the QPs recomputed
+    # beside the controller reproduce its inputs, and every one finished.
+    assert cc["checks"]["replay_max_du"] == 0 and cc["checks"]["inactive_vs_unconstrained_max_du"] == 0
+    assert cc["checks"]["qp_mirror_max_du"] < 1e-12 and cc["checks"]["qp_unsolved"] == 0
+    sp = cc["samples_per_batch"]  # both kinds of bound bind
+    assert sp["at_amplitude_bound"]["min"] > 0 and sp["at_rate_bound"]["max"] > 0
+    assert cc["qp_ns"]["count"] == len(cc["qp_ns"]["samples"]) > 0 and cc["per_step_ns"]["reps"] >= 5
+    q = res["constrained_qp"]
+    if importlib.util.find_spec("qpsolvers") is None:
+        assert "error" in q
+    else:  # the same QPs as ipilc_bench's batch, the run reproduced; every solver timed
+        assert q["count"] == q["count_cpp"] > 0 and q["check_max_du"] < 1e-9
+        assert q["fastest_solver"] in q["solvers"] and c["qp_fastest_solver"] == q["fastest_solver"]
+        for key in ("core_ns", "core_python_ns", "fastest_ns", "ratio_core_vs_fastest", "ratio_core_python_vs_fastest"):
+            assert np.isfinite(q[key]) and q[key] > 0, key
+        assert all(v["median_ns"] > 0 for v in q["solvers"].values() if v["failed"] == 0)
     a = res["analysis"]  # the convergence timings and the tune() sweep (quick grid: 16 points)
     assert a["dense_T100_method"] == "dense" and a["dense_T100_s"] > 0
     assert a["tune"]["points"] == 16 and a["tune"]["same_table"] == {"threads2": True, "dask2": True}

@@ -190,3 +190,90 @@ def test_flash_and_ram_added_by_adaptation(firmware):
     flash_a, ram_a = section_sizes(build / "adaptive.elf")
     assert 0 < flash_a - flash <= 16 * 1024  # measured: see README
     assert 0 < ram_a - ram <= 1024  # the estimator: theta, P and their staged copies, the tuning
+
+
+@pytest.fixture(scope="module")
+def constrained(firmware):
+    """The constrained image (built with the others by run.sh), run once: (parsed output, its text)."""
+    _, build = firmware
+    text = run_image(build, "constrained")
+    return parse(text), text
+
+
+def bounds_of(text):
+    """The constrained image's limits as it holds them (floats, printed %.9g: exact once rounded back)."""
+    m = re.search(r"# bounds: u_min (\S+), u_max (\S+), du_max (\S+)", text)
+    assert m, text
+    return dict(zip(("u_min", "u_max", "du_max"), (float(np.float32(x)) for x in m.groups())))
+
+
+def test_constrained_image_keeps_the_bounds_without_heap(constrained):
+    """Case 2 with u_max = -u_min = 60% of the unconstrained peak |u| and a rate bound at 60% of the
+    peak rate of the amplitude-limited run (main.cpp says how they were obtained): both bind, the
+    inputs applied keep them, no heap, no fault, nothing relaxed."""
+    out, text = constrained
+    assert out["last"] == "# ok" and out["faults"] == 0
+    probe, setup, batches = out["heap"]
+    assert probe >= 1 and setup == 0 and batches == 0
+    b = bounds_of(text)
+    f32 = np.float32
+    assert b["u_max"] == -b["u_min"] == float(f32(0.6) * f32(1.270805))
+    assert b["du_max"] == float(f32(0.6) * f32(0.2443223))
+    m = re.search(r"# inputs: min (\S+), max (\S+), max rate (\S+); relaxed (\d+)", text)
+    u_min, u_max, rate = (float(np.float32(x)) for x in m.groups()[:3])
+    assert int(m.group(4)) == 0
+    assert b["u_min"] <= u_min and u_max <= b["u_max"]  # the amplitude: exactly (it is clamped into)
+    assert rate <= b["du_max"] * (1 + 64 * np.finfo(np.float32).eps)  # the rate: up to the QP's rounding
+    assert u_max == b["u_max"]  # binds: reached
+    assert rate >= b["du_max"] * (1 - 4 * np.finfo(np.float32).eps)  # binds: reached
+    ctl = ipilc.IPILC(CASE.model, **CASE.tuning)
+    free = ctl.run(CASE.task, K, lambda0=CASE.lambda0, dtype=np.float32).u
+    assert np.abs(free).max() > b["u_max"]  # the unconstrained run breaks them
+
+
+def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
+    """E_p against ipilc.IPILC(..., constraints=...).run(dtype=float32) (and float64), and against
+    the host firmware_sim --float with the same limits; measured at most 1.5 eps max|y_r| on
+    sqrt(E_p) (2.0 against the host), within the module's TOL."""
+    out, text = constrained
+    b = bounds_of(text)
+    ctl = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(**b))
+    for dtype in (np.float32, np.float64):
+        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth",
+                      dtype=dtype)
+        assert not res.relaxed.any()
+        assert_errors_close(out["errors"], res.errors, f"constrained M4 vs ipilc.IPILC {dtype.__name__}")
+        assert np.all(res.u >= b["u_min"]) and np.all(res.u <= b["u_max"])
+    # The limits cost accuracy at the points (E_p stays near 17.6: the targets need larger inputs).
+    assert out["errors"][-1] > 1.0
+    host = subprocess.run([fwsim, "--case", "stable", "--float", "--iterations", str(K),
+                           *[a for k, v in b.items() for a in (f"--{k.replace('_', '-')}", f"{v:.9g}")]],
+                          capture_output=True, text=True, timeout=60, check=True)
+    assert_errors_close(out["errors"], errors_of(host.stdout)[1], "constrained M4 vs host firmware_sim --float")
+
+
+def test_constrained_image_instructions_and_stack(constrained, firmware):
+    """What the sample QP costs a step: measured mean 2414 instructions, worst 10393 (plain: 138 and
+    142), worst batch mean 4809 (batch 1, where the bounds are active almost everywhere); stack 784
+    bytes in the batches (plain: 24)."""
+    out, text = constrained
+    plain, _ = firmware
+    total, steps, _, peak = out["step"]
+    assert steps == K * CASE.task.T
+    mean, worst = total / steps / 25.6, peak / 25.6
+    assert 2 * plain["step"][0] / plain["step"][1] / 25.6 < mean < 5000
+    assert worst < 20000  # the QP's iteration bound keeps the worst step bounded
+    m = re.search(r"# instructions per step by batch: worst batch mean (\S+) \(batch (\d+)\), worst step (\S+)", text)
+    assert m and mean <= float(m.group(1)) <= worst and float(m.group(3)) == pytest.approx(worst, abs=0.1)
+    assert 0 < out["stack"][1] <= 2048
+
+
+def test_flash_and_ram_added_by_the_qp(firmware, constrained):
+    """Controller<..., Bounded = true> against the plain image: the QP (qp.hpp), the full gains and
+    the bounded step; measured +11232 bytes of flash, +952 bytes of RAM (the controller object: 280 -> 1216 B)."""
+    _, build = firmware
+    flash, ram = section_sizes(build / "ipilc-m4.elf")
+    flash_c, ram_c = section_sizes(build / "constrained.elf")
+    assert 0 < flash_c - flash <= 24 * 1024
+    assert 0 < ram_c - ram <= 2048
+    assert flash_c <= 1024 * 1024 and ram_c <= 192 * 1024

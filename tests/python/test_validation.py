@@ -75,7 +75,7 @@ def core_run(c):
 
     run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))), c["gamma"],
         np.asarray(c["times"]), arr(c["values"]), arr(np.zeros(max(c["T"], 0) + 1)), c["reference"], c["lambda0"], 2,
-        arr([0.5]), arr([1.0]), None, None, None, None, 1, None, 1e3, False)
+        arr([0.5]), arr([1.0]), None, None, None, None, 1, None, 1e3, False, (None,) * 4, None)
 
 
 def firmware_args(c):

@@ -260,6 +260,9 @@ class Controller {
   // whose u did not overflow): the QP from V* (its first move is v); else the fallback, u(t,k-1)
   // moved into the bounds of sample t. Returns u(t,k) inside the kept bounds and makes v the applied
   // increment; when V* breaks no bound, u = u(t,k-1) + v and v as it came: bit for bit.
+  // A member template: compiled for Bounded controllers only (an explicit instantiation of the class
+  // does not instantiate it).
+  template <bool B = Bounded>
   Scalar bound(Index t, Index h, bool solve, Scalar& v) {
     const Scalar up = batch_->u[t];
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);  // u(t-1,k), as applied

@@ -57,7 +57,7 @@ class SampleQp {
     gather(c, t, Mt, up, u_last);
     QpOutcome out;
     form(Kept::all);
-    if (satisfied(x)) return out;  // V* is feasible: the unconstrained step, bit for bit
+    if (satisfied(x)) return out;  // V* is feasible (to rounding): the unconstrained step, bit for bit
     while (!feasible() && out.kept != Kept::amplitude) form(out.kept = Kept(int(out.kept) + 1));
     out.solved = dual_active_set(J0, x, out.iterations);
     return out;
@@ -130,11 +130,14 @@ class SampleQp {
     return true;
   }
 
+  // V breaks no kept bound beyond rounding: a violation below allowance() is the rounding of
+  // u(t+j,k-1) + V_j itself (a V* of 1e-17 at a sample sitting on its bound), which the final clamp
+  // removes; the QP would only move V by as much.
   template <class XVec>
   bool satisfied(const XVec& x) const {
     for (Index i = 0; i < 2 * mt_ - 1; ++i)
       for (int side = 0; side < 2; ++side)
-        if (slack(i, side, x) < Scalar(0)) return false;
+        if (slack(i, side, x) < -allowance(i, side, x)) return false;
     return true;
   }
 
@@ -148,14 +151,17 @@ class SampleQp {
     return side == 0 ? diff - dlo_[j] : dhi_[j] - diff;
   }
 
-  // The rounding allowance of a slack: a few ulps of the terms it is made of (an infinite bound is
-  // never violated, and allows nothing).
+  // The rounding allowance of a slack: a few ulps of the inputs it is made of, u(t+j,k-1) + V_j
+  // and its bound (an infinite bound is never violated, and allows nothing).
   template <class XVec>
   Scalar allowance(Index i, int side, const XVec& x) const {
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-    if (i < mt_) return Scalar(8) * eps * (std::abs(x[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
+    if (i < mt_)
+      return Scalar(8) * eps * (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
     const Index j = i - mt_ + 1;
-    return Scalar(8) * eps * (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(side == 0 ? dlo_[j] : dhi_[j]));
+    return Scalar(8) * eps *
+           (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(up_[j]) + std::abs(up_[j - 1]) +
+            std::abs(side == 0 ? dlo_[j] : dhi_[j]));
   }
 
   void normal(Index i, int side) {
