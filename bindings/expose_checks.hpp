@@ -122,8 +122,8 @@ inline void expose_checks(py::module_& m) {
         J.transposeInPlace();
         ipilc::SampleQp<double> qp;
         qp.reserve(Mt);
-        const ipilc::QpOutcome o = qp.solve(c, 0, Mt, up.data(), u_last, J, x);
-        const double u0 = qp.clamp(up.data()[0] + x[0]);
+        const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 0, Mt, up.data(), u_last, J, x);
+        const double u0 = o.untouched ? up.data()[0] + x[0] : qp.clamp(up.data()[0] + x[0]);
         return py::make_tuple(x, int(o.kept), o.iterations, o.solved, u0);
       },
       py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("bounds"),

@@ -561,8 +561,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
         p.up[j] = j == 0 ? up0 : lib.u[t + j];  // u(t+j, k-1): not yet overwritten
         p.xstar[j] = x[j];
       }
-      const ipilc::QpOutcome o = qp.solve(tight, t, Mt, p.up, p.u_last, gains.full.J.block(at, 0, Mt, Mt), x);
-      const double um = qp.clamp(up0 + x[0]);
+      const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(tight), t, Mt, p.up, p.u_last, gains.full.J.block(at, 0, Mt, Mt), x);
+      const double um = o.untouched ? up0 + x[0] : qp.clamp(up0 + x[0]);
       out.unsolved += !o.solved;
       out.relaxed += o.kept != ipilc::Kept::all;
       out.mirror_diff = std::max(out.mirror_diff, std::fabs(um - u));
@@ -605,7 +605,7 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
         [&] {
           for (Index j = 0; j < p.Mt; ++j) x[j] = p.xstar[j];
           clobber();
-          qp.solve(tight, p.t, p.Mt, p.up, p.u_last, J, x);
+          qp.solve(ipilc::Limits<double>(tight), p.t, p.Mt, p.up, p.u_last, J, x);
           sink = x[0];
         },
         1, reps, min_s / 20);

@@ -92,6 +92,41 @@ def constrained_summary(cs: dict) -> dict:
             "qp_ns": cs["qp_ns"]["median"]}
 
 
+LIMIT_TS = (100, 1000, 10000)  # whole constrained runs against the lifted QP
+LIMIT_ITERATIONS = 10
+
+
+def constrained_runs(quick: bool) -> list[dict]:
+    """Whole constrained runs, IPILC against the lifted QP baseline (OSQP), on the stable case scaled
+    to each T, with |u| bounded to 60 % of the unconstrained peak and |du| to 60 % of its largest step."""
+    import ipilc
+    from ipilc import baselines
+
+    case = ipilc.paper_case("stable")
+    out = []
+    for T in LIMIT_TS[:2] if quick else LIMIT_TS:
+        task = scaled_task(case, T)
+        free = ipilc.IPILC(case.model, **case.tuning).run(task, LIMIT_ITERATIONS, lambda0=case.lambda0)
+        amp = 0.6 * float(np.abs(free.u).max())
+        rate = 0.6 * float(np.abs(np.diff(np.c_[np.zeros(LIMIT_ITERATIONS), free.u], axis=1)).max())
+        c = ipilc.Constraints(u_min=-amp, u_max=amp, du_max=rate)
+        ctl = ipilc.IPILC(case.model, **case.tuning, constraints=c)
+        row: dict[str, Any] = {"T": T, "iterations": LIMIT_ITERATIONS}
+        run = lambda: ctl.run(task, LIMIT_ITERATIONS, lambda0=case.lambda0)  # noqa: E731
+        row["ipilc_s"] = median_seconds(run, 5 if quick else 9)
+        row["ipilc_ep"] = float(run().errors[-1])
+        try:
+            t0 = time.perf_counter()
+            res = baselines.ConstrainedNormOptimalP2P(case.model, c).run(task, LIMIT_ITERATIONS)
+            row["lifted_s"] = time.perf_counter() - t0
+            row["lifted_ep"] = float(res.errors[-1])
+            row["ratio"] = row["lifted_s"] / row["ipilc_s"]
+        except (ImportError, baselines.LiftedMatrixError) as err:
+            row["lifted_error"] = f"{type(err).__name__}: {err}"
+        out.append(row)
+    return out
+
+
 def median_seconds(fn, reps: int) -> float:
     times = []
     for _ in range(reps):
@@ -450,6 +485,11 @@ def table(res: dict) -> str:
         lines.extend(constrained_table(cs, res.get("constrained_qp", {})))
     lines.append(f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
                  f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}")
+    for r in res.get("constrained_runs", []):
+        lifted = (f"lifted QP (OSQP) {r['lifted_s']:.3g} s, E_p {r['lifted_ep']:.4g}, ratio {r['ratio']:.0f}"
+                  if "lifted_s" in r else f"lifted QP: {r['lifted_error'][:70]}")
+        lines.append(f"constrained run, case 2 at T = {r['T']}, {r['iterations']} iterations: IPILC "
+                     f"{r['ipilc_s'] * 1e3:.3g} ms, E_p {r['ipilc_ep']:.4g}; {lifted}")
     a = res.get("analysis")
     if a:
         lines.append(f"analysis.convergence, case 2: T = 100 dense {a['dense_T100_s'] * 1e3:.3g} ms; T = 1e4 "
@@ -553,6 +593,7 @@ def bench(quick: bool = False, json_path: str | None = None, plot_path: str | No
     else:  # an ipilc_bench from before the constrained step
         res["constrained"] = {"error": f"{find_binary()} has no constrained step: rebuild ipilc_bench"}
     res.update(python_runs(quick))
+    res["constrained_runs"] = constrained_runs(quick)
     res["analysis"] = analysis_runs(quick)
     res["scaling"] = scaling(quick, cap, Ts)
     res["machine"]["load_average_end"] = list(os.getloadavg())

@@ -60,6 +60,12 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
         for key in ("core_ns", "core_python_ns", "fastest_ns", "ratio_core_vs_fastest", "ratio_core_python_vs_fastest"):
             assert np.isfinite(q[key]) and q[key] > 0, key
         assert all(v["median_ns"] > 0 for v in q["solvers"].values() if v["failed"] == 0)
+    runs = res["constrained_runs"]  # whole constrained runs against the lifted QP (quick: T = 100, 1000)
+    assert [r["T"] for r in runs] == [100, 1000]
+    for r in runs:
+        assert r["ipilc_s"] > 0 and np.isfinite(r["ipilc_ep"])
+        if importlib.util.find_spec("qpsolvers") is not None:
+            assert r["lifted_s"] > 0 and r["ratio"] > 0 and np.isfinite(r["lifted_ep"])
     a = res["analysis"]  # the convergence timings and the tune() sweep (quick grid: 16 points)
     assert a["dense_T100_method"] == "dense" and a["dense_T100_s"] > 0
     assert a["tune"]["points"] == 16 and a["tune"]["same_table"] == {"threads2": True, "dask2": True}

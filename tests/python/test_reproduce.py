@@ -111,7 +111,7 @@ def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
     assert w.shape == (150, 5)
     assert w[-1, 3] <= w[0, 3] + 1e-12  # with feedback the remembered input stays at the limit
     assert w[-1, 4] > 10 * w[-1, 3]  # without, the commands wind up
-    assert w[-1, 1] < w[-1, 2]
+    assert w[-1, 4] > 300 * w[-1, 3]  # docs/conventions.md §10: 0.76 against 306
 
 
 def test_prints_the_table(run):

@@ -16,7 +16,8 @@ S = _core.Status
 MODEL = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 TASK = ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 9], T=100)
 BASE = dict(a=[0.5], b=[1.0], times=[3], values=[1.0], T=5, N=2, M=1, Q=1.0, S=1.0, gamma=1.0,
-            reference="updating", lambda0=-0.5, float32=False)
+            reference="updating", lambda0=-0.5, float32=False, u_min=None, u_max=None, du_max=None, v_max=None)
+BOUNDS = ("u_min", "u_max", "du_max", "v_max")
 
 # Each case: what differs from BASE, and the Status the core gives. Scalar Q and S (multiples of the
 # identity), so that firmware_sim's flags can say every case too.
@@ -50,6 +51,13 @@ TABLE = [
     ("gamma = 0", dict(gamma=0.0), S.learning_gain),
     ("gamma > 1", dict(gamma=1.5), S.learning_gain),
     ("gamma not finite", dict(gamma=math.nan), S.learning_gain),
+    ("u_min > u_max", dict(u_min=1.0, u_max=0.0), S.amplitude_bounds),
+    ("u_max not a number", dict(u_max=math.nan), S.amplitude_bounds),
+    ("u_min = inf", dict(u_min=math.inf), S.amplitude_bounds),
+    ("du_max negative", dict(du_max=-1.0), S.rate_bound),
+    ("du_max not a number", dict(du_max=math.nan), S.rate_bound),
+    ("v_max negative", dict(v_max=-0.5), S.increment_bound),
+    ("v_max not a number", dict(v_max=math.nan, float32=True), S.increment_bound),
 ]
 IDS = [row[0] for row in TABLE]
 
@@ -59,7 +67,9 @@ def case(diff):
 
 
 def python_run(c):
-    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], gamma=c["gamma"])
+    bounds = {k: c[k] for k in BOUNDS if c[k] is not None}
+    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], gamma=c["gamma"],
+                      constraints=ipilc.Constraints(**bounds) if bounds else None)
     task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
     ctl.run(task, 2, reference=c["reference"], lambda0=c["lambda0"], dtype=np.float32 if c["float32"] else np.float64)
 
@@ -75,7 +85,8 @@ def core_run(c):
 
     run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))), c["gamma"],
         np.asarray(c["times"]), arr(c["values"]), arr(np.zeros(max(c["T"], 0) + 1)), c["reference"], c["lambda0"], 2,
-        arr([0.5]), arr([1.0]), None, None, None, None, 1, None, 1e3, False, (None,) * 4, None)
+        arr([0.5]), arr([1.0]), None, None, None, None, 1, None, 1e3, False,
+        tuple(None if c[k] is None else arr([c[k]]) for k in BOUNDS), None)
 
 
 def firmware_args(c):
@@ -85,7 +96,8 @@ def firmware_args(c):
             "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--gamma",
             repr(float(c["gamma"])), "--lambda0",
             repr(float(c["lambda0"])), "--reference", c["reference"], "--iterations", "2",
-            *(["--float"] if c["float32"] else [])]
+            *(["--float"] if c["float32"] else []),
+            *[x for k in BOUNDS if c[k] is not None for x in ("--" + k.replace("_", "-"), repr(float(c[k])))]]
 
 
 def test_the_base_case_is_good(fwsim):

@@ -51,6 +51,33 @@ struct Constraints {
   }
 };
 
+// The bounds as the step reads them: each a pointer and a stride (0: one value for every sample,
+// 1: one per sample), an absent one the infinite value, so that a read has no branch.
+template <class Scalar>
+class Limits {
+ public:
+  Limits() : Limits(Constraints<Scalar>{}) {}
+  explicit Limits(const Constraints<Scalar>& c) {
+    set(0, c.u_min, &none_[0]);
+    set(1, c.u_max, &none_[1]);
+    set(2, c.du_max, &none_[1]);
+    set(3, c.v_max, &none_[1]);
+  }
+  Scalar u_min(Index t) const { return p_[0][t * stride_[0]]; }
+  Scalar u_max(Index t) const { return p_[1][t * stride_[1]]; }
+  Scalar du_max(Index t) const { return p_[2][t * stride_[2]]; }
+  Scalar v_max(Index t) const { return p_[3][t * stride_[3]]; }
+
+ private:
+  void set(int i, const Bound<Scalar>& b, const Scalar* none) {
+    p_[i] = b.given() ? b.values : none;
+    stride_[i] = b.size > 1 ? 1 : 0;
+  }
+  static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(), std::numeric_limits<Scalar>::infinity()};
+  const Scalar* p_[4];
+  Index stride_[4];
+};
+
 // A simulated actuator (run()): the plant receives the command rate-limited against the input it
 // received at the previous sample (0 at t = 0), then saturated,
 //   u_a(t) = clamp(clamp(u(t), u_a(t-1) - du_max, u_a(t-1) + du_max), u_min, u_max);

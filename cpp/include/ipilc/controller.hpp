@@ -92,8 +92,12 @@ class Controller {
       v = 0;
       u = up;
     }
-    if constexpr (Bounded)
-      if (bounded_) u = bound(t, h, measured && finite, v);
+    if constexpr (Bounded) {
+      // The common case first, inline: the whole horizon at fixed sizes, V* inside every bound.
+      bool inside = false;
+      if constexpr (N != Dynamic && M != Dynamic) inside = bounded_ && measured && finite && h == N && inside_fixed(t, v);
+      if (bounded_ && !inside) u = bound(t, h, measured && finite, v);
+    }
     batch_->u[t] = u;
     push_front(v_, v);
     u_last_ = u;
@@ -206,7 +210,7 @@ class Controller {
     if (gs != Status::ok) return gs;
     if constexpr (Bounded) {
       if (bounded_) {
-        limits_ = *constraints;
+        limits_ = Limits<Scalar>(*constraints);
         qp_.reserve(tuning.S.rows());
         x_.setZero(tuning.S.rows());
       }
@@ -256,6 +260,33 @@ class Controller {
     return Status::ok;
   }
 
+  // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
+  // every size known at compile time. Also leaves V* in x_.
+  // (A member template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
+  template <bool B = Bounded>
+  EIGEN_STRONG_INLINE bool inside_fixed(Index t, Scalar v) {
+    const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);
+    constexpr Index at = (N - 1) * M;
+    const auto e = batch_->r.template segment<N>(t + 1) - batch_->y.template segment<N>(t + 1);
+    x_[0] = v;
+    for (Index j = 1; j < M; ++j) {
+      Scalar x = gains_.full.k.template block<1, N>(at + j, 0).dot(e.transpose()) -
+                 gains_.full.cy.template block<1, n>(at + j, 0).dot(dy_.transpose());
+      if constexpr (Sz::mv != 0) x -= gains_.full.cv.template block<1, Sz::mv>(at + j, 0).dot(v_.transpose());
+      x_[j] = x;
+    }
+    bool ok = true;
+    Scalar prev = u_last;
+    const Scalar* ups = batch_->u.data() + t;
+    for (Index j = 0; j < M; ++j) {
+      const Scalar u = ups[j] + x_[j], du = limits_.du_max(t + j), vm = limits_.v_max(t + j);
+      ok = ok & (u >= limits_.u_min(t + j)) & (u <= limits_.u_max(t + j)) & (u >= prev - du) & (u <= prev + du) &
+           (u >= ups[j] - vm) & (u <= ups[j] + vm);
+      prev = u;
+    }
+    return ok;
+  }
+
   // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
   // whose u did not overflow): the QP from V* (its first move is v); else the fallback, u(t,k-1)
   // moved into the bounds of sample t. Returns u(t,k) inside the kept bounds and makes v the applied
@@ -263,7 +294,7 @@ class Controller {
   // A member template: compiled for Bounded controllers only (an explicit instantiation of the class
   // does not instantiate it).
   template <bool B = Bounded>
-  Scalar bound(Index t, Index h, bool solve, Scalar& v) {
+  EIGEN_DONT_INLINE Scalar bound(Index t, Index h, bool solve, Scalar& v) {
     const Scalar up = batch_->u[t];
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);  // u(t-1,k), as applied
     bool relaxed = false;
@@ -277,9 +308,11 @@ class Controller {
         if constexpr (Sz::mv != 0) x -= gains_.full.cv.row(at + j).dot(v_.transpose());
         x_[j] = x;
       }
+      const Scalar* ups = batch_->u.data() + t;  // u(t..t+Mt-1, k-1)
+      if (SampleQp<Scalar, M>::inside(limits_, t, Mt, ups, u_last, x_)) return up + v;  // bit for bit
       if (x_.head(Mt).allFinite()) {
-        const QpOutcome o = qp_.solve(limits_, t, Mt, batch_->u.data() + t, u_last,
-                                      gains_.full.J.block(at, 0, Mt, Mt), x_);
+        const QpOutcome o = qp_.solve(limits_, t, Mt, ups, u_last, gains_.full.J.block(at, 0, Mt, Mt), x_);
+        if (o.untouched) return up + v;
         relaxed = o.kept != Kept::all;
         if (o.solved && std::isfinite(x_[0])) {
           const Scalar u = qp_.clamp(up + x_[0]);
@@ -336,7 +369,7 @@ class Controller {
   Scalar u_last_ = 0, up_last_ = 0;  // the last step's u(t,k) and u(t,k-1): an applied input differs
   bool bounded_ = false;              // constraints given (Bounded only)
   struct NoQp {};
-  std::conditional_t<Bounded, Constraints<Scalar>, NoQp> limits_{};
+  std::conditional_t<Bounded, Limits<Scalar>, NoQp> limits_{};  // views the caller's Constraints values
   std::conditional_t<Bounded, SampleQp<Scalar, M>, NoQp> qp_{};
   std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};  // V* in, V out
   Scalar ep_ = 0;

@@ -24,6 +24,7 @@ struct QpOutcome {
   Kept kept = Kept::all;
   int iterations = 0;
   bool solved = true;
+  bool untouched = false;  // V* broke no bound: V is V* as given, u(t,k) = u(t,k-1) + V*_0 needs no clamp
 };
 
 template <class Scalar, int M = Dynamic>
@@ -42,7 +43,7 @@ class SampleQp {
   void reserve(Index Mmax) {
     J_.setZero(Mmax, Mmax);
     R_.setZero(Mmax, Mmax);
-    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &amin_, &amax_, &du_, &vm_, &up_, &n_, &d_, &z_, &r_, &mu_})
+    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_, &r_, &mu_})
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
@@ -52,15 +53,36 @@ class SampleQp {
   // V on return; J0 is L^-T for W = L L' (upper triangular, M_t x M_t); up[j] = u(t+j,k-1); u_last
   // = u(t-1,k), the input applied at the previous sample (0 at t = 0).
   template <class JMat, class XVec>
-  QpOutcome solve(const Constraints<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
+  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
                   XVec& x) {
-    gather(c, t, Mt, up, u_last);
     QpOutcome out;
+    if (inside(c, t, Mt, up, u_last, x)) {  // the common case, in a few comparisons a move
+      out.untouched = true;
+      return out;
+    }
+    gather(c, t, Mt, up, u_last);
     form(Kept::all);
     if (satisfied(x)) return out;  // V* is feasible (to rounding): the unconstrained step, bit for bit
     while (!feasible() && out.kept != Kept::amplitude) form(out.kept = Kept(int(out.kept) + 1));
     out.solved = dual_active_set(J0, x, out.iterations);
     return out;
+  }
+
+  // V* (x) keeps every bound of the sample exactly, each compared as clamp() would form it (so that
+  // u(t,k-1) + V*_0 is inside sample t's interval as it stands): no branch per bound, no rows
+  // formed; false for a non-finite V* that a bound could see.
+  template <class XVec>
+  static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
+                     const XVec& x) {
+    bool ok = true;
+    Scalar prev = u_last;
+    for (Index j = 0; j < Mt; ++j) {
+      const Scalar u = up[j] + x[j], du = c.du_max(t + j), vm = c.v_max(t + j);
+      ok = ok & (u >= c.u_min(t + j)) & (u <= c.u_max(t + j)) & (u >= prev - du) &
+           (u <= prev + du) & (u >= up[j] - vm) & (u <= up[j] + vm);
+      prev = u;
+    }
+    return ok;
   }
 
   // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
@@ -69,7 +91,7 @@ class SampleQp {
 
   // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
   // into the bounds of sample t alone, relaxed as solve() relaxes them.
-  Kept fallback(const Constraints<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
+  Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
     gather(c, t, 1, &up0, u_last);
     Kept kept = Kept::all;
     form(kept);
@@ -80,15 +102,16 @@ class SampleQp {
  private:
   static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
 
+
   // The raw bounds of the rows j = 0..Mt-1 (samples t+j), and the previous batch's inputs there.
-  void gather(const Constraints<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
+  void gather(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
     mt_ = Mt;
     u_last_ = u_last;
     for (Index j = 0; j < Mt; ++j) {
-      amin_[j] = c.u_min.at(t + j, -inf());
-      amax_[j] = c.u_max.at(t + j, inf());
-      du_[j] = c.du_max.at(t + j, inf());
-      vm_[j] = c.v_max.at(t + j, inf());
+      amin_[j] = c.u_min(t + j);
+      amax_[j] = c.u_max(t + j);
+      du_[j] = c.du_max(t + j);
+      vm_[j] = c.v_max(t + j);
       up_[j] = up[j];
     }
   }
@@ -164,16 +187,16 @@ class SampleQp {
             std::abs(side == 0 ? dlo_[j] : dhi_[j]));
   }
 
-  void normal(Index i, int side) {
-    auto n = n_.head(mt_);
-    n.setZero();
+  // d = J'n for the normal n of constraint (i, side): +-e_i (box) or +-(e_j - e_{j-1}) (difference),
+  // so each entry is one or two entries of J (O(M_t), not a product).
+  void project(Index i, int side) {
+    const Index nv = mt_;
     const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
-    if (i < mt_) {
-      n[i] = sign;
+    if (i < nv) {
+      for (Index c = 0; c < nv; ++c) d_[c] = sign * J_(i, c);
     } else {
-      const Index j = i - mt_ + 1;
-      n[j] = sign;
-      n[j - 1] = -sign;
+      const Index j = i - nv + 1;
+      for (Index c = 0; c < nv; ++c) d_[c] = sign * (J_(j, c) - J_(j - 1, c));
     }
   }
 
@@ -184,8 +207,7 @@ class SampleQp {
   template <class JMat, class XVec>
   bool dual_active_set(const JMat& J0, XVec& x, int& iterations) {
     const Index nv = mt_;
-    auto J = J_.topLeftCorner(nv, nv);
-    J = J0.topLeftCorner(nv, nv);
+    J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
     Index q = 0;
     for (Index i = 0; i < 2 * nv - 1; ++i) state_[i] = -1;  // -1 inactive, else the active side
     const int limit = max_iterations(nv);
@@ -205,17 +227,23 @@ class SampleQp {
         }
       }
       if (p < 0) return true;
-      normal(p, ps);
       Scalar added = 0;  // the multiplier of p
       for (;;) {
         if (++iterations > limit) return false;
+        project(p, ps);
         auto d = d_.head(nv);
-        d.noalias() = J.transpose() * n_.head(nv);
+        for (Index row = 0; row < nv; ++row) {  // z = J(:, q..) d(q..): the step in the primal
+          Scalar acc = 0;
+          for (Index c = q; c < nv; ++c) acc += J_(row, c) * d_[c];
+          z_[row] = acc;
+        }
+        for (Index row = q - 1; row >= 0; --row) {  // r = R^-1 d(0..q): the step in the dual
+          Scalar acc = d_[row];
+          for (Index c = row + 1; c < q; ++c) acc -= R_(row, c) * r_[c];
+          r_[row] = acc / R_(row, row);
+        }
         auto z = z_.head(nv);
-        z.noalias() = J.rightCols(nv - q) * d.tail(nv - q);
         auto r = r_.head(q);
-        r = d.head(q);
-        R_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().solveInPlace(r);
         Scalar t1 = inf();  // the step at which an active multiplier reaches zero
         Index drop = -1;
         for (Index i = 0; i < q; ++i)
@@ -297,7 +325,7 @@ class SampleQp {
   Mat J_, R_;
   Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_;  // the rows of form(), and the chain
   Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
-  Vec n_, d_, z_, r_, mu_;                // the method's vectors
+  Vec d_, z_, r_, mu_;                    // the method's vectors
   Flags active_, state_;                  // active_: 2 row + side of each active constraint
   Index mt_ = 0;
   Scalar u_last_ = 0;
