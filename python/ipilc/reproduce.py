@@ -38,6 +38,9 @@ HEAT_RATIOS = np.logspace(-2, 4, 13)  # Q/S, with Q = 5: S = 5 / ratio
 # Fig. 7 (beyond the paper): actuator limits at a fraction of the unconstrained run's peak |u| and of
 # its largest sample-to-sample change; the applied-input study over WINDUP_ITERATIONS batches.
 LIMIT_AMPLITUDE, LIMIT_RATE, WINDUP_ITERATIONS = 0.6, 0.6, 150
+# The unknown-limit study: (reference, feedback of the applied input; None: the controller is told the limit).
+WINDUP_RUNS = {"FR, feedback": ("fixed", True), "FR, no feedback": ("fixed", False), "UR, feedback": ("updating", True),
+               "UR, no feedback": ("updating", False), "UR, told the limit": ("updating", None)}
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -136,7 +139,7 @@ class LimitRuns:
     errors: dict[str, dict[str, np.ndarray]]  # case -> method -> E_p(1..K)
     inputs: dict[str, dict[str, np.ndarray]]  # case -> method -> u(., K)
     lifted: dict[str, str]  # case -> "no error" or why the lifted baseline did not run
-    windup: dict[str, np.ndarray]  # "feedback"/"no feedback" -> E_p(1..WINDUP); "*_u": max |u| commanded per batch
+    windup: dict[str, np.ndarray]  # WINDUP_RUNS label -> E_p(1..WINDUP); label + "_u": max |u| remembered per batch
 
 
 def limits(cases: dict, iterations: int) -> LimitRuns:
@@ -166,10 +169,15 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
     stable = cases["stable"]
     amp = bounds["stable"][0]
     windup = {}
-    for label, feedback in (("feedback", True), ("no feedback", False)):
-        r = IPILC(stable.model, **stable.tuning).run(
-            stable.task, WINDUP_ITERATIONS, reference="fixed", lambda0=stable.lambda0, on_divergence="ignore",
-            initial_reference=INITIAL_REFERENCE, actuator=Actuator(u_min=-amp, u_max=amp, feedback=feedback))
+    for label, (reference, feedback) in WINDUP_RUNS.items():
+        if feedback is None:  # the controller told the limit instead
+            ctl = IPILC(stable.model, **stable.tuning, constraints=Constraints(u_min=-amp, u_max=amp))
+            actuator = None
+        else:
+            ctl = IPILC(stable.model, **stable.tuning)
+            actuator = Actuator(u_min=-amp, u_max=amp, feedback=feedback)
+        r = ctl.run(stable.task, WINDUP_ITERATIONS, reference=reference, lambda0=stable.lambda0, on_divergence="ignore",
+                    initial_reference=INITIAL_REFERENCE, actuator=actuator)
         windup[label] = r.errors
         windup[label + "_u"] = np.abs(r.u if r.u_commanded is None else r.u_commanded).max(axis=1)
     return LimitRuns(bounds, errors, inputs, lifted, windup)
@@ -489,14 +497,15 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
             a.legend(fontsize=8)
     kw = np.arange(1, WINDUP_ITERATIONS + 1)
     wx, cx = axes[0, 2], axes[1, 2]
-    for label, color in (("feedback", "C1"), ("no feedback", "C3")):
-        wx.semilogy(kw, _positive(lim.windup[label]), color=color, lw=2, label=f"applied input: {label}")
-        cx.semilogy(kw, lim.windup[label + "_u"], color=color, lw=2, label=f"{label}")
-    cx.axhline(lim.bounds["stable"][0], color="k", lw=0.8, ls=":", label="actuator limit")
-    wx.set(xlabel="iteration k", ylabel="E_p(k)", title="(c) case 2, FR, a saturating actuator the controller does "
-           "not know")
-    cx.set(xlabel="iteration k", ylabel="max |u| the controller remembers", title="(f) the commands wind up "
-           "without feedback")
+    looks = {"FR, feedback": ("C1", "-"), "FR, no feedback": ("C3", "--"), "UR, feedback": ("C0", "-"),
+             "UR, no feedback": ("C4", "--"), "UR, told the limit": ("k", ":")}
+    for label, (color, ls) in looks.items():
+        wx.semilogy(kw, _positive(lim.windup[label]), color=color, ls=ls, lw=2, label=label)
+        cx.semilogy(kw, lim.windup[label + "_u"], color=color, ls=ls, lw=2, label=label)
+    cx.axhline(lim.bounds["stable"][0], color="0.5", lw=0.8, label="actuator limit")
+    wx.set(xlabel="iteration k", ylabel="E_p(k)", title="(c) case 2, an unknown limit |u| <= "
+           f"{lim.bounds['stable'][0]:.3g}")
+    cx.set(xlabel="iteration k", ylabel="max |u| the controller remembers", title="(f) windup without feedback")
     for a in (wx, cx):
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
@@ -504,9 +513,9 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
                  f"{LIMIT_RATE:.0%} of its largest step (conventions §10)")
     _save_csv(out / "fig7.csv", header, cols)
     save(fig, 7)
-    _save_csv(out / "fig7_windup.csv", ["k", "feedback", "no_feedback", "feedback_max_u", "no_feedback_max_u"],
-              [kw, lim.windup["feedback"], lim.windup["no feedback"], lim.windup["feedback_u"],
-               lim.windup["no feedback_u"]])
+    names = [label.replace(", ", "_").replace(" ", "_") for label in WINDUP_RUNS]
+    _save_csv(out / "fig7_windup.csv", ["k"] + names + [f"{n}_max_u" for n in names],
+              [kw] + [lim.windup[label] for label in WINDUP_RUNS] + [lim.windup[label + "_u"] for label in WINDUP_RUNS])
     paths.append(out / "fig7_windup.csv")
     return paths
 

@@ -107,11 +107,18 @@ def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
         bounded = col[f"{key}_IPILC-UR_bounded"]
         assert bounded[-1] > 1e3 * col[f"{key}_IPILC-UR"][-1]  # 60 % of the peak |u| cannot reach them
         assert np.all(np.isfinite(bounded)) and bounded[-1] < bounded[0]  # but it learns within them
-    h, w = csv(out / "fig7_windup.csv")
-    assert w.shape == (150, 5)
-    assert w[-1, 3] <= w[0, 3] + 1e-12  # with feedback the remembered input stays at the limit
-    assert w[-1, 4] > 10 * w[-1, 3]  # without, the commands wind up
-    assert w[-1, 4] > 300 * w[-1, 3]  # docs/conventions.md §10: 0.76 against 306
+    h, w = csv(out / "fig7_windup.csv")  # docs/conventions.md §10 quotes these
+    runs = ["FR_feedback", "FR_no_feedback", "UR_feedback", "UR_no_feedback", "UR_told_the_limit"]
+    assert h == ["k"] + runs + [f"{r}_max_u" for r in runs] and w.shape == (150, 11)
+    col = {name: w[:, i] for i, name in enumerate(h)}
+    limit = col["FR_feedback_max_u"][0]
+    for r in ("FR_feedback", "UR_feedback", "UR_told_the_limit"):  # the memory holds what was applied
+        assert np.all(col[f"{r}_max_u"] <= limit + 1e-12)
+    for r in ("FR_no_feedback", "UR_no_feedback"):  # without feedback the commands wind up
+        assert col[f"{r}_max_u"][-1] > 300 * limit
+    assert col["FR_feedback"][-1] == pytest.approx(col["FR_no_feedback"][-1], rel=1e-4)  # same saturated input
+    assert col["UR_feedback"][-1] > 10 * col["UR_feedback"][0]  # UR drifts under a limit it does not know
+    assert col["UR_told_the_limit"][-1] < col["UR_told_the_limit"][0]  # and settles when told
 
 
 def test_prints_the_table(run):
