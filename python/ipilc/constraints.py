@@ -22,7 +22,7 @@ def _bound(name: str, x) -> np.ndarray | None:
     return np.ascontiguousarray(v.reshape(-1))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compared (and hashed) by identity, as NumPy arrays are
 class Constraints:
     """Actuator limits for the constrained step: at every sample t of batch k,
 

@@ -44,6 +44,28 @@ int main() {
       CHECK(fixed.back() < 1e-5 * fixed.front());
     }
   }
+  // A sample on the edge of its bounds (captured from a closed loop of the stable case, t = 64):
+  // rate and increment both tight at j = 1, the next constraint dependent on the active ones. The
+  // QP reaches the optimum (the oracle's, Clarabel with an exact KKT polish) and says so.
+  {
+    double up[3] = {-0.19842043064359849, -0.087740357487891968, -0.064520399804563283};
+    double umin[3] = {-1.1061291358508643, -1.7196510898310031, -0.64001898982687622};
+    double umax[3] = {0.40768437524848367, 0.39268853710811125, 1.1524018982718376};
+    double du[3] = {0.14849960691537067, 0.073077062803752826, 0.082490202933607162};
+    double vm[3] = {0.13327868280425964, 0.009598116631079491, 0.10139326974166567};
+    Eigen::Matrix3d J;
+    J << 0.11667213580121819, -0.25842958114673331, 0.14107765617740325, 0, 0.33557018303123104,
+        -0.45924583171258765, 0, 0, 0.4880598628814739;
+    const ipilc::Constraints<double> c{{umin, 3}, {umax, 3}, {du, 3}, {vm, 3}};
+    ipilc::SampleQp<double, 3> qp;
+    qp.reserve(3);
+    Eigen::Matrix<double, D, 1, 0, 3, 1> x(3);
+    x << -1.0949242559634655, 2.1336223067069375, -1.1756276994920587;
+    const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 0, 3, up, -0.31891514383809488, J, x);
+    CHECK(o.solved && o.kept == ipilc::Kept::all);
+    CHECK(close(x[0], 0.0280048937208744, 1e-12) && close(x[1], -0.00959811663108, 1e-12) &&
+          close(x[2], 0.0496721286190, 1e-11));
+  }
   // Checks report faults instead of throwing.
   ipilc::Carima<double> bad{Eigen::VectorXd::Constant(2, 1.0), Eigen::VectorXd::Zero(2)};
   CHECK(bad.check() == ipilc::Status::b_all_zero);

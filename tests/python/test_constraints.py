@@ -167,6 +167,7 @@ def test_constrained_loops_agree_with_the_oracle(name, kind, per_sample, referen
         assert_agree(getattr(res, what), getattr(ref, what), 1e-7, what)
     assert_agree(res.errors, ref.errors, 1e-7, "E_p")
     assert np.array_equal(res.relaxed, ref.relaxed)
+    assert res.faults.sum() == 0  # every QP finished (the edge of the bounds included)
     assert_inside(res.u, c, u_prev=np.r_[np.zeros((1, case.task.T)), res.u[:-1]])
     assert not np.allclose(res.u, IPILC(case.model, **case.tuning).run(case.task, **args).u), "the bounds bind"
 
@@ -182,6 +183,7 @@ def test_float32_constrained_loops_are_within_1e_4_of_scale(name):
         a, b = getattr(res, what), getattr(ref, what)
         assert np.abs(a - b).max() <= 1e-4 * np.abs(b).max(), what
     assert_inside(res.u.astype(float), c, tol=1e-6)
+    assert res.faults.sum() == 0
 
 
 def test_bounds_never_active_are_the_unconstrained_step_bit_for_bit():

@@ -95,7 +95,8 @@ class Controller {
     if constexpr (Bounded) {
       // The common case first, inline: the whole horizon at fixed sizes, V* inside every bound.
       bool inside = false;
-      if constexpr (N != Dynamic && M != Dynamic) inside = bounded_ && measured && finite && h == N && inside_fixed(t, v);
+      if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
+        inside = bounded_ && measured && finite && h == N && inside_fixed(t, v);
       if (bounded_ && !inside) u = bound(t, h, measured && finite, v);
     }
     batch_->u[t] = u;

@@ -254,7 +254,11 @@ class SampleQp {
         const Scalar zn = d.tail(nv - q).squaredNorm();  // z'n, >= 0
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
         const Scalar t2 = zn > Scalar(64) * eps * eps * d.squaredNorm() ? -slack(p, ps, x) / zn : inf();
-        if (t1 == inf() && t2 == inf()) return false;  // no solution: by rounding (feasible() held)
+        // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
+        // admit a solution (feasible() held), so its violation is the rounding of those constraints
+        // (a link of the chain of zero width, rate and increment both tight); p is the most violated,
+        // so every bound holds to within it: x is the solution.
+        if (t1 == inf() && t2 == inf()) return true;
         const Scalar step = t1 < t2 ? t1 : t2;
         if (t2 != inf()) x.head(nv) += step * z;
         mu_.head(q) -= step * r;
