@@ -529,5 +529,8 @@ def main(out: str | Path = "out") -> int:
     print(table(data))
     print("")
     print(f"wrote {len(paths)} files to {Path(out)}/: " + ", ".join(p.name for p in paths))
+    for key, why in data.limits.lifted.items():
+        if why != "no error":
+            print(f"Fig. 7, case {'12'[key == 'stable']}: the constrained lifted baseline was not run: {why}")
     print(f"section 4 computed in {computed:.2f} s, figures written, {elapsed:.2f} s in all")
     return 0
