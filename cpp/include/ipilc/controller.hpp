@@ -276,16 +276,7 @@ class Controller {
       if constexpr (Sz::mv != 0) x -= gains_.full.cv.template block<1, Sz::mv>(at + j, 0).dot(v_.transpose());
       x_[j] = x;
     }
-    bool ok = true;
-    Scalar prev = u_last;
-    const Scalar* ups = batch_->u.data() + t;
-    for (Index j = 0; j < M; ++j) {
-      const Scalar u = ups[j] + x_[j], du = limits_.du_max(t + j), vm = limits_.v_max(t + j);
-      ok = ok & (u >= limits_.u_min(t + j)) & (u <= limits_.u_max(t + j)) & (u >= prev - du) & (u <= prev + du) &
-           (u >= ups[j] - vm) & (u <= ups[j] + vm);
-      prev = u;
-    }
-    return ok;
+    return SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x_);
   }
 
   // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
@@ -309,11 +300,10 @@ class Controller {
         if constexpr (Sz::mv != 0) x -= gains_.full.cv.row(at + j).dot(v_.transpose());
         x_[j] = x;
       }
-      const Scalar* ups = batch_->u.data() + t;  // u(t..t+Mt-1, k-1)
-      if (SampleQp<Scalar, M>::inside(limits_, t, Mt, ups, u_last, x_)) return up + v;  // bit for bit
       if (x_.head(Mt).allFinite()) {
-        const QpOutcome o = qp_.solve(limits_, t, Mt, ups, u_last, gains_.full.J.block(at, 0, Mt, Mt), x_);
-        if (o.untouched) return up + v;
+        const QpOutcome o = qp_.solve(limits_, t, Mt, batch_->u.data() + t, u_last,
+                                      gains_.full.J.block(at, 0, Mt, Mt), x_);
+        if (o.untouched) return up + v;  // V* breaks no bound (SampleQp::inside): bit for bit
         relaxed = o.kept != Kept::all;
         if (o.solved && std::isfinite(x_[0])) {
           const Scalar u = qp_.clamp(up + x_[0]);
