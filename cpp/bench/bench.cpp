@@ -415,6 +415,7 @@ struct SampleProblem {
   double up[M], xstar[M];
   double u_last;
   bool ran;  // V* broke a bound: the dual active set ran (else solve() returned V* as it came)
+  typename ipilc::SampleQp<double, M>::Hint hint;  // the warm start it was given
 };
 
 struct ConstrainedResult {
@@ -527,6 +528,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
   if (gains.compute(lib.model, ipilc::tuning_of<double, N, M>(pc), T, true) != ipilc::Status::ok) std::abort();
   ipilc::SampleQp<double, M> qp;
   qp.reserve(pc.M);
+  typename ipilc::SampleQp<double, M>::Hint hint;  // as the controller's: per batch
+  hint.reserve(pc.M);
   typename Sz::ScratchM x;
   x.setZero(pc.M);
   std::vector<char> active(size_t(K * T), 0);
@@ -541,6 +544,7 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
     typename Sz::VecPastV vp = Sz::VecPastV::Zero(lib.model.order_b() - 1);
     const double* yk = cys.data() + k * (T + 1);
     ctl.begin_batch();
+    hint.t = -1;
     double nact = 0, namp = 0, nrate = 0;
     for (Index t = 0; t < T; ++t) {
       const double yold = lib.y[t], up0 = lib.u[t];
@@ -552,16 +556,17 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
       x[0] = gains.k.col(h - 1).head(h).dot(r.segment(t + 1, h) - y.segment(t + 1, h)) -
              gains.cy.col(h - 1).dot(dy) - gains.cv.col(h - 1).dot(vp);
       for (Index j = 1; j < Mt; ++j) {
-        double xj = gains.full.k.row(at + j).head(h).dot(e.transpose()) - gains.full.cy.row(at + j).dot(dy.transpose());
-        if constexpr (Sz::mv != 0) xj -= gains.full.cv.row(at + j).dot(vp.transpose());
+        double xj = gains.full.k.col(at + j).head(h).dot(e) - gains.full.cy.col(at + j).dot(dy);
+        if constexpr (Sz::mv != 0) xj -= gains.full.cv.col(at + j).dot(vp);
         x[j] = xj;
       }
-      SampleProblem<M> p{k, t, Mt, {}, {}, t > 0 ? lib.u[t - 1] : 0.0, false};
+      SampleProblem<M> p{k, t, Mt, {}, {}, t > 0 ? lib.u[t - 1] : 0.0, false, hint};
       for (Index j = 0; j < Mt; ++j) {
         p.up[j] = j == 0 ? up0 : lib.u[t + j];  // u(t+j, k-1): not yet overwritten
         p.xstar[j] = x[j];
       }
-      const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(tight), t, Mt, p.up, p.u_last, gains.full.J.block(at, 0, Mt, Mt), x);
+      const ipilc::QpOutcome o =
+          qp.solve(ipilc::Limits<double>(tight), t, Mt, p.up, p.u_last, gains.full.J.block(at, 0, Mt, Mt), x, hint);
       const double um = o.untouched ? up0 + x[0] : qp.clamp(up0 + x[0]);
       out.unsolved += !o.solved;
       out.relaxed += o.kept != ipilc::Kept::all;
@@ -604,8 +609,13 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
     const Timing tq = time_per_sample(
         [&] {
           for (Index j = 0; j < p.Mt; ++j) x[j] = p.xstar[j];
+          hint.t = p.hint.t;  // the hint it had (solve rewrites it): box and rate as they were
+          for (Index j = 0; j < p.Mt; ++j) {
+            hint.box[j] = p.hint.box[j];
+            hint.rate[j] = p.hint.rate[j];
+          }
           clobber();
-          qp.solve(ipilc::Limits<double>(tight), p.t, p.Mt, p.up, p.u_last, J, x);
+          qp.solve(ipilc::Limits<double>(tight), p.t, p.Mt, p.up, p.u_last, J, x, hint);
           sink = x[0];
         },
         1, reps, min_s / 20);

@@ -1,6 +1,7 @@
 // The fixed-size <2,2,4,3>, the dynamic and the float instantiations give the same numbers on the
 // paper's cases (double to 1e-12, float to float accuracy), and the step needs no per-sample solve.
 #include <limits>
+#include <random>
 #include <vector>
 
 #include "check.hpp"
@@ -28,7 +29,87 @@ std::vector<double> errors_of(const ipilc::PaperCase& pc, Scalar lambda0, Index 
   return std::vector<double>(e.begin(), e.end());
 }
 
+
+// The warm start (SampleQp::Hint) orders the method's steps and nothing else: on random sample
+// problems (1-3 moves, every kind of bound, feasible or relaxed), any hint, including a wrong one,
+// gives the V of no hint (the optimum is unique) and the same relaxation.
+void warm_start_is_only_an_order() {
+  constexpr int D = ipilc::Dynamic;
+  std::mt19937 rng(20261216);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  std::uniform_int_distribution<int> side(-1, 1);
+  ipilc::SampleQp<double, 3> qp;
+  qp.reserve(3);
+  ipilc::SampleQp<double, 3>::Hint hint;
+  hint.reserve(3);
+  int hinted_runs = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Index Mt = 1 + trial % 3;
+    Eigen::Matrix3d A;
+    for (int i = 0; i < 9; ++i) A(i / 3, i % 3) = uni(rng);
+    const Eigen::Matrix3d W = A * A.transpose() + 0.05 * Eigen::Matrix3d::Identity();
+    Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+    const Eigen::LLT<Eigen::MatrixXd> llt(W.topLeftCorner(Mt, Mt));
+    J.topLeftCorner(Mt, Mt) = llt.matrixL().solve(Eigen::MatrixXd::Identity(Mt, Mt)).transpose();
+    double up[3], umin[3], umax[3], du[3], vm[3];
+    for (int j = 0; j < 3; ++j) {
+      up[j] = uni(rng);
+      umin[j] = -0.2 - 0.8 * std::fabs(uni(rng));
+      umax[j] = 0.2 + 0.8 * std::fabs(uni(rng));
+      du[j] = 0.5 * std::fabs(uni(rng));
+      vm[j] = trial % 5 == 0 ? 0.01 : 2.0 * std::fabs(uni(rng));  // sometimes infeasible: relaxed
+    }
+    const ipilc::Constraints<double> c{{umin, 3}, {umax, 3}, {du, 3}, {vm, 3}};
+    const ipilc::Limits<double> lim(c);
+    Eigen::Matrix<double, D, 1, 0, 3, 1> xs(3), xh(3);
+    for (int j = 0; j < 3; ++j) xs[j] = 3.0 * uni(rng);
+    xh = xs;
+    const double u_last = uni(rng);
+    const ipilc::QpOutcome cold = qp.solve(lim, 0, Mt, up, u_last, J, xs);
+    for (int j = 0; j < 3; ++j) {
+      hint.box[j] = side(rng);
+      hint.rate[j] = side(rng);
+    }
+    hint.t = 0;
+    const ipilc::QpOutcome warm = qp.solve(lim, 0, Mt, up, u_last, J, xh, hint);
+    hinted_runs += warm.iterations > 0;
+    CHECK(cold.solved && warm.solved && cold.kept == warm.kept && cold.untouched == warm.untouched);
+    for (Index j = 0; j < Mt; ++j) CHECK(close(xh[j], xs[j], 1e-10));
+    // What it writes for the next sample: the active bounds on u(t+1..), which the optimum keeps.
+    if (warm.iterations > 0) CHECK(hint.t == 1);
+  }
+  CHECK(hinted_runs > 1000);  // the method ran, with a hint, on most of them
+}
+
+// A link of the feasibility chain of zero width, made empty by one rounding: the rate bound from
+// u(t-1,k) = c + v_max (the increment bound held there) meets the increment bound at t, whose
+// u(t,k-1) = c - du_max (the rate bound held there in batch k-1). In exact arithmetic the only input
+// is u(t-1,k) - du_max = u(t,k-1) + v_max; rounded, the interval is an ulp empty. Not a reason to
+// relax v_max: kept, u(t,k) at that point to an ulp.
+template <class Scalar>
+void zero_width_link_is_not_relaxed(Scalar c) {
+  const Scalar du = Scalar(0.25), vm = Scalar(0.1);
+  const Scalar u_last = c + vm, up = c - du;
+  CHECK(u_last - du > up + vm);  // empty as rounded
+  const Scalar umin = -1, umax = 1;
+  const ipilc::Constraints<Scalar> con{{&umin, 1}, {&umax, 1}, {&du, 1}, {&vm, 1}};
+  ipilc::SampleQp<Scalar, 1> qp;
+  qp.reserve(1);
+  Eigen::Matrix<Scalar, ipilc::Dynamic, 1, 0, 1, 1> x(1);
+  x[0] = Scalar(-0.05);  // V*: u below both ends
+  const Eigen::Matrix<Scalar, 1, 1> J = Eigen::Matrix<Scalar, 1, 1>::Constant(Scalar(0.5));
+  const ipilc::QpOutcome o = qp.solve(ipilc::Limits<Scalar>(con), 0, 1, &up, u_last, J, x);
+  CHECK(o.solved && o.kept == ipilc::Kept::all);
+  const Scalar u = qp.clamp(up + x[0]);
+  const double ulp = 4 * std::numeric_limits<Scalar>::epsilon();
+  CHECK(std::fabs(double(u) - double(up + vm)) <= ulp && std::fabs(double(u) - double(u_last - du)) <= ulp);
+  CHECK(qp.fallback(ipilc::Limits<Scalar>(con), 0, up, u_last) == ipilc::Kept::all);
+}
+
 int main() {
+  zero_width_link_is_not_relaxed<float>(0.6070929765701294f);
+  zero_width_link_is_not_relaxed<double>(0.36533882714320903);
+  warm_start_is_only_an_order();
   constexpr int D = ipilc::Dynamic;
   for (const ipilc::PaperCase& pc : ipilc::paper_cases) {
     for (double lambda0 : {pc.lambda0, 0.0}) {

@@ -62,11 +62,18 @@ class Limits {
     set(1, c.u_max, &none_[1]);
     set(2, c.du_max, &none_[1]);
     set(3, c.v_max, &none_[1]);
+    rate_ = c.du_max.given();
+    increment_ = c.v_max.given();
   }
   Scalar u_min(Index t) const { return p_[0][t * stride_[0]]; }
   Scalar u_max(Index t) const { return p_[1][t * stride_[1]]; }
   Scalar du_max(Index t) const { return p_[2][t * stride_[2]]; }
   Scalar v_max(Index t) const { return p_[3][t * stride_[3]]; }
+  // Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max) from sample t on: entry j * stride(kind).
+  const Scalar* from(int kind, Index t) const { return p_[kind] + t * stride_[kind]; }
+  Index stride(int kind) const { return stride_[kind]; }
+  bool rate() const { return rate_; }            // du_max given
+  bool increment() const { return increment_; }  // v_max given
 
  private:
   void set(int i, const Bound<Scalar>& b, const Scalar* none) {
@@ -76,6 +83,7 @@ class Limits {
   static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(), std::numeric_limits<Scalar>::infinity()};
   const Scalar* p_[4];
   Index stride_[4];
+  bool rate_, increment_;
 };
 
 // A simulated actuator (run()): the plant receives the command rate-limited against the input it

@@ -55,6 +55,7 @@ class Controller {
     verdict_ = Status::ok;
     dy_.setZero();
     v_.setZero();
+    if constexpr (Bounded) hint_.t = -1;
   }
 
   // y = y(t,k) measured; returns u(t,k). Past t = T-1 it returns 0 and changes nothing.
@@ -93,7 +94,7 @@ class Controller {
       u = up;
     }
     if constexpr (Bounded) {
-      // The common case first, inline: the whole horizon at fixed sizes, V* inside every bound.
+      // The common case first: the whole horizon at fixed sizes, V* inside every bound.
       bool inside = false;
       if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
         inside = bounded_ && measured && finite && h == N && inside_fixed(t, v);
@@ -213,6 +214,7 @@ class Controller {
       if (bounded_) {
         limits_ = Limits<Scalar>(*constraints);
         qp_.reserve(tuning.S.rows());
+        hint_.reserve(tuning.S.rows());
         x_.setZero(tuning.S.rows());
       }
     }
@@ -265,18 +267,19 @@ class Controller {
   // every size known at compile time. Also leaves V* in x_.
   // (A member template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
   template <bool B = Bounded>
-  EIGEN_STRONG_INLINE bool inside_fixed(Index t, Scalar v) {
+  EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) const {
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);
     constexpr Index at = (N - 1) * M;
-    const auto e = batch_->r.template segment<N>(t + 1) - batch_->y.template segment<N>(t + 1);
-    x_[0] = v;
+    const Eigen::Matrix<Scalar, N, 1> e = batch_->r.template segment<N>(t + 1) - batch_->y.template segment<N>(t + 1);
+    Eigen::Matrix<Scalar, M, 1> x;  // local: no store the bounds' loads must wait for
+    x[0] = v;
     for (Index j = 1; j < M; ++j) {
-      Scalar x = gains_.full.k.template block<1, N>(at + j, 0).dot(e.transpose()) -
-                 gains_.full.cy.template block<1, n>(at + j, 0).dot(dy_.transpose());
-      if constexpr (Sz::mv != 0) x -= gains_.full.cv.template block<1, Sz::mv>(at + j, 0).dot(v_.transpose());
-      x_[j] = x;
+      Scalar xj = gains_.full.k.template block<N, 1>(0, at + j).dot(e) -
+                  gains_.full.cy.template block<n, 1>(0, at + j).dot(dy_);
+      if constexpr (Sz::mv != 0) xj -= gains_.full.cv.template block<Sz::mv, 1>(0, at + j).dot(v_);
+      x[j] = xj;
     }
-    return SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x_);
+    return SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x);
   }
 
   // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
@@ -295,14 +298,13 @@ class Controller {
       const auto e = batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h);  // r - H, eq. (20)
       x_[0] = v;
       for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
-        Scalar x = gains_.full.k.row(at + j).head(h).dot(e.transpose()) -
-                   gains_.full.cy.row(at + j).dot(dy_.transpose());
-        if constexpr (Sz::mv != 0) x -= gains_.full.cv.row(at + j).dot(v_.transpose());
+        Scalar x = gains_.full.k.col(at + j).head(h).dot(e) - gains_.full.cy.col(at + j).dot(dy_);
+        if constexpr (Sz::mv != 0) x -= gains_.full.cv.col(at + j).dot(v_);
         x_[j] = x;
       }
       if (x_.head(Mt).allFinite()) {
         const QpOutcome o = qp_.solve(limits_, t, Mt, batch_->u.data() + t, u_last,
-                                      gains_.full.J.block(at, 0, Mt, Mt), x_);
+                                      gains_.full.J.block(at, 0, Mt, Mt), x_, hint_);
         if (o.untouched) return up + v;  // V* breaks no bound (SampleQp::inside): bit for bit
         relaxed = o.kept != Kept::all;
         if (o.solved && std::isfinite(x_[0])) {
@@ -363,6 +365,7 @@ class Controller {
   std::conditional_t<Bounded, Limits<Scalar>, NoQp> limits_{};  // views the caller's Constraints values
   std::conditional_t<Bounded, SampleQp<Scalar, M>, NoQp> qp_{};
   std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};  // V* in, V out
+  std::conditional_t<Bounded, typename SampleQp<Scalar, M>::Hint, NoQp> hint_{};  // per batch: the warm start
   Scalar ep_ = 0;
   // The divergence guard: its factor, the level (sum y_r^2, or the first E_p if larger), whether a
   // finite E_p has set it, the verdict.

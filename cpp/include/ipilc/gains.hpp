@@ -35,9 +35,10 @@ bool symmetric_positive_definite(const Mat& A) {
 }  // namespace detail
 
 // What the constrained step needs beyond the first row (Bounded controllers only, conventions §10):
-// for N_t = h, block h-1 holds every row of K_t (M_t x h), the free response folded into each row
-// (M_t x n and M_t x (m-1)), and J = L^-T for G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
-//   V* = K_t (r - H) - cy dy_past - cv v_past
+// for N_t = h, block h-1 holds every row of K_t (stored transposed: column j of the block is row j,
+// h entries), the free response folded into each row (n and m-1 entries a column), and J = L^-T for
+// G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
+//   V*_j = k_j . (r - H) - cy_j . dy_past - cv_j . v_past
 // is the unconstrained optimum of all M_t moves and the QP (qp.hpp) starts from it.
 template <class Scalar, int n, int m, int N, int M>
 struct FullGains {
@@ -99,9 +100,9 @@ struct Gains {
     if constexpr (Bounded) {
       const Index stack = with_full ? rows * MM : 0;  // empty unless asked for (dynamic sizes allocate nothing)
       full.M_ = MM;
-      full.k.setZero(stack, rows);
-      full.cy.setZero(stack, nn);
-      full.cv.setZero(stack, mm - 1);
+      full.k.setZero(rows, stack);
+      full.cy.setZero(nn, stack);
+      full.cv.setZero(mm - 1, stack);
       full.J.setZero(stack, MM);
     }
 
@@ -140,11 +141,12 @@ struct Gains {
         if (with_full) {
           const Index at = (h - 1) * MM;
           // K_t = W^-1 G'Q (every row), its rows folded with the free response, and J = L^-T.
-          auto K = full.k.block(at, 0, Mh, h);
-          K = QG.transpose();
-          llt.solveInPlace(K);
-          full.cy.block(at, 0, Mh, nn).noalias() = K * fy.topRows(h);
-          if constexpr (Sz::mv != 0) full.cv.block(at, 0, Mh, mm - 1).noalias() = K * fv.topRows(h);
+          typename Sz::ScratchNM Kt = QG;  // K_t' = Q G W^-1
+          llt.solveInPlace(Kt.transpose());
+          full.k.block(0, at, h, Mh) = Kt;
+          full.cy.block(0, at, nn, Mh).transpose().noalias() = Kt.transpose() * fy.topRows(h);
+          if constexpr (Sz::mv != 0)
+            full.cv.block(0, at, mm - 1, Mh).transpose().noalias() = Kt.transpose() * fv.topRows(h);
           auto J = full.J.block(at, 0, Mh, Mh);
           J.setIdentity();
           llt.matrixL().solveInPlace(J);  // L^-1

@@ -34,6 +34,22 @@ class SampleQp {
   using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
   using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
   using Flags = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, M2, 1>;
+  using Sides = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, M, 1>;
+
+  // The warm start (conventions §10): the constraints active at the end of sample t-1's QP, as
+  // sample t sees them (its moves shifted by one: the bound on u(t+j) that held then). solve() adds
+  // those among the violated ones first, and writes the active set it ends with for sample t+1.
+  // Only the order of the method's steps: the optimum is unique, so V is the same to rounding with
+  // any hint or none, and the iterations are fewer. Per batch (Controller::begin_batch forgets it).
+  struct Hint {
+    Sides box, rate;  // box[j]: side of the bound on u(t+j) alone, rate[j]: of u(t+j) - u(t+j-1); -1 none
+    Index t = -1;     // the sample they are for; any other sample ignores them
+    void reserve(Index Mmax) {
+      box.setConstant(Mmax, -1);
+      rate.setConstant(Mmax, -1);
+      t = -1;
+    }
+  };
 
   // The iteration bound for M_t moves: each of the 2 M_t - 1 two-sided constraints may enter and
   // leave a few times; the method needs at most M_t + (drops) in practice.
@@ -47,25 +63,41 @@ class SampleQp {
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
+    no_hint_.reserve(Mmax);
   }
 
   // Minimises (V - V*)' W (V - V*) for the sample t: x holds V* on entry (its first M_t entries) and
   // V on return; J0 is L^-T for W = L L' (upper triangular, M_t x M_t); up[j] = u(t+j,k-1); u_last
   // = u(t-1,k), the input applied at the previous sample (0 at t = 0).
+  // hint: the warm start (Hint), read for sample t and rewritten for t+1.
+  template <class JMat, class XVec>
+  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
+                  XVec& x, Hint& hint) {
+    const bool warm = hint.t == t;
+    hint.t = -1;
+    if (inside(c, t, Mt, up, u_last, x)) return QpOutcome{Kept::all, 0, true, true};  // the common case
+    gather(c, t, Mt, up, u_last);
+    Kept kept = Kept::all;
+    form(kept);
+    if (satisfied(x)) return QpOutcome{};  // V* is feasible (to rounding): the unconstrained step, bit for bit
+    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+    const Hint* h = warm ? &hint : nullptr;
+    int iterations = 0;
+    bool solved;
+    if constexpr (M != Dynamic)  // the full horizon with every loop's length known at compile time
+      solved = Mt == M ? dual_active_set<M>(J0, x, iterations, h) : dual_active_set<Dynamic>(J0, x, iterations, h);
+    else
+      solved = dual_active_set<Dynamic>(J0, x, iterations, h);
+    if (solved) remember(hint, t + 1);
+    return QpOutcome{kept, iterations, solved, false};
+  }
+
+  // solve() without a warm start.
   template <class JMat, class XVec>
   QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
                   XVec& x) {
-    QpOutcome out;
-    if (inside(c, t, Mt, up, u_last, x)) {  // the common case, in a few comparisons a move
-      out.untouched = true;
-      return out;
-    }
-    gather(c, t, Mt, up, u_last);
-    form(Kept::all);
-    if (satisfied(x)) return out;  // V* is feasible (to rounding): the unconstrained step, bit for bit
-    while (!feasible() && out.kept != Kept::amplitude) form(out.kept = Kept(int(out.kept) + 1));
-    out.solved = dual_active_set(J0, x, out.iterations);
-    return out;
+    no_hint_.t = -1;
+    return solve(c, t, Mt, up, u_last, J0, x, no_hint_);
   }
 
   // V* (x) keeps every bound of the sample exactly, each compared as clamp() would form it (so that
@@ -76,10 +108,21 @@ class SampleQp {
                      const XVec& x) {
     bool ok = true;
     Scalar prev = u_last;
+    const bool rate = c.rate(), increment = c.increment();
+    const Scalar *a = c.from(0, t), *b = c.from(1, t), *du = c.from(2, t), *vm = c.from(3, t);
+    const Index sa = c.stride(0), sb = c.stride(1), sd = c.stride(2), sv = c.stride(3);
     for (Index j = 0; j < Mt; ++j) {
-      const Scalar u = up[j] + x[j], du = c.du_max(t + j), vm = c.v_max(t + j);
-      ok = ok & (u >= c.u_min(t + j)) & (u <= c.u_max(t + j)) & (u >= prev - du) &
-           (u <= prev + du) & (u >= up[j] - vm) & (u <= up[j] + vm);
+      const Scalar u = up[j] + x[j];
+      Scalar lo = a[j * sa], hi = b[j * sb];  // the interval of form(), max and min exact
+      if (rate) {
+        lo = larger(lo, prev - du[j * sd]);
+        hi = smaller(hi, prev + du[j * sd]);
+      }
+      if (increment) {
+        lo = larger(lo, up[j] - vm[j * sv]);
+        hi = smaller(hi, up[j] + vm[j * sv]);
+      }
+      ok = ok & (u >= lo) & (u <= hi);
       prev = u;
     }
     return ok;
@@ -101,6 +144,23 @@ class SampleQp {
 
  private:
   static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
+  // The number of moves: W at compile time, or mt_ (W = Dynamic).
+  template <int W>
+  Index width() const {
+    if constexpr (W == Dynamic) return mt_; else return W;
+  }
+  // std::fmax and std::fmin as comparisons (the libm calls cost more than the rest of form()); a is
+  // never NaN here (a bound, or a bound already combined), and a NaN b gives a, as fmax(a, NaN) does.
+  static Scalar larger(Scalar a, Scalar b) { return b > a ? b : a; }
+  static Scalar smaller(Scalar a, Scalar b) { return b < a ? b : a; }
+  // sqrt(a^2 + b^2) of a Givens rotation: directly where the squares neither overflow nor lose
+  // precision to underflow, else std::hypot (several times slower, and the common case never
+  // needs it).
+  static Scalar norm2(Scalar a, Scalar b) {
+    const Scalar s = a * a + b * b;
+    constexpr Scalar small = std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon();
+    return s > small && s < std::numeric_limits<Scalar>::max() ? std::sqrt(s) : std::hypot(a, b);
+  }
 
 
   // The raw bounds of the rows j = 0..Mt-1 (samples t+j), and the previous batch's inputs there.
@@ -126,14 +186,14 @@ class SampleQp {
     for (Index j = 0; j < mt_; ++j) {
       Scalar a = amin_[j], b = amax_[j];
       if (increment) {
-        a = std::fmax(a, up_[j] - vm_[j]);
-        b = std::fmin(b, up_[j] + vm_[j]);
+        a = larger(a, up_[j] - vm_[j]);
+        b = smaller(b, up_[j] + vm_[j]);
       }
       Scalar ca = a, cb = b;  // the chain's link
       if (rate) {
         const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
-        ca = std::fmax(a, from_lo - du_[j]);
-        cb = std::fmin(b, from_hi + du_[j]);
+        ca = larger(a, from_lo - du_[j]);
+        cb = smaller(b, from_hi + du_[j]);
       }
       ulo_[j] = ca;
       uhi_[j] = cb;
@@ -147,11 +207,22 @@ class SampleQp {
     }
   }
 
+  // No link of the chain is empty beyond rounding. A link of zero width (a rate bound meeting an
+  // increment bound exactly, as when both held at the same samples of the previous batch) can come
+  // out empty by an ulp; that is no reason to relax a bound over the whole horizon. Each link adds
+  // one rounding to the chain's ends, hence the allowance grows with j; the QP's own allowance
+  // (satisfied) then ignores the violation of that size, and the clamp puts u(t,k) at one end.
   bool feasible() const {
-    for (Index j = 0; j < mt_; ++j)
-      if (!(ulo_[j] <= uhi_[j])) return false;
+    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+    for (Index j = 0; j < mt_; ++j) {
+      if (ulo_[j] <= uhi_[j]) continue;
+      const Scalar scale = std::abs(ulo_[j]) + std::abs(uhi_[j]) + std::abs(up_[j]) + finite_or_zero(du_[j]) +
+                           finite_or_zero(vm_[j]) + std::abs(u_last_);
+      if (!(ulo_[j] - uhi_[j] <= Scalar(4 * (j + 2)) * eps * scale)) return false;  // NaN: infeasible
+    }
     return true;
   }
+  static Scalar finite_or_zero(Scalar b) { return b < inf() ? b : Scalar(0); }
 
   // V breaks no kept bound beyond rounding: a violation below allowance() is the rounding of
   // u(t+j,k-1) + V_j itself (a V* of 1e-17 at a sample sitting on its bound), which the final clamp
@@ -166,31 +237,47 @@ class SampleQp {
 
   // Constraint (row i, side): rows 0..Mt-1 the box on V_i, rows Mt..2Mt-2 the difference
   // V_j - V_{j-1}, j = i - Mt + 1; side 0 the lower bound (n'V >= b), side 1 the upper (-n'V >= -b).
-  template <class XVec>
+  template <int W = Dynamic, class XVec>
   Scalar slack(Index i, int side, const XVec& x) const {
-    if (i < mt_) return side == 0 ? x[i] - lo_[i] : hi_[i] - x[i];
-    const Index j = i - mt_ + 1;
+    const Index nv = width<W>();
+    if (i < nv) return side == 0 ? x[i] - lo_[i] : hi_[i] - x[i];
+    const Index j = i - nv + 1;
     const Scalar diff = x[j] - x[j - 1];
     return side == 0 ? diff - dlo_[j] : dhi_[j] - diff;
   }
 
   // The rounding allowance of a slack: a few ulps of the inputs it is made of, u(t+j,k-1) + V_j
   // and its bound (an infinite bound is never violated, and allows nothing).
-  template <class XVec>
+  template <int W = Dynamic, class XVec>
   Scalar allowance(Index i, int side, const XVec& x) const {
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-    if (i < mt_)
+    const Index nv = width<W>();
+    if (i < nv)
       return Scalar(8) * eps * (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
-    const Index j = i - mt_ + 1;
+    const Index j = i - nv + 1;
     return Scalar(8) * eps *
            (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(up_[j]) + std::abs(up_[j - 1]) +
             std::abs(side == 0 ? dlo_[j] : dhi_[j]));
   }
 
+  // The active set at the end, as sample t+1 sees it: the bound on u(t+j) is its row j-1; the rate
+  // bound between u(t) and u(t+1) becomes its bound against u_last, part of its box row 0.
+  void remember(Hint& hint, Index next) const {
+    const Index nv = mt_;
+    for (Index j = 0; j + 1 < nv; ++j) {
+      hint.box[j] = state_[j + 1];
+      hint.rate[j] = j == 0 ? -1 : state_[nv + j];  // row nv + j: u(t+j+1) - u(t+j)
+    }
+    if (hint.box[0] < 0 && nv > 1) hint.box[0] = state_[nv];
+    hint.box[nv - 1] = hint.rate[nv - 1] = -1;
+    hint.t = next;
+  }
+
   // d = J'n for the normal n of constraint (i, side): +-e_i (box) or +-(e_j - e_{j-1}) (difference),
   // so each entry is one or two entries of J (O(M_t), not a product).
+  template <int W>
   void project(Index i, int side) {
-    const Index nv = mt_;
+    const Index nv = width<W>();
     const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
     if (i < nv) {
       for (Index c = 0; c < nv; ++c) d_[c] = sign * J_(i, c);
@@ -204,22 +291,29 @@ class SampleQp {
   // the primal (along z) and the dual (multipliers mu), dropping an active constraint whose
   // multiplier would turn negative; J'N = [R; 0] is kept by Givens rotations (N: the active
   // normals), so that G^-1 = J J' is never refactored.
-  template <class JMat, class XVec>
-  bool dual_active_set(const JMat& J0, XVec& x, int& iterations) {
-    const Index nv = mt_;
+  template <int W, class JMat, class XVec>
+  bool dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint) {
+    const Index nv = width<W>();
     J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
     Index q = 0;
     for (Index i = 0; i < 2 * nv - 1; ++i) state_[i] = -1;  // -1 inactive, else the active side
     const int limit = max_iterations(nv);
     for (;;) {
+      // The constraint to add: any violated one is a valid choice of the method. Taken in tiers,
+      // each the most violated of its own: those the hint names (they held at the previous
+      // sample), then the bounds on one move (amplitude, increment), then the rate bounds between
+      // moves; the rate rows are the ones the method most often adds and then drops again.
       Index p = -1;
-      int ps = 0;
+      int ps = 0, tier = 3;
       Scalar worst = 0;
       for (Index i = 0; i < 2 * nv - 1; ++i) {
         if (state_[i] >= 0) continue;
+        const int hs = hint ? (i < nv ? hint->box[i] : hint->rate[i - nv + 1]) : -1;
         for (int side = 0; side < 2; ++side) {
-          const Scalar s = slack(i, side, x);
-          if (s < worst && s < -allowance(i, side, x)) {
+          const Scalar s = slack<W>(i, side, x);
+          const int ti = side == hs ? 0 : (i < nv ? 1 : 2);
+          if ((ti < tier || (ti == tier && s < worst)) && s < Scalar(0) && s < -allowance<W>(i, side, x)) {
+            tier = ti;
             worst = s;
             p = i;
             ps = side;
@@ -230,7 +324,7 @@ class SampleQp {
       Scalar added = 0;  // the multiplier of p
       for (;;) {
         if (++iterations > limit) return false;
-        project(p, ps);
+        project<W>(p, ps);
         auto d = d_.head(nv);
         for (Index row = 0; row < nv; ++row) {  // z = J(:, q..) d(q..): the step in the primal
           Scalar acc = 0;
@@ -253,7 +347,7 @@ class SampleQp {
           }
         const Scalar zn = d.tail(nv - q).squaredNorm();  // z'n, >= 0
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-        const Scalar t2 = zn > Scalar(64) * eps * eps * d.squaredNorm() ? -slack(p, ps, x) / zn : inf();
+        const Scalar t2 = zn > Scalar(64) * eps * eps * d.squaredNorm() ? -slack<W>(p, ps, x) / zn : inf();
         // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
         // admit a solution (feasible() held), so its violation is the rounding of those constraints
         // (a link of the chain of zero width, rate and increment both tight); p is the most violated,
@@ -264,27 +358,27 @@ class SampleQp {
         mu_.head(q) -= step * r;
         added += step;
         if (t2 <= t1) {  // full step: p joins the active set
-          add(q, d);
+          add<W>(q, d);
           active_[q] = int(2 * p + ps);
           mu_[q] = added;
           state_[p] = ps;
           ++q;
           break;
         }
-        remove(q, drop);  // partial step: drop, then try p again
+        remove<W>(q, drop);  // partial step: drop, then try p again
         --q;
       }
     }
   }
 
   // d = J'n of the new constraint: rotate J's columns q..nv-1 so that d(q+1..) = 0; R gets column q.
-  template <class DVec>
+  template <int W, class DVec>
   void add(Index q, DVec& d) {
-    const Index nv = mt_;
+    const Index nv = width<W>();
     for (Index j = nv - 1; j > q; --j) {
       const Scalar a = d[j - 1], b = d[j];
       if (b == Scalar(0)) continue;
-      const Scalar h = std::hypot(a, b), c = a / h, s = b / h;
+      const Scalar h = norm2(a, b), inv = Scalar(1) / h, c = a * inv, s = b * inv;
       d[j - 1] = h;
       d[j] = 0;
       for (Index i = 0; i < nv; ++i) {
@@ -299,8 +393,9 @@ class SampleQp {
 
   // Drops active constraint l of q: R loses column l and is made triangular again by rotations of
   // its rows, applied to J's columns alike.
+  template <int W>
   void remove(Index q, Index l) {
-    const Index nv = mt_;
+    const Index nv = width<W>();
     const int gone = active_[l];
     state_[gone / 2] = -1;
     for (Index i = l; i + 1 < q; ++i) {
@@ -311,7 +406,7 @@ class SampleQp {
     for (Index i = l; i + 1 < q; ++i) {
       const Scalar a = R_(i, i), b = R_(i + 1, i);
       if (b == Scalar(0)) continue;
-      const Scalar h = std::hypot(a, b), c = a / h, s = b / h;
+      const Scalar h = norm2(a, b), inv = Scalar(1) / h, c = a * inv, s = b * inv;
       for (Index k = i; k + 1 < q; ++k) {
         const Scalar ri = R_(i, k), rj = R_(i + 1, k);
         R_(i, k) = c * ri + s * rj;
@@ -333,6 +428,7 @@ class SampleQp {
   Flags active_, state_;                  // active_: 2 row + side of each active constraint
   Index mt_ = 0;
   Scalar u_last_ = 0;
+  Hint no_hint_;  // solve() without one
 };
 
 }  // namespace ipilc

@@ -45,10 +45,11 @@ struct Sizes {
   using ScratchMM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
   using ScratchM = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
   using ScratchN = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, N, 1>;
-  // The constrained step's gains (Gains::full): block h-1 of rows (h-1)M .. (h-1)M + M_t - 1 for N_t = h.
-  using StackK = Eigen::Matrix<Scalar, times(N, M), N>;
-  using StackY = Eigen::Matrix<Scalar, times(N, M), n>;
-  using StackV = Eigen::Matrix<Scalar, times(N, M), mv>;
+  // The constrained step's gains (Gains::full), block h-1 for N_t = h: the columns (h-1)M ..
+  // (h-1)M + M_t - 1 of the transposed gains (each row of K_t contiguous), the rows of J.
+  using StackK = Eigen::Matrix<Scalar, N, times(N, M)>;
+  using StackY = Eigen::Matrix<Scalar, n, times(N, M)>;
+  using StackV = Eigen::Matrix<Scalar, mv, times(N, M)>;
   using StackJ = Eigen::Matrix<Scalar, times(N, M), M>;
 };
 
