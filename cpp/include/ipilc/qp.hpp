@@ -230,8 +230,10 @@ class SampleQp {
   template <class XVec>
   bool satisfied(const XVec& x) const {
     for (Index i = 0; i < 2 * mt_ - 1; ++i)
-      for (int side = 0; side < 2; ++side)
-        if (slack(i, side, x) < -allowance(i, side, x)) return false;
+      for (int side = 0; side < 2; ++side) {
+        const Scalar s = slack(i, side, x);
+        if (s < Scalar(0) && s < -allowance(i, side, x)) return false;
+      }
     return true;
   }
 
@@ -325,7 +327,12 @@ class SampleQp {
       for (;;) {
         if (++iterations > limit) return false;
         project<W>(p, ps);
-        auto d = d_.head(nv);
+        Scalar zn = 0, dn = 0;  // z'n = |d(q..)|^2 >= 0, and |d|^2
+        for (Index c = 0; c < nv; ++c) {
+          const Scalar dc2 = d_[c] * d_[c];
+          dn += dc2;
+          if (c >= q) zn += dc2;
+        }
         for (Index row = 0; row < nv; ++row) {  // z = J(:, q..) d(q..): the step in the primal
           Scalar acc = 0;
           for (Index c = q; c < nv; ++c) acc += J_(row, c) * d_[c];
@@ -336,29 +343,27 @@ class SampleQp {
           for (Index c = row + 1; c < q; ++c) acc -= R_(row, c) * r_[c];
           r_[row] = acc / R_(row, row);
         }
-        auto z = z_.head(nv);
-        auto r = r_.head(q);
         Scalar t1 = inf();  // the step at which an active multiplier reaches zero
         Index drop = -1;
         for (Index i = 0; i < q; ++i)
-          if (r[i] > Scalar(0) && mu_[i] / r[i] < t1) {
-            t1 = mu_[i] / r[i];
+          if (r_[i] > Scalar(0) && mu_[i] / r_[i] < t1) {
+            t1 = mu_[i] / r_[i];
             drop = i;
           }
-        const Scalar zn = d.tail(nv - q).squaredNorm();  // z'n, >= 0
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-        const Scalar t2 = zn > Scalar(64) * eps * eps * d.squaredNorm() ? -slack<W>(p, ps, x) / zn : inf();
+        const Scalar t2 = zn > Scalar(64) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
         // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
         // admit a solution (feasible() held), so its violation is the rounding of those constraints
         // (a link of the chain of zero width, rate and increment both tight); p is the most violated,
         // so every bound holds to within it: x is the solution.
         if (t1 == inf() && t2 == inf()) return true;
         const Scalar step = t1 < t2 ? t1 : t2;
-        if (t2 != inf()) x.head(nv) += step * z;
-        mu_.head(q) -= step * r;
+        if (t2 != inf())
+          for (Index c = 0; c < nv; ++c) x[c] += step * z_[c];
+        for (Index i = 0; i < q; ++i) mu_[i] -= step * r_[i];
         added += step;
         if (t2 <= t1) {  // full step: p joins the active set
-          add<W>(q, d);
+          add<W>(q, d_);
           active_[q] = int(2 * p + ps);
           mu_[q] = added;
           state_[p] = ps;
