@@ -21,7 +21,8 @@
 // the machine's, preemption included) and per sample (k, t) as the median over replays, whose
 // largest is the step's structural worst case. Each sample's QP is recomputed beside the controller
 // from the gains and the batch memory (checked bit for bit against its inputs), which gives the
-// samples where the QP ran, its iterations, and the QPs of one batch, timed alone (SampleQp::solve).
+// samples where the QP ran, its iterations, and the QPs of one batch, timed alone (SampleQp::solve,
+// each with the warm start it had in the controller).
 //
 // Usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]
 #include <Eigen/Dense>
@@ -595,7 +596,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
   out.iter_mean = qps ? double(iters) / double(qps) : 0.0;
 
   // The QPs of one batch (the last with an active sample), each timed alone: SampleQp::solve from
-  // V*, with the factor J of the controller's gains; per QP the median of repetitions.
+  // V*, with the factor J of the controller's gains and the hint it had (restored before each
+  // repetition: six copies); per QP the median of repetitions.
   // Beside them, for the inactive samples of that batch, solve() finding V* feasible (its early
   // return: the bounds gathered, the rows formed, the slacks checked).
   out.qp_batch = -1;
