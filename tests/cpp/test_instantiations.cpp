@@ -106,7 +106,56 @@ void zero_width_link_is_not_relaxed(Scalar c) {
   CHECK(qp.fallback(ipilc::Limits<Scalar>(con), 0, up, u_last) == ipilc::Kept::all);
 }
 
+// A non-finite value written into the batch memory after a step is no applied input: the next step
+// (or end_batch, after the last one) puts the command back and counts a fault, and the run goes on
+// with finite inputs; the adaptive controller's estimator does not take it either.
+template <class Ctl>
+void nan_written_into_memory_is_a_fault(Ctl& ctl, std::vector<double>& u, Index T) {
+  ipilc::CarimaPlant<double> plant(ipilc::model_of<double>(ipilc::paper_cases[1]));
+  for (int k = 0; k < 3; ++k) {
+    ctl.begin_batch();
+    plant.reset();
+    double command = 0;
+    for (Index t = 0; t < T; ++t) {
+      const double ut = ctl.step(plant.output(0));
+      CHECK(std::isfinite(ut));
+      if (t == 2 && k == 0) CHECK(u[1] == command);  // put back
+      command = ut;
+      plant.input(ut);
+      if (k == 0 && (t == 1 || t == T - 1)) u[size_t(t)] = std::numeric_limits<double>::quiet_NaN();
+    }
+    CHECK(std::isfinite(ctl.end_batch(plant.output(0))));
+    CHECK(ctl.faults() == (k == 0 ? 2 : 0));
+    if (k == 0) CHECK(u[size_t(T - 1)] == command);
+    for (double v : u) CHECK(std::isfinite(v));
+  }
+}
+
+void nan_written_into_memory() {
+  const ipilc::PaperCase& pc = ipilc::paper_cases[1];
+  const Index T = pc.T;
+  double values[4];
+  const ipilc::Task<double> task = ipilc::task_of(pc, values);
+  std::vector<double> y(T + 1), u(T), r(T + 1);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
+  ipilc::initial_reference(ipilc::InitialReference::linear, task, batch.r);
+  const std::vector<double> r0 = r;
+  {
+    ipilc::Controller<double, 2, 2, 4, 3> ctl;
+    CHECK(ctl.setup(ipilc::model_of<double, 2, 2>(pc), ipilc::tuning_of<double, 4, 3>(pc), task, batch) ==
+          ipilc::Status::ok);
+    nan_written_into_memory_is_a_fault(ctl, u, T);
+  }
+  r = r0;
+  {
+    ipilc::Adaptive<double> ctl;
+    CHECK(ctl.setup(ipilc::model_of<double>(pc), ipilc::tuning_of<double>(pc), task, batch) == ipilc::Status::ok);
+    nan_written_into_memory_is_a_fault(ctl, u, T);
+  }
+}
+
 int main() {
+  nan_written_into_memory();
   zero_width_link_is_not_relaxed<float>(0.6070929765701294f);
   zero_width_link_is_not_relaxed<double>(0.36533882714320903);
   warm_start_is_only_an_order();

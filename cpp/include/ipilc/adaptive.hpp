@@ -164,7 +164,8 @@ class Adaptive {
     if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
     const Index t = ctl_.time();
     const Batch<Scalar>& b = ctl_.batch();
-    if (t > 0 && b.u[t - 1] != u_last_) rls_.replace_input(b.u[t - 1] - up_last_);  // an applied input reported
+    if (t > 0 && b.u[t - 1] != u_last_ && std::isfinite(b.u[t - 1]))  // an applied input reported (a
+      rls_.replace_input(b.u[t - 1] - up_last_);                       // non-finite one: the step's fault)
     const Scalar y_prev = b.y[t], u_prev = b.u[t];
     const Scalar u = ctl_.step(y);
     learn(b.y[t] == y, y - y_prev);  // the controller keeps exactly y unless it lost the measurement

@@ -69,8 +69,8 @@ class Controller {
       undo_[T + 1 + t] = batch_->r[t];
       undo_[2 * (T + 1) + t] = batch_->u[t];
     }
-    if (t > 0 && batch_->u[t - 1] != u_last_ && v_.size() > 0)  // the caller reported the applied input:
-      v_[0] = batch_->u[t - 1] - up_last_;                        // the free response remembers it
+    if (t > 0 && batch_->u[t - 1] != u_last_ && take_applied(t - 1) && v_.size() > 0)  // an applied input:
+      v_[0] = batch_->u[t - 1] - up_last_;  // the free response remembers it
     const bool measured = measure(t, y);
     const Index NN = gains_.k.rows();
     const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
@@ -112,7 +112,8 @@ class Controller {
   // or set by hand): written into the batch memory, u(t,k), which is what the next steps (the free
   // response of eq. 19 and the rate bound) and the next batch learn from. The same as writing
   // batch.u[t] between step() calls. Status::applied before the batch's first step, or for a
-  // non-finite u; nothing changes then.
+  // non-finite u; nothing changes then. A non-finite value written into batch.u directly is no
+  // input either: the next step (or end_batch) puts the command back and counts a fault.
   Status applied(Scalar u) {
     if (!batch_) return Status::not_ready;
     if (t_ == 0 || !std::isfinite(u)) return Status::applied;
@@ -124,6 +125,7 @@ class Controller {
   // output could not be measured, or when called before all T steps.
   Scalar end_batch(Scalar y) {
     if (!batch_ || t_ != batch_->T) return std::numeric_limits<Scalar>::quiet_NaN();
+    if (batch_->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
     measure(batch_->T, y);
     t_ = batch_->T + 1;
     judge();
@@ -232,6 +234,15 @@ class Controller {
     for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
     begin_batch();
     return Status::ok;
+  }
+
+  // The input the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
+  // finite; else the command is put back and the sample counts as a fault (false).
+  bool take_applied(Index t) {
+    if (std::isfinite(batch_->u[t])) return true;
+    batch_->u[t] = u_last_;
+    ++faults_;
+    return false;
   }
 
   // The divergence guard (batch_status): after each batch, against the level (see batch_status).
