@@ -154,7 +154,46 @@ void nan_written_into_memory() {
   }
 }
 
+// Review cases (each failed before its fix). (1) The order of choice met a constraint dependent on
+// the active ones before a worse violated one: the method must not return there (a 6-move problem
+// with du_max = 0 and u_min = u_max at one move; the optimum, from Clarabel and the plain rule,
+// has V_0 = 0.857032). (2) u(t,k-1) outside the amplitude range and v_max = 0.1: the increment
+// bound cannot be met, whatever large finite du_max is given, so v_max is relaxed and u = u_max.
+void review_cases() {
+  constexpr int D = ipilc::Dynamic;
+  {
+    const double inf = std::numeric_limits<double>::infinity();
+    const double Wv[36] = {1.9686255595855435,-0.31663522782184494,-1.0539587753306918,-0.20591141772478144,-0.1565485959238031,1.4048295212507287,-0.31663522782184494,1.6300710112760555,-0.86074635205047723,-0.95193489382600294,0.46285207092703451,-0.5133801089364507,-1.0539587753306918,-0.86074635205047723,2.5588464486272429,0.74456094116757732,1.0067951441670018,-1.0966821342382354,-0.20591141772478144,-0.95193489382600294,0.74456094116757732,1.1182902200380538,0.43779132734114878,-0.34432985283036099,-0.1565485959238031,0.46285207092703451,1.0067951441670018,0.43779132734114878,2.2828333549684752,-1.1715084874079569,1.4048295212507287,-0.5133801089364507,-1.0966821342382354,-0.34432985283036099,-1.1715084874079569,1.7597727368880884};
+    const double xs[6] = {8.7647810752045725,-1.0241922102566214,7.5853887961574546,-3.0781262995334178,4.2280241701842343,-4.6607565794261241};
+    const double up[6] = {-0.76177549763775743,-0.34176631515727618,0.87282759360897688,-0.76554860414505022,0.16972561794784302,0.96092391730528681};
+    const double umin = -0.90474347566379465;
+    const double umax[6] = {inf,0.92133868180418577,0.68397708896123199,0.26982581331222999,-0.90474347566379465,0.44203866487042237};
+    const double du[6] = {1, 0.05, 0.05, 1, 0, 0}, vm[6] = {inf, 0, 0.1, 0.1, 0, 0.01};
+    const ipilc::Constraints<double> c{{&umin, 1}, {umax, 6}, {du, 6}, {vm, 6}};
+    const Eigen::MatrixXd W = Eigen::Map<const Eigen::MatrixXd>(Wv, 6, 6);
+    const Eigen::MatrixXd J =
+        Eigen::LLT<Eigen::MatrixXd>(W).matrixL().solve(Eigen::MatrixXd::Identity(6, 6)).transpose();
+    ipilc::SampleQp<double> qp;
+    qp.reserve(6);
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(xs, 6);
+    const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 0, 6, up, -0.82465937168540338, J, x);
+    CHECK(o.solved && close(x[0], 0.857032021975, 1e-9));
+    CHECK(std::fabs((up[1] + x[1]) - (up[0] + x[0])) <= 0.05 * (1 + 1e-12));
+  }
+  for (const double du : {std::numeric_limits<double>::infinity(), 1e9, 1e20, std::numeric_limits<double>::max()}) {
+    const double umin = -1, umax = 1, vm = 0.1, up = 1.5;
+    const ipilc::Constraints<double> c{{&umin, 1}, {&umax, 1}, {&du, 1}, {&vm, 1}};
+    ipilc::SampleQp<double, D> qp;
+    qp.reserve(1);
+    Eigen::VectorXd x = Eigen::VectorXd::Constant(1, -0.2);
+    const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 5, 1, &up, 1.0, Eigen::MatrixXd::Identity(1, 1), x);
+    CHECK(o.solved && o.kept != ipilc::Kept::all && qp.clamp(up + x[0]) == 1.0);
+    CHECK(qp.fallback(ipilc::Limits<double>(c), 5, up, 1.0) != ipilc::Kept::all && qp.clamp(up) == 1.0);
+  }
+}
+
 int main() {
+  review_cases();
   nan_written_into_memory();
   zero_width_link_is_not_relaxed<float>(0.6070929765701294f);
   zero_width_link_is_not_relaxed<double>(0.36533882714320903);

@@ -59,7 +59,8 @@ class SampleQp {
   void reserve(Index Mmax) {
     J_.setZero(Mmax, Mmax);
     R_.setZero(Mmax, Mmax);
-    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_, &r_, &mu_})
+    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_, &r_,
+                   &mu_, &xs_})
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
@@ -81,15 +82,18 @@ class SampleQp {
     form(kept);
     if (satisfied(x)) return QpOutcome{};  // V* is feasible (to rounding): the unconstrained step, bit for bit
     while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
-    const Hint* h = warm ? &hint : nullptr;
-    int iterations = 0;
-    bool solved;
-    if constexpr (M != Dynamic)  // the full horizon with every loop's length known at compile time
-      solved = Mt == M ? dual_active_set<M>(J0, x, iterations, h) : dual_active_set<Dynamic>(J0, x, iterations, h);
-    else
-      solved = dual_active_set<Dynamic>(J0, x, iterations, h);
+    for (Index j = 0; j < Mt; ++j) xs_[j] = x[j];
+    int iterations = 0, before = 0;
+    Run run = run_method(J0, x, iterations, warm ? &hint : nullptr, true);
+    if (run == Run::retry) {  // the order of choice met a dependent constraint: again, most violated first
+      for (Index j = 0; j < Mt; ++j) x[j] = xs_[j];
+      before = iterations;
+      iterations = 0;
+      run = run_method(J0, x, iterations, nullptr, false);
+    }
+    const bool solved = run == Run::solved;
     if (solved) remember(hint, t + 1);
-    return QpOutcome{kept, iterations, solved, false};
+    return QpOutcome{kept, before + iterations, solved, false};
   }
 
   // solve() without a warm start.
@@ -130,7 +134,11 @@ class SampleQp {
 
   // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
   // feasible()): where the applied input is clamped, and where a fallback input is put.
-  Scalar clamp(Scalar u) const { return u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u); }
+  // The amplitude range last: it holds exactly even where the link is empty by rounding (feasible()).
+  Scalar clamp(Scalar u) const {
+    u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
+    return u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
+  }
 
   // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
   // into the bounds of sample t alone, relaxed as solve() relaxes them.
@@ -144,6 +152,16 @@ class SampleQp {
 
  private:
   static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
+  enum class Run { unfinished, solved, retry };
+
+  // The full horizon with every loop's length known at compile time, else the general method.
+  template <class JMat, class XVec>
+  Run run_method(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
+    if constexpr (M != Dynamic)
+      if (mt_ == M) return dual_active_set<M>(J0, x, iterations, hint, tiered);
+    return dual_active_set<Dynamic>(J0, x, iterations, hint, tiered);
+  }
+
   // The number of moves: W at compile time, or mt_ (W = Dynamic).
   template <int W>
   Index width() const {
@@ -181,22 +199,41 @@ class SampleQp {
   // and the chain of the u(t+j,k) the bounds let the sample reach,
   //   I_0 = A_0 & [u_last -+ du_0],  I_j = A_j & (I_{j-1} -+ du_j),  A_j amplitude & increment:
   // the bounds admit a solution exactly when no I_j is empty (they couple neighbours only).
+  // Beside each end of a link, a bound on its rounding error (elo_, ehi_): none for an amplitude
+  // bound, one rounding for u(t+j,k-1) -+ v_max, one more than the previous end's for a rate bound.
   void form(Kept kept) {
     const bool rate = kept != Kept::amplitude, increment = kept == Kept::all;
+    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     for (Index j = 0; j < mt_; ++j) {
-      Scalar a = amin_[j], b = amax_[j];
+      Scalar a = amin_[j], b = amax_[j], ea = 0, eb = 0;
       if (increment) {
-        a = larger(a, up_[j] - vm_[j]);
-        b = smaller(b, up_[j] + vm_[j]);
+        const Scalar lo = up_[j] - vm_[j], hi = up_[j] + vm_[j];
+        if (lo > a) {  // larger(a, lo), and its error
+          a = lo;
+          ea = eps * std::abs(lo);
+        }
+        if (hi < b) {
+          b = hi;
+          eb = eps * std::abs(hi);
+        }
       }
-      Scalar ca = a, cb = b;  // the chain's link
+      Scalar ca = a, cb = b, eca = ea, ecb = eb;  // the chain's link
       if (rate) {
         const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
-        ca = larger(a, from_lo - du_[j]);
-        cb = smaller(b, from_hi + du_[j]);
+        const Scalar lo = from_lo - du_[j], hi = from_hi + du_[j];
+        if (lo > a) {
+          ca = lo;
+          eca = (j == 0 ? Scalar(0) : elo_[j - 1]) + eps * std::abs(lo);
+        }
+        if (hi < b) {
+          cb = hi;
+          ecb = (j == 0 ? Scalar(0) : ehi_[j - 1]) + eps * std::abs(hi);
+        }
       }
       ulo_[j] = ca;
       uhi_[j] = cb;
+      elo_[j] = eca;
+      ehi_[j] = ecb;
       lo_[j] = (j == 0 ? ca : a) - up_[j];
       hi_[j] = (j == 0 ? cb : b) - up_[j];
       if (j > 0) {
@@ -209,20 +246,15 @@ class SampleQp {
 
   // No link of the chain is empty beyond rounding. A link of zero width (a rate bound meeting an
   // increment bound exactly, as when both held at the same samples of the previous batch) can come
-  // out empty by an ulp; that is no reason to relax a bound over the whole horizon. Each link adds
-  // one rounding to the chain's ends, hence the allowance grows with j; the QP's own allowance
-  // (satisfied) then ignores the violation of that size, and the clamp puts u(t,k) at one end.
+  // out empty by an ulp; that is no reason to relax a bound over the whole horizon. An empty link
+  // whose ends cross by no more than twice their rounding errors (form()) is feasible; the QP's own
+  // allowance (satisfied) then ignores a violation of that size, and clamp() puts u(t,k) at an end,
+  // inside the amplitude range. Ends made of amplitude bounds alone have no error: compared exactly.
   bool feasible() const {
-    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-    for (Index j = 0; j < mt_; ++j) {
-      if (ulo_[j] <= uhi_[j]) continue;
-      const Scalar scale = std::abs(ulo_[j]) + std::abs(uhi_[j]) + std::abs(up_[j]) + finite_or_zero(du_[j]) +
-                           finite_or_zero(vm_[j]) + std::abs(u_last_);
-      if (!(ulo_[j] - uhi_[j] <= Scalar(4 * (j + 2)) * eps * scale)) return false;  // NaN: infeasible
-    }
+    for (Index j = 0; j < mt_; ++j)
+      if (!(ulo_[j] <= uhi_[j]) && !(ulo_[j] - uhi_[j] <= Scalar(2) * (elo_[j] + ehi_[j]))) return false;  // NaN too
     return true;
   }
-  static Scalar finite_or_zero(Scalar b) { return b < inf() ? b : Scalar(0); }
 
   // V breaks no kept bound beyond rounding: a violation below allowance() is the rounding of
   // u(t+j,k-1) + V_j itself (a V* of 1e-17 at a sample sitting on its bound), which the final clamp
@@ -293,8 +325,9 @@ class SampleQp {
   // the primal (along z) and the dual (multipliers mu), dropping an active constraint whose
   // multiplier would turn negative; J'N = [R; 0] is kept by Givens rotations (N: the active
   // normals), so that G^-1 = J J' is never refactored.
+  // tiered: the order of choice below; else the most violated first (the plain rule).
   template <int W, class JMat, class XVec>
-  bool dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint) {
+  Run dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
     const Index nv = width<W>();
     J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
     Index q = 0;
@@ -305,27 +338,34 @@ class SampleQp {
       // each the most violated of its own: those the hint names (they held at the previous
       // sample), then the bounds on one move (amplitude, increment), then the rate bounds between
       // moves; the rate rows are the ones the method most often adds and then drops again.
-      Index p = -1;
-      int ps = 0, tier = 3;
-      Scalar worst = 0;
+      // (The plain rule's pick, pa, is kept beside: see the dependent case below.)
+      Index p = -1, pa = -1;
+      int ps = 0, pas = 0, tier = 3;
+      Scalar worst = 0, worst_all = 0;
       for (Index i = 0; i < 2 * nv - 1; ++i) {
         if (state_[i] >= 0) continue;
         const int hs = hint ? (i < nv ? hint->box[i] : hint->rate[i - nv + 1]) : -1;
         for (int side = 0; side < 2; ++side) {
           const Scalar s = slack<W>(i, side, x);
-          const int ti = side == hs ? 0 : (i < nv ? 1 : 2);
-          if ((ti < tier || (ti == tier && s < worst)) && s < Scalar(0) && s < -allowance<W>(i, side, x)) {
+          if (!(s < Scalar(0)) || !(s < -allowance<W>(i, side, x))) continue;
+          const int ti = !tiered ? 0 : (side == hs ? 0 : (i < nv ? 1 : 2));
+          if (ti < tier || (ti == tier && s < worst)) {
             tier = ti;
             worst = s;
             p = i;
             ps = side;
           }
+          if (s < worst_all) {
+            worst_all = s;
+            pa = i;
+            pas = side;
+          }
         }
       }
-      if (p < 0) return true;
+      if (p < 0) return Run::solved;
       Scalar added = 0;  // the multiplier of p
       for (;;) {
-        if (++iterations > limit) return false;
+        if (++iterations > limit) return Run::unfinished;
         project<W>(p, ps);
         Scalar zn = 0, dn = 0;  // z'n = |d(q..)|^2 >= 0, and |d|^2
         for (Index c = 0; c < nv; ++c) {
@@ -354,9 +394,11 @@ class SampleQp {
         const Scalar t2 = zn > Scalar(64) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
         // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
         // admit a solution (feasible() held), so its violation is the rounding of those constraints
-        // (a link of the chain of zero width, rate and increment both tight); p is the most violated,
-        // so every bound holds to within it: x is the solution.
-        if (t1 == inf() && t2 == inf()) return true;
+        // (a link of the chain of zero width, rate and increment both tight). If p is the most
+        // violated of all, every bound holds to within it: x is the solution. Otherwise (the order
+        // of choice picked it before a worse one) that does not follow: the caller runs the method
+        // again by the plain rule.
+        if (t1 == inf() && t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
         const Scalar step = t1 < t2 ? t1 : t2;
         if (t2 != inf())
           for (Index c = 0; c < nv; ++c) x[c] += step * z_[c];
@@ -427,9 +469,10 @@ class SampleQp {
   }
 
   Mat J_, R_;
-  Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_;  // the rows of form(), and the chain
+  Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_, elo_, ehi_;  // the rows of form(), the chain, its errors
   Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
   Vec d_, z_, r_, mu_;                    // the method's vectors
+  Vec xs_;                                // V*, kept for a second run (dual_active_set's retry)
   Flags active_, state_;                  // active_: 2 row + side of each active constraint
   Index mt_ = 0;
   Scalar u_last_ = 0;
