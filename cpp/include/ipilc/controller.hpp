@@ -275,7 +275,7 @@ class Controller {
   }
 
   // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
-  // every size known at compile time. Also leaves V* in x_.
+  // every size known at compile time (V* in a local vector: bound() forms it again when this fails).
   // (A member template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
   template <bool B = Bounded>
   EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) const {

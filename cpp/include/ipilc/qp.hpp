@@ -167,17 +167,22 @@ class SampleQp {
   Index width() const {
     if constexpr (W == Dynamic) return mt_; else return W;
   }
-  // std::fmax and std::fmin as comparisons (the libm calls cost more than the rest of form()); a is
-  // never NaN here (a bound, or a bound already combined), and a NaN b gives a, as fmax(a, NaN) does.
+  // std::fmax and std::fmin as comparisons (inside(); the libm calls cost more than its whole
+  // test); a is never NaN here (a bound, or a bound already combined), and a NaN b gives a, as
+  // fmax(a, NaN) does. form() compares the same way, keeping each end's rounding error beside it.
   static Scalar larger(Scalar a, Scalar b) { return b > a ? b : a; }
   static Scalar smaller(Scalar a, Scalar b) { return b < a ? b : a; }
-  // sqrt(a^2 + b^2) of a Givens rotation: directly where the squares neither overflow nor lose
-  // precision to underflow, else std::hypot (several times slower, and the common case never
-  // needs it).
-  static Scalar norm2(Scalar a, Scalar b) {
-    const Scalar s = a * a + b * b;
+  // The Givens rotation taking (a, b) to (h, 0): c = a/h, s = b/h; returns h = sqrt(a^2 + b^2),
+  // directly where the squares neither overflow nor lose precision to underflow, else std::hypot
+  // (several times slower, and the common case never needs it).
+  static Scalar givens(Scalar a, Scalar b, Scalar& c, Scalar& s) {
+    const Scalar sq = a * a + b * b;
     constexpr Scalar small = std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon();
-    return s > small && s < std::numeric_limits<Scalar>::max() ? std::sqrt(s) : std::hypot(a, b);
+    const Scalar h = sq > small && sq < std::numeric_limits<Scalar>::max() ? std::sqrt(sq) : std::hypot(a, b);
+    const Scalar inv = Scalar(1) / h;
+    c = a * inv;
+    s = b * inv;
+    return h;
   }
 
 
@@ -425,8 +430,8 @@ class SampleQp {
     for (Index j = nv - 1; j > q; --j) {
       const Scalar a = d[j - 1], b = d[j];
       if (b == Scalar(0)) continue;
-      const Scalar h = norm2(a, b), inv = Scalar(1) / h, c = a * inv, s = b * inv;
-      d[j - 1] = h;
+      Scalar c, s;
+      d[j - 1] = givens(a, b, c, s);
       d[j] = 0;
       for (Index i = 0; i < nv; ++i) {
         const Scalar ji = J_(i, j - 1), jj = J_(i, j);
@@ -453,7 +458,8 @@ class SampleQp {
     for (Index i = l; i + 1 < q; ++i) {
       const Scalar a = R_(i, i), b = R_(i + 1, i);
       if (b == Scalar(0)) continue;
-      const Scalar h = norm2(a, b), inv = Scalar(1) / h, c = a * inv, s = b * inv;
+      Scalar c, s;
+      givens(a, b, c, s);
       for (Index k = i; k + 1 < q; ++k) {
         const Scalar ri = R_(i, k), rj = R_(i + 1, k);
         R_(i, k) = c * ri + s * rj;
