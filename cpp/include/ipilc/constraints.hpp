@@ -64,6 +64,7 @@ class Limits {
     set(3, c.v_max, &none_[1]);
     rate_ = c.du_max.given();
     increment_ = c.v_max.given();
+    scalar_ = stride_[0] == 0 && stride_[1] == 0 && stride_[2] == 0 && stride_[3] == 0;
   }
   Scalar u_min(Index t) const { return p_[0][t * stride_[0]]; }
   Scalar u_max(Index t) const { return p_[1][t * stride_[1]]; }
@@ -74,6 +75,7 @@ class Limits {
   Index stride(int kind) const { return stride_[kind]; }
   bool rate() const { return rate_; }            // du_max given
   bool increment() const { return increment_; }  // v_max given
+  bool scalar() const { return scalar_; }        // every bound one value (or absent): all strides 0
 
  private:
   void set(int i, const Bound<Scalar>& b, const Scalar* none) {
@@ -83,7 +85,7 @@ class Limits {
   static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(), std::numeric_limits<Scalar>::infinity()};
   const Scalar* p_[4];
   Index stride_[4];
-  bool rate_, increment_;
+  bool rate_, increment_, scalar_;
 };
 
 // A simulated actuator (run()): the plant receives the command rate-limited against the input it

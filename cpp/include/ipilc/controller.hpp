@@ -94,11 +94,15 @@ class Controller {
       u = up;
     }
     if constexpr (Bounded) {
-      // The common case first: the whole horizon at fixed sizes, V* inside every bound.
-      bool inside = false;
+      // The common case first: the whole horizon at fixed sizes, V* inside every bound (else
+      // inside_fixed leaves V* in x_ for the QP: formed).
+      bool inside = false, formed = false;
       if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
-        inside = bounded_ && measured && finite && h == N && inside_fixed(t, v);
-      if (bounded_ && !inside) u = bound(t, h, measured && finite, v);
+        if (bounded_ && measured && finite && h == N) {
+          inside = inside_fixed(t, v);
+          formed = true;
+        }
+      if (bounded_ && !inside) u = bound(t, h, measured && finite, formed, v);
     }
     batch_->u[t] = u;
     push_front(v_, v);
@@ -275,10 +279,11 @@ class Controller {
   }
 
   // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
-  // every size known at compile time (V* in a local vector: bound() forms it again when this fails).
-  // (A member template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
+  // every size known at compile time (V* in a local vector, copied into x_ for bound() when the
+  // test fails). (A member template, as bound(): compiled only where it is called, Bounded and
+  // fixed sizes.)
   template <bool B = Bounded>
-  EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) const {
+  EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) {
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);
     constexpr Index at = (N - 1) * M;
     const Eigen::Matrix<Scalar, N, 1> e = batch_->r.template segment<N>(t + 1) - batch_->y.template segment<N>(t + 1);
@@ -290,32 +295,39 @@ class Controller {
       if constexpr (Sz::mv != 0) xj -= gains_.full.cv.template block<Sz::mv, 1>(0, at + j).dot(v_);
       x[j] = xj;
     }
-    return SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x);
+    if (SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x)) return true;
+    for (Index j = 0; j < M; ++j) x_[j] = x[j];  // (not x_ = x: GCC's -Warray-bounds misreads the packet copy)
+    return false;
   }
 
   // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
-  // whose u did not overflow): the QP from V* (its first move is v); else the fallback, u(t,k-1)
-  // moved into the bounds of sample t. Returns u(t,k) inside the kept bounds and makes v the applied
-  // increment; when V* breaks no bound, u = u(t,k-1) + v and v as it came: bit for bit.
+  // whose u did not overflow): the QP from V* (its first move is v; formed: inside_fixed left V* in
+  // x_ and found that it breaks a bound); else the fallback, u(t,k-1) moved into the bounds of
+  // sample t. Returns u(t,k) inside the kept bounds and makes v the applied increment; when V*
+  // breaks no bound, u = u(t,k-1) + v and v as it came: bit for bit.
   // A member template: compiled for Bounded controllers only (an explicit instantiation of the class
   // does not instantiate it).
   template <bool B = Bounded>
-  EIGEN_DONT_INLINE Scalar bound(Index t, Index h, bool solve, Scalar& v) {
+  EIGEN_DONT_INLINE Scalar bound(Index t, Index h, bool solve, bool formed, Scalar& v) {
     const Scalar up = batch_->u[t];
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);  // u(t-1,k), as applied
     bool relaxed = false;
     if (solve) {
       const Index MM = gains_.full.M_, Mt = h < MM ? h : MM, at = (h - 1) * MM;
-      const auto e = batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h);  // r - H, eq. (20)
-      x_[0] = v;
-      for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
-        Scalar x = gains_.full.k.col(at + j).head(h).dot(e) - gains_.full.cy.col(at + j).dot(dy_);
-        if constexpr (Sz::mv != 0) x -= gains_.full.cv.col(at + j).dot(v_);
-        x_[j] = x;
+      if (!formed) {
+        const auto e = batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h);  // r - H, eq. (20)
+        x_[0] = v;
+        for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
+          Scalar x = gains_.full.k.col(at + j).head(h).dot(e) - gains_.full.cy.col(at + j).dot(dy_);
+          if constexpr (Sz::mv != 0) x -= gains_.full.cv.col(at + j).dot(v_);
+          x_[j] = x;
+        }
       }
       if (x_.head(Mt).allFinite()) {
-        const QpOutcome o = qp_.solve(limits_, t, Mt, batch_->u.data() + t, u_last,
-                                      gains_.full.J.block(at, 0, Mt, Mt), x_, hint_);
+        const auto J = gains_.full.J.block(at, 0, Mt, Mt);
+        const Scalar* up_t = batch_->u.data() + t;
+        const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up_t, u_last, J, x_, hint_)
+                                   : qp_.solve(limits_, t, Mt, up_t, u_last, J, x_, hint_);
         if (o.untouched) return up + v;  // V* breaks no bound (SampleQp::inside): bit for bit
         relaxed = o.kept != Kept::all;
         if (o.solved && std::isfinite(x_[0])) {

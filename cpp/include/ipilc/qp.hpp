@@ -74,9 +74,19 @@ class SampleQp {
   template <class JMat, class XVec>
   QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
                   XVec& x, Hint& hint) {
+    if (inside(c, t, Mt, up, u_last, x)) {  // the common case
+      hint.t = -1;
+      return QpOutcome{Kept::all, 0, true, true};
+    }
+    return solve_outside(c, t, Mt, up, u_last, J0, x, hint);
+  }
+
+  // solve() for a V* that inside() has already found to break a bound (Controller::inside_fixed).
+  template <class JMat, class XVec>
+  QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
+                          const JMat& J0, XVec& x, Hint& hint) {
     const bool warm = hint.t == t;
     hint.t = -1;
-    if (inside(c, t, Mt, up, u_last, x)) return QpOutcome{Kept::all, 0, true, true};  // the common case
     gather(c, t, Mt, up, u_last);
     Kept kept = Kept::all;
     form(kept);
@@ -110,26 +120,8 @@ class SampleQp {
   template <class XVec>
   static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
                      const XVec& x) {
-    bool ok = true;
-    Scalar prev = u_last;
-    const bool rate = c.rate(), increment = c.increment();
-    const Scalar *a = c.from(0, t), *b = c.from(1, t), *du = c.from(2, t), *vm = c.from(3, t);
-    const Index sa = c.stride(0), sb = c.stride(1), sd = c.stride(2), sv = c.stride(3);
-    for (Index j = 0; j < Mt; ++j) {
-      const Scalar u = up[j] + x[j];
-      Scalar lo = a[j * sa], hi = b[j * sb];  // the interval of form(), max and min exact
-      if (rate) {
-        lo = larger(lo, prev - du[j * sd]);
-        hi = smaller(hi, prev + du[j * sd]);
-      }
-      if (increment) {
-        lo = larger(lo, up[j] - vm[j * sv]);
-        hi = smaller(hi, up[j] + vm[j * sv]);
-      }
-      ok = ok & (u >= lo) & (u <= hi);
-      prev = u;
-    }
-    return ok;
+    if (c.scalar()) return inside_strided<true>(c, t, Mt, up, u_last, x);  // one value per kind: no index
+    return inside_strided<false>(c, t, Mt, up, u_last, x);
   }
 
   // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
@@ -152,6 +144,35 @@ class SampleQp {
 
  private:
   static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
+
+  // inside(), each bound read at j * stride; Scalars: every stride 0 (Limits::scalar), known here.
+  template <bool Scalars, class XVec>
+  static bool inside_strided(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
+                             const XVec& x) {
+    bool ok = true;
+    Scalar prev = u_last;
+    const bool rate = c.rate(), increment = c.increment();
+    const Index at = Scalars ? 0 : t;
+    const Scalar *a = c.from(0, at), *b = c.from(1, at), *du = c.from(2, at), *vm = c.from(3, at);
+    const Index sa = Scalars ? 0 : c.stride(0), sb = Scalars ? 0 : c.stride(1), sd = Scalars ? 0 : c.stride(2),
+                sv = Scalars ? 0 : c.stride(3);
+    for (Index j = 0; j < Mt; ++j) {
+      const Scalar u = up[j] + x[j];
+      Scalar lo = a[j * sa], hi = b[j * sb];  // the interval of form(), max and min exact
+      if (rate) {
+        lo = larger(lo, prev - du[j * sd]);
+        hi = smaller(hi, prev + du[j * sd]);
+      }
+      if (increment) {
+        lo = larger(lo, up[j] - vm[j * sv]);
+        hi = smaller(hi, up[j] + vm[j * sv]);
+      }
+      ok = ok & (u >= lo) & (u <= hi);
+      prev = u;
+    }
+    return ok;
+  }
+
   enum class Run { unfinished, solved, retry };
 
   // The full horizon with every loop's length known at compile time, else the general method.
