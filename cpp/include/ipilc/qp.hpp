@@ -90,8 +90,12 @@ class SampleQp {
     gather(c, t, Mt, up, u_last);
     Kept kept = Kept::all;
     form(kept);
-    if (satisfied(x)) return QpOutcome{};  // V* is feasible (to rounding): the unconstrained step, bit for bit
-    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+    // A V* that breaks no bound beyond rounding is the unconstrained step, bit for bit: where the
+    // bounds admit a solution, the method's first search finds nothing to add (0 iterations).
+    if (!feasible()) {
+      if (satisfied(x)) return QpOutcome{};
+      while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+    }
     for (Index j = 0; j < Mt; ++j) xs_[j] = x[j];
     int iterations = 0, before = 0;
     Run run = run_method(J0, x, iterations, warm ? &hint : nullptr, true);
