@@ -94,7 +94,7 @@ class SampleQp {
     // bounds admit a solution, the method's first search finds nothing to add (0 iterations).
     if (!feasible()) {
       if (satisfied(x)) return QpOutcome{};
-      while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+      kept = relax();
     }
     for (Index j = 0; j < Mt; ++j) xs_[j] = x[j];
     int iterations = 0, before = 0;
@@ -140,10 +140,8 @@ class SampleQp {
   // into the bounds of sample t alone, relaxed as solve() relaxes them.
   Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
     gather(c, t, 1, &up0, u_last);
-    Kept kept = Kept::all;
-    form(kept);
-    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
-    return kept;
+    form(Kept::all);
+    return relax();
   }
 
  private:
@@ -272,6 +270,14 @@ class SampleQp {
         dhi_[j] = rate ? du_[j] - step : inf();
       }
     }
+  }
+
+  // The rows formed with every kind kept (form(Kept::all)), relaxed in the order of Kept until the
+  // chain admits a solution: v_max first, then du_max; the amplitude bounds alone always do.
+  Kept relax() {
+    Kept kept = Kept::all;
+    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
+    return kept;
   }
 
   // No link of the chain is empty beyond rounding. A link of zero width (a rate bound meeting an
