@@ -494,10 +494,11 @@ class IPILC:
         divergence = check_divergence(divergence, on_divergence)
         actuator = check_actuator(actuator)
         stop = on_divergence == "stop"
-        args = [self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
-                reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
-                None if adapt is None else adapt._core(), divergence, stop, self._bounds(task),
-                None if actuator is None else actuator._core()]
+        args: list[Any] = [  # one list for both precisions (mypy: the core's arguments differ in type)
+            self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
+            reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
+            None if adapt is None else adapt._core(), divergence, stop, self._bounds(task),
+            None if actuator is None else actuator._core()]
         if np.dtype(dtype) == np.float64:
             out = _core.run(*args)
         else:  # cast here, then the core checks every value again: what is finite in double may not be
