@@ -99,7 +99,7 @@ class Controller {
       bool inside = false, formed = false;
       if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
         if (bounded_ && measured && finite && h == N) {
-          inside = inside_fixed(t, v);
+          inside = limits_.scalar() ? inside_fixed<true>(t, v) : inside_fixed<false>(t, v);
           formed = true;
         }
       if (bounded_ && !inside) u = bound(t, h, measured && finite, formed, v);
@@ -280,9 +280,10 @@ class Controller {
 
   // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
   // every size known at compile time (V* in a local vector, copied into x_ for bound() when the
-  // test fails). (A member template, as bound(): compiled only where it is called, Bounded and
-  // fixed sizes.)
-  template <bool B = Bounded>
+  // test fails). Scalars: every bound one value (Limits::scalar), decided by the step, so that each
+  // copy holds only its own registers (one function for both saved six on every call). (A member
+  // template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
+  template <bool Scalars>
   EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) {
     const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);
     constexpr Index at = (N - 1) * M;
@@ -295,7 +296,8 @@ class Controller {
       if constexpr (Sz::mv != 0) xj -= gains_.full.cv.template block<Sz::mv, 1>(0, at + j).dot(v_);
       x[j] = xj;
     }
-    if (SampleQp<Scalar, M>::inside(limits_, t, M, batch_->u.data() + t, u_last, x)) return true;
+    if (SampleQp<Scalar, M>::template inside_strided<Scalars>(limits_, t, M, batch_->u.data() + t, u_last, x))
+      return true;
     for (Index j = 0; j < M; ++j) x_[j] = x[j];  // (not x_ = x: GCC's -Warray-bounds misreads the packet copy)
     return false;
   }

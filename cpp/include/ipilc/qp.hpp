@@ -128,26 +128,8 @@ class SampleQp {
     return inside_strided<false>(c, t, Mt, up, u_last, x);
   }
 
-  // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
-  // feasible()): where the applied input is clamped, and where a fallback input is put.
-  // The amplitude range last: it holds exactly even where the link is empty by rounding (feasible()).
-  Scalar clamp(Scalar u) const {
-    u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
-    return u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
-  }
-
-  // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
-  // into the bounds of sample t alone, relaxed as solve() relaxes them.
-  Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
-    gather(c, t, 1, &up0, u_last);
-    form(Kept::all);
-    return relax();
-  }
-
- private:
-  static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
-
-  // inside(), each bound read at j * stride; Scalars: every stride 0 (Limits::scalar), known here.
+  // inside() where the caller knows c.scalar() (Scalars): each kind's values read at j * stride,
+  // every stride 0 when Scalars.
   template <bool Scalars, class XVec>
   static bool inside_strided(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
                              const XVec& x) {
@@ -174,6 +156,25 @@ class SampleQp {
     }
     return ok;
   }
+
+  // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
+  // feasible()): where the applied input is clamped, and where a fallback input is put.
+  // The amplitude range last: it holds exactly even where the link is empty by rounding (feasible()).
+  Scalar clamp(Scalar u) const {
+    u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
+    return u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
+  }
+
+  // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
+  // into the bounds of sample t alone, relaxed as solve() relaxes them.
+  Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
+    gather(c, t, 1, &up0, u_last);
+    form(Kept::all);
+    return relax();
+  }
+
+ private:
+  static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
 
   enum class Run { unfinished, solved, retry };
 
