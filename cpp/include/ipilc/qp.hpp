@@ -60,7 +60,7 @@ class SampleQp {
     J_.setZero(Mmax, Mmax);
     R_.setZero(Mmax, Mmax);
     for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_, &r_,
-                   &mu_, &xs_})
+                   &mu_, &rinv_, &xs_})
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
@@ -418,14 +418,17 @@ class SampleQp {
         for (Index row = q - 1; row >= 0; --row) {  // r = R^-1 d(0..q): the step in the dual
           Scalar acc = d_[row];
           for (Index c = row + 1; c < q; ++c) acc -= R_(row, c) * r_[c];
-          r_[row] = acc / R_(row, row);
+          r_[row] = acc * rinv_[row];  // 1 / R(row, row), formed when the row's constraint was added
         }
-        Scalar t1 = inf();  // the step at which an active multiplier reaches zero
+        // The active multiplier that reaches zero first: the least mu_i / r_i over r_i > 0, compared
+        // as mu_i r_b < mu_b r_i, so that no division waits on r unless the drop is taken.
         Index drop = -1;
+        Scalar mb = 0, rb = 0;
         for (Index i = 0; i < q; ++i)
-          if (r_[i] > Scalar(0) && mu_[i] / r_[i] < t1) {
-            t1 = mu_[i] / r_[i];
+          if (r_[i] > Scalar(0) && (drop < 0 || mu_[i] * rb < mb * r_[i])) {
             drop = i;
+            mb = mu_[i];
+            rb = r_[i];
           }
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
         const Scalar t2 = zn > Scalar(64) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
@@ -435,13 +438,14 @@ class SampleQp {
         // violated of all, every bound holds to within it: x is the solution. Otherwise (the order
         // of choice picked it before a worse one) that does not follow: the caller runs the method
         // again by the plain rule.
-        if (t1 == inf() && t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
-        const Scalar step = t1 < t2 ? t1 : t2;
+        if (drop < 0 && t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
+        const bool full = drop < 0 || t2 * rb <= mb;  // t2 <= t1 = mu_b / r_b: p joins the active set
+        const Scalar step = full ? t2 : mb / rb;
         if (t2 != inf())
           for (Index c = 0; c < nv; ++c) x[c] += step * z_[c];
         for (Index i = 0; i < q; ++i) mu_[i] -= step * r_[i];
         added += step;
-        if (t2 <= t1) {  // full step: p joins the active set
+        if (full) {
           add<W>(q, d_);
           active_[q] = int(2 * p + ps);
           mu_[q] = added;
@@ -471,8 +475,8 @@ class SampleQp {
         J_(i, j) = -s * ji + c * jj;
       }
     }
-    for (Index i = 0; i <= q; ++i) R_(i, q) = d[i];
-    for (Index i = q + 1; i < nv; ++i) R_(i, q) = 0;
+    for (Index i = 0; i < nv; ++i) R_(i, q) = d[i];  // d(q+1..) = 0 after the rotations
+    rinv_[q] = Scalar(1) / d[q];
   }
 
   // Drops active constraint l of q: R loses column l and is made triangular again by rotations of
@@ -503,13 +507,14 @@ class SampleQp {
         J_(r, i + 1) = -s * ji + c * jj;
       }
     }
+    for (Index i = l; i + 1 < q; ++i) rinv_[i] = Scalar(1) / R_(i, i);
     R_.col(q - 1).head(q).setZero();
   }
 
   Mat J_, R_;
   Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_, elo_, ehi_;  // the rows of form(), the chain, its errors
   Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
-  Vec d_, z_, r_, mu_;                    // the method's vectors
+  Vec d_, z_, r_, mu_, rinv_;             // the method's vectors; rinv_: 1 / R(i, i)
   Vec xs_;                                // V*, kept for a second run (dual_active_set's retry)
   Flags active_, state_;                  // active_: 2 row + side of each active constraint
   Index mt_ = 0;
