@@ -418,7 +418,7 @@ class SampleQp {
         for (Index row = q - 1; row >= 0; --row) {  // r = R^-1 d(0..q): the step in the dual
           Scalar acc = d_[row];
           for (Index c = row + 1; c < q; ++c) acc -= R_(row, c) * r_[c];
-          r_[row] = acc * rinv_[row];  // 1 / R(row, row), formed when the row's constraint was added
+          r_[row] = acc * rinv_[row];  // 1 / R(row, row): formed by add(), again by remove() where it changed
         }
         // The active multiplier that reaches zero first: the least mu_i / r_i over r_i > 0, compared
         // as mu_i r_b < mu_b r_i, so that no division waits on r unless the drop is taken.
@@ -439,8 +439,16 @@ class SampleQp {
         // of choice picked it before a worse one) that does not follow: the caller runs the method
         // again by the plain rule.
         if (drop < 0 && t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
-        const bool full = drop < 0 || t2 * rb <= mb;  // t2 <= t1 = mu_b / r_b: p joins the active set
-        const Scalar step = full ? t2 : mb / rb;
+        bool full = t2 != inf() && (drop < 0 || t2 * rb <= mb);  // t2 <= t1 = mu_b / r_b: p joins the set
+        Scalar step = t2;
+        if (!full) {
+          step = mb / rb;  // t1
+          if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero, as the quotients said
+            if (t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
+            full = true;
+            step = t2;
+          }
+        }
         if (t2 != inf())
           for (Index c = 0; c < nv; ++c) x[c] += step * z_[c];
         for (Index i = 0; i < q; ++i) mu_[i] -= step * r_[i];
@@ -514,7 +522,7 @@ class SampleQp {
   Mat J_, R_;
   Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_, elo_, ehi_;  // the rows of form(), the chain, its errors
   Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
-  Vec d_, z_, r_, mu_, rinv_;             // the method's vectors; rinv_: 1 / R(i, i)
+  Vec d_, z_, r_, mu_, rinv_;             // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                // V*, kept for a second run (dual_active_set's retry)
   Flags active_, state_;                  // active_: 2 row + side of each active constraint
   Index mt_ = 0;
