@@ -1,22 +1,49 @@
 """ipilc: point-to-point iterative learning control (IPILC) on a CARIMA model with an updating
 reference, a header-only C++/Eigen core with a NumPy oracle."""
 
-from importlib.metadata import version as _version
+from importlib import import_module as _import_module
 from pathlib import Path as _Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-from . import analysis, baselines, disturbances, identify, oracle  # reproduce (matplotlib) is imported by the CLI only
 from ._core import paper_cases
 from .adaptive import RLS
 from .constraints import Actuator, Constraints
-from .controller import IPILC, DivergenceWarning, Online, Result
+from .controller import IPILC, DivergenceWarning, Online
 from .model import Carima, PointToPoint
-from .results import BatchResult
+from .results import BatchResult, Result
 from .state import State
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS", "Constraints", "Actuator", "analysis", "identify", "baselines", "disturbances", "oracle",
+if TYPE_CHECKING:  # for type checkers; at run time these are imported on first use (__getattr__)
+    from . import analysis, baselines, disturbances, identify, oracle
+
+__version__: str  # read from the wheel's metadata on first use (__getattr__)
+
+__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS",
+           "Constraints", "Actuator", "analysis", "identify", "baselines", "disturbances", "oracle",
            "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
-__version__ = _version("ipilc")  # the one version: project(ipilc VERSION ...) in CMakeLists.txt
+
+# The library's tools beside the controller: attributes of the package, imported on first use (PEP 562), so that
+# `import ipilc` imports neither SciPy's signal and sparse modules nor matplotlib. `ipilc reproduce` and
+# `ipilc bench` (ipilc.reproduce, ipilc.bench) are imported by the command line only. __version__ too is read
+# on first use (importlib.metadata is a sixth of the import's time).
+_SUBMODULES = ("analysis", "baselines", "disturbances", "identify", "oracle")
+
+
+def __getattr__(name: str) -> object:
+    if name in _SUBMODULES:
+        value = _import_module(f"{__name__}.{name}")
+    elif name == "__version__":  # the one version: project(ipilc VERSION ...) in CMakeLists.txt, via the metadata
+        from importlib.metadata import version
+
+        value = version("ipilc")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SUBMODULES) | {"__version__"})
 
 
 def get_include() -> str:

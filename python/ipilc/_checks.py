@@ -1,18 +1,32 @@
-"""Coercion and type checks shared by every entry point; the rules on values belong to the C++ core.
+"""The checks of every entry point (IPILC, Online, the oracle, the lifted baselines, the analysis):
+coercion and types here, the rules on values in the C++ core.
 
 Wrong types raise TypeError, wrong shapes ValueError (as NumPy does); every rule on a value (a
 finite model, 1 <= M <= N, Q and S positive definite, critical times inside 1..T, lambda0 in
 (-2, 0), magnitudes that cannot overflow E_p) is asked of the core (`_core.check_*`), and a
 Status other than ok is raised by `core()` as a ValueError with the core's own message.
+
+The low-level helpers come first (model.py, constraints.py and adaptive.py use them); the checks
+of a design and of a run's arguments follow. Those import the package's types inside the function:
+the types' modules import this one.
 """
 
 from __future__ import annotations
 
 import numbers
+import os
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
+
+if TYPE_CHECKING:
+    from .constraints import Actuator, Constraints
+    from .model import Carima, PointToPoint
+    from .state import State
 
 NUMERIC_KINDS = "iuf"  # integer, unsigned, float: bool, complex, datetime, bytes, text, objects refused
 
@@ -101,3 +115,183 @@ def array_shape(name: str, x, shape: tuple) -> np.ndarray:
     if v.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {v.shape}")
     return np.ascontiguousarray(v)
+
+
+# The checks of a design and of a run (IPILC, Online, the oracle, the lifted baselines).
+
+INITIAL_REFERENCES = ("smooth", "linear", "zero")
+KEEP = ("all", "last")
+ON_DIVERGENCE = ("warn", "stop", "ignore")
+DEFAULTS = _core.defaults  # N, M, Q, S, lambda0: defined once, in the C++ core (ipilc::Defaults)
+
+
+def kept_iterations(iterations: int, keep: str) -> np.ndarray:
+    """The iteration numbers k of the rows a run keeps."""
+    return np.arange(1, iterations + 1) if keep == "all" else np.array([iterations])
+
+
+def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
+    """Coerce the constructor's arguments and ask the core's rules (Gains::check); returns
+    (model, N, M, Q, S, gamma) with Q, S as matrices. Shared by IPILC and the oracle."""
+    from .model import Carima
+
+    if not isinstance(model, Carima):
+        raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
+    N = integer("N", N)
+    M = integer("M", M)
+    Q, S = weight("Q", Q, N), weight("S", S, M)
+    gamma = number("gamma", gamma)
+    core(_core.check_design(model.a, model.b, Q, S, gamma), f"got N = {N}, M = {M}, gamma = {gamma:g}")
+    return model, N, M, Q, S, gamma
+
+
+def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | None:
+    """None, or x as a float array of this shape whose values pass the core's range rule `status`."""
+    if x is None:
+        return None
+    x = array_shape(name, x, shape)
+    core(_core.check_range(status, x, s), f"in {name}")
+    return x
+
+
+def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturbance, keep="all"):
+    """Coerce and check what every multi-batch run takes; returns (iterations, plant, w or None).
+
+    Shared by IPILC, the oracle and the lifted baselines.
+    """
+    from .model import Carima, PointToPoint
+
+    if not isinstance(task, PointToPoint):
+        raise TypeError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
+    iterations = integer("iterations", iterations, 1)
+    plant = model if plant is None else plant
+    if not isinstance(plant, Carima):
+        raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
+    w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
+    if keep not in KEEP:
+        raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
+    return iterations, plant, w
+
+
+def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
+              plant, disturbance, keep="all"):
+    """Coerce and check the arguments of run(); returns (iterations, lambda0 to apply, initial
+    reference, plant, w or None). Shared by IPILC and the oracle.
+    """
+    if initial_reference is None:
+        initial_reference = "smooth"
+    iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
+    if not isinstance(reference, str):
+        raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
+    lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
+    core(_core.check_reference(reference, lam), f"got {lambda0!r:.40}")
+    if isinstance(initial_reference, str):
+        if initial_reference not in INITIAL_REFERENCES:
+            raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
+                             f"got {initial_reference!r}")
+    else:
+        initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
+        core(_core.check_range(_core.Status.reference, initial_reference, task.s))
+    delay = model.delay
+    if task.times[0] <= delay:
+        warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
+                      f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
+    return iterations, lam, initial_reference, plant, w
+
+
+@dataclass(frozen=True)
+class Start:
+    """Where a run or an Online starts: iteration 0's memory (None: rest), r(., 1) and the count."""
+
+    u0: np.ndarray | None
+    y0: np.ndarray | None
+    reference: np.ndarray
+    iteration: int
+
+    @classmethod
+    def of(cls, state: State) -> Start:
+        """Where a learned state goes on from."""
+        return cls(state.u, state.y, state.reference, state.iteration)
+
+
+def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch,
+                state: State | None) -> Start:
+    """The start of a run or an Online: from rest, from a recorded batch (u0, y0), or from a State
+    that belongs to this design, task and reference. Shared by IPILC and the oracle."""
+    from .state import State
+
+    T = task.T
+    if state is not None:
+        if not isinstance(state, State):
+            raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")
+        if initial_batch is not None or initial_reference is not None:
+            raise ValueError("state= holds the batch memory and the reference: give neither initial_batch nor "
+                             "initial_reference with it")
+        state.check(ctl, task, reference, lam)
+        return Start.of(state)
+    r_init = "smooth" if initial_reference is None else initial_reference
+    if initial_batch is None:
+        return Start(None, None, ctl.initial_reference(task, r_init), 0)
+    if isinstance(initial_batch, np.ndarray) or not hasattr(initial_batch, "__len__") or len(initial_batch) != 2:
+        raise TypeError("initial_batch must be a pair (u0, y0): u0 of length T, y0 of length T+1")
+    u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
+    y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))
+    core(_core.check_memory(y0, u0, task.s), "in initial_batch")
+    return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
+
+
+def check_constraints(constraints) -> Constraints | None:
+    """None, or a Constraints (none given counts as None)."""
+    from .constraints import Constraints
+
+    if constraints is None:
+        return None
+    if not isinstance(constraints, Constraints):
+        raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
+    return constraints if constraints.any() else None
+
+
+def check_actuator(actuator) -> Actuator | None:
+    """None, or an Actuator."""
+    from .constraints import Actuator
+
+    if actuator is not None and not isinstance(actuator, Actuator):
+        raise TypeError(f"actuator must be an ipilc.Actuator, got {type(actuator).__name__}")
+    return actuator
+
+
+def check_divergence(divergence, on_divergence) -> float:
+    """The guard's factor (the core's rule: > 1, inf for none) and what to do when it trips."""
+    divergence = number("divergence", divergence)
+    core(_core.check_divergence(divergence), f"got {divergence!r}")
+    if on_divergence not in ON_DIVERGENCE:
+        raise ValueError(f"on_divergence must be one of {ON_DIVERGENCE}, got {on_divergence!r:.40}")
+    return divergence
+
+
+def check_adapt(adapt) -> None:
+    """None or an ipilc.RLS (its values were checked by the core when it was made)."""
+    from .adaptive import RLS
+
+    if adapt is not None and not isinstance(adapt, RLS):
+        raise TypeError(f"adapt must be an ipilc.RLS or None, got {type(adapt).__name__}")
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+PHYSICAL_MEMORY = _physical_memory()  # bytes, or None where the system does not say
+
+
+def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) -> None:
+    """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
+    faults) would not fit in this machine's memory, with what they would need."""
+    need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
+    have = PHYSICAL_MEMORY
+    if have is not None and need > have:
+        raise ValueError(f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
+                         f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration")

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from . import _core
 from ._checks import core, number
+from .model import Carima
 
 __all__ = ["RLS"]
 
@@ -61,3 +64,9 @@ class RLS:
         core(_core.check_adaptation(*values), f"got {self!r}")
         for name, v in zip(("forgetting", "initial_covariance", "min_information"), values):
             object.__setattr__(self, name, v)
+
+
+def estimated_model(design: Carima, theta: np.ndarray) -> Carima:
+    """The Carima of an estimate theta = [a1..an, b1..bm] (of the design's orders)."""
+    n = design.n
+    return Carima.from_polynomials(np.r_[1.0, theta[:n]], np.r_[0.0, theta[n:]], dt=design.dt)

@@ -15,14 +15,15 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable
 
 import numpy as np
 
 from . import _core
-from ._checks import integer, number
-from .controller import DEFAULTS, IPILC, check_run
+from ._checks import DEFAULTS, check_run, integer, number
+from .controller import IPILC
 from .identify import ArxResult
 from .model import Carima, PointToPoint
 
@@ -342,9 +343,10 @@ def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lam
     relaxed samples t <= d of the plant's dead time d: no input reaches them, their rows of W are
     ``(1 + lambda(t)) e(t)`` alone, and with the fixed reference they would put an eigenvalue 1
     in W that no tuning can move. A critical time inside the dead time stays in: its eigenvalue 1
-    is real (that target can never be learnt), and the certificate says it does not converge. Eigenvalues of a very non-normal W (``norm`` orders of
-    magnitude above 1) are sensitive to rounding: there rho can change with T, and the transient,
-    not rho, decides what a run does (docs/tuning.md).
+    is real (that target can never be learnt), and the certificate says it does not converge.
+    Eigenvalues of a very non-normal W (``norm`` orders of magnitude above 1) are sensitive to
+    rounding: there rho can change with T, and the transient, not rho, decides what a run does
+    (docs/tuning.md).
 
     Examples
     --------

@@ -32,9 +32,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import integer, number, positive_definite, weight
+from ._checks import check_batches, integer, kept_iterations, number, positive_definite, weight
 from .constraints import Constraints
-from .controller import check_batches, kept_iterations
 from .model import Carima, PointToPoint
 from .results import BatchResult
 

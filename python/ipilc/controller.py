@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import threading
 import warnings
 from dataclasses import dataclass
@@ -11,72 +10,37 @@ from typing import Any, cast
 import numpy as np
 
 from . import _core
-from ._checks import array_shape, core, integer, number, weight, weight_repr
+from ._checks import (
+    DEFAULTS,
+    INITIAL_REFERENCES,
+    Start,
+    array_shape,
+    check_actuator,
+    check_adapt,
+    check_constraints,
+    check_design,
+    check_divergence,
+    check_memory,
+    check_run,
+    check_signal,
+    check_start,
+    integer,
+    kept_iterations,
+    number,
+    weight_repr,
+)
 from .adaptive import RLS
+from .adaptive import estimated_model as _model
 from .constraints import Actuator, Constraints
 from .model import Carima, PointToPoint
-from .results import BatchResult
+from .results import Result
 from .state import State
-
-INITIAL_REFERENCES = ("smooth", "linear", "zero")
-KEEP = ("all", "last")
-ON_DIVERGENCE = ("warn", "stop", "ignore")
 
 
 class DivergenceWarning(RuntimeWarning):
     """A run diverges: a batch's E_p rose above the divergence factor times the run's level (``sum
     y_r^2``, or the first E_p if larger), or an input overflowed (the core's guard,
     ``Controller::batch_status``). Issued once per run or Online."""
-
-
-@dataclass(frozen=True, repr=False)
-class Result(BatchResult):
-    """What :meth:`IPILC.run` returns (a :class:`BatchResult`), with the reference and the faults.
-
-    Attributes
-    ----------
-    reference : ndarray, shape (kept, T+1)
-        The reference ``r(t, k)`` used in each kept iteration (eqs. 7-8).
-    faults : ndarray of int, shape (iterations,)
-        Samples of each batch whose fallback ``u(t, k-1)`` was used (a non-finite value).
-    y_measured : ndarray, shape (kept, T+1)
-        What the controller measured: ``y + noise`` with measurement noise (`y` is then the plant's
-        own output), else `y` itself. ``errors`` are computed, as on a plant, from it; the E_p of
-        the true output is ``task.error(y)``.
-    state : State or None
-        The learned state after the last batch: ``run(..., state=result.state)`` continues the run.
-        None after an adaptive run (the estimator's state is not kept in a State).
-    models : list of Carima or None
-        With ``adapt=``: the model the controller used in each batch (index k-1), the first the
-        design's; None without adaptation.
-    adaptation : dict or None
-        With ``adapt=``: ``unexcited`` (batches not learnt from for want of excitation), ``faulty``
-        (not learnt from: a lost measurement in it or in the batch before) and ``rejected``
-        (estimates whose gains could not be formed); None without adaptation.
-    diverged_at : int or None
-        The first batch k the divergence guard flagged (E_p above ``divergence`` times ``sum
-        y_r^2``, or the first E_p if larger; or an input overflow), or None. With
-        ``on_divergence='stop'`` the run ended there.
-    relaxed : ndarray of int, shape (iterations,)
-        Samples of each batch whose bounds admitted no solution and were relaxed (``v_max`` first,
-        then ``du_max``; :class:`Constraints`); zeros without constraints.
-    u_commanded : ndarray, shape (kept, T) or None
-        With an ``actuator=`` that does not report back (``feedback=False``): what the controller
-        commanded and remembers; ``u`` is what the plant got. None otherwise (they are the same).
-    """
-
-    reference: np.ndarray
-    faults: np.ndarray
-    y_measured: np.ndarray
-    state: State | None
-    models: list | None = None
-    adaptation: dict | None = None
-    diverged_at: int | None = None
-    relaxed: np.ndarray | None = None
-    u_commanded: np.ndarray | None = None
-
-    def _signals(self) -> dict:
-        return {"reference": self.reference}
 
 
 @dataclass(frozen=True)
@@ -105,180 +69,11 @@ class Gains:
     cv: np.ndarray
 
 
-def kept_iterations(iterations: int, keep: str) -> np.ndarray:
-    """The iteration numbers k of the rows a run keeps."""
-    return np.arange(1, iterations + 1) if keep == "all" else np.array([iterations])
-
-
-DEFAULTS = _core.defaults  # N, M, Q, S, lambda0: defined once, in the C++ core (ipilc::Defaults)
-
-
-def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
-    """Coerce the constructor's arguments and ask the core's rules (Gains::check); returns
-    (model, N, M, Q, S, gamma) with Q, S as matrices. Shared by IPILC and the oracle."""
-    if not isinstance(model, Carima):
-        raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
-    N = integer("N", N)
-    M = integer("M", M)
-    Q, S = weight("Q", Q, N), weight("S", S, M)
-    gamma = number("gamma", gamma)
-    core(_core.check_design(model.a, model.b, Q, S, gamma), f"got N = {N}, M = {M}, gamma = {gamma:g}")
-    return model, N, M, Q, S, gamma
-
-
-def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | None:
-    """None, or x as a float array of this shape whose values pass the core's range rule `status`."""
-    if x is None:
-        return None
-    x = array_shape(name, x, shape)
-    core(_core.check_range(status, x, s), f"in {name}")
-    return x
-
-
-def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturbance, keep="all"):
-    """Coerce and check what every multi-batch run takes; returns (iterations, plant, w or None).
-
-    Shared by IPILC, the oracle and the lifted baselines.
-    """
-    if not isinstance(task, PointToPoint):
-        raise TypeError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
-    iterations = integer("iterations", iterations, 1)
-    plant = model if plant is None else plant
-    if not isinstance(plant, Carima):
-        raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
-    w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
-    if keep not in KEEP:
-        raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
-    return iterations, plant, w
-
-
-def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
-              plant, disturbance, keep="all"):
-    """Coerce and check the arguments of run(); returns (iterations, lambda0 to apply, initial
-    reference, plant, w or None). Shared by IPILC and the oracle.
-    """
-    if initial_reference is None:
-        initial_reference = "smooth"
-    iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
-    if not isinstance(reference, str):
-        raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
-    lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
-    core(_core.check_reference(reference, lam), f"got {lambda0!r:.40}")
-    if isinstance(initial_reference, str):
-        if initial_reference not in INITIAL_REFERENCES:
-            raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
-                             f"got {initial_reference!r}")
-    else:
-        initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
-        core(_core.check_range(_core.Status.reference, initial_reference, task.s))
-    delay = model.delay
-    if task.times[0] <= delay:
-        warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
-                      f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
-    return iterations, lam, initial_reference, plant, w
-
-
-@dataclass(frozen=True)
-class Start:
-    """Where a run or an Online starts: iteration 0's memory (None: rest), r(., 1) and the count."""
-
-    u0: np.ndarray | None
-    y0: np.ndarray | None
-    reference: np.ndarray
-    iteration: int
-
-    @classmethod
-    def of(cls, state: State) -> "Start":
-        """Where a learned state goes on from."""
-        return cls(state.u, state.y, state.reference, state.iteration)
-
-
-def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch,
-                state: State | None) -> Start:
-    """The start of a run or an Online: from rest, from a recorded batch (u0, y0), or from a State
-    that belongs to this design, task and reference. Shared by IPILC and the oracle."""
-    T = task.T
-    if state is not None:
-        if not isinstance(state, State):
-            raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")
-        if initial_batch is not None or initial_reference is not None:
-            raise ValueError("state= holds the batch memory and the reference: give neither initial_batch nor "
-                             "initial_reference with it")
-        state.check(ctl, task, reference, lam)
-        return Start.of(state)
-    r_init = "smooth" if initial_reference is None else initial_reference
-    if initial_batch is None:
-        return Start(None, None, ctl.initial_reference(task, r_init), 0)
-    if isinstance(initial_batch, np.ndarray) or not hasattr(initial_batch, "__len__") or len(initial_batch) != 2:
-        raise TypeError("initial_batch must be a pair (u0, y0): u0 of length T, y0 of length T+1")
-    u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
-    y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))
-    core(_core.check_memory(y0, u0, task.s), "in initial_batch")
-    return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
-
-
-def check_constraints(constraints) -> Constraints | None:
-    """None, or a Constraints (none given counts as None)."""
-    if constraints is None:
-        return None
-    if not isinstance(constraints, Constraints):
-        raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
-    return constraints if constraints.any() else None
-
-
-def check_actuator(actuator) -> Actuator | None:
-    """None, or an Actuator."""
-    if actuator is not None and not isinstance(actuator, Actuator):
-        raise TypeError(f"actuator must be an ipilc.Actuator, got {type(actuator).__name__}")
-    return actuator
-
-
-def check_divergence(divergence, on_divergence) -> float:
-    """The guard's factor (the core's rule: > 1, inf for none) and what to do when it trips."""
-    divergence = number("divergence", divergence)
-    core(_core.check_divergence(divergence), f"got {divergence!r}")
-    if on_divergence not in ON_DIVERGENCE:
-        raise ValueError(f"on_divergence must be one of {ON_DIVERGENCE}, got {on_divergence!r:.40}")
-    return divergence
-
-
 def warn_divergence(k: int, ep: float, level: float, divergence: float, stacklevel: int) -> None:
     """The one DivergenceWarning of a run or an Online: batch k, its E_p, and the core's level."""
     warnings.warn(f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
                   f"larger of sum y_r^2 and the first E_p), or an input overflowed; check the model against the plant "
                   f"(ipilc.analysis.convergence) or lower the gains", DivergenceWarning, stacklevel=stacklevel)
-
-
-def check_adapt(adapt) -> None:
-    """None or an ipilc.RLS (its values were checked by the core when it was made)."""
-    if adapt is not None and not isinstance(adapt, RLS):
-        raise TypeError(f"adapt must be an ipilc.RLS or None, got {type(adapt).__name__}")
-
-
-def _model(design: Carima, theta: np.ndarray) -> Carima:
-    """The Carima of theta = [a1..an, b1..bm] (an estimate of the design's orders)."""
-    n = design.n
-    return Carima.from_polynomials(np.r_[1.0, theta[:n]], np.r_[0.0, theta[n:]], dt=design.dt)
-
-
-def _physical_memory() -> int | None:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-PHYSICAL_MEMORY = _physical_memory()  # bytes, or None where the system does not say
-
-
-def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) -> None:
-    """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
-    faults) would not fit in this machine's memory, with what they would need."""
-    need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
-    have = PHYSICAL_MEMORY
-    if have is not None and need > have:
-        raise ValueError(f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
-                         f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration")
 
 
 class IPILC:

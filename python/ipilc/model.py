@@ -5,8 +5,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy import signal
-from scipy.signal import lfilter
 
 from . import _core
 from ._checks import core, integer, number, real_array, vector
@@ -61,7 +59,7 @@ class Carima:
         self.dt = None if dt is None else _sample_time(dt)
 
     @classmethod
-    def from_polynomials(cls, A, B, *, dt: float | None = None) -> "Carima":
+    def from_polynomials(cls, A, B, *, dt: float | None = None) -> Carima:
         """The model from full coefficient lists in ``q^-1``: ``A = [A0, A1, ..]``, ``B = [B0, B1, ..]``.
 
         Parameters
@@ -94,7 +92,7 @@ class Carima:
             return cls(A[1:] / A[0], B[1:] / A[0], dt=dt)
 
     @classmethod
-    def from_control(cls, sys, delay: int = 0, dt: float | None = None, method: str = "zoh") -> "Carima":
+    def from_control(cls, sys, delay: int = 0, dt: float | None = None, method: str = "zoh") -> Carima:
         """The model of a SISO python-control or SciPy system, discretised if continuous.
 
         Parameters
@@ -130,6 +128,8 @@ class Carima:
         >>> Carima.from_control(control.tf([1.0, 0.5], [1.0, -1.5, 0.7], dt=1))
         Carima(a=[-1.5, 0.7], b=[1.0, 0.5], dt=1)
         """
+        from scipy import signal  # here, not at import: scipy.signal takes longer to import than ipilc
+
         delay = integer("delay", delay, 0)
         with warnings.catch_warnings():  # SciPy warns of the numerator's leading zeros, trimmed below
             warnings.simplefilter("ignore", signal.BadCoefficients)
@@ -219,6 +219,8 @@ class Carima:
         >>> Carima([-0.5], [1.0]).simulate([1.0, 0.0, 0.0])
         array([0.  , 1.  , 0.5 , 0.25])
         """
+        from scipy.signal import lfilter
+
         u = np.asarray(u, dtype=float)
         A = np.r_[1.0, self.a]
         Bu = lfilter(np.r_[0.0, self.b], [1.0], np.r_[u, 0.0])  # sum_j b_j u(t-j), t = 0..T
@@ -245,6 +247,8 @@ def _control():
 
 def _transfer_function(sys, dt, method):
     """(num, den, dt) in descending powers of z of a SISO discrete system, sampling it if continuous."""
+    from scipy import signal
+
     if isinstance(sys, (signal.lti, signal.dlti)):  # SciPy: no python-control needed
         if isinstance(sys, signal.lti):
             if dt is None:
@@ -322,7 +326,7 @@ class PointToPoint:
         self.values.setflags(write=False)
 
     @classmethod
-    def from_seconds(cls, times, values, duration: float, dt: float) -> "PointToPoint":
+    def from_seconds(cls, times, values, duration: float, dt: float) -> PointToPoint:
         """The task with its critical times and batch length in seconds, on the sample grid of dt.
 
         Parameters

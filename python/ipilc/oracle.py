@@ -16,12 +16,23 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._checks import core
-from .controller import (DEFAULTS, Result, Start, _model, check_actuator, check_constraints, check_design, check_run,
-                         check_signal, check_start, kept_iterations)
-from .model import Carima, PointToPoint
+from ._checks import (
+    DEFAULTS,
+    Start,
+    check_actuator,
+    check_constraints,
+    check_design,
+    check_run,
+    check_signal,
+    check_start,
+    core,
+    kept_iterations,
+)
 from .adaptive import RLS
+from .adaptive import estimated_model as _model
 from .constraints import Actuator, Constraints
+from .model import Carima, PointToPoint
+from .results import Result
 from .state import State
 
 

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis, baselines, disturbances
-from .controller import IPILC, Result
+from .controller import IPILC
 from .model import PointToPoint
+from .results import Result
 
 ITERATIONS = 30  # the paper's figures run 30 iterations
 SEEDS = tuple(range(20))  # Fig. 6: 20 seeds per disturbance model
@@ -304,7 +305,8 @@ def table(data: Section4) -> str:
                  f"E_p over iterations 11-{NOISE_ITERATIONS}, and the first k with E_p < {STUDY_LEVEL:g} without noise")
     for gamma, e in data.noise.noisy.items():
         hit = first_below(data.noise.clean[gamma])
-        lines.append(f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   noise-free k = {'-' if hit is None else hit}")
+        lines.append(f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   "
+                     f"noise-free k = {'-' if hit is None else hit}")
     return "\n".join(lines)
 
 

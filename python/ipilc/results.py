@@ -1,13 +1,16 @@
-"""What a multi-batch run returns: one base for IPILC's and the lifted baselines' results."""
+"""What a multi-batch run returns: one base for IPILC's and the lifted baselines' results, and
+IPILC's own (for :meth:`IPILC.run` and the oracle's)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .model import PointToPoint
+from .state import State
 
 if TYPE_CHECKING:  # matplotlib and pandas are imported only when asked for
     import matplotlib.figure
@@ -60,7 +63,7 @@ class BatchResult:
         return (f"{type(self).__name__}(iterations={self.iterations}, T={self.task.T}, s={self.task.s}, "
                 f"kept={self.k.size}, E_p(1)={self.errors[0]:.3e}, E_p({self.iterations})={last:.3e})")
 
-    def to_pandas(self) -> "pandas.DataFrame":
+    def to_pandas(self) -> pandas.DataFrame:
         """The kept samples as a DataFrame indexed by (k, t), one column per signal.
 
         Columns ``y``, ``u`` (NaN at t = T, where no input exists) and, where the result has them,
@@ -81,7 +84,7 @@ class BatchResult:
         index = pd.MultiIndex.from_product([self.k, self.t], names=["k", "t"])
         return pd.DataFrame({name: np.asarray(x).ravel() for name, x in columns.items()}, index=index)
 
-    def plot(self, iterations: Sequence[int] | None = None) -> "matplotlib.figure.Figure":
+    def plot(self, iterations: Sequence[int] | None = None) -> matplotlib.figure.Figure:
         """E_p against k, and y (with the targets), u and the other signals of chosen iterations.
 
         Parameters
@@ -114,3 +117,53 @@ class BatchResult:
             ax.set(xlabel="t", ylabel=name)
             ax.legend(fontsize="small")
         return fig
+
+
+@dataclass(frozen=True, repr=False)
+class Result(BatchResult):
+    """What :meth:`IPILC.run` returns (a :class:`BatchResult`), with the reference and the faults.
+
+    Attributes
+    ----------
+    reference : ndarray, shape (kept, T+1)
+        The reference ``r(t, k)`` used in each kept iteration (eqs. 7-8).
+    faults : ndarray of int, shape (iterations,)
+        Samples of each batch whose fallback ``u(t, k-1)`` was used (a non-finite value).
+    y_measured : ndarray, shape (kept, T+1)
+        What the controller measured: ``y + noise`` with measurement noise (`y` is then the plant's
+        own output), else `y` itself. ``errors`` are computed, as on a plant, from it; the E_p of
+        the true output is ``task.error(y)``.
+    state : State or None
+        The learned state after the last batch: ``run(..., state=result.state)`` continues the run.
+        None after an adaptive run (the estimator's state is not kept in a State).
+    models : list of Carima or None
+        With ``adapt=``: the model the controller used in each batch (index k-1), the first the
+        design's; None without adaptation.
+    adaptation : dict or None
+        With ``adapt=``: ``unexcited`` (batches not learnt from for want of excitation), ``faulty``
+        (not learnt from: a lost measurement in it or in the batch before) and ``rejected``
+        (estimates whose gains could not be formed); None without adaptation.
+    diverged_at : int or None
+        The first batch k the divergence guard flagged (E_p above ``divergence`` times ``sum
+        y_r^2``, or the first E_p if larger; or an input overflow), or None. With
+        ``on_divergence='stop'`` the run ended there.
+    relaxed : ndarray of int, shape (iterations,)
+        Samples of each batch whose bounds admitted no solution and were relaxed (``v_max`` first,
+        then ``du_max``; :class:`Constraints`); zeros without constraints.
+    u_commanded : ndarray, shape (kept, T) or None
+        With an ``actuator=`` that does not report back (``feedback=False``): what the controller
+        commanded and remembers; ``u`` is what the plant got. None otherwise (they are the same).
+    """
+
+    reference: np.ndarray
+    faults: np.ndarray
+    y_measured: np.ndarray
+    state: State | None
+    models: list | None = None
+    adaptation: dict | None = None
+    diverged_at: int | None = None
+    relaxed: np.ndarray | None = None
+    u_commanded: np.ndarray | None = None
+
+    def _signals(self) -> dict:
+        return {"reference": self.reference}
