@@ -6,8 +6,9 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
-# What is built. At top level: everything (pip install .: the Python module and the benchmark;
-# a plain CMake build: firmware_sim, the C++ tests and the benchmark). As a subproject
+# What is built. At top level: everything (pip install .: the Python module only; the wheel holds
+# it, the headers and the CMake package; a plain CMake build: firmware_sim, the C++ tests and the
+# benchmark, which python -m ipilc bench finds through $IPILC_BENCH). As a subproject
 # (add_subdirectory, FetchContent): only the ipilc::ipilc target, unless asked.
 set(_ipilc_pip OFF)  # SKBUILD is 2 under scikit-build-core, which option() would take for OFF
 if(SKBUILD)
@@ -18,7 +19,7 @@ if(PROJECT_IS_TOP_LEVEL AND NOT SKBUILD)
   set(_ipilc_tools ON)
 endif()
 option(IPILC_BUILD_PYTHON "Build the Python extension ipilc._core (on under pip install .)" ${_ipilc_pip})
-option(IPILC_BUILD_BENCH "Build the C++ step benchmark ipilc_bench" ${PROJECT_IS_TOP_LEVEL})
+option(IPILC_BUILD_BENCH "Build the C++ step benchmark ipilc_bench" ${_ipilc_tools})
 option(IPILC_BUILD_FIRMWARE_SIM "Build firmware_sim" ${_ipilc_tools})
 option(IPILC_BUILD_TESTS "Build the C++ tests" ${_ipilc_tools})
 option(IPILC_INSTALL "Install the headers and the CMake package ipilc::ipilc" ${PROJECT_IS_TOP_LEVEL})
@@ -95,11 +96,9 @@ if(IPILC_BUILD_PYTHON)
   install(TARGETS _core DESTINATION ipilc)
 endif()
 if(IPILC_BUILD_BENCH)
-  # The C++ step benchmark (python -m ipilc bench runs it); time it only in a Release build.
+  # The C++ step benchmark (python -m ipilc bench runs it, named by $IPILC_BENCH); time it only in a
+  # Release build. Not installed: the wheel does not carry it.
   add_subdirectory(cpp/bench)
-  if(SKBUILD)
-    install(TARGETS ipilc_bench DESTINATION ipilc/bin)
-  endif()
 endif()
 if(IPILC_BUILD_FIRMWARE_SIM)
   add_subdirectory(firmware_sim)

@@ -1,4 +1,4 @@
-"""Command line: `ipilc demo`, `ipilc reproduce [--out DIR]` (or `python -m ipilc ...`)."""
+"""Command line: `ipilc demo`, `ipilc reproduce [--out DIR]`, `ipilc bench` (or `python -m ipilc ...`)."""
 
 from __future__ import annotations
 
@@ -41,6 +41,11 @@ def bench(args: argparse.Namespace) -> int:
     """Benchmarks (issue 5): python/ipilc/bench.py, BENCHMARKS.md."""
     from . import bench as b
 
+    try:
+        b.require_binary()
+    except FileNotFoundError as e:  # the binary is built from the source tree, not installed with the wheel
+        print(f"ipilc bench: {e}", file=sys.stderr)
+        return 2
     b.bench(quick=args.quick, json_path=args.json, plot_path=args.plot)
     return 0
 
@@ -77,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=positive_int, default=30)
     p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
     p.set_defaults(func=demo)
-    p = sub.add_parser("reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; Fig. 9, the learning gain")
+    p = sub.add_parser("reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; "
+                                         "Fig. 9, the learning gain")
     p.add_argument("--out", type=writable_dir, default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
     p.set_defaults(func=reproduce)
     p = sub.add_parser("bench", help="step time (C++), run time vs the oracle, cost against T vs lifted methods")

@@ -1,7 +1,8 @@
 """Benchmarks: `python -m ipilc bench [--json FILE] [--quick] [--plot FILE]` (BENCHMARKS.md).
 
-- step_ns: the C++ benchmark binary ipilc_bench (cpp/bench/bench.cpp, installed as ipilc/bin/ipilc_bench
-  with Release flags), ns per controller step with the plant simulation timed apart;
+- step_ns: the C++ benchmark binary ipilc_bench (cpp/bench/bench.cpp), built from the source tree in
+  Release (BUILD_BENCH below; the wheel does not carry it) and named by $IPILC_BENCH, ns per
+  controller step with the plant simulation timed apart;
 - constrained: the constrained step from ipilc_bench (bounds given but never active, and bounds that
   bind: ns per step, per-step percentiles and worst sample, samples where the QP ran, its
   iterations), and the core's per-sample QP against every solver qpsolvers has here, on the QPs of
@@ -38,17 +39,26 @@ MEMORY_CAP = 2 * 2**30  # bytes: the full lifted matrix (8 T^2) is refused above
 QUICK_MEMORY_CAP = 256 * 2**20
 METHODS = ("ipilc", "gradient_rows", "gradient_full", "normopt_rows", "normopt_full")
 CASES = ("stable", "unstable")
+# The C++ benchmark is built from the source tree (not installed with the wheel), then named by $IPILC_BENCH.
+BUILD_BENCH = ("cmake -S . -B build/bench -DCMAKE_BUILD_TYPE=Release -DIPILC_BUILD_TESTS=OFF "
+               "-DIPILC_BUILD_FIRMWARE_SIM=OFF && cmake --build build/bench --target ipilc_bench")
 
 
 def find_binary() -> Path | None:
-    """The C++ benchmark: $IPILC_BENCH, else ipilc/bin/ipilc_bench installed beside ipilc._core."""
+    """The C++ benchmark named by $IPILC_BENCH (built from the source tree: BUILD_BENCH), or None."""
     env = os.environ.get("IPILC_BENCH")
-    if env:
-        return Path(env)
-    from . import _core
+    return Path(env) if env else None
 
-    path = Path(_core.__file__).resolve().parent / "bin" / "ipilc_bench"
-    return path if path.exists() else None
+
+def require_binary() -> Path:
+    """The C++ benchmark (find_binary), or FileNotFoundError saying how to build it."""
+    binary = find_binary()
+    if binary is None or not binary.is_file():
+        where = "IPILC_BENCH is not set" if binary is None else f"IPILC_BENCH={binary} is not a file"
+        raise FileNotFoundError(f"the C++ benchmark ipilc_bench is not part of the wheel ({where}); build it in the "
+                                f"source tree with\n  {BUILD_BENCH}\nthen set "
+                                "IPILC_BENCH=$PWD/build/bench/cpp/bench/ipilc_bench")
+    return binary
 
 
 def cpu_model() -> str:
@@ -69,10 +79,7 @@ def machine() -> dict:
 
 def cpp_steps(quick: bool) -> dict:
     """ns per step from ipilc_bench (its JSON, verbatim)."""
-    binary = find_binary()
-    if binary is None or not binary.exists():
-        raise FileNotFoundError("the C++ benchmark ipilc_bench was not found beside ipilc._core (ipilc/bin/); "
-                                "reinstall the package (pip install .) or set IPILC_BENCH to its path")
+    binary = require_binary()
     out = subprocess.run([str(binary)] + (["--quick"] if quick else []), capture_output=True, text=True,
                          check=True, timeout=600)
     return json.loads(out.stdout)
@@ -112,7 +119,7 @@ def constrained_runs(quick: bool) -> list[dict]:
         c = ipilc.Constraints(u_min=-amp, u_max=amp, du_max=rate)
         ctl = ipilc.IPILC(case.model, **case.tuning, constraints=c)
         row: dict[str, Any] = {"T": T, "iterations": LIMIT_ITERATIONS}
-        run = lambda: ctl.run(task, LIMIT_ITERATIONS, lambda0=case.lambda0)  # noqa: E731
+        run = lambda: ctl.run(task, LIMIT_ITERATIONS, lambda0=case.lambda0)  # noqa: E731, B023 (used in this pass)
         row["ipilc_s"] = median_seconds(run, 5 if quick else 9)
         row["ipilc_ep"] = float(run().errors[-1])
         try:
@@ -260,7 +267,7 @@ def constrained_qps(cpp: dict, quick: bool) -> dict:
         per, err, failed = [], 0.0, 0
         for p in qps:
             P, G = (p["P"], p["G"]) if dense else (sparse.csc_matrix(p["P"]), sparse.csc_matrix(p["G"]))
-            call = lambda: qpsolvers.solve_qp(P, p["q"], G, p["h"], solver=name)  # noqa: E731
+            call = lambda: qpsolvers.solve_qp(P, p["q"], G, p["h"], solver=name)  # noqa: E731, B023 (as above)
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
@@ -280,7 +287,8 @@ def constrained_qps(cpp: dict, quick: bool) -> dict:
     ok = {k: v for k, v in solvers.items() if v["failed"] == 0 and np.isfinite(v["median_ns"])}
     core_ns = float(cpp["constrained"]["qp_ns"]["median"])
     out["core_ns"] = core_ns
-    out["core_python_ns"] = float(np.median([_median_ns(lambda: _core.sample_qp(*p["args"]), reps) for p in qps]))
+    out["core_python_ns"] = float(np.median([_median_ns(lambda: _core.sample_qp(*p["args"]), reps)  # noqa: B023
+                                             for p in qps]))
     if ok:
         fastest = min(ok, key=lambda k: ok[k]["median_ns"])
         out["fastest_solver"] = fastest
@@ -305,8 +313,9 @@ QUICK_TUNE_GRID: dict[str, Any] = dict(N=[3, 4], M=[1, 2], S=[1e-2, 1.0], lambda
 
 def analysis_runs(quick: bool) -> dict:
     """convergence() seconds on case 2, and tune() tunings per second: serial, 2 threads, Dask."""
-    import ipilc
     from concurrent.futures import ThreadPoolExecutor
+
+    import ipilc
 
     from . import analysis
 
@@ -320,7 +329,8 @@ def analysis_runs(quick: bool) -> dict:
             T = 2000
         task = scaled_task(case, T)
         cert = analysis.convergence(ctl, task, ref)
-        out[key] = median_seconds(lambda: analysis.convergence(ctl, task, ref), reps if T <= 2000 else 3)
+        timed = lambda: analysis.convergence(ctl, task, ref)  # noqa: E731, B023 (used in this pass)
+        out[key] = median_seconds(timed, reps if T <= 2000 else 3)
         out[key.replace("_s", "_method")] = cert.method
         out[key.replace("_s", "_rho")] = cert.rho
     grid = QUICK_TUNE_GRID if quick else TUNE_GRID
@@ -493,8 +503,8 @@ def table(res: dict) -> str:
     a = res.get("analysis")
     if a:
         lines.append(f"analysis.convergence, case 2: T = 100 dense {a['dense_T100_s'] * 1e3:.3g} ms; T = 1e4 "
-                     f"UR {a['arpack_T1e4_method']} {a['arpack_T1e4_s']:.3g} s; T = 1e4 FR {a['power_T1e4_fixed_method']} "
-                     f"{a['power_T1e4_fixed_s']:.3g} s")
+                     f"UR {a['arpack_T1e4_method']} {a['arpack_T1e4_s']:.3g} s; "
+                     f"T = 1e4 FR {a['power_T1e4_fixed_method']} {a['power_T1e4_fixed_s']:.3g} s")
         tu = a["tune"]
         ps = tu["per_second"]
         lines.append(f"analysis.tune, {tu['points']} tunings of case 2: {ps['serial']:.0f}/s serial, "

@@ -16,7 +16,7 @@ def require_binary():
     path = bench.find_binary()
     if path is None or not path.exists():
         if os.environ.get("CI") == "true":
-            pytest.fail("ipilc_bench is not installed beside ipilc._core (ipilc/bin/ipilc_bench)")
+            pytest.fail(f"ipilc_bench not found: IPILC_BENCH={path} (tests/run.sh builds it from the tree and sets it)")
         pytest.skip("ipilc_bench not built")
 
 
@@ -87,3 +87,15 @@ def test_full_lifted_matrix_refused_above_cap():
     res = bench.point("stable", "gradient_full", 1000, 2**20, 1)
     assert res["status"] == "over_cap"
     assert "MiB" in res["reason"]
+
+
+def test_without_the_binary_the_command_says_how_to_build_it(monkeypatch, capsys):
+    """The wheel does not carry ipilc_bench: `ipilc bench` says how to build it from the tree (exit 2)."""
+    for value in (None, "/nonexistent/ipilc_bench"):
+        if value is None:
+            monkeypatch.delenv("IPILC_BENCH", raising=False)
+        else:
+            monkeypatch.setenv("IPILC_BENCH", value)
+        assert main(["bench", "--quick"]) == 2
+        err = capsys.readouterr().err
+        assert bench.BUILD_BENCH in err and "IPILC_BENCH" in err
