@@ -48,7 +48,7 @@ extensions = [n for n in names if re.fullmatch(r"ipilc/[^/]+\.(so|pyd|dylib|dll)
 assert not bins, f"the wheel holds ipilc/bin/ (build ipilc_bench from the tree instead): {bins}"
 assert not other, f"the wheel holds more than the module, headers and CMake package: {other}"
 assert len(extensions) == 1 and "_core." in extensions[0], f"one extension module, ipilc._core: {extensions}"
-for need in ("ipilc/include/ipilc/ipilc.hpp", "ipilc/share/cmake/ipilc/ipilcConfig.cmake", "ipilc/py.typed"):
+for need in ("ipilc/include/ipilc.hpp", "ipilc/share/cmake/ipilc/ipilcConfig.cmake", "ipilc/py.typed"):
     assert need in names, f"the wheel lacks {need}"
 count = {k: sum(bool(re.fullmatch(p, n)) for n in names) for k, p in kinds.items()}
 print(f"packaging: {sys.argv[1].rsplit('/', 1)[-1]}: " + ", ".join(f"{v} {k}" for k, v in count.items()) + ", no ipilc/bin/")
