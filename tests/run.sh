@@ -4,9 +4,11 @@
 # 2. tests/packaging.sh: the wheel built three ways (tree, no build isolation, sdist), each in a
 #    fresh venv that cannot see the system Eigen, each imported and run;
 # 3. the wheel built from the sdist, installed here with the test requirements;
-# 4. the C++ tests (Debug, then ASan + UBSan, then the embedded flavour);
-# 5. the API reference (Sphinx, warnings as errors);
-# 6. pytest against the installed package.
+# 4. ruff: the Python linter and the formatter's check (pyproject.toml, [tool.ruff]);
+# 5. the C++ tests (Debug, then ASan + UBSan, then the embedded flavour), and the Release benchmark
+#    ipilc_bench (not in the wheel: python -m ipilc bench and test_bench find it through $IPILC_BENCH);
+# 6. the API reference (Sphinx, warnings as errors);
+# 7. pytest against the installed package, every test (the slow ones too: pytest -m "not slow" skips them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p build
@@ -24,6 +26,8 @@ bash tests/packaging.sh
 wheel=$(ls build/packaging/wheel/ipilc-*.whl)
 python -m pip install -q "$wheel[test]"
 python -m pip install -q --force-reinstall --no-deps "$wheel"  # this build, even over an ipilc 0.2.0
+python -m ruff check .
+python -m ruff format --check .
 cmake -S . -B build/debug -DCMAKE_BUILD_TYPE=Debug > build/debug.log || { cat build/debug.log; exit 1; }
 cmake --build build/debug -j2
 ctest --test-dir build/debug --output-on-failure
@@ -49,6 +53,11 @@ echo "firmware_sim: clean under ASan + UBSan"
 cmake -S . -B build/embedded -DCMAKE_BUILD_TYPE=Release -DIPILC_EMBEDDED=ON -DIPILC_BUILD_TESTS=OFF \
   -DIPILC_BUILD_BENCH=OFF > build/embedded.log || { cat build/embedded.log; exit 1; }
 cmake --build build/embedded -j2
+# The C++ step benchmark, Release, from the tree (the wheel does not carry it; bench.BUILD_BENCH).
+cmake -S . -B build/bench -DCMAKE_BUILD_TYPE=Release -DIPILC_BUILD_TESTS=OFF -DIPILC_BUILD_FIRMWARE_SIM=OFF \
+  > build/bench.log || { cat build/bench.log; exit 1; }
+cmake --build build/bench --target ipilc_bench -j2
+export IPILC_BENCH="$PWD/build/bench/cpp/bench/ipilc_bench"
 # The API reference from the installed package's docstrings, with the README and docs/ (warnings are errors).
 python -m sphinx -q -W --keep-going -c docs . build/docs
 echo "docs: build/docs/docs/index.html"

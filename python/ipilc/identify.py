@@ -14,9 +14,10 @@ repeats every batch.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from itertools import product
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -69,7 +69,7 @@ class State:
 
     @classmethod
     def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference,
-           iteration: int) -> "State":
+           iteration: int) -> State:
         """The state of a design after `iteration` batches: the batch memory y, u and the reference
         r(., k+1), kept as float64, with what `ctl` (an IPILC), the task and the reference are.
 
@@ -157,7 +157,7 @@ class State:
                  reference=self.reference, iteration=np.array(self.iteration), **self._identity())
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "State":
+    def load(cls, path: str | os.PathLike) -> State:
         """Read a state written by :meth:`save`.
 
         Parameters

@@ -6,14 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from agree import assert_agree
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import ipilc
 from ipilc import IPILC, Actuator, Constraints, _core, oracle
 from ipilc.oracle import sample_qp
-
-from agree import assert_agree
 
 qpsolvers = pytest.importorskip("qpsolvers")
 KEPT = {0: "all", 1: "no_increment", 2: "amplitude"}

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from loop import drive
 
 import ipilc
-from loop import drive
 
 
 @pytest.mark.parametrize("name", ["unstable", "stable"])

@@ -166,7 +166,7 @@ def test_a_measurement_beyond_the_bound_is_a_fault():
     assert math.isnan(online.end_batch(0.0))
     assert online.y[32] == 0.0 and online.y[5] == 0.0  # y(t, k-1) kept
     online.begin_batch()
-    for t in range(TASK.T):
+    for _ in range(TASK.T):
         online.step(0.0)
     assert math.isfinite(online.end_batch(0.0)) and online.faults == 0
 
