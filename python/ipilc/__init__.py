@@ -30,6 +30,7 @@ _SUBMODULES = ("analysis", "baselines", "disturbances", "identify", "oracle")
 
 
 def __getattr__(name: str) -> object:
+    value: object
     if name in _SUBMODULES:
         value = _import_module(f"{__name__}.{name}")
     elif name == "__version__":  # the one version: project(ipilc VERSION ...) in CMakeLists.txt, via the metadata
