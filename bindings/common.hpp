@@ -5,10 +5,13 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
 #include <initializer_list>
 #include <limits>
 #include <optional>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "ipilc.hpp"
@@ -51,16 +54,6 @@ MatrixX<Scalar> to_matrix(const Array<Scalar>& x, const char* name) {
   return Eigen::Map<const RowMajor>(x.data(), x.shape(0), x.shape(1));
 }
 
-template <class Scalar>
-ipilc::Carima<Scalar> to_model(const Array<Scalar>& a, const Array<Scalar>& b) {
-  return ipilc::Carima<Scalar>{to_vector(a, "a"), to_vector(b, "b")};
-}
-
-template <class Scalar>
-ipilc::Tuning<Scalar> to_tuning(const Array<Scalar>& Q, const Array<Scalar>& S, Scalar gamma = Scalar(1)) {
-  return ipilc::Tuning<Scalar>{to_matrix(Q, "Q"), to_matrix(S, "S"), gamma};
-}
-
 // An optional array argument (None: absent) of the given shape, or ValueError naming it.
 template <class Scalar>
 std::optional<Array<Scalar>> optional_array(const py::object& x, std::initializer_list<Index> shape,
@@ -78,25 +71,33 @@ std::optional<Array<Scalar>> optional_array(const py::object& x, std::initialize
   return a;
 }
 
+// optional_array in the precision of a run: a double array cast here (to the nearest, an overflow to
+// inf, which the core's checks then refuse), not by NumPy, which warns on the overflow.
+template <class Scalar>
+std::optional<Array<Scalar>> in_precision(const py::object& x, std::initializer_list<Index> shape, const char* name) {
+  std::optional<Array<double>> given = optional_array<double>(x, shape, name);
+  if constexpr (std::is_same<Scalar, double>::value) {
+    return given;
+  } else {
+    if (!given) return std::nullopt;
+    Array<Scalar> out(std::vector<py::ssize_t>(given->shape(), given->shape() + given->ndim()));
+    std::transform(given->data(), given->data() + given->size(), out.mutable_data(),
+                   [](double v) { return static_cast<Scalar>(v); });
+    return out;
+  }
+}
+
 // initial_batch (u0 of T values, y0 of T+1), or neither: iteration 0 from rest.
 template <class Scalar>
 struct InitialBatch {
   std::optional<Array<Scalar>> u0, y0;
   InitialBatch(const py::object& u0_in, const py::object& y0_in, Index T)
-      : u0(optional_array<Scalar>(u0_in, {T}, "initial_batch u0")),
-        y0(optional_array<Scalar>(y0_in, {T + 1}, "initial_batch y0")) {
+      : u0(in_precision<Scalar>(u0_in, {T}, "initial_batch u0")),
+        y0(in_precision<Scalar>(y0_in, {T + 1}, "initial_batch y0")) {
     if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
   }
   ipilc::Start start() const { return u0 ? ipilc::Start::memory : ipilc::Start::rest; }
 };
-
-// adapt: None, or (forgetting, initial_covariance, min_information) of ipilc::RlsSettings.
-template <class Scalar>
-std::optional<ipilc::RlsSettings<Scalar>> to_rls(const py::object& adapt) {
-  if (adapt.is_none()) return std::nullopt;
-  const py::tuple s = adapt.cast<py::tuple>();
-  return ipilc::RlsSettings<Scalar>{s[0].cast<Scalar>(), s[1].cast<Scalar>(), s[2].cast<Scalar>()};
-}
 
 // Critical times as C ints; one outside int's range breaks the core's rule on times.
 inline std::vector<int> to_times(const Array<long long>& times) {
@@ -110,51 +111,76 @@ inline std::vector<int> to_times(const Array<long long>& times) {
   return out;
 }
 
-// A task and the storage it views (times as C ints, targets in Scalar).
+// A task and the storage its ipilc::Task views (times as C ints, targets in Scalar): _core.Task
+// (double), and its copy in the precision of a run.
 template <class Scalar>
 struct TaskData {
   std::vector<int> times;
-  Array<Scalar> values;
+  ipilc::Vector<Scalar> values;
   Index T;
+  TaskData(std::vector<int> times_in, ipilc::Vector<Scalar> values_in, Index T_)
+      : times(std::move(times_in)), values(std::move(values_in)), T(T_) {}
   TaskData(const Array<long long>& times_in, const Array<Scalar>& values_in, Index T_)
-      : times(to_times(times_in)), values(expect(values_in, 1, "values")), T(T_) {
-    if (values.shape(0) != Index(times.size())) throw py::value_error("values must have one entry per time");
+      : TaskData(to_times(times_in), to_vector(values_in, "values"), T_) {
+    if (values.size() != Index(times.size())) throw py::value_error("values must have one entry per time");
   }
   ipilc::Task<Scalar> task() const { return {times.data(), values.data(), Index(times.size()), T}; }
+  template <class To>
+  TaskData<To> as() const {
+    return {times, values.template cast<To>(), T};
+  }
 };
 
-// The actuator limits (conventions §10): u_min, u_max, du_max, v_max, each None, or an array of 1
-// (every sample) or T values (Python has coerced them); the core's Constraints views the arrays.
+// The actuator limits (conventions §10): u_min, u_max, du_max, v_max, each absent, 1 value (every
+// sample) or T values, which the core's Constraints views: _core.Constraints (double), and its copy
+// in the precision of a run.
 template <class Scalar>
 struct ConstraintsData {
-  std::optional<Array<Scalar>> x[4];
-  explicit ConstraintsData(const py::tuple& bounds) {
-    if (bounds.size() != 4) throw py::value_error("constraints: (u_min, u_max, du_max, v_max)");
+  std::optional<ipilc::Vector<Scalar>> x[4];
+  ConstraintsData() = default;
+  ConstraintsData(const py::object& u_min, const py::object& u_max, const py::object& du_max,
+                  const py::object& v_max) {
+    const py::object* given[4] = {&u_min, &u_max, &du_max, &v_max};
+    const char* names[4] = {"u_min", "u_max", "du_max", "v_max"};
     for (size_t i = 0; i < 4; ++i)
-      if (!bounds[i].is_none()) x[i] = expect(Array<Scalar>::ensure(bounds[i]), 1, "a bound");
+      if (!given[i]->is_none()) x[i] = to_vector(Array<Scalar>::ensure(*given[i]), names[i]);
   }
   ipilc::Constraints<Scalar> constraints() const {
-    const auto view = [](const std::optional<Array<Scalar>>& a) {
-      return a ? ipilc::Bound<Scalar>{a->data(), a->shape(0)} : ipilc::Bound<Scalar>{};
+    const auto view = [](const std::optional<ipilc::Vector<Scalar>>& a) {
+      return a ? ipilc::Bound<Scalar>{a->data(), a->size()} : ipilc::Bound<Scalar>{};
     };
     return {view(x[0]), view(x[1]), view(x[2]), view(x[3])};
   }
+  template <class To>
+  ConstraintsData<To> as() const {
+    ConstraintsData<To> out;
+    for (size_t i = 0; i < 4; ++i)
+      if (x[i]) out.x[i] = x[i]->template cast<To>();
+    return out;
+  }
 };
 
-// actuator: None, or (u_min, u_max, du_max, feedback) of ipilc::Actuator.
-template <class Scalar>
-std::optional<ipilc::Actuator<Scalar>> to_actuator(const py::object& actuator) {
-  if (actuator.is_none()) return std::nullopt;
-  const py::tuple a = actuator.cast<py::tuple>();
-  const ipilc::Actuator<Scalar> out{a[0].cast<Scalar>(), a[1].cast<Scalar>(), a[2].cast<Scalar>(), a[3].cast<bool>()};
-  raise_if(out.check());
-  return out;
+// The core's value types in the precision of a run (a float32 run of _core's double objects):
+// every value rounded to the nearest, then checked by the core in that precision.
+template <class To>
+ipilc::Carima<To> as(const ipilc::Carima<double>& m) {
+  return {m.a.cast<To>(), m.b.cast<To>()};
 }
-
-inline ipilc::ReferenceMode to_mode(const std::string& reference) {
-  if (reference == "updating") return ipilc::ReferenceMode::updating;
-  if (reference == "fixed") return ipilc::ReferenceMode::fixed;
-  throw py::value_error("reference must be 'updating' or 'fixed'");
+template <class To>
+ipilc::Tuning<To> as(const ipilc::Tuning<double>& t) {
+  return {t.Q.cast<To>(), t.S.cast<To>(), To(t.gamma)};
+}
+template <class To>
+ipilc::Settings<To> as(const ipilc::Settings<double>& s) {
+  return {s.reference, To(s.lambda0), s.start, To(s.divergence)};
+}
+template <class To>
+ipilc::RlsSettings<To> as(const ipilc::RlsSettings<double>& r) {
+  return {To(r.forgetting), To(r.initial_covariance), To(r.min_information)};
+}
+template <class To>
+ipilc::Actuator<To> as(const ipilc::Actuator<double>& a) {
+  return {To(a.u_min), To(a.u_max), To(a.du_max), a.feedback};
 }
 
 // T before anything is sized from it (the core's rule, checked again by Task::check).

@@ -1,5 +1,6 @@
-// _core.Status, _core.message and the core's checks, so that Python asks the core (the one owner of
-// the rules) at construction time instead of writing the rules again; _core.defaults and limits.
+// _core.Status, _core.message and the core's checks of signals and batch memory, so that Python asks
+// the core (the one owner of the rules) instead of writing the rules again (the checks of the core's
+// types are their check(): expose_types.hpp); _core.defaults and limits; one sample's QP.
 #pragma once
 
 #include "common.hpp"
@@ -44,21 +45,6 @@ inline void expose_checks(py::module_& m) {
       .value("not_ready", ipilc::Status::not_ready);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
-      "check_model", [](const Array<double>& a, const Array<double>& b) { return to_model(a, b).check(); },
-      py::arg("a"), py::arg("b"), "Carima::check: the rules on a CARIMA model.");
-  m.def(
-      "check_design",
-      [](const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
-         double gamma) { return ipilc::Gains<double>::check(to_model(a, b), to_tuning(Q, S, gamma)); },
-      py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma") = 1.0,
-      "Gains::check: the rules on a model and a tuning, without computing the gains.");
-  m.def(
-      "check_task",
-      [](const Array<long long>& times, const Array<double>& values, Index T) {
-        return TaskData<double>(times, values, T).task().check();
-      },
-      py::arg("times"), py::arg("values"), py::arg("T"), "Task::check: the rules on a point-to-point task.");
-  m.def(
       "check_range",
       [](ipilc::Status what, const Array<double>& x, Index s) {
         return ipilc::check_range(what, x.data(), x.size(), s);
@@ -78,55 +64,31 @@ inline void expose_checks(py::module_& m) {
       },
       py::arg("y"), py::arg("u"), py::arg("s"),
       "Batch::check_memory: the rule on a recorded or restored batch y(.,k-1), u(.,k-1).");
-  m.def(
-      "check_adaptation",
-      [](double forgetting, double initial_covariance, double min_information) {
-        return ipilc::RlsSettings<double>{forgetting, initial_covariance, min_information}.check();
-      },
-      py::arg("forgetting"), py::arg("initial_covariance"), py::arg("min_information"),
-      "RlsSettings::check: the rules on the settings of adaptive IPILC.");
   m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),
         "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(
-      "check_reference",
-      [](const std::string& reference, double lambda0) { return ipilc::check_reference(to_mode(reference), lambda0); },
-      py::arg("reference"), py::arg("lambda0"), "check_reference: the rule on lambda0 of eqs. (7)-(8).");
-  m.def(
-      "check_divergence", [](double factor) { return ipilc::Controller<double>().guard(factor); },
-      py::arg("factor"), "Controller::guard: the rule on the divergence guard's factor.");
-  m.def(
-      "check_constraints",
-      [](const py::tuple& bounds, Index T) { return ConstraintsData<double>(bounds).constraints().check(T); },
-      py::arg("bounds"), py::arg("T"), "Constraints::check: the rules on the actuator limits (u_min, u_max, du_max, v_max).");
-  m.def(
-      "check_actuator",
-      [](double u_min, double u_max, double du_max) { return ipilc::Actuator<double>{u_min, u_max, du_max}.check(); },
-      py::arg("u_min"), py::arg("u_max"), py::arg("du_max"), "Actuator::check: the rules on a simulated actuator.");
-  m.def(
       "sample_qp",
       [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, double u_last,
-         const py::tuple& bounds) {
+         const ConstraintsData<double>& data) {
         // One sample's QP (qp.hpp), as the step solves it: t = 0, the bounds given over its M_t rows.
         const MatrixX<double> w = to_matrix(W, "W");
         const Index Mt = w.rows();
         ipilc::Vector<double> x = to_vector(vstar, "vstar");
         if (w.cols() != Mt || x.size() != Mt || up.size() != Mt || Mt < 1)
           throw py::value_error("W must be M x M, vstar and up of M values");
-        const ConstraintsData<double> data(bounds);
         const ipilc::Constraints<double> c = data.constraints();
         raise_if(c.check(Mt));
         Eigen::LLT<MatrixX<double>> llt(w);
         if (llt.info() != Eigen::Success) raise_if(ipilc::Status::gains_singular);
-        MatrixX<double> J = MatrixX<double>::Identity(Mt, Mt);
-        llt.matrixL().solveInPlace(J);  // as Gains::compute: J = L^-T
-        J.transposeInPlace();
+        MatrixX<double> J(Mt, Mt);
+        ipilc::inverse_factor(llt, J);  // as Gains::compute
         ipilc::SampleQp<double> qp;
         qp.reserve(Mt);
         const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 0, Mt, up.data(), u_last, J, x);
         const double u0 = o.untouched ? up.data()[0] + x[0] : qp.clamp(up.data()[0] + x[0]);
         return py::make_tuple(x, int(o.kept), o.iterations, o.solved, u0);
       },
-      py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("bounds"),
+      py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("constraints"),
       "SampleQp::solve on one sample: returns (V, kept, iterations, solved, u0 clamped).");
   py::dict defaults;
   defaults["N"] = ipilc::Defaults::N;

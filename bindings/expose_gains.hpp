@@ -5,11 +5,8 @@
 
 namespace ipilc_py {
 
-inline py::dict gains(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
-                      Index limit) {
+inline py::dict gains(const ipilc::Carima<double>& model, const ipilc::Tuning<double>& tuning, Index limit) {
   check_length(limit);  // the batch length the gains are for
-  const ipilc::Carima<double> model = to_model(a, b);
-  const ipilc::Tuning<double> tuning = to_tuning(Q, S);
   ipilc::Gains<double> g;
   ipilc::Status status;
   {
@@ -26,7 +23,7 @@ inline py::dict gains(const Array<double>& a, const Array<double>& b, const Arra
 }
 
 inline void expose_gains(py::module_& m) {
-  m.def("gains", &gains, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("limit"),
+  m.def("gains", &gains, py::arg("model"), py::arg("tuning"), py::arg("limit"),
         "Gains::compute for horizon lengths 1..min(N, limit): markov, k, cy, cv (column h-1: N_t = h).");
 }
 

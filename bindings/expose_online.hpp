@@ -12,29 +12,25 @@ namespace ipilc_py {
 // views; not copyable, so the views stay valid. u0, y0: iteration 0 as recorded (None: from rest).
 class Online {
  public:
-  Online(const Array<double>& a, const Array<double>& b, const Array<double>& Q, const Array<double>& S,
-         double gamma, const Array<long long>& times, const Array<double>& values, const Array<double>& r0,
-         const std::string& reference, double lambda0, const py::object& u0_in, const py::object& y0_in,
-         const py::object& adapt_in, double divergence, const py::tuple& bounds)
-      : task_(times, values, r0.ndim() == 1 ? r0.shape(0) - 1 : 0), r_(to_vector(r0, "initial_reference")),
-        bounds_(bounds), limits_(bounds_.constraints()) {
+  Online(const ipilc::Carima<double>& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
+         const ipilc::Settings<double>& settings, const Array<double>& r0, const py::object& u0_in,
+         const py::object& y0_in, const ConstraintsData<double>* constraints, const ipilc::RlsSettings<double>* rls)
+      : task_(task), r_(to_vector(r0, "initial_reference")), bounds_(constraints ? *constraints : ConstraintsData<double>{}),
+        limits_(bounds_.constraints()) {
     check_length(task_.T);
     const Index T = task_.T;
+    if (r_.size() != T + 1) throw py::value_error("initial_reference must have T+1 values");
     const InitialBatch<double> first(u0_in, y0_in, T);
     y_ = first.y0 ? to_vector(*first.y0, "y0") : ipilc::Vector<double>::Zero(T + 1);
     u_ = first.u0 ? to_vector(*first.u0, "u0") : ipilc::Vector<double>::Zero(T);
     undo_.setZero(3 * T + 2);
-    const ipilc::Carima<double> model = to_model(a, b);
-    const ipilc::Tuning<double> tuning = to_tuning(Q, S, gamma);
-    const ipilc::ReferenceMode mode = to_mode(reference);
-    const auto rls = to_rls<double>(adapt_in);
+    ipilc::Settings<double> s = settings;
+    s.start = first.start();
     ipilc::Status status;
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
       status = ctl_.setup(model, tuning, task_.task(),
-                          ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), mode, lambda0,
-                          first.start(), rls ? &*rls : nullptr, &limits_);
-      if (status == ipilc::Status::ok) status = ctl_.guard(divergence);
+                          ipilc::Batch<double>(y_.data(), u_.data(), r_.data(), T, undo_.data()), s, &limits_, rls);
     }
     raise_if(status);
   }
@@ -75,12 +71,12 @@ class Online {
 
 inline void expose_online(py::module_& m) {
   py::class_<Online>(m, "Online")
-      .def(py::init<const Array<double>&, const Array<double>&, const Array<double>&, const Array<double>&, double,
-                    const Array<long long>&, const Array<double>&, const Array<double>&, const std::string&, double,
-                    const py::object&, const py::object&, const py::object&, double, const py::tuple&>(),
-           py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"), py::arg("times"),
-           py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"), py::arg("u0"),
-           py::arg("y0"), py::arg("adapt"), py::arg("divergence"), py::arg("bounds"))
+      .def(py::init<const ipilc::Carima<double>&, const ipilc::Tuning<double>&, const TaskData<double>&,
+                    const ipilc::Settings<double>&, const Array<double>&, const py::object&, const py::object&,
+                    const ConstraintsData<double>*, const ipilc::RlsSettings<double>*>(),
+           py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
+           py::arg("initial_reference"), py::arg("u0") = py::none(), py::arg("y0") = py::none(),
+           py::arg("constraints") = py::none(), py::arg("adapt") = py::none())
       .def("begin_batch", &Online::begin_batch)
       .def("step", &Online::step, py::arg("y"))
       .def("end_batch", &Online::end_batch, py::arg("y"))

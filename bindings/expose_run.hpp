@@ -7,7 +7,8 @@
 
 namespace ipilc_py {
 
-// With adaptation: the model of each batch (row k-1 of `models`: a1..an, b1..bm) and the two counts.
+// With adaptation: the settings, where the model of each batch goes (row k-1 of `models`: a1..an,
+// b1..bm), and the counts.
 template <class Scalar>
 struct Adaptation {
   ipilc::RlsSettings<Scalar> settings;
@@ -15,49 +16,40 @@ struct Adaptation {
   Index unexcited = 0, rejected = 0, faulty = 0;
 };
 
-// Setup and loop for one instantiation: sizes fixed (<2,2,4,3> with a <2,2> plant, the paper's) or
-// Dynamic. The setup (checks and gains) and the run go without the GIL; a failed setup raises.
-// Adaptive runs go batch by batch, to record the model each batch used.
-// Bounded: instantiated with room for constraints (only when some are given: the unconstrained
-// controller stays the lean one).
-template <class Scalar, int n, int m, int N, int M, int pn, int pm, bool Bounded>
-void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& tuning,
-               const ipilc::Carima<Scalar>& plant_model, const ipilc::Task<Scalar>& task,
-               const ipilc::Batch<Scalar>& batch, ipilc::ReferenceMode mode, Scalar lambda0, ipilc::Start start,
-               Index iterations, const Scalar* w, const Scalar* noise, const ipilc::Record<Scalar>& rec,
-               Adaptation<Scalar>* adapt, Scalar divergence, bool stop, Scalar& level,
-               const ipilc::Constraints<Scalar>* limits, const ipilc::Actuator<Scalar>* actuator) {
-  ipilc::CarimaPlant<Scalar, pn, pm> plant(ipilc::Carima<Scalar, pn, pm>{plant_model.a, plant_model.b});
-  const ipilc::Carima<Scalar, n, m> mdl{model.a, model.b};
-  const ipilc::Tuning<Scalar, N, M> tun{tuning.Q, tuning.S, tuning.gamma};
-  ipilc::Status status;
+// What the setup of one run takes, in the precision of the run.
+template <class Scalar>
+struct RunSetup {
+  const ipilc::Carima<Scalar>& model;
+  const ipilc::Tuning<Scalar>& tuning;
+  ipilc::Task<Scalar> task;
+  ipilc::Batch<Scalar> batch;
+  ipilc::Settings<Scalar> settings;
+  const ipilc::Constraints<Scalar>* limits;  // null: none (the unbounded instantiation)
+  Adaptation<Scalar>* adapt;                 // null: the model is fixed
+};
+
+// Setup and run for one instantiation (Instance, below), without the GIL; a failed setup raises.
+// Adaptive with no RlsSettings is the Controller to the bit (adaptive.hpp), so one loop serves
+// both; the observer records the model each batch uses.
+template <class Scalar, class I>
+void run_sized(const RunSetup<Scalar>& in, const ipilc::Carima<Scalar>& plant_model, Index iterations,
+               const ipilc::Record<Scalar>& rec, const ipilc::RunOptions<Scalar>& options, Scalar& level) {
+  ipilc::CarimaPlant<Scalar, I::n, I::m> plant(ipilc::Carima<Scalar, I::n, I::m>{plant_model.a, plant_model.b});
+  const ipilc::Carima<Scalar, I::n, I::m> model{in.model.a, in.model.b};
+  const ipilc::Tuning<Scalar, I::N, I::M> tuning{in.tuning.Q, in.tuning.S, in.tuning.gamma};
+  Adaptation<Scalar>* adapt = in.adapt;
   py::gil_scoped_release release;  // reacquired for raise_if below
-  if (!adapt) {
-    ipilc::Controller<Scalar, n, m, N, M, Bounded> ctl;
-    status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start, limits);
-    if (status == ipilc::Status::ok) status = ctl.guard(divergence);
-    if (status == ipilc::Status::ok) ipilc::run(ctl, plant, iterations, w, rec, noise, stop, actuator);
-    level = ctl.level();
-  } else {
-    ipilc::Adaptive<Scalar, n, m, N, M, Bounded> ctl;
-    status = ctl.setup(mdl, tun, task, batch, mode, lambda0, start, &adapt->settings, limits);
-    if (status == ipilc::Status::ok) status = ctl.guard(divergence);
-    const Index T = task.T, p = model.order_a() + model.order_b();
-    *rec.diverged_at = 0;
-    for (Index k = 0; status == ipilc::Status::ok && k < iterations; ++k) {
-      Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << ctl.model().a, ctl.model().b;
-      const Index row = ipilc::kept_row(k, iterations, rec.keep, stop);
-      const auto at = [&](Scalar* x, Index width) { return row >= 0 && x ? x + row * width : nullptr; };
-      const ipilc::Record<Scalar> one{rec.errors + k,       rec.faults + k,        at(rec.y, T + 1), at(rec.u, T),
-                                      at(rec.r, T + 1),     row >= 0 ? 1 : 0,      at(rec.y_plant, T + 1),
-                                      nullptr,              at(rec.u_plant, T),    rec.relaxed + k};
-      ipilc::run(ctl, plant, 1, w ? w + k * (T + 1) : w, one, noise ? noise + k * (T + 1) : noise, false, actuator);
-      if (ctl.batch_status() == ipilc::Status::diverging) {
-        if (*rec.diverged_at == 0) *rec.diverged_at = k + 1;
-        if (stop) break;
-      }
-    }
-    level = ctl.level();
+  ipilc::Adaptive<Scalar, I::n, I::m, I::N, I::M, I::Bounded> ctl;
+  const ipilc::Status status =
+      ctl.setup(model, tuning, in.task, in.batch, in.settings, in.limits, adapt ? &adapt->settings : nullptr);
+  if (status == ipilc::Status::ok) {
+    const Index p = model.order_a() + model.order_b();
+    ipilc::run(ctl, plant, iterations, rec, options, [&](Index k, const auto& c) {
+      if (adapt) Eigen::Map<ipilc::Vector<Scalar>>(adapt->models + k * p, p) << c.model().a, c.model().b;
+    });
+  }
+  level = ctl.level();
+  if (adapt) {
     adapt->unexcited = ctl.unexcited();
     adapt->rejected = ctl.rejected();
     adapt->faulty = ctl.faulty();
@@ -66,37 +58,69 @@ void run_sized(const ipilc::Carima<Scalar>& model, const ipilc::Tuning<Scalar>& 
   raise_if(status);
 }
 
-// initial_batch: (u0, y0) as iteration 0, or (None, None) for rest. noise: added to the measured
-// output only (then "y_plant" holds the plant's own output). Returns the arrays of the kept
-// iterations, and r(.,K+1) ("next_reference"); the batch memory after the last one is the last
-// kept row of y and u (with keep = 0, "memory_y" and "memory_u").
+// The instantiations a run may use: the paper's sizes <2,2,4,3> with a <2,2> plant, or Dynamic;
+// with room for constraints (Bounded) only when some are given, so the unconstrained controller
+// stays the lean one. f(Instance<...>{}) is called with the one that fits.
+template <int n_, int m_, int N_, int M_, bool Bounded_>
+struct Instance {
+  static constexpr int n = n_, m = m_, N = N_, M = M_;
+  static constexpr bool Bounded = Bounded_;
+};
+
+template <class F>
+void dispatch(bool paper_sizes, bool bounded, F&& f) {
+  constexpr int D = ipilc::Dynamic;
+  if (paper_sizes && !bounded)
+    f(Instance<2, 2, 4, 3, false>{});
+  else if (paper_sizes)
+    f(Instance<2, 2, 4, 3, true>{});
+  else if (!bounded)
+    f(Instance<D, D, D, D, false>{});
+  else
+    f(Instance<D, D, D, D, true>{});
+}
+
+// The whole run of _core.run in one precision. The core's types come in double (_core's classes)
+// and are copied into Scalar; the arrays are cast by NumPy. initial_batch: (u0, y0) as iteration 0,
+// or (None, None) for rest. noise: added to the measured output only (then "y_plant" holds the
+// plant's own output). Returns the arrays of the batches run (with stop, up to the diverging one),
+// and r(.,K+1) ("next_reference"); the batch memory after the last batch is the last kept row of y
+// and u (with keep = 0, "memory_y" and "memory_u").
 template <class Scalar>
-py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>& Q, const Array<Scalar>& S,
-             Scalar gamma, const Array<long long>& times, const Array<Scalar>& values, const Array<Scalar>& r0,
-             const std::string& reference, Scalar lambda0, Index iterations, const Array<Scalar>& plant_a,
-             const Array<Scalar>& plant_b, const py::object& w_in, const py::object& noise_in,
-             const py::object& u0_in, const py::object& y0_in, Index keep, const py::object& adapt_in,
-             Scalar divergence, bool stop, const py::tuple& bounds, const py::object& actuator_in) {
-  const ipilc::Carima<Scalar> model = to_model(a, b), plant_model = to_model(plant_a, plant_b);
+py::dict run(const ipilc::Carima<double>& model_in, const ipilc::Tuning<double>& tuning_in,
+             const TaskData<double>& task_in, const ipilc::Settings<double>& settings_in, const py::object& r0_in,
+             Index iterations, Index keep, const ipilc::Carima<double>& plant_in, const py::object& disturbance,
+             const py::object& noise_in, const py::object& u0_in, const py::object& y0_in,
+             const ConstraintsData<double>* constraints_in, const ipilc::Actuator<double>* actuator_in,
+             const ipilc::RlsSettings<double>* rls_in, bool stop) {
+  const ipilc::Carima<Scalar> model = as<Scalar>(model_in), plant_model = as<Scalar>(plant_in);
   raise_if(plant_model.check());  // the plant is a simulator: only its own rules
-  const ipilc::Tuning<Scalar> tuning = to_tuning(Q, S, gamma);
-  expect(r0, 1, "initial_reference");
-  const Index T = r0.shape(0) - 1;
+  const ipilc::Tuning<Scalar> tuning = as<Scalar>(tuning_in);
+  const TaskData<Scalar> task = task_in.template as<Scalar>();
+  const Index T = task.T;
   check_length(T);
-  const TaskData<Scalar> task(times, values, T);
   raise_if(task.task().check());  // before anything is sized from T
-  const ipilc::ReferenceMode mode = to_mode(reference);
+  const auto r0 = in_precision<Scalar>(r0_in, {T + 1}, "initial_reference");
+  if (!r0) throw py::value_error("initial_reference must be an array of T+1 values");
   if (iterations < 1) throw py::value_error("iterations must be >= 1");
   if (keep < 0 || keep > iterations) throw py::value_error("keep must lie in 0..iterations");
   const Index s = task.task().s;
-  const auto w = optional_array<Scalar>(w_in, {iterations, T + 1}, "disturbance");
+  const auto w = in_precision<Scalar>(disturbance, {iterations, T + 1}, "disturbance");
   if (w) raise_if(ipilc::check_range(ipilc::Status::disturbance, w->data(), w->size(), s));
-  const auto noise = optional_array<Scalar>(noise_in, {iterations, T + 1}, "noise");
+  const auto noise = in_precision<Scalar>(noise_in, {iterations, T + 1}, "noise");
   if (noise) raise_if(ipilc::check_range(ipilc::Status::noise, noise->data(), noise->size(), s));
   const InitialBatch<Scalar> first(u0_in, y0_in, T);
-  const ConstraintsData<Scalar> bounds_data(bounds);
-  const ipilc::Constraints<Scalar> limits = bounds_data.constraints();
-  const auto actuator = to_actuator<Scalar>(actuator_in);
+  ipilc::Settings<Scalar> settings = as<Scalar>(settings_in);
+  settings.start = first.start();
+  const ConstraintsData<Scalar> bounds = constraints_in ? constraints_in->template as<Scalar>() : ConstraintsData<Scalar>{};
+  const ipilc::Constraints<Scalar> limits = bounds.constraints();
+  std::optional<ipilc::Actuator<Scalar>> actuator;
+  if (actuator_in) {
+    actuator = as<Scalar>(*actuator_in);
+    raise_if(actuator->check());
+  }
+  std::optional<ipilc::RlsSettings<Scalar>> rls;
+  if (rls_in) rls = as<Scalar>(*rls_in);
 
   Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
   std::optional<Array<Scalar>> y_plant;
@@ -119,56 +143,51 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
     std::copy(first.y0->data(), first.y0->data() + T + 1, yb);
     std::copy(first.u0->data(), first.u0->data() + T, ub);
   }
-  ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0.data(), T + 1);
+  ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0->data(), T + 1);
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
   const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
                                   u.mutable_data(),      r.mutable_data(),      keep,
                                   y_plant ? y_plant->mutable_data() : nullptr, &diverged_at,
                                   u_plant ? u_plant->mutable_data() : nullptr, relaxed.mutable_data()};
-  const auto rls = to_rls<Scalar>(adapt_in);
   std::optional<Adaptation<Scalar>> adapt;
   Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
   if (rls) adapt.emplace(Adaptation<Scalar>{*rls, models.mutable_data()});
-  const Scalar* wp = w ? w->data() : nullptr;
-  const Scalar* np = noise ? noise->data() : nullptr;
-  const ipilc::Start start = first.start();
-  constexpr int D = ipilc::Dynamic;
+  ipilc::RunOptions<Scalar> options;
+  options.disturbance = w ? w->data() : nullptr;
+  options.noise = noise ? noise->data() : nullptr;
+  options.actuator = actuator ? &*actuator : nullptr;
+  options.stop = stop;
   const bool paper_sizes = model.order_a() == 2 && model.order_b() == 2 && tuning.Q.rows() == 4 &&
-                           tuning.Q.cols() == 4 && tuning.S.cols() == 3 &&
-                           tuning.S.rows() == 3 && plant_model.order_a() == 2 && plant_model.order_b() == 2;
-  Adaptation<Scalar>* ad = adapt ? &*adapt : nullptr;
-  const ipilc::Actuator<Scalar>* act = actuator ? &*actuator : nullptr;
+                           tuning.Q.cols() == 4 && tuning.S.cols() == 3 && tuning.S.rows() == 3 &&
+                           plant_model.order_a() == 2 && plant_model.order_b() == 2;
   const bool bounded = limits.any();
-  if (paper_sizes && !bounded)
-    run_sized<Scalar, 2, 2, 4, 3, 2, 2, false>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                               iterations, wp, np, rec, ad, divergence, stop, level, nullptr, act);
-  else if (paper_sizes)
-    run_sized<Scalar, 2, 2, 4, 3, 2, 2, true>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                              iterations, wp, np, rec, ad, divergence, stop, level, &limits, act);
-  else if (!bounded)
-    run_sized<Scalar, D, D, D, D, D, D, false>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                               iterations, wp, np, rec, ad, divergence, stop, level, nullptr, act);
-  else
-    run_sized<Scalar, D, D, D, D, D, D, true>(model, tuning, plant_model, task.task(), batch, mode, lambda0, start,
-                                              iterations, wp, np, rec, ad, divergence, stop, level, &limits, act);
+  const RunSetup<Scalar> setup{model,    tuning, task.task(), batch, settings, bounded ? &limits : nullptr,
+                               adapt ? &*adapt : nullptr};
+  dispatch(paper_sizes, bounded, [&](auto instance) {
+    run_sized<Scalar, decltype(instance)>(setup, plant_model, iterations, rec, options, level);
+  });
+  // With stop, the batches after the diverging one were not run: their rows are left out.
+  const Index ran = stop && diverged_at != 0 ? diverged_at : iterations;
+  const auto batches = [&](const py::array& x) -> py::object { return x[py::slice(0, ran, 1)]; };
+  const auto rows = [&](const py::array& x) -> py::object { return keep == iterations ? batches(x) : py::object(x); };
   py::dict out;
-  out["errors"] = errors;
-  out["faults"] = faults;
-  out["relaxed"] = relaxed;
-  if (u_plant) out["u_plant"] = *u_plant;  // the input the actuator applied (u: the batch memory)
-  out["diverged_at"] = diverged_at;  // with stop, the run ended there: later rows were not run
+  out["errors"] = batches(errors);
+  out["faults"] = batches(faults);
+  out["relaxed"] = batches(relaxed);
+  if (u_plant) out["u_plant"] = rows(*u_plant);  // the input the actuator applied (u: the batch memory)
+  out["diverged_at"] = diverged_at;
   out["level"] = level;
-  out["y"] = y;
-  out["u"] = u;
-  out["reference"] = r;
-  if (y_plant) out["y_plant"] = *y_plant;
+  out["y"] = rows(y);
+  out["u"] = rows(u);
+  out["reference"] = rows(r);
+  if (y_plant) out["y_plant"] = rows(*y_plant);
   if (keep == 0) {  // else the memory is the last kept row of y and u
     out["memory_y"] = std::move(ys);
     out["memory_u"] = std::move(us);
   }
   out["next_reference"] = std::move(rs);  // moved into NumPy's ownership, not copied
   if (adapt) {
-    out["models"] = models;
+    out["models"] = batches(models);
     out["unexcited"] = adapt->unexcited;
     out["rejected"] = adapt->rejected;
     out["faulty"] = adapt->faulty;
@@ -176,14 +195,25 @@ py::dict run(const Array<Scalar>& a, const Array<Scalar>& b, const Array<Scalar>
   return out;
 }
 
-template <class Scalar>
-void expose_run(py::module_& m, const char* name) {
-  m.def(name, &run<Scalar>, py::arg("a"), py::arg("b"), py::arg("Q"), py::arg("S"), py::arg("gamma"),
-        py::arg("times"), py::arg("values"), py::arg("initial_reference"), py::arg("reference"), py::arg("lambda0"),
-        py::arg("iterations"), py::arg("plant_a"), py::arg("plant_b"), py::arg("disturbance"), py::arg("noise"),
-        py::arg("u0"), py::arg("y0"), py::arg("keep"), py::arg("adapt"), py::arg("divergence"), py::arg("stop"),
-        py::arg("bounds"), py::arg("actuator"),
-        "Run `iterations` batches of IPILC against a CARIMA plant; returns a dict of arrays.");
+inline void expose_run(py::module_& m) {
+  m.def(
+      "run",
+      [](const ipilc::Carima<double>& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
+         const ipilc::Settings<double>& settings, const py::object& initial_reference, Index iterations, Index keep,
+         const ipilc::Carima<double>& plant, const py::object& disturbance, const py::object& noise,
+         const py::object& u0, const py::object& y0, const ConstraintsData<double>* constraints,
+         const ipilc::Actuator<double>* actuator, const ipilc::RlsSettings<double>* adapt, bool stop, bool float32) {
+        return (float32 ? run<float> : run<double>)(model, tuning, task, settings, initial_reference, iterations, keep,
+                                                    plant, disturbance, noise, u0, y0, constraints, actuator, adapt,
+                                                    stop);
+      },
+      py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
+      py::arg("initial_reference"), py::arg("iterations"), py::arg("keep"), py::arg("plant"),
+      py::arg("disturbance") = py::none(), py::arg("noise") = py::none(), py::arg("u0") = py::none(),
+      py::arg("y0") = py::none(), py::arg("constraints") = py::none(), py::arg("actuator") = py::none(),
+      py::arg("adapt") = py::none(), py::arg("stop") = false, py::arg("float32") = false,
+      "Run `iterations` batches of IPILC against a CARIMA plant (float32: in single precision); returns a dict "
+      "of arrays.");
 }
 
 }  // namespace ipilc_py

@@ -5,14 +5,15 @@
 #include "expose_online.hpp"
 #include "expose_reference.hpp"
 #include "expose_run.hpp"
+#include "expose_types.hpp"
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ipilc C++ core: IPILC on a CARIMA model (header-only Eigen), exposed thinly.";
-  ipilc_py::expose_run<double>(m, "run");
-  ipilc_py::expose_run<float>(m, "run_float32");
+  ipilc_py::expose_checks(m);  // Status first: the classes' check() return it
+  ipilc_py::expose_types(m);
+  ipilc_py::expose_run(m);
   ipilc_py::expose_online(m);
   ipilc_py::expose_reference(m);
-  ipilc_py::expose_checks(m);
   ipilc_py::expose_gains(m);
   ipilc_py::expose_analysis(m);
 }

@@ -26,11 +26,11 @@ namespace ipilc {
   template class Rls<S, n, m>;                                                                         \
   template class CarimaPlant<S, n, m>;                                                                 \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
-      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, bool,  \
-      const Actuator<S>*);                                                                             \
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&,  \
+      NoObserver);                                                                                     \
   template Status run<Controller<S, n, m, N, M, true>, CarimaPlant<S, n, m>, S>(                       \
-      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const S*, const Record<S>&, const S*, \
-      bool, const Actuator<S>*);
+      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&, \
+      NoObserver);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
 IPILC_INSTANTIATE(double, 2, 2, 4, 3)
@@ -50,6 +50,8 @@ template struct Tuning<float, 4, 3>;
 template struct Tuning<double, 4, 3>;
 template struct Tuning<float, Dynamic, Dynamic>;
 template struct Tuning<double, Dynamic, Dynamic>;
+template struct Settings<float>;
+template struct Settings<double>;
 template struct Task<float>;
 template struct Task<double>;
 template struct Batch<float>;

@@ -28,7 +28,7 @@ const char* const usage_text =
     "  --adapt none|rls [none] --forgetting F [1] --initial-covariance C [1e4] (adaptive IPILC)\n"
     "options:\n"
     "  --iterations K [30]  --float  --csv FILE  --initial-reference smooth|linear|zero [smooth]\n"
-    "  --seed S [1] (eq. 27's generator)\n"
+    "  --seed S [1] (eq. 27's generator)  --divergence F [1000] (the divergence guard's factor, > 1; inf: off)\n"
     "  --fault-samples T1,..,Tj --fault-iteration K [--fault-value nan|inf|-inf [nan]]\n"
     "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
     "  --u-min X --u-max X (u_min <= u <= u_max)  --du-max X (|u(t,k) - u(t-1,k)| <= du_max, u(-1,k) = 0)\n"
@@ -230,7 +230,7 @@ const Flag flags[] = {
     {"--S", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.S); }},
     {"--gamma", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.gamma); }},
     {"--lambda0", "a number", Flag::case_flag,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.lambda0); }},
+     [](const char* v, Options& o) { return parse_double(v, o.spec.settings.lambda0); }},
     {"--reference", "updating or fixed", Flag::case_flag,
      [](const char* v, Options& o) {
        o.fixed = !std::strcmp(v, "fixed");
@@ -254,6 +254,8 @@ const Flag flags[] = {
      [](const char* v, Options& o) { return parse_double(v, o.spec.forgetting); }},
     {"--initial-covariance", "a number", Flag::case_flag,
      [](const char* v, Options& o) { return parse_double(v, o.spec.initial_covariance); }},
+    {"--divergence", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.settings.divergence); }},
     {"--iterations", "an integer in 1..1000000", Flag::option,
      [](const char* v, Options& o) { return parse_int(v, 1, 1000000, o.spec.iterations); }},
     {"--csv", "a file name", Flag::option, [](const char* v, Options& o) { return (o.csv = v) != nullptr; }},
@@ -359,7 +361,7 @@ int main(int argc, char** argv) {
   if (o.have_fault_samples != o.have_fault_iteration) return bad("--fault-samples and --fault-iteration go together");
   if (o.have_fault_iteration && spec.fault_iteration > spec.iterations)
     return bad("--fault-iteration: must lie in 1..iterations");
-  if (o.fixed) spec.reference = ipilc::ReferenceMode::fixed;
+  if (o.fixed) spec.settings.reference = ipilc::ReferenceMode::fixed;
   if (spec.abort_iteration > spec.iterations) return bad("--abort-at: the iteration must lie in 1..iterations");
 
   if (o.name) {
@@ -377,6 +379,7 @@ int main(int argc, char** argv) {
     s.fault_value = spec.fault_value;
     s.abort_iteration = spec.abort_iteration;
     s.abort_sample = spec.abort_sample;
+    s.settings.divergence = spec.settings.divergence;
     s.u_min = spec.u_min;
     s.u_max = spec.u_max;
     s.du_max = spec.du_max;

@@ -25,8 +25,7 @@ struct Spec {
   int N = ipilc::Defaults::N, M = ipilc::Defaults::M;
   double Q = ipilc::Defaults::Q, S = ipilc::Defaults::S;  // multiples of the identity
   double gamma = ipilc::Defaults::gamma;                  // learning gain
-  ipilc::ReferenceMode reference = ipilc::ReferenceMode::updating;
-  double lambda0 = ipilc::Defaults::lambda0;
+  ipilc::Settings<double> settings;  // reference, lambda0, divergence (start: rest)
   ipilc::InitialReference initial = ipilc::InitialReference::smooth;
   int iterations = 30;
   bool eq27 = false;                // disturbance eq. (27), else w = 0
@@ -59,8 +58,8 @@ inline Spec paper_spec(const ipilc::PaperCase& pc, bool fixed, bool disturbed) {
   s.M = pc.M;
   s.Q = pc.Q;
   s.S = pc.S;
-  s.reference = fixed ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
-  s.lambda0 = pc.lambda0;
+  s.settings.reference = fixed ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
+  s.settings.lambda0 = pc.lambda0;
   s.eq27 = disturbed;
   return s;
 }
@@ -199,8 +198,9 @@ class Simulation {
     ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
                               at(R_, T_ + 1), keep_ ? count : 0, nullptr, &diverged};
     rec.relaxed = relaxed_.data() + first;
-    ipilc::run(ctl_, sensor_, count, spec_.eq27 ? w_.data() + first * (T_ + 1) : static_cast<const Scalar*>(nullptr),
-               rec);
+    ipilc::RunOptions<Scalar> options;
+    if (spec_.eq27) options.disturbance = w_.data() + first * (T_ + 1);
+    ipilc::run(ctl_, sensor_, count, rec, options);
     if (diverged_at_ == 0 && diverged != 0) diverged_at_ = first + diverged;
   }
 
@@ -255,8 +255,10 @@ class Simulation {
       limits_[i] = *given[i] ? Scalar(**given[i]) : Scalar(0);
       *bounds[i] = ipilc::Bound<Scalar>{*given[i] ? &limits_[i] : nullptr, *given[i] ? 1 : 0};
     }
-    return ctl_.setup(model_, tuning, task, batch, s.reference, Scalar(s.lambda0), ipilc::Start::rest,
-                      s.adapt ? &rls : nullptr, s.bounded() ? &constraints_ : nullptr);
+    const ipilc::Settings<Scalar> settings{s.settings.reference, Scalar(s.settings.lambda0), ipilc::Start::rest,
+                                           Scalar(s.settings.divergence)};
+    return ctl_.setup(model_, tuning, task, batch, settings, s.bounded() ? &constraints_ : nullptr,
+                      s.adapt ? &rls : nullptr);
   }
 
   // The model, or (plant = true) the simulated plant: plant_a, plant_b where given.

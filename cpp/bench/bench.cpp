@@ -118,8 +118,8 @@ struct Library {
   // The controller on this memory (gains computed here, outside any timed loop).
   void setup(Ctl& ctl) {
     const ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
-    if (ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
-                  Scalar(pc.lambda0), ipilc::Start::rest, limits) != ipilc::Status::ok)
+    if (ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch,
+                  {ipilc::ReferenceMode::updating, Scalar(pc.lambda0)}, limits) != ipilc::Status::ok)
       std::abort();
   }
 

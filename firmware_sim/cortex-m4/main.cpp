@@ -132,7 +132,7 @@ __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
                     const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
                     const ipilc::Batch<float>& batch, float lambda0) {
   plant.emplace(model);
-  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::updating, lambda0);
+  return c.setup(model, tuning, task, batch, {ipilc::ReferenceMode::updating, lambda0});
 }
 [[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M>&) {}
 
@@ -155,7 +155,7 @@ const ipilc::Constraints<float> limits{{&u_lo, 1}, {&u_hi, 1}, {&du_hi, 1}, {}};
                                      const ipilc::Carima<float, n, m>& model, const ipilc::Tuning<float, N, M>& tuning,
                                      const ipilc::Task<float>& task, const ipilc::Batch<float>& batch, float lambda0) {
   plant.emplace(model);
-  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::updating, lambda0, ipilc::Start::rest, &limits);
+  return c.setup(model, tuning, task, batch, {ipilc::ReferenceMode::updating, lambda0}, &limits);
 }
 [[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M, true>&) {
   std::printf("# bounds: u_min %.9g, u_max %.9g, du_max %.9g\n", double(u_lo), double(u_hi), double(du_hi));
@@ -169,7 +169,7 @@ const ipilc::Constraints<float> limits{{&u_lo, 1}, {&u_hi, 1}, {&du_hi, 1}, {}};
   real.b << 0.4f, 0.9f;
   plant.emplace(real);
   const ipilc::RlsSettings<float> rls{};
-  return c.setup(model, tuning, task, batch, ipilc::ReferenceMode::fixed, lambda0, ipilc::Start::rest, &rls);
+  return c.setup(model, tuning, task, batch, {ipilc::ReferenceMode::fixed, lambda0}, nullptr, &rls);
 }
 [[maybe_unused]] void print_adaptation(const ipilc::Adaptive<float, n, m, N, M>& c) {
   const auto& est = c.model();

@@ -130,6 +130,11 @@ def kept_iterations(iterations: int, keep: str) -> np.ndarray:
     return np.arange(1, iterations + 1) if keep == "all" else np.array([iterations])
 
 
+def settings(reference: str, lambda0: float, divergence: float = DEFAULTS["divergence"]) -> _core.Settings:
+    """The core's Settings of a run: the reference by name ('updating' or 'fixed', checked by check_run)."""
+    return _core.Settings(reference=_core.ReferenceMode.__members__[reference], lambda0=lambda0, divergence=divergence)
+
+
 def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     """Coerce the constructor's arguments and ask the core's rules (Gains::check); returns
     (model, N, M, Q, S, gamma) with Q, S as matrices. Shared by IPILC and the oracle."""
@@ -141,7 +146,8 @@ def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     M = integer("M", M)
     Q, S = weight("Q", Q, N), weight("S", S, M)
     gamma = number("gamma", gamma)
-    core(_core.check_design(model.a, model.b, Q, S, gamma), f"got N = {N}, M = {M}, gamma = {gamma:g}")
+    core(_core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma)),
+         f"got N = {N}, M = {M}, gamma = {gamma:g}")
     return model, N, M, Q, S, gamma
 
 
@@ -183,8 +189,10 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     iterations, plant, w = check_batches(model, task, iterations, plant, disturbance, keep)
     if not isinstance(reference, str):
         raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
+    if reference not in _core.ReferenceMode.__members__:
+        raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
-    core(_core.check_reference(reference, lam), f"got {lambda0!r:.40}")
+    core(settings(reference, lam).check(), f"got {lambda0!r:.40}")
     if isinstance(initial_reference, str):
         if initial_reference not in INITIAL_REFERENCES:
             raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
@@ -263,7 +271,7 @@ def check_actuator(actuator) -> Actuator | None:
 def check_divergence(divergence, on_divergence) -> float:
     """The guard's factor (the core's rule: > 1, inf for none) and what to do when it trips."""
     divergence = number("divergence", divergence)
-    core(_core.check_divergence(divergence), f"got {divergence!r}")
+    core(_core.Settings(divergence=divergence).check(), f"got {divergence!r}")
     if on_divergence not in ON_DIVERGENCE:
         raise ValueError(f"on_divergence must be one of {ON_DIVERGENCE}, got {on_divergence!r:.40}")
     return divergence

@@ -56,12 +56,12 @@ class RLS:
     initial_covariance: float = _core.defaults["initial_covariance"]
     min_information: float = _core.defaults["min_information"]
 
-    def _core(self) -> tuple[float, float, float]:
-        return (self.forgetting, self.initial_covariance, self.min_information)
+    def _as_core(self) -> _core.RlsSettings:
+        return _core.RlsSettings(self.forgetting, self.initial_covariance, self.min_information)
 
     def __post_init__(self):
         values = [number(name, getattr(self, name)) for name in ("forgetting", "initial_covariance", "min_information")]
-        core(_core.check_adaptation(*values), f"got {self!r}")
+        core(_core.RlsSettings(*values).check(), f"got {self!r}")
         for name, v in zip(("forgetting", "initial_covariance", "min_information"), values):
             object.__setattr__(self, name, v)
 

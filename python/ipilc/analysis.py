@@ -22,7 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _core
-from ._checks import DEFAULTS, check_run, integer, number
+from ._checks import DEFAULTS, check_run, integer, number, settings
 from .controller import IPILC
 from .identify import ArxResult
 from .model import Carima, PointToPoint
@@ -65,8 +65,8 @@ class _Map:
     def __call__(self, E: np.ndarray) -> np.ndarray:
         """Rows of E as e_k; rows of the result e_{k+1}. ValueError if a batch lost samples."""
         c = self.ctl
-        out = _core.batch_map(c.model.a, c.model.b, c.Q, c.S, c.gamma, self.task.times, self.reference, self.lambda0,
-                              self.plant.a, self.plant.b, np.ascontiguousarray(E, dtype=float))
+        out = _core.batch_map(c.model._as_core(), c._tuning(), self.task._as_core(), settings(self.reference, self.lambda0),
+                              self.plant._as_core(), np.ascontiguousarray(E, dtype=float))
         if out["faults"].any():
             raise OverflowError("a batch of the map overflowed (the output left the core's signal range): the in-batch "
                                 "loop on this plant is violently unstable")

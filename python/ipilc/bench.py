@@ -214,8 +214,8 @@ def batch_qps(cpp: dict) -> tuple[list, float]:
         Mt = W.shape[0]
         vstar = ora.gamma * (K @ e)
         window = {name: np.ascontiguousarray(a[t: t + Mt]) for name, a in bounds.items()}
-        given = tuple(None if getattr(cons, name) is None else window[name] for name in ("u_min", "u_max", "du_max",
-                                                                                          "v_max"))
+        given = _core.Constraints(**{name: window[name] for name in ("u_min", "u_max", "du_max", "v_max")
+                                     if getattr(cons, name) is not None})
         up, u_last = np.ascontiguousarray(u_prev[t: t + Mt]), float(u[t - 1]) if t else 0.0
         V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, given)
         worst = max(worst, abs(u0 - u[t]))

@@ -73,7 +73,7 @@ class Constraints:
         object.__setattr__(self, "_arrays", arrays)
         sizes = {a.size for a in arrays if a is not None and a.size > 1}
         if len(sizes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
-            core(_core.check_constraints(arrays, sizes.pop() if sizes else 1))
+            core(_core.Constraints(**dict(zip(BOUNDS, arrays))).check(sizes.pop() if sizes else 1))
 
     def __repr__(self) -> str:
         given = [f"{n}={_show(a)}" for n, a in zip(BOUNDS, self._arrays) if a is not None]
@@ -84,7 +84,7 @@ class Constraints:
         return any(a is not None for a in self._arrays)
 
     def for_task(self, T: int) -> tuple:
-        """The four bounds for a batch of T samples, as the core takes them (None, 1 or T values).
+        """The four bounds for a batch of T samples (None, 1 or T values), checked by the core.
 
         Parameters
         ----------
@@ -105,8 +105,11 @@ class Constraints:
             if a is not None and a.size not in (1, T):
                 raise ValueError(f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), "
                                  f"got {a.size}")
-        core(_core.check_constraints(self._arrays, T))
+        core(self._as_core().check(T))
         return self._arrays
+
+    def _as_core(self) -> _core.Constraints:
+        return _core.Constraints(**dict(zip(BOUNDS, self._arrays)))
 
     def arrays(self, T: int) -> dict:
         """Every bound over t = 0..T-1 (absent ones as -inf or inf), for Python-side references.
@@ -166,7 +169,7 @@ class Actuator:
             object.__setattr__(self, name, number(name, getattr(self, name)))
         if not isinstance(self.feedback, (bool, np.bool_)):
             raise TypeError(f"feedback must be a bool, got {self.feedback!r:.60}")
-        core(_core.check_actuator(self.u_min, self.u_max, self.du_max))
+        core(self._as_core().check())
 
-    def _core(self) -> tuple:
-        return (self.u_min, self.u_max, self.du_max, bool(self.feedback))
+    def _as_core(self) -> _core.Actuator:
+        return _core.Actuator(self.u_min, self.u_max, self.du_max, bool(self.feedback))

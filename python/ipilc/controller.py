@@ -5,7 +5,6 @@ from __future__ import annotations
 import threading
 import warnings
 from dataclasses import dataclass
-from typing import Any, cast
 
 import numpy as np
 
@@ -27,6 +26,7 @@ from ._checks import (
     integer,
     kept_iterations,
     number,
+    settings,
     weight_repr,
 )
 from .adaptive import RLS
@@ -139,9 +139,16 @@ class IPILC:
         return (f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}"
                 f"{g}{c})")
 
-    def _bounds(self, task: PointToPoint) -> tuple:
-        """The constraints as the core takes them for this task (checked against its T)."""
-        return (None,) * 4 if self.constraints is None else self.constraints.for_task(task.T)
+    def _bounds(self, task: PointToPoint) -> _core.Constraints | None:
+        """The core's Constraints for this task (checked against its T), or None."""
+        if self.constraints is None:
+            return None
+        self.constraints.for_task(task.T)
+        return self.constraints._as_core()
+
+    def _tuning(self) -> _core.Tuning:
+        """The core's Tuning (ipilc::Tuning: Q, S, gamma)."""
+        return _core.Tuning(self.Q, self.S, self.gamma)
 
     def gains(self, T: int | None = None) -> Gains:
         """The gains the core computes for a batch of T samples (horizon lengths up to min(N, T)).
@@ -156,7 +163,7 @@ class IPILC:
         Gains
         """
         limit = self.N if T is None else integer("T", T)
-        return Gains(**_core.gains(self.model.a, self.model.b, self.Q, self.S, limit))
+        return Gains(**_core.gains(self.model._as_core(), _core.Tuning(self.Q, self.S), limit))
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth", start: float = 0.0) -> np.ndarray:
         """The reference of the first batch, ``r(.,1)``, with the targets pinned (eq. 6).
@@ -289,25 +296,18 @@ class IPILC:
         divergence = check_divergence(divergence, on_divergence)
         actuator = check_actuator(actuator)
         stop = on_divergence == "stop"
-        args: list[Any] = [  # one list for both precisions (mypy: the core's arguments differ in type)
-            self.model.a, self.model.b, self.Q, self.S, self.gamma, task.times, task.values, start.reference,
-            reference, lam, iterations, plant.a, plant.b, w, noise, start.u0, start.y0, kept,
-            None if adapt is None else adapt._core(), divergence, stop, self._bounds(task),
-            None if actuator is None else actuator._core()]
-        if np.dtype(dtype) == np.float64:
-            out = _core.run(*args)
-        else:  # cast here, then the core checks every value again: what is finite in double may not be
-            with np.errstate(over="ignore"):
-                args = [x.astype(np.float32) if isinstance(x, np.ndarray) and x.dtype == np.float64 else x for x in args]
-            out = _core.run_float32(*args)
+        # float32: the core casts its double inputs and checks every value again (what is finite in
+        # double may not be in float); with stop, it returns the batches up to the diverging one.
+        out = _core.run(self.model._as_core(), self._tuning(), task._as_core(),
+                        settings(reference, lam, divergence), initial_reference=start.reference,
+                        iterations=iterations, keep=kept, plant=plant._as_core(), disturbance=w, noise=noise,
+                        u0=start.u0, y0=start.y0, constraints=self._bounds(task),
+                        actuator=None if actuator is None else actuator._as_core(),
+                        adapt=None if adapt is None else adapt._as_core(), stop=stop,
+                        float32=np.dtype(dtype) == np.float32)
         diverged = int(out["diverged_at"]) or None
-        if diverged is not None and stop and diverged < iterations:  # the batches after it were not run
+        if diverged is not None and stop:  # the batches after it were not run
             iterations = diverged
-            arrays = cast("dict[str, Any]", out)
-            for key in ("errors", "faults", "relaxed", "models") + (("y", "u", "reference", "y_plant", "u_plant")
-                                                                   if keep == "all" else ()):
-                if key in arrays:
-                    arrays[key] = arrays[key][:diverged]
         if diverged is not None and on_divergence != "ignore":
             warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], out["level"], divergence,
                             stacklevel=3)
@@ -423,9 +423,10 @@ class Online:
         self.task = task
         self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
-        self._c = _core.Online(ctl.model.a, ctl.model.b, ctl.Q, ctl.S, ctl.gamma, task.times, task.values,
-                               start.reference, reference, lambda0, start.u0, start.y0,
-                               None if adapt is None else adapt._core(), self._divergence, ctl._bounds(task))
+        self._c = _core.Online(ctl.model._as_core(), ctl._tuning(), task._as_core(),
+                               settings(reference, lambda0, self._divergence), initial_reference=start.reference,
+                               u0=start.u0, y0=start.y0, constraints=ctl._bounds(task),
+                               adapt=None if adapt is None else adapt._as_core())
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
         self._open = False

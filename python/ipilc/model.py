@@ -49,7 +49,7 @@ class Carima:
     def __init__(self, a, b, *, dt: float | None = None):
         self.a = vector("a", a)
         self.b = vector("b", b)
-        core(_core.check_model(self.a, self.b))
+        core(_core.Carima(self.a, self.b).check())
         if self.a[0] == 1.0:
             warnings.warn("a[0] == 1: a holds a1..an, the leading 1 of A is implied; if this is a full "
                           "denominator [1, a1, ..], use Carima.from_polynomials or Carima.from_control",
@@ -226,6 +226,10 @@ class Carima:
         Bu = lfilter(np.r_[0.0, self.b], [1.0], np.r_[u, 0.0])  # sum_j b_j u(t-j), t = 0..T
         return lfilter([1.0], A, Bu if w is None else Bu + np.asarray(w, dtype=float))
 
+    def _as_core(self) -> _core.Carima:
+        """The core's Carima (ipilc::Carima in double)."""
+        return _core.Carima(self.a, self.b)
+
     def __repr__(self) -> str:
         return f"Carima(a={self.a.tolist()}, b={self.b.tolist()}" + (")" if self.dt is None else f", dt={self.dt:g})")
 
@@ -318,7 +322,7 @@ class PointToPoint:
         if self.values.size != t.size:
             raise ValueError(f"values must have one entry per time: {t.size} times, {self.values.size} values")
         T_core = self.T if abs(self.T) <= _core.max_T + 1 else _core.max_T + 1
-        core(_core.check_task(self.times, self.values, T_core),
+        core(_core.Task(self.times, self.values, T_core).check(),
              f"got times {np.asarray(times).tolist()!r:.80}, T = {self.T}"
              + (f" (a batch of T samples needs {24 * (self.T + 1):.3g} bytes for y, u and r)" if self.T > _core.max_T
                 else ""))
@@ -386,6 +390,10 @@ class PointToPoint:
         """
         y = np.asarray(y, dtype=float)
         return np.sum((self.values - y[..., self.times]) ** 2, axis=-1)
+
+    def _as_core(self) -> _core.Task:
+        """The core's Task (ipilc::Task with its storage)."""
+        return _core.Task(self.times, self.values, self.T)
 
     def __repr__(self) -> str:
         return f"PointToPoint(times={self.times.tolist()}, values={self.values.tolist()}, T={self.T})"

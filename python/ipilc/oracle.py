@@ -321,7 +321,7 @@ class _Rls:
         """The core's rules on a model (check_design) and gains that can be formed (eq. 22) for every
         horizon length the batch uses, found by the oracle's own numerics."""
         c = self.ctl
-        if _core.check_design(a, b, c.Q, c.S, c.gamma) != _core.Status.ok:
+        if _core.check_design(_core.Carima(a, b), _core.Tuning(c.Q, c.S, c.gamma)) != _core.Status.ok:
             return False
         H = min(c.N, self.T)
         g = _model(c.model, np.r_[a, b]).markov(H)

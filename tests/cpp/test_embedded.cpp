@@ -112,15 +112,15 @@ void check_adaptive_contract() {
   ipilc::Carima<double, 2, 2> real = model;
   real.b << 0.4, 0.9;
   const ipilc::RlsSettings<double> rls{};
+  ipilc::Settings<double> fixed;
+  fixed.reference = ipilc::ReferenceMode::fixed;
   std::vector<double> y1(101), u1(100), r1(101), d1(302), y2(101), u2(100), r2(101), d2(302);
   ipilc::Batch<double> b1(y1.data(), u1.data(), r1.data(), 100, d1.data()), b2(y2.data(), u2.data(), r2.data(), 100, d2.data());
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, b1.r);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, b2.r);
   A plain, aborted;
-  CHECK(plain.setup(model, tuning, task, b1, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &rls) ==
-        ipilc::Status::ok);
-  CHECK(aborted.setup(model, tuning, task, b2, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &rls) ==
-        ipilc::Status::ok);
+  CHECK(plain.setup(model, tuning, task, b1, fixed, nullptr, &rls) == ipilc::Status::ok);
+  CHECK(aborted.setup(model, tuning, task, b2, fixed, nullptr, &rls) == ipilc::Status::ok);
   ipilc::CarimaPlant<double, 2, 2> p1(real), p2(real);
   const auto batch = [](A& c, ipilc::CarimaPlant<double, 2, 2>& p, int steps, bool begin) {
     if (begin) {
@@ -147,8 +147,7 @@ void check_adaptive_contract() {
   }
   CHECK(aborted.model().b == plain.model().b && aborted.estimator().theta() == plain.estimator().theta());
   const ipilc::RlsSettings<double> bad{2.0, 1e4, 1e-9};
-  CHECK(plain.setup(model, tuning, task, b1, ipilc::ReferenceMode::fixed, -0.8, ipilc::Start::rest, &bad) ==
-        ipilc::Status::adaptation);
+  CHECK(plain.setup(model, tuning, task, b1, fixed, nullptr, &bad) == ipilc::Status::adaptation);
   plain.begin_batch();
   CHECK(plain.step(1.0) == 0.0 && std::isnan(plain.end_batch(1.0)));
 }
@@ -194,10 +193,12 @@ void check_overflow_is_divergence() {
   model.b = Eigen::VectorXd::Constant(1, 1e-150);
   const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Constant(1, 1, 1e-300)};
   ipilc::Controller<double> ctl;
-  CHECK(ctl.setup(model, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.0, ipilc::Start::memory) ==
-        ipilc::Status::ok);
-  CHECK(ctl.guard(1.0) == ipilc::Status::divergence && ctl.guard(std::nan("")) == ipilc::Status::divergence);
-  CHECK(ctl.guard(std::numeric_limits<double>::infinity()) == ipilc::Status::ok);  // off: overflow still counts
+  ipilc::Settings<double> settings{ipilc::ReferenceMode::fixed, 0.0, ipilc::Start::memory, 1.0};
+  CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::divergence);
+  settings.divergence = std::nan("");
+  CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::divergence);
+  settings.divergence = std::numeric_limits<double>::infinity();  // off: overflow still counts
+  CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::ok);
   ctl.begin_batch();
   for (Index t = 0; t < 5; ++t) CHECK(std::isfinite(ctl.step(0.0)));
   ctl.end_batch(0.0);

@@ -21,10 +21,9 @@ std::vector<double> errors_of(const ipilc::PaperCase& pc, Scalar lambda0, Index 
   ipilc::initial_reference(ipilc::InitialReference::linear, task, batch.r);
   ipilc::Controller<Scalar, n, m, N, M> ctl;
   const auto mode = lambda0 == 0 ? ipilc::ReferenceMode::fixed : ipilc::ReferenceMode::updating;
-  CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, mode, lambda0) == ipilc::Status::ok);
+  CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, ipilc::Settings<Scalar>{mode, lambda0}) == ipilc::Status::ok);
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
-  CHECK(ipilc::run(ctl, plant, K, static_cast<const Scalar*>(nullptr),
-                   ipilc::Record<Scalar>{e.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1}) ==
+  CHECK(ipilc::run(ctl, plant, K, ipilc::Record<Scalar>{e.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1}) ==
         ipilc::Status::ok);
   return std::vector<double>(e.begin(), e.end());
 }
@@ -154,12 +153,12 @@ void nan_written_into_memory() {
   }
 }
 
-// Review cases (each failed before its fix). (1) The order of choice met a constraint dependent on
-// the active ones before a worse violated one: the method must not return there (a 6-move problem
+// Degenerate sample QPs. (1) The order of choice meets a constraint dependent on the active ones
+// before a worse violated one: the method must not return there (a 6-move problem
 // with du_max = 0 and u_min = u_max at one move; the optimum, from Clarabel and the plain rule,
 // has V_0 = 0.857032). (2) u(t,k-1) outside the amplitude range and v_max = 0.1: the increment
 // bound cannot be met, whatever large finite du_max is given, so v_max is relaxed and u = u_max.
-void review_cases() {
+void degenerate_qp_cases() {
   constexpr int D = ipilc::Dynamic;
   {
     const double inf = std::numeric_limits<double>::infinity();
@@ -193,7 +192,7 @@ void review_cases() {
 }
 
 int main() {
-  review_cases();
+  degenerate_qp_cases();
   nan_written_into_memory();
   zero_width_link_is_not_relaxed<float>(0.6070929765701294f);
   zero_width_link_is_not_relaxed<double>(0.36533882714320903);
@@ -257,8 +256,8 @@ int main() {
   const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)};
   ipilc::Controller<double> ctl;
   CHECK(ctl.status() == ipilc::Status::not_ready);
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::updating, 0.3) == ipilc::Status::lambda0);
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::updating, 0.0) == ipilc::Status::lambda0);
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::updating, 0.3}) == ipilc::Status::lambda0);
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::updating, 0.0}) == ipilc::Status::lambda0);
   const int outside[] = {6};
   CHECK(ctl.setup(good, tuning, ipilc::Task<double>{outside, target, 1, 5}, batch) == ipilc::Status::times);
   CHECK(ctl.setup(good, tuning, ipilc::Task<double>{times, target, 1, 6}, batch) == ipilc::Status::batch_size);
@@ -268,21 +267,21 @@ int main() {
   CHECK(u[0] == 1 && y[3] == 0 && r[3] == 3);  // untouched
   // Starting from the memory as the caller left it (a recorded batch): it is checked.
   y[2] = std::numeric_limits<double>::quiet_NaN();
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory}) ==
         ipilc::Status::memory);
   y[2] = 1e200;  // finite, but E_p could overflow
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory}) ==
         ipilc::Status::memory);
   y[2] = 0.5;
   u[4] = std::numeric_limits<double>::infinity();
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory}) ==
         ipilc::Status::memory);
   u[4] = 5;
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory) ==
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::fixed, 0.3, ipilc::Start::memory}) ==
         ipilc::Status::ok);
   CHECK(y[2] == 0.5 && u[0] == 1);  // kept
   // From rest (the default), setup writes iteration 0 itself: y = u = 0.
-  CHECK(ctl.setup(good, tuning, task, batch, ipilc::ReferenceMode::fixed, 0.3) == ipilc::Status::ok);
+  CHECK(ctl.setup(good, tuning, task, batch, {ipilc::ReferenceMode::fixed, 0.3}) == ipilc::Status::ok);
   CHECK(y[2] == 0 && u[0] == 0);
   CHECK(r[3] == 2.0);  // the target, pinned
   // E_p is measured against the task's targets, not against r.

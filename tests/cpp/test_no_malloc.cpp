@@ -23,13 +23,13 @@ void run_without_malloc(const ipilc::PaperCase& pc) {
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   ipilc::Controller<double, n, m, N, M> ctl;
-  CHECK(ctl.setup(model, ipilc::tuning_of<double, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
-                  pc.lambda0) == ipilc::Status::ok);
+  CHECK(ctl.setup(model, ipilc::tuning_of<double, N, M>(pc), task, batch,
+                  ipilc::Settings<double>{ipilc::ReferenceMode::updating, pc.lambda0}) == ipilc::Status::ok);
   ipilc::CarimaPlant<double, n, m> plant(model);
   const ipilc::Record<double> rec{errors.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1};
 
   Eigen::internal::set_is_malloc_allowed(false);
-  ipilc::run(ctl, plant, K, static_cast<const double*>(nullptr), rec);  // several batches, UR in place
+  ipilc::run(ctl, plant, K, rec);  // several batches, UR in place
   // The fault path: non-finite measurements at a critical and an ordinary sample.
   ctl.begin_batch();
   plant.reset();
@@ -69,8 +69,9 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   std::fill(u.begin(), u.end(), Scalar(2) * limit);  // a start far outside: relaxed at first
   ipilc::Controller<Scalar, n, m, N, M, true> ctl;
-  CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch, ipilc::ReferenceMode::updating,
-                  Scalar(pc.lambda0), ipilc::Start::memory, &c) == ipilc::Status::ok);
+  CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch,
+                  ipilc::Settings<Scalar>{ipilc::ReferenceMode::updating, Scalar(pc.lambda0), ipilc::Start::memory},
+                  &c) == ipilc::Status::ok);
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
   const ipilc::Actuator<Scalar> actuator{-limit / 2, limit / 2, du, true};
   const ipilc::Record<Scalar> rec{errors.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1,
@@ -79,7 +80,7 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
                                     nullptr,       nullptr,       nullptr,   relaxed.data()};
 
   Eigen::internal::set_is_malloc_allowed(false);
-  ipilc::run(ctl, plant, K, static_cast<const Scalar*>(nullptr), plain);
+  ipilc::run(ctl, plant, K, plain);
   const Index relaxed_first = relaxed[0];
   ctl.begin_batch();  // a lost measurement, and an applied input written into the memory
   plant.reset();
@@ -97,8 +98,9 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
     plant.input(applied);
   }
   ctl.end_batch(plant.output(Scalar(0)));
-  ipilc::run(ctl, plant, K, static_cast<const Scalar*>(nullptr), rec, static_cast<const Scalar*>(nullptr), false,
-             &actuator);
+  ipilc::RunOptions<Scalar> options;
+  options.actuator = &actuator;
+  ipilc::run(ctl, plant, K, rec, options);
   Eigen::internal::set_is_malloc_allowed(true);
 
   CHECK(inside);

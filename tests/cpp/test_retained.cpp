@@ -35,7 +35,7 @@ void run_on(const ipilc::Carima<Scalar, n, m>& model, const ipilc::Tuning<Scalar
             long done, int K, const std::vector<Scalar>& errors, const std::vector<std::vector<Scalar>>& inputs) {
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
   ipilc::Controller<Scalar, n, m, N, M> after;
-  CHECK(after.setup(model, tuning, task, b, mode, lambda0, ipilc::Start::memory) == ipilc::Status::ok);
+  CHECK(after.setup(model, tuning, task, b, ipilc::Settings<Scalar>{mode, lambda0, ipilc::Start::memory}) == ipilc::Status::ok);
   std::vector<Scalar> us(T);
   for (long k = done; k < K; ++k) {
     CHECK(batch(after, plant, T, us) == errors[size_t(k)]);
@@ -59,7 +59,7 @@ void check_case(const ipilc::PaperCase& pc) {
   ipilc::Batch<Scalar> b0(y0.data(), u0.data(), r0.data(), T);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, b0.r);
   ipilc::Controller<Scalar, n, m, N, M> whole;
-  CHECK(whole.setup(model, tuning, task, b0, mode, lambda0) == ipilc::Status::ok);
+  CHECK(whole.setup(model, tuning, task, b0, ipilc::Settings<Scalar>{mode, lambda0}) == ipilc::Status::ok);
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
   std::vector<Scalar> errors(K);
   std::vector<std::vector<Scalar>> inputs(K, std::vector<Scalar>(T));
@@ -73,7 +73,7 @@ void check_case(const ipilc::PaperCase& pc) {
   {
     ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
     ipilc::Controller<Scalar, n, m, N, M> before;
-    CHECK(before.setup(model, tuning, task, b, mode, lambda0) == ipilc::Status::ok);
+    CHECK(before.setup(model, tuning, task, b, ipilc::Settings<Scalar>{mode, lambda0}) == ipilc::Status::ok);
     for (int k = 0; k < reset_after; ++k) {
       batch(before, plant, T, us);
       const long news = heap_news;

@@ -85,7 +85,7 @@ def test_the_sample_qp_is_the_general_solvers(seed, M):
     b = full(bounds, M)
     for kept in ("all", "no_increment", "amplitude"):  # away from every feasibility edge
         assume(abs(chain(up, u_last, b["u_min"], b["u_max"], b["du_max"], b["v_max"], kept)) > 1e-6)
-    V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, tuple(bounds.values()))
+    V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, _core.Constraints(**bounds))
     ref, ref_kept = sample_qp(W, vstar, up, u_last, **b)
     assert solved and iterations <= 8 * M + 8
     assert KEPT[kept] == ref_kept
@@ -101,11 +101,11 @@ def test_the_sample_qp_is_the_general_solvers(seed, M):
 def test_the_relaxation_order_is_increment_then_rate():
     W, vstar, up = np.eye(2), np.array([1.0, 1.0]), np.array([5.0, 5.0])
     # u(t,k-1) = 5 far from u(t-1,k) = 0: |u - 0| <= 1 and |u - 5| <= 1 conflict -> v_max goes first.
-    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, (None, None, np.array([1.0, 1.0]), np.array([1.0, 1.0])))
+    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, _core.Constraints(du_max=np.array([1.0, 1.0]), v_max=np.array([1.0, 1.0])))
     assert KEPT[kept] == "no_increment" and abs(up[0] + V[0]) <= 1.0 + 1e-12
     # u_min at t+1 out of the rate's reach from u_max at t: the rate bound goes too, amplitude stays.
-    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, (np.array([-1.0, 3.0]), np.array([0.5, 4.0]),
-                                                       np.array([1.0, 1.0]), None))
+    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, _core.Constraints(u_min=np.array([-1.0, 3.0]), u_max=np.array([0.5, 4.0]),
+                                                                         du_max=np.array([1.0, 1.0])))
     assert KEPT[kept] == "amplitude"
     assert -1.0 <= up[0] + V[0] <= 0.5 and 3.0 - 1e-12 <= up[1] + V[1] <= 4.0 + 1e-12
     assert sample_qp(W, vstar, up, 0.0, np.array([-1.0, 3.0]), np.array([0.5, 4.0]), np.array([1.0, 1.0]),
@@ -114,8 +114,8 @@ def test_the_relaxation_order_is_increment_then_rate():
 
 def test_inactive_bounds_return_the_unconstrained_optimum_untouched():
     W, vstar = np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([0.1, -0.2])
-    V, kept, iterations, solved, _ = _core.sample_qp(W, vstar, np.zeros(2), 0.0, (-1.0 * np.ones(1), np.ones(1),
-                                                                                   None, None))
+    V, kept, iterations, solved, _ = _core.sample_qp(W, vstar, np.zeros(2), 0.0,
+                                                     _core.Constraints(u_min=-1.0 * np.ones(1), u_max=np.ones(1)))
     assert iterations == 0 and np.array_equal(V, vstar)
 
 

@@ -43,16 +43,24 @@ def pybind_parameters(func):
     return [n for n in names if n != "self"]
 
 
+def stub_parameters(node, method=False):
+    """A stub function's parameter names as pybind11 writes them: '*' before the keyword-only ones."""
+    names = [a.arg for a in node.args.args][1 if method else 0:]
+    return names + (["*"] + [a.arg for a in node.args.kwonlyargs] if node.args.kwonlyargs else [])
+
+
 def test_the_stub_has_the_parameters_of_core():
     stub = stub_names(STUB.body)
     for name, node in stub.items():
         if isinstance(node, ast.FunctionDef):
-            assert [a.arg for a in node.args.args] == pybind_parameters(getattr(_core, name)), name
+            assert stub_parameters(node) == pybind_parameters(getattr(_core, name)), name
+    for cls in ("Online", "Settings", "Carima", "Tuning", "Task", "Constraints", "Actuator", "RlsSettings"):
+        members = stub_names(stub[cls].body)
+        for name, node in members.items():
+            if isinstance(node, ast.FunctionDef) and not node.decorator_list:
+                assert stub_parameters(node, method=True) == pybind_parameters(getattr(getattr(_core, cls), name)), \
+                    (cls, name)
     online = stub_names(stub["Online"].body)
-    for name, node in online.items():
-        if isinstance(node, ast.FunctionDef) and name != "__init__" and not node.decorator_list:
-            assert [a.arg for a in node.args.args][1:] == pybind_parameters(getattr(_core.Online, name)), name
-    assert [a.arg for a in online["__init__"].args.args][1:] == pybind_parameters(_core.Online.__init__)
     members = {t.target.id for t in stub["Status"].body if isinstance(t, ast.AnnAssign)} - {"__members__"}
     assert members == set(_core.Status.__members__)
     properties = {n for n, node in online.items() if isinstance(node, ast.FunctionDef) and node.decorator_list}

@@ -75,18 +75,17 @@ def python_run(c):
 
 
 def core_run(c):
-    """The private module directly (in float32 arrays for run_float32: the cast is the caller's)."""
-    run = _core.run_float32 if c["float32"] else _core.run
-    dt = np.float32 if c["float32"] else np.float64
+    """The private module directly: the core's types in double, the run in float32 where asked (the
+    cast is the core's)."""
     N, M = max(c["N"], 0), max(c["M"], 0)
-    def arr(x):
-        with np.errstate(over="ignore"):  # 1e39 is inf in float32: the core must say so
-            return np.asarray(x, dtype=dt)
-
-    run(arr(c["a"]), arr(c["b"]), arr(np.diag(np.full(N, c["Q"]))), arr(np.diag(np.full(M, c["S"]))), c["gamma"],
-        np.asarray(c["times"]), arr(c["values"]), arr(np.zeros(max(c["T"], 0) + 1)), c["reference"], c["lambda0"], 2,
-        arr([0.5]), arr([1.0]), None, None, None, None, 1, None, 1e3, False,
-        tuple(None if c[k] is None else arr([c[k]]) for k in BOUNDS), None)
+    T = max(c["T"], 0)
+    model = _core.Carima(np.asarray(c["a"], float), np.asarray(c["b"], float))
+    tuning = _core.Tuning(np.diag(np.full(N, c["Q"])), np.diag(np.full(M, c["S"])), c["gamma"])
+    task = _core.Task(np.asarray(c["times"]), np.asarray(c["values"], float), c["T"])
+    settings = _core.Settings(reference=_core.ReferenceMode.__members__[c["reference"]], lambda0=c["lambda0"])
+    bounds = _core.Constraints(**{k: np.array([c[k]]) for k in BOUNDS if c[k] is not None})
+    _core.run(model, tuning, task, settings, initial_reference=np.zeros(T + 1), iterations=2, keep=1,
+              plant=_core.Carima(np.array([0.5]), np.array([1.0])), constraints=bounds, float32=c["float32"])
 
 
 def firmware_args(c):

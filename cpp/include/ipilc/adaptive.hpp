@@ -132,12 +132,11 @@ class Adaptive {
 
   // Controller::setup, then the estimator from the model (rls = nullptr: no adaptation).
   Status setup(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
-               ReferenceMode mode = ReferenceMode::updating, Scalar lambda0 = Scalar(Defaults::lambda0),
-               Start start = Start::rest, const RlsSettings<Scalar>* rls = nullptr,
-               const Constraints<Scalar>* constraints = nullptr) {
+               const Settings<Scalar>& settings = {}, const Constraints<Scalar>* constraints = nullptr,
+               const RlsSettings<Scalar>* rls = nullptr) {
     adapt_ = false;
     status_ = rls ? rls->check() : Status::ok;
-    if (status_ == Status::ok) status_ = ctl_.setup(model, tuning, task, batch, mode, lambda0, start, constraints);
+    if (status_ == Status::ok) status_ = ctl_.setup(model, tuning, task, batch, settings, constraints);
     if (status_ != Status::ok) return status_;  // not ready: step 0, end_batch NaN (as Controller)
     model_ = model;
     tuning_ = tuning;
@@ -220,7 +219,6 @@ class Adaptive {
   Status applied(Scalar u) { return status_ == Status::ok ? ctl_.applied(u) : Status::not_ready; }
   Status batch_status() const { return ctl_.batch_status(); }  // Controller::batch_status
   Scalar level() const { return ctl_.level(); }
-  Status guard(Scalar factor) { return ctl_.guard(factor); }
   Index time() const { return ctl_.time(); }
   const Batch<Scalar>& batch() const { return ctl_.batch(); }  // once setup() returned ok
   const Model& model() const { return model_; }  // the model of the current (next) batch

@@ -11,11 +11,12 @@
 #include "ipilc/gains.hpp"
 #include "ipilc/qp.hpp"
 #include "ipilc/reference.hpp"
+#include "ipilc/settings.hpp"
 
 namespace ipilc {
 
-// Set up once: setup(model, tuning, task, batch, mode, lambda0) checks everything and computes the
-// gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
+// Set up once: setup(model, tuning, task, batch, settings, constraints) checks everything and
+// computes the gains; only then does the controller act. Per batch: begin_batch(); u(t) = step(y(t)) for
 // t = 0..T-1; E_p = end_batch(y(T)), then batch_status() says whether the run diverges; or, at any
 // point of an open batch, abort_batch(). The step reads and overwrites the batch memory in place and
 // allocates nothing. After a step the caller may report the input the actuator really applied
@@ -29,18 +30,17 @@ class Controller {
   using GainsT = Gains<Scalar, n, m, N, M, Bounded>;
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
-  // against the task (Batch::check, and Batch::check_memory unless starting from rest), and lambda0
-  // in (-2, 0) for the updating reference (eqs. 7-8; ignored for the fixed one). Computes the gains
-  // up to min(N, T), pins the targets in r (eq. 6), and from rest zeros y and u (iteration 0).
-  // Anything but Status::ok leaves the controller not ready, viewing no memory: step() then
-  // returns 0 and end_batch() NaN. constraints (viewed, not copied: its values must outlive the
-  // controller): the actuator limits (Constraints::check against T; Status::unbounded unless
-  // Bounded); null or none given: the unconstrained step.
+  // against the task (Batch::check, and Batch::check_memory when settings.start is Start::memory),
+  // and the settings (Settings::check). Computes the gains up to min(N, T), pins the targets in r
+  // (eq. 6), and from rest zeros y and u (iteration 0). Anything but Status::ok leaves the
+  // controller not ready, viewing no memory: step() then returns 0 and end_batch() NaN.
+  // constraints (viewed, not copied: its values must outlive the controller): the actuator limits
+  // (Constraints::check against T; Status::unbounded unless Bounded); null or none given: the
+  // unconstrained step.
   Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-               const Batch<Scalar>& batch, ReferenceMode mode = ReferenceMode::updating,
-               Scalar lambda0 = Scalar(Defaults::lambda0), Start start = Start::rest,
+               const Batch<Scalar>& batch, const Settings<Scalar>& settings = {},
                const Constraints<Scalar>* constraints = nullptr) {
-    status_ = setup_(model, tuning, task, batch, mode, lambda0, start, constraints);
+    status_ = setup_(model, tuning, task, batch, settings, constraints);
     return status_;
   }
 
@@ -137,7 +137,7 @@ class Controller {
   }
 
   // The divergence guard's verdict on the last ended batch: Status::diverging when an input of it
-  // overflowed, or, from the second batch since setup on, its E_p exceeds `factor` times the run's
+  // overflowed, or, from the second batch since setup on, its E_p exceeds Settings::divergence times the run's
   // level: the larger of sum y_r(t_i)^2 (the E_p of no output at all) and the first E_p since
   // setup. Not the best E_p so far: after convergence, noise or a disturbance lifts E_p by any
   // factor above a best near zero. The first batch has nothing to grow from (a large first E_p is
@@ -146,14 +146,6 @@ class Controller {
   // unless the caller stops it.
   Status batch_status() const { return verdict_; }
   Scalar level() const { return level_; }  // the guard's level: sum y_r^2, or the first E_p if larger
-
-  // The guard's factor (Defaults::divergence; inf: E_p never diverges, an overflowing input still
-  // does), kept across setups; anything but a factor > 1 is Status::divergence and changes nothing.
-  Status guard(Scalar factor) {
-    if (!(factor > Scalar(1))) return Status::divergence;
-    factor_ = factor;
-    return Status::ok;
-  }
 
   // Undoes the open batch: y(.,k-1), u(.,k-1), r(.,k) back as they were before begin_batch(), bit
   // for bit, then begins it again, so that the next batch is as if this one never ran. Costs the
@@ -196,8 +188,7 @@ class Controller {
 
  private:
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-                const Batch<Scalar>& batch, ReferenceMode mode, Scalar lambda0, Start start,
-                const Constraints<Scalar>* constraints) {
+                const Batch<Scalar>& batch, const Settings<Scalar>& settings, const Constraints<Scalar>* constraints) {
     batch_.reset();
     undo_ = nullptr;
     bounded_ = constraints && constraints->any();
@@ -208,10 +199,10 @@ class Controller {
     if (ts != Status::ok) return ts;
     const Status bs = batch.check(task);
     if (bs != Status::ok) return bs;
-    const Status ms = start == Start::memory ? batch.check_memory(task) : Status::ok;
+    const Status ms = settings.start == Start::memory ? batch.check_memory(task) : Status::ok;
     if (ms != Status::ok) return ms;
-    const Status rs = check_reference(mode, lambda0);
-    if (rs != Status::ok) return rs;
+    const Status ss = settings.check();
+    if (ss != Status::ok) return ss;
     const Status cs = bounded_ ? constraints->check(task.T) : Status::ok;
     if (cs != Status::ok) return cs;
     const Status gs = make_gains(gains_, model, tuning, task.T, bounded_);  // eqs. (18)-(22), once
@@ -228,9 +219,10 @@ class Controller {
     limit_ = signal_limit<Scalar>(task.s);
     batch_.emplace(batch);
     undo_ = batch.undo;
-    if (start == Start::rest) batch_->reset();
+    if (settings.start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
-    lambda0_ = mode == ReferenceMode::updating ? lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    lambda0_ = settings.reference == ReferenceMode::updating ? settings.lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    factor_ = settings.divergence;
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
     judged_ = false;
@@ -281,7 +273,7 @@ class Controller {
   // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
   // every size known at compile time (V* in a local vector, copied into x_ for bound() when the
   // test fails). Scalars: every bound one value (Limits::scalar), decided by the step, so that each
-  // copy holds only its own registers (one function for both saved six on every call). (A member
+  // copy holds only its own registers. (A member
   // template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
   template <bool Scalars>
   EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) {
@@ -392,7 +384,7 @@ class Controller {
   std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};  // V* in, V out
   std::conditional_t<Bounded, typename SampleQp<Scalar, M>::Hint, NoQp> hint_{};  // per batch: the warm start
   Scalar ep_ = 0;
-  // The divergence guard: its factor, the level (sum y_r^2, or the first E_p if larger), whether a
+  // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether a
   // finite E_p has set it, the verdict.
   Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
   bool judged_ = false;

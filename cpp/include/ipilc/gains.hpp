@@ -34,6 +34,14 @@ bool symmetric_positive_definite(const Mat& A) {
 
 }  // namespace detail
 
+// J = L^-T for W = L L' (the QP's metric, conventions §10), from W's Cholesky factor; J is W's size.
+template <class Llt, class Out>
+void inverse_factor(const Llt& llt, Out&& J) {
+  J.setIdentity();
+  llt.matrixL().solveInPlace(J);  // L^-1
+  J.transposeInPlace();
+}
+
 // What the constrained step needs beyond the first row (Bounded controllers only, conventions §10):
 // for N_t = h, block h-1 holds every row of K_t (stored transposed: column j of the block is row j,
 // h entries), the free response folded into each row (n and m-1 entries a column), and J = L^-T for
@@ -147,10 +155,7 @@ struct Gains {
           full.cy.block(0, at, nn, Mh).transpose().noalias() = Kt.transpose() * fy.topRows(h);
           if constexpr (Sz::mv != 0)
             full.cv.block(0, at, mm - 1, Mh).transpose().noalias() = Kt.transpose() * fv.topRows(h);
-          auto J = full.J.block(at, 0, Mh, Mh);
-          J.setIdentity();
-          llt.matrixL().solveInPlace(J);  // L^-1
-          J.transposeInPlace();
+          inverse_factor(llt, full.J.block(at, 0, Mh, Mh));
         }
       }
     }

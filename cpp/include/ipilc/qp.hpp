@@ -443,7 +443,7 @@ class SampleQp {
         Scalar step = t2;
         if (!full) {
           step = mb / rb;  // t1
-          if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero, as the quotients said
+          if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero
             if (t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
             full = true;
             step = t2;

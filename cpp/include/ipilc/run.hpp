@@ -32,17 +32,37 @@ inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
   return late >= 0 || !stop || keep == 0 ? late : keep - 1;
 }
 
-// Runs iterations k = 1..K from the batch memory's current contents. w (K x (T+1), row-major,
-// w(t,k) at w[(k-1)(T+1) + t]) is the equation error of eq. (1), through 1/A; noise (the same
-// layout) is added to the measurement only, what a sensor does: the controller gets y + noise,
-// the plant runs on. Either may be null for zero. Runs nothing unless ctl is set up.
-// stop: end the run after the first batch the divergence guard judges diverging (batch_status);
-// the last kept row then holds that batch (rows of iterations not run are not written).
-// actuator (or null): the plant gets the command through it (Actuator::apply), and with its feedback
-// the controller is told what was applied (Controller::applied).
-template <class Ctl, class Plant, class Scalar>
-Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Record<Scalar>& out,
-           const Scalar* noise = nullptr, bool stop = false, const Actuator<Scalar>* actuator = nullptr) {
+// What a run feeds its loop besides the plant; each null (or false) for none. w and noise are
+// K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t]: disturbance is the equation error of eq. (1),
+// through 1/A; noise is added to the measurement only, what a sensor does (the controller gets
+// y + noise, the plant runs on). stop: end the run after the first batch the divergence guard
+// judges diverging (batch_status); the last kept row then holds that batch (rows of iterations not
+// run are not written). actuator: the plant gets the command through it (Actuator::apply), and with
+// its feedback the controller is told what was applied (Controller::applied).
+template <class Scalar>
+struct RunOptions {
+  const Scalar* disturbance = nullptr;
+  const Scalar* noise = nullptr;
+  const Actuator<Scalar>* actuator = nullptr;
+  bool stop = false;
+};
+
+// A run's observer: called as before(k, ctl) before batch k (0-based) begins, when ctl holds the
+// model that batch uses (Adaptive::model). The default observes nothing.
+struct NoObserver {
+  template <class Ctl>
+  void operator()(Index, const Ctl&) const {}
+};
+
+// Runs iterations k = 1..K from the batch memory's current contents, as `options` says (above).
+// Runs nothing unless ctl is set up.
+template <class Ctl, class Plant, class Scalar, class Observer = NoObserver>
+Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, const RunOptions<Scalar>& options = {},
+           Observer before = {}) {
+  const Scalar* const w = options.disturbance;
+  const Scalar* const noise = options.noise;
+  const Actuator<Scalar>* const actuator = options.actuator;
+  const bool stop = options.stop;
   if (ctl.status() != Status::ok) return ctl.status();
   if (actuator && actuator->check() != Status::ok) return actuator->check();
   const Batch<Scalar>& b = ctl.batch();
@@ -55,6 +75,7 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
     Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) : nullptr;
     Scalar* up = row >= 0 && out.u_plant ? out.u_plant + row * T : nullptr;
+    before(k, static_cast<const Ctl&>(ctl));
     ctl.begin_batch();
     plant.reset();
     if (!nk && !yp && !actuator) {  // the plain loop, kept free of the branches below (it is the hot one)
@@ -91,6 +112,30 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Scalar* w, const Reco
     }
   }
   return Status::ok;
+}
+
+// One row of the batch-to-batch map of the error (docs/tuning.md): without noise, disturbance or
+// faults, and from rest, a batch is linear in e_k = r(.,k) - y(.,k-1) over t = 1..T, and so is
+// e_{k+1} = r(.,k+1) - y(.,k) = W e_k. The batch is run with the memory holding u(.,k-1) = y(.,k-1)
+// = 0 and r(.,k) = [0, e_k] (the critical entries of r are e_k's, as the targets would be), and
+// e_{k+1} is written to next (T values). So W comes from the step itself, never from the lifted
+// plant (which overflows on unstable plants). ctl: set up (it overwrites its batch memory). Returns
+// the batch's faults (a row with faults is not linear), or -1 when ctl is not set up.
+template <class Ctl, class Plant, class Scalar>
+Index map_batch(Ctl& ctl, Plant& plant, const Scalar* e, Scalar* next) {
+  if (ctl.status() != Status::ok) return -1;
+  Batch<Scalar> b = ctl.batch();  // a view of the controller's memory
+  const Index T = b.T;
+  b.y.setZero();
+  b.u.setZero();
+  b.r[0] = 0;
+  b.r.tail(T) = Eigen::Map<const Vector<Scalar>>(e, T);
+  ctl.begin_batch();
+  plant.reset();
+  for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(Scalar(0))));
+  ctl.end_batch(plant.output(Scalar(0)));
+  Eigen::Map<Vector<Scalar>>(next, T) = b.r.tail(T) - b.y.tail(T);
+  return ctl.faults();
 }
 
 }  // namespace ipilc

@@ -77,13 +77,6 @@ struct Defaults {
   static constexpr double divergence = 1e3;
 };
 
-// The reference of eqs. (7)-(8): updated after every batch (UR), or kept as r(.,1) (FR).
-enum class ReferenceMode : int { updating, fixed };
-
-// Where the first batch starts from: rest (iteration 0 is u = y = 0, conventions §1; setup writes
-// the zeros), or the batch memory as the caller filled it (a recorded or restored batch; checked).
-enum class Start : int { rest, memory };
-
 // What a check found; the core never throws, it reports. message() is the one text of each rule:
 // the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {
@@ -215,12 +208,6 @@ bool in_range(const Scalar* x, Index count, Index s) {
 template <class Scalar>
 Status check_range(Status what, const Scalar* x, Index count, Index s) {
   return in_range(x, count, s) ? Status::ok : what;
-}
-
-// The rule of eqs. (7)-(8): the updating reference moves toward the output only for -2 < lambda0 < 0.
-template <class Scalar>
-Status check_reference(ReferenceMode mode, Scalar lambda0) {
-  return mode == ReferenceMode::fixed || (lambda0 > Scalar(-2) && lambda0 < Scalar(0)) ? Status::ok : Status::lambda0;
 }
 
 // Shift a short history vector by one and put x in front: h = [x, h(0), .., h(len-2)].
