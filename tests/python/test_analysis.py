@@ -240,6 +240,7 @@ def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
     assert by_k.certificate.iterations_to(1e-6) == valid.iterations.min()
 
 
+@pytest.mark.slow
 def test_tune_on_a_dask_cluster():
     import distributed  # ipilc[test] installs it (ipilc[distributed] for users)
     grid = dict(N=[4, 6], S=[1e-3, 1.0], lambda0=[-0.8, -0.3])

@@ -20,6 +20,7 @@ def require_binary():
         pytest.skip("ipilc_bench not built")
 
 
+@pytest.mark.slow
 def test_bench_quick_json_keys(tmp_path, monkeypatch):
     require_binary()
     real = bench.scaling

@@ -15,6 +15,8 @@ import pytest
 
 import ipilc
 
+pytestmark = pytest.mark.slow  # each test configures and builds a C++ project (a minute or more in all)
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 CONSUMER = ROOT / "tests" / "consumer"
 SYSTEM_EIGEN = pathlib.Path("/usr/share/eigen3/cmake/Eigen3Config.cmake")

@@ -78,6 +78,7 @@ def active(W, V, up, u_last, b, tol):
     return out
 
 
+@pytest.mark.slow
 @settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), M=st.integers(1, 6))
 def test_the_sample_qp_is_the_general_solvers(seed, M):
@@ -152,6 +153,7 @@ def assert_inside(u, c: Constraints, tol=1e-12, u_prev=None):
         assert np.all(np.abs(u - u_prev) <= b["v_max"] + scale)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["stable", "unstable"])
 @pytest.mark.parametrize("kind", ["amplitude", "rate", "increment", "together"])
 @pytest.mark.parametrize("per_sample", [False, True], ids=["scalar", "per-sample"])
@@ -171,6 +173,7 @@ def test_constrained_loops_agree_with_the_oracle(name, kind, per_sample, referen
     assert not np.allclose(res.u, IPILC(case.model, **case.tuning).run(case.task, **args).u), "the bounds bind"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["stable", "unstable"])
 def test_float32_constrained_loops_are_within_1e_4_of_scale(name):
     case = ipilc.paper_case(name)

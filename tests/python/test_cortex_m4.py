@@ -24,6 +24,8 @@ import pytest
 
 import ipilc
 
+pytestmark = pytest.mark.slow  # one build of the image and QEMU runs: minutes
+
 ROOT = Path(__file__).resolve().parents[2]
 RUN = ROOT / "firmware_sim" / "cortex-m4" / "run.sh"
 TOOLS = ("arm-none-eabi-g++", "arm-none-eabi-size", "qemu-system-arm", "make", "timeout")

@@ -115,6 +115,7 @@ def eigen_include():
     pytest.skip("no Eigen headers")
 
 
+@pytest.mark.slow
 def test_the_firmware_example_compiles_and_runs(tmp_path):
     """docs/embedded.md's interrupt handler, with the firmware's I/O stubbed: 30 batches of the paper's
     case 2 through the handler alone, against the plant, give the Python package's E_p in float."""

@@ -197,6 +197,7 @@ def test_a_damaged_file_is_refused(tmp_path):
         ipilc.State.load(tmp_path / "missing.npz")
 
 
+@pytest.mark.slow
 def test_every_flipped_byte_is_refused_or_harmless(tmp_path):
     """A state file with any one byte flipped (by 0x01 or 0xFF, alternately) loads as the same state or
     is a ValueError: never another exception, never a different state."""

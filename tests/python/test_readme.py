@@ -52,6 +52,7 @@ def test_python_example_limits_bind(example):
     assert np.isclose(res.u[-1], 0.0).any() or np.isclose(res.u[-1], 2.0).any()  # the last batch on a bound
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:Converted matrix")  # qpsolvers hands Clarabel sparse matrices: not our concern
 def test_python_example_agrees_with_the_oracle(example):
     """The NumPy oracle, each sample's QP by a general solver, gives the same inputs (first 5 batches)."""
@@ -81,6 +82,7 @@ def cmake(*args):
     return proc
 
 
+@pytest.mark.slow
 def test_cpp_example_with_its_cmakelists(tmp_path):
     """The README's CMakeLists.txt and main.cpp, as a user would copy them, against the installed wheel."""
     cmakelists = block("cmake")

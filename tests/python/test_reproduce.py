@@ -32,6 +32,7 @@ def csv(path):
 FIGURES = (1, 2, 3, 4, 5, 6, 7, 8, 9)
 
 
+@pytest.mark.slow
 def test_writes_the_figures_with_data(run):
     rc, out, _ = run
     assert rc == 0
@@ -44,6 +45,7 @@ def test_writes_the_figures_with_data(run):
         [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv", "fig7_windup.csv"])
 
 
+@pytest.mark.slow
 def test_figure_data_show_the_claims(run):
     _, out, _ = run
     h, d = csv(out / "fig1.csv")
@@ -76,6 +78,7 @@ def test_figure_data_show_the_claims(run):
     assert [f"{window[g]:.3f}" for g in ("1", "0.5", "0.2")] == ["0.023", "0.009", "0.064"]
 
 
+@pytest.mark.slow
 def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
     import ipilc
     from ipilc import analysis
@@ -96,6 +99,7 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
     assert np.isfinite(heat).all() and heat[:, 1:].min() < 0.3 and heat[:, 1:].max() > 0.9
 
 
+@pytest.mark.slow
 def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
     _, out, _ = run
     h, d = csv(out / "fig7.csv")
@@ -121,6 +125,7 @@ def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
     assert col["UR_told_the_limit"][-1] < col["UR_told_the_limit"][0]  # and settles when told
 
 
+@pytest.mark.slow
 def test_prints_the_table(run):
     _, out, text = run
     for label in ("1 unstable", "2 stable", "2 + eq. 27", "2 + white"):

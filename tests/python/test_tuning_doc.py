@@ -21,6 +21,7 @@ def scope():
     return ns
 
 
+@pytest.mark.slow
 def test_the_quoted_numbers(scope):
     assert repr(scope["cert"]) in PAGE
     assert f"{scope['cert'].iterations_to()} batches to E_p <= 1e-6" in PAGE

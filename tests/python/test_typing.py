@@ -73,6 +73,7 @@ def test_public_api_is_annotated():
         assert sig.return_annotation is not inspect.Signature.empty, obj
 
 
+@pytest.mark.slow
 def test_mypy_accepts_the_package():
     api = pytest.importorskip("mypy.api")
     out, err, status = api.run(["--ignore-missing-imports", "--no-error-summary", "-p", "ipilc"])

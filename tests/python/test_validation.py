@@ -241,6 +241,7 @@ def test_times_that_would_wrap_are_refused(times):
         ipilc.PointToPoint(times, [1, 2], 100)
 
 
+@pytest.mark.slow
 def test_huge_T_names_T_and_its_memory():
     with pytest.raises(ValueError, match=r"^T must lie in 1\.\.2147483646.*needs 2\.21e\+20 bytes"):
         ipilc.PointToPoint([5], [1], 2**63 - 1)
