@@ -18,9 +18,29 @@ if TYPE_CHECKING:  # for type checkers; at run time these are imported on first 
 
 __version__: str  # read from the wheel's metadata on first use (__getattr__)
 
-__all__ = ["Carima", "PointToPoint", "IPILC", "Online", "Result", "DivergenceWarning", "BatchResult", "State", "RLS",
-           "Constraints", "Actuator", "analysis", "identify", "baselines", "disturbances", "oracle",
-           "paper_cases", "paper_case", "PaperCase", "get_include", "get_cmake_dir"]
+__all__ = [
+    "Carima",
+    "PointToPoint",
+    "IPILC",
+    "Online",
+    "Result",
+    "DivergenceWarning",
+    "BatchResult",
+    "State",
+    "RLS",
+    "Constraints",
+    "Actuator",
+    "analysis",
+    "identify",
+    "baselines",
+    "disturbances",
+    "oracle",
+    "paper_cases",
+    "paper_case",
+    "PaperCase",
+    "get_include",
+    "get_cmake_dir",
+]
 
 # The library's tools beside the controller: attributes of the package, imported on first use (PEP 562), so that
 # `import ipilc` imports neither SciPy's signal and sparse modules nor matplotlib. `ipilc reproduce` and
@@ -110,6 +130,11 @@ def paper_case(name: str) -> PaperCase:
     """
     for c in paper_cases:
         if c["name"] == name:
-            return PaperCase(name, Carima(c["a"], c["b"]), PointToPoint(c["times"], c["values"], c["T"]),
-                             {k: c[k] for k in ("N", "M", "Q", "S")}, c["lambda0"])
+            return PaperCase(
+                name,
+                Carima(c["a"], c["b"]),
+                PointToPoint(c["times"], c["values"], c["T"]),
+                {k: c[k] for k in ("N", "M", "Q", "S")},
+                c["lambda0"],
+            )
     raise ValueError(f"no paper case {name!r}; the cases are {[c['name'] for c in paper_cases]}")

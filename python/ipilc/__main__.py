@@ -16,13 +16,16 @@ def demo(args: argparse.Namespace) -> int:
     case = ipilc.paper_case("stable")
     ctl = ipilc.IPILC(case.model, **case.tuning)
     start = time.perf_counter()
-    ur = ctl.run(case.task, args.iterations, reference="updating", lambda0=case.lambda0,
-                 initial_reference=args.initial_reference)
+    ur = ctl.run(
+        case.task, args.iterations, reference="updating", lambda0=case.lambda0, initial_reference=args.initial_reference
+    )
     fr = ctl.run(case.task, args.iterations, reference="fixed", initial_reference=args.initial_reference)
     elapsed = time.perf_counter() - start
-    print(f"IPILC on the paper's stable case: A = 1 {case.model.a[0]:+g} q^-1 {case.model.a[1]:+g} q^-2, "
-          f"B = {case.model.b[0]:g} q^-1 {case.model.b[1]:+g} q^-2, points {case.task.times.tolist()}, "
-          f"initial reference '{args.initial_reference}'")
+    print(
+        f"IPILC on the paper's stable case: A = 1 {case.model.a[0]:+g} q^-1 {case.model.a[1]:+g} q^-2, "
+        f"B = {case.model.b[0]:g} q^-1 {case.model.b[1]:+g} q^-2, points {case.task.times.tolist()}, "
+        f"initial reference '{args.initial_reference}'"
+    )
     print(f"{'k':>3} {'E_p updating':>14} {'E_p fixed':>14}")
     for k in range(args.iterations):
         print(f"{k + 1:>3} {ur.errors[k]:>14.4e} {fr.errors[k]:>14.4e}")
@@ -82,8 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--iterations", type=positive_int, default=30)
     p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
     p.set_defaults(func=demo)
-    p = sub.add_parser("reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; "
-                                         "Fig. 9, the learning gain")
+    p = sub.add_parser(
+        "reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; Fig. 9, the learning gain"
+    )
     p.add_argument("--out", type=writable_dir, default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
     p.set_defaults(func=reproduce)
     p = sub.add_parser("bench", help="step time (C++), run time vs the oracle, cost against T vs lifted methods")

@@ -146,8 +146,10 @@ def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     M = integer("M", M)
     Q, S = weight("Q", Q, N), weight("S", S, M)
     gamma = number("gamma", gamma)
-    core(_core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma)),
-         f"got N = {N}, M = {M}, gamma = {gamma:g}")
+    core(
+        _core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma)),
+        f"got N = {N}, M = {M}, gamma = {gamma:g}",
+    )
     return model, N, M, Q, S, gamma
 
 
@@ -179,8 +181,9 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     return iterations, plant, w
 
 
-def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference,
-              plant, disturbance, keep="all"):
+def check_run(
+    model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference, plant, disturbance, keep="all"
+):
     """Coerce and check the arguments of run(); returns (iterations, lambda0 to apply, initial
     reference, plant, w or None). Shared by IPILC and the oracle.
     """
@@ -195,15 +198,20 @@ def check_run(model: Carima, task: PointToPoint, iterations, reference, lambda0,
     core(settings(reference, lam).check(), f"got {lambda0!r:.40}")
     if isinstance(initial_reference, str):
         if initial_reference not in INITIAL_REFERENCES:
-            raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
-                             f"got {initial_reference!r}")
+            raise ValueError(
+                f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
+                f"got {initial_reference!r}"
+            )
     else:
         initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
         core(_core.check_range(_core.Status.reference, initial_reference, task.s))
     delay = model.delay
     if task.times[0] <= delay:
-        warnings.warn(f"critical time t_1 = {task.times[0]} lies within the model's input delay "
-                      f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt", stacklevel=3)
+        warnings.warn(
+            f"critical time t_1 = {task.times[0]} lies within the model's input delay "
+            f"(y(t) for t <= {delay} does not depend on u): its target cannot be learnt",
+            stacklevel=3,
+        )
     return iterations, lam, initial_reference, plant, w
 
 
@@ -222,8 +230,9 @@ class Start:
         return cls(state.u, state.y, state.reference, state.iteration)
 
 
-def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch,
-                state: State | None) -> Start:
+def check_start(
+    ctl, task: PointToPoint, reference: str, lam: float, initial_reference, initial_batch, state: State | None
+) -> Start:
     """The start of a run or an Online: from rest, from a recorded batch (u0, y0), or from a State
     that belongs to this design, task and reference. Shared by IPILC and the oracle."""
     from .state import State
@@ -233,8 +242,10 @@ def check_start(ctl, task: PointToPoint, reference: str, lam: float, initial_ref
         if not isinstance(state, State):
             raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")
         if initial_batch is not None or initial_reference is not None:
-            raise ValueError("state= holds the batch memory and the reference: give neither initial_batch nor "
-                             "initial_reference with it")
+            raise ValueError(
+                "state= holds the batch memory and the reference: give neither initial_batch nor "
+                "initial_reference with it"
+            )
         state.check(ctl, task, reference, lam)
         return Start.of(state)
     r_init = "smooth" if initial_reference is None else initial_reference
@@ -301,5 +312,7 @@ def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) 
     need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
     have = PHYSICAL_MEMORY
     if have is not None and need > have:
-        raise ValueError(f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
-                         f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration")
+        raise ValueError(
+            f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
+            f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration"
+        )

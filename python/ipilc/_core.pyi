@@ -118,8 +118,9 @@ class Settings:
     lambda0: float
     start: Start
     divergence: float
-    def __init__(self, *, reference: ReferenceMode = ..., lambda0: float = ..., start: Start = ...,
-                 divergence: float = ...) -> None: ...
+    def __init__(
+        self, *, reference: ReferenceMode = ..., lambda0: float = ..., start: Start = ..., divergence: float = ...
+    ) -> None: ...
     def check(self) -> Status: ...
 
 class Carima:
@@ -146,8 +147,14 @@ class Task:
     def check(self) -> Status: ...
 
 class Constraints:
-    def __init__(self, *, u_min: npt.ArrayLike | None = ..., u_max: npt.ArrayLike | None = ...,
-                 du_max: npt.ArrayLike | None = ..., v_max: npt.ArrayLike | None = ...) -> None: ...
+    def __init__(
+        self,
+        *,
+        u_min: npt.ArrayLike | None = ...,
+        u_max: npt.ArrayLike | None = ...,
+        du_max: npt.ArrayLike | None = ...,
+        v_max: npt.ArrayLike | None = ...,
+    ) -> None: ...
     def check(self, T: int) -> Status: ...
 
 class Actuator:
@@ -163,8 +170,9 @@ class Actuator:
     def check(self) -> Status: ...
 
 class RlsSettings:
-    def __init__(self, forgetting: float = ..., initial_covariance: float = ...,
-                 min_information: float = ...) -> None: ...
+    def __init__(
+        self, forgetting: float = ..., initial_covariance: float = ..., min_information: float = ...
+    ) -> None: ...
     @property
     def forgetting(self) -> float: ...
     @property
@@ -179,15 +187,32 @@ def check_memory(y: npt.ArrayLike, u: npt.ArrayLike, s: int) -> Status: ...
 def check_range(what: Status, x: npt.ArrayLike, s: int) -> Status: ...
 def signal_limit(s: int) -> float: ...
 def gains(model: Carima, tuning: Tuning, limit: int) -> _Gains: ...
-def initial_reference(mode: str, times: npt.ArrayLike, values: npt.ArrayLike, T: int,
-                      start: float = ...) -> npt.NDArray[np.float64]: ...
-def run(model: Carima, tuning: Tuning, task: Task, settings: Settings, *, initial_reference: npt.ArrayLike,
-        iterations: int, keep: int, plant: Carima, disturbance: npt.ArrayLike | None = ...,
-        noise: npt.ArrayLike | None = ..., u0: npt.ArrayLike | None = ..., y0: npt.ArrayLike | None = ...,
-        constraints: Constraints | None = ..., actuator: Actuator | None = ..., adapt: RlsSettings | None = ...,
-        stop: bool = ..., float32: bool = ...) -> _RunOutput: ...
-def sample_qp(W: npt.ArrayLike, vstar: npt.ArrayLike, up: npt.ArrayLike, u_last: float,
-              constraints: Constraints) -> tuple[npt.NDArray[np.float64], int, int, bool, float]: ...
+def initial_reference(
+    mode: str, times: npt.ArrayLike, values: npt.ArrayLike, T: int, start: float = ...
+) -> npt.NDArray[np.float64]: ...
+def run(
+    model: Carima,
+    tuning: Tuning,
+    task: Task,
+    settings: Settings,
+    *,
+    initial_reference: npt.ArrayLike,
+    iterations: int,
+    keep: int,
+    plant: Carima,
+    disturbance: npt.ArrayLike | None = ...,
+    noise: npt.ArrayLike | None = ...,
+    u0: npt.ArrayLike | None = ...,
+    y0: npt.ArrayLike | None = ...,
+    constraints: Constraints | None = ...,
+    actuator: Actuator | None = ...,
+    adapt: RlsSettings | None = ...,
+    stop: bool = ...,
+    float32: bool = ...,
+) -> _RunOutput: ...
+def sample_qp(
+    W: npt.ArrayLike, vstar: npt.ArrayLike, up: npt.ArrayLike, u_last: float, constraints: Constraints
+) -> tuple[npt.NDArray[np.float64], int, int, bool, float]: ...
 
 class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]
@@ -198,13 +223,24 @@ class _Spectrum(TypedDict):
     norm: float
 
 def spectrum(W: npt.ArrayLike) -> _Spectrum: ...
-def batch_map(model: Carima, tuning: Tuning, task: Task, settings: Settings, plant: Carima,
-              E: npt.ArrayLike) -> _BatchMap: ...
+def batch_map(
+    model: Carima, tuning: Tuning, task: Task, settings: Settings, plant: Carima, E: npt.ArrayLike
+) -> _BatchMap: ...
 
 class Online:
-    def __init__(self, model: Carima, tuning: Tuning, task: Task, settings: Settings, *,
-                 initial_reference: npt.ArrayLike, u0: npt.ArrayLike | None = ..., y0: npt.ArrayLike | None = ...,
-                 constraints: Constraints | None = ..., adapt: RlsSettings | None = ...) -> None: ...
+    def __init__(
+        self,
+        model: Carima,
+        tuning: Tuning,
+        task: Task,
+        settings: Settings,
+        *,
+        initial_reference: npt.ArrayLike,
+        u0: npt.ArrayLike | None = ...,
+        y0: npt.ArrayLike | None = ...,
+        constraints: Constraints | None = ...,
+        adapt: RlsSettings | None = ...,
+    ) -> None: ...
     def begin_batch(self) -> None: ...
     def step(self, y: float) -> float: ...
     def end_batch(self, y: float) -> float: ...

@@ -65,11 +65,19 @@ class _Map:
     def __call__(self, E: np.ndarray) -> np.ndarray:
         """Rows of E as e_k; rows of the result e_{k+1}. ValueError if a batch lost samples."""
         c = self.ctl
-        out = _core.batch_map(c.model._as_core(), c._tuning(), self.task._as_core(), settings(self.reference, self.lambda0),
-                              self.plant._as_core(), np.ascontiguousarray(E, dtype=float))
+        out = _core.batch_map(
+            c.model._as_core(),
+            c._tuning(),
+            self.task._as_core(),
+            settings(self.reference, self.lambda0),
+            self.plant._as_core(),
+            np.ascontiguousarray(E, dtype=float),
+        )
         if out["faults"].any():
-            raise OverflowError("a batch of the map overflowed (the output left the core's signal range): the in-batch "
-                                "loop on this plant is violently unstable")
+            raise OverflowError(
+                "a batch of the map overflowed (the output left the core's signal range): the in-batch "
+                "loop on this plant is violently unstable"
+            )
         return out["map"]
 
 
@@ -138,8 +146,10 @@ class Convergence:
     def __repr__(self) -> str:
         norm = "None" if self.norm is None else f"{self.norm:.4g}"
         on = f", worst plant {self.worst} of {len(self.cases)}" if self.cases else ""
-        return (f"Convergence(rho={self.rho:.6g}, norm={norm}, converges={self.converges}, "
-                f"monotone={self.monotone}, method={self.method!r}{on})")
+        return (
+            f"Convergence(rho={self.rho:.6g}, norm={norm}, converges={self.converges}, "
+            f"monotone={self.monotone}, method={self.method!r}{on})"
+        )
 
     def predicted(self, iterations: int = 30) -> np.ndarray:
         """E_p(1..iterations) of eq. (25) from the map, from the run's first reference.
@@ -218,16 +228,26 @@ class Convergence:
         circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
         ax0.plot(circle.real, circle.imag, "k:", lw=1, label="|z| = 1")
         ax0.plot(self.eigenvalues.real, self.eigenvalues.imag, "x", label="eigenvalues of W")
-        ax0.set(xlabel="Re", ylabel="Im", aspect="equal",
-                title=f"rho = {self.rho:.4g}" + ("" if self.norm is None else f", ||W|| = {self.norm:.4g}"))
+        ax0.set(
+            xlabel="Re",
+            ylabel="Im",
+            aspect="equal",
+            title=f"rho = {self.rho:.4g}" + ("" if self.norm is None else f", ||W|| = {self.norm:.4g}"),
+        )
         ax0.legend(loc="upper right", fontsize=8)
         k = np.arange(1, iterations + 1)
         ax1.semilogy(k, _positive(self.predicted(iterations)), "-", label="predicted (map)")
         if simulate:
             m = self._map
-            run = m.ctl.run(m.task, iterations, reference=m.reference,
-                            lambda0=m.lambda0 if m.reference == "updating" else DEFAULTS["lambda0"],
-                            initial_reference=np.r_[0.0, self._e1], plant=m.plant, on_divergence="ignore")
+            run = m.ctl.run(
+                m.task,
+                iterations,
+                reference=m.reference,
+                lambda0=m.lambda0 if m.reference == "updating" else DEFAULTS["lambda0"],
+                initial_reference=np.r_[0.0, self._e1],
+                plant=m.plant,
+                on_divergence="ignore",
+            )
             ax1.semilogy(k, _positive(run.errors), "o", ms=3, label="simulated (IPILC.run)")
         ax1.set(xlabel="iteration k", ylabel="E_p(k), eq. (25)")
         ax1.legend(fontsize=8)
@@ -250,7 +270,7 @@ def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
             return float("inf") if not np.isfinite(norm) else 0.0
         logs[k] = np.log(norm)
         e /= norm
-    return float(np.exp(logs[POWER_BATCHES // 2:].mean()))
+    return float(np.exp(logs[POWER_BATCHES // 2 :].mean()))
 
 
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
@@ -286,19 +306,28 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
         op = LinearOperator((R, R), matvec=reach, dtype=float)
         k = min(ARPACK_EIGENVALUES, R - 2)
         try:
-            eig = eigs(op, k=k, which="LM", ncv=min(R, 40), maxiter=30, tol=1e-10, return_eigenvectors=False,
-                       v0=np.ones(R))
+            eig = eigs(
+                op, k=k, which="LM", ncv=min(R, 40), maxiter=30, tol=1e-10, return_eigenvectors=False, v0=np.ones(R)
+            )
         except ArpackNoConvergence:
             return Convergence(_power(reach, R), None, np.array([], complex), "power", m.plant, m, e1)
         eig = eig[np.argsort(-np.abs(eig))]
         return Convergence(float(np.abs(eig[0])), None, eig, method, m.plant, m, e1)
     except OverflowError:
-        return Convergence(float("inf"), None if method == "arpack" else float("inf"), np.array([], complex),
-                           method, m.plant, m, e1)
+        return Convergence(
+            float("inf"), None if method == "arpack" else float("inf"), np.array([], complex), method, m.plant, m, e1
+        )
 
 
-def convergence(ctl: IPILC, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
-                plant=None, initial_reference=None, method: str = "auto") -> Convergence:
+def convergence(
+    ctl: IPILC,
+    task: PointToPoint,
+    reference: str = "updating",
+    lambda0: float = DEFAULTS["lambda0"],
+    plant=None,
+    initial_reference=None,
+    method: str = "auto",
+) -> Convergence:
     """The convergence certificate of a design: rho(W), ||W||_2 and the predicted E_p, before a run.
 
     Parameters
@@ -407,8 +436,9 @@ def _shifted(model: Carima, gain: float, delay: int, a_factor=None, b_factor=Non
     return Carima(a, b, dt=model.dt)
 
 
-def plant_set(model, gain=None, delay=None, coefficients=None, samples: int | None = None, seed=None,
-              sigma: float = 1.0) -> list[Carima]:
+def plant_set(
+    model, gain=None, delay=None, coefficients=None, samples: int | None = None, seed=None, sigma: float = 1.0
+) -> list[Carima]:
     """Plants around a nominal model, for a robust certificate (``convergence(..., plant=set)``).
 
     Parameters
@@ -446,13 +476,14 @@ def plant_set(model, gain=None, delay=None, coefficients=None, samples: int | No
         if samples is None:
             raise ValueError("plants from a fitted model are drawn: give samples=")
         if gain is not None or delay is not None or coefficients is not None:
-            raise ValueError("with a fitted model, the plants come from its covariance: give no gain, delay or "
-                             "coefficients")
+            raise ValueError(
+                "with a fitted model, the plants come from its covariance: give no gain, delay or coefficients"
+            )
         samples = integer("samples", samples, 1)
         sigma = number("sigma", sigma)
         if not (np.isfinite(sigma) and sigma > 0):
             raise ValueError(f"sigma = {sigma} must be finite and > 0")
-        thetas = rng.multivariate_normal(model.parameters, sigma ** 2 * model.covariance, size=samples)
+        thetas = rng.multivariate_normal(model.parameters, sigma**2 * model.covariance, size=samples)
         na, dead = model.na, model.delay
         return [Carima(th[:na], np.r_[np.zeros(dead), th[na:]], dt=model.model.dt) for th in thetas]
     if not isinstance(model, Carima):
@@ -498,8 +529,12 @@ def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: fl
     k = cert.iterations_to(tol) if cert.converges else None
     norms = [c.norm for c in cert.cases] if cert.cases else [cert.norm]
     known = [n for n in norms if n is not None]
-    row.update(rho=cert.rho, norm=max(known) if len(known) == len(norms) else np.nan,
-               iterations=np.nan if k is None else k, worst=-1 if cert.worst is None else cert.worst)
+    row.update(
+        rho=cert.rho,
+        norm=max(known) if len(known) == len(norms) else np.nan,
+        iterations=np.nan if k is None else k,
+        worst=-1 if cert.worst is None else cert.worst,
+    )
     return row
 
 
@@ -535,7 +570,7 @@ def map_on(executor, fn: Callable, items: list, tasks: int | None = None) -> lis
     if hasattr(executor, "get_executor"):  # a dask.distributed Client (its workers run BLAS on one thread)
         executor = executor.get_executor()
     size = 1 if tasks is None else max(1, -(-len(items) // tasks))
-    chunks = [items[i:i + size] for i in range(0, len(items), size)]
+    chunks = [items[i : i + size] for i in range(0, len(items), size)]
     with threadpool_limits(1):  # one BLAS thread per task: threads of this process share the cores
         return [y for part in executor.map(functools.partial(_apply, fn), chunks) for y in part]
 
@@ -581,9 +616,21 @@ def _table(rows: list[dict]):
     return pd.DataFrame(rows, columns=columns)
 
 
-def tune(model: Carima, task: PointToPoint, plants=None, N=DEFAULTS["N"], M=DEFAULTS["M"], Q=DEFAULTS["Q"],
-         S=DEFAULTS["S"], lambda0=DEFAULTS["lambda0"], gamma=DEFAULTS["gamma"], reference: str = "updating",
-         objective: str = "rho", tol: float = 1e-6, executor=None) -> Tuned:
+def tune(
+    model: Carima,
+    task: PointToPoint,
+    plants=None,
+    N=DEFAULTS["N"],
+    M=DEFAULTS["M"],
+    Q=DEFAULTS["Q"],
+    S=DEFAULTS["S"],
+    lambda0=DEFAULTS["lambda0"],
+    gamma=DEFAULTS["gamma"],
+    reference: str = "updating",
+    objective: str = "rho",
+    tol: float = 1e-6,
+    executor=None,
+) -> Tuned:
     """The best tuning over a grid, by its convergence certificate, serially, on threads or a cluster.
 
     Parameters

@@ -37,9 +37,19 @@ from .constraints import Constraints
 from .model import Carima, PointToPoint
 from .results import BatchResult
 
-__all__ = ["GradientP2P", "NormOptimalP2P", "ConstrainedNormOptimalP2P", "LiftedResult", "ConstrainedLiftedResult",
-           "LiftedMatrixError", "LiftedOverflowError", "LiftedTooLargeError", "LiftedSolverError", "lifted_matrix",
-           "point_rows"]
+__all__ = [
+    "GradientP2P",
+    "NormOptimalP2P",
+    "ConstrainedNormOptimalP2P",
+    "LiftedResult",
+    "ConstrainedLiftedResult",
+    "LiftedMatrixError",
+    "LiftedOverflowError",
+    "LiftedTooLargeError",
+    "LiftedSolverError",
+    "lifted_matrix",
+    "point_rows",
+]
 MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
 LIFTED = ("rows", "full")
 
@@ -102,10 +112,12 @@ def _markov(model: Carima, count: int) -> np.ndarray:
     g = model.markov(count)  # lfilter: overflow gives inf/NaN silently
     if not np.all(np.isfinite(g)):
         t = int(np.argmax(~np.isfinite(g))) + 1
-        raise LiftedOverflowError(f"Markov parameter g_{t} of the lifted matrix is not finite (|g_{t - 1}| = "
-                                  f"{abs(g[t - 2]) if t > 1 else 0.0:.3g}): the plant is unstable and g_t "
-                                  f"exceeds the double range before t = {count}; a lifted model cannot "
-                                  "represent this batch")
+        raise LiftedOverflowError(
+            f"Markov parameter g_{t} of the lifted matrix is not finite (|g_{t - 1}| = "
+            f"{abs(g[t - 2]) if t > 1 else 0.0:.3g}): the plant is unstable and g_t "
+            f"exceeds the double range before t = {count}; a lifted model cannot "
+            "represent this batch"
+        )
     return g
 
 
@@ -138,15 +150,18 @@ def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> n
     max_bytes = integer("max_bytes", max_bytes, 0)
     need = 8 * T * T
     if need > max_bytes:
-        raise LiftedTooLargeError(f"the full lifted matrix for T = {T} needs {need / 2**20:.4g} MiB "
-                                  f"(8 T^2 bytes), above the cap of {max_bytes / 2**20:.4g} MiB; "
-                                  "use the point rows (lifted='rows') or raise max_bytes")
+        raise LiftedTooLargeError(
+            f"the full lifted matrix for T = {T} needs {need / 2**20:.4g} MiB "
+            f"(8 T^2 bytes), above the cap of {max_bytes / 2**20:.4g} MiB; "
+            "use the point rows (lifted='rows') or raise max_bytes"
+        )
     g = _markov(model, T)
     return toeplitz(g, np.zeros(T))
 
 
-def point_rows(model: Carima, task: PointToPoint, lifted: str = "rows",
-               max_bytes: int = MAX_LIFTED_BYTES) -> np.ndarray:
+def point_rows(
+    model: Carima, task: PointToPoint, lifted: str = "rows", max_bytes: int = MAX_LIFTED_BYTES
+) -> np.ndarray:
     """``G_p = Phi G``: the rows ``t_1..t_s`` of the lifted matrix, ``y(t_i) = G_p[i] . u(0..T-1)``.
 
     Parameters
@@ -177,8 +192,12 @@ def point_rows(model: Carima, task: PointToPoint, lifted: str = "rows",
 def _gram(Gp: np.ndarray) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore"):
         P = Gp @ Gp.T
-    return _require_finite(P, "G_p G_p' (s x s)", "the lifted rows are too large to square in double "
-                           "precision (unstable plant, late critical points); the lifted gain cannot be formed")
+    return _require_finite(
+        P,
+        "G_p G_p' (s x s)",
+        "the lifted rows are too large to square in double "
+        "precision (unstable plant, late critical points); the lifted gain cannot be formed",
+    )
 
 
 class _LiftedP2P:
@@ -221,8 +240,9 @@ class _LiftedP2P:
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.model!r}{self._params()}, lifted={self.lifted!r})"
 
-    def run(self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None,
-            keep: str = "all") -> LiftedResult:
+    def run(
+        self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None, keep: str = "all"
+    ) -> LiftedResult:
         """Run batches k = 1..iterations of the lifted law against a simulated plant.
 
         Parameters
@@ -258,14 +278,18 @@ class _LiftedP2P:
                 u = step(k, u, e)
                 y = plant.simulate(u, None if w is None else w[k])
             _require_finite(u, f"input u of iteration {k + 1}", "the lifted update overflowed")
-            _require_finite(y, f"plant output y(0..{task.T}) of iteration {k + 1}",
-                            "an unstable plant run without feedback overflows the double range within the batch")
+            _require_finite(
+                y,
+                f"plant output y(0..{task.T}) of iteration {k + 1}",
+                "an unstable plant run without feedback overflows the double range within the batch",
+            )
             e = task.values - y[task.times]
             E[k] = e
             if keep == "all" or k == iterations - 1:
                 Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u
-        return self._result(step, errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep),
-                            task=task, point_errors=E)
+        return self._result(
+            step, errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep), task=task, point_errors=E
+        )
 
 
 class GradientP2P(_LiftedP2P):
@@ -290,8 +314,9 @@ class GradientP2P(_LiftedP2P):
     True
     """
 
-    def __init__(self, model: Carima, beta: float | None = None, *, lifted: str = "rows",
-                 max_bytes: int = MAX_LIFTED_BYTES):
+    def __init__(
+        self, model: Carima, beta: float | None = None, *, lifted: str = "rows", max_bytes: int = MAX_LIFTED_BYTES
+    ):
         super().__init__(model, lifted, max_bytes)
         if beta is not None and not (np.isfinite(number("beta", beta)) and beta > 0):
             raise ValueError(f"beta must be a positive finite number or None, got {beta}")
@@ -356,8 +381,9 @@ class NormOptimalP2P(_LiftedP2P):
         See :func:`lifted_matrix`.
     """
 
-    def __init__(self, model: Carima, q=1.0, r: float = 1.0, *, lifted: str = "rows",
-                 max_bytes: int = MAX_LIFTED_BYTES):
+    def __init__(
+        self, model: Carima, q=1.0, r: float = 1.0, *, lifted: str = "rows", max_bytes: int = MAX_LIFTED_BYTES
+    ):
         super().__init__(model, lifted, max_bytes)
         self.q, self.r = _weights(q, r)
 
@@ -415,10 +441,14 @@ def _status(solution) -> str:
     return str(status)
 
 
-_INFEASIBLE = ("the bounds admit no input (from u_{k-1}, u_0 = 0: each u(t) must be within v_max(t) of it, "
-               "in [u_min(t), u_max(t)] and within du_max(t) of u(t-1), u(-1) = 0)")
-_ILL = ("the lifted rows may be too badly scaled for the solver (an unstable plant: |g_t| grows like "
-        "|pole|^t over the batch)")
+_INFEASIBLE = (
+    "the bounds admit no input (from u_{k-1}, u_0 = 0: each u(t) must be within v_max(t) of it, "
+    "in [u_min(t), u_max(t)] and within du_max(t) of u(t-1), u(-1) = 0)"
+)
+_ILL = (
+    "the lifted rows may be too badly scaled for the solver (an unstable plant: |g_t| grows like "
+    "|pole|^t over the batch)"
+)
 
 
 class _BatchQP:
@@ -469,18 +499,23 @@ class _BatchQP:
             try:
                 solution = self.qpsolvers.solve_problem(problem, solver=self.solver, **self.settings)
             except Exception as err:  # e.g. OSQP's failed KKT factorisation (entries ~1e100, unstable plant)
-                raise LiftedSolverError(f"{self.solver} failed on the QP of iteration {k + 1} "
-                                        f"({type(err).__name__}: {err}); {_ILL}") from err
+                raise LiftedSolverError(
+                    f"{self.solver} failed on the QP of iteration {k + 1} ({type(err).__name__}: {err}); {_ILL}"
+                ) from err
         self.times.append(time.perf_counter() - start)
         status = _status(solution)
         self.status.append(status)
         x = solution.x
         if not solution.found or x is None or not np.all(np.isfinite(x)):
-            hint = (_INFEASIBLE if "infeasib" in status.lower() else
-                    f"{_ILL}, or the solver stopped at its iteration limit (QP_SETTINGS)")
-            raise LiftedSolverError(f"{self.solver} found no solution for the QP of iteration {k + 1} "
-                                    f"(status {status!r}): {hint}")
-        return u + x[:self.T]
+            hint = (
+                _INFEASIBLE
+                if "infeasib" in status.lower()
+                else f"{_ILL}, or the solver stopped at its iteration limit (QP_SETTINGS)"
+            )
+            raise LiftedSolverError(
+                f"{self.solver} found no solution for the QP of iteration {k + 1} (status {status!r}): {hint}"
+            )
+        return u + x[: self.T]
 
 
 class ConstrainedNormOptimalP2P(_LiftedP2P):
@@ -535,8 +570,17 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
     (True, 'solved')
     """
 
-    def __init__(self, model: Carima, constraints: Constraints, q=1.0, r: float = 1.0, *, lifted: str = "rows",
-                 max_bytes: int = MAX_LIFTED_BYTES, solver: str = "osqp"):
+    def __init__(
+        self,
+        model: Carima,
+        constraints: Constraints,
+        q=1.0,
+        r: float = 1.0,
+        *,
+        lifted: str = "rows",
+        max_bytes: int = MAX_LIFTED_BYTES,
+        solver: str = "osqp",
+    ):
         super().__init__(model, lifted, max_bytes)
         if not isinstance(constraints, Constraints):
             raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
@@ -567,14 +611,17 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
         NotImplementedError
             Always.
         """
-        raise NotImplementedError("ConstrainedNormOptimalP2P has no linear gain: its update is a QP; "
-                                  "NormOptimalP2P(model, q, r).gain(task) is its unconstrained one")
+        raise NotImplementedError(
+            "ConstrainedNormOptimalP2P has no linear gain: its update is a QP; "
+            "NormOptimalP2P(model, q, r).gain(task) is its unconstrained one"
+        )
 
     def _stepper(self, task: PointToPoint) -> _BatchQP:
         qpsolvers = _qpsolvers()
         if self.solver not in qpsolvers.available_solvers:
-            raise ValueError(f"solver {self.solver!r} is not one of qpsolvers' available solvers "
-                             f"{qpsolvers.available_solvers}")
+            raise ValueError(
+                f"solver {self.solver!r} is not one of qpsolvers' available solvers {qpsolvers.available_solvers}"
+            )
         bounds = self.constraints.arrays(task.T)  # ValueError naming a bound of the wrong length
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
         Q = positive_definite("q", weight("q", self.q, task.s))
@@ -584,8 +631,9 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
     def _result(self, step, **fields) -> ConstrainedLiftedResult:
         return ConstrainedLiftedResult(**fields, solve_time=np.array(step.times), status=tuple(step.status))
 
-    def run(self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None,
-            keep: str = "all") -> ConstrainedLiftedResult:
+    def run(
+        self, task: PointToPoint, iterations: int, plant: Carima | None = None, disturbance=None, keep: str = "all"
+    ) -> ConstrainedLiftedResult:
         """Run batches k = 1..iterations, each input the solution of the batch QP, against a simulated plant.
 
         Parameters

@@ -40,8 +40,10 @@ QUICK_MEMORY_CAP = 256 * 2**20
 METHODS = ("ipilc", "gradient_rows", "gradient_full", "normopt_rows", "normopt_full")
 CASES = ("stable", "unstable")
 # The C++ benchmark is built from the source tree (not installed with the wheel), then named by $IPILC_BENCH.
-BUILD_BENCH = ("cmake -S . -B build/bench -DCMAKE_BUILD_TYPE=Release -DIPILC_BUILD_TESTS=OFF "
-               "-DIPILC_BUILD_FIRMWARE_SIM=OFF && cmake --build build/bench --target ipilc_bench")
+BUILD_BENCH = (
+    "cmake -S . -B build/bench -DCMAKE_BUILD_TYPE=Release -DIPILC_BUILD_TESTS=OFF "
+    "-DIPILC_BUILD_FIRMWARE_SIM=OFF && cmake --build build/bench --target ipilc_bench"
+)
 
 
 def find_binary() -> Path | None:
@@ -55,9 +57,11 @@ def require_binary() -> Path:
     binary = find_binary()
     if binary is None or not binary.is_file():
         where = "IPILC_BENCH is not set" if binary is None else f"IPILC_BENCH={binary} is not a file"
-        raise FileNotFoundError(f"the C++ benchmark ipilc_bench is not part of the wheel ({where}); build it in the "
-                                f"source tree with\n  {BUILD_BENCH}\nthen set "
-                                "IPILC_BENCH=$PWD/build/bench/cpp/bench/ipilc_bench")
+        raise FileNotFoundError(
+            f"the C++ benchmark ipilc_bench is not part of the wheel ({where}); build it in the "
+            f"source tree with\n  {BUILD_BENCH}\nthen set "
+            "IPILC_BENCH=$PWD/build/bench/cpp/bench/ipilc_bench"
+        )
     return binary
 
 
@@ -72,31 +76,44 @@ def cpu_model() -> str:
 
 
 def machine() -> dict:
-    return {"cpu": cpu_model(), "cores": os.cpu_count(), "load_average": list(os.getloadavg()),
-            "python": platform.python_version(), "numpy": np.__version__,
-            "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+    return {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+    }
 
 
 def cpp_steps(quick: bool) -> dict:
     """ns per step from ipilc_bench (its JSON, verbatim)."""
     binary = require_binary()
-    out = subprocess.run([str(binary)] + (["--quick"] if quick else []), capture_output=True, text=True,
-                         check=True, timeout=600)
+    out = subprocess.run(
+        [str(binary)] + (["--quick"] if quick else []), capture_output=True, text=True, check=True, timeout=600
+    )
     return json.loads(out.stdout)
 
 
 def constrained_summary(cs: dict) -> dict:
     """The headline numbers of the constrained step (ipilc_bench's "constrained", in full in res["cpp"])."""
     ps = cs["per_step_ns"]
-    return {"step_ns_unconstrained": cs["step_ns"]["unconstrained"], "step_ns_inactive": cs["step_ns"]["inactive"],
-            "ratio_inactive_vs_unconstrained": cs["ratio_inactive_vs_unconstrained"],
-            "step_ns_active": cs["step_ns"]["active"], "per_step_median_ns": ps["median"],
-            "per_step_p99_ns": ps["p99"], "per_step_max_ns": ps["max"],
-            "worst_sample_median_ns": ps["worst_sample_median"], "qp_sample_median_ns": ps["active_sample_median"],
-            "active_samples_per_batch": cs["samples_per_batch"]["qp_ran"]["mean"],
-            "active_samples_per_batch_max": cs["samples_per_batch"]["qp_ran"]["max"],
-            "qp_iterations_mean": cs["qp_iterations"]["mean"], "qp_iterations_max": cs["qp_iterations"]["max"],
-            "qp_ns": cs["qp_ns"]["median"]}
+    return {
+        "step_ns_unconstrained": cs["step_ns"]["unconstrained"],
+        "step_ns_inactive": cs["step_ns"]["inactive"],
+        "ratio_inactive_vs_unconstrained": cs["ratio_inactive_vs_unconstrained"],
+        "step_ns_active": cs["step_ns"]["active"],
+        "per_step_median_ns": ps["median"],
+        "per_step_p99_ns": ps["p99"],
+        "per_step_max_ns": ps["max"],
+        "worst_sample_median_ns": ps["worst_sample_median"],
+        "qp_sample_median_ns": ps["active_sample_median"],
+        "active_samples_per_batch": cs["samples_per_batch"]["qp_ran"]["mean"],
+        "active_samples_per_batch_max": cs["samples_per_batch"]["qp_ran"]["max"],
+        "qp_iterations_mean": cs["qp_iterations"]["mean"],
+        "qp_iterations_max": cs["qp_iterations"]["max"],
+        "qp_ns": cs["qp_ns"]["median"],
+    }
 
 
 LIMIT_TS = (100, 1000, 10000)  # whole constrained runs against the lifted QP
@@ -156,8 +173,13 @@ def python_runs(quick: bool) -> dict:
     n_run, n_oracle = (51, REPS) if quick else (501, 9)
     run_s = median_seconds(run, n_run)
     oracle_s = median_seconds(oracle, n_oracle)
-    return {"run_us": run_s * 1e6, "oracle_us": oracle_s * 1e6, "oracle_ratio": oracle_s / run_s,
-            "run_reps": n_run, "oracle_reps": n_oracle}
+    return {
+        "run_us": run_s * 1e6,
+        "oracle_us": oracle_s * 1e6,
+        "oracle_ratio": oracle_s / run_s,
+        "run_reps": n_run,
+        "oracle_reps": n_oracle,
+    }
 
 
 def _qp_rows(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, window: dict, kept: int):
@@ -196,7 +218,8 @@ def batch_qps(cpp: dict) -> tuple[list, float]:
     cons = ipilc.Constraints(u_min=b["u_min"], u_max=b["u_max"], du_max=b["du_max"])
     k = int(c["qp_ns"]["batch"])
     res = ipilc.IPILC(case.model, **case.tuning, constraints=cons).run(
-        case.task, k + 1, lambda0=case.lambda0, initial_reference="smooth")
+        case.task, k + 1, lambda0=case.lambda0, initial_reference="smooth"
+    )
     ora = oracle.IPILC(case.model, **case.tuning, constraints=cons)
     T = case.task.T
     ym = res.y_measured if res.y_measured is not None else res.y
@@ -213,17 +236,19 @@ def batch_qps(cpp: dict) -> tuple[list, float]:
         K, e, W = ora.law(t, T, r, y_prev, dy, v)
         Mt = W.shape[0]
         vstar = ora.gamma * (K @ e)
-        window = {name: np.ascontiguousarray(a[t: t + Mt]) for name, a in bounds.items()}
-        given = _core.Constraints(**{name: window[name] for name in ("u_min", "u_max", "du_max", "v_max")
-                                     if getattr(cons, name) is not None})
-        up, u_last = np.ascontiguousarray(u_prev[t: t + Mt]), float(u[t - 1]) if t else 0.0
+        window = {name: np.ascontiguousarray(a[t : t + Mt]) for name, a in bounds.items()}
+        given = _core.Constraints(
+            **{name: window[name] for name in ("u_min", "u_max", "du_max", "v_max") if getattr(cons, name) is not None}
+        )
+        up, u_last = np.ascontiguousarray(u_prev[t : t + Mt]), float(u[t - 1]) if t else 0.0
         V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, given)
         worst = max(worst, abs(u0 - u[t]))
         ran = kept != 0 or iterations > 0
         if (t in samples) if samples is not None else ran:
             P, q, G, h = _qp_rows(W, vstar, up, u_last, window, kept)
-            qps.append(dict(t=t, P=P, q=q, G=G, h=h, V=np.asarray(V).ravel(), ran=ran,
-                            args=(W, vstar, up, u_last, given)))
+            qps.append(
+                dict(t=t, P=P, q=q, G=G, h=h, V=np.asarray(V).ravel(), ran=ran, args=(W, vstar, up, u_last, given))
+            )
     return qps, worst
 
 
@@ -279,16 +304,26 @@ def constrained_qps(cpp: dict, quick: bool) -> dict:
                     per.append(_median_ns(call, reps))
             except Exception:  # a solver that cannot take the problem: counted, not fatal
                 failed += 1
-        solvers[name] = {"median_ns": float(np.median(per)) if per else float("nan"),
-                         "mean_ns": float(np.mean(per)) if per else float("nan"),
-                         "max_ns": float(np.max(per)) if per else float("nan"),
-                         "inputs": "dense" if dense else "csc", "max_abs_dV_vs_core": err, "failed": failed}
+        solvers[name] = {
+            "median_ns": float(np.median(per)) if per else float("nan"),
+            "mean_ns": float(np.mean(per)) if per else float("nan"),
+            "max_ns": float(np.max(per)) if per else float("nan"),
+            "inputs": "dense" if dense else "csc",
+            "max_abs_dV_vs_core": err,
+            "failed": failed,
+        }
     out["solvers"] = solvers
     ok = {k: v for k, v in solvers.items() if v["failed"] == 0 and np.isfinite(v["median_ns"])}
     core_ns = float(cpp["constrained"]["qp_ns"]["median"])
     out["core_ns"] = core_ns
-    out["core_python_ns"] = float(np.median([_median_ns(lambda: _core.sample_qp(*p["args"]), reps)  # noqa: B023
-                                             for p in qps]))
+    out["core_python_ns"] = float(
+        np.median(
+            [
+                _median_ns(lambda: _core.sample_qp(*p["args"]), reps)  # noqa: B023
+                for p in qps
+            ]
+        )
+    )
     if ok:
         fastest = min(ok, key=lambda k: ok[k]["median_ns"])
         out["fastest_solver"] = fastest
@@ -306,8 +341,12 @@ def scaled_task(case, T: int):
     return ipilc.PointToPoint(times, case.task.values, T)
 
 
-TUNE_GRID: dict[str, Any] = dict(N=[2, 3, 4, 5, 6, 8, 10, 12, 16, 20], M=[1, 2], S=list(np.logspace(-4, 1, 10)),
-                                  lambda0=[-0.5, -0.8, -1.0, -1.2, -1.5])  # 1000 tunings
+TUNE_GRID: dict[str, Any] = dict(
+    N=[2, 3, 4, 5, 6, 8, 10, 12, 16, 20],
+    M=[1, 2],
+    S=list(np.logspace(-4, 1, 10)),
+    lambda0=[-0.5, -0.8, -1.0, -1.2, -1.5],
+)  # 1000 tunings
 QUICK_TUNE_GRID: dict[str, Any] = dict(N=[3, 4], M=[1, 2], S=[1e-2, 1.0], lambda0=[-0.8, -1.0])
 
 
@@ -323,8 +362,11 @@ def analysis_runs(quick: bool) -> dict:
     ctl = ipilc.IPILC(case.model, **case.tuning)
     reps = REPS
     out: dict[str, Any] = {}
-    for key, T, ref in (("dense_T100_s", 100, "updating"), ("arpack_T1e4_s", 10_000, "updating"),
-                        ("power_T1e4_fixed_s", 10_000, "fixed")):
+    for key, T, ref in (
+        ("dense_T100_s", 100, "updating"),
+        ("arpack_T1e4_s", 10_000, "updating"),
+        ("power_T1e4_fixed_s", 10_000, "fixed"),
+    ):
         if quick and T > 100:
             T = 2000
         task = scaled_task(case, T)
@@ -350,17 +392,26 @@ def analysis_runs(quick: bool) -> dict:
     else:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                          dashboard_address=None) as lc, distributed.Client(lc) as client:
+            with (
+                distributed.LocalCluster(
+                    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+                ) as lc,
+                distributed.Client(lc) as client,
+            ):
                 analysis.tune(case.model, case.task, executor=client, **QUICK_TUNE_GRID)  # warm the workers
                 t0 = time.perf_counter()
                 clustered = analysis.tune(case.model, case.task, executor=client, **grid)
                 runs["dask2"] = time.perf_counter() - t0
         same["dask2"] = bool(serial.table.equals(clustered.table))
     points = len(serial.table)
-    out["tune"] = {"points": points, "seconds": runs, "per_second": {k: points / v for k, v in runs.items()},
-                   "speedup_threads2": runs["serial"] / runs["threads2"], "same_table": same,
-                   "invalid_points": int((serial.table["error"] != "").sum())}
+    out["tune"] = {
+        "points": points,
+        "seconds": runs,
+        "per_second": {k: points / v for k, v in runs.items()},
+        "speedup_threads2": runs["serial"] / runs["threads2"],
+        "same_table": same,
+        "invalid_points": int((serial.table["error"] != "").sum()),
+    }
     return out
 
 
@@ -407,8 +458,7 @@ def _one_point(case_name: str, method: str, T: int, cap: int, reps: int) -> dict
     fn()
     traced = tracemalloc.get_traced_memory()[1] + extra
     tracemalloc.stop()
-    out = {"status": "ok", "ms": seconds * 1e3, "rss_bytes": rss, "traced_bytes": traced,
-           "E_p": float(first.errors[0])}
+    out = {"status": "ok", "ms": seconds * 1e3, "rss_bytes": rss, "traced_bytes": traced, "E_p": float(first.errors[0])}
     if method == "ipilc" and T >= 10**5:  # where the time of one long iteration goes
         out["initial_reference_ms"] = median_seconds(lambda: ctl.initial_reference(task), reps) * 1e3
     return out
@@ -454,8 +504,12 @@ def scaling(quick: bool, cap: int, Ts=None) -> list[dict]:
                     row[method] = {"status": "not_run", "reason": f"failed at T = {failed[method]}"}
                     continue
                 prev = last.get(method)
-                if prev and T > prev["T"] and max(prev["rss_bytes"], prev["traced_bytes"]) * T / prev["T"] > cap \
-                        and not method.endswith("_full"):
+                if (
+                    prev
+                    and T > prev["T"]
+                    and max(prev["rss_bytes"], prev["traced_bytes"]) * T / prev["T"] > cap
+                    and not method.endswith("_full")
+                ):
                     res = {"status": "over_cap", "reason": "memory predicted from the last decade exceeds the cap"}
                 else:
                     res = point(case_name, method, T, cap, REPS)
@@ -477,42 +531,64 @@ def _cell(p: dict, key: str) -> str:
 def table(res: dict) -> str:
     s = res["step_ns"]
     c = res["cpp"]
-    lines = [f"machine: {res['machine']['cpu']}, {res['machine']['cores']} cores, {res['machine']['date']}, "
-             f"load average at start {res['machine']['load_average'][0]:.2f}",
-             f"C++ step, paper case '{c['case']}' (T = {c['T']}, {c['iterations']} iterations), median of "
-             f"{c['repetitions']} repetitions, plant timed apart:",
-             f"  {'instantiation':<32}{'ns/step':>10}{'madds':>7}"]
-    for key, label in (("fixed_double", "<double,2,2,4,3>"), ("fixed_float", "<float,2,2,4,3>"),
-                       ("dynamic_double", "<double,Dynamic...>")):
+    lines = [
+        f"machine: {res['machine']['cpu']}, {res['machine']['cores']} cores, {res['machine']['date']}, "
+        f"load average at start {res['machine']['load_average'][0]:.2f}",
+        f"C++ step, paper case '{c['case']}' (T = {c['T']}, {c['iterations']} iterations), median of "
+        f"{c['repetitions']} repetitions, plant timed apart:",
+        f"  {'instantiation':<32}{'ns/step':>10}{'madds':>7}",
+    ]
+    for key, label in (
+        ("fixed_double", "<double,2,2,4,3>"),
+        ("fixed_float", "<float,2,2,4,3>"),
+        ("dynamic_double", "<double,Dynamic...>"),
+    ):
         lines.append(f"  {label:<32}{s[key]:>10.3g}{c['madds_per_step']:>7}")
-    lines.append(f"  {'straightforward eqs. 19-23':<32}{res['step_ns_straightforward']:>10.4g}"
-                 f"   (fixed double is {res['step_ns_straightforward'] / s['fixed_double']:.0f} x faster)")
+    lines.append(
+        f"  {'straightforward eqs. 19-23':<32}{res['step_ns_straightforward']:>10.4g}"
+        f"   (fixed double is {res['step_ns_straightforward'] / s['fixed_double']:.0f} x faster)"
+    )
     t = c["timings_ns_per_sample"]
-    lines.append(f"  plant alone {t['plant_fixed_double']['median']:.3g} ns, closed loop "
-                 f"{t['closed_loop_fixed_double']['median']:.3g} ns per sample (fixed double)")
+    lines.append(
+        f"  plant alone {t['plant_fixed_double']['median']:.3g} ns, closed loop "
+        f"{t['closed_loop_fixed_double']['median']:.3g} ns per sample (fixed double)"
+    )
     cs = c.get("constrained")
     if cs:
         lines.extend(constrained_table(cs, res.get("constrained_qp", {})))
-    lines.append(f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
-                 f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}")
+    lines.append(
+        f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
+        f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}"
+    )
     for r in res.get("constrained_runs", []):
-        lifted = (f"lifted QP (OSQP) {r['lifted_s']:.3g} s, E_p {r['lifted_ep']:.4g}, ratio {r['ratio']:.0f}"
-                  if "lifted_s" in r else f"lifted QP: {r['lifted_error'][:70]}")
-        lines.append(f"constrained run, case 2 at T = {r['T']}, {r['iterations']} iterations: IPILC "
-                     f"{r['ipilc_s'] * 1e3:.3g} ms, E_p {r['ipilc_ep']:.4g}; {lifted}")
+        lifted = (
+            f"lifted QP (OSQP) {r['lifted_s']:.3g} s, E_p {r['lifted_ep']:.4g}, ratio {r['ratio']:.0f}"
+            if "lifted_s" in r
+            else f"lifted QP: {r['lifted_error'][:70]}"
+        )
+        lines.append(
+            f"constrained run, case 2 at T = {r['T']}, {r['iterations']} iterations: IPILC "
+            f"{r['ipilc_s'] * 1e3:.3g} ms, E_p {r['ipilc_ep']:.4g}; {lifted}"
+        )
     a = res.get("analysis")
     if a:
-        lines.append(f"analysis.convergence, case 2: T = 100 dense {a['dense_T100_s'] * 1e3:.3g} ms; T = 1e4 "
-                     f"UR {a['arpack_T1e4_method']} {a['arpack_T1e4_s']:.3g} s; "
-                     f"T = 1e4 FR {a['power_T1e4_fixed_method']} {a['power_T1e4_fixed_s']:.3g} s")
+        lines.append(
+            f"analysis.convergence, case 2: T = 100 dense {a['dense_T100_s'] * 1e3:.3g} ms; T = 1e4 "
+            f"UR {a['arpack_T1e4_method']} {a['arpack_T1e4_s']:.3g} s; "
+            f"T = 1e4 FR {a['power_T1e4_fixed_method']} {a['power_T1e4_fixed_s']:.3g} s"
+        )
         tu = a["tune"]
         ps = tu["per_second"]
-        lines.append(f"analysis.tune, {tu['points']} tunings of case 2: {ps['serial']:.0f}/s serial, "
-                     f"{ps['threads2']:.0f}/s on 2 threads ({tu['speedup_threads2']:.2f} x), "
-                     f"{ps['dask2']:.0f}/s on a 2-worker Dask LocalCluster; same table: {tu['same_table']}")
-    for key, title in (("ms", "One iteration vs T: median time [ms]"),
-                       ("traced_bytes", "peak allocated memory [MiB] (tracemalloc peak + the C++ core's buffers)"),
-                       ("rss_bytes", "peak RSS rise of the process [MiB] (ru_maxrss, coarse below ~1 MiB)")):
+        lines.append(
+            f"analysis.tune, {tu['points']} tunings of case 2: {ps['serial']:.0f}/s serial, "
+            f"{ps['threads2']:.0f}/s on 2 threads ({tu['speedup_threads2']:.2f} x), "
+            f"{ps['dask2']:.0f}/s on a 2-worker Dask LocalCluster; same table: {tu['same_table']}"
+        )
+    for key, title in (
+        ("ms", "One iteration vs T: median time [ms]"),
+        ("traced_bytes", "peak allocated memory [MiB] (tracemalloc peak + the C++ core's buffers)"),
+        ("rss_bytes", "peak RSS rise of the process [MiB] (ru_maxrss, coarse below ~1 MiB)"),
+    ):
         lines.append(title + f"; memory cap {res['memory_cap_bytes'] / 2**20:.0f} MiB:")
         lines.append(f"  {'case':<9}{'T':>8}" + "".join(f"{m:>15}" for m in METHODS))
         for row in res["scaling"]:
@@ -523,31 +599,39 @@ def table(res: dict) -> str:
 def constrained_table(cs: dict, qp: dict) -> list[str]:
     """The constrained step's lines of table()."""
     b, st, ps, sp = cs["bounds"], cs["step_ns"], cs["per_step_ns"], cs["samples_per_batch"]
-    lines = [f"Constrained step, {cs['instantiation']}, same replay (interleaved with the unconstrained one):",
-             f"  bounds never active (+-{b['inactive']:g}): {st['inactive']:.3g} ns/step vs {st['unconstrained']:.3g} "
-             f"unconstrained, ratio {cs['ratio_inactive_vs_unconstrained']:.2f} (target <= 2)",
-             f"  bounds that bind (|u| <= {b['u_max']:.4g} = {b['fraction']:.0%} of the peak, "
-             f"|du| <= {b['du_max']:.4g}): {st['active']:.3g} ns/step over the run",
-             f"  per step ({ps['reps']} replays, clock {ps['clock_overhead_ns']:.3g} ns subtracted): median "
-             f"{ps['median']:.3g}, p99 {ps['p99']:.3g}, p99.9 {ps['p999']:.3g}, max {ps['max']:.3g} ns; worst sample "
-             f"(median over replays) {ps['worst_sample_median']:.3g} ns at (k, t) = {tuple(ps['worst_sample'])} "
-             f"(target <= 150); QP samples {ps['active_sample_median']:.3g} ns median, others "
-             f"{ps['inactive_sample_median']:.3g}",
-             f"  QP ran at {sp['qp_ran']['mean']:.1f} samples per batch (min {sp['qp_ran']['min']:.0f}, max "
-             f"{sp['qp_ran']['max']:.0f}); at the amplitude bound {sp['at_amplitude_bound']['mean']:.1f}, at the rate "
-             f"bound {sp['at_rate_bound']['mean']:.1f}; iterations mean {cs['qp_iterations']['mean']:.2f}, max "
-             f"{cs['qp_iterations']['max']}"]
+    lines = [
+        f"Constrained step, {cs['instantiation']}, same replay (interleaved with the unconstrained one):",
+        f"  bounds never active (+-{b['inactive']:g}): {st['inactive']:.3g} ns/step vs {st['unconstrained']:.3g} "
+        f"unconstrained, ratio {cs['ratio_inactive_vs_unconstrained']:.2f} (target <= 2)",
+        f"  bounds that bind (|u| <= {b['u_max']:.4g} = {b['fraction']:.0%} of the peak, "
+        f"|du| <= {b['du_max']:.4g}): {st['active']:.3g} ns/step over the run",
+        f"  per step ({ps['reps']} replays, clock {ps['clock_overhead_ns']:.3g} ns subtracted): median "
+        f"{ps['median']:.3g}, p99 {ps['p99']:.3g}, p99.9 {ps['p999']:.3g}, max {ps['max']:.3g} ns; worst sample "
+        f"(median over replays) {ps['worst_sample_median']:.3g} ns at (k, t) = {tuple(ps['worst_sample'])} "
+        f"(target <= 150); QP samples {ps['active_sample_median']:.3g} ns median, others "
+        f"{ps['inactive_sample_median']:.3g}",
+        f"  QP ran at {sp['qp_ran']['mean']:.1f} samples per batch (min {sp['qp_ran']['min']:.0f}, max "
+        f"{sp['qp_ran']['max']:.0f}); at the amplitude bound {sp['at_amplitude_bound']['mean']:.1f}, at the rate "
+        f"bound {sp['at_rate_bound']['mean']:.1f}; iterations mean {cs['qp_iterations']['mean']:.2f}, max "
+        f"{cs['qp_iterations']['max']}",
+    ]
     q = cs["qp_ns"]
-    lines.append(f"  one QP alone (SampleQp::solve, batch {q['batch']}, {q['count']} QPs): median {q['median']:.3g} "
-                 f"ns, max {q['max']:.3g}; V* feasible (early return) {cs['qp_feasible_check_ns']['median']:.3g} ns")
+    lines.append(
+        f"  one QP alone (SampleQp::solve, batch {q['batch']}, {q['count']} QPs): median {q['median']:.3g} "
+        f"ns, max {q['max']:.3g}; V* feasible (early return) {cs['qp_feasible_check_ns']['median']:.3g} ns"
+    )
     if qp.get("solvers"):
         names = sorted(qp["solvers"], key=lambda k: qp["solvers"][k]["median_ns"])
-        lines.append("  qpsolvers on the same QPs (median ns per QP): " + ", ".join(
-            f"{k} {qp['solvers'][k]['median_ns']:.3g}" for k in names))
+        lines.append(
+            "  qpsolvers on the same QPs (median ns per QP): "
+            + ", ".join(f"{k} {qp['solvers'][k]['median_ns']:.3g}" for k in names)
+        )
         if "fastest_solver" in qp:
-            lines.append(f"  core / fastest ({qp['fastest_solver']}): {qp['ratio_core_vs_fastest']:.3g} "
-                         f"({qp['fastest_ns'] / qp['core_ns']:.0f} x faster); through pybind11 (_core.sample_qp) "
-                         f"{qp['core_python_ns']:.3g} ns, ratio {qp['ratio_core_python_vs_fastest']:.3g}")
+            lines.append(
+                f"  core / fastest ({qp['fastest_solver']}): {qp['ratio_core_vs_fastest']:.3g} "
+                f"({qp['fastest_ns'] / qp['core_ns']:.0f} x faster); through pybind11 (_core.sample_qp) "
+                f"{qp['core_python_ns']:.3g} ns, ratio {qp['ratio_core_python_vs_fastest']:.3g}"
+            )
     elif qp.get("error"):
         lines.append(f"  qpsolvers: {qp['error']}")
     return lines
@@ -569,18 +653,26 @@ def plot(res: dict, path: str) -> None:
             if not pts:
                 continue
             T = [p[0] for p in pts]
-            ax_t.loglog(T, [p[1]["ms"] for p in pts], styles[case_name], marker="o", color=colors[m],
-                        label=f"{m} ({case_name})")
-            ax_m.loglog(T, [p[1]["traced_bytes"] / 2**20 for p in pts], styles[case_name],
-                        marker="o", color=colors[m], label=f"{m} ({case_name})")
+            ax_t.loglog(
+                T, [p[1]["ms"] for p in pts], styles[case_name], marker="o", color=colors[m], label=f"{m} ({case_name})"
+            )
+            ax_m.loglog(
+                T,
+                [p[1]["traced_bytes"] / 2**20 for p in pts],
+                styles[case_name],
+                marker="o",
+                color=colors[m],
+                label=f"{m} ({case_name})",
+            )
     ax_t.set(xlabel="T (samples per batch)", ylabel="one iteration [ms]", title="time")
     ax_m.set(xlabel="T (samples per batch)", ylabel="peak allocated memory [MiB]", title="memory")
     ax_m.axhline(res["memory_cap_bytes"] / 2**20, color="k", lw=0.8, ls=":", label="memory cap")
     for ax in (ax_t, ax_m):
         ax.grid(True, which="major", alpha=0.3)
     ax_m.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"One iteration vs batch length T (points stop where a method fails), {res['machine']['cpu']}",
-                 fontsize=9)
+    fig.suptitle(
+        f"One iteration vs batch length T (points stop where a method fails), {res['machine']['cpu']}", fontsize=9
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -598,8 +690,11 @@ def bench(quick: bool = False, json_path: str | None = None, plot_path: str | No
         res["constrained"] = constrained_summary(cpp["constrained"])
         q = res["constrained_qp"] = constrained_qps(cpp, quick)
         if "ratio_core_vs_fastest" in q:
-            res["constrained"].update(qp_fastest_solver=q["fastest_solver"], qp_fastest_ns=q["fastest_ns"],
-                                      qp_ratio_core_vs_fastest=q["ratio_core_vs_fastest"])
+            res["constrained"].update(
+                qp_fastest_solver=q["fastest_solver"],
+                qp_fastest_ns=q["fastest_ns"],
+                qp_ratio_core_vs_fastest=q["ratio_core_vs_fastest"],
+            )
     else:  # an ipilc_bench from before the constrained step
         res["constrained"] = {"error": f"{find_binary()} has no constrained step: rebuild ipilc_bench"}
     res.update(python_runs(quick))

@@ -103,8 +103,9 @@ class Constraints:
         """
         for name, a in zip(BOUNDS, self._arrays):
             if a is not None and a.size not in (1, T):
-                raise ValueError(f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), "
-                                 f"got {a.size}")
+                raise ValueError(
+                    f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got {a.size}"
+                )
         core(self._as_core().check(T))
         return self._arrays
 

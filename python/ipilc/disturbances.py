@@ -151,5 +151,9 @@ def integrated(iterations: int, T: int, *, seed, sigma: float = 0.02) -> np.ndar
     return np.cumsum(_scale("sigma", sigma) * rng.standard_normal((iterations, T + 1)), axis=1)
 
 
-MODELS: dict[str, Callable[..., np.ndarray]] = {"eq27": eq27, "white": white, "sinusoid": sinusoid,
-                                               "integrated": integrated}
+MODELS: dict[str, Callable[..., np.ndarray]] = {
+    "eq27": eq27,
+    "white": white,
+    "sinusoid": sinusoid,
+    "integrated": integrated,
+}

@@ -81,8 +81,10 @@ class ArxResult:
         return float(self.rows * np.log(max(self.rss, np.finfo(float).tiny) / self.rows) + 2 * (self.na + self.nb))
 
     def __repr__(self) -> str:
-        return (f"ArxResult(na={self.na}, nb={self.nb}, delay={self.delay}, fit={self.fit:.2f}%, "
-                f"sigma={self.sigma:.3g}, model={self.model!r})")
+        return (
+            f"ArxResult(na={self.na}, nb={self.nb}, delay={self.delay}, fit={self.fit:.2f}%, "
+            f"sigma={self.sigma:.3g}, model={self.model!r})"
+        )
 
 
 def _batches(name: str, x) -> list[np.ndarray]:
@@ -91,8 +93,10 @@ def _batches(name: str, x) -> list[np.ndarray]:
         arr = real_array(name, x)
         rows = [arr] if arr.ndim == 1 else list(arr) if arr.ndim == 2 else None
         if rows is None:
-            raise ValueError(f"{name} must be one batch (1-D), a 2-D array (a batch a row) or a list of batches, "
-                             f"got shape {arr.shape}")
+            raise ValueError(
+                f"{name} must be one batch (1-D), a 2-D array (a batch a row) or a list of batches, "
+                f"got shape {arr.shape}"
+            )
     elif isinstance(x, Sequence):
         rows = [real_array(f"{name}[{i}]", b) for i, b in enumerate(x)]
     else:
@@ -114,8 +118,10 @@ def _data(u, y, increments: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
         raise ValueError(f"u has {len(us)} batches and y {len(ys)}")
     for i, (ub, yb) in enumerate(zip(us, ys)):
         if yb.size not in (ub.size, ub.size + 1):
-            raise ValueError(f"batch {i}: y must have as many samples as u, or one more (T+1 outputs for T inputs); "
-                             f"got {yb.size} and {ub.size}")
+            raise ValueError(
+                f"batch {i}: y must have as many samples as u, or one more (T+1 outputs for T inputs); "
+                f"got {yb.size} and {ub.size}"
+            )
     if increments:
         if len(us) < 2:
             raise ValueError("increments=True needs at least two batches (it fits their differences)")
@@ -142,8 +148,9 @@ def _regressors(ub: np.ndarray, yb: np.ndarray, na: int, nb: int, delay: int) ->
 def _orders(na, nb, delay) -> tuple[int, int, int]:
     na, nb, delay = integer("na", na), integer("nb", nb), integer("delay", delay)
     if na < 1 or nb < 1 or delay < 0:
-        raise ValueError(f"na >= 1, nb >= 1 and delay >= 0 (a CARIMA model has n, m >= 1), got na = {na}, "
-                         f"nb = {nb}, delay = {delay}")
+        raise ValueError(
+            f"na >= 1, nb >= 1 and delay >= 0 (a CARIMA model has n, m >= 1), got na = {na}, nb = {nb}, delay = {delay}"
+        )
     return na, nb, delay
 
 
@@ -192,16 +199,20 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     p = na + nb
     rows = target.size
     if rows <= p:
-        raise ValueError(f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
-                         f"record more or longer batches, or lower the orders")
+        raise ValueError(
+            f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
+            f"record more or longer batches, or lower the orders"
+        )
     scale = np.linalg.norm(Phi, axis=0)  # columns to unit norm: the rank test is blind to units
     scale[scale == 0] = 1.0
     Phis = Phi / scale
     s = np.linalg.svd(Phis, compute_uv=False)
     if s[-1] <= 1e-10 * s[0]:
-        raise ValueError(f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the data "
-                         "do not determine a model of these orders (a zero input, data constant from the first "
-                         "sample, or orders too high for the data); use a richer input or lower orders")
+        raise ValueError(
+            f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the data "
+            "do not determine a model of these orders (a zero input, data constant from the first "
+            "sample, or orders too high for the data); use a richer input or lower orders"
+        )
     theta_s, *_ = np.linalg.lstsq(Phis, target, rcond=None)
     theta = theta_s / scale
     resid = target - Phi @ theta
@@ -211,8 +222,19 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     cov = sigma2 * np.linalg.inv(Phis.T @ Phis) / np.outer(scale, scale)
     model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]])
     fit = _fit(model, us, ys)
-    return ArxResult(model=model, parameters=theta, covariance=cov, sigma=float(np.sqrt(sigma2)), fit=fit, na=na,
-                     nb=nb, delay=delay, rows=rows, rss=rss, increments=bool(increments))
+    return ArxResult(
+        model=model,
+        parameters=theta,
+        covariance=cov,
+        sigma=float(np.sqrt(sigma2)),
+        fit=fit,
+        na=na,
+        nb=nb,
+        delay=delay,
+        rows=rows,
+        rss=rss,
+        increments=bool(increments),
+    )
 
 
 def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
@@ -250,9 +272,16 @@ class OrderTable:
     criterion: str
 
 
-def select_order(u, y, na: Iterable[int] = (1, 2, 3, 4), nb: Iterable[int] = (1, 2, 3, 4),
-                 delay: Iterable[int] = (0, 1, 2), criterion: str = "aic", validation=None,
-                 increments: bool = False) -> OrderTable:
+def select_order(
+    u,
+    y,
+    na: Iterable[int] = (1, 2, 3, 4),
+    nb: Iterable[int] = (1, 2, 3, 4),
+    delay: Iterable[int] = (0, 1, 2),
+    criterion: str = "aic",
+    validation=None,
+    increments: bool = False,
+) -> OrderTable:
     """Fit :func:`arx` over a grid of orders and dead times and keep the best.
 
     Parameters

@@ -51,9 +51,12 @@ class Carima:
         self.b = vector("b", b)
         core(_core.Carima(self.a, self.b).check())
         if self.a[0] == 1.0:
-            warnings.warn("a[0] == 1: a holds a1..an, the leading 1 of A is implied; if this is a full "
-                          "denominator [1, a1, ..], use Carima.from_polynomials or Carima.from_control",
-                          UserWarning, stacklevel=2)
+            warnings.warn(
+                "a[0] == 1: a holds a1..an, the leading 1 of A is implied; if this is a full "
+                "denominator [1, a1, ..], use Carima.from_polynomials or Carima.from_control",
+                UserWarning,
+                stacklevel=2,
+            )
         self.a.setflags(write=False)
         self.b.setflags(write=False)
         self.dt = None if dt is None else _sample_time(dt)
@@ -85,8 +88,10 @@ class Carima:
         if A.size < 2 or A[0] == 0 or not np.isfinite(A[0]):
             raise ValueError(f"A must be [A0, A1, ..] with A0 != 0 and at least one more coefficient, got {A}")
         if B.size < 2 or B[0] != 0:
-            raise ValueError(f"B must be [0, B1, ..]: B0 = {B[0] if B.size else None} would be direct feedthrough "
-                             "(this CARIMA model has B = b1 q^-1 + ..)")
+            raise ValueError(
+                f"B must be [0, B1, ..]: B0 = {B[0] if B.size else None} would be direct feedthrough "
+                "(this CARIMA model has B = b1 q^-1 + ..)"
+            )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # a1 = 1 is a legitimate coefficient here
             return cls(A[1:] / A[0], B[1:] / A[0], dt=dt)
@@ -139,9 +144,11 @@ class Carima:
         if den.size < 2:
             raise ValueError(f"the system has no pole (denominator {den.tolist()}): it is not a dynamic model")
         if num.size >= den.size:
-            raise ValueError(f"the system is not strictly proper (numerator degree {num.size - 1}, denominator "
-                             f"degree {den.size - 1}): it has direct feedthrough, and this CARIMA model has "
-                             "B = b1 q^-1 + .., so the input reaches the output one sample later")
+            raise ValueError(
+                f"the system is not strictly proper (numerator degree {num.size - 1}, denominator "
+                f"degree {den.size - 1}): it has direct feedthrough, and this CARIMA model has "
+                "B = b1 q^-1 + .., so the input reaches the output one sample later"
+            )
         n = den.size - 1  # num(z)/den(z) = q^-(n-d) num(q^-1 form) / den(q^-1 form), d = deg num
         b = np.r_[np.zeros(n - num.size), num]  # b_1 .. b_n
         with warnings.catch_warnings():
@@ -267,8 +274,10 @@ def _transfer_function(sys, dt, method):
         return num.ravel(), np.asarray(tf.den, dtype=float), float(sys.dt) if sys.dt is not True else None
     control = _control()
     if not isinstance(sys, (control.TransferFunction, control.StateSpace)):
-        raise TypeError(f"sys must be a python-control TransferFunction or StateSpace, or a SciPy lti/dlti, "
-                        f"got {type(sys).__name__}")
+        raise TypeError(
+            f"sys must be a python-control TransferFunction or StateSpace, or a SciPy lti/dlti, "
+            f"got {type(sys).__name__}"
+        )
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise ValueError(f"sys must be SISO, got {sys.noutputs} outputs x {sys.ninputs} inputs")
     if sys.isctime():
@@ -322,10 +331,15 @@ class PointToPoint:
         if self.values.size != t.size:
             raise ValueError(f"values must have one entry per time: {t.size} times, {self.values.size} values")
         T_core = self.T if abs(self.T) <= _core.max_T + 1 else _core.max_T + 1
-        core(_core.Task(self.times, self.values, T_core).check(),
-             f"got times {np.asarray(times).tolist()!r:.80}, T = {self.T}"
-             + (f" (a batch of T samples needs {24 * (self.T + 1):.3g} bytes for y, u and r)" if self.T > _core.max_T
-                else ""))
+        core(
+            _core.Task(self.times, self.values, T_core).check(),
+            f"got times {np.asarray(times).tolist()!r:.80}, T = {self.T}"
+            + (
+                f" (a batch of T samples needs {24 * (self.T + 1):.3g} bytes for y, u and r)"
+                if self.T > _core.max_T
+                else ""
+            ),
+        )
         self.times.setflags(write=False)
         self.values.setflags(write=False)
 
@@ -361,13 +375,17 @@ class PointToPoint:
         dt = _sample_time(dt)
         samples = vector("times", times) / dt
         length = number("duration", duration) / dt
-        for name, x, given in (("times", samples, np.asarray(times)), ("duration", np.array([length]),
-                                                                          np.array([duration]))):
+        for name, x, given in (
+            ("times", samples, np.asarray(times)),
+            ("duration", np.array([length]), np.array([duration])),
+        ):
             off = np.abs(x - np.round(x)) > 1e-9 * np.maximum(1.0, np.abs(x))
             if np.any(off):
                 i = int(np.argmax(off))
-                raise ValueError(f"{name}: {float(given.ravel()[i]):g} s is not on the sample grid of dt = {dt:g} s "
-                                 f"({float(x[i]):.6g} samples)")
+                raise ValueError(
+                    f"{name}: {float(given.ravel()[i]):g} s is not on the sample grid of dt = {dt:g} s "
+                    f"({float(x[i]):.6g} samples)"
+                )
         return cls(np.round(samples).astype(np.int64), values, int(round(length)))
 
     @property

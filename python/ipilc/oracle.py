@@ -81,8 +81,16 @@ def carima_matrices(a: np.ndarray, b: np.ndarray, Nt: int):
 class IPILC:
     """Same constructor and run() as ipilc.IPILC, in plain NumPy."""
 
-    def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
-                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"], constraints: Constraints | None = None):
+    def __init__(
+        self,
+        model: Carima,
+        N: int = DEFAULTS["N"],
+        M: int = DEFAULTS["M"],
+        Q=DEFAULTS["Q"],
+        S=DEFAULTS["S"],
+        gamma: float = DEFAULTS["gamma"],
+        constraints: Constraints | None = None,
+    ):
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
         self.constraints = check_constraints(constraints)
 
@@ -92,15 +100,31 @@ class IPILC:
             initial_reference = np.asarray(initial_reference, dtype=float)
         return reference_init(task, initial_reference, start)
 
-    def control(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray,
-                model: Carima | None = None) -> float:
+    def control(
+        self,
+        t: int,
+        T: int,
+        r: np.ndarray,
+        y_prev: np.ndarray,
+        dy: np.ndarray,
+        v: np.ndarray,
+        model: Carima | None = None,
+    ) -> float:
         """v(t,k) of eq. (23) for `model` (default: the design's). dy(tau), v(tau) are indexed tau + pad
         (pad = max(n, m) zeros before t = 0)."""
         K, e, _ = self.law(t, T, r, y_prev, dy, v, model)
         return float(K[0] @ e)  # eq. (23)
 
-    def law(self, t: int, T: int, r: np.ndarray, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray,
-            model: Carima | None = None):
+    def law(
+        self,
+        t: int,
+        T: int,
+        r: np.ndarray,
+        y_prev: np.ndarray,
+        dy: np.ndarray,
+        v: np.ndarray,
+        model: Carima | None = None,
+    ):
         """K_t of eq. (22), ``r - F - H`` of eq. (23) and ``W = G'QG + S``: every move of sample t."""
         model = self.model if model is None else model
         a, b = model.a, model.b
@@ -111,10 +135,10 @@ class IPILC:
         A0, A1, B0, B1 = carima_matrices(a, b, Nt)
         A1inv = np.linalg.inv(A1)
         G = (A1inv @ B1)[:, :Mt]  # eq. (18), v(t+Mt..) = 0
-        dy_past = dy[pad + t - n + 1: pad + t + 1]  # dy(t-n+1..t)
-        v_past = v[pad + t - m + 1: pad + t]  # v(t-m+1..t-1)
+        dy_past = dy[pad + t - n + 1 : pad + t + 1]  # dy(t-n+1..t)
+        v_past = v[pad + t - m + 1 : pad + t]  # v(t-m+1..t-1)
         F = A1inv @ (B0 @ v_past) - A1inv @ (A0 @ dy_past)  # eq. (19)
-        H = y_prev[t + 1: t + Nt + 1]  # eq. (20)
+        H = y_prev[t + 1 : t + Nt + 1]  # eq. (20)
         Q = self.Q[:Nt, :Nt]
         S = self.S[:Mt, :Mt]
         with np.errstate(over="ignore", invalid="ignore"):  # an overflow is found just below
@@ -125,18 +149,32 @@ class IPILC:
             K = np.linalg.inv(W) @ G.T @ Q  # eq. (22)
         except np.linalg.LinAlgError:
             core(_core.Status.gains_singular)
-        return K, r[t + 1: t + Nt + 1] - F - H, W
+        return K, r[t + 1 : t + Nt + 1] - F - H, W
 
-    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
-            lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
-            disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
-            dtype=np.float64, adapt: RLS | None = None, actuator: Actuator | None = None) -> Result:
+    def run(
+        self,
+        task: PointToPoint,
+        iterations: int = 30,
+        reference: str = "updating",
+        lambda0: float = DEFAULTS["lambda0"],
+        initial_reference=None,
+        plant: Carima | None = None,
+        disturbance=None,
+        noise=None,
+        initial_batch=None,
+        state: State | None = None,
+        keep: str = "all",
+        dtype=np.float64,
+        adapt: RLS | None = None,
+        actuator: Actuator | None = None,
+    ) -> Result:
         """As ipilc.IPILC.run; the oracle computes in float64 only. With `adapt`, its own recursive
         least squares on the increments of eq. (11), written from the equations below. With
         constraints, each sample's QP by a general solver (sample_qp); with `actuator`, its own
         saturation and rate limit."""
-        iterations, lam, _, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                  initial_reference, plant, disturbance, keep)
+        iterations, lam, _, plant, w = check_run(
+            self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
+        )
         noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
         start: Start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) != np.float64:
@@ -169,8 +207,11 @@ class IPILC:
             dy, v = np.zeros(pad + T + 1), np.zeros(pad + T)
             for t in range(T + 1):
                 # plant, eq. (1): y(t) = -sum a_i y(t-i) + sum b_j u(t-j) + w(t)
-                y[t] = wk[t] - sum(pa[i - 1] * y[t - i] for i in range(1, pa.size + 1) if t - i >= 0) \
+                y[t] = (
+                    wk[t]
+                    - sum(pa[i - 1] * y[t - i] for i in range(1, pa.size + 1) if t - i >= 0)
                     + sum(pb[j - 1] * ua[t - j] for j in range(1, pb.size + 1) if t - j >= 0)
+                )
                 ym[t] = y[t] + nk[t]  # what the sensor reports; the controller knows only this
                 dy[pad + t] = ym[t] - y_prev[t]
                 if rls is not None:
@@ -181,17 +222,21 @@ class IPILC:
                     else:  # the QP of sample t over its M_t moves, from gamma times the unconstrained ones
                         K, e, W = self.law(t, T, r, y_prev, dy, v, model)
                         Mt = W.shape[0]
-                        window = {name: b[t: t + Mt] for name, b in bounds.items()}
-                        V, kept = sample_qp(W, self.gamma * (K @ e), u_prev[t: t + Mt], u[t - 1] if t else 0.0,
-                                            **window)
+                        window = {name: b[t : t + Mt] for name, b in bounds.items()}
+                        V, kept = sample_qp(
+                            W, self.gamma * (K @ e), u_prev[t : t + Mt], u[t - 1] if t else 0.0, **window
+                        )
                         v[pad + t] = V[0]
                         relaxed[k] += kept != "all"
                     u[t] = u_prev[t] + v[pad + t]  # eq. (9)
                     ua[t] = u[t]
                     if actuator is not None:  # rate-limited, then saturated, against the last applied input
                         last = ua[t - 1] if t else 0.0
-                        ua[t] = np.clip(np.clip(u[t], last - actuator.du_max, last + actuator.du_max),
-                                        actuator.u_min, actuator.u_max)
+                        ua[t] = np.clip(
+                            np.clip(u[t], last - actuator.du_max, last + actuator.du_max),
+                            actuator.u_min,
+                            actuator.u_max,
+                        )
                         if actuator.feedback:  # the controller learns from what was applied
                             u[t] = ua[t]
                             v[pad + t] = ua[t] - u_prev[t]
@@ -204,16 +249,34 @@ class IPILC:
         kept = slice(None) if keep == "all" else slice(-1, None)
         end = State.of(self, task, reference, lam, y_prev, u_prev, r, start.iteration + iterations)
         commanded = None if actuator is None or actuator.feedback else U[kept]
-        return Result(errors=task.error(Ym), y=Y[kept], u=U_plant[kept], relaxed=relaxed, u_commanded=commanded,
-                      k=start.iteration + kept_iterations(iterations, keep), task=task, reference=R[kept],
-                      faults=np.zeros(iterations, dtype=np.int64), y_measured=Ym[kept], state=end,
-                      models=models if rls is not None else None,
-                      adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected,
-                                                               faulty=0))
+        return Result(
+            errors=task.error(Ym),
+            y=Y[kept],
+            u=U_plant[kept],
+            relaxed=relaxed,
+            u_commanded=commanded,
+            k=start.iteration + kept_iterations(iterations, keep),
+            task=task,
+            reference=R[kept],
+            faults=np.zeros(iterations, dtype=np.int64),
+            y_measured=Ym[kept],
+            state=end,
+            models=models if rls is not None else None,
+            adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected, faulty=0),
+        )
 
 
-def sample_qp(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, u_min, u_max, du_max, v_max,
-              solver: str = "clarabel"):
+def sample_qp(
+    W: np.ndarray,
+    vstar: np.ndarray,
+    up: np.ndarray,
+    u_last: float,
+    u_min,
+    u_max,
+    du_max,
+    v_max,
+    solver: str = "clarabel",
+):
     """One sample's QP (conventions §10) by a general solver: minimise ``(V - V*)' W (V - V*)`` over
     the moves V subject to, with ``u_j = up_j + V_j`` and ``u_{-1} = u_last``,
     ``u_min_j <= u_j <= u_max_j``, ``|u_j - u_{j-1}| <= du_max_j``, ``|V_j| <= v_max_j``; when that
@@ -222,7 +285,9 @@ def sample_qp(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, u
     try:
         import qpsolvers
     except ImportError:
-        raise ImportError("the oracle's constrained step needs qpsolvers with Clarabel: pip install ipilc[qp]") from None
+        raise ImportError(
+            "the oracle's constrained step needs qpsolvers with Clarabel: pip install ipilc[qp]"
+        ) from None
     from scipy.optimize import linprog
 
     Mt = W.shape[0]
@@ -235,22 +300,30 @@ def sample_qp(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, u
         "rate": (np.r_[diff, -diff], np.r_[du_max - step, du_max + step]),
         "increment": (np.r_[eye, -eye], np.r_[v_max, v_max]),
     }
-    for kept, names in (("all", ("amplitude", "rate", "increment")), ("no_increment", ("amplitude", "rate")),
-                        ("amplitude", ("amplitude",))):
+    for kept, names in (
+        ("all", ("amplitude", "rate", "increment")),
+        ("no_increment", ("amplitude", "rate")),
+        ("amplitude", ("amplitude",)),
+    ):
         G = np.vstack([kinds[n][0] for n in names])
         h = np.concatenate([kinds[n][1] for n in names])
         finite = np.isfinite(h)
         G, h = G[finite], h[finite]
         if G.shape[0] == 0:
             return vstar.copy(), kept
-        if kept == "amplitude" or linprog(np.zeros(Mt), A_ub=G, b_ub=h, bounds=(None, None), method="highs").status != 2:
+        if (
+            kept == "amplitude"
+            or linprog(np.zeros(Mt), A_ub=G, b_ub=h, bounds=(None, None), method="highs").status != 2
+        ):
             break
     if np.all(G @ vstar <= h):
         return vstar.copy(), kept
     # The solver on a scaled problem (V = c x, W / |W|): the minimiser is the same, the numbers O(1).
     c = max(1.0, np.abs(vstar).max(), np.abs(h).max())
     w = np.abs(W).max()
-    tight: dict[str, Any] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
+    tight: dict[str, Any] = (
+        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
+    )
     x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
@@ -267,7 +340,7 @@ def _polish(W, vstar, G, h, x):
         m = A.shape[0]
         K = np.block([[W, A.T], [A, np.zeros((m, m))]])
         sol = np.linalg.lstsq(K, np.r_[W @ vstar, b], rcond=None)[0]
-        xp, lam = sol[: W.shape[0]], sol[W.shape[0]:]  # W x + A'lam = W V*, lam >= 0
+        xp, lam = sol[: W.shape[0]], sol[W.shape[0] :]  # W x + A'lam = W V*, lam >= 0
         if np.all(G @ xp <= h + 1e-11 * scale) and np.all(lam >= -1e-10 * (1 + np.abs(lam).max(initial=0))):
             return xp
     return x
@@ -296,7 +369,7 @@ class _Rls:
         self.information = 0.0
 
     def sample(self, dy: np.ndarray, v: np.ndarray, i: int):
-        phi = np.r_[-dy[i - self.n: i][::-1], v[i - self.m: i][::-1]]
+        phi = np.r_[-dy[i - self.n : i][::-1], v[i - self.m : i][::-1]]
         Pphi = self.P @ phi
         q = float(phi @ Pphi)
         self.information += q
@@ -312,7 +385,7 @@ class _Rls:
             return model
         if np.trace(self.P) / self.s.forgetting <= self.s.initial_covariance * self.P.shape[0]:
             self.P = self.P / self.s.forgetting  # bounded trace: no windup through poor batches
-        if not self._usable(self.theta[: self.n], self.theta[self.n:]):
+        if not self._usable(self.theta[: self.n], self.theta[self.n :]):
             self.rejected += 1
             return model
         return _model(model, self.theta)

@@ -40,8 +40,13 @@ HEAT_RATIOS = np.logspace(-2, 4, 13)  # Q/S, with Q = 5: S = 5 / ratio
 # its largest sample-to-sample change; the applied-input study over WINDUP_ITERATIONS batches.
 LIMIT_AMPLITUDE, LIMIT_RATE, WINDUP_ITERATIONS = 0.6, 0.6, 150
 # The unknown-limit study: (reference, feedback of the applied input; None: the controller is told the limit).
-WINDUP_RUNS = {"FR, feedback": ("fixed", True), "FR, no feedback": ("fixed", False), "UR, feedback": ("updating", True),
-               "UR, no feedback": ("updating", False), "UR, told the limit": ("updating", None)}
+WINDUP_RUNS = {
+    "FR, feedback": ("fixed", True),
+    "FR, no feedback": ("fixed", False),
+    "UR, feedback": ("updating", True),
+    "UR, no feedback": ("updating", False),
+    "UR, told the limit": ("updating", None),
+}
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -54,12 +59,15 @@ def _methods(case):
     ctl = IPILC(case.model, **case.tuning)
     return {
         "IPILC-UR": lambda task, K, w=None, ir=INITIAL_REFERENCE: ctl.run(
-            task, K, reference="updating", lambda0=case.lambda0, initial_reference=ir, disturbance=w),
+            task, K, reference="updating", lambda0=case.lambda0, initial_reference=ir, disturbance=w
+        ),
         "IPILC-FR": lambda task, K, w=None, ir=INITIAL_REFERENCE: ctl.run(
-            task, K, reference="fixed", initial_reference=ir, disturbance=w),
+            task, K, reference="fixed", initial_reference=ir, disturbance=w
+        ),
         "gradient P2P": lambda task, K, w=None, ir=None: baselines.GradientP2P(case.model).run(task, K, disturbance=w),
         "norm-optimal P2P": lambda task, K, w=None, ir=None: baselines.NormOptimalP2P(case.model).run(
-            task, K, disturbance=w),
+            task, K, disturbance=w
+        ),
     }
 
 
@@ -112,8 +120,16 @@ def noise_study(case, seeds=SEEDS, iterations: int = NOISE_ITERATIONS, sigma: fl
     noisy, clean = {}, {}
     for gamma in GAINS:
         ctl = IPILC(case.model, **case.tuning, gamma=gamma)
-        runs = [ctl.run(case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE,
-                        noise=disturbances.white(iterations, case.task.T, seed=seed, sigma=sigma)) for seed in seeds]
+        runs = [
+            ctl.run(
+                case.task,
+                iterations,
+                lambda0=case.lambda0,
+                initial_reference=INITIAL_REFERENCE,
+                noise=disturbances.white(iterations, case.task.T, seed=seed, sigma=sigma),
+            )
+            for seed in seeds
+        ]
         noisy[gamma] = np.array([case.task.error(r.y) for r in runs])  # of the plant's output, not the measured one
         clean[gamma] = ctl.run(case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE).errors
     return NoiseRuns(noisy, clean)
@@ -149,13 +165,15 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
 
     bounds, errors, inputs, lifted = {}, {}, {}, {}
     for key, case in cases.items():
-        free = IPILC(case.model, **case.tuning).run(case.task, iterations, lambda0=case.lambda0,
-                                                   initial_reference=INITIAL_REFERENCE)
+        free = IPILC(case.model, **case.tuning).run(
+            case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
+        )
         amp = LIMIT_AMPLITUDE * float(np.abs(free.u).max())
         rate = LIMIT_RATE * float(np.abs(np.diff(np.c_[np.zeros(iterations), free.u], axis=1)).max())
         c = Constraints(u_min=-amp, u_max=amp, du_max=rate)
-        bounded = IPILC(case.model, **case.tuning, constraints=c).run(case.task, iterations, lambda0=case.lambda0,
-                                                                       initial_reference=INITIAL_REFERENCE)
+        bounded = IPILC(case.model, **case.tuning, constraints=c).run(
+            case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
+        )
         bounds[key] = (amp, rate)
         errors[key] = {"IPILC-UR": free.errors, "IPILC-UR, bounded": bounded.errors}
         inputs[key] = {"IPILC-UR": free.u[-1], "IPILC-UR, bounded": bounded.u[-1]}
@@ -177,8 +195,15 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
         else:
             ctl = IPILC(stable.model, **stable.tuning)
             actuator = Actuator(u_min=-amp, u_max=amp, feedback=feedback)
-        r = ctl.run(stable.task, WINDUP_ITERATIONS, reference=reference, lambda0=stable.lambda0, on_divergence="ignore",
-                    initial_reference=INITIAL_REFERENCE, actuator=actuator)
+        r = ctl.run(
+            stable.task,
+            WINDUP_ITERATIONS,
+            reference=reference,
+            lambda0=stable.lambda0,
+            on_divergence="ignore",
+            initial_reference=INITIAL_REFERENCE,
+            actuator=actuator,
+        )
         windup[label] = r.errors
         windup[label + "_u"] = np.abs(r.u if r.u_commanded is None else r.u_commanded).max(axis=1)
     return LimitRuns(bounds, errors, inputs, lifted, windup)
@@ -191,11 +216,19 @@ def certificates(cases: dict, iterations: int) -> Certificates:
         ctl = IPILC(case.model, **case.tuning)
         rho_ur[key] = np.array([analysis.convergence(ctl, case.task, lambda0=lam).rho for lam in CERT_LAMBDAS])
         rho_fr[key] = analysis.convergence(ctl, case.task, "fixed").rho
-        predicted[key] = analysis.convergence(ctl, case.task, lambda0=case.lambda0,
-                                              initial_reference=INITIAL_REFERENCE).predicted(iterations)
+        predicted[key] = analysis.convergence(
+            ctl, case.task, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
+        ).predicted(iterations)
     stable = cases["stable"]
-    tuned = analysis.tune(stable.model, stable.task, N=stable.tuning["N"], M=stable.tuning["M"], Q=5.0,
-                          S=list(5.0 / HEAT_RATIOS), lambda0=list(HEAT_LAMBDAS))
+    tuned = analysis.tune(
+        stable.model,
+        stable.task,
+        N=stable.tuning["N"],
+        M=stable.tuning["M"],
+        Q=5.0,
+        S=list(5.0 / HEAT_RATIOS),
+        lambda0=list(HEAT_LAMBDAS),
+    )
     rho = np.asarray(tuned.table["rho"], dtype=float)  # the grid in order: S outer, lambda0 inner
     return Certificates(rho_ur, rho_fr, predicted, rho.reshape(len(HEAT_RATIOS), len(HEAT_LAMBDAS)))
 
@@ -233,15 +266,20 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
     for key, case in (("unstable", unstable), ("stable", stable)):
         m = _methods(case)
         for ir in ("smooth", "linear", "zero"):
-            study[key, ir] = {name: first_below(m[name](case.task, STUDY_ITERATIONS, ir=ir).errors)
-                              for name in ("IPILC-UR", "IPILC-FR")}
+            study[key, ir] = {
+                name: first_below(m[name](case.task, STUDY_ITERATIONS, ir=ir).errors)
+                for name in ("IPILC-UR", "IPILC-FR")
+            }
     late = PointToPoint(LATE_TIMES, 0.3 * np.array(LATE_TIMES), LATE_T)
-    r = IPILC(unstable.model, **unstable.tuning).run(late, iterations, lambda0=unstable.lambda0,
-                                                      initial_reference=INITIAL_REFERENCE)
+    r = IPILC(unstable.model, **unstable.tuning).run(
+        late, iterations, lambda0=unstable.lambda0, initial_reference=INITIAL_REFERENCE
+    )
     lifted = {}
-    for name, call in (("lifted matrix G", lambda: baselines.lifted_matrix(unstable.model, LATE_T)),
-                       ("gradient P2P", lambda: baselines.GradientP2P(unstable.model).run(late, iterations)),
-                       ("norm-optimal P2P", lambda: baselines.NormOptimalP2P(unstable.model).run(late, iterations))):
+    for name, call in (
+        ("lifted matrix G", lambda: baselines.lifted_matrix(unstable.model, LATE_T)),
+        ("gradient P2P", lambda: baselines.GradientP2P(unstable.model).run(late, iterations)),
+        ("norm-optimal P2P", lambda: baselines.NormOptimalP2P(unstable.model).run(late, iterations)),
+    ):
         try:
             call()
             lifted[name] = "no error"
@@ -251,13 +289,21 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
     def case_runs(res):
         return CaseRuns({n: r.errors for n, r in res.items()}, {n: float(np.abs(r.y).max()) for n, r in res.items()})
 
-    return Section4(iterations=iterations, seeds=len(seeds), unstable=case_runs(runs["unstable"]),
-                    stable=case_runs(runs["stable"]), stable_smooth=stable_smooth, profiles=runs["stable"]["IPILC-UR"],
-                    study=study, eq27=robustness(stable, "eq27", seeds, iterations),
-                    white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
-                    late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted), noise=noise_study(stable, seeds),
-                    certificates=certificates({"unstable": unstable, "stable": stable}, iterations),
-                    limits=limits({"stable": stable, "unstable": unstable}, iterations))
+    return Section4(
+        iterations=iterations,
+        seeds=len(seeds),
+        unstable=case_runs(runs["unstable"]),
+        stable=case_runs(runs["stable"]),
+        stable_smooth=stable_smooth,
+        profiles=runs["stable"]["IPILC-UR"],
+        study=study,
+        eq27=robustness(stable, "eq27", seeds, iterations),
+        white=robustness(stable, "white", seeds, iterations, sigma=WHITE_SIGMA),
+        late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted),
+        noise=noise_study(stable, seeds),
+        certificates=certificates({"unstable": unstable, "stable": stable}, iterations),
+        limits=limits({"stable": stable, "unstable": unstable}, iterations),
+    )
 
 
 def table(data: Section4) -> str:
@@ -270,43 +316,62 @@ def table(data: Section4) -> str:
         lines.append(f"{case:<34} {name:<17}" + "".join(f"{e[k - 1]:>11.3e}" for k in cols))
 
     seeds = data.seeds
-    for errors, label in ((data.unstable.errors, "1 unstable"), (data.stable.errors, "2 stable"),
-                          (data.stable_smooth, "2 stable, r(.,1) smooth")):
+    for errors, label in (
+        (data.unstable.errors, "1 unstable"),
+        (data.stable.errors, "2 stable"),
+        (data.stable_smooth, "2 stable, r(.,1) smooth"),
+    ):
         for name, e in errors.items():
             row(label, name, e)
-    for errors, label in ((data.eq27, f"2 + eq. 27, mean of {seeds} seeds"),
-                          (data.white, f"2 + white s={WHITE_SIGMA}, mean of {seeds}")):
+    for errors, label in (
+        (data.eq27, f"2 + eq. 27, mean of {seeds} seeds"),
+        (data.white, f"2 + white s={WHITE_SIGMA}, mean of {seeds}"),
+    ):
         for name, e in errors.items():
             row(label, name, e.mean(axis=0))
     lines.append("")
-    lines.append("max |y| over all iterations and t: " + "; ".join(
-        f"case {c}: " + ", ".join(f"{n} {v:.3g}" for n, v in runs.max_y.items())
-        for c, runs in (("unstable", data.unstable), ("stable", data.stable))))
+    lines.append(
+        "max |y| over all iterations and t: "
+        + "; ".join(
+            f"case {c}: " + ", ".join(f"{n} {v:.3g}" for n, v in runs.max_y.items())
+            for c, runs in (("unstable", data.unstable), ("stable", data.stable))
+        )
+    )
     lines.append("")
-    lines.append(f"Robustness (case 2): mean E_p over iterations 11-30, averaged over {seeds} seeds, "
-                 "and ratio to IPILC-UR")
-    for errors, label in ((data.eq27, "eq. 27 literal (rounding noise)"), (data.white, f"white noise sigma = {WHITE_SIGMA}")):
+    lines.append(
+        f"Robustness (case 2): mean E_p over iterations 11-30, averaged over {seeds} seeds, and ratio to IPILC-UR"
+    )
+    for errors, label in (
+        (data.eq27, "eq. 27 literal (rounding noise)"),
+        (data.white, f"white noise sigma = {WHITE_SIGMA}"),
+    ):
         means = {n: e[:, ROBUST_WINDOW].mean() for n, e in errors.items()}
-        lines.append(f"  {label:<32} " + ", ".join(
-            f"{n} {v:.4g} (x{v / means['IPILC-UR']:.2f})" for n, v in means.items()))
+        lines.append(
+            f"  {label:<32} " + ", ".join(f"{n} {v:.4g} (x{v / means['IPILC-UR']:.2f})" for n, v in means.items())
+        )
     lines.append("")
     lines.append(f"First iteration with E_p < {STUDY_LEVEL:g} (of {STUDY_ITERATIONS}), per initial reference r(.,1)")
     for (case, ir), hits in data.study.items():
         lines.append(f"  {case:<9} {ir:<7} " + ", ".join(f"{n} {'-' if h is None else h}" for n, h in hits.items()))
     lines.append("")
     late = data.late
-    lines.append(f"Case 1 with points {list(LATE_TIMES)} on y = 0.3 t, T = {LATE_T}: IPILC-UR E_p(1) = "
-                 f"{late.errors[0]:.3e}, E_p({data.iterations}) = {late.errors[-1]:.3e}, "
-                 f"max |y| = {late.max_y:.4g}")
+    lines.append(
+        f"Case 1 with points {list(LATE_TIMES)} on y = 0.3 t, T = {LATE_T}: IPILC-UR E_p(1) = "
+        f"{late.errors[0]:.3e}, E_p({data.iterations}) = {late.errors[-1]:.3e}, "
+        f"max |y| = {late.max_y:.4g}"
+    )
     for name, outcome in late.lifted.items():
         lines.append(f"  {name}: {outcome}")
     lines.append("")
-    lines.append(f"Learning gain (case 2, IPILC-UR, measurement noise sigma = {NOISE_SIGMA}, {seeds} seeds): mean true "
-                 f"E_p over iterations 11-{NOISE_ITERATIONS}, and the first k with E_p < {STUDY_LEVEL:g} without noise")
+    lines.append(
+        f"Learning gain (case 2, IPILC-UR, measurement noise sigma = {NOISE_SIGMA}, {seeds} seeds): mean true "
+        f"E_p over iterations 11-{NOISE_ITERATIONS}, and the first k with E_p < {STUDY_LEVEL:g} without noise"
+    )
     for gamma, e in data.noise.noisy.items():
         hit = first_below(data.noise.clean[gamma])
-        lines.append(f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   "
-                     f"noise-free k = {'-' if hit is None else hit}")
+        lines.append(
+            f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   noise-free k = {'-' if hit is None else hit}"
+        )
     return "\n".join(lines)
 
 
@@ -319,8 +384,12 @@ def _positive(e: np.ndarray) -> np.ndarray:
     return np.where(e > 0, e, np.nan)
 
 
-STYLE = {"IPILC-UR": dict(color="C0", lw=2), "IPILC-FR": dict(color="C1", lw=2),
-         "gradient P2P": dict(color="C3", lw=1.5), "norm-optimal P2P": dict(color="C2", lw=1.5, ls="--")}
+STYLE = {
+    "IPILC-UR": dict(color="C0", lw=2),
+    "IPILC-FR": dict(color="C1", lw=2),
+    "gradient P2P": dict(color="C3", lw=1.5),
+    "norm-optimal P2P": dict(color="C2", lw=1.5, ls="--"),
+}
 
 
 def write_figures(data: Section4, out: Path) -> list[Path]:
@@ -342,13 +411,20 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
-        ax.semilogy(k, _positive(data.unstable.errors[name]), label=f"{name} (max |y| {data.unstable.max_y[name]:.2g})",
-                    **STYLE[name])
+        ax.semilogy(
+            k,
+            _positive(data.unstable.errors[name]),
+            label=f"{name} (max |y| {data.unstable.max_y[name]:.2g})",
+            **STYLE[name],
+        )
     ax.set(xlabel="iteration k", ylabel="E_p(k)", title="Fig. 1: case 1 (unstable), T = 100")
     ax.grid(True, which="major", alpha=0.3)
     ax.legend()
-    _save_csv(out / "fig1.csv", ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"],
-              [k] + [data.unstable.errors[n] for n in ("IPILC-UR", "gradient P2P", "norm-optimal P2P")])
+    _save_csv(
+        out / "fig1.csv",
+        ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"],
+        [k] + [data.unstable.errors[n] for n in ("IPILC-UR", "gradient P2P", "norm-optimal P2P")],
+    )
     save(fig, 1)
 
     # Fig. 2: stable case, UR vs FR from the same initial reference: linear (a) and smooth (b)
@@ -361,9 +437,17 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
         ax.grid(True, alpha=0.3)
         ax.legend()
     fig.suptitle("Fig. 2: case 2 (stable), updating vs fixed reference")
-    _save_csv(out / "fig2.csv", ["k", f"ur_{INITIAL_REFERENCE}", f"fr_{INITIAL_REFERENCE}", "ur_smooth", "fr_smooth"],
-              [k, data.stable.errors["IPILC-UR"], data.stable.errors["IPILC-FR"],
-               data.stable_smooth["IPILC-UR"], data.stable_smooth["IPILC-FR"]])
+    _save_csv(
+        out / "fig2.csv",
+        ["k", f"ur_{INITIAL_REFERENCE}", f"fr_{INITIAL_REFERENCE}", "ur_smooth", "fr_smooth"],
+        [
+            k,
+            data.stable.errors["IPILC-UR"],
+            data.stable.errors["IPILC-FR"],
+            data.stable_smooth["IPILC-UR"],
+            data.stable_smooth["IPILC-FR"],
+        ],
+    )
     save(fig, 2)
 
     # Figs. 3-5: reference, output, input of IPILC-UR at iterations 1, 3, 5, 30 (stable case)
@@ -393,8 +477,9 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     # Fig. 6: robustness, mean E_p over the seeds with the interquartile band
     fig = Figure(figsize=(9.6, 4.0), layout="constrained")
     header, cols = ["k"], [k]
-    for i, (key, label) in enumerate((("eq27", "eq. 27 literally (rounding noise)"),
-                                      ("white", f"white noise, sigma = {WHITE_SIGMA}"))):
+    for i, (key, label) in enumerate(
+        (("eq27", "eq. 27 literally (rounding noise)"), ("white", f"white noise, sigma = {WHITE_SIGMA}"))
+    ):
         ax = fig.add_subplot(1, 2, i + 1)
         for name in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
             e = getattr(data, key)[name]
@@ -408,8 +493,7 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
         ax.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ab'[i]}) {label}")
         ax.grid(True, alpha=0.3)
         ax.legend()
-    fig.suptitle(f"Fig. 6: case 2 under disturbance, {data.seeds} seeds "
-                 "(band: 25-75 percentile over seeds)")
+    fig.suptitle(f"Fig. 6: case 2 under disturbance, {data.seeds} seeds (band: 25-75 percentile over seeds)")
     _save_csv(out / "fig6.csv", header, cols)
     save(fig, 6)
 
@@ -426,12 +510,19 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
         w = NOISE_WINDOW
         bx.semilogy(kn[w], e.mean(axis=0)[w], color=color, lw=2, label=f"gamma = {gamma:g} (mean)")
         bx.fill_between(kn[w], q25[w], q75[w], color=color, alpha=0.2, lw=0)
-        header += [f"clean_gamma{gamma:g}", f"noisy_gamma{gamma:g}_mean", f"noisy_gamma{gamma:g}_p25",
-                   f"noisy_gamma{gamma:g}_p75"]
+        header += [
+            f"clean_gamma{gamma:g}",
+            f"noisy_gamma{gamma:g}_mean",
+            f"noisy_gamma{gamma:g}_p25",
+            f"noisy_gamma{gamma:g}_p75",
+        ]
         cols += [noise.clean[gamma], e.mean(axis=0), q25, q75]
     ax.set(xlabel="iteration k", ylabel="E_p(k)", title="(a) no noise: speed")
-    bx.set(xlabel="iteration k", ylabel="E_p(k) of the true output",
-           title=f"(b) measurement noise sigma = {NOISE_SIGMA}, {data.seeds} seeds")
+    bx.set(
+        xlabel="iteration k",
+        ylabel="E_p(k) of the true output",
+        title=f"(b) measurement noise sigma = {NOISE_SIGMA}, {data.seeds} seeds",
+    )
     for a in (ax, bx):
         a.grid(True, alpha=0.3)
         a.legend()
@@ -450,7 +541,9 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
         header += [f"rho_ur_{key}"]
         cols += [cert.rho_ur[key]]
         runs = data.stable if key == "stable" else data.unstable
-        bx.semilogy(k, _positive(cert.predicted[key]), color=color, lw=1.5, label=f"case {'12'[key == 'stable']}: predicted")
+        bx.semilogy(
+            k, _positive(cert.predicted[key]), color=color, lw=1.5, label=f"case {'12'[key == 'stable']}: predicted"
+        )
         bx.semilogy(k, _positive(runs.errors["IPILC-UR"]), "o", color=color, ms=3, label="simulated")
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set(xlabel="lambda0", ylabel="rho(W)", title="(a) rho(W) against lambda0 (FR: dashed)")
@@ -483,15 +576,25 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
         for name, e in lim.errors[key].items():
             color, ls = styles[name]
             ex.semilogy(k, _positive(e), color=color, ls=ls, lw=2, label=name)
-            ux.step(np.arange(lim.inputs[key][name].size), lim.inputs[key][name], where="post",
-                    color=color, ls=ls, lw=1.5, label=name)
+            ux.step(
+                np.arange(lim.inputs[key][name].size),
+                lim.inputs[key][name],
+                where="post",
+                color=color,
+                ls=ls,
+                lw=1.5,
+                label=name,
+            )
             header.append(f"{key}_{name.replace(', ', '_').replace(' ', '_')}")
             cols.append(e)
         ux.axhline(amp, color="k", lw=0.8, ls=":")
         ux.axhline(-amp, color="k", lw=0.8, ls=":", label=f"|u| <= {amp:.3g}, |du| <= {rate:.3g}")
         ex.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ad'[row]}) case {number} ({key}): E_p")
-        ux.set(xlabel="t", ylabel=f"u(t, {data.iterations})", title=f"({'be'[row]}) case {number}: inputs, k = "
-               f"{data.iterations}")
+        ux.set(
+            xlabel="t",
+            ylabel=f"u(t, {data.iterations})",
+            title=f"({'be'[row]}) case {number}: inputs, k = {data.iterations}",
+        )
         if lim.lifted[key] != "no error":
             ex.text(0.02, 0.02, "lifted QP: " + lim.lifted[key][:60], transform=ex.transAxes, fontsize=7)
         for a in (ex, ux):
@@ -499,25 +602,38 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
             a.legend(fontsize=8)
     kw = np.arange(1, WINDUP_ITERATIONS + 1)
     wx, cx = axes[0, 2], axes[1, 2]
-    looks = {"FR, feedback": ("C1", "-"), "FR, no feedback": ("C3", "--"), "UR, feedback": ("C0", "-"),
-             "UR, no feedback": ("C4", "--"), "UR, told the limit": ("k", ":")}
+    looks = {
+        "FR, feedback": ("C1", "-"),
+        "FR, no feedback": ("C3", "--"),
+        "UR, feedback": ("C0", "-"),
+        "UR, no feedback": ("C4", "--"),
+        "UR, told the limit": ("k", ":"),
+    }
     for label, (color, ls) in looks.items():
         wx.semilogy(kw, _positive(lim.windup[label]), color=color, ls=ls, lw=2, label=label)
         cx.semilogy(kw, lim.windup[label + "_u"], color=color, ls=ls, lw=2, label=label)
     cx.axhline(lim.bounds["stable"][0], color="0.5", lw=0.8, label="actuator limit")
-    wx.set(xlabel="iteration k", ylabel="E_p(k)", title="(c) case 2, an unknown limit |u| <= "
-           f"{lim.bounds['stable'][0]:.3g}")
+    wx.set(
+        xlabel="iteration k",
+        ylabel="E_p(k)",
+        title=f"(c) case 2, an unknown limit |u| <= {lim.bounds['stable'][0]:.3g}",
+    )
     cx.set(xlabel="iteration k", ylabel="max |u| the controller remembers", title="(f) windup without feedback")
     for a in (wx, cx):
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle(f"Fig. 7: actuator limits, |u| <= {LIMIT_AMPLITUDE:.0%} of the unconstrained peak, |du| <= "
-                 f"{LIMIT_RATE:.0%} of its largest step (conventions §10)")
+    fig.suptitle(
+        f"Fig. 7: actuator limits, |u| <= {LIMIT_AMPLITUDE:.0%} of the unconstrained peak, |du| <= "
+        f"{LIMIT_RATE:.0%} of its largest step (conventions §10)"
+    )
     _save_csv(out / "fig7.csv", header, cols)
     save(fig, 7)
     names = [label.replace(", ", "_").replace(" ", "_") for label in WINDUP_RUNS]
-    _save_csv(out / "fig7_windup.csv", ["k"] + names + [f"{n}_max_u" for n in names],
-              [kw] + [lim.windup[label] for label in WINDUP_RUNS] + [lim.windup[label + "_u"] for label in WINDUP_RUNS])
+    _save_csv(
+        out / "fig7_windup.csv",
+        ["k"] + names + [f"{n}_max_u" for n in names],
+        [kw] + [lim.windup[label] for label in WINDUP_RUNS] + [lim.windup[label + "_u"] for label in WINDUP_RUNS],
+    )
     paths.append(out / "fig7_windup.csv")
     return paths
 

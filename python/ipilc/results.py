@@ -60,8 +60,10 @@ class BatchResult:
 
     def __repr__(self) -> str:
         last = self.errors[-1] if self.errors.size else float("nan")
-        return (f"{type(self).__name__}(iterations={self.iterations}, T={self.task.T}, s={self.task.s}, "
-                f"kept={self.k.size}, E_p(1)={self.errors[0]:.3e}, E_p({self.iterations})={last:.3e})")
+        return (
+            f"{type(self).__name__}(iterations={self.iterations}, T={self.task.T}, s={self.task.s}, "
+            f"kept={self.k.size}, E_p(1)={self.errors[0]:.3e}, E_p({self.iterations})={last:.3e})"
+        )
 
     def to_pandas(self) -> pandas.DataFrame:
         """The kept samples as a DataFrame indexed by (k, t), one column per signal.

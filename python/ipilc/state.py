@@ -68,8 +68,7 @@ class State:
     lambda0: float
 
     @classmethod
-    def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference,
-           iteration: int) -> State:
+    def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference, iteration: int) -> State:
         """The state of a design after `iteration` batches: the batch memory y, u and the reference
         r(., k+1), kept as float64, with what `ctl` (an IPILC), the task and the reference are.
 
@@ -92,14 +91,27 @@ class State:
         -------
         State
         """
-        return cls(y=np.asarray(y, dtype=np.float64), u=np.asarray(u, dtype=np.float64),
-                   reference=np.asarray(reference, dtype=np.float64), iteration=int(iteration), model=ctl.model,
-                   N=ctl.N, M=ctl.M, Q=ctl.Q, S=ctl.S, gamma=ctl.gamma, task=task, reference_mode=reference_mode,
-                   lambda0=lambda0)
+        return cls(
+            y=np.asarray(y, dtype=np.float64),
+            u=np.asarray(u, dtype=np.float64),
+            reference=np.asarray(reference, dtype=np.float64),
+            iteration=int(iteration),
+            model=ctl.model,
+            N=ctl.N,
+            M=ctl.M,
+            Q=ctl.Q,
+            S=ctl.S,
+            gamma=ctl.gamma,
+            task=task,
+            reference_mode=reference_mode,
+            lambda0=lambda0,
+        )
 
     def __repr__(self) -> str:
-        return (f"State(iteration={self.iteration}, T={self.task.T}, reference={self.reference_mode!r}, "
-                f"model={self.model!r})")
+        return (
+            f"State(iteration={self.iteration}, T={self.task.T}, reference={self.reference_mode!r}, "
+            f"model={self.model!r})"
+        )
 
     def differences(self, ctl, task: PointToPoint, reference_mode: str, lambda0: float) -> list[str]:
         """What differs between this state's design and task and the given ones.
@@ -138,12 +150,14 @@ class State:
             raise ValueError(problem)
         diff = self.differences(ctl, task, reference_mode, lambda0)
         if diff:
-            raise ValueError(f"this state belongs to another design or task: {', '.join(diff)} differ "
-                             f"(the state's: {self!r})")
+            raise ValueError(
+                f"this state belongs to another design or task: {', '.join(diff)} differ (the state's: {self!r})"
+            )
 
     def _identity(self) -> dict:
-        return _identity(self.model, self.N, self.M, self.Q, self.S, self.gamma, self.task, self.reference_mode,
-                         self.lambda0)
+        return _identity(
+            self.model, self.N, self.M, self.Q, self.S, self.gamma, self.task, self.reference_mode, self.lambda0
+        )
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the state to a ``.npz`` file (NumPy's zip of arrays, CRC-checked, no pickle).
@@ -153,8 +167,16 @@ class State:
         path : str or path-like
             The file; NumPy adds ``.npz`` when the name lacks it.
         """
-        np.savez(path, format=np.array(FORMAT), version=np.array(VERSION), y=self.y, u=self.u,
-                 reference=self.reference, iteration=np.array(self.iteration), **self._identity())
+        np.savez(
+            path,
+            format=np.array(FORMAT),
+            version=np.array(VERSION),
+            y=self.y,
+            u=self.u,
+            reference=self.reference,
+            iteration=np.array(self.iteration),
+            **self._identity(),
+        )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> State:
@@ -187,14 +209,27 @@ class State:
         if missing or d["format"].shape != () or str(d["format"]) != FORMAT:
             raise ValueError(f"{name} is not an ipilc state file (missing {missing or 'its format tag'})")
         if d["version"].shape != () or d["version"].dtype.kind not in "iu" or int(d["version"]) != VERSION:
-            raise ValueError(f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads "
-                             f"version {VERSION}")
+            raise ValueError(
+                f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads version {VERSION}"
+            )
         try:
             model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]])
             task = PointToPoint(d["times"], d["values"], int(d["T"]))
-            state = cls(y=d["y"], u=d["u"], reference=d["reference"], iteration=int(d["iteration"]), model=model,
-                        N=int(d["N"]), M=int(d["M"]), Q=d["Q"], S=d["S"], gamma=float(d["gamma"]), task=task,
-                        reference_mode=str(d["reference_mode"]), lambda0=float(d["lambda0"]))
+            state = cls(
+                y=d["y"],
+                u=d["u"],
+                reference=d["reference"],
+                iteration=int(d["iteration"]),
+                model=model,
+                N=int(d["N"]),
+                M=int(d["M"]),
+                Q=d["Q"],
+                S=d["S"],
+                gamma=float(d["gamma"]),
+                task=task,
+                reference_mode=str(d["reference_mode"]),
+                lambda0=float(d["lambda0"]),
+            )
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(f"{name}: the state's values do not fit together: {e}") from None
         problem = state.problem()
@@ -220,6 +255,18 @@ _IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "ref
 
 def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0) -> dict:
     """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY)."""
-    values = (model.a, model.b, np.array(N), np.array(M), Q, S, np.array(float(gamma)), task.times, task.values,
-              np.array(task.T), np.array(reference_mode), np.array(float(lambda0)))
+    values = (
+        model.a,
+        model.b,
+        np.array(N),
+        np.array(M),
+        Q,
+        S,
+        np.array(float(gamma)),
+        task.times,
+        task.values,
+        np.array(task.T),
+        np.array(reference_mode),
+        np.array(float(lambda0)),
+    )
     return dict(zip(_IDENTITY, values))

@@ -29,8 +29,9 @@ def batch(online, model, fault, k, stop):
     online.begin_batch()
     u, y = np.zeros(T), np.zeros(T + 1)
     for t in range(min(stop, T + 1)):
-        y[t] = -sum(model.a[i] * y[t - 1 - i] for i in range(model.n) if t - 1 - i >= 0) \
-            + sum(model.b[j] * u[t - 1 - j] for j in range(model.m) if t - 1 - j >= 0)
+        y[t] = -sum(model.a[i] * y[t - 1 - i] for i in range(model.n) if t - 1 - i >= 0) + sum(
+            model.b[j] * u[t - 1 - j] for j in range(model.m) if t - 1 - j >= 0
+        )
         meas = fault(k, t, y[t]) if fault else y[t]
         if t < T:
             u[t] = online.step(meas)

@@ -40,20 +40,29 @@ def test_adaptive_agrees_with_the_oracle(reference, plant, rls):
     np.testing.assert_array_equal(np.r_[res.models[0].a, res.models[0].b], np.r_[MODEL.a, MODEL.b])
 
 
-@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
+@pytest.mark.filterwarnings(
+    "ignore::ipilc.DivergenceWarning"
+)  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_adaptive_agrees_with_the_oracle_under_noise_and_a_repeating_disturbance():
     rng = np.random.default_rng(2)
     K = 12
     w = np.tile(0.2 * np.sin(np.arange(101) / 5.0), (K, 1))  # repeats every batch: cancels in eq. (11)
-    kw = dict(plant=FR_PLANT, reference="fixed", disturbance=w, noise=rng.normal(0, 1e-3, (K, 101)),
-              adapt=ipilc.RLS(forgetting=0.95))
+    kw = dict(
+        plant=FR_PLANT,
+        reference="fixed",
+        disturbance=w,
+        noise=rng.normal(0, 1e-3, (K, 101)),
+        adapt=ipilc.RLS(forgetting=0.95),
+    )
     res = ipilc.IPILC(MODEL, gamma=0.5).run(TASK, K, **kw)
     ref = oracle.IPILC(MODEL, gamma=0.5).run(TASK, K, **kw)
     assert_agree(*scaled(res.u, ref.u), 1e-9, "u")
     assert_agree(res.errors, ref.errors, 1e-9, "E_p")
 
 
-@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
+@pytest.mark.filterwarnings(
+    "ignore::ipilc.DivergenceWarning"
+)  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 @pytest.mark.parametrize("reference, plant", CASES)
 def test_adaptive_converges_where_the_wrong_model_does_not(reference, plant):
     ctl = ipilc.IPILC(MODEL)
@@ -74,8 +83,7 @@ def test_the_estimate_converges_to_the_plant():
     truth = np.r_[FR_PLANT.a, FR_PLANT.b]
     errors = {}
     for c in (1e4, 1e8, 1e12):
-        res = ipilc.IPILC(MODEL).run(TASK, 30, reference="fixed", plant=FR_PLANT,
-                                     adapt=ipilc.RLS(initial_covariance=c))
+        res = ipilc.IPILC(MODEL).run(TASK, 30, reference="fixed", plant=FR_PLANT, adapt=ipilc.RLS(initial_covariance=c))
         errors[c] = np.abs(np.r_[res.models[-1].a, res.models[-1].b] - truth).max()
     assert errors[1e12] < 1e-10
     assert errors[1e4] > 1e3 * errors[1e8] > 1e6 * errors[1e12]
@@ -91,7 +99,9 @@ def test_a_batch_without_excitation_keeps_the_model():
     np.testing.assert_array_equal(no_mismatch.errors, ipilc.IPILC(MODEL).run(TASK, 10).errors)
 
 
-@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
+@pytest.mark.filterwarnings(
+    "ignore::ipilc.DivergenceWarning"
+)  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_an_estimate_whose_gains_overflow_is_rejected():
     """Q = 1e301 works for b = 1e-4 but G'QG overflows for the plant's b = 1e4: kept, counted."""
     small, big = ipilc.Carima([-0.5], [1e-4]), ipilc.Carima([-0.5], [1e4])
@@ -133,9 +143,17 @@ def test_an_adaptive_run_keeps_no_state():
     assert res.state is None and len(res.models) == 3
 
 
-@pytest.mark.parametrize("kw", [dict(forgetting=0.0), dict(forgetting=1.5), dict(forgetting=np.nan),
-                                dict(initial_covariance=0.0), dict(initial_covariance=np.inf),
-                                dict(min_information=-1.0)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(forgetting=0.0),
+        dict(forgetting=1.5),
+        dict(forgetting=np.nan),
+        dict(initial_covariance=0.0),
+        dict(initial_covariance=np.inf),
+        dict(min_information=-1.0),
+    ],
+)
 def test_bad_settings_give_the_core_message(kw):
     with pytest.raises(ValueError) as err:
         ipilc.RLS(**kw)
@@ -147,13 +165,32 @@ def test_adapt_must_be_an_rls():
         ipilc.IPILC(MODEL).run(TASK, 2, adapt="rls")
     with pytest.raises(TypeError):
         ipilc.RLS(forgetting="0.9")
-    assert ipilc.RLS() == ipilc.RLS(_core.defaults["forgetting"], _core.defaults["initial_covariance"],
-                                    _core.defaults["min_information"])
+    assert ipilc.RLS() == ipilc.RLS(
+        _core.defaults["forgetting"], _core.defaults["initial_covariance"], _core.defaults["min_information"]
+    )
 
 
 def test_firmware_sim_adapts_as_python_does(fwsim):
-    args = ["--a", "-1.5,0.7", "--b", "1,0.5", "--plant-b", "0.4,0.9", "--points", "32:6,40:8,65:-5,92:9",
-            "--T", "100", "--reference", "fixed", "--adapt", "rls", "--forgetting", "0.95", "--iterations", "20"]
+    args = [
+        "--a",
+        "-1.5,0.7",
+        "--b",
+        "1,0.5",
+        "--plant-b",
+        "0.4,0.9",
+        "--points",
+        "32:6,40:8,65:-5,92:9",
+        "--T",
+        "100",
+        "--reference",
+        "fixed",
+        "--adapt",
+        "rls",
+        "--forgetting",
+        "0.95",
+        "--iterations",
+        "20",
+    ]
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     errors = np.array([float(line.split()[1]) for line in p.stdout.splitlines()])
@@ -186,12 +223,15 @@ def test_forgetting_does_not_wind_up_under_noise():
     in the regressors, as RLS documents, but bounded)."""
     rng = np.random.default_rng(1)
     K = 300
-    res = ipilc.IPILC(MODEL).run(TASK, K, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (K, 101)),
-                                 adapt=ipilc.RLS(forgetting=0.9))
+    res = ipilc.IPILC(MODEL).run(
+        TASK, K, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (K, 101)), adapt=ipilc.RLS(forgetting=0.9)
+    )
     b = np.array([m.b for m in res.models])
     assert np.abs(b).max() < 5
-    ref = oracle.IPILC(MODEL).run(TASK, 30, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (30, 101)),
-                                  adapt=ipilc.RLS(forgetting=0.9))
-    mine = ipilc.IPILC(MODEL).run(TASK, 30, plant=UR_PLANT, noise=ref.y_measured - ref.y,
-                                  adapt=ipilc.RLS(forgetting=0.9))
+    ref = oracle.IPILC(MODEL).run(
+        TASK, 30, plant=UR_PLANT, noise=rng.normal(0, 1e-3, (30, 101)), adapt=ipilc.RLS(forgetting=0.9)
+    )
+    mine = ipilc.IPILC(MODEL).run(
+        TASK, 30, plant=UR_PLANT, noise=ref.y_measured - ref.y, adapt=ipilc.RLS(forgetting=0.9)
+    )
     assert_agree(*scaled(mine.u, ref.u), 1e-9, "u with forgetting, against the oracle")

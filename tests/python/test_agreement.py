@@ -24,8 +24,15 @@ def compare(model, task, tuning, iterations, **kw):
 @pytest.mark.parametrize("initial_reference", ["smooth", "linear", "zero"])
 def test_paper_cases(name, reference, initial_reference):
     case = ipilc.paper_case(name)
-    res, _ = compare(case.model, case.task, case.tuning, 30, reference=reference, lambda0=case.lambda0,
-                     initial_reference=initial_reference)
+    res, _ = compare(
+        case.model,
+        case.task,
+        case.tuning,
+        30,
+        reference=reference,
+        lambda0=case.lambda0,
+        initial_reference=initial_reference,
+    )
     assert res.errors[-1] < 1e-3 * res.errors[0]  # it learns
 
 
@@ -44,7 +51,9 @@ def test_with_mismatched_plant():
     assert res.errors[-1] < 1e-8 * res.errors[0]  # learning absorbs the mismatch
 
 
-@pytest.mark.filterwarnings("ignore::ipilc.DivergenceWarning")  # a wrong model diverges on purpose (test_divergence.py tests the warning)
+@pytest.mark.filterwarnings(
+    "ignore::ipilc.DivergenceWarning"
+)  # a wrong model diverges on purpose (test_divergence.py tests the warning)
 def test_with_unmodelled_dead_time():
     # One sample of dead time the model does not know: the same numbers in both, and it diverges
     # (reported, not hidden: ILC needs the model's delay right).
@@ -96,8 +105,11 @@ def problems(draw):
 
     Q = weight(N, draw(st.floats(0.5, 10)))
     S = weight(M, draw(st.floats(0.1, 5)))
-    kw = dict(reference=draw(st.sampled_from(["updating", "fixed"])), lambda0=draw(st.floats(-1.9, -0.1)),
-              initial_reference=draw(st.sampled_from(["smooth", "linear", "zero"])))
+    kw = dict(
+        reference=draw(st.sampled_from(["updating", "fixed"])),
+        lambda0=draw(st.floats(-1.9, -0.1)),
+        initial_reference=draw(st.sampled_from(["smooth", "linear", "zero"])),
+    )
     return ipilc.Carima(a, b), ipilc.PointToPoint(times, values, T), dict(N=N, M=M, Q=Q, S=S), kw
 
 

@@ -26,16 +26,16 @@ def lifted(ctl: IPILC, plant: Carima, task: PointToPoint, reference: str, lambda
     p = plant.markov(T)  # p[i] = g_{i+1}: y(t) = sum_{j<t} p[t-j-1] v(j)
     P = np.zeros((T, T))
     for t in range(1, T + 1):
-        P[t - 1, :t] = p[t - 1::-1]
+        P[t - 1, :t] = p[t - 1 :: -1]
     n, mv = g.cy.shape[0], g.cv.shape[0]
     L = np.zeros((T, T))  # v(0..T-1) from e over t = 1..T
     for t in range(T):
         h = min(ctl.N, T - t)
         row = np.zeros(T)
-        row[t:t + h] = g.k[:h, h - 1]
+        row[t : t + h] = g.k[:h, h - 1]
         for i in range(n):  # dy(t - i), t - i >= 1
             if t - i >= 1:
-                row -= g.cy[i, h - 1] * (P[t - i - 1, :t - i] @ L[:t - i])
+                row -= g.cy[i, h - 1] * (P[t - i - 1, : t - i] @ L[: t - i])
         for j in range(mv):
             if t - 1 - j >= 0:
                 row -= g.cv[j, h - 1] * L[t - 1 - j]
@@ -69,9 +69,14 @@ def eigenvalue_condition(W: np.ndarray) -> float:
     return float(1.0 / overlap) if overlap > 0 else float("inf")  # 0: defective
 
 
-CASES = [("stable", "updating", None), ("stable", "fixed", None), ("unstable", "updating", None),
-         ("unstable", "fixed", None), ("stable", "updating", Carima([-1.5, 0.7], [1.2, 0.5])),
-         ("stable", "fixed", Carima([-1.45, 0.68], [0.9, 0.55]))]
+CASES = [
+    ("stable", "updating", None),
+    ("stable", "fixed", None),
+    ("unstable", "updating", None),
+    ("unstable", "fixed", None),
+    ("stable", "updating", Carima([-1.5, 0.7], [1.2, 0.5])),
+    ("stable", "fixed", Carima([-1.45, 0.68], [0.9, 0.55])),
+]
 
 
 @pytest.mark.parametrize("name, reference, plant", CASES)
@@ -129,8 +134,14 @@ def test_converges_and_diverges_as_simulated():
     ctl = IPILC(STABLE.model, **STABLE.tuning)
     task = STABLE.task
     twice, four = Carima([-1.5, 0.7], [2.0, 1.0]), Carima([-1.5, 0.7], [4.0, 2.0])  # the plant's gain 2x, 4x
-    for reference, plant, converges in [("updating", None, True), ("fixed", None, True), ("updating", twice, True),
-                                        ("fixed", twice, False), ("updating", four, False), ("fixed", four, False)]:
+    for reference, plant, converges in [
+        ("updating", None, True),
+        ("fixed", None, True),
+        ("updating", twice, True),
+        ("fixed", twice, False),
+        ("updating", four, False),
+        ("fixed", four, False),
+    ]:
         cert = analysis.convergence(ctl, task, reference, plant=plant)
         e = ctl.run(task, 60, reference=reference, plant=plant, on_divergence="ignore").errors
         assert cert.converges == converges, (reference, plant)
@@ -176,8 +187,9 @@ def test_plant_sets_report_the_worst_plant():
     assert cert.iterations_to() == max(c.iterations_to() for c in cert.cases)  # the slowest, not always the worst rho
     drawn = analysis.plant_set(STABLE.model, gain=(0.9, 1.1), coefficients=0.02, samples=5, seed=1)
     assert len(drawn) == 5 and drawn[0].b.tolist() != STABLE.model.b.tolist()
-    assert [p.a.tolist() for p in drawn] == [p.a.tolist() for p in analysis.plant_set(
-        STABLE.model, gain=(0.9, 1.1), coefficients=0.02, samples=5, seed=1)]
+    assert [p.a.tolist() for p in drawn] == [
+        p.a.tolist() for p in analysis.plant_set(STABLE.model, gain=(0.9, 1.1), coefficients=0.02, samples=5, seed=1)
+    ]
 
 
 def test_plant_sets_from_a_fitted_model():
@@ -192,10 +204,15 @@ def test_plant_sets_from_a_fitted_model():
     assert cert.converges and len(cert.cases) == 50
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(lambda0=0.1), "lambda0"), (dict(lambda0=-2.0), "lambda0"), (dict(plant=[]), "empty plant set"),
-    (dict(method="qr"), "method"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(lambda0=0.1), "lambda0"),
+        (dict(lambda0=-2.0), "lambda0"),
+        (dict(plant=[]), "empty plant set"),
+        (dict(method="qr"), "method"),
+    ],
+)
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         analysis.convergence(IPILC(STABLE.model), STABLE.task, **kwargs)
@@ -234,8 +251,11 @@ def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
     assert len(invalid) == 4 and (invalid.N == 2).all() and (invalid.M == 3).all()  # M > N, for each S, lambda0
     assert all("M <= N" in e for e in invalid.error) and invalid.rho.isna().all()
     valid = serial.table[serial.table.error == ""]
-    assert serial.certificate.rho == valid.rho.min() == pytest.approx(
-        analysis.convergence(serial.ctl, STABLE.task, lambda0=serial.lambda0).rho)
+    assert (
+        serial.certificate.rho
+        == valid.rho.min()
+        == pytest.approx(analysis.convergence(serial.ctl, STABLE.task, lambda0=serial.lambda0).rho)
+    )
     by_k = analysis.tune(STABLE.model, STABLE.task, objective="iterations", **grid)
     assert by_k.certificate.iterations_to(1e-6) == valid.iterations.min()
 
@@ -243,13 +263,16 @@ def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
 @pytest.mark.slow
 def test_tune_on_a_dask_cluster():
     import distributed  # ipilc[test] installs it (ipilc[distributed] for users)
+
     grid = dict(N=[4, 6], S=[1e-3, 1.0], lambda0=[-0.8, -0.3])
     plants = analysis.plant_set(STABLE.model, gain=(0.8, 1.2))
     serial = analysis.tune(STABLE.model, STABLE.task, plants=plants, **grid)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the cluster's own start-up notices
-        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
-                distributed.Client(lc) as client:
+        with (
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc,
+            distributed.Client(lc) as client,
+        ):
             clustered = analysis.tune(STABLE.model, STABLE.task, plants=plants, executor=client, **grid)
     assert serial.table.equals(clustered.table)
     assert (serial.table.worst >= 0).all()
@@ -274,10 +297,16 @@ def test_the_core_spectrum_is_lapacks():
     FR: its eigenvalues are its diagonal, which only LAPACK's permutation finds exactly), and
     matrices scaled 1e-20..1e20."""
     ctl = IPILC(STABLE.model, **STABLE.tuning)
-    mats = [analysis.convergence(ctl, STABLE.task, ref, plant=p).W for ref in ("updating", "fixed")
-            for p in (None, Carima([-1.5, 0.7], [2.0, 1.0]))]
-    mats.append(analysis.convergence(IPILC(Carima([-1.5, 0.7], [0.0, 1.0, 0.5])), STABLE.task,
-                                     plant=Carima([-1.5, 0.7], [1.0, 0.5])).W)
+    mats = [
+        analysis.convergence(ctl, STABLE.task, ref, plant=p).W
+        for ref in ("updating", "fixed")
+        for p in (None, Carima([-1.5, 0.7], [2.0, 1.0]))
+    ]
+    mats.append(
+        analysis.convergence(
+            IPILC(Carima([-1.5, 0.7], [0.0, 1.0, 0.5])), STABLE.task, plant=Carima([-1.5, 0.7], [1.0, 0.5])
+        ).W
+    )
     tri = analysis.convergence(IPILC(STABLE.model, N=1, M=1), STABLE.task, "fixed").W
     assert np.array_equal(tri, np.tril(tri))
     mats.append(tri)
@@ -289,7 +318,9 @@ def test_the_core_spectrum_is_lapacks():
         spec = ipilc._core.spectrum(W)
         ref = np.linalg.eigvals(W)
         rho = np.abs(ref).max()
-        assert abs(np.abs(spec["eigenvalues"]).max() - rho) <= 1e-12 * rho + 1e-15 * eigenvalue_condition(W) * np.linalg.norm(W, 2)
+        assert abs(np.abs(spec["eigenvalues"]).max() - rho) <= 1e-12 * rho + 1e-15 * eigenvalue_condition(
+            W
+        ) * np.linalg.norm(W, 2)
         assert spec["norm"] == pytest.approx(np.linalg.norm(W, 2), rel=1e-12)
     assert np.abs(ipilc._core.spectrum(mats[4])["eigenvalues"]).max() == pytest.approx(0.770571, rel=1e-5)
     A = rng.standard_normal((6, 6))  # every entry beyond 1e+-138: SciPy's dgeev alone gets these wrong
@@ -297,9 +328,12 @@ def test_the_core_spectrum_is_lapacks():
         spec = ipilc._core.spectrum(A * scale)
         assert np.abs(spec["eigenvalues"]).max() == pytest.approx(np.abs(np.linalg.eigvals(A)).max() * scale, rel=1e-12)
         assert spec["norm"] == pytest.approx(np.linalg.norm(A, 2) * scale, rel=1e-12)
-    assert np.abs(ipilc._core.spectrum(tri)["eigenvalues"]).max() == pytest.approx(np.abs(np.diag(tri)).max(), rel=1e-14)
-    np.testing.assert_allclose(np.sort(ipilc._core.spectrum(mats[6])["eigenvalues"].real),
-                               np.sort(np.linalg.eigvals(mats[6]).real), rtol=1e-9)
+    assert np.abs(ipilc._core.spectrum(tri)["eigenvalues"]).max() == pytest.approx(
+        np.abs(np.diag(tri)).max(), rel=1e-14
+    )
+    np.testing.assert_allclose(
+        np.sort(ipilc._core.spectrum(mats[6])["eigenvalues"].real), np.sort(np.linalg.eigvals(mats[6]).real), rtol=1e-9
+    )
     with pytest.raises(ValueError, match="square"):
         ipilc._core.spectrum(np.zeros((2, 3)))
     with pytest.raises(ValueError, match="finite"):
@@ -321,7 +355,7 @@ def test_the_dead_time_is_left_out_of_the_certificate():
         assert cert.converges and cert.rho == pytest.approx(np.abs(np.linalg.eigvals(W[2:, 2:])).max(), rel=1e-12)
         e = ctl.run(task, 30, reference=reference).errors
         k = cert.iterations_to()
-        assert k is not None and e[k - 1] <= 1e-6 < e[:k - 1].min()
+        assert k is not None and e[k - 1] <= 1e-6 < e[: k - 1].min()
     tuned = analysis.tune(plant, task, reference="fixed", N=[3, 4, 6], S=[1e-2, 1.0])
     assert (tuned.table.rho < 1).all() and tuned.table.iterations.notna().all()
     # A critical time inside the plant's dead time stays in: that target is never learnt.
@@ -329,8 +363,7 @@ def test_the_dead_time_is_left_out_of_the_certificate():
     for reference in ("updating", "fixed"):
         cert = analysis.convergence(IPILC(Carima([-0.9], [0.5])), task, reference, plant=late)
         assert not cert.converges and cert.rho == pytest.approx(1.0, abs=1e-12)
-        e = IPILC(Carima([-0.9], [0.5])).run(task, 20, reference=reference, plant=late,
-                                             on_divergence="ignore").errors
+        e = IPILC(Carima([-0.9], [0.5])).run(task, 20, reference=reference, plant=late, on_divergence="ignore").errors
         assert e[-1] >= 1.0  # y(10) = 0 for ever: E_p >= y_r(10)^2 = 1
 
 

@@ -82,8 +82,7 @@ def test_plant_disturbance_and_keep():
     for k in range(5):
         np.testing.assert_allclose(r.y[k], plant.simulate(r.u[k], w[k]), rtol=1e-13, atol=1e-13)
     # The gain comes from the model, not the plant: u_1 = L_model e_0 with e_0 = y_r.
-    np.testing.assert_allclose(r.u[0], baselines.GradientP2P(case.model).gain(case.task) @ case.task.values,
-                               rtol=1e-13)
+    np.testing.assert_allclose(r.u[0], baselines.GradientP2P(case.model).gain(case.task) @ case.task.values, rtol=1e-13)
     assert np.abs(baselines.GradientP2P(plant).gain(case.task) @ case.task.values - r.u[0]).max() > 1e-3
     np.testing.assert_allclose(r.errors, case.task.error(r.y), rtol=1e-13)
     last = baselines.GradientP2P(case.model).run(case.task, 5, plant=plant, disturbance=w, keep="last")

@@ -39,10 +39,22 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
     assert res["cpp"]["repetitions"] >= 5
     # The constrained step (bounds never active, bounds that bind): every headline number measured.
     c = res["constrained"]
-    for key in ("step_ns_unconstrained", "step_ns_inactive", "ratio_inactive_vs_unconstrained", "step_ns_active",
-                "per_step_median_ns", "per_step_p99_ns", "per_step_max_ns", "worst_sample_median_ns",
-                "qp_sample_median_ns", "active_samples_per_batch", "active_samples_per_batch_max",
-                "qp_iterations_mean", "qp_iterations_max", "qp_ns"):
+    for key in (
+        "step_ns_unconstrained",
+        "step_ns_inactive",
+        "ratio_inactive_vs_unconstrained",
+        "step_ns_active",
+        "per_step_median_ns",
+        "per_step_p99_ns",
+        "per_step_max_ns",
+        "worst_sample_median_ns",
+        "qp_sample_median_ns",
+        "active_samples_per_batch",
+        "active_samples_per_batch_max",
+        "qp_iterations_mean",
+        "qp_iterations_max",
+        "qp_ns",
+    ):
         assert np.isfinite(c[key]) and c[key] > 0, key
     cc = res["cpp"]["constrained"]
     # Bit for bit: the replay, inactive bounds against the unconstrained step; the QPs recomputed

@@ -21,18 +21,24 @@ def test_demo_prints_the_errors_of_run(capsys):
 
 
 def test_module_entry_point_and_usage_error():
-    out = subprocess.run([sys.executable, "-m", "ipilc", "demo", "--iterations", "2"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "ipilc", "demo", "--iterations", "2"], capture_output=True, text=True, check=True
+    ).stdout
     assert "E_p updating" in out
     bad = subprocess.run([sys.executable, "-m", "ipilc", "nonsense"], capture_output=True, text=True)
     assert bad.returncode == 2 and "invalid choice" in bad.stderr
 
 
 def test_bad_values_are_one_line_usage_errors():
-    for args, message in [(["demo", "--iterations", "0"], "argument --iterations: expected an integer >= 1, got 0"),
-                          (["demo", "--iterations", "x"], "argument --iterations: expected an integer >= 1, got 'x'"),
-                          (["reproduce", "--out", "/dev/null"], "argument --out: '/dev/null' is not a directory"),
-                          (["reproduce", "--out", "/proc/nope"], "argument --out: cannot make directory '/proc/nope': No such file or directory")]:
+    for args, message in [
+        (["demo", "--iterations", "0"], "argument --iterations: expected an integer >= 1, got 0"),
+        (["demo", "--iterations", "x"], "argument --iterations: expected an integer >= 1, got 'x'"),
+        (["reproduce", "--out", "/dev/null"], "argument --out: '/dev/null' is not a directory"),
+        (
+            ["reproduce", "--out", "/proc/nope"],
+            "argument --out: cannot make directory '/proc/nope': No such file or directory",
+        ),
+    ]:
         bad = subprocess.run([sys.executable, "-m", "ipilc", *args], capture_output=True, text=True)
         assert bad.returncode == 2 and bad.stdout == ""
         assert bad.stderr.splitlines()[-1].endswith(message), bad.stderr

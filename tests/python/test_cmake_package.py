@@ -45,8 +45,16 @@ def example(tmp_path_factory):
 def prefix(tmp_path_factory):
     """ipilc installed by `cmake --install` into a fresh prefix (nothing built: header-only)."""
     tmp = tmp_path_factory.mktemp("install")
-    cmake("-S", ROOT, "-B", tmp / "build", "-DIPILC_BUILD_TESTS=OFF", "-DIPILC_BUILD_BENCH=OFF",
-          "-DIPILC_BUILD_FIRMWARE_SIM=OFF", f"-DCMAKE_INSTALL_PREFIX={tmp / 'prefix'}")
+    cmake(
+        "-S",
+        ROOT,
+        "-B",
+        tmp / "build",
+        "-DIPILC_BUILD_TESTS=OFF",
+        "-DIPILC_BUILD_BENCH=OFF",
+        "-DIPILC_BUILD_FIRMWARE_SIM=OFF",
+        f"-DCMAKE_INSTALL_PREFIX={tmp / 'prefix'}",
+    )
     cmake("--install", tmp / "build")
     return tmp / "prefix"
 
@@ -102,8 +110,7 @@ def test_find_package_from_the_installed_wheel(example, tmp_path):
 
 
 def test_add_subdirectory_defines_only_the_library(example, tmp_path):
-    out, errors = consume(tmp_path / "b", example, f"-DIPILC_SOURCE_DIR={ROOT}",
-                          f"-DCMAKE_PREFIX_PATH={CMEEL.parent}")
+    out, errors = consume(tmp_path / "b", example, f"-DIPILC_SOURCE_DIR={ROOT}", f"-DCMAKE_PREFIX_PATH={CMEEL.parent}")
     assert_errors_of_python(errors)
     targets = set(re.findall(r"^\.\.\. (\S+)", cmake("--build", tmp_path / "b", "--target", "help").stdout, re.M))
     assert "example" in targets and not targets & TOOL_TARGETS, targets
@@ -117,7 +124,8 @@ def test_add_subdirectory_defines_only_the_library(example, tmp_path):
 def test_incompatible_version_is_cmakes_version_error(prefix, example, tmp_path, wanted):
     (tmp_path / "CMakeLists.txt").write_text(
         "cmake_minimum_required(VERSION 3.21)\nproject(c LANGUAGES CXX)\n"
-        f"find_package(ipilc {wanted} CONFIG REQUIRED)\n")
+        f"find_package(ipilc {wanted} CONFIG REQUIRED)\n"
+    )
     proc = cmake("-S", tmp_path, "-B", tmp_path / "b", f"-DCMAKE_PREFIX_PATH={prefix};{CMEEL.parent}", check=False)
     assert proc.returncode != 0
     assert re.search(rf"ipilcConfig\.cmake, version: {re.escape(ipilc.__version__)}", proc.stderr), proc.stderr
@@ -133,13 +141,24 @@ def assert_eigen_paragraph(proc):
 
 
 def test_missing_eigen_is_one_paragraph(tmp_path):
-    assert_eigen_paragraph(cmake("-S", ROOT, "-B", tmp_path / "b", NO_SYSTEM, "-DIPILC_EIGEN_FROM_PYTHON=OFF",
-                                 check=False))
+    assert_eigen_paragraph(
+        cmake("-S", ROOT, "-B", tmp_path / "b", NO_SYSTEM, "-DIPILC_EIGEN_FROM_PYTHON=OFF", check=False)
+    )
 
 
 def test_missing_eigen_for_a_consumer_is_the_same_paragraph(prefix, example, tmp_path):
-    assert_eigen_paragraph(cmake("-S", CONSUMER, "-B", tmp_path / "b", f"-DEXAMPLE={example}",
-                                 f"-DCMAKE_PREFIX_PATH={prefix}", NO_SYSTEM, check=False))
+    assert_eigen_paragraph(
+        cmake(
+            "-S",
+            CONSUMER,
+            "-B",
+            tmp_path / "b",
+            f"-DEXAMPLE={example}",
+            f"-DCMAKE_PREFIX_PATH={prefix}",
+            NO_SYSTEM,
+            check=False,
+        )
+    )
 
 
 def test_one_version():

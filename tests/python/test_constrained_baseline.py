@@ -27,9 +27,12 @@ TOL = 1e-7  # OSQP runs with eps_abs = eps_rel = 1e-9 and polishing (QP_SETTINGS
 def violations(u, b):
     """Largest violation of each bound over every iteration's input (rows of u are iterations 1..)."""
     prev = np.vstack([np.zeros(u.shape[1]), u[:-1]])
-    return {"u_min": float(np.max(b["u_min"] - u)), "u_max": float(np.max(u - b["u_max"])),
-            "du_max": float(np.max(np.abs(np.diff(u, axis=1, prepend=0.0)) - b["du_max"])),
-            "v_max": float(np.max(np.abs(u - prev) - b["v_max"]))}
+    return {
+        "u_min": float(np.max(b["u_min"] - u)),
+        "u_max": float(np.max(u - b["u_max"])),
+        "du_max": float(np.max(np.abs(np.diff(u, axis=1, prepend=0.0)) - b["du_max"])),
+        "v_max": float(np.max(np.abs(u - prev) - b["v_max"])),
+    }
 
 
 def dense_first_qp(model, task, constraints, q=1.0, r=1.0):
@@ -53,8 +56,9 @@ def clarabel_solution(H, c, A, h):
     # an interior-point u is good to about the square root of the gap: at 1e-10 only to 1e-5 here
     # (checked: 6e-5 from OSQP's, whose KKT residual is 1e-14); at 1e-14 to 2e-8 (1e-15: AlmostSolved)
     tol = 1e-14
-    sol = qpsolvers.solve_problem(problem, solver="clarabel", tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol,
-                                  tol_ktratio=tol, max_iter=500)
+    sol = qpsolvers.solve_problem(
+        problem, solver="clarabel", tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, tol_ktratio=tol, max_iter=500
+    )
     assert sol.found
     return sol.x
 
@@ -64,9 +68,11 @@ def constrained():
     return baselines.ConstrainedNormOptimalP2P(CASE.model, ipilc.Constraints(**BOUNDS)).run(CASE.task, ITERATIONS)
 
 
-@pytest.mark.parametrize("constraints", [ipilc.Constraints(),
-                                         ipilc.Constraints(u_min=-10.0, u_max=10.0, du_max=5.0, v_max=5.0)],
-                         ids=["no bounds", "bounds that never bind"])
+@pytest.mark.parametrize(
+    "constraints",
+    [ipilc.Constraints(), ipilc.Constraints(u_min=-10.0, u_max=10.0, du_max=5.0, v_max=5.0)],
+    ids=["no bounds", "bounds that never bind"],
+)
 def test_unconstrained_is_norm_optimal(constraints):
     res = baselines.ConstrainedNormOptimalP2P(CASE.model, constraints).run(CASE.task, ITERATIONS)
     assert isinstance(res, baselines.LiftedResult)

@@ -28,6 +28,7 @@ def _quiet_solvers():
 
 # ---------------------------------------------------------------- one sample's QP
 
+
 def chain(up, u_last, u_min, u_max, du_max, v_max, kept):
     """The narrowest link of the chain of reachable inputs (> 0: feasible with that margin), written
     here for the test from the bounds' definition, to keep problems away from the feasibility edge."""
@@ -52,11 +53,18 @@ def problem(rng_or_draw, M):
     up = r.normal(size=M)
     u_last = float(r.normal())
     pick = lambda f: f() if r.random() < 0.6 else None  # noqa: E731
-    return W, vstar, up, u_last, dict(
-        u_min=pick(lambda: -np.abs(r.normal(size=M)) - 0.1),
-        u_max=pick(lambda: np.abs(r.normal(size=M)) + 0.1),
-        du_max=pick(lambda: np.abs(r.normal(size=M))),
-        v_max=pick(lambda: 0.5 * np.abs(r.normal(size=M))))
+    return (
+        W,
+        vstar,
+        up,
+        u_last,
+        dict(
+            u_min=pick(lambda: -np.abs(r.normal(size=M)) - 0.1),
+            u_max=pick(lambda: np.abs(r.normal(size=M)) + 0.1),
+            du_max=pick(lambda: np.abs(r.normal(size=M))),
+            v_max=pick(lambda: 0.5 * np.abs(r.normal(size=M))),
+        ),
+    )
 
 
 def full(bounds, M):
@@ -70,9 +78,14 @@ def active(W, V, up, u_last, b, tol):
     prev = np.r_[u_last, u[:-1]]
     out = set()
     for j in range(V.size):
-        for name, gap in (("u_min", u[j] - b["u_min"][j]), ("u_max", b["u_max"][j] - u[j]),
-                          ("du-", (u[j] - prev[j]) + b["du_max"][j]), ("du+", b["du_max"][j] - (u[j] - prev[j])),
-                          ("v-", V[j] + b["v_max"][j]), ("v+", b["v_max"][j] - V[j])):
+        for name, gap in (
+            ("u_min", u[j] - b["u_min"][j]),
+            ("u_max", b["u_max"][j] - u[j]),
+            ("du-", (u[j] - prev[j]) + b["du_max"][j]),
+            ("du+", b["du_max"][j] - (u[j] - prev[j])),
+            ("v-", V[j] + b["v_max"][j]),
+            ("v+", b["v_max"][j] - V[j]),
+        ):
             if abs(gap) <= tol:
                 out.add((name, j))
     return out
@@ -102,25 +115,38 @@ def test_the_sample_qp_is_the_general_solvers(seed, M):
 def test_the_relaxation_order_is_increment_then_rate():
     W, vstar, up = np.eye(2), np.array([1.0, 1.0]), np.array([5.0, 5.0])
     # u(t,k-1) = 5 far from u(t-1,k) = 0: |u - 0| <= 1 and |u - 5| <= 1 conflict -> v_max goes first.
-    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, _core.Constraints(du_max=np.array([1.0, 1.0]), v_max=np.array([1.0, 1.0])))
+    V, kept, *_ = _core.sample_qp(
+        W, vstar, up, 0.0, _core.Constraints(du_max=np.array([1.0, 1.0]), v_max=np.array([1.0, 1.0]))
+    )
     assert KEPT[kept] == "no_increment" and abs(up[0] + V[0]) <= 1.0 + 1e-12
     # u_min at t+1 out of the rate's reach from u_max at t: the rate bound goes too, amplitude stays.
-    V, kept, *_ = _core.sample_qp(W, vstar, up, 0.0, _core.Constraints(u_min=np.array([-1.0, 3.0]), u_max=np.array([0.5, 4.0]),
-                                                                         du_max=np.array([1.0, 1.0])))
+    V, kept, *_ = _core.sample_qp(
+        W,
+        vstar,
+        up,
+        0.0,
+        _core.Constraints(u_min=np.array([-1.0, 3.0]), u_max=np.array([0.5, 4.0]), du_max=np.array([1.0, 1.0])),
+    )
     assert KEPT[kept] == "amplitude"
     assert -1.0 <= up[0] + V[0] <= 0.5 and 3.0 - 1e-12 <= up[1] + V[1] <= 4.0 + 1e-12
-    assert sample_qp(W, vstar, up, 0.0, np.array([-1.0, 3.0]), np.array([0.5, 4.0]), np.array([1.0, 1.0]),
-                     np.full(2, np.inf))[1] == "amplitude"
+    assert (
+        sample_qp(
+            W, vstar, up, 0.0, np.array([-1.0, 3.0]), np.array([0.5, 4.0]), np.array([1.0, 1.0]), np.full(2, np.inf)
+        )[1]
+        == "amplitude"
+    )
 
 
 def test_inactive_bounds_return_the_unconstrained_optimum_untouched():
     W, vstar = np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([0.1, -0.2])
-    V, kept, iterations, solved, _ = _core.sample_qp(W, vstar, np.zeros(2), 0.0,
-                                                     _core.Constraints(u_min=-1.0 * np.ones(1), u_max=np.ones(1)))
+    V, kept, iterations, solved, _ = _core.sample_qp(
+        W, vstar, np.zeros(2), 0.0, _core.Constraints(u_min=-1.0 * np.ones(1), u_max=np.ones(1))
+    )
     assert iterations == 0 and np.array_equal(V, vstar)
 
 
 # ---------------------------------------------------------------- closed loops against the oracle
+
 
 def peak(case) -> float:
     return float(np.abs(IPILC(case.model, **case.tuning).run(case.task, 10, lambda0=case.lambda0).u).max())
@@ -137,8 +163,12 @@ def bounds_for(case, kind: str, per_sample: bool) -> Constraints:
     amp = (0.9 if unstable else 0.6) * p * shape
     rate = 0.15 * p * shape
     inc = (0.5 if unstable else 0.05) * p * shape
-    given = dict(amplitude=dict(u_min=-amp, u_max=amp), rate=dict(du_max=rate), increment=dict(v_max=inc),
-                 together=dict(u_min=-amp, u_max=amp, du_max=2 * rate, v_max=2 * inc))[kind]
+    given = dict(
+        amplitude=dict(u_min=-amp, u_max=amp),
+        rate=dict(du_max=rate),
+        increment=dict(v_max=inc),
+        together=dict(u_min=-amp, u_max=amp, du_max=2 * rate, v_max=2 * inc),
+    )[kind]
     return Constraints(**given)
 
 
@@ -218,9 +248,9 @@ def test_a_conflicting_start_is_relaxed_counted_and_agrees():
 def test_a_lost_measurement_falls_back_inside_the_bounds():
     case = ipilc.paper_case("stable")
     c = Constraints(u_min=-0.5, u_max=0.5, du_max=0.1)
-    online = IPILC(case.model, **case.tuning, constraints=c).online(case.task, lambda0=case.lambda0,
-                                                                    initial_batch=(np.full(case.task.T, 2.0),
-                                                                                   np.zeros(case.task.T + 1)))
+    online = IPILC(case.model, **case.tuning, constraints=c).online(
+        case.task, lambda0=case.lambda0, initial_batch=(np.full(case.task.T, 2.0), np.zeros(case.task.T + 1))
+    )
     online.begin_batch()
     us = [online.step(math.nan) for _ in range(case.task.T)]  # every sample lost: u(t,k-1) = 2 moved in
     assert online.faults == case.task.T
@@ -228,6 +258,7 @@ def test_a_lost_measurement_falls_back_inside_the_bounds():
 
 
 # ---------------------------------------------------------------- the applied input (anti-windup)
+
 
 @pytest.mark.parametrize("feedback", [True, False])
 @pytest.mark.parametrize("reference", ["updating", "fixed"])
@@ -261,8 +292,9 @@ def test_online_applied_is_the_actuator_feedback_of_run():
         y, u = np.zeros(case.task.T + 1), np.zeros(case.task.T)
         last = 0.0
         for t in range(case.task.T + 1):
-            y[t] = -sum(a[i] * y[t - 1 - i] for i in range(a.size) if t - 1 - i >= 0) + \
-                sum(b[j] * u[t - 1 - j] for j in range(b.size) if t - 1 - j >= 0)
+            y[t] = -sum(a[i] * y[t - 1 - i] for i in range(a.size) if t - 1 - i >= 0) + sum(
+                b[j] * u[t - 1 - j] for j in range(b.size) if t - 1 - j >= 0
+            )
             if t == case.task.T:
                 assert online.end_batch(y[t]) == pytest.approx(res.errors[k], rel=1e-12)
                 break
@@ -276,8 +308,17 @@ def test_learning_from_the_command_winds_up_and_from_the_applied_input_does_not(
     """The issue's user: a saturating actuator the controller does not know, 150 batches."""
     case = ipilc.paper_case("stable")
     ctl = IPILC(case.model, **case.tuning)
-    runs = {fb: ctl.run(case.task, 150, reference="fixed", lambda0=case.lambda0, on_divergence="ignore",
-                        actuator=Actuator(u_min=-0.76, u_max=0.76, feedback=fb)) for fb in (True, False)}
+    runs = {
+        fb: ctl.run(
+            case.task,
+            150,
+            reference="fixed",
+            lambda0=case.lambda0,
+            on_divergence="ignore",
+            actuator=Actuator(u_min=-0.76, u_max=0.76, feedback=fb),
+        )
+        for fb in (True, False)
+    }
     assert np.abs(runs[True].state.u).max() <= 0.76  # the memory holds what was applied
     assert np.abs(runs[False].u_commanded[-1]).max() > 10 * 0.76  # the commands wind up
     assert runs[True].errors[-1] < runs[False].errors[-1]
@@ -300,17 +341,21 @@ def test_applied_is_checked():
 
 # ---------------------------------------------------------------- bad input
 
-@pytest.mark.parametrize("given, name", [
-    (dict(u_min=1.0, u_max=0.0), "u_min"),
-    (dict(u_min=np.r_[0.0, 2.0], u_max=np.r_[1.0, 1.0]), "u_min"),
-    (dict(u_max=math.nan), "u_min and u_max"),
-    (dict(u_min=math.inf), "u_min"),
-    (dict(du_max=-1.0), "du_max"),
-    (dict(du_max=math.nan), "du_max"),
-    (dict(v_max=np.r_[1.0, -0.1]), "v_max"),
-    (dict(v_max=math.nan), "v_max"),
-    (dict(u_max=[[1.0]]), "u_max"),
-])
+
+@pytest.mark.parametrize(
+    "given, name",
+    [
+        (dict(u_min=1.0, u_max=0.0), "u_min"),
+        (dict(u_min=np.r_[0.0, 2.0], u_max=np.r_[1.0, 1.0]), "u_min"),
+        (dict(u_max=math.nan), "u_min and u_max"),
+        (dict(u_min=math.inf), "u_min"),
+        (dict(du_max=-1.0), "du_max"),
+        (dict(du_max=math.nan), "du_max"),
+        (dict(v_max=np.r_[1.0, -0.1]), "v_max"),
+        (dict(v_max=math.nan), "v_max"),
+        (dict(u_max=[[1.0]]), "u_max"),
+    ],
+)
 def test_bad_bounds_raise_naming_the_bound(given, name):
     with pytest.raises(ValueError, match=name):
         Constraints(**given)

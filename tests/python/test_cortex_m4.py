@@ -35,8 +35,9 @@ TOL = 8 * np.finfo(np.float32).eps * np.abs(CASE.task.values).max()  # on sqrt(E
 
 
 def run_image(build, image="ipilc-m4"):
-    env = dict(os.environ, IPILC_M4_BUILD=str(build), IPILC_M4_TIMEOUT="120", IPILC_PYTHON=sys.executable,
-               IPILC_M4_IMAGE=image)
+    env = dict(
+        os.environ, IPILC_M4_BUILD=str(build), IPILC_M4_TIMEOUT="120", IPILC_PYTHON=sys.executable, IPILC_M4_IMAGE=image
+    )
     proc = subprocess.run(["bash", str(RUN)], capture_output=True, text=True, env=env, timeout=900)
     assert proc.returncode == 0, f"run.sh exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
     return proc.stdout
@@ -108,8 +109,13 @@ def test_runs_thirty_iterations_and_learns(firmware):
 
 def test_matches_host_float_firmware_sim(firmware, fwsim):
     out, _ = firmware
-    proc = subprocess.run([fwsim, "--case", "stable", "--float", "--iterations", str(K)], capture_output=True,
-                          text=True, timeout=60, check=True)
+    proc = subprocess.run(
+        [fwsim, "--case", "stable", "--float", "--iterations", str(K)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
     host_k, host_errors = errors_of(proc.stdout)
     np.testing.assert_array_equal(host_k, out["k"])
     assert_errors_close(out["errors"], host_errors, "M4 vs host firmware_sim --float")
@@ -119,8 +125,7 @@ def test_matches_python_core_in_float_and_double(firmware):
     out, _ = firmware
     ctl = ipilc.IPILC(CASE.model, **CASE.tuning)
     for dtype in (np.float32, np.float64):
-        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth",
-                      dtype=dtype)
+        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth", dtype=dtype)
         assert_errors_close(out["errors"], res.errors, f"M4 vs ipilc.IPILC {dtype.__name__}")
 
 
@@ -148,8 +153,7 @@ def test_stack_and_instructions_per_step(firmware):
 
 
 def section_sizes(elf):
-    text = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
-                          check=True).stdout
+    text = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
     sizes = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)", text, re.M)}
     flash = sizes[".text"] + sizes.get(".rodata", 0)
     ram = sizes.get(".data", 0) + sizes.get(".bss", 0)
@@ -178,9 +182,32 @@ def test_adaptive_image_learns_the_plant_without_heap(adaptive, fwsim):
     assert out["errors"][-1] < 1e-6
     est = [float(x) for x in re.search(r"# adapted model: a (\S+) (\S+), b (\S+) (\S+);", text).groups()]
     np.testing.assert_allclose(est, [-1.5, 0.7, 0.4, 0.9], atol=2e-3)
-    host = subprocess.run([fwsim, "--a", "-1.5,0.7", "--b", "1,0.5", "--plant-b", "0.4,0.9", "--points",
-                           "32:6,40:8,65:-5,92:9", "--T", "100", "--reference", "fixed", "--adapt", "rls", "--float",
-                           "--iterations", str(K)], capture_output=True, text=True, timeout=60, check=True)
+    host = subprocess.run(
+        [
+            fwsim,
+            "--a",
+            "-1.5,0.7",
+            "--b",
+            "1,0.5",
+            "--plant-b",
+            "0.4,0.9",
+            "--points",
+            "32:6,40:8,65:-5,92:9",
+            "--T",
+            "100",
+            "--reference",
+            "fixed",
+            "--adapt",
+            "rls",
+            "--float",
+            "--iterations",
+            str(K),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
     assert_errors_close(out["errors"], errors_of(host.stdout)[1], "adaptive M4 vs host firmware_sim --float")
     _, _, _, peak = out["step"]
     assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 440 instructions a step (RLS included)
@@ -241,16 +268,27 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
     b = bounds_of(text)
     ctl = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(**b))
     for dtype in (np.float32, np.float64):
-        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth",
-                      dtype=dtype)
+        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth", dtype=dtype)
         assert not res.relaxed.any()
         assert_errors_close(out["errors"], res.errors, f"constrained M4 vs ipilc.IPILC {dtype.__name__}")
         assert np.all(res.u >= b["u_min"]) and np.all(res.u <= b["u_max"])
     # The limits cost accuracy at the points (E_p stays near 17.6: the targets need larger inputs).
     assert out["errors"][-1] > 1.0
-    host = subprocess.run([fwsim, "--case", "stable", "--float", "--iterations", str(K),
-                           *[a for k, v in b.items() for a in (f"--{k.replace('_', '-')}", f"{v:.9g}")]],
-                          capture_output=True, text=True, timeout=60, check=True)
+    host = subprocess.run(
+        [
+            fwsim,
+            "--case",
+            "stable",
+            "--float",
+            "--iterations",
+            str(K),
+            *[a for k, v in b.items() for a in (f"--{k.replace('_', '-')}", f"{v:.9g}")],
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
     assert_errors_close(out["errors"], errors_of(host.stdout)[1], "constrained M4 vs host firmware_sim --float")
 
 

@@ -67,14 +67,17 @@ def test_feeds_run(name):
     assert np.abs(noisy.y - clean.y).max() > 1e-3
 
 
-@pytest.mark.parametrize("call", [
-    lambda: disturbances.white(0, 10, seed=0),
-    lambda: disturbances.white(3, 0, seed=0),
-    lambda: disturbances.white(3, 10, seed=0, sigma=-1.0),
-    lambda: disturbances.eq27(3, 10, seed=0, amplitude=float("inf")),
-    lambda: disturbances.sinusoid(3, 10, seed=0, period=0.0),
-    lambda: disturbances.integrated(3, 10, seed=0, sigma=float("nan")),
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: disturbances.white(0, 10, seed=0),
+        lambda: disturbances.white(3, 0, seed=0),
+        lambda: disturbances.white(3, 10, seed=0, sigma=-1.0),
+        lambda: disturbances.eq27(3, 10, seed=0, amplitude=float("inf")),
+        lambda: disturbances.sinusoid(3, 10, seed=0, period=0.0),
+        lambda: disturbances.integrated(3, 10, seed=0, sigma=float("nan")),
+    ],
+)
 def test_bad_arguments(call):
     with pytest.raises(ValueError):
         call()

@@ -62,8 +62,12 @@ def test_stop_ends_the_run_at_that_batch_bit_for_bit():
 
 def test_stop_with_adaptation_keeps_the_last_batch():
     ctl = IPILC(WRONG)
-    kw = dict(reference="fixed", plant=Carima([-1.5, 0.7], [4.0, 2.0]), adapt=ipilc.RLS(forgetting=0.9),
-              noise=np.zeros((40, 101)))
+    kw = dict(
+        reference="fixed",
+        plant=Carima([-1.5, 0.7], [4.0, 2.0]),
+        adapt=ipilc.RLS(forgetting=0.9),
+        noise=np.zeros((40, 101)),
+    )
     full = ctl.run(STABLE.task, 40, on_divergence="ignore", **kw)
     d = full.diverged_at
     assert d is not None
@@ -97,8 +101,9 @@ def test_factor_and_numbering():
     assert res.diverged_at == first_diverging(res.errors, STABLE.task.values, 1e9) > 36
     assert IPILC(WRONG).run(STABLE.task, 60, reference="fixed", plant=PLANT, divergence=np.inf).diverged_at is None
     first = ctl.run(STABLE.task, 30, reference="fixed", plant=PLANT)
-    on = ctl.run(STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0,
-                 on_divergence="ignore")
+    on = ctl.run(
+        STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0, on_divergence="ignore"
+    )
     assert on.diverged_at == 30 + first_diverging(on.errors, STABLE.task.values, 10.0)  # numbered on from the state
     with pytest.warns(DivergenceWarning, match=f"batch {on.diverged_at} diverges"):
         ctl.run(STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0)
@@ -113,12 +118,15 @@ def test_an_overflowing_input_is_divergence():
     assert res.faults[0] > 0 and res.diverged_at == 1 and np.isfinite(res.u).all()
 
 
-@pytest.mark.parametrize("kwargs, error, match", [
-    (dict(divergence=1.0), ValueError, "divergence factor must be > 1"),
-    (dict(divergence=np.nan), ValueError, "divergence factor"),
-    (dict(divergence="big"), TypeError, "divergence"),
-    (dict(on_divergence="raise"), ValueError, "on_divergence"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        (dict(divergence=1.0), ValueError, "divergence factor must be > 1"),
+        (dict(divergence=np.nan), ValueError, "divergence factor"),
+        (dict(divergence="big"), TypeError, "divergence"),
+        (dict(on_divergence="raise"), ValueError, "on_divergence"),
+    ],
+)
 def test_bad_guard_settings(kwargs, error, match):
     with pytest.raises(error, match=match):
         IPILC(PLANT).run(STABLE.task, 2, **kwargs)
@@ -161,16 +169,51 @@ def test_online_warns_once_and_stop_refuses_the_next_batch():
 
 
 def test_firmware_sim_prints_the_diverging_batch(fwsim):
-    args = ["--a", "-1.5,0.7", "--b", "0,1,0.5", "--plant-a", "-1.5,0.7", "--plant-b", "1,0.5",
-            "--points", "32:6,40:8,65:-5,92:9", "--T", "100", "--reference", "fixed", "--iterations", "20"]
+    args = [
+        "--a",
+        "-1.5,0.7",
+        "--b",
+        "0,1,0.5",
+        "--plant-a",
+        "-1.5,0.7",
+        "--plant-b",
+        "1,0.5",
+        "--points",
+        "32:6,40:8,65:-5,92:9",
+        "--T",
+        "100",
+        "--reference",
+        "fixed",
+        "--iterations",
+        "20",
+    ]
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0
     lines = [line for line in p.stderr.splitlines() if "diverges" in line]
     assert lines == ["firmware_sim: iteration 4: " + ipilc._core.message(ipilc._core.Status.diverging)]
-    args = ["--a", "-1.5,0.7", "--b", "1,0.5", "--plant-a", "-1.5,0.7", "--plant-b", "2,1",
-            "--points", "32:6,40:8,65:-5,92:9", "--T", "100", "--reference", "fixed", "--iterations", "60"]
+    args = [
+        "--a",
+        "-1.5,0.7",
+        "--b",
+        "1,0.5",
+        "--plant-a",
+        "-1.5,0.7",
+        "--plant-b",
+        "2,1",
+        "--points",
+        "32:6,40:8,65:-5,92:9",
+        "--T",
+        "100",
+        "--reference",
+        "fixed",
+        "--iterations",
+        "60",
+    ]
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert [line for line in p.stderr.splitlines() if "diverges" in line] == [
-        "firmware_sim: iteration 36: " + ipilc._core.message(ipilc._core.Status.diverging)]
-    clean = subprocess.run([fwsim, "--case", "stable", "--iterations", "300"], capture_output=True, text=True, timeout=60)
+        "firmware_sim: iteration 36: " + ipilc._core.message(ipilc._core.Status.diverging)
+    ]
+    clean = subprocess.run(
+        [fwsim, "--case", "stable", "--iterations", "300"], capture_output=True, text=True, timeout=60
+    )
     assert "diverges" not in clean.stderr

@@ -68,8 +68,14 @@ def documented(obj):
 
 def test_the_api_is_there():
     names = [n for n, _ in API]
-    for expected in ("ipilc.controller.IPILC.run", "ipilc.model.Carima", "ipilc.results.BatchResult.plot",
-                     "ipilc.baselines.GradientP2P", "ipilc.disturbances.white", "ipilc.get_cmake_dir"):
+    for expected in (
+        "ipilc.controller.IPILC.run",
+        "ipilc.model.Carima",
+        "ipilc.results.BatchResult.plot",
+        "ipilc.baselines.GradientP2P",
+        "ipilc.disturbances.white",
+        "ipilc.get_cmake_dir",
+    ):
         assert expected in names
 
 
@@ -84,8 +90,7 @@ def test_documented(name, obj):
         assert not extra, f"{name}: documents parameters it does not take: {extra}"
 
 
-@pytest.mark.parametrize("module", [ipilc, model, controller, baselines, disturbances],
-                         ids=lambda m: m.__name__)
+@pytest.mark.parametrize("module", [ipilc, model, controller, baselines, disturbances], ids=lambda m: m.__name__)
 def test_examples_run(module):
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)

@@ -19,10 +19,29 @@ import ipilc
 ROOT = Path(__file__).resolve().parents[2]
 NAMED = ("unstable", "stable", "stable-fixed", "stable-disturbed")
 # A case that is none of the paper's: third-order A, first-order B (m = 1), other horizons and weights.
-FLAG_CASE = dict(a=[-1.2, 0.5, -0.1], b=[0.8], times=[5, 20, 45], values=[1.0, -2.0, 3.0], T=50, N=5, M=2, Q=2.0,
-                 S=0.5, lambda0=-0.5)
-FLAG_ARGS = ["--a", "-1.2,0.5,-0.1", "--b", "0.8", "--points", "5:1,20:-2,45:3", "--T", "50", "--N", "5", "--M", "2",
-             "--Q", "2", "--S", "0.5", "--lambda0", "-0.5"]
+FLAG_CASE = dict(
+    a=[-1.2, 0.5, -0.1], b=[0.8], times=[5, 20, 45], values=[1.0, -2.0, 3.0], T=50, N=5, M=2, Q=2.0, S=0.5, lambda0=-0.5
+)
+FLAG_ARGS = [
+    "--a",
+    "-1.2,0.5,-0.1",
+    "--b",
+    "0.8",
+    "--points",
+    "5:1,20:-2,45:3",
+    "--T",
+    "50",
+    "--N",
+    "5",
+    "--M",
+    "2",
+    "--Q",
+    "2",
+    "--S",
+    "0.5",
+    "--lambda0",
+    "-0.5",
+]
 EPS32 = float(np.finfo(np.float32).eps)
 # Float accuracy, in units of eps32 times the signal's scale. The float run is the double run with a
 # rounding error at every operation; IPILC closes the loop on every measured y and its learning is
@@ -66,16 +85,23 @@ class Run:
 def python_named(name: str, K: int, w=None, initial="smooth", dtype=np.float64) -> ipilc.Result:
     pc = ipilc.paper_case("unstable" if name == "unstable" else "stable")
     return ipilc.IPILC(pc.model, **pc.tuning).run(
-        pc.task, iterations=K, reference="fixed" if name == "stable-fixed" else "updating", lambda0=pc.lambda0,
-        initial_reference=initial, disturbance=w, dtype=dtype)
+        pc.task,
+        iterations=K,
+        reference="fixed" if name == "stable-fixed" else "updating",
+        lambda0=pc.lambda0,
+        initial_reference=initial,
+        disturbance=w,
+        dtype=dtype,
+    )
 
 
 def python_flag(K: int, reference="updating", initial="smooth", dtype=np.float64) -> ipilc.Result:
     c = FLAG_CASE
     task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
     ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"])
-    return ctl.run(task, iterations=K, reference=reference, lambda0=c["lambda0"], initial_reference=initial,
-                   dtype=dtype)
+    return ctl.run(
+        task, iterations=K, reference=reference, lambda0=c["lambda0"], initial_reference=initial, dtype=dtype
+    )
 
 
 def assert_close(x, y, tol):
@@ -132,9 +158,32 @@ def test_flag_case_agrees_with_python_in_double(fwsim, tmp_path, reference):
 
 def test_flag_case_of_the_paper_equals_the_named_case(fwsim, tmp_path):
     """The dynamic-size path from flags and the fixed-size <2,2,4,3> path from paper_cases.hpp."""
-    flags = ["--a", "-1.5,0.7", "--b", "1,0.5", "--points", "32:6,40:8,65:-5,92:9", "--T", "100", "--N", "4",
-             "--M", "3", "--Q", "5", "--S", "1", "--lambda0", "-0.8", "--reference", "updating",
-             "--initial-reference", "smooth", "--iterations", "30"]
+    flags = [
+        "--a",
+        "-1.5,0.7",
+        "--b",
+        "1,0.5",
+        "--points",
+        "32:6,40:8,65:-5,92:9",
+        "--T",
+        "100",
+        "--N",
+        "4",
+        "--M",
+        "3",
+        "--Q",
+        "5",
+        "--S",
+        "1",
+        "--lambda0",
+        "-0.8",
+        "--reference",
+        "updating",
+        "--initial-reference",
+        "smooth",
+        "--iterations",
+        "30",
+    ]
     pc = ipilc.paper_case("stable")
     assert pc.model.a.tolist() == [-1.5, 0.7] and pc.task.times.tolist() == [32, 40, 65, 92]
     dynamic = Run(fwsim, flags, tmp_path, "dynamic")
@@ -182,13 +231,24 @@ def test_eq27_disturbance(fwsim, tmp_path):
     assert_agree_double(other, python_named("stable-disturbed", K, w=other.w))
 
 
-@pytest.mark.parametrize("name,samples,value", [("stable", [5, 33, 40], "nan"),
-                                                 ("unstable", [0, 10, 19, 50, 100], "inf")])
+@pytest.mark.parametrize(
+    "name,samples,value", [("stable", [5, 33, 40], "nan"), ("unstable", [0, 10, 19, 50, 100], "inf")]
+)
 def test_sensor_faults(fwsim, tmp_path, name, samples, value):
     """Non-finite measurements in batch 3: finite inputs, counted, E_p NaN, then converging as before."""
     K, kf = 30, 3
-    args = ["--case", name, "--iterations", str(K), "--fault-samples", ",".join(map(str, samples)),
-            "--fault-iteration", str(kf), "--fault-value", value]
+    args = [
+        "--case",
+        name,
+        "--iterations",
+        str(K),
+        "--fault-samples",
+        ",".join(map(str, samples)),
+        "--fault-iteration",
+        str(kf),
+        "--fault-value",
+        value,
+    ]
     run = Run(fwsim, args, tmp_path, "fault")
     clean = Run(fwsim, ["--case", name, "--iterations", str(K)], tmp_path, "clean")
     assert np.all(np.isfinite(run.u))
@@ -198,10 +258,10 @@ def test_sensor_faults(fwsim, tmp_path, name, samples, value):
     assert np.isfinite(np.delete(run.errors, kf - 1)).all()
     # The controller kept y(t, k-1) at the failed samples (conventions: dy = 0 there).
     assert np.array_equal(run.y[kf - 1, samples], run.y[kf - 2, samples])
-    np.testing.assert_array_equal(run.errors[:kf - 1], clean.errors[:kf - 1])
+    np.testing.assert_array_equal(run.errors[: kf - 1], clean.errors[: kf - 1])
     # Converging as before: same E_p within a factor 10 from two batches after the fault on, and
     # the same six-plus decades of decrease by the end.
-    ratio = run.errors[kf + 1:] / clean.errors[kf + 1:]
+    ratio = run.errors[kf + 1 :] / clean.errors[kf + 1 :]
     assert np.all((ratio > 0.1) & (ratio < 10)), ratio
     assert run.errors[-1] < 1e-6 * run.errors[0]
     # And the same numbers as the Python package's per-sample controller fed the same faults.
@@ -217,8 +277,9 @@ def online_with_faults(name, K, samples, kf, value):
         ctl.begin_batch()
         y, u = np.zeros(T + 1), np.zeros(T)
         for t in range(T + 1):  # the plant recursion (conventions §1)
-            y[t] = sum(b[j] * u[t - 1 - j] for j in range(b.size) if t - 1 - j >= 0) - \
-                sum(a[i] * y[t - 1 - i] for i in range(a.size) if t - 1 - i >= 0)
+            y[t] = sum(b[j] * u[t - 1 - j] for j in range(b.size) if t - 1 - j >= 0) - sum(
+                a[i] * y[t - 1 - i] for i in range(a.size) if t - 1 - i >= 0
+            )
             meas = value if (k == kf and t in samples) else y[t]
             if t < T:
                 u[t] = ctl.step(meas)
@@ -227,40 +288,66 @@ def online_with_faults(name, K, samples, kf, value):
     return errors
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--bogus"], "unknown flag '--bogus'"),
-    ([], "give --case"),
-    (["--case", "nope"], "--case: expected unstable, stable"),
-    (["--case", "stable", "--iterations", "0"], "--iterations"),
-    (["--case", "stable", "--iterations"], "--iterations needs a value"),
-    (["--case", "stable", "--T", "50"], "--case takes no case flags"),
-    (["--case", "stable", "--float", "--float"], "--float given twice"),
-    (["--case", "stable", "--initial-reference", "cubic"], "--initial-reference"),
-    (["--case", "stable", "--fault-samples", "5"], "go together"),
-    (["--case", "stable", "--fault-samples", "101", "--fault-iteration", "1"], "0..T"),
-    (["--case", "stable", "--seed", "-3"], "--seed"),
-    (["--case", "stable", "--abort-at", "5"], "--abort-at: expected K:T"),
-    (["--case", "stable", "--abort-at", "0:3"], "--abort-at: expected K:T"),
-    (["--case", "stable", "--abort-at", "3:-1"], "--abort-at: expected K:T"),
-    (["--case", "stable", "--abort-at", "31:3"], "--abort-at: the iteration must lie in 1..iterations"),
-    (["--case", "stable", "--abort-at", "3:101"], "--abort-at: the sample count must lie in 0..T"),
-    (["--case", "stable", "--gamma", "0.5"], "--case takes no case flags"),
-    ([*FLAG_ARGS, "--gamma", "1.5"], "the learning gain gamma must lie in (0, 1]"),
-    ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "lambda0 must lie in (-2, 0) with the updating reference"),
-    ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "lambda0 must lie in (-2, 0)"),
-    ([*FLAG_ARGS[:-2], "--lambda0", "-0.5x"], "--lambda0: expected a number, got '-0.5x'"),
-    (["--a", "1,x", "--b", "1", "--points", "3:1", "--T", "5"], "--a"),
-    (["--a", "0.5", "--b", "0,0", "--points", "3:1", "--T", "5"], "b must not be all zero"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1,2:1", "--T", "5"], "strictly increasing"),
-    (["--a", "0.5", "--b", "1", "--points", "9:1", "--T", "5"], "strictly increasing integers inside 1..T"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--N", "2", "--M", "3"], "1 <= M <= N"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "-1"], "Q must be symmetric positive definite"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "1e999"], "Q must be symmetric positive definite"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "1000", "--iterations", "1000000", "--csv", "/dev/null"],
-     "must not exceed 2e8 samples"),
-    (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "10000000", "--iterations", "1000"],
-     "must not exceed 2e9 samples"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--bogus"], "unknown flag '--bogus'"),
+        ([], "give --case"),
+        (["--case", "nope"], "--case: expected unstable, stable"),
+        (["--case", "stable", "--iterations", "0"], "--iterations"),
+        (["--case", "stable", "--iterations"], "--iterations needs a value"),
+        (["--case", "stable", "--T", "50"], "--case takes no case flags"),
+        (["--case", "stable", "--float", "--float"], "--float given twice"),
+        (["--case", "stable", "--initial-reference", "cubic"], "--initial-reference"),
+        (["--case", "stable", "--fault-samples", "5"], "go together"),
+        (["--case", "stable", "--fault-samples", "101", "--fault-iteration", "1"], "0..T"),
+        (["--case", "stable", "--seed", "-3"], "--seed"),
+        (["--case", "stable", "--abort-at", "5"], "--abort-at: expected K:T"),
+        (["--case", "stable", "--abort-at", "0:3"], "--abort-at: expected K:T"),
+        (["--case", "stable", "--abort-at", "3:-1"], "--abort-at: expected K:T"),
+        (["--case", "stable", "--abort-at", "31:3"], "--abort-at: the iteration must lie in 1..iterations"),
+        (["--case", "stable", "--abort-at", "3:101"], "--abort-at: the sample count must lie in 0..T"),
+        (["--case", "stable", "--gamma", "0.5"], "--case takes no case flags"),
+        ([*FLAG_ARGS, "--gamma", "1.5"], "the learning gain gamma must lie in (0, 1]"),
+        ([*FLAG_ARGS[:-2], "--lambda0", "0.5"], "lambda0 must lie in (-2, 0) with the updating reference"),
+        ([*FLAG_ARGS[:-2], "--lambda0", "nan"], "lambda0 must lie in (-2, 0)"),
+        ([*FLAG_ARGS[:-2], "--lambda0", "-0.5x"], "--lambda0: expected a number, got '-0.5x'"),
+        (["--a", "1,x", "--b", "1", "--points", "3:1", "--T", "5"], "--a"),
+        (["--a", "0.5", "--b", "0,0", "--points", "3:1", "--T", "5"], "b must not be all zero"),
+        (["--a", "0.5", "--b", "1", "--points", "3:1,2:1", "--T", "5"], "strictly increasing"),
+        (["--a", "0.5", "--b", "1", "--points", "9:1", "--T", "5"], "strictly increasing integers inside 1..T"),
+        (["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--N", "2", "--M", "3"], "1 <= M <= N"),
+        (
+            ["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "-1"],
+            "Q must be symmetric positive definite",
+        ),
+        (
+            ["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "5", "--Q", "1e999"],
+            "Q must be symmetric positive definite",
+        ),
+        (
+            [
+                "--a",
+                "0.5",
+                "--b",
+                "1",
+                "--points",
+                "3:1",
+                "--T",
+                "1000",
+                "--iterations",
+                "1000000",
+                "--csv",
+                "/dev/null",
+            ],
+            "must not exceed 2e8 samples",
+        ),
+        (
+            ["--a", "0.5", "--b", "1", "--points", "3:1", "--T", "10000000", "--iterations", "1000"],
+            "must not exceed 2e9 samples",
+        ),
+    ],
+)
 def test_bad_flag_or_value_exits_2_with_usage(fwsim, args, message):
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
@@ -300,8 +387,10 @@ def test_core_headers_have_no_vector_iostream_or_exceptions():
     checks exceptions again, by the compiler)."""
     headers = sorted((ROOT / "cpp" / "include").rglob("*.hpp"))
     assert len(headers) >= 9
-    banned = re.compile(r"std::vector|std::string|#include\s*<(vector|string|iostream|sstream|fstream|stdexcept|"
-                        r"exception|memory)>|\bthrow\b|\btry\b|\bcatch\b|\bnew\b|\bdelete\b|\bmalloc\b|std::cout|printf")
+    banned = re.compile(
+        r"std::vector|std::string|#include\s*<(vector|string|iostream|sstream|fstream|stdexcept|"
+        r"exception|memory)>|\bthrow\b|\btry\b|\bcatch\b|\bnew\b|\bdelete\b|\bmalloc\b|std::cout|printf"
+    )
     found = {h.name: banned.findall(code_of(h)) for h in headers}
     assert not any(found.values()), found
     assert banned.search("  std::vector<double> v; throw 1;")  # the pattern does catch them
@@ -375,8 +464,7 @@ def python_bounded(args: list[str], bounds: dict, K: int, dtype=np.float64) -> i
         return ctl.run(pc.task, iterations=K, lambda0=pc.lambda0, dtype=dtype)
     c = FLAG_CASE
     ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], constraints=constraints)
-    return ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), iterations=K, lambda0=c["lambda0"],
-                   dtype=dtype)
+    return ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), iterations=K, lambda0=c["lambda0"], dtype=dtype)
 
 
 def relaxed_of(stderr: str, K: int) -> np.ndarray:
@@ -473,16 +561,19 @@ def core_message(**bounds) -> str:
     return str(e.value)
 
 
-@pytest.mark.parametrize("flags,bounds", [
-    (["--u-min", "1", "--u-max", "0"], dict(u_min=1.0, u_max=0.0)),
-    (["--u-min", "nan"], dict(u_min=float("nan"))),
-    (["--u-min", "inf"], dict(u_min=float("inf"))),
-    (["--u-max", "-inf"], dict(u_max=-float("inf"))),
-    (["--du-max", "-0.5"], dict(du_max=-0.5)),
-    (["--du-max", "nan"], dict(du_max=float("nan"))),
-    (["--v-max", "-1e-300"], dict(v_max=-1e-300)),
-    (["--v-max", "nan"], dict(v_max=float("nan"))),
-])
+@pytest.mark.parametrize(
+    "flags,bounds",
+    [
+        (["--u-min", "1", "--u-max", "0"], dict(u_min=1.0, u_max=0.0)),
+        (["--u-min", "nan"], dict(u_min=float("nan"))),
+        (["--u-min", "inf"], dict(u_min=float("inf"))),
+        (["--u-max", "-inf"], dict(u_max=-float("inf"))),
+        (["--du-max", "-0.5"], dict(du_max=-0.5)),
+        (["--du-max", "nan"], dict(du_max=float("nan"))),
+        (["--v-max", "-1e-300"], dict(v_max=-1e-300)),
+        (["--v-max", "nan"], dict(v_max=float("nan"))),
+    ],
+)
 @pytest.mark.parametrize("where", ["named", "flags", "float"])
 def test_bad_bound_exits_2_with_the_core_message(fwsim, flags, bounds, where):
     base = {"named": ["--case", "stable"], "flags": FLAG_ARGS, "float": ["--case", "stable", "--float"]}[where]

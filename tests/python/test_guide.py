@@ -74,7 +74,7 @@ def test_getting_started_lists_every_option_of_run():
     import inspect
 
     page = text("getting-started.md")
-    section = page[page.index("its options, each with a"):page.index("## What a run returns")]
+    section = page[page.index("its options, each with a") : page.index("## What a run returns")]
     params = set(inspect.signature(ipilc.IPILC.run).parameters) - {"self", "task", "iterations"}
     listed = set(re.findall(r"`(\w+)=", section))
     assert params == listed, (params - listed, listed - params)
@@ -108,8 +108,10 @@ def compiler():
 
 
 def eigen_include():
-    for d in (pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "include" / "eigen3",
-              pathlib.Path("/usr/include/eigen3")):
+    for d in (
+        pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "include" / "eigen3",
+        pathlib.Path("/usr/include/eigen3"),
+    ):
         if (d / "Eigen" / "Core").is_file():
             return d
     pytest.skip("no Eigen headers")
@@ -142,9 +144,27 @@ int main() {
     src = tmp_path / "firmware.cpp"
     src.write_text(stubs + code + main)
     exe = tmp_path / "firmware"
-    subprocess.run([compiler(), "-std=c++17", "-O1", "-Wall", "-Wextra", "-Werror", "-fno-exceptions", "-fno-rtti",
-                    f"-I{ipilc.get_include()}", "-isystem", str(eigen_include()), str(src), "-o", str(exe)],
-                   check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            compiler(),
+            "-std=c++17",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-fno-exceptions",
+            "-fno-rtti",
+            f"-I{ipilc.get_include()}",
+            "-isystem",
+            str(eigen_include()),
+            str(src),
+            "-o",
+            str(exe),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
     case = ipilc.paper_case("stable")
     expected = ipilc.IPILC(case.model, **case.tuning).run(case.task, 30, dtype=np.float32).errors
@@ -154,8 +174,11 @@ int main() {
 
 def test_reproduction_table_is_the_readme_table_of_the_paper_claims():
     """The E_p table of docs/reproduction.md has every case and method, each row k = 1..30."""
-    rows = re.findall(r"^\| (.+?) \| (IPILC-UR|IPILC-FR|gradient P2P|norm-optimal P2P) \|((?: \S+ \|){5})$",
-                      text("reproduction.md"), re.M)
+    rows = re.findall(
+        r"^\| (.+?) \| (IPILC-UR|IPILC-FR|gradient P2P|norm-optimal P2P) \|((?: \S+ \|){5})$",
+        text("reproduction.md"),
+        re.M,
+    )
     assert len(rows) == 18
     assert all(len(r[2].split("|")) == 6 for r in rows)
 

@@ -24,8 +24,14 @@ def delay_of(b):
 def batches(plant, K, T, rng, sigma=0.0, repeat=None):
     """K batches from rest with random inputs; e of std sigma through 1/A, plus a repeating w."""
     U = rng.normal(size=(K, T))
-    Y = np.array([plant.simulate(u, (sigma * rng.normal(size=T + 1) if sigma else np.zeros(T + 1))
-                                 + (0 if repeat is None else repeat)) for u in U])
+    Y = np.array(
+        [
+            plant.simulate(
+                u, (sigma * rng.normal(size=T + 1) if sigma else np.zeros(T + 1)) + (0 if repeat is None else repeat)
+            )
+            for u in U
+        ]
+    )
     return U, Y
 
 
@@ -102,25 +108,29 @@ def test_select_order_finds_the_true_structure():
     U, Y = batches(plant, 3, 120, rng, sigma=0.01)
     Uv, Yv = batches(plant, 2, 120, rng, sigma=0.01)
     for criterion in ("aic", "validation"):
-        table = identify.select_order(U, Y, na=(1, 2, 3), nb=(1, 2, 3), delay=(0, 1, 2), criterion=criterion,
-                                      validation=(Uv, Yv))
+        table = identify.select_order(
+            U, Y, na=(1, 2, 3), nb=(1, 2, 3), delay=(0, 1, 2), criterion=criterion, validation=(Uv, Yv)
+        )
         best = table.best
         assert (best.na, best.delay) == (3, 1) and best.nb in (2, 3), criterion
         assert len(table.rows) == 27 and table.rows[0]["na"] == best.na
 
 
-@pytest.mark.parametrize("u, y, kw, match", [
-    (np.zeros((2, 30)), np.zeros((2, 31)), {}, "rank-deficient"),
-    (np.ones((2, 30)), np.ones((2, 31)), {}, "rank-deficient"),  # constant from t = 0: not from rest
-    (np.ones((1, 3)), np.ones((1, 4)), dict(na=2, nb=2), "too few samples: 3 equations"),
-    (np.r_[np.ones(5), np.nan], np.ones(7), {}, r"u is not finite in batch 0 at t = 5"),
-    (np.ones(6), np.r_[np.ones(3), np.inf, 1, 1, 1], {}, r"y is not finite in batch 0 at t = 3"),
-    (np.ones((2, 6)), np.ones((3, 7)), {}, "u has 2 batches and y 3"),
-    (np.ones(6), np.ones(9), {}, "one more"),
-    (np.ones((1, 6)), np.ones((1, 7)), dict(increments=True), "at least two batches"),
-    ([np.ones(6), np.ones(5)], [np.ones(7), np.ones(6)], dict(increments=True), "batches of one length"),
-    (np.ones(6), np.ones(7), dict(na=0), "na >= 1"),
-])
+@pytest.mark.parametrize(
+    "u, y, kw, match",
+    [
+        (np.zeros((2, 30)), np.zeros((2, 31)), {}, "rank-deficient"),
+        (np.ones((2, 30)), np.ones((2, 31)), {}, "rank-deficient"),  # constant from t = 0: not from rest
+        (np.ones((1, 3)), np.ones((1, 4)), dict(na=2, nb=2), "too few samples: 3 equations"),
+        (np.r_[np.ones(5), np.nan], np.ones(7), {}, r"u is not finite in batch 0 at t = 5"),
+        (np.ones(6), np.r_[np.ones(3), np.inf, 1, 1, 1], {}, r"y is not finite in batch 0 at t = 3"),
+        (np.ones((2, 6)), np.ones((3, 7)), {}, "u has 2 batches and y 3"),
+        (np.ones(6), np.ones(9), {}, "one more"),
+        (np.ones((1, 6)), np.ones((1, 7)), dict(increments=True), "at least two batches"),
+        ([np.ones(6), np.ones(5)], [np.ones(7), np.ones(6)], dict(increments=True), "batches of one length"),
+        (np.ones(6), np.ones(7), dict(na=0), "na >= 1"),
+    ],
+)
 def test_bad_data_are_named(u, y, kw, match):
     kw = {"na": 1, "nb": 1, **kw}
     with pytest.raises(ValueError, match=match):

@@ -38,8 +38,5 @@ def test_the_tools_are_attributes_imported_on_first_use():
 
 
 def test_an_unknown_attribute_is_an_attribute_error():
-    got = python(
-        "import ipilc, json\n"
-        "try:\n    ipilc.nope\nexcept AttributeError as e:\n    print(json.dumps(str(e)))"
-    )
+    got = python("import ipilc, json\ntry:\n    ipilc.nope\nexcept AttributeError as e:\n    print(json.dumps(str(e)))")
     assert got == "module 'ipilc' has no attribute 'nope'"

@@ -72,21 +72,36 @@ def test_a_converted_model_runs_and_converges():
     assert res.errors[-1] < 1e-9 * res.errors[0]
 
 
-@pytest.mark.parametrize("make, error, match", [
-    (lambda: ipilc.Carima.from_control(control.tf([1.0, 0.5], [1.0, 0.2], dt=1)), ValueError,
-     "not strictly proper .* direct feedthrough"),
-    (lambda: ipilc.Carima.from_control(control.tf([[[1.0]], [[1.0]]], [[[1.0, 0.5]], [[1.0, 0.2]]], dt=1)),
-     ValueError, "must be SISO, got 2 outputs x 1 inputs"),
-    (lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 1.0])), ValueError, "continuous: give dt"),
-    (lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 0.5], dt=0.1), dt=0.2), ValueError,
-     "discrete with dt = 0.1"),
-    (lambda: ipilc.Carima.from_control("G"), TypeError, "python-control TransferFunction"),
-    (lambda: ipilc.Carima.from_polynomials([1.0, -0.5], [0.3, 1.0]), ValueError, "direct feedthrough"),
-    (lambda: ipilc.Carima.from_polynomials([0.0, -0.5], [0.0, 1.0]), ValueError, "A0 != 0"),
-    (lambda: ipilc.PointToPoint.from_seconds([0.35], [1.0], 2.0, 0.1), ValueError,
-     r"times: 0.35 s is not on the sample grid of dt = 0.1 s \(3.5 samples\)"),
-    (lambda: ipilc.PointToPoint.from_seconds([0.3], [1.0], 2.05, 0.1), ValueError, "duration: 2.05 s"),
-])
+@pytest.mark.parametrize(
+    "make, error, match",
+    [
+        (
+            lambda: ipilc.Carima.from_control(control.tf([1.0, 0.5], [1.0, 0.2], dt=1)),
+            ValueError,
+            "not strictly proper .* direct feedthrough",
+        ),
+        (
+            lambda: ipilc.Carima.from_control(control.tf([[[1.0]], [[1.0]]], [[[1.0, 0.5]], [[1.0, 0.2]]], dt=1)),
+            ValueError,
+            "must be SISO, got 2 outputs x 1 inputs",
+        ),
+        (lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 1.0])), ValueError, "continuous: give dt"),
+        (
+            lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 0.5], dt=0.1), dt=0.2),
+            ValueError,
+            "discrete with dt = 0.1",
+        ),
+        (lambda: ipilc.Carima.from_control("G"), TypeError, "python-control TransferFunction"),
+        (lambda: ipilc.Carima.from_polynomials([1.0, -0.5], [0.3, 1.0]), ValueError, "direct feedthrough"),
+        (lambda: ipilc.Carima.from_polynomials([0.0, -0.5], [0.0, 1.0]), ValueError, "A0 != 0"),
+        (
+            lambda: ipilc.PointToPoint.from_seconds([0.35], [1.0], 2.0, 0.1),
+            ValueError,
+            r"times: 0.35 s is not on the sample grid of dt = 0.1 s \(3.5 samples\)",
+        ),
+        (lambda: ipilc.PointToPoint.from_seconds([0.3], [1.0], 2.05, 0.1), ValueError, "duration: 2.05 s"),
+    ],
+)
 def test_bad_systems(make, error, match):
     with pytest.raises(error, match=match):
         make()

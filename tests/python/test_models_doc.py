@@ -31,13 +31,14 @@ def test_the_quoted_numbers(scope):
     import ipilc
 
     learnt, fixed = scope["learnt"], scope["fixed"]
-    assert f"E_p(30) = {fixed.errors[-1]:.0e}, diverging".replace("e+0", "e") in PAGE      # 6e8
-    assert f"E_p(30) = {learnt.errors[-1]:.0e}".replace("e-0", "e-") in PAGE              # 1e-9
+    assert f"E_p(30) = {fixed.errors[-1]:.0e}, diverging".replace("e+0", "e") in PAGE  # 6e8
+    assert f"E_p(30) = {learnt.errors[-1]:.0e}".replace("e-0", "e-") in PAGE  # 1e-9
     m = learnt.models[-1]
     assert f"a=[{m.a[0]:.5f}, {m.a[1]:.5f}], b=[{m.b[0]:.5f}, {m.b[1]:.5f}]" in PAGE
     truth = np.r_[scope["real"].a, scope["real"].b]
     for c, text in ((1e4, "8e-4"), (1e12, "8e-12")):
-        r = scope["ctl"].run(scope["task"], 30, reference="fixed", plant=scope["real"],
-                             adapt=ipilc.RLS(initial_covariance=c))
+        r = scope["ctl"].run(
+            scope["task"], 30, reference="fixed", plant=scope["real"], adapt=ipilc.RLS(initial_covariance=c)
+        )
         err = np.abs(np.r_[r.models[-1].a, r.models[-1].b] - truth).max()
         assert f"{err:.0e}".replace("e-0", "e-") == text

@@ -19,8 +19,9 @@ def test_online_equals_run(name, reference):
     errors, us, faults = drive(online, case.model, 8)
     np.testing.assert_allclose(errors, res.errors, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(us, res.u, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(online.reference, ctl.run(case.task, 9, reference=reference).reference[-1],
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        online.reference, ctl.run(case.task, 9, reference=reference).reference[-1], rtol=1e-12, atol=1e-12
+    )
     assert not faults.any()
 
 
@@ -41,7 +42,7 @@ def test_non_finite_measurement_falls_back_and_does_not_poison(bad):
     assert math.isnan(errors[3])  # E_p unknown: y(40) was not measured
     # The fallback in batch 4: u(t,4) = u(t,3) where y(t) was lost.
     prev = ctl.run(case.task, 3).u[-1]
-    for (_, t) in faulty_at:
+    for _, t in faulty_at:
         assert us[3][t] == prev[t]
     # Later batches converge as before: every later E_p within a factor 2 of the clean run's.
     assert np.all(errors[4:] < 2 * clean[4:])

@@ -31,12 +31,14 @@ def assert_same(a, b):
 
 # --- start from a recorded batch ---------------------------------------------------------------
 
+
 @pytest.mark.parametrize("reference", ["updating", "fixed"])
 def test_warm_start_from_a_batch_equals_running_on(reference):
     whole = CTL.run(TASK, 30, reference=reference)
     first = CTL.run(TASK, 10, reference=reference)
-    rest = CTL.run(TASK, 20, reference=reference, initial_batch=(first.u[-1], first.y[-1]),
-                   initial_reference=first.state.reference)
+    rest = CTL.run(
+        TASK, 20, reference=reference, initial_batch=(first.u[-1], first.y[-1]), initial_reference=first.state.reference
+    )
     np.testing.assert_array_equal(rest.errors, whole.errors[10:])
     np.testing.assert_array_equal(rest.u, whole.u[10:])
     np.testing.assert_array_equal(rest.y, whole.y[10:])
@@ -73,8 +75,9 @@ def test_the_initial_reference_starts_from_the_recorded_output():
     r = CTL.initial_reference(TASK, "smooth", start=20.0)
     assert r[0] == 20.0 and r[TASK.times[0]] == TASK.values[0]
     for shape in ("smooth", "linear", "zero"):
-        np.testing.assert_allclose(CTL.initial_reference(TASK, shape, start=3.0),
-                                   oracle.reference_init(TASK, shape, 3.0), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            CTL.initial_reference(TASK, shape, start=3.0), oracle.reference_init(TASK, shape, 3.0), rtol=0, atol=1e-12
+        )
 
 
 def test_online_from_a_recorded_batch_equals_run():
@@ -88,6 +91,7 @@ def test_online_from_a_recorded_batch_equals_run():
 
 
 # --- save and restore --------------------------------------------------------------------------
+
 
 def test_save_and_restore_through_a_file_is_bit_for_bit(tmp_path):
     on = CTL.online(TASK)
@@ -140,15 +144,18 @@ def test_an_open_batch_is_not_kept():
     assert on.state().iteration == 0
 
 
-@pytest.mark.parametrize("other, names", [
-    (dict(task=ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 10], 100)), ["values"]),
-    (dict(task=ipilc.PointToPoint([32, 40, 65, 90], [6, 8, -5, 9], 100)), ["times"]),
-    (dict(ctl=ipilc.IPILC(CASE.model, N=4, M=3, Q=5.0, S=2.0)), ["S"]),
-    (dict(ctl=ipilc.IPILC(CASE.model, N=4, M=3, Q=5.0, S=1.0, gamma=0.5)), ["gamma"]),
-    (dict(ctl=ipilc.IPILC(ipilc.Carima([-1.5, 0.7], [1.0, 0.4]), N=4, M=3, Q=5.0, S=1.0)), ["b"]),
-    (dict(reference="fixed"), ["reference_mode", "lambda0"]),
-    (dict(lambda0=-0.5), ["lambda0"]),
-])
+@pytest.mark.parametrize(
+    "other, names",
+    [
+        (dict(task=ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 10], 100)), ["values"]),
+        (dict(task=ipilc.PointToPoint([32, 40, 65, 90], [6, 8, -5, 9], 100)), ["times"]),
+        (dict(ctl=ipilc.IPILC(CASE.model, N=4, M=3, Q=5.0, S=2.0)), ["S"]),
+        (dict(ctl=ipilc.IPILC(CASE.model, N=4, M=3, Q=5.0, S=1.0, gamma=0.5)), ["gamma"]),
+        (dict(ctl=ipilc.IPILC(ipilc.Carima([-1.5, 0.7], [1.0, 0.4]), N=4, M=3, Q=5.0, S=1.0)), ["b"]),
+        (dict(reference="fixed"), ["reference_mode", "lambda0"]),
+        (dict(lambda0=-0.5), ["lambda0"]),
+    ],
+)
 def test_a_state_of_another_design_or_task_is_refused(other, names):
     state = CTL.run(TASK, 3).state
     ctl, task = other.get("ctl", CTL), other.get("task", TASK)
@@ -224,6 +231,7 @@ def test_every_flipped_byte_is_refused_or_harmless(tmp_path):
 
 # --- interrupted batches -----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("stops", [0, 1, 37, T - 1, T, [40, 0], [T, 12, 99]])
 def test_an_aborted_batch_leaves_no_trace(stops):
     clean = drive(CTL.online(TASK), CASE.model, 6)
@@ -262,8 +270,14 @@ def test_one_batch_at_a_time_from_one_thread(tmp_path):
         on.begin_batch()
     on._lock.acquire()  # another thread inside a call
     try:
-        for call in (on.begin_batch, on.abort_batch, on.state, lambda: on.step(0.0), lambda: on.end_batch(0.0),
-                     lambda: on.save(tmp_path / "s.npz")):
+        for call in (
+            on.begin_batch,
+            on.abort_batch,
+            on.state,
+            lambda: on.step(0.0),
+            lambda: on.end_batch(0.0),
+            lambda: on.save(tmp_path / "s.npz"),
+        ):
             with pytest.raises(RuntimeError, match="in use by another thread"):
                 call()
     finally:
@@ -271,6 +285,7 @@ def test_one_batch_at_a_time_from_one_thread(tmp_path):
 
 
 # --- measurement noise and the learning gain ---------------------------------------------------
+
 
 @pytest.mark.parametrize("name", ["stable", "unstable"])
 @pytest.mark.parametrize("gamma", [1.0, 0.5, 0.2])
@@ -333,14 +348,24 @@ def test_float32_takes_noise_and_a_recorded_batch():
 
 # --- bad input ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(noise=np.zeros((2, T))), r"noise must have shape \(2, 101\)"),
-    (dict(noise=np.full((2, T + 1), np.nan)), "the measurement noise must be finite.*in noise"),
-    (dict(initial_batch=(np.zeros(T - 1), np.zeros(T + 1))), r"initial_batch u0 must have shape \(100,\)"),
-    (dict(initial_batch=(np.zeros(T), np.zeros(T))), r"initial_batch y0 must have shape \(101,\)"),
-    (dict(initial_batch=(np.zeros(T), np.full(T + 1, np.nan))), "the batch memory .* must be finite.*initial_batch"),
-    (dict(initial_batch=(np.full(T, np.inf), np.zeros(T + 1))), "the batch memory .* must be finite.*initial_batch"),
-])
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(noise=np.zeros((2, T))), r"noise must have shape \(2, 101\)"),
+        (dict(noise=np.full((2, T + 1), np.nan)), "the measurement noise must be finite.*in noise"),
+        (dict(initial_batch=(np.zeros(T - 1), np.zeros(T + 1))), r"initial_batch u0 must have shape \(100,\)"),
+        (dict(initial_batch=(np.zeros(T), np.zeros(T))), r"initial_batch y0 must have shape \(101,\)"),
+        (
+            dict(initial_batch=(np.zeros(T), np.full(T + 1, np.nan))),
+            "the batch memory .* must be finite.*initial_batch",
+        ),
+        (
+            dict(initial_batch=(np.full(T, np.inf), np.zeros(T + 1))),
+            "the batch memory .* must be finite.*initial_batch",
+        ),
+    ],
+)
 def test_bad_operations_input_is_named(kw, match):
     for ctl in (CTL, oracle.IPILC(CASE.model, **CASE.tuning)):
         with pytest.raises(ValueError, match=match):
@@ -367,6 +392,7 @@ def test_initial_batch_must_be_a_pair():
 
 # --- the paper's numbers did not move ----------------------------------------------------------
 
+
 def golden_hashes():
     """SHA-256 of E_p, u, y (float64 bytes) of run() on the paper's cases, 30 iterations, UR and FR."""
     import hashlib
@@ -379,7 +405,8 @@ def golden_hashes():
             res = ctl.run(case.task, 30, reference=reference, lambda0=case.lambda0)
             out[f"{name}-{reference}"] = {
                 k: hashlib.sha256(np.ascontiguousarray(getattr(res, k), dtype=np.float64).tobytes()).hexdigest()
-                for k in ("errors", "u", "y")}
+                for k in ("errors", "u", "y")
+            }
     return out
 
 

@@ -92,8 +92,11 @@ def test_case2_robustness_under_disturbance(model, kwargs):
     mean = {"ur": [], "grad": [], "no": []}
     for seed in SEEDS:
         w = gen(ITERATIONS, case.task.T, seed=seed, **kwargs)
-        mean["ur"].append(ctl.run(case.task, ITERATIONS, lambda0=case.lambda0, initial_reference="linear",
-                                  disturbance=w).errors[WINDOW].mean())
+        mean["ur"].append(
+            ctl.run(case.task, ITERATIONS, lambda0=case.lambda0, initial_reference="linear", disturbance=w)
+            .errors[WINDOW]
+            .mean()
+        )
         mean["grad"].append(grad.run(case.task, ITERATIONS, disturbance=w).errors[WINDOW].mean())
         mean["no"].append(no.run(case.task, ITERATIONS, disturbance=w).errors[WINDOW].mean())
     ur = np.mean(mean["ur"])

@@ -90,8 +90,14 @@ def test_cpp_example_with_its_cmakelists(tmp_path):
     assert "target_link_libraries(app PRIVATE ipilc::ipilc)" in cmakelists
     (tmp_path / "CMakeLists.txt").write_text(cmakelists)
     (tmp_path / "main.cpp").write_text(block("cpp"))
-    cmake("-S", tmp_path, "-B", tmp_path / "b", f"-Dipilc_DIR={ipilc.get_cmake_dir()}",
-          "-DCMAKE_IGNORE_PREFIX_PATH=/usr;/usr/local")  # Eigen: the cmeel-eigen installed with ipilc
+    cmake(
+        "-S",
+        tmp_path,
+        "-B",
+        tmp_path / "b",
+        f"-Dipilc_DIR={ipilc.get_cmake_dir()}",
+        "-DCMAKE_IGNORE_PREFIX_PATH=/usr;/usr/local",
+    )  # Eigen: the cmeel-eigen installed with ipilc
     cmake("--build", tmp_path / "b", "-j2")
     exe = tmp_path / "b" / ("app.exe" if os.name == "nt" else "app")
     lines = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split("\n")

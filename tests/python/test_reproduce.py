@@ -42,7 +42,8 @@ def test_writes_the_figures_with_data(run):
         header, data = csv(out / f"fig{n}.csv")
         assert data.shape[1] == len(header) and np.all(np.isfinite(data))
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv", "fig7_windup.csv"])
+        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv", "fig7_windup.csv"]
+    )
 
 
 @pytest.mark.slow
@@ -103,8 +104,15 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
 def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
     _, out, _ = run
     h, d = csv(out / "fig7.csv")
-    assert h == ["k", "stable_IPILC-UR", "stable_IPILC-UR_bounded", "stable_lifted_QP_(OSQP)",
-                 "unstable_IPILC-UR", "unstable_IPILC-UR_bounded", "unstable_lifted_QP_(OSQP)"]
+    assert h == [
+        "k",
+        "stable_IPILC-UR",
+        "stable_IPILC-UR_bounded",
+        "stable_lifted_QP_(OSQP)",
+        "unstable_IPILC-UR",
+        "unstable_IPILC-UR_bounded",
+        "unstable_lifted_QP_(OSQP)",
+    ]
     col = {name: d[:, i] for i, name in enumerate(h)}
     for key in ("stable", "unstable"):
         assert col[f"{key}_IPILC-UR"][-1] < 1e-8  # unconstrained: the targets are reached
@@ -143,6 +151,7 @@ def test_prints_the_table(run):
 def test_package_import_does_not_load_matplotlib_and_cli_is_wired():
     code = "import sys, ipilc; assert 'matplotlib' not in sys.modules, 'matplotlib imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
-    help_text = subprocess.run([sys.executable, "-m", "ipilc", "reproduce", "--help"], check=True,
-                               capture_output=True, text=True).stdout
+    help_text = subprocess.run(
+        [sys.executable, "-m", "ipilc", "reproduce", "--help"], check=True, capture_output=True, text=True
+    ).stdout
     assert "--out" in help_text

@@ -18,9 +18,12 @@ CASE = ipilc.paper_case("stable")
 @pytest.fixture(scope="module")
 def results():
     ctl = ipilc.IPILC(CASE.model, **CASE.tuning)
-    return {"ipilc": ctl.run(CASE.task, 6), "last": ctl.run(CASE.task, 6, keep="last"),
-            "oracle": oracle.IPILC(CASE.model, **CASE.tuning).run(CASE.task, 3),
-            "gradient": baselines.GradientP2P(CASE.model).run(CASE.task, 4)}
+    return {
+        "ipilc": ctl.run(CASE.task, 6),
+        "last": ctl.run(CASE.task, 6, keep="last"),
+        "oracle": oracle.IPILC(CASE.model, **CASE.tuning).run(CASE.task, 3),
+        "gradient": baselines.GradientP2P(CASE.model).run(CASE.task, 4),
+    }
 
 
 def test_one_base_with_an_iteration_axis(results):
@@ -39,11 +42,14 @@ def test_repr_says_what_ran(results):
     r = results["ipilc"]
     assert repr(r) == f"Result(iterations=6, T=100, s=4, kept=6, E_p(1)={r.errors[0]:.3e}, E_p(6)={r.errors[-1]:.3e})"
     assert repr(results["gradient"]).startswith("LiftedResult(iterations=4, T=100, s=4, kept=4,")
-    assert repr(ipilc.IPILC(CASE.model, **CASE.tuning)) == \
-        "IPILC(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), N=4, M=3, Q=5, S=1)"
+    assert (
+        repr(ipilc.IPILC(CASE.model, **CASE.tuning)) == "IPILC(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), N=4, M=3, Q=5, S=1)"
+    )
     assert repr(ipilc.IPILC(CASE.model, Q=np.diag([1.0, 2, 3, 4]))).endswith("Q=<4x4 array>, S=1)")
-    assert repr(baselines.GradientP2P(CASE.model)) == \
-        "GradientP2P(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), beta=None, lifted='rows')"
+    assert (
+        repr(baselines.GradientP2P(CASE.model))
+        == "GradientP2P(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), beta=None, lifted='rows')"
+    )
     assert repr(baselines.NormOptimalP2P(CASE.model, q=2.0)).endswith("q=2, r=1, lifted='rows')")
     online = ipilc.IPILC(CASE.model).online(CASE.task)
     assert repr(online) == "Online(T=100, s=4, iterations done=0, between batches)"

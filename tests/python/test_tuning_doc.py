@@ -42,7 +42,8 @@ def test_the_transient_example():
     cert = ipilc.analysis.convergence(ipilc.IPILC(model), stable.task, plant=plant)
     assert f"rho = {cert.rho:.2f}" in PAGE and 1e21 <= cert.norm < 3e21  # "||W|| ~ 1e21"
     assert 1e36 < cert.predicted(1)[0] < 1e37  # "E_p first climbs to 1e36"
-    rho = ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task,
-                                     lambda0=-1.3).rho
-    assert rho <= min(ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task,
-                                                 lambda0=lam).rho for lam in (-1.5, -1.1, -0.8))  # "near -1.3"
+    rho = ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task, lambda0=-1.3).rho
+    assert rho <= min(
+        ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task, lambda0=lam).rho
+        for lam in (-1.5, -1.1, -0.8)
+    )  # "near -1.3"

@@ -38,14 +38,14 @@ def test_the_stub_names_what_core_defines():
 def pybind_parameters(func):
     """Parameter names from pybind11's signature line, e.g. 'run(a: ..., b: ...) -> dict'."""
     first = func.__doc__.splitlines()[0]
-    inside = first[first.index("(") + 1:first.rindex(")")]
+    inside = first[first.index("(") + 1 : first.rindex(")")]
     names = [p.split(":")[0].strip() for p in re.split(r",\s*(?![^\[]*\])", inside) if p.strip()]
     return [n for n in names if n != "self"]
 
 
 def stub_parameters(node, method=False):
     """A stub function's parameter names as pybind11 writes them: '*' before the keyword-only ones."""
-    names = [a.arg for a in node.args.args][1 if method else 0:]
+    names = [a.arg for a in node.args.args][1 if method else 0 :]
     return names + (["*"] + [a.arg for a in node.args.kwonlyargs] if node.args.kwonlyargs else [])
 
 
@@ -58,8 +58,10 @@ def test_the_stub_has_the_parameters_of_core():
         members = stub_names(stub[cls].body)
         for name, node in members.items():
             if isinstance(node, ast.FunctionDef) and not node.decorator_list:
-                assert stub_parameters(node, method=True) == pybind_parameters(getattr(getattr(_core, cls), name)), \
-                    (cls, name)
+                assert stub_parameters(node, method=True) == pybind_parameters(getattr(getattr(_core, cls), name)), (
+                    cls,
+                    name,
+                )
     online = stub_names(stub["Online"].body)
     members = {t.target.id for t in stub["Status"].body if isinstance(t, ast.AnnAssign)} - {"__members__"}
     assert members == set(_core.Status.__members__)

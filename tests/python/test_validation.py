@@ -15,8 +15,25 @@ from ipilc import _core, oracle
 S = _core.Status
 MODEL = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 TASK = ipilc.PointToPoint([32, 40, 65, 92], [6, 8, -5, 9], T=100)
-BASE = dict(a=[0.5], b=[1.0], times=[3], values=[1.0], T=5, N=2, M=1, Q=1.0, S=1.0, gamma=1.0,
-            reference="updating", lambda0=-0.5, float32=False, u_min=None, u_max=None, du_max=None, v_max=None)
+BASE = dict(
+    a=[0.5],
+    b=[1.0],
+    times=[3],
+    values=[1.0],
+    T=5,
+    N=2,
+    M=1,
+    Q=1.0,
+    S=1.0,
+    gamma=1.0,
+    reference="updating",
+    lambda0=-0.5,
+    float32=False,
+    u_min=None,
+    u_max=None,
+    du_max=None,
+    v_max=None,
+)
 BOUNDS = ("u_min", "u_max", "du_max", "v_max")
 
 # Each case: what differs from BASE, and the Status the core gives. Scalar Q and S (multiples of the
@@ -68,8 +85,15 @@ def case(diff):
 
 def python_run(c):
     bounds = {k: c[k] for k in BOUNDS if c[k] is not None}
-    ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], gamma=c["gamma"],
-                      constraints=ipilc.Constraints(**bounds) if bounds else None)
+    ctl = ipilc.IPILC(
+        ipilc.Carima(c["a"], c["b"]),
+        N=c["N"],
+        M=c["M"],
+        Q=c["Q"],
+        S=c["S"],
+        gamma=c["gamma"],
+        constraints=ipilc.Constraints(**bounds) if bounds else None,
+    )
     task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
     ctl.run(task, 2, reference=c["reference"], lambda0=c["lambda0"], dtype=np.float32 if c["float32"] else np.float64)
 
@@ -84,19 +108,51 @@ def core_run(c):
     task = _core.Task(np.asarray(c["times"]), np.asarray(c["values"], float), c["T"])
     settings = _core.Settings(reference=_core.ReferenceMode.__members__[c["reference"]], lambda0=c["lambda0"])
     bounds = _core.Constraints(**{k: np.array([c[k]]) for k in BOUNDS if c[k] is not None})
-    _core.run(model, tuning, task, settings, initial_reference=np.zeros(T + 1), iterations=2, keep=1,
-              plant=_core.Carima(np.array([0.5]), np.array([1.0])), constraints=bounds, float32=c["float32"])
+    _core.run(
+        model,
+        tuning,
+        task,
+        settings,
+        initial_reference=np.zeros(T + 1),
+        iterations=2,
+        keep=1,
+        plant=_core.Carima(np.array([0.5]), np.array([1.0])),
+        constraints=bounds,
+        float32=c["float32"],
+    )
 
 
 def firmware_args(c):
     join = lambda xs: ",".join(repr(float(x)) for x in xs)  # noqa: E731
     points = ",".join(f"{t}:{float(v)!r}" for t, v in zip(c["times"], c["values"]))
-    return ["--a", join(c["a"]), "--b", join(c["b"]), "--points", points, "--T", str(c["T"]), "--N", str(c["N"]),
-            "--M", str(c["M"]), "--Q", repr(float(c["Q"])), "--S", repr(float(c["S"])), "--gamma",
-            repr(float(c["gamma"])), "--lambda0",
-            repr(float(c["lambda0"])), "--reference", c["reference"], "--iterations", "2",
-            *(["--float"] if c["float32"] else []),
-            *[x for k in BOUNDS if c[k] is not None for x in ("--" + k.replace("_", "-"), repr(float(c[k])))]]
+    return [
+        "--a",
+        join(c["a"]),
+        "--b",
+        join(c["b"]),
+        "--points",
+        points,
+        "--T",
+        str(c["T"]),
+        "--N",
+        str(c["N"]),
+        "--M",
+        str(c["M"]),
+        "--Q",
+        repr(float(c["Q"])),
+        "--S",
+        repr(float(c["S"])),
+        "--gamma",
+        repr(float(c["gamma"])),
+        "--lambda0",
+        repr(float(c["lambda0"])),
+        "--reference",
+        c["reference"],
+        "--iterations",
+        "2",
+        *(["--float"] if c["float32"] else []),
+        *[x for k in BOUNDS if c[k] is not None for x in ("--" + k.replace("_", "-"), repr(float(c[k])))],
+    ]
 
 
 def test_the_base_case_is_good(fwsim):
@@ -186,49 +242,55 @@ def test_defaults_are_the_cores():
 
 
 # Types: TypeError, as NumPy and python-control raise.
-@pytest.mark.parametrize("make", [
-    lambda: ipilc.Carima(np.array(["2020-01-01"], dtype="datetime64[D]"), [1.0]),
-    lambda: ipilc.Carima([b"1"], [1.0]),
-    lambda: ipilc.Carima(["x"], [1.0]),
-    lambda: ipilc.Carima([True], [1.0]),
-    lambda: ipilc.Carima([0.5 + 1j], [1.0]),
-    lambda: ipilc.PointToPoint([True, False], [1, 2], 10),
-    lambda: ipilc.PointToPoint(["3"], [1], 10),
-    lambda: ipilc.PointToPoint([3], [np.datetime64("2020-01-01")], 10),
-    lambda: ipilc.PointToPoint([3], [1], 10.0),
-    lambda: ipilc.IPILC(MODEL, N=2.5),
-    lambda: ipilc.IPILC(MODEL, Q="abc"),
-    lambda: ipilc.IPILC(MODEL, S=1j),
-    lambda: ipilc.IPILC("model"),
-    lambda: ipilc.IPILC(MODEL).run("task"),
-    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0="x"),
-    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=None),
-    lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=[-0.5, -0.5]),
-    lambda: ipilc.IPILC(MODEL).run(TASK, 2, plant="model"),
-    lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.full((2, 101), "a")),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ipilc.Carima(np.array(["2020-01-01"], dtype="datetime64[D]"), [1.0]),
+        lambda: ipilc.Carima([b"1"], [1.0]),
+        lambda: ipilc.Carima(["x"], [1.0]),
+        lambda: ipilc.Carima([True], [1.0]),
+        lambda: ipilc.Carima([0.5 + 1j], [1.0]),
+        lambda: ipilc.PointToPoint([True, False], [1, 2], 10),
+        lambda: ipilc.PointToPoint(["3"], [1], 10),
+        lambda: ipilc.PointToPoint([3], [np.datetime64("2020-01-01")], 10),
+        lambda: ipilc.PointToPoint([3], [1], 10.0),
+        lambda: ipilc.IPILC(MODEL, N=2.5),
+        lambda: ipilc.IPILC(MODEL, Q="abc"),
+        lambda: ipilc.IPILC(MODEL, S=1j),
+        lambda: ipilc.IPILC("model"),
+        lambda: ipilc.IPILC(MODEL).run("task"),
+        lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0="x"),
+        lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=None),
+        lambda: ipilc.IPILC(MODEL).run(TASK, 2, lambda0=[-0.5, -0.5]),
+        lambda: ipilc.IPILC(MODEL).run(TASK, 2, plant="model"),
+        lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.full((2, 101), "a")),
+    ],
+)
 def test_wrong_types_are_type_errors(make):
     with pytest.raises(TypeError):
         make()
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda: ipilc.Carima([[0.5]], [1.0]), "a must be a 1-D sequence"),
-    (lambda: ipilc.Carima([0.5], [[1.0], [1.0, 2.0]]), "b must be a sequence of real numbers of a rectangular"),
-    (lambda: ipilc.PointToPoint([], [], 10), "^times must be strictly increasing integers inside 1..T"),
-    (lambda: ipilc.Carima([], [1.0]), "^a and b must each have at least one coefficient"),
-    (lambda: ipilc.IPILC(MODEL).gains(T=-5), "^T must lie in 1..2147483646"),
-    (lambda: ipilc.PointToPoint([1.5], [1], 10), "times must be strictly increasing integers"),
-    (lambda: ipilc.PointToPoint([3, 5], [1], 10), "values must have one entry per time"),
-    (lambda: ipilc.IPILC(MODEL, Q=np.eye(3)), r"Q must be a scalar or a \(4, 4\) array"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 0), "iterations must be >= 1"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, reference="sliding"), "reference must be 'updating' or 'fixed'"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference="cubic"), "initial_reference must be one of"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference=np.zeros(100)), r"must have shape \(101,\)"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.zeros((3, 101))), r"must have shape \(2, 101\)"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, keep="first"), "keep must be 'all' or 'last'"),
-    (lambda: ipilc.IPILC(MODEL).run(TASK, 2, dtype=np.int32), "dtype must be float64 or float32"),
-])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: ipilc.Carima([[0.5]], [1.0]), "a must be a 1-D sequence"),
+        (lambda: ipilc.Carima([0.5], [[1.0], [1.0, 2.0]]), "b must be a sequence of real numbers of a rectangular"),
+        (lambda: ipilc.PointToPoint([], [], 10), "^times must be strictly increasing integers inside 1..T"),
+        (lambda: ipilc.Carima([], [1.0]), "^a and b must each have at least one coefficient"),
+        (lambda: ipilc.IPILC(MODEL).gains(T=-5), "^T must lie in 1..2147483646"),
+        (lambda: ipilc.PointToPoint([1.5], [1], 10), "times must be strictly increasing integers"),
+        (lambda: ipilc.PointToPoint([3, 5], [1], 10), "values must have one entry per time"),
+        (lambda: ipilc.IPILC(MODEL, Q=np.eye(3)), r"Q must be a scalar or a \(4, 4\) array"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 0), "iterations must be >= 1"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, reference="sliding"), "reference must be 'updating' or 'fixed'"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference="cubic"), "initial_reference must be one of"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, initial_reference=np.zeros(100)), r"must have shape \(101,\)"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, disturbance=np.zeros((3, 101))), r"must have shape \(2, 101\)"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, keep="first"), "keep must be 'all' or 'last'"),
+        (lambda: ipilc.IPILC(MODEL).run(TASK, 2, dtype=np.int32), "dtype must be float64 or float32"),
+    ],
+)
 def test_shapes_and_choices_are_value_errors(make, match):
     with pytest.raises(ValueError, match=match):
         make()
