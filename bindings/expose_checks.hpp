@@ -70,7 +70,7 @@ inline void expose_checks(py::module_& m) {
       "sample_qp",
       [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, double u_last,
          const ConstraintsData<double>& data) {
-        // One sample's QP (qp.hpp), as the step solves it: t = 0, the bounds given over its M_t rows.
+        // One sample's QP (detail/qp.hpp), as the step solves it: t = 0, the bounds given over its M_t rows.
         const MatrixX<double> w = to_matrix(W, "W");
         const Index Mt = w.rows();
         ipilc::Vector<double> x = to_vector(vstar, "vstar");

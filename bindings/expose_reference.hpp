@@ -2,6 +2,7 @@
 #pragma once
 
 #include "common.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 namespace ipilc_py {
 

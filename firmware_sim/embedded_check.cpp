@@ -2,6 +2,7 @@
 // template instantiated, float and double, the paper's fixed sizes <2, 2, 4, 3> and dynamic sizes,
 // so that all of the core's code meets the embedded flags, not only what firmware_sim calls.
 #include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 #include "retained.hpp"
 
 #if defined(_GLIBCXX_IOSTREAM) || defined(_LIBCPP_IOSTREAM)

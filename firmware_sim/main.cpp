@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "sim.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 namespace {
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 namespace fwsim {
 
@@ -46,7 +47,7 @@ struct Spec {
   bool bounded() const { return u_min || u_max || du_max || v_max; }
 };
 
-// A paper case (paper_cases.hpp); fixed = true runs it with the fixed reference.
+// A paper case (detail/paper_cases.hpp); fixed = true runs it with the fixed reference.
 inline Spec paper_spec(const ipilc::PaperCase& pc, bool fixed, bool disturbed) {
   Spec s;
   s.a.assign(pc.a, pc.a + 2);

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 using ipilc::Index;
 using Clock = std::chrono::steady_clock;

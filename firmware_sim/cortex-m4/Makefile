@@ -36,24 +36,24 @@ $(BUILD)/baseline.elf: $(BUILD)/baseline.o $(BUILD)/startup.o $(HERE)/link.ld
 $(BUILD)/adaptive.elf: $(BUILD)/adaptive.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/adaptive.o $(BUILD)/startup.o
 
-$(BUILD)/adaptive.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+$(BUILD)/adaptive.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_ADAPTIVE -c -o $@ $<
 
 # Case 2 with actuator limits that bind (main.cpp, IPILC_M4_CONSTRAINED): what the sample QP adds.
 $(BUILD)/constrained.elf: $(BUILD)/constrained.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/constrained.o $(BUILD)/startup.o
 
-$(BUILD)/constrained.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+$(BUILD)/constrained.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_CONSTRAINED -c -o $@ $<
 
-$(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+$(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
 size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf
 	$(SIZE) $^
 
-$(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp) | $(BUILD)
+$(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -c -o $@ $<
 
 $(BUILD)/startup.o: $(HERE)/startup.c | $(BUILD)

@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 extern "C" void initialise_monitor_handles(void);
 

@@ -111,7 +111,7 @@ class PaperCase(NamedTuple):
 
 
 def paper_case(name: str) -> PaperCase:
-    """The paper's case 'unstable' (4.1) or 'stable' (4.2), as defined once in C++ (paper_cases.hpp).
+    """The paper's case 'unstable' (4.1) or 'stable' (4.2), as defined once in C++ (detail/paper_cases.hpp).
 
     Parameters
     ----------

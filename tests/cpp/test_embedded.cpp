@@ -12,6 +12,7 @@
 #include "check.hpp"
 #include "heap_count.hpp"
 #include "sim.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 using fwsim::Index;
 using fwsim::Spec;

@@ -6,6 +6,7 @@
 
 #include "check.hpp"
 #include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 using ipilc::Index;
 

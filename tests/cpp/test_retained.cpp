@@ -11,6 +11,7 @@
 #include "check.hpp"
 #include "heap_count.hpp"
 #include "retained.hpp"
+#include "ipilc/detail/paper_cases.hpp"
 
 using ipilc::Index;
 constexpr int T = 100;  // the paper's cases

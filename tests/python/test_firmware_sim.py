@@ -157,7 +157,7 @@ def test_flag_case_agrees_with_python_in_double(fwsim, tmp_path, reference):
 
 
 def test_flag_case_of_the_paper_equals_the_named_case(fwsim, tmp_path):
-    """The dynamic-size path from flags and the fixed-size <2,2,4,3> path from paper_cases.hpp."""
+    """The dynamic-size path from flags and the fixed-size <2,2,4,3> path from detail/paper_cases.hpp."""
     flags = [
         "--a",
         "-1.5,0.7",

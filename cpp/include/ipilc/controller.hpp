@@ -9,7 +9,7 @@
 #include "ipilc/batch.hpp"
 #include "ipilc/constraints.hpp"
 #include "ipilc/gains.hpp"
-#include "ipilc/qp.hpp"
+#include "ipilc/detail/qp.hpp"
 #include "ipilc/reference.hpp"
 #include "ipilc/settings.hpp"
 
@@ -22,7 +22,7 @@ namespace ipilc {
 // allocates nothing. After a step the caller may report the input the actuator really applied
 // (applied(u), or by writing batch.u[t]): the controller then learns from it (anti-windup).
 // Bounded: room for actuator limits (setup's constraints, conventions §10): each step then solves
-// the QP of its sample (qp.hpp) whenever the unconstrained step would break a bound.
+// the QP of its sample (detail/qp.hpp) whenever the unconstrained step would break a bound.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
 class Controller {
  public:

@@ -26,7 +26,7 @@ template <class Mat>
 bool symmetric_positive_definite(const Mat& A) {
   using Scalar = typename Mat::Scalar;
   if (A.rows() != A.cols() || A.rows() < 1 || !A.allFinite()) return false;
-  const Scalar tol = Scalar(64) * Eigen::NumTraits<Scalar>::epsilon() * (Scalar(1) + A.cwiseAbs().maxCoeff());
+  const Scalar tol = Scalar(Tolerances::symmetry) * Eigen::NumTraits<Scalar>::epsilon() * (Scalar(1) + A.cwiseAbs().maxCoeff());
   if (((A - A.transpose()).cwiseAbs().array() > tol).any()) return false;
   Eigen::LLT<Eigen::Matrix<Scalar, Mat::RowsAtCompileTime, Mat::ColsAtCompileTime>> llt(A);
   return llt.info() == Eigen::Success;
@@ -47,7 +47,7 @@ void inverse_factor(const Llt& llt, Out&& J) {
 // h entries), the free response folded into each row (n and m-1 entries a column), and J = L^-T for
 // G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
 //   V*_j = k_j . (r - H) - cy_j . dy_past - cv_j . v_past
-// is the unconstrained optimum of all M_t moves and the QP (qp.hpp) starts from it.
+// is the unconstrained optimum of all M_t moves and the QP (detail/qp.hpp) starts from it.
 template <class Scalar, int n, int m, int N, int M>
 struct FullGains {
   using Sz = Sizes<Scalar, n, m, N, M>;

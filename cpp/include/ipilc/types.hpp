@@ -77,6 +77,27 @@ struct Defaults {
   static constexpr double divergence = 1e3;
 };
 
+// The core's numerical allowances, each a count of machine epsilons (or of iterations) with its
+// reason, in one place; they are used where they are named.
+struct Tolerances {
+  // Q and S count as symmetric when |A - A'| <= symmetry eps (1 + max |A|): weights written by hand
+  // or read from decimal text may differ in their last digits (Gains::check).
+  static constexpr int symmetry = 64;
+  // The sample QP (detail/qp.hpp). Its iteration bound, qp_iterations (M_t + 1): each of the
+  // 2 M_t - 1 two-sided constraints may enter and leave a few times; the method needs at most M_t
+  // plus its drops in practice.
+  static constexpr int qp_iterations = 8;
+  // A slack counts as violated only below -qp_slack eps times the magnitudes it is made of
+  // (u(t+j,k-1) + V_j and its bound): a few roundings, which the final clamp removes.
+  static constexpr int qp_slack = 8;
+  // A step direction z with z'z <= qp_step eps^2 d'd moves nothing the rounding of d could not:
+  // no primal step (t2 = inf).
+  static constexpr int qp_step = 64;
+  // An empty link of the feasibility chain whose ends cross by at most qp_crossing times their
+  // rounding errors is rounding, not a conflict of bounds.
+  static constexpr int qp_crossing = 2;
+};
+
 // What a check found; the core never throws, it reports. message() is the one text of each rule:
 // the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {

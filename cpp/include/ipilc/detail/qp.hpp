@@ -51,9 +51,8 @@ class SampleQp {
     }
   };
 
-  // The iteration bound for M_t moves: each of the 2 M_t - 1 two-sided constraints may enter and
-  // leave a few times; the method needs at most M_t + (drops) in practice.
-  static int max_iterations(Index Mt) { return int(8 * Mt + 8); }
+  // The iteration bound for M_t moves (Tolerances::qp_iterations).
+  static int max_iterations(Index Mt) { return int(Tolerances::qp_iterations * (Mt + 1)); }
 
   // Workspace for control horizons up to Mmax (allocates only when M is Dynamic: construction time).
   void reserve(Index Mmax) {
@@ -289,7 +288,8 @@ class SampleQp {
   // inside the amplitude range. Ends made of amplitude bounds alone have no error: compared exactly.
   bool feasible() const {
     for (Index j = 0; j < mt_; ++j)
-      if (!(ulo_[j] <= uhi_[j]) && !(ulo_[j] - uhi_[j] <= Scalar(2) * (elo_[j] + ehi_[j]))) return false;  // NaN too
+      if (!(ulo_[j] <= uhi_[j]) && !(ulo_[j] - uhi_[j] <= Scalar(Tolerances::qp_crossing) * (elo_[j] + ehi_[j])))
+        return false;  // NaN too
     return true;
   }
 
@@ -324,9 +324,9 @@ class SampleQp {
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     const Index nv = width<W>();
     if (i < nv)
-      return Scalar(8) * eps * (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
+      return Scalar(Tolerances::qp_slack) * eps * (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
     const Index j = i - nv + 1;
-    return Scalar(8) * eps *
+    return Scalar(Tolerances::qp_slack) * eps *
            (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(up_[j]) + std::abs(up_[j - 1]) +
             std::abs(side == 0 ? dlo_[j] : dhi_[j]));
   }
@@ -431,7 +431,7 @@ class SampleQp {
             rb = r_[i];
           }
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-        const Scalar t2 = zn > Scalar(64) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
+        const Scalar t2 = zn > Scalar(Tolerances::qp_step) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
         // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
         // admit a solution (feasible() held), so its violation is the rounding of those constraints
         // (a link of the chain of zero width, rate and increment both tight). If p is the most
