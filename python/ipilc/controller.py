@@ -71,9 +71,13 @@ class Gains:
 
 def warn_divergence(k: int, ep: float, level: float, divergence: float, stacklevel: int) -> None:
     """The one DivergenceWarning of a run or an Online: batch k, its E_p, and the core's level."""
-    warnings.warn(f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
-                  f"larger of sum y_r^2 and the first E_p), or an input overflowed; check the model against the plant "
-                  f"(ipilc.analysis.convergence) or lower the gains", DivergenceWarning, stacklevel=stacklevel)
+    warnings.warn(
+        f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
+        f"larger of sum y_r^2 and the first E_p), or an input overflowed; check the model against the plant "
+        f"(ipilc.analysis.convergence) or lower the gains",
+        DivergenceWarning,
+        stacklevel=stacklevel,
+    )
 
 
 class IPILC:
@@ -128,16 +132,23 @@ class IPILC:
     IPILC(Carima(a=[-1.5, 0.7], b=[1.0, 0.5]), N=4, M=3, Q=5, S=1)
     """
 
-    def __init__(self, model: Carima, N: int = DEFAULTS["N"], M: int = DEFAULTS["M"], Q=DEFAULTS["Q"],
-                 S=DEFAULTS["S"], gamma: float = DEFAULTS["gamma"], constraints: Constraints | None = None):
+    def __init__(
+        self,
+        model: Carima,
+        N: int = DEFAULTS["N"],
+        M: int = DEFAULTS["M"],
+        Q=DEFAULTS["Q"],
+        S=DEFAULTS["S"],
+        gamma: float = DEFAULTS["gamma"],
+        constraints: Constraints | None = None,
+    ):
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
         self.constraints = check_constraints(constraints)
 
     def __repr__(self) -> str:
         g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
         c = "" if self.constraints is None else f", constraints={self.constraints!r}"
-        return (f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}"
-                f"{g}{c})")
+        return f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}{g}{c})"
 
     def _bounds(self, task: PointToPoint) -> _core.Constraints | None:
         """The core's Constraints for this task (checked against its T), or None."""
@@ -192,11 +203,25 @@ class IPILC:
         r[task.times] = task.values
         return r
 
-    def run(self, task: PointToPoint, iterations: int = 30, reference: str = "updating",
-            lambda0: float = DEFAULTS["lambda0"], initial_reference=None, plant: Carima | None = None,
-            disturbance=None, noise=None, initial_batch=None, state: State | None = None, keep: str = "all",
-            dtype=np.float64, adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"],
-            on_divergence: str = "warn", actuator: Actuator | None = None) -> Result:
+    def run(
+        self,
+        task: PointToPoint,
+        iterations: int = 30,
+        reference: str = "updating",
+        lambda0: float = DEFAULTS["lambda0"],
+        initial_reference=None,
+        plant: Carima | None = None,
+        disturbance=None,
+        noise=None,
+        initial_batch=None,
+        state: State | None = None,
+        keep: str = "all",
+        dtype=np.float64,
+        adapt: RLS | None = None,
+        divergence: float = DEFAULTS["divergence"],
+        on_divergence: str = "warn",
+        actuator: Actuator | None = None,
+    ) -> Result:
         """Run batches of IPILC against a simulated CARIMA plant.
 
         Every batch starts from rest. Iteration 0 is ``u = y = 0`` (docs/conventions.md §1), or the
@@ -284,8 +309,9 @@ class IPILC:
         >>> more.k.tolist()
         [31, 32, 33, 34, 35]
         """
-        iterations, lam, _, plant, w = check_run(self.model, task, iterations, reference, lambda0,
-                                                  initial_reference, plant, disturbance, keep)
+        iterations, lam, _, plant, w = check_run(
+            self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
+        )
         noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
         start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) not in (np.float64, np.float32):
@@ -298,36 +324,82 @@ class IPILC:
         stop = on_divergence == "stop"
         # float32: the core casts its double inputs and checks every value again (what is finite in
         # double may not be in float); with stop, it returns the batches up to the diverging one.
-        out = _core.run(self.model._as_core(), self._tuning(), task._as_core(),
-                        settings(reference, lam, divergence), initial_reference=start.reference,
-                        iterations=iterations, keep=kept, plant=plant._as_core(), disturbance=w, noise=noise,
-                        u0=start.u0, y0=start.y0, constraints=self._bounds(task),
-                        actuator=None if actuator is None else actuator._as_core(),
-                        adapt=None if adapt is None else adapt._as_core(), stop=stop,
-                        float32=np.dtype(dtype) == np.float32)
+        out = _core.run(
+            self.model._as_core(),
+            self._tuning(),
+            task._as_core(),
+            settings(reference, lam, divergence),
+            initial_reference=start.reference,
+            iterations=iterations,
+            keep=kept,
+            plant=plant._as_core(),
+            disturbance=w,
+            noise=noise,
+            u0=start.u0,
+            y0=start.y0,
+            constraints=self._bounds(task),
+            actuator=None if actuator is None else actuator._as_core(),
+            adapt=None if adapt is None else adapt._as_core(),
+            stop=stop,
+            float32=np.dtype(dtype) == np.float32,
+        )
         diverged = int(out["diverged_at"]) or None
         if diverged is not None and stop:  # the batches after it were not run
             iterations = diverged
         if diverged is not None and on_divergence != "ignore":
-            warn_divergence(start.iteration + diverged, out["errors"][diverged - 1], out["level"], divergence,
-                            stacklevel=3)
-        end = None if adapt is not None else State.of(  # the batch memory: the last kept rows
-            self, task, reference, lam, out["y"][-1], out["u"][-1], out["next_reference"],
-            start.iteration + iterations)
+            warn_divergence(
+                start.iteration + diverged, out["errors"][diverged - 1], out["level"], divergence, stacklevel=3
+            )
+        end = (
+            None
+            if adapt is not None
+            else State.of(  # the batch memory: the last kept rows
+                self,
+                task,
+                reference,
+                lam,
+                out["y"][-1],
+                out["u"][-1],
+                out["next_reference"],
+                start.iteration + iterations,
+            )
+        )
         models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
-        adaptation = None if adapt is None else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]),
-                                                     faulty=int(out["faulty"]))
+        adaptation = (
+            None
+            if adapt is None
+            else dict(unexcited=int(out["unexcited"]), rejected=int(out["rejected"]), faulty=int(out["faulty"]))
+        )
         commanded = None if actuator is None or actuator.feedback else out["u"]
-        return Result(errors=out["errors"], y=out.get("y_plant", out["y"]), u=out.get("u_plant", out["u"]),
-                      k=start.iteration + kept_iterations(iterations, keep), task=task, reference=out["reference"],
-                      faults=out["faults"], y_measured=out["y"], state=end, models=models, adaptation=adaptation,
-                      diverged_at=None if diverged is None else start.iteration + diverged, relaxed=out["relaxed"],
-                      u_commanded=commanded)
+        return Result(
+            errors=out["errors"],
+            y=out.get("y_plant", out["y"]),
+            u=out.get("u_plant", out["u"]),
+            k=start.iteration + kept_iterations(iterations, keep),
+            task=task,
+            reference=out["reference"],
+            faults=out["faults"],
+            y_measured=out["y"],
+            state=end,
+            models=models,
+            adaptation=adaptation,
+            diverged_at=None if diverged is None else start.iteration + diverged,
+            relaxed=out["relaxed"],
+            u_commanded=commanded,
+        )
 
-    def online(self, task: PointToPoint, reference: str = "updating", lambda0: float = DEFAULTS["lambda0"],
-               initial_reference=None, initial_batch=None, state: State | None = None,
-               adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"],
-               on_divergence: str = "warn") -> "Online":
+    def online(
+        self,
+        task: PointToPoint,
+        reference: str = "updating",
+        lambda0: float = DEFAULTS["lambda0"],
+        initial_reference=None,
+        initial_batch=None,
+        state: State | None = None,
+        adapt: RLS | None = None,
+        divergence: float = DEFAULTS["divergence"],
+        on_divergence: str = "warn",
+    ) -> Online:
         """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
 
         Parameters
@@ -369,8 +441,16 @@ class IPILC:
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
         check_divergence(divergence, on_divergence)
-        return Online(self, task, reference, lam, check_start(self, task, reference, lam, initial_reference,
-                                                               initial_batch, state), adapt, divergence, on_divergence)
+        return Online(
+            self,
+            task,
+            reference,
+            lam,
+            check_start(self, task, reference, lam, initial_reference, initial_batch, state),
+            adapt,
+            divergence,
+            on_divergence,
+        )
 
 
 class Online:
@@ -413,20 +493,45 @@ class Online:
         The first batch the divergence guard flagged, or None.
     """
 
-    def __init__(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
-                 adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"], on_divergence: str = "warn"):
+    def __init__(
+        self,
+        ctl: IPILC,
+        task: PointToPoint,
+        reference: str,
+        lambda0: float,
+        start: Start,
+        adapt: RLS | None = None,
+        divergence: float = DEFAULTS["divergence"],
+        on_divergence: str = "warn",
+    ):
         self._begin(ctl, task, reference, lambda0, start, adapt, divergence, on_divergence)
 
-    def _begin(self, ctl: IPILC, task: PointToPoint, reference: str, lambda0: float, start: Start,
-               adapt: RLS | None = None, divergence: float = DEFAULTS["divergence"], on_divergence: str = "warn",
-               diverged_at: int | None = None) -> None:
+    def _begin(
+        self,
+        ctl: IPILC,
+        task: PointToPoint,
+        reference: str,
+        lambda0: float,
+        start: Start,
+        adapt: RLS | None = None,
+        divergence: float = DEFAULTS["divergence"],
+        on_divergence: str = "warn",
+        diverged_at: int | None = None,
+    ) -> None:
         self.task = task
         self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
-        self._c = _core.Online(ctl.model._as_core(), ctl._tuning(), task._as_core(),
-                               settings(reference, lambda0, self._divergence), initial_reference=start.reference,
-                               u0=start.u0, y0=start.y0, constraints=ctl._bounds(task),
-                               adapt=None if adapt is None else adapt._as_core())
+        self._c = _core.Online(
+            ctl.model._as_core(),
+            ctl._tuning(),
+            task._as_core(),
+            settings(reference, lambda0, self._divergence),
+            initial_reference=start.reference,
+            u0=start.u0,
+            y0=start.y0,
+            constraints=ctl._bounds(task),
+            adapt=None if adapt is None else adapt._as_core(),
+        )
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
         self._open = False
@@ -451,11 +556,15 @@ class Online:
         self._enter("begin_batch()")
         try:
             if self._open:
-                raise RuntimeError("begin_batch() called twice: end the batch with end_batch(y_T), or abort it "
-                                   "with abort_batch(), first")
+                raise RuntimeError(
+                    "begin_batch() called twice: end the batch with end_batch(y_T), or abort it "
+                    "with abort_batch(), first"
+                )
             if self.diverged_at is not None and self._on_divergence == "stop":
-                raise RuntimeError(f"stopped: batch {self.diverged_at} diverged (on_divergence='stop'); restart from "
-                                   "a saved state or another design")
+                raise RuntimeError(
+                    f"stopped: batch {self.diverged_at} diverged (on_divergence='stop'); restart from "
+                    "a saved state or another design"
+                )
             self._c.begin_batch()
             self._open = True
         finally:
@@ -513,7 +622,9 @@ class Online:
         self._enter("applied()")
         try:
             if not self._open or self._c.time == 0:
-                raise RuntimeError("applied() reports the input of the last step: call it after step() in an open batch")
+                raise RuntimeError(
+                    "applied() reports the input of the last step: call it after step() in an open batch"
+                )
             self._c.applied(u)
         finally:
             self._lock.release()
@@ -584,12 +695,21 @@ class Online:
             if self._open:
                 raise RuntimeError("state() during a batch: end it with end_batch(y_T), or abort_batch(), first")
             if self._adapt is not None:
-                raise RuntimeError("state() of an adaptive Online: the estimate and its covariance are not kept in a "
-                                   "State; save the batch memory and restart from initial_batch=(u, y) with the "
-                                   "model of Online.model instead")
-            ctl = self._ctl
-            return State.of(self._ctl, self.task, self._reference, self._lambda0, self._c.y, self._c.u,
-                            self._c.reference, self.iteration)
+                raise RuntimeError(
+                    "state() of an adaptive Online: the estimate and its covariance are not kept in a "
+                    "State; save the batch memory and restart from initial_batch=(u, y) with the "
+                    "model of Online.model instead"
+                )
+            return State.of(
+                self._ctl,
+                self.task,
+                self._reference,
+                self._lambda0,
+                self._c.y,
+                self._c.u,
+                self._c.reference,
+                self.iteration,
+            )
         finally:
             self._lock.release()
 
@@ -604,13 +724,27 @@ class Online:
         self.state().save(path)
 
     def __getstate__(self) -> dict:  # pickle: the design and the learned state, between batches
-        return {"ctl": self._ctl, "state": self.state(), "divergence": self._divergence,
-                "on_divergence": self._on_divergence, "diverged_at": self.diverged_at}
+        return {
+            "ctl": self._ctl,
+            "state": self.state(),
+            "divergence": self._divergence,
+            "on_divergence": self._on_divergence,
+            "diverged_at": self.diverged_at,
+        }
 
     def __setstate__(self, d: dict) -> None:
         st = d["state"]
-        self._begin(d["ctl"], st.task, st.reference_mode, st.lambda0, Start.of(st), None,
-                    d.get("divergence", DEFAULTS["divergence"]), d.get("on_divergence", "warn"), d.get("diverged_at"))
+        self._begin(
+            d["ctl"],
+            st.task,
+            st.reference_mode,
+            st.lambda0,
+            Start.of(st),
+            None,
+            d.get("divergence", DEFAULTS["divergence"]),
+            d.get("on_divergence", "warn"),
+            d.get("diverged_at"),
+        )
 
     @property
     def faults(self) -> int:
@@ -632,8 +766,11 @@ class Online:
     @property
     def adaptation(self) -> dict | None:
         """With ``adapt=``: ``unexcited``, ``faulty`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
-        return None if self._adapt is None else dict(unexcited=self._c.unexcited, rejected=self._c.rejected,
-                                                     faulty=self._c.faulty)
+        return (
+            None
+            if self._adapt is None
+            else dict(unexcited=self._c.unexcited, rejected=self._c.rejected, faulty=self._c.faulty)
+        )
 
     @property
     def reference(self) -> np.ndarray:
