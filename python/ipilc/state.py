@@ -11,7 +11,7 @@ import numpy as np
 from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
-VERSION = 1
+VERSION = 2  # 2: the actuator limits are part of the identity
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +51,9 @@ class State:
         The reference of eqs. (7)-(8).
     lambda0 : float
         The rate of eq. (8) (0 with the fixed reference).
+    limits : ndarray, shape (4, T)
+        The design's actuator limits u_min, u_max, du_max, v_max at t = 0..T-1 (absent ones -inf or
+        inf): a state learned under limits belongs to a design with the same limits.
     """
 
     y: np.ndarray
@@ -66,6 +69,7 @@ class State:
     task: PointToPoint
     reference_mode: str
     lambda0: float
+    limits: np.ndarray
 
     @classmethod
     def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference, iteration: int) -> State:
@@ -105,6 +109,7 @@ class State:
             task=task,
             reference_mode=reference_mode,
             lambda0=lambda0,
+            limits=_limits(ctl.constraints, task.T),
         )
 
     def __repr__(self) -> str:
@@ -131,10 +136,21 @@ class State:
         -------
         list of str
             The names that differ (a, b, N, M, Q, S, gamma, times, values, T, reference_mode,
-            lambda0); empty when the state belongs to them.
+            lambda0, limits); empty when the state belongs to them.
         """
         mine = self._identity()
-        theirs = _identity(ctl.model, ctl.N, ctl.M, ctl.Q, ctl.S, ctl.gamma, task, reference_mode, lambda0)
+        theirs = _identity(
+            ctl.model,
+            ctl.N,
+            ctl.M,
+            ctl.Q,
+            ctl.S,
+            ctl.gamma,
+            task,
+            reference_mode,
+            lambda0,
+            _limits(ctl.constraints, task.T),
+        )
         return [name for name in mine if not np.array_equal(mine[name], theirs[name])]
 
     def check(self, ctl, task: PointToPoint, reference_mode: str, lambda0: float) -> None:
@@ -156,7 +172,16 @@ class State:
 
     def _identity(self) -> dict:
         return _identity(
-            self.model, self.N, self.M, self.Q, self.S, self.gamma, self.task, self.reference_mode, self.lambda0
+            self.model,
+            self.N,
+            self.M,
+            self.Q,
+            self.S,
+            self.gamma,
+            self.task,
+            self.reference_mode,
+            self.lambda0,
+            self.limits,
         )
 
     def save(self, path: str | os.PathLike) -> None:
@@ -229,6 +254,7 @@ class State:
                 task=task,
                 reference_mode=str(d["reference_mode"]),
                 lambda0=float(d["lambda0"]),
+                limits=d["limits"],
             )
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(f"{name}: the state's values do not fit together: {e}") from None
@@ -240,7 +266,14 @@ class State:
     def problem(self) -> str:
         """What is wrong with this state by itself (shapes, count), or '' when nothing is."""
         T = self.task.T
-        shapes = {"y": (T + 1,), "u": (T,), "reference": (T + 1,), "Q": (self.N, self.N), "S": (self.M, self.M)}
+        shapes = {
+            "y": (T + 1,),
+            "u": (T,),
+            "reference": (T + 1,),
+            "Q": (self.N, self.N),
+            "S": (self.M, self.M),
+            "limits": (4, T),
+        }
         for field, shape in shapes.items():
             have = np.shape(getattr(self, field))
             if have != shape:
@@ -250,10 +283,17 @@ class State:
         return ""
 
 
-_IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0")
+_IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0", "limits")
 
 
-def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0) -> dict:
+def _limits(constraints, T: int) -> np.ndarray:
+    """A design's actuator limits (an ipilc.Constraints or None) over t = 0..T-1, absent ones -inf or inf."""
+    if constraints is None:
+        return np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]).repeat(T, axis=1)
+    return np.array(list(constraints.arrays(T).values()), dtype=np.float64)
+
+
+def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0, limits) -> dict:
     """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY)."""
     values = (
         model.a,
@@ -268,5 +308,6 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
         np.array(task.T),
         np.array(reference_mode),
         np.array(float(lambda0)),
+        np.asarray(limits, dtype=np.float64),
     )
     return dict(zip(_IDENTITY, values))

@@ -166,6 +166,28 @@ def test_a_state_of_another_design_or_task_is_refused(other, names):
         ctl.online(task, state=state, **kw)
 
 
+def test_a_state_learned_under_limits_belongs_to_those_limits(tmp_path):
+    """A state from a constrained run restores into the same limits only: into the design without
+    them its inputs would leave the bound the state was learned under (0.5 here)."""
+    limits = ipilc.Constraints(u_min=-0.5, u_max=0.5)
+    bounded = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=limits)
+    state = bounded.run(TASK, 5).state
+    with pytest.raises(ValueError, match="belongs to another design or task: limits differ"):
+        CTL.run(TASK, 2, state=state)
+    with pytest.raises(ValueError, match="limits differ"):
+        ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(u_min=-0.5, u_max=0.6)).online(
+            TASK, state=state
+        )
+    state.save(tmp_path / "bounded")
+    loaded = ipilc.State.load(tmp_path / "bounded.npz")
+    np.testing.assert_array_equal(loaded.limits, state.limits)
+    with pytest.raises(ValueError, match="limits differ"):
+        CTL.run(TASK, 2, state=loaded)
+    more = bounded.run(TASK, 3, state=loaded)
+    assert_same(more, bounded.run(TASK, 3, state=state))
+    assert np.abs(more.u).max() <= 0.5
+
+
 def test_a_state_with_a_start_of_its_own_is_refused():
     state = CTL.run(TASK, 3).state
     with pytest.raises(ValueError, match="give neither initial_batch nor initial_reference"):
