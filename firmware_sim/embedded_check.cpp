@@ -17,20 +17,19 @@
 
 namespace ipilc {
 
-#define IPILC_INSTANTIATE(S, n, m, N, M)                                                               \
-  template struct Carima<S, n, m>;                                                                     \
-  template struct Gains<S, n, m, N, M>;                                                                \
-  template class Controller<S, n, m, N, M>;                                                            \
-  template class Controller<S, n, m, N, M, true>;                                                      \
-  template class Adaptive<S, n, m, N, M>;                                                              \
-  template class Adaptive<S, n, m, N, M, true>;                                                        \
-  template class Rls<S, n, m>;                                                                         \
-  template class CarimaPlant<S, n, m>;                                                                 \
-  template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                             \
-      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&,  \
-      NoObserver);                                                                                     \
-  template Status run<Controller<S, n, m, N, M, true>, CarimaPlant<S, n, m>, S>(                       \
-      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&, \
+#define IPILC_INSTANTIATE(S, n, m, N, M)                                                                             \
+  template struct Carima<S, n, m>;                                                                                   \
+  template struct Gains<S, n, m, N, M>;                                                                              \
+  template class Controller<S, n, m, N, M>;                                                                          \
+  template class Controller<S, n, m, N, M, true>;                                                                    \
+  template class Adaptive<S, n, m, N, M>;                                                                            \
+  template class Adaptive<S, n, m, N, M, true>;                                                                      \
+  template class Rls<S, n, m>;                                                                                       \
+  template class CarimaPlant<S, n, m>;                                                                               \
+  template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                                           \
+      Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&, NoObserver); \
+  template Status run<Controller<S, n, m, N, M, true>, CarimaPlant<S, n, m>, S>(                                     \
+      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&,        \
       NoObserver);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)
@@ -58,9 +57,9 @@ template struct Task<double>;
 template struct Batch<float>;
 template struct Batch<double>;
 template void initial_reference<float, VectorMap<float>>(InitialReference, const Task<float>&, VectorMap<float>&,
-                                                           float);
-template void initial_reference<double, VectorMap<double>>(InitialReference, const Task<double>&,
-                                                             VectorMap<double>&, double);
+                                                         float);
+template void initial_reference<double, VectorMap<double>>(InitialReference, const Task<double>&, VectorMap<double>&,
+                                                           double);
 template Task<float> task_of<float>(const PaperCase&, float*);
 template Carima<float, 2, 2> model_of<float, 2, 2>(const PaperCase&);
 template Carima<double, Dynamic, Dynamic> model_of<double, Dynamic, Dynamic>(const PaperCase&);
@@ -72,6 +71,7 @@ template Tuning<double, Dynamic, Dynamic> tuning_of<double, Dynamic, Dynamic>(co
 namespace fwsim {  // the firmware's side of a restart (retained.hpp)
 template struct Retained<float, 100>;
 template struct Retained<double, 100>;
-template std::uint32_t fingerprint<float, 2, 2, 4, 3>(const ipilc::Carima<float, 2, 2>&, const ipilc::Tuning<float, 4, 3>&,
-                                                      const ipilc::Task<float>&, ipilc::ReferenceMode, float);
+template std::uint32_t fingerprint<float, 2, 2, 4, 3>(const ipilc::Carima<float, 2, 2>&,
+                                                      const ipilc::Tuning<float, 4, 3>&, const ipilc::Task<float>&,
+                                                      ipilc::ReferenceMode, float);
 }  // namespace fwsim

@@ -190,7 +190,6 @@ int execute(const Spec& spec, const char* csv_path) {
   return 0;
 }
 
-
 // What the command line says, beside the case itself.
 struct Options {
   Spec spec;
@@ -264,10 +263,14 @@ const Flag flags[] = {
     {"--initial-reference", "smooth, linear or zero", Flag::option,
      [](const char* v, Options& o) {
        ipilc::InitialReference& r = o.spec.initial;
-       if (!std::strcmp(v, "smooth")) r = ipilc::InitialReference::smooth;
-       else if (!std::strcmp(v, "linear")) r = ipilc::InitialReference::linear;
-       else if (!std::strcmp(v, "zero")) r = ipilc::InitialReference::zero;
-       else return false;
+       if (!std::strcmp(v, "smooth"))
+         r = ipilc::InitialReference::smooth;
+       else if (!std::strcmp(v, "linear"))
+         r = ipilc::InitialReference::linear;
+       else if (!std::strcmp(v, "zero"))
+         r = ipilc::InitialReference::zero;
+       else
+         return false;
        return true;
      }},
     {"--seed", "an unsigned integer", Flag::option,
@@ -304,10 +307,14 @@ const Flag flags[] = {
     {"--fault-value", "nan, inf or -inf", Flag::option,
      [](const char* v, Options& o) {
        double& x = o.spec.fault_value;
-       if (!std::strcmp(v, "nan")) x = std::numeric_limits<double>::quiet_NaN();
-       else if (!std::strcmp(v, "inf")) x = std::numeric_limits<double>::infinity();
-       else if (!std::strcmp(v, "-inf")) x = -std::numeric_limits<double>::infinity();
-       else return false;
+       if (!std::strcmp(v, "nan"))
+         x = std::numeric_limits<double>::quiet_NaN();
+       else if (!std::strcmp(v, "inf"))
+         x = std::numeric_limits<double>::infinity();
+       else if (!std::strcmp(v, "-inf"))
+         x = -std::numeric_limits<double>::infinity();
+       else
+         return false;
        return true;
      }},
 };
@@ -366,9 +373,11 @@ int main(int argc, char** argv) {
   if (spec.abort_iteration > spec.iterations) return bad("--abort-at: the iteration must lie in 1..iterations");
 
   if (o.name) {
-    if (case_flags) return bad("--case takes no case flags (--a --b --points --T --N --M --Q --S --gamma "
-                               "--lambda0 --reference --disturbance --plant-a --plant-b --adapt --forgetting "
-                               "--initial-covariance)");
+    if (case_flags)
+      return bad(
+          "--case takes no case flags (--a --b --points --T --N --M --Q --S --gamma "
+          "--lambda0 --reference --disturbance --plant-a --plant-b --adapt --forgetting "
+          "--initial-covariance)");
     const std::string c = o.name;
     const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");

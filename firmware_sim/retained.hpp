@@ -51,7 +51,7 @@ std::uint32_t fingerprint(const ipilc::Carima<Scalar, n, m>& model, const ipilc:
 template <class Scalar, int T>
 struct Snapshot {
   static constexpr std::uint32_t magic_value = 0x434C5049u;  // "IPLC"
-  static constexpr std::uint32_t layout = 1;                  // this struct's version
+  static constexpr std::uint32_t layout = 1;                 // this struct's version
 
   std::uint32_t magic, version, design, iteration;  // iteration: batches ended
   Scalar y[T + 1], u[T], r[T + 1];                  // y(.,k), u(.,k), r(.,k+1)
@@ -69,7 +69,8 @@ struct Snapshot {
 
   // Intact (magic, version, CRC) and of this design.
   bool valid(std::uint32_t design_) const {
-    return magic == magic_value && version == layout && design == design_ && crc == crc32(this, offsetof(Snapshot, crc));
+    return magic == magic_value && version == layout && design == design_ &&
+           crc == crc32(this, offsetof(Snapshot, crc));
   }
 
   void restore(ipilc::Batch<Scalar>& batch) const {

@@ -19,25 +19,25 @@ using ipilc::Index;
 
 // One case, in double, whatever the precision it is run in.
 struct Spec {
-  std::vector<double> a, b;         // A = 1 + a1 q^-1 + .., B = b1 q^-1 + .. (conventions §1)
-  std::vector<int> times;           // critical times t_i
-  std::vector<double> values;       // targets y_r(t_i)
+  std::vector<double> a, b;    // A = 1 + a1 q^-1 + .., B = b1 q^-1 + .. (conventions §1)
+  std::vector<int> times;      // critical times t_i
+  std::vector<double> values;  // targets y_r(t_i)
   int T = 0;
   int N = ipilc::Defaults::N, M = ipilc::Defaults::M;
   double Q = ipilc::Defaults::Q, S = ipilc::Defaults::S;  // multiples of the identity
   double gamma = ipilc::Defaults::gamma;                  // learning gain
-  ipilc::Settings<double> settings;  // reference, lambda0, divergence (start: rest)
+  ipilc::Settings<double> settings;                       // reference, lambda0, divergence (start: rest)
   ipilc::InitialReference initial = ipilc::InitialReference::smooth;
   int iterations = 30;
-  bool eq27 = false;                // disturbance eq. (27), else w = 0
-  std::uint64_t seed = 1;           // of eq. (27)'s generator
-  std::vector<int> fault_samples;   // samples t of iteration fault_iteration whose measurement fails
-  int fault_iteration = 0;          // 0: no fault
+  bool eq27 = false;               // disturbance eq. (27), else w = 0
+  std::uint64_t seed = 1;          // of eq. (27)'s generator
+  std::vector<int> fault_samples;  // samples t of iteration fault_iteration whose measurement fails
+  int fault_iteration = 0;         // 0: no fault
   double fault_value = std::numeric_limits<double>::quiet_NaN();
-  int abort_iteration = 0;          // 0: none; else batch k is interrupted after abort_sample steps,
-  int abort_sample = 0;             // undone (Controller::abort_batch) and run again
+  int abort_iteration = 0;               // 0: none; else batch k is interrupted after abort_sample steps,
+  int abort_sample = 0;                  // undone (Controller::abort_batch) and run again
   std::vector<double> plant_a, plant_b;  // the simulated plant, if not the model (model mismatch)
-  bool adapt = false;               // adaptive IPILC (ipilc::Adaptive): RLS between batches
+  bool adapt = false;                    // adaptive IPILC (ipilc::Adaptive): RLS between batches
   double forgetting = ipilc::Defaults::forgetting;
   double initial_covariance = ipilc::Defaults::initial_covariance;
   // Actuator limits of the constrained step (conventions §10), one value for every sample, each
@@ -140,9 +140,17 @@ class Simulation {
         T_(spec.T >= 1 ? spec.T : 1),  // sizes stay valid when the spec is refused
         K_(spec.iterations >= 1 ? spec.iterations : 1),
         keep_(record ? K_ : 0),
-        y_(T_ + 1), u_(T_), r_(T_ + 1), undo_(spec.abort_iteration ? 3 * T_ + 2 : 0),
+        y_(T_ + 1),
+        u_(T_),
+        r_(T_ + 1),
+        undo_(spec.abort_iteration ? 3 * T_ + 2 : 0),
         values_(spec.values.begin(), spec.values.end()),
-        errors_(K_), faults_(K_), relaxed_(K_), Y_(keep_ * (T_ + 1)), U_(keep_ * T_), R_(keep_ * (T_ + 1)),
+        errors_(K_),
+        faults_(K_),
+        relaxed_(K_),
+        Y_(keep_ * (T_ + 1)),
+        U_(keep_ * T_),
+        R_(keep_ * (T_ + 1)),
         w_(spec.eq27 ? K_ * (T_ + 1) : 0),
         plant_(make_model(spec, true)),
         sensor_(plant_, spec_.fault_samples.data(), Index(spec_.fault_samples.size()), spec.fault_iteration,
@@ -197,7 +205,7 @@ class Simulation {
     const auto at = [&](auto& v, Index width) { return keep_ ? v.data() + first * width : v.data(); };
     Index diverged = 0;
     ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
-                              at(R_, T_ + 1), keep_ ? count : 0, nullptr, &diverged};
+                              at(R_, T_ + 1),         keep_ ? count : 0,      nullptr,        &diverged};
     rec.relaxed = relaxed_.data() + first;
     ipilc::RunOptions<Scalar> options;
     if (spec_.eq27) options.disturbance = w_.data() + first * (T_ + 1);

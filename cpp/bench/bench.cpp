@@ -46,9 +46,7 @@ namespace {
 
 volatile double sink;  // keeps results observable so that no timed loop is optimized away
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 double median(std::vector<double> x) {
   std::sort(x.begin(), x.end());
@@ -170,8 +168,8 @@ struct Straightforward {
   Index N, M, T;
   std::vector<int> times;
   double lambda0;
-  std::vector<double> y, u, r;             // batch memory: y(.,k-1), u(.,k-1), r(.,k)
-  std::vector<double> dy, v;                // dy(0..t), v(0..t-1) of this batch
+  std::vector<double> y, u, r;  // batch memory: y(.,k-1), u(.,k-1), r(.,k)
+  std::vector<double> dy, v;    // dy(0..t), v(0..t-1) of this batch
   Index t = 0, next = 0;
   double ep = 0;
 
@@ -215,13 +213,17 @@ struct Straightforward {
       for (Index i = 0; i <= n; ++i) {  // alpha_i dy(t+1+j-i), alpha_0 = 1
         const double alpha = i == 0 ? 1.0 : a[i - 1];
         const Index c = j - i;  // dy(t+1+c): future when c >= 0, else dy_past column n + c
-        if (c >= 0) A1(j, c) = alpha;
-        else if (n + c >= 0) A0(j, n + c) = alpha;
+        if (c >= 0)
+          A1(j, c) = alpha;
+        else if (n + c >= 0)
+          A0(j, n + c) = alpha;
       }
       for (Index l = 1; l <= m; ++l) {  // b_l v(t+1+j-l)
-        const Index c = j + 1 - l;     // v(t+c): future when c >= 0, else v_past column m - 1 + c
-        if (c >= 0) B1(j, c) = b[l - 1];
-        else if (m - 1 + c >= 0) B0(j, m - 1 + c) = b[l - 1];
+        const Index c = j + 1 - l;      // v(t+c): future when c >= 0, else v_past column m - 1 + c
+        if (c >= 0)
+          B1(j, c) = b[l - 1];
+        else if (m - 1 + c >= 0)
+          B0(j, m - 1 + c) = b[l - 1];
       }
     }
     Vec dyp = Vec::Zero(n), vp = Vec::Zero(m - 1);  // dy(t-n+1..t), v(t-m+1..t-1), zero before t = 0
@@ -234,14 +236,14 @@ struct Straightforward {
       if (tau >= 0) vp[c] = v[tau];
     }
     const Mat A1inv = A1.triangularView<Eigen::Lower>().solve(Mat::Identity(h, h));
-    const Mat G = (A1inv * B1).leftCols(Mh);                  // eq. (18)
-    const Vec F = A1inv * (B0 * vp) - A1inv * (A0 * dyp);     // eq. (19)
-    const Vec H = Eigen::Map<const Vec>(y.data() + t + 1, h); // eq. (20)
+    const Mat G = (A1inv * B1).leftCols(Mh);                   // eq. (18)
+    const Vec F = A1inv * (B0 * vp) - A1inv * (A0 * dyp);      // eq. (19)
+    const Vec H = Eigen::Map<const Vec>(y.data() + t + 1, h);  // eq. (20)
     const Vec rr = Eigen::Map<const Vec>(r.data() + t + 1, h);
     const Mat Qt = Q.topLeftCorner(h, h), St = S.topLeftCorner(Mh, Mh);
     const Mat GtQ = G.transpose() * Qt;
-    const Mat K = (GtQ * G + St).llt().solve(GtQ);           // eq. (22)
-    const double vt = K.row(0).dot(rr - F - H);               // eq. (23)
+    const Mat K = (GtQ * G + St).llt().solve(GtQ);  // eq. (22)
+    const double vt = K.row(0).dot(rr - F - H);     // eq. (23)
     v.push_back(vt);
     u[t] += vt;  // eq. (9)
     return u[t++];
@@ -297,7 +299,12 @@ StepResult bench_library(const ipilc::PaperCase& pc, Index K, int reps, double m
   typename Library<Scalar, n, m, N, M>::Ctl ctl;
   lib.setup(ctl);
   out.replay_diff = replay(ctl, ys, rec, true);
-  out.step = time_per_sample([&] { lib.restart(); replay(ctl, ys, rec, false); }, samples, reps, min_s);
+  out.step = time_per_sample(
+      [&] {
+        lib.restart();
+        replay(ctl, ys, rec, false);
+      },
+      samples, reps, min_s);
 
   // The plant alone, driven by the recorded inputs.
   const std::vector<Scalar> us(rec.u.begin(), rec.u.end());
@@ -335,8 +342,9 @@ StepResult bench_library(const ipilc::PaperCase& pc, Index K, int reps, double m
 }
 
 void print_timing(const char* key, const Timing& t, bool last = false) {
-  std::printf("    \"%s\": {\"median\": %.4g, \"min\": %.4g, \"max\": %.4g, \"reps\": %d, \"samples_per_rep\": %lld}%s\n",
-              key, t.median_ns, t.min_ns, t.max_ns, t.reps, t.samples_per_rep, last ? "" : ",");
+  std::printf(
+      "    \"%s\": {\"median\": %.4g, \"min\": %.4g, \"max\": %.4g, \"reps\": %d, \"samples_per_rep\": %lld}%s\n", key,
+      t.median_ns, t.min_ns, t.max_ns, t.reps, t.samples_per_rep, last ? "" : ",");
 }
 
 // ---- The constrained step (conventions §10) ------------------------------------------------------
@@ -426,8 +434,8 @@ struct ConstrainedResult {
   double clock_overhead_ns;
   int step_reps;
   long long steps_per_rep;
-  double pooled_median, pooled_p99, pooled_p999, pooled_max;      // every timed step, every repetition
-  double sample_median_mean, worst_sample_median;                 // per (k, t): median over repetitions
+  double pooled_median, pooled_p99, pooled_p999, pooled_max;  // every timed step, every repetition
+  double sample_median_mean, worst_sample_median;             // per (k, t): median over repetitions
   Index worst_k, worst_t;
   double active_median, active_worst, inactive_median, inactive_worst;  // per-sample medians, split
   std::vector<double> active_per_batch, amplitude_per_batch, rate_per_batch;
@@ -517,9 +525,18 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
 
   // Whole replays, interleaved: ns per step of the three.
   const long long samples = (long long)(K * T);
-  out.steps = time_interleaved({[&] { plain.restart(); replay(pctl, ys, rec, false); },
-                                [&] { loose_lib.restart(); replay(lctl, ys, rec, false); },
-                                [&] { lib.restart(); replay(ctl, cys, crec, false); }},
+  out.steps = time_interleaved({[&] {
+                                  plain.restart();
+                                  replay(pctl, ys, rec, false);
+                                },
+                                [&] {
+                                  loose_lib.restart();
+                                  replay(lctl, ys, rec, false);
+                                },
+                                [&] {
+                                  lib.restart();
+                                  replay(ctl, cys, crec, false);
+                                }},
                                samples, reps, min_s);
 
   // Each sample's QP recomputed beside the controller, from the batch memory and the gains, as
@@ -555,8 +572,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
       dy[0] = yk[t] - yold;
       const Index h = std::min<Index>(pc.N, T - t), Mt = std::min<Index>(h, pc.M), at = (h - 1) * pc.M;
       const auto e = r.segment(t + 1, h) - y.segment(t + 1, h);
-      x[0] = gains.k.col(h - 1).head(h).dot(r.segment(t + 1, h) - y.segment(t + 1, h)) -
-             gains.cy.col(h - 1).dot(dy) - gains.cv.col(h - 1).dot(vp);
+      x[0] = gains.k.col(h - 1).head(h).dot(r.segment(t + 1, h) - y.segment(t + 1, h)) - gains.cy.col(h - 1).dot(dy) -
+             gains.cv.col(h - 1).dot(vp);
       for (Index j = 1; j < Mt; ++j) {
         double xj = gains.full.k.col(at + j).head(h).dot(e) - gains.full.cy.col(at + j).dot(dy);
         if constexpr (Sz::mv != 0) xj -= gains.full.cv.col(at + j).dot(vp);
@@ -666,9 +683,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
         const auto t1 = Clock::now();
         acc += u;
         if (rep >= 0)
-          per[size_t(rep) * S + size_t(k * T + t)] =
-              float(double(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()) -
-                    out.clock_overhead_ns);
+          per[size_t(rep) * S + size_t(k * T + t)] = float(
+              double(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()) - out.clock_overhead_ns);
       }
       acc += ctl.end_batch(yk[T]);
     }
@@ -716,10 +732,11 @@ void print_constrained(const ConstrainedResult& c) {
   const Timing &un = c.steps.t[0], &in = c.steps.t[1], &ac = c.steps.t[2];
   std::printf("  \"constrained\": {\n");
   std::printf("    \"instantiation\": \"Controller<double,2,2,4,3,Bounded=true>\",\n");
-  std::printf("    \"bounds\": {\"fraction\": %.4g, \"peak_u_unconstrained\": %.17g, \"peak_du_unconstrained\": %.17g, "
-              "\"peak_du_amplitude_bounded\": %.17g, \"u_min\": %.17g, \"u_max\": %.17g, \"du_max\": %.17g, "
-              "\"inactive\": %.4g},\n",
-              c.fraction, c.peak_u, c.peak_du, c.peak_du_amplitude, -c.u_max, c.u_max, c.du_max, c.inactive);
+  std::printf(
+      "    \"bounds\": {\"fraction\": %.4g, \"peak_u_unconstrained\": %.17g, \"peak_du_unconstrained\": %.17g, "
+      "\"peak_du_amplitude_bounded\": %.17g, \"u_min\": %.17g, \"u_max\": %.17g, \"du_max\": %.17g, "
+      "\"inactive\": %.4g},\n",
+      c.fraction, c.peak_u, c.peak_du, c.peak_du_amplitude, -c.u_max, c.u_max, c.du_max, c.inactive);
   std::printf("    \"step_ns\": {\"unconstrained\": %.4g, \"inactive\": %.4g, \"active\": %.4g},\n", un.median_ns,
               in.median_ns, ac.median_ns);
   std::printf("    \"ratio_inactive_vs_unconstrained\": %.4g,\n", c.steps.ratio[1]);
@@ -729,33 +746,37 @@ void print_constrained(const ConstrainedResult& c) {
   print_timing("inactive", in);
   print_timing("active", ac, true);
   std::printf("    },\n");
-  std::printf("    \"per_step_ns\": {\"method\": \"steady_clock around each step, less the median back-to-back read\", "
-              "\"clock_overhead_ns\": %.4g, \"reps\": %d, \"steps_per_rep\": %lld,\n",
-              c.clock_overhead_ns, c.step_reps, c.steps_per_rep);
+  std::printf(
+      "    \"per_step_ns\": {\"method\": \"steady_clock around each step, less the median back-to-back read\", "
+      "\"clock_overhead_ns\": %.4g, \"reps\": %d, \"steps_per_rep\": %lld,\n",
+      c.clock_overhead_ns, c.step_reps, c.steps_per_rep);
   std::printf("      \"median\": %.4g, \"p99\": %.4g, \"p999\": %.4g, \"max\": %.4g,\n", c.pooled_median, c.pooled_p99,
               c.pooled_p999, c.pooled_max);
   std::printf("      \"sample_median_mean\": %.4g, \"worst_sample_median\": %.4g, \"worst_sample\": [%d, %d],\n",
               c.sample_median_mean, c.worst_sample_median, int(c.worst_k), int(c.worst_t));
-  std::printf("      \"active_sample_median\": %.4g, \"active_worst_sample_median\": %.4g, "
-              "\"inactive_sample_median\": %.4g, \"inactive_worst_sample_median\": %.4g},\n",
-              c.active_median, c.active_worst, c.inactive_median, c.inactive_worst);
+  std::printf(
+      "      \"active_sample_median\": %.4g, \"active_worst_sample_median\": %.4g, "
+      "\"inactive_sample_median\": %.4g, \"inactive_worst_sample_median\": %.4g},\n",
+      c.active_median, c.active_worst, c.inactive_median, c.inactive_worst);
   std::printf("    \"samples_per_batch\": {\n");
   print_summary("qp_ran", c.active_per_batch);
   print_summary("at_amplitude_bound", c.amplitude_per_batch);
   print_summary("at_rate_bound", c.rate_per_batch, true);
   std::printf("    },\n");
   std::printf("    \"qp_iterations\": {\"mean\": %.4g, \"max\": %d},\n", c.iter_mean, c.iter_max);
-  std::printf("    \"qp_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g, \"mean\": %.4g, \"max\": %.4g, \"samples\": [",
-              int(c.qp_batch), c.qp_count, c.qp_median, c.qp_mean, c.qp_max);
+  std::printf(
+      "    \"qp_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g, \"mean\": %.4g, \"max\": %.4g, \"samples\": [",
+      int(c.qp_batch), c.qp_count, c.qp_median, c.qp_mean, c.qp_max);
   for (size_t i = 0; i < c.qp_samples.size(); ++i) std::printf("%s%d", i ? ", " : "", int(c.qp_samples[i]));
   std::printf("]},\n");
   std::printf("    \"qp_feasible_check_ns\": {\"batch\": %d, \"count\": %d, \"median\": %.4g},\n", int(c.qp_batch),
               c.check_count, c.check_median);
-  std::printf("    \"relaxed_samples\": %lld, \"ep_last\": %.6g, \"ep_last_unconstrained\": %.3g,\n", c.relaxed, c.ep_last,
-              c.ep_last_unconstrained);
-  std::printf("    \"checks\": {\"replay_max_du\": %.3g, \"inactive_vs_unconstrained_max_du\": %.3g, "
-              "\"qp_mirror_max_du\": %.3g, \"qp_unsolved\": %d}\n",
-              c.replay_diff, c.inactive_diff, c.mirror_diff, c.unsolved);
+  std::printf("    \"relaxed_samples\": %lld, \"ep_last\": %.6g, \"ep_last_unconstrained\": %.3g,\n", c.relaxed,
+              c.ep_last, c.ep_last_unconstrained);
+  std::printf(
+      "    \"checks\": {\"replay_max_du\": %.3g, \"inactive_vs_unconstrained_max_du\": %.3g, "
+      "\"qp_mirror_max_du\": %.3g, \"qp_unsolved\": %d}\n",
+      c.replay_diff, c.inactive_diff, c.mirror_diff, c.unsolved);
   std::printf("  },\n");
 }
 
@@ -763,7 +784,7 @@ void print_constrained(const ConstrainedResult& c) {
 
 int main(int argc, char** argv) {
   int reps = 21;
-  double min_s = 0.02;  // at least 20 ms per repetition
+  double min_s = 0.02;   // at least 20 ms per repetition
   int step_reps = 1000;  // replays of the binding run with every step timed alone
   Index K = 30;
   std::string name = "stable";
@@ -781,8 +802,9 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--iterations") && i + 1 < argc) {
       K = std::atoi(argv[++i]);
     } else {
-      std::fprintf(stderr,
-                   "usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]\n");
+      std::fprintf(
+          stderr,
+          "usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]\n");
       return 2;
     }
   }
@@ -810,12 +832,16 @@ int main(int argc, char** argv) {
   const Recording rec = record(lib, K);
   Straightforward sf(*pc, lib.r0);
   const double sf_diff = replay(sf, rec.y, rec, true);
-  const Timing sft = time_per_sample([&] { sf.restart(lib.r0); replay(sf, rec.y, rec, false); },
-                                     (long long)(K * pc->T), reps, min_s);
+  const Timing sft = time_per_sample(
+      [&] {
+        sf.restart(lib.r0);
+        replay(sf, rec.y, rec, false);
+      },
+      (long long)(K * pc->T), reps, min_s);
 
   const int madds = pc->N + 2 + 2 - 1;  // N + n + m - 1 per full-horizon step (conventions §2)
-  std::printf("{\n  \"case\": \"%s\", \"T\": %d, \"iterations\": %d, \"repetitions\": %d,\n", pc->name, pc->T,
-              int(K), reps);
+  std::printf("{\n  \"case\": \"%s\", \"T\": %d, \"iterations\": %d, \"repetitions\": %d,\n", pc->name, pc->T, int(K),
+              reps);
   std::printf("  \"madds_per_step\": %d,\n", madds);
   std::printf("  \"step_ns\": {\"fixed_double\": %.4g, \"fixed_float\": %.4g, \"dynamic_double\": %.4g},\n",
               fd.step.median_ns, ff.step.median_ns, dd.step.median_ns);
@@ -835,8 +861,9 @@ int main(int argc, char** argv) {
   print_timing("closed_loop_dynamic_double", dd.loop, true);
   std::printf("  },\n");
   // Sanity: the replay reproduces the closed loop exactly; the straightforward form agrees.
-  std::printf("  \"checks\": {\"replay_max_du\": [%.3g, %.3g, %.3g], \"straightforward_max_du\": %.3g, "
-              "\"ep_last\": [%.3g, %.3g, %.3g]}\n}\n",
-              fd.replay_diff, ff.replay_diff, dd.replay_diff, sf_diff, fd.ep_last, ff.ep_last, dd.ep_last);
+  std::printf(
+      "  \"checks\": {\"replay_max_du\": [%.3g, %.3g, %.3g], \"straightforward_max_du\": %.3g, "
+      "\"ep_last\": [%.3g, %.3g, %.3g]}\n}\n",
+      fd.replay_diff, ff.replay_diff, dd.replay_diff, sf_diff, fd.ep_last, ff.ep_last, dd.ep_last);
   return 0;
 }

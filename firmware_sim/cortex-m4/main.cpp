@@ -55,16 +55,46 @@ void* __real__sbrk(std::ptrdiff_t);
 void* __real_memalign(std::size_t, std::size_t);
 int __real_posix_memalign(void**, std::size_t, std::size_t);
 void* __real__memalign_r(_reent*, std::size_t, std::size_t);
-void* __wrap_malloc(std::size_t n) { ++heap_calls; return __real_malloc(n); }
-void* __wrap_calloc(std::size_t c, std::size_t n) { ++heap_calls; return __real_calloc(c, n); }
-void* __wrap_realloc(void* p, std::size_t n) { ++heap_calls; return __real_realloc(p, n); }
-void* __wrap__malloc_r(_reent* r, std::size_t n) { ++heap_calls; return __real__malloc_r(r, n); }
-void* __wrap__calloc_r(_reent* r, std::size_t c, std::size_t n) { ++heap_calls; return __real__calloc_r(r, c, n); }
-void* __wrap__realloc_r(_reent* r, void* p, std::size_t n) { ++heap_calls; return __real__realloc_r(r, p, n); }
-void* __wrap__sbrk(std::ptrdiff_t n) { ++heap_calls; return __real__sbrk(n); }
-void* __wrap_memalign(std::size_t a, std::size_t n) { ++heap_calls; return __real_memalign(a, n); }
-int __wrap_posix_memalign(void** p, std::size_t a, std::size_t n) { ++heap_calls; return __real_posix_memalign(p, a, n); }
-void* __wrap__memalign_r(_reent* r, std::size_t a, std::size_t n) { ++heap_calls; return __real__memalign_r(r, a, n); }
+void* __wrap_malloc(std::size_t n) {
+  ++heap_calls;
+  return __real_malloc(n);
+}
+void* __wrap_calloc(std::size_t c, std::size_t n) {
+  ++heap_calls;
+  return __real_calloc(c, n);
+}
+void* __wrap_realloc(void* p, std::size_t n) {
+  ++heap_calls;
+  return __real_realloc(p, n);
+}
+void* __wrap__malloc_r(_reent* r, std::size_t n) {
+  ++heap_calls;
+  return __real__malloc_r(r, n);
+}
+void* __wrap__calloc_r(_reent* r, std::size_t c, std::size_t n) {
+  ++heap_calls;
+  return __real__calloc_r(r, c, n);
+}
+void* __wrap__realloc_r(_reent* r, void* p, std::size_t n) {
+  ++heap_calls;
+  return __real__realloc_r(r, p, n);
+}
+void* __wrap__sbrk(std::ptrdiff_t n) {
+  ++heap_calls;
+  return __real__sbrk(n);
+}
+void* __wrap_memalign(std::size_t a, std::size_t n) {
+  ++heap_calls;
+  return __real_memalign(a, n);
+}
+int __wrap_posix_memalign(void** p, std::size_t a, std::size_t n) {
+  ++heap_calls;
+  return __real_posix_memalign(p, a, n);
+}
+void* __wrap__memalign_r(_reent* r, std::size_t a, std::size_t n) {
+  ++heap_calls;
+  return __real__memalign_r(r, a, n);
+}
 // -nostartfiles drops crti/crtn; __libc_init_array still calls these.
 void _init(void) {}
 void _fini(void) {}
@@ -98,7 +128,8 @@ __attribute__((naked, noinline)) std::uint32_t* paint_stack() {
 std::uint32_t stack_used(const std::uint32_t* sp_at_paint) {  // bytes below sp_at_paint touched
   const std::uint32_t* p = &__stack_limit;
   while (p < sp_at_paint && *p == paint_word) ++p;
-  return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(sp_at_paint) - reinterpret_cast<std::uintptr_t>(p));
+  return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(sp_at_paint) -
+                                    reinterpret_cast<std::uintptr_t>(p));
 }
 
 // ---- The paper's case 2, read from ipilc::paper_cases and converted to float -------------------
@@ -111,8 +142,8 @@ constexpr int n = 2, m = 2, N = 4, M = 3, T = 100, s = 4, K = 30;
 static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ipilc::paper_cases[1].M == M,
               "the static storage below is sized for case 2");
 
-using Ctl = std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>,
-                               ipilc::Controller<float, n, m, N, M, constrained>>;
+using Ctl =
+    std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>, ipilc::Controller<float, n, m, N, M, constrained>>;
 using Plant = ipilc::CarimaPlant<float, n, m>;
 
 // Batch memory (y: T+1, u: T, r: T+1) and the task's targets, in static arrays.
@@ -130,8 +161,8 @@ __attribute__((noinline)) float ctl_end(float y) { return ctl->end_batch(y); }
 
 // The plain image: case 2 with the updating reference, the plant the model.
 [[maybe_unused]] ipilc::Status start(ipilc::Controller<float, n, m, N, M>& c, const ipilc::Carima<float, n, m>& model,
-                    const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
-                    const ipilc::Batch<float>& batch, float lambda0) {
+                                     const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
+                                     const ipilc::Batch<float>& batch, float lambda0) {
   plant.emplace(model);
   return c.setup(model, tuning, task, batch, {ipilc::ReferenceMode::updating, lambda0});
 }
@@ -164,8 +195,8 @@ const ipilc::Constraints<float> limits{{&u_lo, 1}, {&u_hi, 1}, {&du_hi, 1}, {}};
 
 // The adaptive image: the fixed reference, a plant with b = 0.4, 0.9, RLS with the core's defaults.
 [[maybe_unused]] ipilc::Status start(ipilc::Adaptive<float, n, m, N, M>& c, const ipilc::Carima<float, n, m>& model,
-                    const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
-                    const ipilc::Batch<float>& batch, float lambda0) {
+                                     const ipilc::Tuning<float, N, M>& tuning, const ipilc::Task<float>& task,
+                                     const ipilc::Batch<float>& batch, float lambda0) {
   ipilc::Carima<float, n, m> real = model;
   real.b << 0.4f, 0.9f;
   plant.emplace(real);
@@ -296,11 +327,12 @@ int main() {
               static_cast<unsigned long>(step_max));
   const double ticks_per_insn = double(loop_ticks) / (2.0 * loop_passes);  // 25.6 under -icount shift=10
   if (steps > 0) {
-    std::printf("# instructions per step: mean %.1f, min %.1f, max %.1f\n",
-                double(step_ticks) / steps / ticks_per_insn, step_min / ticks_per_insn, step_max / ticks_per_insn);
-    std::printf("# instructions per step by batch: worst batch mean %.1f (batch %lu), worst step %.1f (batch %lu, t %lu)\n",
-                double(batch_worst_ticks) / T / ticks_per_insn, static_cast<unsigned long>(batch_worst_k),
-                step_max / ticks_per_insn, static_cast<unsigned long>(worst_k), static_cast<unsigned long>(worst_t));
+    std::printf("# instructions per step: mean %.1f, min %.1f, max %.1f\n", double(step_ticks) / steps / ticks_per_insn,
+                step_min / ticks_per_insn, step_max / ticks_per_insn);
+    std::printf(
+        "# instructions per step by batch: worst batch mean %.1f (batch %lu), worst step %.1f (batch %lu, t %lu)\n",
+        double(batch_worst_ticks) / T / ticks_per_insn, static_cast<unsigned long>(batch_worst_k),
+        step_max / ticks_per_insn, static_cast<unsigned long>(worst_k), static_cast<unsigned long>(worst_t));
   }
   std::printf("# inputs: min %.9g, max %.9g, max rate %.9g; relaxed %lu\n", double(u_min_seen), double(u_max_seen),
               double(rate_max_seen), static_cast<unsigned long>(relaxed));

@@ -15,12 +15,22 @@ static void fault_handler(void) { _Exit(3); }
 #define CPACR (*(volatile uint32_t*)0xE000ED88u)
 
 __attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
-    (void (*)(void))(&__stack_top),  /* initial main stack pointer */
+    (void (*)(void))(&__stack_top), /* initial main stack pointer */
     reset_handler,
-    fault_handler, fault_handler, fault_handler, fault_handler, fault_handler, /* NMI..UsageFault */
-    0, 0, 0, 0,
-    fault_handler, fault_handler, 0,   /* SVCall, DebugMonitor, reserved */
-    fault_handler, fault_handler,      /* PendSV, SysTick */
+    fault_handler,
+    fault_handler,
+    fault_handler,
+    fault_handler,
+    fault_handler, /* NMI..UsageFault */
+    0,
+    0,
+    0,
+    0,
+    fault_handler,
+    fault_handler,
+    0, /* SVCall, DebugMonitor, reserved */
+    fault_handler,
+    fault_handler, /* PendSV, SysTick */
 };
 
 void reset_handler(void) {

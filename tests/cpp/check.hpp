@@ -9,18 +9,16 @@ inline int& check_failures() {
   return n;
 }
 
-#define CHECK(cond)                                                      \
-  do {                                                                   \
-    if (!(cond)) {                                                       \
+#define CHECK(cond)                                                        \
+  do {                                                                     \
+    if (!(cond)) {                                                         \
       std::printf("%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      ++check_failures();                                                \
-    }                                                                    \
+      ++check_failures();                                                  \
+    }                                                                      \
   } while (0)
 
 // |x - y| <= tol * max(1, |y|)
-inline bool close(double x, double y, double tol) {
-  return std::fabs(x - y) <= tol * std::fmax(1.0, std::fabs(y));
-}
+inline bool close(double x, double y, double tol) { return std::fabs(x - y) <= tol * std::fmax(1.0, std::fabs(y)); }
 
 inline int report(const char* name) {
   std::printf("%s: %s (%d failure(s))\n", name, check_failures() ? "FAILED" : "ok", check_failures());

@@ -95,7 +95,7 @@ void check_adaptive(const ipilc::PaperCase& pc) {
   fwsim::Simulation<Scalar, 2, 2, 4, 3> adaptive(s, false);
   CHECK(fixed.status() == ipilc::Status::ok && adaptive.status() == ipilc::Status::ok);
   CHECK(run_closed(fixed) && run_closed(adaptive));
-  CHECK(fixed.errors()[29] > Scalar(1e6));       // the wrong model diverges
+  CHECK(fixed.errors()[29] > Scalar(1e6));      // the wrong model diverges
   CHECK(adaptive.errors()[29] < Scalar(1e-4));  // the estimated one converges
   CHECK(std::abs(adaptive.model().b[0] - Scalar(0.4)) < Scalar(1e-2));
 }
@@ -116,7 +116,8 @@ void check_adaptive_contract() {
   ipilc::Settings<double> fixed;
   fixed.reference = ipilc::ReferenceMode::fixed;
   std::vector<double> y1(101), u1(100), r1(101), d1(302), y2(101), u2(100), r2(101), d2(302);
-  ipilc::Batch<double> b1(y1.data(), u1.data(), r1.data(), 100, d1.data()), b2(y2.data(), u2.data(), r2.data(), 100, d2.data());
+  ipilc::Batch<double> b1(y1.data(), u1.data(), r1.data(), 100, d1.data()),
+      b2(y2.data(), u2.data(), r2.data(), 100, d2.data());
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, b1.r);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, b2.r);
   A plain, aborted;
@@ -177,8 +178,6 @@ void check_divergence(const ipilc::PaperCase& pc) {
   }
 }
 
-
-
 // The guard's other case, and its factor's rule (double only: the range is the point).
 void check_overflow_is_divergence() {
   // An input that overflows: the largest gain the weights allow (1 / (2 sqrt S) for b1^2 = S),
@@ -212,11 +211,17 @@ int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
   Eigen::internal::set_is_malloc_allowed(false);
-  { Eigen::VectorXd probe(16); (void)probe; }
+  {
+    Eigen::VectorXd probe(16);
+    (void)probe;
+  }
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(eigen_assert_failures == 1);
   eigen_assert_failures = 0;
-  { int* p = new int(3); delete p; }
+  {
+    int* p = new int(3);
+    delete p;
+  }
   CHECK(heap_news == news + 1);
 
   constexpr int D = ipilc::Dynamic;

@@ -61,7 +61,7 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
   const ipilc::Task<Scalar> task = ipilc::task_of(pc, values);
   std::vector<Scalar> y(T + 1), u(T), r(T + 1), errors(K), yk(T + 1), uk(T), rk(T + 1), up(T);
   std::vector<Index> faults(K), relaxed(K);
-  std::vector<Scalar> umax(T);  // per sample
+  std::vector<Scalar> umax(T);                           // per sample
   const Scalar limit = Scalar(pc.a[0] > 0 ? 25 : 0.76);  // 90 % (unstable) and 60 % (stable) of the peak |u|
   for (Index t = 0; t < T; ++t) umax[t] = limit * Scalar(1 + 0.1 * std::sin(double(t)));
   const Scalar umin = -limit, du = limit / 4, vmax = limit / 8;
@@ -75,9 +75,9 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
                   &c) == ipilc::Status::ok);
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
   const ipilc::Actuator<Scalar> actuator{-limit / 2, limit / 2, du, true};
-  const ipilc::Record<Scalar> rec{errors.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1,
+  const ipilc::Record<Scalar> rec{errors.data(), faults.data(), yk.data(), uk.data(),     rk.data(), 1,
                                   nullptr,       nullptr,       up.data(), relaxed.data()};
-  const ipilc::Record<Scalar> plain{errors.data(), faults.data(), yk.data(), uk.data(), rk.data(), 1,
+  const ipilc::Record<Scalar> plain{errors.data(), faults.data(), yk.data(), uk.data(),     rk.data(), 1,
                                     nullptr,       nullptr,       nullptr,   relaxed.data()};
 
   Eigen::internal::set_is_malloc_allowed(false);
@@ -112,7 +112,10 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
 int main() {
   // The guard is live: an allocation under it is caught.
   Eigen::internal::set_is_malloc_allowed(false);
-  { Eigen::VectorXd probe(16); (void)probe; }
+  {
+    Eigen::VectorXd probe(16);
+    (void)probe;
+  }
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(eigen_assert_failures == 1);
   eigen_assert_failures = 0;

@@ -36,7 +36,8 @@ void run_on(const ipilc::Carima<Scalar, n, m>& model, const ipilc::Tuning<Scalar
             long done, int K, const std::vector<Scalar>& errors, const std::vector<std::vector<Scalar>>& inputs) {
   ipilc::CarimaPlant<Scalar, n, m> plant(model);
   ipilc::Controller<Scalar, n, m, N, M> after;
-  CHECK(after.setup(model, tuning, task, b, ipilc::Settings<Scalar>{mode, lambda0, ipilc::Start::memory}) == ipilc::Status::ok);
+  CHECK(after.setup(model, tuning, task, b, ipilc::Settings<Scalar>{mode, lambda0, ipilc::Start::memory}) ==
+        ipilc::Status::ok);
   std::vector<Scalar> us(T);
   for (long k = done; k < K; ++k) {
     CHECK(batch(after, plant, T, us) == errors[size_t(k)]);

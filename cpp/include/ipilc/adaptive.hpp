@@ -164,7 +164,7 @@ class Adaptive {
     const Index t = ctl_.time();
     const Batch<Scalar>& b = ctl_.batch();
     if (t > 0 && b.u[t - 1] != u_last_ && std::isfinite(b.u[t - 1]))  // an applied input reported (a
-      rls_.replace_input(b.u[t - 1] - up_last_);                       // non-finite one: the step's fault)
+      rls_.replace_input(b.u[t - 1] - up_last_);                      // non-finite one: the step's fault)
     const Scalar y_prev = b.y[t], u_prev = b.u[t];
     const Scalar u = ctl_.step(y);
     learn(b.y[t] == y, y - y_prev);  // the controller keeps exactly y unless it lost the measurement
@@ -221,7 +221,7 @@ class Adaptive {
   Scalar level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
   const Batch<Scalar>& batch() const { return ctl_.batch(); }  // once setup() returned ok
-  const Model& model() const { return model_; }  // the model of the current (next) batch
+  const Model& model() const { return model_; }                // the model of the current (next) batch
   const Rls<Scalar, n, m>& estimator() const { return rls_; }
   Index unexcited() const { return unexcited_; }  // batches not learnt from: no excitation
   Index faulty() const { return faulty_; }        // batches not learnt from: a lost measurement in it or the one before
@@ -241,7 +241,7 @@ class Adaptive {
   Model model_{};
   TuningT tuning_{};
   Status status_ = Status::not_ready;
-  typename Ctl::GainsT scratch_;  // the next gains, computed here before they replace the controller's
+  typename Ctl::GainsT scratch_;          // the next gains, computed here before they replace the controller's
   bool adapt_ = false, tainted_ = false;  // tainted_: the last batch had a fault
   Scalar u_last_ = 0, up_last_ = 0;       // the last step's u(t,k) and u(t,k-1), as Controller keeps them
   Index unexcited_ = 0, rejected_ = 0, faulty_ = 0;

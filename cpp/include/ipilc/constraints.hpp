@@ -82,7 +82,8 @@ class Limits {
     p_[i] = b.given() ? b.values : none;
     stride_[i] = b.size > 1 ? 1 : 0;
   }
-  static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(), std::numeric_limits<Scalar>::infinity()};
+  static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(),
+                                      std::numeric_limits<Scalar>::infinity()};
   const Scalar* p_[4];
   Index stride_[4];
   bool rate_, increment_, scalar_;

@@ -70,7 +70,7 @@ class Controller {
       undo_[2 * (T + 1) + t] = batch_->u[t];
     }
     if (t > 0 && batch_->u[t - 1] != u_last_ && take_applied(t - 1) && v_.size() > 0)  // an applied input:
-      v_[0] = batch_->u[t - 1] - up_last_;  // the free response remembers it
+      v_[0] = batch_->u[t - 1] - up_last_;                                             // the free response remembers it
     const bool measured = measure(t, y);
     const Index NN = gains_.k.rows();
     const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
@@ -83,7 +83,7 @@ class Controller {
           gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
     }
     const Scalar up = batch_->u[t];  // u(t,k-1)
-    Scalar u = up + v;                // eq. (9)
+    Scalar u = up + v;               // eq. (9)
     const bool finite = std::isfinite(u);
     if (!finite) {  // overflow: fall back to the previous batch's input
       if (measured) {
@@ -178,7 +178,7 @@ class Controller {
     return s;
   }
 
-  Index faults() const { return faults_; }  // samples of this batch whose fallback was used
+  Index faults() const { return faults_; }    // samples of this batch whose fallback was used
   Index relaxed() const { return relaxed_; }  // samples of this batch whose bounds were relaxed (§10)
   Index time() const { return t_; }
   const Batch<Scalar>& batch() const {  // once setup() returned ok
@@ -221,7 +221,8 @@ class Controller {
     undo_ = batch.undo;
     if (settings.start == Start::rest) batch_->reset();
     pin_targets(task_, batch_->r);
-    lambda0_ = settings.reference == ReferenceMode::updating ? settings.lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    lambda0_ =
+        settings.reference == ReferenceMode::updating ? settings.lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
     factor_ = settings.divergence;
     dy_.setZero(model.order_a());
     v_.setZero(model.order_b() - 1);
@@ -247,7 +248,7 @@ class Controller {
       verdict_ = Status::diverging;
       return;
     }
-    if (!(ep_ == ep_)) return;  // NaN: a lost critical measurement, counted as a fault
+    if (!(ep_ == ep_)) return;                   // NaN: a lost critical measurement, counted as a fault
     if (!judged_ && ep_ > level_) level_ = ep_;  // the first finite E_p since setup
     if (judged_ && level_ > 0 && ep_ > factor_ * level_) verdict_ = Status::diverging;
     judged_ = true;
@@ -370,22 +371,22 @@ class Controller {
   std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
   Scalar lambda0_ = 0;
   Scalar* undo_ = nullptr;  // Batch::undo, or null
-  Scalar limit_ = 0;  // signal_limit(s)
+  Scalar limit_ = 0;        // signal_limit(s)
   Status status_ = Status::not_ready;
-  typename Sz::VecA dy_;     // dy(t), .., dy(t-n+1)
-  typename Sz::VecPastV v_;  // v(t-1), .., v(t-m+1)
+  typename Sz::VecA dy_;                                          // dy(t), .., dy(t-n+1)
+  typename Sz::VecPastV v_;                                       // v(t-1), .., v(t-m+1)
   Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
   Index relaxed_ = 0;
   Scalar u_last_ = 0, up_last_ = 0;  // the last step's u(t,k) and u(t,k-1): an applied input differs
-  bool bounded_ = false;              // constraints given (Bounded only)
+  bool bounded_ = false;             // constraints given (Bounded only)
   struct NoQp {};
   std::conditional_t<Bounded, Limits<Scalar>, NoQp> limits_{};  // views the caller's Constraints values
   std::conditional_t<Bounded, SampleQp<Scalar, M>, NoQp> qp_{};
-  std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};  // V* in, V out
+  std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};                  // V* in, V out
   std::conditional_t<Bounded, typename SampleQp<Scalar, M>::Hint, NoQp> hint_{};  // per batch: the warm start
   Scalar ep_ = 0;
-  // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether a
-  // finite E_p has set it, the verdict.
+  // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether
+  // a finite E_p has set it, the verdict.
   Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
   bool judged_ = false;
   Status verdict_ = Status::ok;

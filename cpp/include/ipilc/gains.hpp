@@ -26,7 +26,8 @@ template <class Mat>
 bool symmetric_positive_definite(const Mat& A) {
   using Scalar = typename Mat::Scalar;
   if (A.rows() != A.cols() || A.rows() < 1 || !A.allFinite()) return false;
-  const Scalar tol = Scalar(Tolerances::symmetry) * Eigen::NumTraits<Scalar>::epsilon() * (Scalar(1) + A.cwiseAbs().maxCoeff());
+  const Scalar tol =
+      Scalar(Tolerances::symmetry) * Eigen::NumTraits<Scalar>::epsilon() * (Scalar(1) + A.cwiseAbs().maxCoeff());
   if (((A - A.transpose()).cwiseAbs().array() > tol).any()) return false;
   Eigen::LLT<Eigen::Matrix<Scalar, Mat::RowsAtCompileTime, Mat::ColsAtCompileTime>> llt(A);
   return llt.info() == Eigen::Success;
@@ -99,7 +100,7 @@ struct Gains {
     const Index nn = model.order_a(), mm = model.order_b();
     const Index NN = tuning.Q.rows(), MM = tuning.S.rows();
     const Index H = NN < limit ? NN : (limit < 1 ? 1 : limit);  // the longest horizon used
-    const Index rows = N == Dynamic ? H : NN;                    // dynamic sizes store only those
+    const Index rows = N == Dynamic ? H : NN;                   // dynamic sizes store only those
     g.resize(rows);
     k.setZero(rows, rows);
     cy.setZero(nn, rows);
@@ -167,7 +168,6 @@ struct Gains {
   }
 
  private:
-
   // Free response f_1..f_len of the increment model A dy = B v (eq. 11 without w) from the past
   // dy_past = [dy(t), .., dy(t-n+1)] and v_past = [v(t-1), .., v(t-m+1)], every future v zero.
   template <class Col>

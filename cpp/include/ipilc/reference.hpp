@@ -36,7 +36,8 @@ void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r, 
     const Scalar y1 = values[i];
     for (t = t0 + 1; t <= t1; ++t) {
       const Scalar x = Scalar(t - t0) / Scalar(t1 - t0);
-      const Scalar w = mode == InitialReference::linear ? x : Scalar(0.5) - Scalar(0.5) * std::cos(Scalar(EIGEN_PI) * x);
+      const Scalar w =
+          mode == InitialReference::linear ? x : Scalar(0.5) - Scalar(0.5) * std::cos(Scalar(EIGEN_PI) * x);
       r[t] = mode == InitialReference::zero ? start : y0 + w * (y1 - y0);
     }
     t0 = t1;

@@ -18,10 +18,10 @@ struct Record {
   Scalar* u;       // keep x T
   Scalar* r;       // keep x (T+1): the reference used in that iteration
   Index keep;
-  Scalar* y_plant = nullptr;  // keep x (T+1), or null: the plant's own output, before the noise
+  Scalar* y_plant = nullptr;     // keep x (T+1), or null: the plant's own output, before the noise
   Index* diverged_at = nullptr;  // or null: the first iteration 1..K the guard judged diverging, else 0
-  Scalar* u_plant = nullptr;  // keep x T, or null: the input the actuator applied (run's actuator)
-  Index* relaxed = nullptr;   // iterations, or null: samples whose bounds were relaxed (conventions §10)
+  Scalar* u_plant = nullptr;     // keep x T, or null: the input the actuator applied (run's actuator)
+  Index* relaxed = nullptr;      // iterations, or null: samples whose bounds were relaxed (conventions §10)
 };
 
 // The row of a Record that batch k (0-based) of a run of `iterations` writes, or < 0 (not kept). With

@@ -30,10 +30,10 @@ struct Sizes {
   static_assert(M == Dynamic || M >= 1, "M >= 1");
   static_assert(N == Dynamic || M == Dynamic || M <= N, "M <= N");
 
-  using VecA = Eigen::Matrix<Scalar, n, 1>;      // a1..an, or dy(t), dy(t-1), .., dy(t-n+1)
-  using VecB = Eigen::Matrix<Scalar, m, 1>;      // b1..bm
-  using VecPastV = Eigen::Matrix<Scalar, mv, 1>; // v(t-1), .., v(t-m+1); empty when m = 1
-  using VecN = Eigen::Matrix<Scalar, N, 1>;      // Markov parameters g_1..g_N
+  using VecA = Eigen::Matrix<Scalar, n, 1>;       // a1..an, or dy(t), dy(t-1), .., dy(t-n+1)
+  using VecB = Eigen::Matrix<Scalar, m, 1>;       // b1..bm
+  using VecPastV = Eigen::Matrix<Scalar, mv, 1>;  // v(t-1), .., v(t-m+1); empty when m = 1
+  using VecN = Eigen::Matrix<Scalar, N, 1>;       // Markov parameters g_1..g_N
   using MatQ = Eigen::Matrix<Scalar, N, N>;
   using MatS = Eigen::Matrix<Scalar, M, M>;
   // Folded gains, one column per horizon length N_t = 1..N (column N_t - 1).
@@ -64,7 +64,8 @@ using VectorMap = Eigen::Map<Vector<Scalar>>;
 constexpr Index max_N = 1000;
 constexpr Index max_M = 100;
 constexpr Index max_T = 2147483646;
-static_assert(max_N == 1000 && max_M == 100 && max_T == 2147483646, "message(Status::horizon / task_length) quote them");
+static_assert(max_N == 1000 && max_M == 100 && max_T == 2147483646,
+              "message(Status::horizon / task_length) quote them");
 
 // The library's default tuning, defined once (Python and firmware_sim read it from here).
 struct Defaults {
@@ -102,53 +103,61 @@ struct Tolerances {
 // the bindings raise it as a ValueError and firmware_sim prints it.
 enum class Status : int {
   ok = 0,
-  bad_size,        // Q not N x N, S not M x M, or a runtime size disagrees with a fixed one
-  model_order,     // a or b empty (n, m >= 1)
-  a_not_finite,    // a has a non-finite entry
-  b_not_finite,    // b has a non-finite entry
-  b_all_zero,      // b is all zero: the input never reaches the output
-  horizon,         // not 1 <= M <= N, N <= max_N, M <= max_M
-  q_not_spd,       // Q is not symmetric positive definite
-  s_not_spd,       // S is not symmetric positive definite
-  delay,           // N <= the input delay: g_1..g_N = 0, the horizon never sees the input
-  gains_overflow,  // G'QG + S or the gains are not finite in this precision
-  gains_singular,  // G'QG + S is numerically singular although S is positive definite
-  task_length,     // T outside 1..max_T
-  times,           // critical times not strictly increasing inside 1..T
-  targets,         // a target is not finite, or so large that E_p could overflow
-  batch_size,      // the batch memory is not sized for the task's T
-  reference,       // the reference is not finite, or so large that E_p could overflow
-  memory,          // the batch memory y(.,k-1), u(.,k-1) is not finite, or y so large that E_p could overflow
-  disturbance,     // a disturbance value is not finite, or so large that E_p could overflow
-  lambda0,         // updating reference with lambda0 outside (-2, 0)
-  learning_gain,   // the learning gain gamma outside (0, 1]
-  noise,           // a measurement-noise value is not finite, or so large that E_p could overflow
-  no_undo,         // abort_batch() without undo storage in the batch memory
-  adaptation,      // RLS settings out of range (forgetting, initial covariance, min information)
-  divergence,      // the divergence guard's factor is not > 1 (inf turns the guard off)
-  bound_length,    // a bound of Constraints has neither 1 value nor T values
+  bad_size,          // Q not N x N, S not M x M, or a runtime size disagrees with a fixed one
+  model_order,       // a or b empty (n, m >= 1)
+  a_not_finite,      // a has a non-finite entry
+  b_not_finite,      // b has a non-finite entry
+  b_all_zero,        // b is all zero: the input never reaches the output
+  horizon,           // not 1 <= M <= N, N <= max_N, M <= max_M
+  q_not_spd,         // Q is not symmetric positive definite
+  s_not_spd,         // S is not symmetric positive definite
+  delay,             // N <= the input delay: g_1..g_N = 0, the horizon never sees the input
+  gains_overflow,    // G'QG + S or the gains are not finite in this precision
+  gains_singular,    // G'QG + S is numerically singular although S is positive definite
+  task_length,       // T outside 1..max_T
+  times,             // critical times not strictly increasing inside 1..T
+  targets,           // a target is not finite, or so large that E_p could overflow
+  batch_size,        // the batch memory is not sized for the task's T
+  reference,         // the reference is not finite, or so large that E_p could overflow
+  memory,            // the batch memory y(.,k-1), u(.,k-1) is not finite, or y so large that E_p could overflow
+  disturbance,       // a disturbance value is not finite, or so large that E_p could overflow
+  lambda0,           // updating reference with lambda0 outside (-2, 0)
+  learning_gain,     // the learning gain gamma outside (0, 1]
+  noise,             // a measurement-noise value is not finite, or so large that E_p could overflow
+  no_undo,           // abort_batch() without undo storage in the batch memory
+  adaptation,        // RLS settings out of range (forgetting, initial covariance, min information)
+  divergence,        // the divergence guard's factor is not > 1 (inf turns the guard off)
+  bound_length,      // a bound of Constraints has neither 1 value nor T values
   amplitude_bounds,  // u_min > u_max somewhere, a NaN, u_min = inf or u_max = -inf
-  rate_bound,      // du_max negative or NaN somewhere
-  increment_bound,  // v_max negative or NaN somewhere
-  actuator,        // the simulated actuator's limits are empty or NaN
-  applied,         // Controller::applied: no step of this batch to report, or a non-finite input
-  unbounded,       // bounds given to a Controller instantiated without room for them (Bounded = false)
-  diverging,       // not a rule broken: end_batch's verdict on a batch (Controller::batch_status)
-  not_ready,       // setup() was not called, or failed
+  rate_bound,        // du_max negative or NaN somewhere
+  increment_bound,   // v_max negative or NaN somewhere
+  actuator,          // the simulated actuator's limits are empty or NaN
+  applied,           // Controller::applied: no step of this batch to report, or a non-finite input
+  unbounded,         // bounds given to a Controller instantiated without room for them (Bounded = false)
+  diverging,         // not a rule broken: end_batch's verdict on a batch (Controller::batch_status)
+  not_ready,         // setup() was not called, or failed
 };
 
 inline const char* message(Status s) {
   switch (s) {
-    case Status::ok: return "ok";
+    case Status::ok:
+      return "ok";
     case Status::bad_size:
       return "sizes disagree: Q must be N x N and S M x M, and fixed sizes must match the instantiation";
-    case Status::model_order: return "a and b must each have at least one coefficient (n, m >= 1)";
-    case Status::a_not_finite: return "a must be finite";
-    case Status::b_not_finite: return "b must be finite";
-    case Status::b_all_zero: return "b must not be all zero: the input would never reach the output";
-    case Status::horizon: return "horizons must satisfy 1 <= M <= N, N <= 1000 and M <= 100";
-    case Status::q_not_spd: return "Q must be symmetric positive definite";
-    case Status::s_not_spd: return "S must be symmetric positive definite";
+    case Status::model_order:
+      return "a and b must each have at least one coefficient (n, m >= 1)";
+    case Status::a_not_finite:
+      return "a must be finite";
+    case Status::b_not_finite:
+      return "b must be finite";
+    case Status::b_all_zero:
+      return "b must not be all zero: the input would never reach the output";
+    case Status::horizon:
+      return "horizons must satisfy 1 <= M <= N, N <= 1000 and M <= 100";
+    case Status::q_not_spd:
+      return "Q must be symmetric positive definite";
+    case Status::s_not_spd:
+      return "S must be symmetric positive definite";
     case Status::delay:
       return "N must exceed the model's input delay (the leading zeros of b): the prediction horizon "
              "would see no effect of the input";
@@ -158,19 +167,23 @@ inline const char* message(Status s) {
     case Status::gains_singular:
       return "G'QG + S (eq. 22) is numerically singular: Q G'G swamps S; lower N on an unstable model, "
              "lower Q or raise S";
-    case Status::task_length: return "T must lie in 1..2147483646";
-    case Status::times: return "times must be strictly increasing integers inside 1..T";
+    case Status::task_length:
+      return "T must lie in 1..2147483646";
+    case Status::times:
+      return "times must be strictly increasing integers inside 1..T";
     case Status::targets:
       return "values (the targets) must be finite and at most sqrt(max / (8 s)) in magnitude, so that E_p "
              "of eq. (25) cannot overflow (about 2e153 in double, 3e18 in float for s = 4)";
-    case Status::batch_size: return "the batch memory must hold T+1 outputs, T inputs and T+1 references";
+    case Status::batch_size:
+      return "the batch memory must hold T+1 outputs, T inputs and T+1 references";
     case Status::reference:
       return "the reference must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::memory:
       return "the batch memory y(.,k-1), u(.,k-1) must be finite, with |y| at most sqrt(max / (8 s))";
     case Status::disturbance:
       return "the disturbance must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
-    case Status::lambda0: return "lambda0 must lie in (-2, 0) with the updating reference (eq. 7)";
+    case Status::lambda0:
+      return "lambda0 must lie in (-2, 0) with the updating reference (eq. 7)";
     case Status::learning_gain:
       return "the learning gain gamma must lie in (0, 1]: u(t,k) = u(t,k-1) + gamma v(t,k), gamma = 1 is the paper";
     case Status::noise:
@@ -185,11 +198,14 @@ inline const char* message(Status s) {
       return "the run diverges: E_p rose above the divergence factor times the larger of sum y_r^2 and the first "
              "E_p, or an input overflowed (the fallback u(t,k-1) was used)";
     case Status::bound_length:
-      return "each bound (u_min, u_max, du_max, v_max) must be a scalar (1 value) or have one value per sample (T values)";
+      return "each bound (u_min, u_max, du_max, v_max) must be a scalar (1 value) or have one value per sample (T "
+             "values)";
     case Status::amplitude_bounds:
       return "u_min and u_max must not be NaN, with u_min <= u_max at every sample, u_min < inf and u_max > -inf";
-    case Status::rate_bound: return "du_max must be >= 0 at every sample, not NaN (inf: no rate bound)";
-    case Status::increment_bound: return "v_max must be >= 0 at every sample, not NaN (inf: no increment bound)";
+    case Status::rate_bound:
+      return "du_max must be >= 0 at every sample, not NaN (inf: no rate bound)";
+    case Status::increment_bound:
+      return "v_max must be >= 0 at every sample, not NaN (inf: no increment bound)";
     case Status::actuator:
       return "the actuator needs u_min <= u_max (u_min < inf, u_max > -inf) and du_max >= 0, none NaN";
     case Status::applied:
@@ -198,7 +214,8 @@ inline const char* message(Status s) {
       return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, true>";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
-    case Status::not_ready: return "the controller is not set up: setup() was not called or failed";
+    case Status::not_ready:
+      return "the controller is not set up: setup() was not called or failed";
   }
   return "unknown status";
 }

@@ -58,8 +58,8 @@ class SampleQp {
   void reserve(Index Mmax) {
     J_.setZero(Mmax, Mmax);
     R_.setZero(Mmax, Mmax);
-    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_, &r_,
-                   &mu_, &rinv_, &xs_})
+    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_,
+                   &r_, &mu_, &rinv_, &xs_})
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
@@ -71,8 +71,8 @@ class SampleQp {
   // = u(t-1,k), the input applied at the previous sample (0 at t = 0).
   // hint: the warm start (Hint), read for sample t and rewritten for t+1.
   template <class JMat, class XVec>
-  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
-                  XVec& x, Hint& hint) {
+  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0, XVec& x,
+                  Hint& hint) {
     if (inside(c, t, Mt, up, u_last, x)) {  // the common case
       hint.t = -1;
       return QpOutcome{Kept::all, 0, true, true};
@@ -82,8 +82,8 @@ class SampleQp {
 
   // solve() for a V* that inside() has already found to break a bound (Controller::inside_fixed).
   template <class JMat, class XVec>
-  QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
-                          const JMat& J0, XVec& x, Hint& hint) {
+  QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
+                          XVec& x, Hint& hint) {
     const bool warm = hint.t == t;
     hint.t = -1;
     gather(c, t, Mt, up, u_last);
@@ -121,8 +121,7 @@ class SampleQp {
   // u(t,k-1) + V*_0 is inside sample t's interval as it stands): no branch per bound, no rows
   // formed; false for a non-finite V* that a bound could see.
   template <class XVec>
-  static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
-                     const XVec& x) {
+  static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const XVec& x) {
     if (c.scalar()) return inside_strided<true>(c, t, Mt, up, u_last, x);  // one value per kind: no index
     return inside_strided<false>(c, t, Mt, up, u_last, x);
   }
@@ -188,7 +187,10 @@ class SampleQp {
   // The number of moves: W at compile time, or mt_ (W = Dynamic).
   template <int W>
   Index width() const {
-    if constexpr (W == Dynamic) return mt_; else return W;
+    if constexpr (W == Dynamic)
+      return mt_;
+    else
+      return W;
   }
   // std::fmax and std::fmin as comparisons (inside(); the libm calls cost more than its whole
   // test); a is never NaN here (a bound, or a bound already combined), and a NaN b gives a, as
@@ -207,7 +209,6 @@ class SampleQp {
     s = b * inv;
     return h;
   }
-
 
   // The raw bounds of the rows j = 0..Mt-1 (samples t+j), and the previous batch's inputs there.
   void gather(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
@@ -324,7 +325,8 @@ class SampleQp {
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     const Index nv = width<W>();
     if (i < nv)
-      return Scalar(Tolerances::qp_slack) * eps * (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
+      return Scalar(Tolerances::qp_slack) * eps *
+             (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
     const Index j = i - nv + 1;
     return Scalar(Tolerances::qp_slack) * eps *
            (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(up_[j]) + std::abs(up_[j - 1]) +
@@ -442,7 +444,7 @@ class SampleQp {
         bool full = t2 != inf() && (drop < 0 || t2 * rb <= mb);  // t2 <= t1 = mu_b / r_b: p joins the set
         Scalar step = t2;
         if (!full) {
-          step = mb / rb;  // t1
+          step = mb / rb;         // t1
           if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero
             if (t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
             full = true;
@@ -521,10 +523,10 @@ class SampleQp {
 
   Mat J_, R_;
   Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_, elo_, ehi_;  // the rows of form(), the chain, its errors
-  Vec amin_, amax_, du_, vm_, up_;        // gather(): raw bounds and u(t+j,k-1)
-  Vec d_, z_, r_, mu_, rinv_;             // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
-  Vec xs_;                                // V*, kept for a second run (dual_active_set's retry)
-  Flags active_, state_;                  // active_: 2 row + side of each active constraint
+  Vec amin_, amax_, du_, vm_, up_;                   // gather(): raw bounds and u(t+j,k-1)
+  Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
+  Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
+  Flags active_, state_;                             // active_: 2 row + side of each active constraint
   Index mt_ = 0;
   Scalar u_last_ = 0;
   Hint no_hint_;  // solve() without one
