@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The project's test command (README). In order:
-# 1. Debian's packages the tests use: the Cortex-M4 toolchain with QEMU, and libeigen3-dev;
+# 1. Debian's packages the tests use: the Cortex-M4 toolchain with QEMU, libeigen3-dev and clang-format;
 # 2. tests/packaging.sh: the wheel built three ways (tree, no build isolation, sdist), each in a
 #    fresh venv that cannot see the system Eigen, each imported and run;
 # 3. the wheel built from the sdist, installed here with the test requirements;
-# 4. ruff: the Python linter and the formatter's check (pyproject.toml, [tool.ruff]);
+# 4. ruff: the Python linter and the formatter's check (pyproject.toml, [tool.ruff]); clang-format's
+#    check of the C++ (.clang-format);
 # 5. the C++ tests (Debug, then ASan + UBSan, then the embedded flavour), and the Release benchmark
 #    ipilc_bench (not in the wheel: python -m ipilc bench and test_bench find it through $IPILC_BENCH);
 # 6. the API reference (Sphinx, warnings as errors);
@@ -14,7 +15,7 @@ cd "$(dirname "$0")/.."
 mkdir -p build
 # Installed: the tests that need them must run (IPILC_REQUIRE_DEBIAN=1 turns their skip into a
 # failure). Not installable: one line, and pytest -ra lists those tests as skipped.
-debian_packages="gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm libeigen3-dev"
+debian_packages="gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm libeigen3-dev clang-format"
 sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo -n"
 if dpkg -s $debian_packages > /dev/null 2>&1 ||
     { $sudo apt-get update -q && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $debian_packages; } > build/apt.log 2>&1; then
@@ -28,6 +29,12 @@ python -m pip install -q "$wheel[test]"
 python -m pip install -q --force-reinstall --no-deps "$wheel"  # this build, even over an ipilc 0.2.0
 python -m ruff check .
 python -m ruff format --check .
+# C++ style (.clang-format); Debian's clang-format, installed above.
+if command -v clang-format > /dev/null; then
+  git ls-files '*.hpp' '*.cpp' '*.h' '*.c' | xargs clang-format --dry-run --Werror
+elif [ -n "${CI:-}" ]; then
+  echo "tests/run.sh: clang-format is missing (see build/apt.log)"; exit 1
+fi
 cmake -S . -B build/debug -DCMAKE_BUILD_TYPE=Debug > build/debug.log || { cat build/debug.log; exit 1; }
 cmake --build build/debug -j2
 ctest --test-dir build/debug --output-on-failure
