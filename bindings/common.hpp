@@ -56,8 +56,7 @@ MatrixX<Scalar> to_matrix(const Array<Scalar>& x, const char* name) {
 
 // An optional array argument (None: absent) of the given shape, or ValueError naming it.
 template <class Scalar>
-std::optional<Array<Scalar>> optional_array(const py::object& x, std::initializer_list<Index> shape,
-                                            const char* name) {
+std::optional<Array<Scalar>> optional_array(const py::object& x, std::initializer_list<Index> shape, const char* name) {
   if (x.is_none()) return std::nullopt;
   Array<Scalar> a = Array<Scalar>::ensure(x);
   if (!a) throw py::value_error(std::string(name) + " must be a numeric array or None");
@@ -138,8 +137,7 @@ template <class Scalar>
 struct ConstraintsData {
   std::optional<ipilc::Vector<Scalar>> x[4];
   ConstraintsData() = default;
-  ConstraintsData(const py::object& u_min, const py::object& u_max, const py::object& du_max,
-                  const py::object& v_max) {
+  ConstraintsData(const py::object& u_min, const py::object& u_max, const py::object& du_max, const py::object& v_max) {
     const py::object* given[4] = {&u_min, &u_max, &du_max, &v_max};
     const char* names[4] = {"u_min", "u_max", "du_max", "v_max"};
     for (size_t i = 0; i < 4; ++i)

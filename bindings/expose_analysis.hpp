@@ -94,15 +94,13 @@ inline py::dict spectrum(const Array<double>& W) {
     dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, &query, &lwork, &info_eig);
     lwork = int(query);
     std::vector<double> work(size_t(lwork > 1 ? lwork : 1));
-    dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, work.data(), &lwork,
-          &info_eig);
+    dgeev(&no, &no, &N, a.data(), &N, wr.data(), wi.data(), &dummy, &one, &dummy, &one, work.data(), &lwork, &info_eig);
     for (size_t i = 0; i < count; ++i)
       eigenvalues[Index(i)] = std::complex<double>(std::ldexp(wr[i], exponent), std::ldexp(wi[i], exponent));
     a = scaled;
     std::vector<int> iwork(8 * count);
     lwork = -1;
-    dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, &query, &lwork, iwork.data(),
-           &info_svd);
+    dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, &query, &lwork, iwork.data(), &info_svd);
     lwork = int(query);
     work.assign(size_t(lwork > 1 ? lwork : 1), 0.0);
     dgesdd(&no, &N, &N, a.data(), &N, sv.data(), &dummy, &one, &dummy, &one, work.data(), &lwork, iwork.data(),
@@ -120,7 +118,8 @@ inline py::dict spectrum(const Array<double>& W) {
 inline void expose_analysis(py::module_& m) {
   m.def("spectrum", &spectrum, py::arg("W"), "Eigenvalues and largest singular value of a square W.");
   m.def("batch_map", &batch_map, py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"),
-        py::arg("plant"), py::arg("E"), "Each row e of E as e_k of one batch from rest; returns e_{k+1} = W e in each row.");
+        py::arg("plant"), py::arg("E"),
+        "Each row e of E as e_k of one batch from rest; returns e_{k+1} = W e in each row.");
 }
 
 }  // namespace ipilc_py

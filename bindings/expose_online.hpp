@@ -15,7 +15,9 @@ class Online {
   Online(const ipilc::Carima<double>& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
          const ipilc::Settings<double>& settings, const Array<double>& r0, const py::object& u0_in,
          const py::object& y0_in, const ConstraintsData<double>* constraints, const ipilc::RlsSettings<double>* rls)
-      : task_(task), r_(to_vector(r0, "initial_reference")), bounds_(constraints ? *constraints : ConstraintsData<double>{}),
+      : task_(task),
+        r_(to_vector(r0, "initial_reference")),
+        bounds_(constraints ? *constraints : ConstraintsData<double>{}),
         limits_(bounds_.constraints()) {
     check_length(task_.T);
     const Index T = task_.T;

@@ -12,19 +12,22 @@ inline ipilc::Vector<double> initial_reference(const std::string& mode, const Ar
   const TaskData<double> task(times, values, T);
   raise_if(task.task().check());
   ipilc::InitialReference kind;
-  if (mode == "smooth") kind = ipilc::InitialReference::smooth;
-  else if (mode == "linear") kind = ipilc::InitialReference::linear;
-  else if (mode == "zero") kind = ipilc::InitialReference::zero;
-  else throw py::value_error("initial_reference must be 'smooth', 'linear', 'zero' or an array");
+  if (mode == "smooth")
+    kind = ipilc::InitialReference::smooth;
+  else if (mode == "linear")
+    kind = ipilc::InitialReference::linear;
+  else if (mode == "zero")
+    kind = ipilc::InitialReference::zero;
+  else
+    throw py::value_error("initial_reference must be 'smooth', 'linear', 'zero' or an array");
   ipilc::Vector<double> r(T + 1);
   ipilc::initial_reference(kind, task.task(), r, start);
   return r;
 }
 
 inline void expose_reference(py::module_& m) {
-  m.def("initial_reference", &initial_reference, py::arg("mode"), py::arg("times"), py::arg("values"),
-        py::arg("T"), py::arg("start") = 0.0,
-        "The initial reference r(0..T) through (0, start) and the critical points.");
+  m.def("initial_reference", &initial_reference, py::arg("mode"), py::arg("times"), py::arg("values"), py::arg("T"),
+        py::arg("start") = 0.0, "The initial reference r(0..T) through (0, start) and the critical points.");
   py::list cases;
   for (const ipilc::PaperCase& c : ipilc::paper_cases) {
     py::dict d;

@@ -112,7 +112,8 @@ py::dict run(const ipilc::Carima<double>& model_in, const ipilc::Tuning<double>&
   const InitialBatch<Scalar> first(u0_in, y0_in, T);
   ipilc::Settings<Scalar> settings = as<Scalar>(settings_in);
   settings.start = first.start();
-  const ConstraintsData<Scalar> bounds = constraints_in ? constraints_in->template as<Scalar>() : ConstraintsData<Scalar>{};
+  const ConstraintsData<Scalar> bounds =
+      constraints_in ? constraints_in->template as<Scalar>() : ConstraintsData<Scalar>{};
   const ipilc::Constraints<Scalar> limits = bounds.constraints();
   std::optional<ipilc::Actuator<Scalar>> actuator;
   if (actuator_in) {
@@ -145,10 +146,16 @@ py::dict run(const ipilc::Carima<double>& model_in, const ipilc::Tuning<double>&
   }
   ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0->data(), T + 1);
   ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
-  const ipilc::Record<Scalar> rec{errors.mutable_data(), faults.mutable_data(), y.mutable_data(),
-                                  u.mutable_data(),      r.mutable_data(),      keep,
-                                  y_plant ? y_plant->mutable_data() : nullptr, &diverged_at,
-                                  u_plant ? u_plant->mutable_data() : nullptr, relaxed.mutable_data()};
+  const ipilc::Record<Scalar> rec{errors.mutable_data(),
+                                  faults.mutable_data(),
+                                  y.mutable_data(),
+                                  u.mutable_data(),
+                                  r.mutable_data(),
+                                  keep,
+                                  y_plant ? y_plant->mutable_data() : nullptr,
+                                  &diverged_at,
+                                  u_plant ? u_plant->mutable_data() : nullptr,
+                                  relaxed.mutable_data()};
   std::optional<Adaptation<Scalar>> adapt;
   Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
   if (rls) adapt.emplace(Adaptation<Scalar>{*rls, models.mutable_data()});
@@ -161,8 +168,8 @@ py::dict run(const ipilc::Carima<double>& model_in, const ipilc::Tuning<double>&
                            tuning.Q.cols() == 4 && tuning.S.cols() == 3 && tuning.S.rows() == 3 &&
                            plant_model.order_a() == 2 && plant_model.order_b() == 2;
   const bool bounded = limits.any();
-  const RunSetup<Scalar> setup{model,    tuning, task.task(), batch, settings, bounded ? &limits : nullptr,
-                               adapt ? &*adapt : nullptr};
+  const RunSetup<Scalar> setup{
+      model, tuning, task.task(), batch, settings, bounded ? &limits : nullptr, adapt ? &*adapt : nullptr};
   dispatch(paper_sizes, bounded, [&](auto instance) {
     run_sized<Scalar, decltype(instance)>(setup, plant_model, iterations, rec, options, level);
   });

@@ -49,7 +49,8 @@ inline void expose_types(py::module_& m) {
       .def_readonly("S", &Tuning::S)
       .def_readonly("gamma", &Tuning::gamma);
   m.def(
-      "check_design", [](const Model& model, const Tuning& tuning) { return ipilc::Gains<double>::check(model, tuning); },
+      "check_design",
+      [](const Model& model, const Tuning& tuning) { return ipilc::Gains<double>::check(model, tuning); },
       py::arg("model"), py::arg("tuning"), "Gains::check: the rules on a model and a tuning, without the gains.");
 
   using Task = TaskData<double>;
@@ -65,7 +66,8 @@ inline void expose_types(py::module_& m) {
       .def(py::init<const py::object&, const py::object&, const py::object&, const py::object&>(), py::kw_only(),
            py::arg("u_min") = py::none(), py::arg("u_max") = py::none(), py::arg("du_max") = py::none(),
            py::arg("v_max") = py::none())
-      .def("check", [](const Constraints& c, Index T) { return c.constraints().check(T); }, py::arg("T"));
+      .def(
+          "check", [](const Constraints& c, Index T) { return c.constraints().check(T); }, py::arg("T"));
 
   using Actuator = ipilc::Actuator<double>;
   py::class_<Actuator>(m, "Actuator", "ipilc::Actuator: a saturating, rate-limited actuator of a simulation.")
