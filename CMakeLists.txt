@@ -91,7 +91,13 @@ if(IPILC_BUILD_PYTHON)
   set(PYBIND11_FINDPYTHON ON)
   find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
-  python_add_library(_core MODULE bindings/module.cpp WITH_SOABI)
+  # One translation unit per bindings/expose_*.hpp, run<double> and run<float> apart: the compiler's
+  # peak is about half of one unit's (docs/getting-started.md, Build). The two run units, the largest,
+  # first and last, so that two jobs (make -j2) do not compile them at the same time.
+  python_add_library(
+    _core MODULE WITH_SOABI bindings/expose_run.cpp bindings/module.cpp bindings/expose_analysis.cpp
+    bindings/expose_checks.cpp bindings/expose_gains.cpp bindings/expose_online.cpp bindings/expose_reference.cpp
+    bindings/expose_types.cpp bindings/expose_run_float.cpp)
   target_link_libraries(_core PRIVATE ipilc pybind11::headers)
   install(TARGETS _core DESTINATION ipilc)
 endif()
