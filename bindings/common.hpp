@@ -9,6 +9,7 @@
 #include <initializer_list>
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -28,6 +29,11 @@ using Array = py::array_t<Scalar, py::array::c_style | py::array::forcecast>;
 // words live in the core (ipilc::message), the bindings only carry them.
 inline void raise_if(ipilc::Status s) {
   if (s != ipilc::Status::ok) throw py::value_error(ipilc::message(s));
+}
+
+// A call out of the order the core rules on (Controller::expect): RuntimeError, naming the call.
+inline void raise_out_of_order(const char* call, ipilc::Status s) {
+  if (s != ipilc::Status::ok) throw std::runtime_error(std::string(call) + ": " + ipilc::message(s));
 }
 
 // A C-contiguous array of the given dimension, or ValueError naming the parameter.

@@ -39,10 +39,25 @@ class Online {
   Online(const Online&) = delete;
   Online& operator=(const Online&) = delete;
 
-  void begin_batch() { ctl_.begin_batch(); }
-  double step(double y) { return ctl_.step(y); }
-  double end_batch(double y) { return ctl_.end_batch(y); }
-  void applied(double u) { raise_if(ctl_.applied(u)); }
+  // Each call first asks the core whether it comes in order (RuntimeError if not).
+  void begin_batch() {
+    raise_out_of_order("begin_batch()", ctl_.expect(ipilc::Call::begin));
+    ctl_.begin_batch();
+  }
+  double step(double y) {
+    raise_out_of_order("step()", ctl_.expect(ipilc::Call::step));
+    return ctl_.step(y);
+  }
+  double end_batch(double y) {
+    raise_out_of_order("end_batch()", ctl_.expect(ipilc::Call::end));
+    return ctl_.end_batch(y);
+  }
+  void applied(double u) {
+    raise_out_of_order("applied()", ctl_.expect(ipilc::Call::applied));
+    raise_if(ctl_.applied(u));
+  }
+  void between(const std::string& what) const { raise_out_of_order(what.c_str(), ctl_.expect(ipilc::Call::between)); }
+  bool open() const { return ctl_.open(); }
   Index relaxed() const { return ctl_.relaxed(); }
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
@@ -68,7 +83,7 @@ class Online {
   ipilc::Vector<double> y_, u_, r_, undo_;
   ConstraintsData<double> bounds_;
   ipilc::Constraints<double> limits_;  // views bounds_
-  ipilc::Adaptive<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, true> ctl_;
+  ipilc::Adaptive<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::QpLimiter> ctl_;
 };
 
 inline void expose_online(py::module_& m) {
@@ -84,6 +99,8 @@ inline void expose_online(py::module_& m) {
       .def("end_batch", &Online::end_batch, py::arg("y"))
       .def("abort_batch", &Online::abort_batch)
       .def("applied", &Online::applied, py::arg("u"))
+      .def("between", &Online::between, py::arg("what"))
+      .def_property_readonly("open", &Online::open)
       .def_property_readonly("relaxed", &Online::relaxed)
       .def_property_readonly("faults", &Online::faults)
       .def_property_readonly("diverging", &Online::diverging)

@@ -1,4 +1,6 @@
-// _core.run / run_float32: the whole multi-iteration run in C++, GIL released.
+// _core.run: the whole multi-iteration run in C++, GIL released, in double or (float32=True) float.
+// run<double> is compiled in expose_run.cpp, run<float> in expose_run_float.cpp: the two in one unit
+// take about twice the compiler memory of either (docs/getting-started.md, Build).
 #pragma once
 
 #include <algorithm>
@@ -6,6 +8,29 @@
 #include "common.hpp"
 
 namespace ipilc_py {
+
+// _core.run's arguments as Python gives them (the core's types in double, arrays as objects), before
+// run<Scalar> casts them into its precision. Null pointers and None: not given.
+struct RunArgs {
+  const ipilc::Carima<double>& model;
+  const ipilc::Tuning<double>& tuning;
+  const TaskData<double>& task;
+  const ipilc::Settings<double>& settings;
+  const py::object& initial_reference;
+  Index iterations, keep;
+  const ipilc::Carima<double>& plant;
+  const py::object &disturbance, &noise, &u0, &y0;
+  const ConstraintsData<double>* constraints;
+  const ipilc::Actuator<double>* actuator;
+  const ipilc::RlsSettings<double>* adapt;
+  bool stop;
+};
+
+// The whole run of _core.run in one precision (defined below).
+template <class Scalar>
+py::dict run(const RunArgs& in);
+extern template py::dict run<double>(const RunArgs&);  // expose_run.cpp
+extern template py::dict run<float>(const RunArgs&);   // expose_run_float.cpp
 
 // With adaptation: the settings, where the model of each batch goes (row k-1 of `models`: a1..an,
 // b1..bm), and the counts.
@@ -39,7 +64,7 @@ void run_sized(const RunSetup<Scalar>& in, const ipilc::Carima<Scalar>& plant_mo
   const ipilc::Tuning<Scalar, I::N, I::M> tuning{in.tuning.Q, in.tuning.S, in.tuning.gamma};
   Adaptation<Scalar>* adapt = in.adapt;
   py::gil_scoped_release release;  // reacquired for raise_if below
-  ipilc::Adaptive<Scalar, I::n, I::m, I::N, I::M, I::Bounded> ctl;
+  ipilc::Adaptive<Scalar, I::n, I::m, I::N, I::M, I::template Limiter> ctl;
   const ipilc::Status status =
       ctl.setup(model, tuning, in.task, in.batch, in.settings, in.limits, adapt ? &adapt->settings : nullptr);
   if (status == ipilc::Status::ok) {
@@ -59,25 +84,26 @@ void run_sized(const RunSetup<Scalar>& in, const ipilc::Carima<Scalar>& plant_mo
 }
 
 // The instantiations a run may use: the paper's sizes <2,2,4,3> with a <2,2> plant, or Dynamic;
-// with room for constraints (Bounded) only when some are given, so the unconstrained controller
+// with ipilc::QpLimiter only when some constraints are given, so the unconstrained controller
 // stays the lean one. f(Instance<...>{}) is called with the one that fits.
-template <int n_, int m_, int N_, int M_, bool Bounded_>
+template <int n_, int m_, int N_, int M_, template <class, int, int, int, int> class Limiter_>
 struct Instance {
   static constexpr int n = n_, m = m_, N = N_, M = M_;
-  static constexpr bool Bounded = Bounded_;
+  template <class S, int a, int b, int c, int d>
+  using Limiter = Limiter_<S, a, b, c, d>;
 };
 
 template <class F>
 void dispatch(bool paper_sizes, bool bounded, F&& f) {
   constexpr int D = ipilc::Dynamic;
   if (paper_sizes && !bounded)
-    f(Instance<2, 2, 4, 3, false>{});
+    f(Instance<2, 2, 4, 3, ipilc::NoLimiter>{});
   else if (paper_sizes)
-    f(Instance<2, 2, 4, 3, true>{});
+    f(Instance<2, 2, 4, 3, ipilc::QpLimiter>{});
   else if (!bounded)
-    f(Instance<D, D, D, D, false>{});
+    f(Instance<D, D, D, D, ipilc::NoLimiter>{});
   else
-    f(Instance<D, D, D, D, true>{});
+    f(Instance<D, D, D, D, ipilc::QpLimiter>{});
 }
 
 // The whole run of _core.run in one precision. The core's types come in double (_core's classes)
@@ -87,41 +113,38 @@ void dispatch(bool paper_sizes, bool bounded, F&& f) {
 // and r(.,K+1) ("next_reference"); the batch memory after the last batch is the last kept row of y
 // and u (with keep = 0, "memory_y" and "memory_u").
 template <class Scalar>
-py::dict run(const ipilc::Carima<double>& model_in, const ipilc::Tuning<double>& tuning_in,
-             const TaskData<double>& task_in, const ipilc::Settings<double>& settings_in, const py::object& r0_in,
-             Index iterations, Index keep, const ipilc::Carima<double>& plant_in, const py::object& disturbance,
-             const py::object& noise_in, const py::object& u0_in, const py::object& y0_in,
-             const ConstraintsData<double>* constraints_in, const ipilc::Actuator<double>* actuator_in,
-             const ipilc::RlsSettings<double>* rls_in, bool stop) {
-  const ipilc::Carima<Scalar> model = as<Scalar>(model_in), plant_model = as<Scalar>(plant_in);
+py::dict run(const RunArgs& in) {
+  const Index iterations = in.iterations, keep = in.keep;
+  const bool stop = in.stop;
+  const ipilc::Carima<Scalar> model = as<Scalar>(in.model), plant_model = as<Scalar>(in.plant);
   raise_if(plant_model.check());  // the plant is a simulator: only its own rules
-  const ipilc::Tuning<Scalar> tuning = as<Scalar>(tuning_in);
-  const TaskData<Scalar> task = task_in.template as<Scalar>();
+  const ipilc::Tuning<Scalar> tuning = as<Scalar>(in.tuning);
+  const TaskData<Scalar> task = in.task.template as<Scalar>();
   const Index T = task.T;
   check_length(T);
   raise_if(task.task().check());  // before anything is sized from T
-  const auto r0 = in_precision<Scalar>(r0_in, {T + 1}, "initial_reference");
+  const auto r0 = in_precision<Scalar>(in.initial_reference, {T + 1}, "initial_reference");
   if (!r0) throw py::value_error("initial_reference must be an array of T+1 values");
   if (iterations < 1) throw py::value_error("iterations must be >= 1");
   if (keep < 0 || keep > iterations) throw py::value_error("keep must lie in 0..iterations");
   const Index s = task.task().s;
-  const auto w = in_precision<Scalar>(disturbance, {iterations, T + 1}, "disturbance");
+  const auto w = in_precision<Scalar>(in.disturbance, {iterations, T + 1}, "disturbance");
   if (w) raise_if(ipilc::check_range(ipilc::Status::disturbance, w->data(), w->size(), s));
-  const auto noise = in_precision<Scalar>(noise_in, {iterations, T + 1}, "noise");
+  const auto noise = in_precision<Scalar>(in.noise, {iterations, T + 1}, "noise");
   if (noise) raise_if(ipilc::check_range(ipilc::Status::noise, noise->data(), noise->size(), s));
-  const InitialBatch<Scalar> first(u0_in, y0_in, T);
-  ipilc::Settings<Scalar> settings = as<Scalar>(settings_in);
+  const InitialBatch<Scalar> first(in.u0, in.y0, T);
+  ipilc::Settings<Scalar> settings = as<Scalar>(in.settings);
   settings.start = first.start();
   const ConstraintsData<Scalar> bounds =
-      constraints_in ? constraints_in->template as<Scalar>() : ConstraintsData<Scalar>{};
+      in.constraints ? in.constraints->template as<Scalar>() : ConstraintsData<Scalar>{};
   const ipilc::Constraints<Scalar> limits = bounds.constraints();
   std::optional<ipilc::Actuator<Scalar>> actuator;
-  if (actuator_in) {
-    actuator = as<Scalar>(*actuator_in);
+  if (in.actuator) {
+    actuator = as<Scalar>(*in.actuator);
     raise_if(actuator->check());
   }
   std::optional<ipilc::RlsSettings<Scalar>> rls;
-  if (rls_in) rls = as<Scalar>(*rls_in);
+  if (in.adapt) rls = as<Scalar>(*in.adapt);
 
   Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
   std::optional<Array<Scalar>> y_plant;
@@ -210,9 +233,9 @@ inline void expose_run(py::module_& m) {
          const ipilc::Carima<double>& plant, const py::object& disturbance, const py::object& noise,
          const py::object& u0, const py::object& y0, const ConstraintsData<double>* constraints,
          const ipilc::Actuator<double>* actuator, const ipilc::RlsSettings<double>* adapt, bool stop, bool float32) {
-        return (float32 ? run<float> : run<double>)(model, tuning, task, settings, initial_reference, iterations, keep,
-                                                    plant, disturbance, noise, u0, y0, constraints, actuator, adapt,
-                                                    stop);
+        const RunArgs in{model,       tuning, task, settings, initial_reference, iterations, keep,  plant,
+                         disturbance, noise,  u0,   y0,       constraints,       actuator,   adapt, stop};
+        return float32 ? run<float>(in) : run<double>(in);
       },
       py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
       py::arg("initial_reference"), py::arg("iterations"), py::arg("keep"), py::arg("plant"),

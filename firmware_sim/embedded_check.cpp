@@ -21,15 +21,15 @@ namespace ipilc {
   template struct Carima<S, n, m>;                                                                                   \
   template struct Gains<S, n, m, N, M>;                                                                              \
   template class Controller<S, n, m, N, M>;                                                                          \
-  template class Controller<S, n, m, N, M, true>;                                                                    \
+  template class Controller<S, n, m, N, M, QpLimiter>;                                                               \
   template class Adaptive<S, n, m, N, M>;                                                                            \
-  template class Adaptive<S, n, m, N, M, true>;                                                                      \
+  template class Adaptive<S, n, m, N, M, QpLimiter>;                                                                 \
   template class Rls<S, n, m>;                                                                                       \
   template class CarimaPlant<S, n, m>;                                                                               \
   template Status run<Controller<S, n, m, N, M>, CarimaPlant<S, n, m>, S>(                                           \
       Controller<S, n, m, N, M>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&, NoObserver); \
-  template Status run<Controller<S, n, m, N, M, true>, CarimaPlant<S, n, m>, S>(                                     \
-      Controller<S, n, m, N, M, true>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&,        \
+  template Status run<Controller<S, n, m, N, M, QpLimiter>, CarimaPlant<S, n, m>, S>(                                \
+      Controller<S, n, m, N, M, QpLimiter>&, CarimaPlant<S, n, m>&, Index, const Record<S>&, const RunOptions<S>&,   \
       NoObserver);
 
 IPILC_INSTANTIATE(float, 2, 2, 4, 3)

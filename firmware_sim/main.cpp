@@ -1,6 +1,6 @@
 // firmware_sim: the paper's cases, or any case given by flags, run by the header-only core alone.
 // Named cases use the fixed-size instantiation <2, 2, 4, 3>; flag cases the dynamic one; with
-// actuator limits (--u-min --u-max --du-max --v-max), the Bounded instantiation of either.
+// actuator limits (--u-min --u-max --du-max --v-max), the QpLimiter instantiation of either.
 // No exceptions, no RTTI, no iostream: it builds with the embedded flags (IPILC_EMBEDDED).
 #include <cerrno>
 #include <cmath>
@@ -134,10 +134,10 @@ bool parse_points(const char* s, std::vector<int>& times, std::vector<double>& v
   });
 }
 
-template <class Scalar, int n, int m, int N, int M, bool Bounded>
+template <class Scalar, int n, int m, int N, int M, template <class, int, int, int, int> class Limiter>
 int execute(const Spec& spec, const char* csv_path) {
   const bool csv = csv_path != nullptr;
-  fwsim::Simulation<Scalar, n, m, N, M, Bounded> sim(spec, csv);
+  fwsim::Simulation<Scalar, n, m, N, M, Limiter> sim(spec, csv);
   if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));  // the core's words
   std::FILE* f = nullptr;
   if (csv) {
@@ -325,14 +325,14 @@ constexpr double max_samples = 2.0e9;
 constexpr double max_stored_samples = 2.0e8;
 
 // Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
-template <bool Bounded>
+template <template <class, int, int, int, int> class Limiter>
 int dispatch(const Options& o) {
   constexpr int D = ipilc::Dynamic;
   if (o.name)
-    return o.use_float ? execute<float, 2, 2, 4, 3, Bounded>(o.spec, o.csv)
-                       : execute<double, 2, 2, 4, 3, Bounded>(o.spec, o.csv);
-  return o.use_float ? execute<float, D, D, D, D, Bounded>(o.spec, o.csv)
-                     : execute<double, D, D, D, D, Bounded>(o.spec, o.csv);
+    return o.use_float ? execute<float, 2, 2, 4, 3, Limiter>(o.spec, o.csv)
+                       : execute<double, 2, 2, 4, 3, Limiter>(o.spec, o.csv);
+  return o.use_float ? execute<float, D, D, D, D, Limiter>(o.spec, o.csv)
+                     : execute<double, D, D, D, D, Limiter>(o.spec, o.csv);
 }
 
 }  // namespace
@@ -406,6 +406,6 @@ int main(int argc, char** argv) {
   if ((spec.eq27 || o.csv != nullptr) && samples > max_stored_samples)
     return bad("with eq. 27 or --csv, --iterations x (--T + 1) must not exceed 2e8 samples");
 
-  if (spec.bounded()) return dispatch<true>(o);
-  return dispatch<false>(o);
+  if (spec.bounded()) return dispatch<ipilc::QpLimiter>(o);
+  return dispatch<ipilc::NoLimiter>(o);
 }

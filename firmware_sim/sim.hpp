@@ -41,7 +41,7 @@ struct Spec {
   double forgetting = ipilc::Defaults::forgetting;
   double initial_covariance = ipilc::Defaults::initial_covariance;
   // Actuator limits of the constrained step (conventions §10), one value for every sample, each
-  // optional: any given runs the Bounded instantiation with ipilc::Constraints.
+  // optional: any given runs the QpLimiter instantiation with ipilc::Constraints.
   std::optional<double> u_min, u_max, du_max, v_max;
 
   bool bounded() const { return u_min || u_max || du_max || v_max; }
@@ -121,9 +121,10 @@ class FaultySensor {
 };
 
 // One run of a Spec: the constructor sets everything up (the core's Controller::setup checks it)
-// and allocates; run() allocates nothing. Bounded: the instantiation with room for the Spec's
-// actuator limits (without it, a Spec with limits is the core's Status::unbounded).
-template <class Scalar, int n, int m, int N, int M, bool Bounded = false>
+// and allocates; run() allocates nothing. Limiter: ipilc::QpLimiter for the Spec's actuator
+// limits (with ipilc::NoLimiter, a Spec with limits is the core's Status::unbounded).
+template <class Scalar, int n, int m, int N, int M,
+          template <class, int, int, int, int> class Limiter = ipilc::NoLimiter>
 class Simulation {
  public:
   using Model = ipilc::Carima<Scalar, n, m>;
@@ -294,7 +295,7 @@ class Simulation {
   std::vector<Scalar> Y_, U_, R_, w_;
   Scalar limits_[4] = {};  // u_min, u_max, du_max, v_max as given (constraints_ views them)
   ipilc::Constraints<Scalar> constraints_{};
-  ipilc::Adaptive<Scalar, n, m, N, M, Bounded> ctl_;  // without --adapt, the Controller itself
+  ipilc::Adaptive<Scalar, n, m, N, M, Limiter> ctl_;  // without --adapt, the Controller itself
   Plant plant_;
   FaultySensor<Plant, Scalar> sensor_;
 };

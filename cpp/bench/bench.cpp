@@ -12,7 +12,7 @@
 // matrices A0, A1, B0, B1, G, F and K formed by matrix products every sample (Eigen::Dynamic).
 // It is the benchmark's reference, not library code.
 //
-// The constrained step (Controller<double,2,2,4,3,Bounded=true>, "constrained" in the JSON), replayed
+// The constrained step (Controller<double,2,2,4,3,QpLimiter>, "constrained" in the JSON), replayed
 // the same way: with bounds given but never active (+-1e9 on u and du), against the unconstrained
 // step, interleaved (ratio: median of the per-repetition ratios); and with bounds that bind
 // (bench_constrained: 60% of the converged run's peak |u|, and a rate bound), its own closed loop.
@@ -88,13 +88,14 @@ struct Recording {
   std::vector<double> y, u, ep;
 };
 
-// The library's controller on one paper case, for one instantiation (Bounded: with room for the
+// The library's controller on one paper case, for one instantiation (Limiter: QpLimiter for the
 // actuator limits `limits`, which setup() passes when set).
-template <class Scalar, int n, int m, int N, int M, bool Bounded = false>
+template <class Scalar, int n, int m, int N, int M,
+          template <class, int, int, int, int> class Limiter = ipilc::NoLimiter>
 struct Library {
   using ScalarT = Scalar;
   static constexpr int nn = n, mm = m;
-  using Ctl = ipilc::Controller<Scalar, n, m, N, M, Bounded>;
+  using Ctl = ipilc::Controller<Scalar, n, m, N, M, Limiter>;
   const ipilc::PaperCase& pc;
   const ipilc::Constraints<Scalar>* limits = nullptr;
   ipilc::Carima<Scalar, n, m> model;
@@ -418,7 +419,7 @@ Summary summarize(const std::vector<double>& x) {
   return s;
 }
 
-// One sample's QP as the constrained step forms it (Controller::bound), kept to be timed alone.
+// One sample's QP as the constrained step forms it (QpLimiter::bound), kept to be timed alone.
 template <int M>
 struct SampleProblem {
   Index k, t, Mt;
@@ -457,8 +458,8 @@ struct ConstrainedResult {
 // iteration of the run with those amplitude bounds alone.
 template <int n, int m, int N, int M>
 ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int reps, double min_s, int step_reps) {
-  using Lib = Library<double, n, m, N, M, true>;
-  using Plain = Library<double, n, m, N, M, false>;
+  using Lib = Library<double, n, m, N, M, ipilc::QpLimiter>;
+  using Plain = Library<double, n, m, N, M>;
   using Sz = ipilc::Sizes<double, n, m, N, M>;
   const Index T = pc.T;
   ConstrainedResult out{};
@@ -540,7 +541,7 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
                                samples, reps, min_s);
 
   // Each sample's QP recomputed beside the controller, from the batch memory and the gains, as
-  // Controller::bound forms it (untimed): which samples break a bound (the QP runs), how many
+  // QpLimiter::bound forms it (untimed): which samples break a bound (the QP runs), how many
   // iterations it takes, and the problems of one batch to time alone. Checked against the
   // controller's inputs.
   ipilc::Gains<double, n, m, N, M, true> gains;
@@ -731,7 +732,7 @@ void print_summary(const char* key, const std::vector<double>& x, bool last = fa
 void print_constrained(const ConstrainedResult& c) {
   const Timing &un = c.steps.t[0], &in = c.steps.t[1], &ac = c.steps.t[2];
   std::printf("  \"constrained\": {\n");
-  std::printf("    \"instantiation\": \"Controller<double,2,2,4,3,Bounded=true>\",\n");
+  std::printf("    \"instantiation\": \"Controller<double,2,2,4,3,QpLimiter>\",\n");
   std::printf(
       "    \"bounds\": {\"fraction\": %.4g, \"peak_u_unconstrained\": %.17g, \"peak_du_unconstrained\": %.17g, "
       "\"peak_du_amplitude_bounded\": %.17g, \"u_min\": %.17g, \"u_max\": %.17g, \"du_max\": %.17g, "

@@ -11,6 +11,7 @@
 #include "ipilc/constraints.hpp"
 #include "ipilc/batch.hpp"
 #include "ipilc/reference.hpp"
+#include "ipilc/limiter.hpp"
 #include "ipilc/controller.hpp"
 #include "ipilc/adaptive.hpp"
 #include "ipilc/plant.hpp"

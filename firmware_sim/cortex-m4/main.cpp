@@ -33,7 +33,7 @@ constexpr bool adaptive = true;
 constexpr bool adaptive = false;
 #endif
 // -DIPILC_M4_CONSTRAINED: the plain image's case with actuator limits (conventions §10) that bind,
-// Controller<..., Bounded = true>: the flash, RAM, stack and instructions that the QP adds.
+// Controller<..., QpLimiter>: the flash, RAM, stack and instructions that the QP adds.
 #ifdef IPILC_M4_CONSTRAINED
 constexpr bool constrained = true;
 #else
@@ -142,8 +142,9 @@ constexpr int n = 2, m = 2, N = 4, M = 3, T = 100, s = 4, K = 30;
 static_assert(ipilc::paper_cases[1].T == T && ipilc::paper_cases[1].N == N && ipilc::paper_cases[1].M == M,
               "the static storage below is sized for case 2");
 
-using Ctl =
-    std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>, ipilc::Controller<float, n, m, N, M, constrained>>;
+using Ctl = std::conditional_t<adaptive, ipilc::Adaptive<float, n, m, N, M>,
+                               std::conditional_t<constrained, ipilc::Controller<float, n, m, N, M, ipilc::QpLimiter>,
+                                                  ipilc::Controller<float, n, m, N, M>>>;
 using Plant = ipilc::CarimaPlant<float, n, m>;
 
 // Batch memory (y: T+1, u: T, r: T+1) and the task's targets, in static arrays.
@@ -183,13 +184,13 @@ const float u_lo = -0.6f * peak_u, u_hi = 0.6f * peak_u, du_hi = 0.6f * peak_du;
 // One value for every sample (Bound size 1), no increment bound; viewed by the controller.
 const ipilc::Constraints<float> limits{{&u_lo, 1}, {&u_hi, 1}, {&du_hi, 1}, {}};
 
-[[maybe_unused]] ipilc::Status start(ipilc::Controller<float, n, m, N, M, true>& c,
+[[maybe_unused]] ipilc::Status start(ipilc::Controller<float, n, m, N, M, ipilc::QpLimiter>& c,
                                      const ipilc::Carima<float, n, m>& model, const ipilc::Tuning<float, N, M>& tuning,
                                      const ipilc::Task<float>& task, const ipilc::Batch<float>& batch, float lambda0) {
   plant.emplace(model);
   return c.setup(model, tuning, task, batch, {ipilc::ReferenceMode::updating, lambda0}, &limits);
 }
-[[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M, true>&) {
+[[maybe_unused]] void print_adaptation(const ipilc::Controller<float, n, m, N, M, ipilc::QpLimiter>&) {
   std::printf("# bounds: u_min %.9g, u_max %.9g, du_max %.9g\n", double(u_lo), double(u_hi), double(du_hi));
 }
 

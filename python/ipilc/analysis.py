@@ -273,6 +273,13 @@ def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
     return float(np.exp(logs[POWER_BATCHES // 2 :].mean()))
 
 
+def _spectrum(W: np.ndarray) -> tuple[np.ndarray, float]:
+    """The eigenvalues of a square W and ||W||_2, by NumPy's LAPACK (dgeev, balanced and permuted,
+    and dgesdd). NumPy's linalg releases the GIL in its loops (SciPy's wrappers hold it), so that
+    certificates on a thread pool run at once (docs/tuning.md)."""
+    return np.linalg.eigvals(W), float(np.linalg.svd(W, compute_uv=False)[0])
+
+
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
     """rho, norm and the spectrum of one map, without the relaxed samples no input reaches.
 
@@ -291,9 +298,8 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
             W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
             if not np.isfinite(W).all():
                 raise OverflowError
-            spec = _core.spectrum(np.ascontiguousarray(W[np.ix_(keep, keep)]))  # LAPACK without the GIL
-            eig = spec["eigenvalues"]
-            return Convergence(float(np.max(np.abs(eig))), float(spec["norm"]), eig, method, m.plant, m, e1, W)
+            eig, norm = _spectrum(W[np.ix_(keep, keep)])
+            return Convergence(float(np.max(np.abs(eig))), norm, eig, method, m.plant, m, e1, W)
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
         R = len(keep)

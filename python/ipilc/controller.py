@@ -534,11 +534,10 @@ class Online:
         )
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at = diverged_at
-        self._open = False
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
-        state = f"batch open at t = {self._c.time}" if self._open else "between batches"
+        state = f"batch open at t = {self._c.time}" if self._c.open else "between batches"
         return f"Online(T={self.task.T}, s={self.task.s}, iterations done={self.iteration}, {state})"
 
     def _enter(self, what: str) -> None:
@@ -555,18 +554,12 @@ class Online:
         """
         self._enter("begin_batch()")
         try:
-            if self._open:
-                raise RuntimeError(
-                    "begin_batch() called twice: end the batch with end_batch(y_T), or abort it "
-                    "with abort_batch(), first"
-                )
             if self.diverged_at is not None and self._on_divergence == "stop":
                 raise RuntimeError(
                     f"stopped: batch {self.diverged_at} diverged (on_divergence='stop'); restart from "
                     "a saved state or another design"
                 )
-            self._c.begin_batch()
-            self._open = True
+            self._c.begin_batch()  # the core's order: RuntimeError during a batch
         finally:
             self._lock.release()
 
@@ -593,9 +586,7 @@ class Online:
         y = number("y", y)
         self._enter("step()")
         try:
-            if not self._open or self._c.time >= self.task.T:
-                raise RuntimeError(f"step() outside t = 0..T-1 of an open batch (T = {self.task.T})")
-            return self._c.step(y)
+            return self._c.step(y)  # RuntimeError outside t = 0..T-1 of an open batch
         finally:
             self._lock.release()
 
@@ -621,11 +612,7 @@ class Online:
         u = number("u", u)
         self._enter("applied()")
         try:
-            if not self._open or self._c.time == 0:
-                raise RuntimeError(
-                    "applied() reports the input of the last step: call it after step() in an open batch"
-                )
-            self._c.applied(u)
+            self._c.applied(u)  # RuntimeError before a step of an open batch; ValueError if not finite
         finally:
             self._lock.release()
 
@@ -652,10 +639,7 @@ class Online:
         y = number("y", y)  # before anything changes: a bad value loses nothing
         self._enter("end_batch()")
         try:
-            if not self._open or self._c.time != self.task.T:
-                raise RuntimeError(f"end_batch() needs all T = {self.task.T} steps of an open batch first")
-            ep = self._c.end_batch(y)
-            self._open = False
+            ep = self._c.end_batch(y)  # RuntimeError before all T steps of an open batch
             self.iteration += 1
             if self._c.diverging and self.diverged_at is None:
                 self.diverged_at = self.iteration
@@ -674,9 +658,8 @@ class Online:
         """
         self._enter("abort_batch()")
         try:
-            if self._open:
+            if self._c.open:
                 self._c.abort_batch()
-                self._open = False
         finally:
             self._lock.release()
 
@@ -692,8 +675,7 @@ class Online:
         """
         self._enter("state()")
         try:
-            if self._open:
-                raise RuntimeError("state() during a batch: end it with end_batch(y_T), or abort_batch(), first")
+            self._c.between("state()")  # RuntimeError during a batch
             if self._adapt is not None:
                 raise RuntimeError(
                     "state() of an adaptive Online: the estimate and its covariance are not kept in a "

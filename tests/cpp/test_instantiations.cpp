@@ -203,7 +203,72 @@ void degenerate_qp_cases() {
   }
 }
 
+// Controller::expect: the order of the calls, as the core rules on it, through a batch, an abort
+// and a failed setup; the calls keep working out of order.
+void call_order() {
+  using ipilc::Call;
+  using ipilc::Status;
+  const ipilc::PaperCase& pc = ipilc::paper_cases[1];
+  const Index T = pc.T;
+  double values[4];
+  const ipilc::Task<double> task = ipilc::task_of(pc, values);
+  std::vector<double> y(T + 1), u(T), r(T + 1), undo(3 * T + 2);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, undo.data());
+  ipilc::initial_reference(ipilc::InitialReference::linear, task, batch.r);
+  ipilc::Controller<double> ctl;
+  CHECK(ctl.expect(Call::begin) == Status::not_ready && ctl.expect(Call::step) == Status::not_ready);
+  CHECK(ctl.setup(ipilc::model_of<double>(pc), ipilc::tuning_of<double>(pc), task, batch) == Status::ok);
+  CHECK(!ctl.open() && ctl.expect(Call::begin) == Status::ok && ctl.expect(Call::between) == Status::ok);
+  CHECK(ctl.expect(Call::step) == Status::no_batch && ctl.expect(Call::end) == Status::no_batch);
+  CHECK(ctl.expect(Call::applied) == Status::applied);
+  ctl.begin_batch();
+  CHECK(ctl.open() && ctl.expect(Call::begin) == Status::batch_open && ctl.expect(Call::between) == Status::batch_open);
+  CHECK(ctl.expect(Call::step) == Status::ok && ctl.expect(Call::applied) == Status::applied);
+  CHECK(ctl.expect(Call::end) == Status::batch_incomplete);
+  ctl.step(0.0);
+  CHECK(ctl.expect(Call::applied) == Status::ok);
+  CHECK(ctl.abort_batch() == Status::ok && !ctl.open() && ctl.expect(Call::begin) == Status::ok);
+  ctl.begin_batch();
+  for (Index t = 0; t < T; ++t) ctl.step(0.0);
+  CHECK(ctl.expect(Call::step) == Status::batch_over && ctl.expect(Call::end) == Status::ok);
+  CHECK(ctl.step(0.0) == 0.0);  // out of order: safe, and nothing changes
+  CHECK(std::isfinite(ctl.end_batch(0.0)) && !ctl.open());
+  CHECK(ctl.expect(Call::end) == Status::no_batch && ctl.expect(Call::begin) == Status::ok);
+  CHECK(std::isnan(ctl.end_batch(0.0)));
+  // Why begin_batch during a batch is out of order: it undoes nothing, so the half batch stays in the
+  // memory and the next batch differs from the one after an abort.
+  std::vector<double> y2(T + 1), u2(T), r2(T + 1), undo2(3 * T + 2);
+  ipilc::Batch<double> batch2(y2.data(), u2.data(), r2.data(), T, undo2.data());
+  std::copy(r.begin(), r.end(), r2.begin());
+  ipilc::Controller<double> twin;
+  CHECK(twin.setup(ipilc::model_of<double>(pc), ipilc::tuning_of<double>(pc), task, batch2) == Status::ok);
+  std::copy(y.begin(), y.end(), y2.begin());
+  std::copy(u.begin(), u.end(), u2.begin());
+  std::copy(r.begin(), r.end(), r2.begin());
+  ipilc::CarimaPlant<double> plant(ipilc::model_of<double>(pc)), plant2(ipilc::model_of<double>(pc));
+  ctl.begin_batch();
+  twin.begin_batch();
+  for (Index t = 0; t < 40; ++t) {
+    plant.input(ctl.step(plant.output(0.0)));
+    plant2.input(twin.step(plant2.output(0.0)));
+  }
+  CHECK(ctl.abort_batch() == Status::ok);
+  twin.begin_batch();  // out of order: expect(Call::begin) said batch_open
+  plant.reset();
+  plant2.reset();
+  bool differ = false;
+  ctl.begin_batch();
+  for (Index t = 0; t < T; ++t) {
+    const double ua = ctl.step(plant.output(0.0)), ub = twin.step(plant2.output(0.0));
+    differ |= ua != ub;
+    plant.input(ua);
+    plant2.input(ub);
+  }
+  CHECK(differ);
+}
+
 int main() {
+  call_order();
   degenerate_qp_cases();
   nan_written_into_memory();
   zero_width_link_is_not_relaxed<float>(0.6070929765701294f);

@@ -50,7 +50,7 @@ void run_without_malloc(const ipilc::PaperCase& pc) {
   CHECK(errors[K - 1] < errors[0]);
 }
 
-// The constrained step (Bounded): bounds that bind, a relaxed start, the fallback of a lost
+// The constrained step (QpLimiter): bounds that bind, a relaxed start, the fallback of a lost
 // measurement, an applied input written into the memory and a simulated actuator, without a single
 // allocation; every input inside its bounds. Also the float instantiation.
 template <class Scalar, int n, int m, int N, int M>
@@ -69,7 +69,7 @@ void bounded_without_malloc(const ipilc::PaperCase& pc) {
   ipilc::Batch<Scalar> batch(y.data(), u.data(), r.data(), T);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   std::fill(u.begin(), u.end(), Scalar(2) * limit);  // a start far outside: relaxed at first
-  ipilc::Controller<Scalar, n, m, N, M, true> ctl;
+  ipilc::Controller<Scalar, n, m, N, M, ipilc::QpLimiter> ctl;
   CHECK(ctl.setup(model, ipilc::tuning_of<Scalar, N, M>(pc), task, batch,
                   ipilc::Settings<Scalar>{ipilc::ReferenceMode::updating, Scalar(pc.lambda0), ipilc::Start::memory},
                   &c) == ipilc::Status::ok);

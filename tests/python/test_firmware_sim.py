@@ -437,7 +437,7 @@ def test_gamma_flag_agrees_with_python(fwsim, tmp_path, gamma):
     assert not np.allclose(run.u, python_flag(20).u)  # gamma changed something
 
 
-# ---- Actuator limits (--u-min --u-max --du-max --v-max: the Bounded instantiation) -------------------
+# ---- Actuator limits (--u-min --u-max --du-max --v-max: the QpLimiter instantiation) -------------------
 # Limits that bind. Paper case 2: its unconstrained peak |u| is 1.2708 (30 iterations), its peak rate
 # |u(t) - u(t-1)| 0.415 and its peak increment |u(t,k) - u(t,k-1)| 0.033; the flag case: 0.828, 0.246
 # and 0.084. None of these runs relaxes a bound (Result.relaxed all zero); BOUNDED_RELAXED does.
@@ -493,7 +493,7 @@ def assert_within_bounds(u: np.ndarray, bounds: dict, dtype=np.float64, incremen
 
 @pytest.mark.parametrize("case", BOUNDED)
 def test_bounded_case_agrees_with_python_in_double(fwsim, tmp_path, case):
-    """Named cases take the fixed-size Bounded <2,2,4,3> path, flag cases the dynamic one; E_p to
+    """Named cases take the fixed-size QpLimiter <2,2,4,3> path, flag cases the dynamic one; E_p to
     1e-12 against ipilc.IPILC(..., constraints=...), the signals to 1e-9, the limits kept."""
     args, bounds = BOUNDED[case]
     K = 30

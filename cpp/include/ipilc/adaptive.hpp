@@ -123,10 +123,11 @@ class Rls {
 // The controller with its model estimated between batches: the same interface as Controller
 // (setup, begin_batch, step, end_batch, abort_batch), plus the model in use and two counts. Given
 // no RlsSettings it adapts nothing and is the Controller, to the bit.
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
+          template <class, int, int, int, int> class Limiter = NoLimiter>
 class Adaptive {
  public:
-  using Ctl = Controller<Scalar, n, m, N, M, Bounded>;
+  using Ctl = Controller<Scalar, n, m, N, M, Limiter>;
   using Model = Carima<Scalar, n, m>;
   using TuningT = Tuning<Scalar, N, M>;
 
@@ -151,6 +152,8 @@ class Adaptive {
   }
 
   Status status() const { return status_; }
+  Status expect(Call call) const { return status_ == Status::ok ? ctl_.expect(call) : Status::not_ready; }
+  bool open() const { return status_ == Status::ok && ctl_.open(); }
 
   void begin_batch() {
     if (status_ != Status::ok) return;

@@ -9,7 +9,7 @@
 #include "ipilc/batch.hpp"
 #include "ipilc/constraints.hpp"
 #include "ipilc/gains.hpp"
-#include "ipilc/detail/qp.hpp"
+#include "ipilc/limiter.hpp"
 #include "ipilc/reference.hpp"
 #include "ipilc/settings.hpp"
 
@@ -21,13 +21,17 @@ namespace ipilc {
 // point of an open batch, abort_batch(). The step reads and overwrites the batch memory in place and
 // allocates nothing. After a step the caller may report the input the actuator really applied
 // (applied(u), or by writing batch.u[t]): the controller then learns from it (anti-windup).
-// Bounded: room for actuator limits (setup's constraints, conventions §10): each step then solves
-// the QP of its sample (detail/qp.hpp) whenever the unconstrained step would break a bound.
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
+// Limiter: the policy for actuator limits (limiter.hpp): NoLimiter, or QpLimiter, with which each
+// step solves the QP of its sample (conventions §10) whenever the unconstrained step would break a
+// bound of setup's constraints.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
+          template <class, int, int, int, int> class Limiter = NoLimiter>
 class Controller {
  public:
   using Sz = Sizes<Scalar, n, m, N, M>;
-  using GainsT = Gains<Scalar, n, m, N, M, Bounded>;
+  using LimiterT = Limiter<Scalar, n, m, N, M>;
+  using StateT = StepState<Scalar, n, m, N, M, LimiterT::full_gains>;
+  using GainsT = typename StateT::GainsT;
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
   // against the task (Batch::check, and Batch::check_memory when settings.start is Start::memory),
@@ -35,7 +39,7 @@ class Controller {
   // (eq. 6), and from rest zeros y and u (iteration 0). Anything but Status::ok leaves the
   // controller not ready, viewing no memory: step() then returns 0 and end_batch() NaN.
   // constraints (viewed, not copied: its values must outlive the controller): the actuator limits
-  // (Constraints::check against T; Status::unbounded unless Bounded); null or none given: the
+  // (Constraints::check against T; Status::unbounded with NoLimiter); null or none given: the
   // unconstrained step.
   Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
                const Batch<Scalar>& batch, const Settings<Scalar>& settings = {},
@@ -46,66 +50,80 @@ class Controller {
 
   Status status() const { return status_; }
 
+  // The order of the calls: begin_batch(); step() T times (applied() after any of them); end_batch();
+  // abort_batch() at any point. What `call` would meet now: Status::ok, or the rule it breaks
+  // (batch_open, no_batch, batch_over, batch_incomplete; Status::applied before the batch's first
+  // step; not_ready). The calls themselves do not ask it: out of order they stay safe (step()
+  // returns 0 past T, end_batch() NaN before T, begin_batch() starts the batch again), and a loop
+  // that keeps the order pays nothing for it. A host that wants errors asks first (ipilc.Online).
+  Status expect(Call call) const {
+    if (!s_.batch) return Status::not_ready;
+    switch (call) {
+      case Call::begin:
+      case Call::between:
+        return open_ ? Status::batch_open : Status::ok;
+      case Call::step:
+        return !open_ ? Status::no_batch : (t_ < s_.batch->T ? Status::ok : Status::batch_over);
+      case Call::applied:
+        return open_ && t_ > 0 ? Status::ok : Status::applied;
+      case Call::end:
+        return !open_ ? Status::no_batch : (t_ == s_.batch->T ? Status::ok : Status::batch_incomplete);
+    }
+    return Status::ok;
+  }
+  bool open() const { return open_; }  // a batch is begun and neither ended nor aborted
+
   void begin_batch() {
+    open_ = true;
     t_ = 0;
     next_critical_ = 0;
     ep_ = 0;
-    faults_ = overflows_ = relaxed_ = 0;
+    s_.counts = StepCounts{};
     u_last_ = up_last_ = 0;
     verdict_ = Status::ok;
-    dy_.setZero();
-    v_.setZero();
-    if constexpr (Bounded) hint_.t = -1;
+    s_.dy.setZero();
+    s_.v.setZero();
+    limiter_.begin_batch();
   }
 
   // y = y(t,k) measured; returns u(t,k). Past t = T-1 it returns 0 and changes nothing.
   Scalar step(Scalar y) {
-    if (!batch_) return Scalar(0);  // never set up: there is no memory to read
+    if (!s_.batch) return Scalar(0);  // never set up: there is no memory to read
     const Index t = t_;
-    if (t >= batch_->T) return Scalar(0);
+    if (t >= s_.batch->T) return Scalar(0);
     if (undo_) {  // sample t of y(.,k-1), r(.,k), u(.,k-1), before measure() and eq. (9) overwrite it
-      const Index T = batch_->T;
-      undo_[t] = batch_->y[t];
-      undo_[T + 1 + t] = batch_->r[t];
-      undo_[2 * (T + 1) + t] = batch_->u[t];
+      const Index T = s_.batch->T;
+      undo_[t] = s_.batch->y[t];
+      undo_[T + 1 + t] = s_.batch->r[t];
+      undo_[2 * (T + 1) + t] = s_.batch->u[t];
     }
-    if (t > 0 && batch_->u[t - 1] != u_last_ && take_applied(t - 1) && v_.size() > 0)  // an applied input:
-      v_[0] = batch_->u[t - 1] - up_last_;                                             // the free response remembers it
+    if (t > 0 && s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
+      s_.v[0] = s_.batch->u[t - 1] - up_last_;  // the free response remembers it
     const bool measured = measure(t, y);
-    const Index NN = gains_.k.rows();
-    const Index h = NN < batch_->T - t ? NN : batch_->T - t;  // N_t = min(N, T - t)
+    const Index NN = s_.gains.k.rows();
+    const Index h = NN < s_.batch->T - t ? NN : s_.batch->T - t;  // N_t = min(N, T - t)
     Scalar v = 0;
     if (measured) {
       // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in,
       // and the learning gain too (setup scales the gains by gamma); the applied increment is
       // what the free response of eq. (19) remembers.
-      v = gains_.k.col(h - 1).head(h).dot(batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h)) -
-          gains_.cy.col(h - 1).dot(dy_) - gains_.cv.col(h - 1).dot(v_);
+      v = s_.gains.k.col(h - 1).head(h).dot(s_.batch->r.segment(t + 1, h) - s_.batch->y.segment(t + 1, h)) -
+          s_.gains.cy.col(h - 1).dot(s_.dy) - s_.gains.cv.col(h - 1).dot(s_.v);
     }
-    const Scalar up = batch_->u[t];  // u(t,k-1)
-    Scalar u = up + v;               // eq. (9)
+    const Scalar up = s_.batch->u[t];  // u(t,k-1)
+    Scalar u = up + v;                 // eq. (9)
     const bool finite = std::isfinite(u);
     if (!finite) {  // overflow: fall back to the previous batch's input
       if (measured) {
-        ++faults_;
-        ++overflows_;
+        ++s_.counts.faults;
+        ++s_.counts.overflows;
       }
       v = 0;
       u = up;
     }
-    if constexpr (Bounded) {
-      // The common case first: the whole horizon at fixed sizes, V* inside every bound (else
-      // inside_fixed leaves V* in x_ for the QP: formed).
-      bool inside = false, formed = false;
-      if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
-        if (bounded_ && measured && finite && h == N) {
-          inside = limits_.scalar() ? inside_fixed<true>(t, v) : inside_fixed<false>(t, v);
-          formed = true;
-        }
-      if (bounded_ && !inside) u = bound(t, h, measured && finite, formed, v);
-    }
-    batch_->u[t] = u;
-    push_front(v_, v);
+    u = limiter_.limit(s_, t, h, measured && finite, u, v);
+    s_.batch->u[t] = u;
+    push_front(s_.v, v);
     u_last_ = u;
     up_last_ = up;
     t_ = t + 1;
@@ -119,19 +137,20 @@ class Controller {
   // non-finite u; nothing changes then. A non-finite value written into batch.u directly is no
   // input either: the next step (or end_batch) puts the command back and counts a fault.
   Status applied(Scalar u) {
-    if (!batch_) return Status::not_ready;
+    if (!s_.batch) return Status::not_ready;
     if (t_ == 0 || !std::isfinite(u)) return Status::applied;
-    batch_->u[(t_ > batch_->T ? batch_->T : t_) - 1] = u;
+    s_.batch->u[(t_ > s_.batch->T ? s_.batch->T : t_) - 1] = u;
     return Status::ok;
   }
 
   // y = y(T,k), the last output of the batch; returns E_p(k) of eq. (25), NaN when a critical
   // output could not be measured, or when called before all T steps.
   Scalar end_batch(Scalar y) {
-    if (!batch_ || t_ != batch_->T) return std::numeric_limits<Scalar>::quiet_NaN();
-    if (batch_->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
-    measure(batch_->T, y);
-    t_ = batch_->T + 1;
+    if (!s_.batch || t_ != s_.batch->T) return std::numeric_limits<Scalar>::quiet_NaN();
+    if (s_.batch->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
+    measure(s_.batch->T, y);
+    t_ = s_.batch->T + 1;
+    open_ = false;
     judge();
     return ep_;
   }
@@ -148,21 +167,23 @@ class Controller {
   Scalar level() const { return level_; }  // the guard's level: sum y_r^2, or the first E_p if larger
 
   // Undoes the open batch: y(.,k-1), u(.,k-1), r(.,k) back as they were before begin_batch(), bit
-  // for bit, then begins it again, so that the next batch is as if this one never ran. Costs the
+  // for bit, and the controller between batches, so that the next batch (begin_batch) is as if this
+  // one never ran; step() works at once too, as after begin_batch. Costs the
   // batch's undo storage (3T+2 values, Batch::undo; Status::no_undo without it) and at most 3T+2
   // copies. Between batches (after end_batch) there is nothing to undo: ok, nothing changes.
   Status abort_batch() {
-    if (!batch_) return Status::not_ready;
+    if (!s_.batch) return Status::not_ready;
     Scalar* undo = undo_;
     if (!undo) return Status::no_undo;
-    const Index T = batch_->T;
+    const Index T = s_.batch->T;
     if (t_ > T) return Status::ok;
     for (Index t = 0; t < t_; ++t) {  // samples 0..t_-1 were measured (y, r) and stepped (u)
-      batch_->y[t] = undo[t];
-      batch_->r[t] = undo[T + 1 + t];
-      batch_->u[t] = undo[2 * (T + 1) + t];
+      s_.batch->y[t] = undo[t];
+      s_.batch->r[t] = undo[T + 1 + t];
+      s_.batch->u[t] = undo[2 * (T + 1) + t];
     }
     begin_batch();
+    open_ = false;  // (step() works at once, as after begin_batch, for a loop that restarts now)
     return Status::ok;
   }
 
@@ -171,28 +192,28 @@ class Controller {
   // Anything but ok leaves the gains as they were. Fixed sizes: no heap; dynamic sizes allocate
   // scratch the first time.
   Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, GainsT& scratch) {
-    if (!batch_) return Status::not_ready;
-    if (model.order_a() != dy_.size() || model.order_b() != v_.size() + 1) return Status::bad_size;
-    const Status s = make_gains(scratch, model, tuning, batch_->T, bounded_);
-    if (s == Status::ok) std::swap(gains_, scratch);
+    if (!s_.batch) return Status::not_ready;
+    if (model.order_a() != s_.dy.size() || model.order_b() != s_.v.size() + 1) return Status::bad_size;
+    const Status s = make_gains(scratch, model, tuning, s_.batch->T, limiter_.active());
+    if (s == Status::ok) std::swap(s_.gains, scratch);
     return s;
   }
 
-  Index faults() const { return faults_; }    // samples of this batch whose fallback was used
-  Index relaxed() const { return relaxed_; }  // samples of this batch whose bounds were relaxed (§10)
+  Index faults() const { return s_.counts.faults; }    // samples of this batch whose fallback was used
+  Index relaxed() const { return s_.counts.relaxed; }  // samples of this batch whose bounds were relaxed (§10)
   Index time() const { return t_; }
   const Batch<Scalar>& batch() const {  // once setup() returned ok
-    eigen_assert(batch_.has_value());
-    return *batch_;
+    eigen_assert(s_.batch.has_value());
+    return *s_.batch;
   }
 
  private:
   Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
                 const Batch<Scalar>& batch, const Settings<Scalar>& settings, const Constraints<Scalar>* constraints) {
-    batch_.reset();
+    s_.batch.reset();
     undo_ = nullptr;
-    bounded_ = constraints && constraints->any();
-    if (bounded_ && !Bounded) return Status::unbounded;
+    const Status as = LimiterT::admits(constraints);
+    if (as != Status::ok) return as;
     const Status ds = GainsT::check(model, tuning);
     if (ds != Status::ok) return ds;
     const Status ts = task.check();
@@ -203,48 +224,41 @@ class Controller {
     if (ms != Status::ok) return ms;
     const Status ss = settings.check();
     if (ss != Status::ok) return ss;
-    const Status cs = bounded_ ? constraints->check(task.T) : Status::ok;
+    const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows());
     if (cs != Status::ok) return cs;
-    const Status gs = make_gains(gains_, model, tuning, task.T, bounded_);  // eqs. (18)-(22), once
+    const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
-    if constexpr (Bounded) {
-      if (bounded_) {
-        limits_ = Limits<Scalar>(*constraints);
-        qp_.reserve(tuning.S.rows());
-        hint_.reserve(tuning.S.rows());
-        x_.setZero(tuning.S.rows());
-      }
-    }
     task_ = task;
     limit_ = signal_limit<Scalar>(task.s);
-    batch_.emplace(batch);
+    s_.batch.emplace(batch);
     undo_ = batch.undo;
-    if (settings.start == Start::rest) batch_->reset();
-    pin_targets(task_, batch_->r);
+    if (settings.start == Start::rest) s_.batch->reset();
+    pin_targets(task_, s_.batch->r);
     lambda0_ =
         settings.reference == ReferenceMode::updating ? settings.lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
     factor_ = settings.divergence;
-    dy_.setZero(model.order_a());
-    v_.setZero(model.order_b() - 1);
+    s_.dy.setZero(model.order_a());
+    s_.v.setZero(model.order_b() - 1);
     judged_ = false;
     level_ = 0;
     for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
     begin_batch();
+    open_ = false;  // between batches; step() works at once all the same
     return Status::ok;
   }
 
   // The input the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
   // finite; else the command is put back and the sample counts as a fault (false).
   bool take_applied(Index t) {
-    if (std::isfinite(batch_->u[t])) return true;
-    batch_->u[t] = u_last_;
-    ++faults_;
+    if (std::isfinite(s_.batch->u[t])) return true;
+    s_.batch->u[t] = u_last_;
+    ++s_.counts.faults;
     return false;
   }
 
   // The divergence guard (batch_status): after each batch, against the level (see batch_status).
   void judge() {
-    if (overflows_ > 0) {
+    if (s_.counts.overflows > 0) {
       verdict_ = Status::diverging;
       return;
     }
@@ -259,88 +273,8 @@ class Controller {
   static Status make_gains(GainsT& gains, const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning,
                            Index T, bool full) {
     const Status gs = gains.compute(model, tuning, T, full);
-    if (gs != Status::ok || tuning.gamma == Scalar(1)) return gs;
-    gains.k *= tuning.gamma;
-    gains.cy *= tuning.gamma;
-    gains.cv *= tuning.gamma;
-    if constexpr (Bounded) {  // the QP's target is gamma V*: the moves the unconstrained law would apply
-      gains.full.k *= tuning.gamma;
-      gains.full.cy *= tuning.gamma;
-      gains.full.cv *= tuning.gamma;
-    }
-    return Status::ok;
-  }
-
-  // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
-  // every size known at compile time (V* in a local vector, copied into x_ for bound() when the
-  // test fails). Scalars: every bound one value (Limits::scalar), decided by the step, so that each
-  // copy holds only its own registers. (A member
-  // template, as bound(): compiled only where it is called, Bounded and fixed sizes.)
-  template <bool Scalars>
-  EIGEN_DONT_INLINE bool inside_fixed(Index t, Scalar v) {
-    const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);
-    constexpr Index at = (N - 1) * M;
-    const Eigen::Matrix<Scalar, N, 1> e = batch_->r.template segment<N>(t + 1) - batch_->y.template segment<N>(t + 1);
-    Eigen::Matrix<Scalar, M, 1> x;  // local: no store the bounds' loads must wait for
-    x[0] = v;
-    for (Index j = 1; j < M; ++j) {
-      Scalar xj = gains_.full.k.template block<N, 1>(0, at + j).dot(e) -
-                  gains_.full.cy.template block<n, 1>(0, at + j).dot(dy_);
-      if constexpr (Sz::mv != 0) xj -= gains_.full.cv.template block<Sz::mv, 1>(0, at + j).dot(v_);
-      x[j] = xj;
-    }
-    if (SampleQp<Scalar, M>::template inside_strided<Scalars>(limits_, t, M, batch_->u.data() + t, u_last, x))
-      return true;
-    for (Index j = 0; j < M; ++j) x_[j] = x[j];  // (not x_ = x: GCC's -Warray-bounds misreads the packet copy)
-    return false;
-  }
-
-  // The constrained step (conventions §10), after the unconstrained one: solve (a measured sample
-  // whose u did not overflow): the QP from V* (its first move is v; formed: inside_fixed left V* in
-  // x_ and found that it breaks a bound); else the fallback, u(t,k-1) moved into the bounds of
-  // sample t. Returns u(t,k) inside the kept bounds and makes v the applied increment; when V*
-  // breaks no bound, u = u(t,k-1) + v and v as it came: bit for bit.
-  // A member template: compiled for Bounded controllers only (an explicit instantiation of the class
-  // does not instantiate it).
-  template <bool B = Bounded>
-  EIGEN_DONT_INLINE Scalar bound(Index t, Index h, bool solve, bool formed, Scalar& v) {
-    const Scalar up = batch_->u[t];
-    const Scalar u_last = t > 0 ? batch_->u[t - 1] : Scalar(0);  // u(t-1,k), as applied
-    bool relaxed = false;
-    if (solve) {
-      const Index MM = gains_.full.M_, Mt = h < MM ? h : MM, at = (h - 1) * MM;
-      if (!formed) {
-        const auto e = batch_->r.segment(t + 1, h) - batch_->y.segment(t + 1, h);  // r - H, eq. (20)
-        x_[0] = v;
-        for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
-          Scalar x = gains_.full.k.col(at + j).head(h).dot(e) - gains_.full.cy.col(at + j).dot(dy_);
-          if constexpr (Sz::mv != 0) x -= gains_.full.cv.col(at + j).dot(v_);
-          x_[j] = x;
-        }
-      }
-      if (x_.head(Mt).allFinite()) {
-        const auto J = gains_.full.J.block(at, 0, Mt, Mt);
-        const Scalar* up_t = batch_->u.data() + t;
-        const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up_t, u_last, J, x_, hint_)
-                                   : qp_.solve(limits_, t, Mt, up_t, u_last, J, x_, hint_);
-        if (o.untouched) return up + v;  // V* breaks no bound (SampleQp::inside): bit for bit
-        relaxed = o.kept != Kept::all;
-        if (o.solved && std::isfinite(x_[0])) {
-          const Scalar u = qp_.clamp(up + x_[0]);
-          if (u != up + v) v = u - up;
-          relaxed_ += relaxed;
-          return u;
-        }
-      } else {
-        ++overflows_;  // a later move overflowed: as an overflow of the step's own
-      }
-      ++faults_;  // the QP did not finish (or overflowed): the fallback
-    }
-    relaxed = qp_.fallback(limits_, t, up, u_last) != Kept::all || relaxed;
-    relaxed_ += relaxed;
-    const Scalar u = qp_.clamp(up);
-    v = u - up;
-    return u;
+    if (gs == Status::ok && tuning.gamma != Scalar(1)) gains.scale(tuning.gamma);
+    return gs;
   }
 
   // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
@@ -350,45 +284,36 @@ class Controller {
     const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
     if (critical) ++next_critical_;
     if (!(std::abs(y) <= limit_)) {  // NaN compares false
-      ++faults_;
-      push_front(dy_, Scalar(0));
+      ++s_.counts.faults;
+      push_front(s_.dy, Scalar(0));
       if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
       return false;
     }
-    push_front(dy_, y - batch_->y[t]);
-    batch_->y[t] = y;
+    push_front(s_.dy, y - s_.batch->y[t]);
+    s_.batch->y[t] = y;
     if (critical) {
       const Scalar e = task_.values[next_critical_ - 1] - y;  // y_r(t_i) - y(t_i,k), eq. (25)
       ep_ += e * e;
     } else if (t >= 1) {
-      batch_->r[t] += lambda0_ * (batch_->r[t] - y);  // eq. (7), lambda(t) = lambda0 off the points (8)
+      s_.batch->r[t] += lambda0_ * (s_.batch->r[t] - y);  // eq. (7), lambda(t) = lambda0 off the points (8)
     }
     return true;
   }
 
-  GainsT gains_;
+  StateT s_;  // the gains, the batch memory's view, the past increments, the counts
   Task<Scalar> task_{};
-  std::optional<Batch<Scalar>> batch_;  // a view: set by setup(), no heap
   Scalar lambda0_ = 0;
   Scalar* undo_ = nullptr;  // Batch::undo, or null
   Scalar limit_ = 0;        // signal_limit(s)
   Status status_ = Status::not_ready;
-  typename Sz::VecA dy_;                                          // dy(t), .., dy(t-n+1)
-  typename Sz::VecPastV v_;                                       // v(t-1), .., v(t-m+1)
-  Index t_ = 0, next_critical_ = 0, faults_ = 0, overflows_ = 0;  // overflows_: of the step's u
-  Index relaxed_ = 0;
+  Index t_ = 0, next_critical_ = 0;
   Scalar u_last_ = 0, up_last_ = 0;  // the last step's u(t,k) and u(t,k-1): an applied input differs
-  bool bounded_ = false;             // constraints given (Bounded only)
-  struct NoQp {};
-  std::conditional_t<Bounded, Limits<Scalar>, NoQp> limits_{};  // views the caller's Constraints values
-  std::conditional_t<Bounded, SampleQp<Scalar, M>, NoQp> qp_{};
-  std::conditional_t<Bounded, typename Sz::ScratchM, NoQp> x_{};                  // V* in, V out
-  std::conditional_t<Bounded, typename SampleQp<Scalar, M>::Hint, NoQp> hint_{};  // per batch: the warm start
+  LimiterT limiter_;
   Scalar ep_ = 0;
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether
   // a finite E_p has set it, the verdict.
   Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
-  bool judged_ = false;
+  bool judged_ = false, open_ = false;
   Status verdict_ = Status::ok;
 };
 

@@ -43,7 +43,7 @@ void inverse_factor(const Llt& llt, Out&& J) {
   J.transposeInPlace();
 }
 
-// What the constrained step needs beyond the first row (Bounded controllers only, conventions §10):
+// What the constrained step needs beyond the first row (QpLimiter, conventions §10):
 // for N_t = h, block h-1 holds every row of K_t (stored transposed: column j of the block is row j,
 // h entries), the free response folded into each row (n and m-1 entries a column), and J = L^-T for
 // G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
@@ -65,15 +65,15 @@ struct NoFullGains {};
 // where k_h is the first row of K_t of eq. (22), and the free response F = Fy dy_past + Fv v_past
 // (eq. 19: F = A1^-1 (B0 v_past - A0 dy_past)) is folded in: cy_h = Fy' k_h, cv_h = Fv' k_h.
 // dy_past = [dy(t), .., dy(t-n+1)], v_past = [v(t-1), .., v(t-m+1)].
-// Bounded: room for the constrained step's gains (full), computed when compute() is asked for them.
-template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Bounded = false>
+// Full: room for the constrained step's gains (full), computed when compute() is asked for them.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Full = false>
 struct Gains {
   using Sz = Sizes<Scalar, n, m, N, M>;
   typename Sz::VecN g;    // Markov parameters g_1..g_N, eq. (18)
   typename Sz::GainK k;   // column h-1: first row of K_t for N_t = h, zero below row h
   typename Sz::GainY cy;  // column h-1: weights of dy_past
   typename Sz::GainV cv;  // column h-1: weights of v_past
-  std::conditional_t<Bounded, FullGains<Scalar, n, m, N, M>, NoFullGains> full;
+  std::conditional_t<Full, FullGains<Scalar, n, m, N, M>, NoFullGains> full;
 
   // The rules on the model and the tuning, without computing anything: the cheap part of compute().
   static Status check(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning) {
@@ -92,7 +92,7 @@ struct Gains {
   // Fills every member for the horizon lengths h = 1..min(N, limit): a batch of T samples needs
   // h <= T only (N_t = min(N, T - t)), so horizons beyond T cost nothing. Allocates only when a
   // size is Dynamic (construction time).
-  // with_full (Bounded only): also the constrained step's gains (FullGains).
+  // with_full (Full only): also the constrained step's gains (FullGains).
   Status compute(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, Index limit = max_N,
                  bool with_full = false) {
     const Status cs = check(model, tuning);
@@ -106,7 +106,7 @@ struct Gains {
     cy.setZero(nn, rows);
     cv.setZero(mm - 1, rows);
     model.markov(g);
-    if constexpr (Bounded) {
+    if constexpr (Full) {
       const Index stack = with_full ? rows * MM : 0;  // empty unless asked for (dynamic sizes allocate nothing)
       full.M_ = MM;
       full.k.setZero(rows, stack);
@@ -146,7 +146,7 @@ struct Gains {
       // v = k.(r - H - F), F = fy dy_past + fv v_past: fold F into the weights.
       cy.col(h - 1).noalias() = fy.topRows(h).transpose() * k.col(h - 1).head(h);
       cv.col(h - 1).noalias() = fv.topRows(h).transpose() * k.col(h - 1).head(h);
-      if constexpr (Bounded) {
+      if constexpr (Full) {
         if (with_full) {
           const Index at = (h - 1) * MM;
           // K_t = W^-1 G'Q (every row), its rows folded with the free response, and J = L^-T.
@@ -160,11 +160,24 @@ struct Gains {
         }
       }
     }
-    if constexpr (Bounded)
+    if constexpr (Full)
       if (!full.k.allFinite() || !full.cy.allFinite() || !full.cv.allFinite() || !full.J.allFinite())
         return Status::gains_overflow;
     if (!k.allFinite() || !cy.allFinite() || !cv.allFinite()) return Status::gains_overflow;
     return Status::ok;
+  }
+
+  // The learning gain folded in (Controller: u = u(t,k-1) + gamma v, and eq. 23 is linear); the QP's
+  // target is then gamma V*, the moves the unconstrained law would apply.
+  void scale(Scalar gamma) {
+    k *= gamma;
+    cy *= gamma;
+    cv *= gamma;
+    if constexpr (Full) {
+      full.k *= gamma;
+      full.cy *= gamma;
+      full.cv *= gamma;
+    }
   }
 
  private:

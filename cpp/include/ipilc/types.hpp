@@ -133,10 +133,19 @@ enum class Status : int {
   increment_bound,   // v_max negative or NaN somewhere
   actuator,          // the simulated actuator's limits are empty or NaN
   applied,           // Controller::applied: no step of this batch to report, or a non-finite input
-  unbounded,         // bounds given to a Controller instantiated without room for them (Bounded = false)
+  unbounded,         // bounds given to a Controller instantiated without room for them (NoLimiter)
   diverging,         // not a rule broken: end_batch's verdict on a batch (Controller::batch_status)
   not_ready,         // setup() was not called, or failed
+  // The order of the calls (Controller::expect):
+  batch_open,        // begin_batch() or a save while a batch is open
+  no_batch,          // step() or end_batch() with no batch open
+  batch_over,        // step() after all T steps of the batch
+  batch_incomplete,  // end_batch() before all T steps of the batch
 };
+
+// The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
+// `between` for what needs a quiet controller (saving its state).
+enum class Call : int { begin, step, applied, end, between };
 
 inline const char* message(Status s) {
   switch (s) {
@@ -211,11 +220,20 @@ inline const char* message(Status s) {
     case Status::applied:
       return "applied() reports the input of the last step of this batch: call it after step(), with a finite input";
     case Status::unbounded:
-      return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, true>";
+      return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, "
+             "ipilc::QpLimiter>";
     case Status::no_undo:
       return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
     case Status::not_ready:
       return "the controller is not set up: setup() was not called or failed";
+    case Status::batch_open:
+      return "called during a batch: end it with end_batch(y(T)), or undo it with abort_batch(), first";
+    case Status::no_batch:
+      return "no batch is open: call begin_batch() first";
+    case Status::batch_over:
+      return "all T steps of the batch are taken: end it with end_batch(y(T))";
+    case Status::batch_incomplete:
+      return "the batch needs all T steps (t = 0..T-1) first";
   }
   return "unknown status";
 }

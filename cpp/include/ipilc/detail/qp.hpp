@@ -19,7 +19,7 @@ enum class Kept : int { all = 0, no_increment = 1, amplitude = 2 };
 
 // What solve() did: the kinds kept, the iterations (constraints added or dropped) and whether the
 // method finished (false: its iteration bound was reached, or rounding made the problem look
-// infeasible; the caller then falls back, see Controller::step).
+// infeasible; the caller then falls back, see QpLimiter::bound).
 struct QpOutcome {
   Kept kept = Kept::all;
   int iterations = 0;
@@ -80,7 +80,7 @@ class SampleQp {
     return solve_outside(c, t, Mt, up, u_last, J0, x, hint);
   }
 
-  // solve() for a V* that inside() has already found to break a bound (Controller::inside_fixed).
+  // solve() for a V* that inside() has already found to break a bound (QpLimiter::inside_fixed).
   template <class JMat, class XVec>
   QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
                           XVec& x, Hint& hint) {
