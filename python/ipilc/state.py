@@ -4,6 +4,7 @@ where it was, bit for bit (docs/operations.md)."""
 from __future__ import annotations
 
 import os
+import zipfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,8 @@ from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
 VERSION = 2  # 2: the actuator limits are part of the identity
+# The largest iteration a state may hold: every later batch count stays exact, in int64 and as a float.
+MAX_ITERATION = 2**53 - 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,20 +226,8 @@ class State:
             its arrays do not fit together.
         """
         name = repr(os.fspath(path))
-        with open(path, "rb") as fh:  # ours to close, whatever np.load finds (FileNotFoundError as is)
-            try:
-                with np.load(fh, allow_pickle=False) as f:
-                    d = {key: f[key] for key in f.files}
-            except Exception as e:  # a damaged zip can raise nearly anything (zipfile: NotImplementedError, ..)
-                raise ValueError(f"{name} is not a readable ipilc state file: {type(e).__name__}: {e}") from None
-        need = {"format", "version", "y", "u", "reference", "iteration", *_IDENTITY}
-        missing = sorted(need - d.keys())
-        if missing or d["format"].shape != () or str(d["format"]) != FORMAT:
-            raise ValueError(f"{name} is not an ipilc state file (missing {missing or 'its format tag'})")
-        if d["version"].shape != () or d["version"].dtype.kind not in "iu" or int(d["version"]) != VERSION:
-            raise ValueError(
-                f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads version {VERSION}"
-            )
+        with open(path, "rb") as fh:  # ours to close, whatever the zip holds (FileNotFoundError as is)
+            d = _read_members(fh, name)
         try:
             model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]])
             task = PointToPoint(d["times"], d["values"], int(d["T"]))
@@ -278,12 +269,107 @@ class State:
             have = np.shape(getattr(self, field))
             if have != shape:
                 return f"the state's {field} has shape {have}, its task and tuning need {shape}"
-        if self.iteration < 0:
-            return f"the state's iteration must be >= 0, got {self.iteration}"
+        if not 0 <= self.iteration <= MAX_ITERATION:
+            return f"the state's iteration must lie in 0..{MAX_ITERATION}, got {self.iteration}"
         return ""
 
 
 _IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0", "limits")
+
+# The members of a state file and what each must be: its kind (f: float64, i: an integer, U: text)
+# and its shape, in the sizes that the scalars T, N, M and the lengths s (times), na (a), nb (b) give.
+_MEMBERS = {
+    "format": ("U", ()),
+    "version": ("i", ()),
+    "T": ("i", ()),
+    "N": ("i", ()),
+    "M": ("i", ()),
+    "iteration": ("i", ()),
+    "gamma": ("f", ()),
+    "lambda0": ("f", ()),
+    "reference_mode": ("U", ()),
+    "y": ("f", ("T+1",)),
+    "u": ("f", ("T",)),
+    "reference": ("f", ("T+1",)),
+    "Q": ("f", ("N", "N")),
+    "S": ("f", ("M", "M")),
+    "limits": ("f", (4, "T")),
+    "times": ("i", ("s",)),
+    "values": ("f", ("s",)),
+    "a": ("f", ("na",)),
+    "b": ("f", ("nb",)),
+}
+_KINDS = {"f": "float64", "i": "an integer", "U": "text"}
+_MAX_ORDER = 10_000  # of a and b: far beyond any model, and bounded before they are read
+
+
+class _NotAState(Exception):
+    """The file holds no ipilc state (a member missing, or of another kind)."""
+
+
+def _read_members(fh, name: str) -> dict:
+    """The members of a state file that _MEMBERS names, each checked against its kind and shape from
+    the array's header before its data is read: no other member is decompressed, and what is read is
+    the memory that the state's own sizes need (3T + 2 values of memory, 4T of limits)."""
+    from . import _core
+
+    try:
+        with zipfile.ZipFile(fh) as z:
+            files = {info.filename.removesuffix(".npy"): info for info in z.infolist()}
+            missing = sorted(set(_MEMBERS) - files.keys())
+            if missing:
+                raise _NotAState(f"missing {missing}")
+            headers = {key: _header(z, files[key]) for key in _MEMBERS}
+            for key, (kind, shape) in _MEMBERS.items():
+                dtype, have = headers[key]
+                ok = dtype == np.float64 if kind == "f" else dtype.kind in ("iu" if kind == "i" else "U")
+                if not ok or len(have) != len(shape):
+                    raise _NotAState(f"its {key} is {dtype} of shape {have}, not {_KINDS[kind]} with {len(shape)} axes")
+            d = {key: _read(z, files[key]) for key, (_, shape) in _MEMBERS.items() if shape == ()}
+            if str(d["format"]) != FORMAT:
+                raise _NotAState("its format tag")
+            if int(d["version"]) != VERSION:
+                raise ValueError(
+                    f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads version {VERSION}"
+                )
+            T, N, M = (int(d[k]) for k in ("T", "N", "M"))
+            if not (1 <= T <= _core.max_T and 1 <= M <= N <= _core.max_N):
+                raise ValueError(f"{name}: the state's sizes are out of range: T = {T}, N = {N}, M = {M}")
+            sizes = {"T": T, "T+1": T + 1, "N": N, "M": M}
+            sizes.update(s=headers["times"][1][0], na=headers["a"][1][0], nb=headers["b"][1][0])
+            if sizes["s"] > T or max(sizes["na"], sizes["nb"]) > _MAX_ORDER:
+                raise ValueError(
+                    f"{name}: the state's task or model is out of range: {sizes['s']} critical times for T = {T}, "
+                    f"orders {sizes['na']} and {sizes['nb']}"
+                )
+            for key, (_, shape) in _MEMBERS.items():
+                need = tuple(sizes[x] if isinstance(x, str) else x for x in shape)
+                if headers[key][1] != need:
+                    raise ValueError(f"{name}: the state's {key} has shape {headers[key][1]}, its sizes need {need}")
+            d.update({key: _read(z, files[key]) for key in _MEMBERS if key not in d})
+    except _NotAState as e:
+        raise ValueError(f"{name} is not an ipilc state file ({e})") from None
+    except ValueError as e:
+        if str(e).startswith(name):
+            raise
+        raise ValueError(f"{name} is not a readable ipilc state file: ValueError: {e}") from None
+    except Exception as e:  # a damaged zip can raise nearly anything (zipfile: NotImplementedError, ..)
+        raise ValueError(f"{name} is not a readable ipilc state file: {type(e).__name__}: {e}") from None
+    return d
+
+
+def _header(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> tuple[np.dtype, tuple]:
+    """The dtype and shape that an .npy member declares, from its header alone."""
+    with z.open(info) as f:
+        version = np.lib.format.read_magic(f)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(f)
+    return dtype, shape
+
+
+def _read(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> np.ndarray:
+    with z.open(info) as f:
+        return np.lib.format.read_array(f, allow_pickle=False)
 
 
 def _limits(constraints, T: int) -> np.ndarray:

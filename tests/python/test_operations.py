@@ -1,6 +1,7 @@
 """Running on a real process (docs/operations.md): a start from a recorded batch, the learned state
 saved and restored, interrupted batches, measurement noise and the learning gain."""
 
+import io
 import pickle
 
 import numpy as np
@@ -226,6 +227,71 @@ def test_a_damaged_file_is_refused(tmp_path):
         ipilc.State.load(tmp_path / "missing.npz")
 
 
+def test_a_state_file_is_read_by_its_named_members_only(tmp_path):
+    """State.load reads the members the format names, each checked by its header (kind, shape) before
+    its data: a member of any other name is never decompressed (here one whose data would fail to
+    read), and a member whose header declares 2^40 values is refused before anything is read."""
+    import zipfile
+
+    path = tmp_path / "s.npz"
+    good = CTL.run(TASK, 3).state
+    good.save(path)
+    extra = tmp_path / "extra.npz"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(extra, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            dst.writestr(info, src.read(info))
+        dst.writestr("bomb.npy", b"\x93NUMPY" + bytes(range(256)) * 64)  # not an array: reading it fails
+    loaded = ipilc.State.load(extra)
+    np.testing.assert_array_equal(loaded.u, good.u)
+    huge = tmp_path / "huge.npz"
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (2**40,)})
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(huge, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "y.npy":
+                data = header.getvalue()  # the magic and a header, no data
+            dst.writestr(info, data)
+    with pytest.raises(ValueError, match="y has shape \\(1099511627776,\\)"):
+        ipilc.State.load(huge)
+
+
+@pytest.mark.parametrize(
+    "member, value",
+    [
+        ("y", "text"),
+        ("y", "complex"),
+        ("u", "bool"),
+        ("reference", "float16"),
+        ("u", "datetime64"),
+        ("iteration", "text"),
+        ("iteration", 3.7),
+        ("iteration", 2**63 - 1),
+        ("N", 4.0),
+    ],
+)
+def test_a_state_member_of_another_kind_is_refused(tmp_path, member, value):
+    """Each member has one kind (float64, an integer, text): y, u or the reference as text, complex,
+    bool, float16 or datetime64, an iteration as text or a float, are refused, not coerced; an
+    iteration beyond 2^53 - 1 (where Result.k would lose exactness or wrap) too."""
+    path = tmp_path / "s.npz"
+    CTL.run(TASK, 3).state.save(path)
+    with np.load(path) as f:
+        d = dict(f)
+    x = d[member]
+    kinds = {
+        "text": x.astype(str),
+        "complex": x.astype(complex),
+        "bool": x.astype(bool),
+        "float16": x.astype(np.float16),
+        "datetime64": x.astype("datetime64[s]"),
+    }
+    d[member] = kinds[value] if isinstance(value, str) else np.array(value)
+    np.savez(tmp_path / "bad.npz", **d)
+    with pytest.raises(ValueError, match=f"its {member} is|iteration must lie in"):
+        ipilc.State.load(tmp_path / "bad.npz")
+
+
 @pytest.mark.slow
 def test_every_flipped_byte_is_refused_or_harmless(tmp_path):
     """A state file with any one byte flipped (by 0x01 or 0xFF, alternately) loads as the same state or
@@ -262,15 +328,15 @@ def test_an_aborted_batch_leaves_no_trace(stops):
         np.testing.assert_array_equal(a, b)
 
 
-def test_without_abort_a_half_batch_would_mix_two_batches():
-    """The control for the test above: the undo is what makes the difference."""
-    clean = drive(CTL.online(TASK), CASE.model, 6)
+def test_without_abort_a_half_batch_is_refused():
+    """The control for the test above: a begin_batch without abort_batch would mix two batches in
+    the memory (the core's begin_batch undoes nothing: tests/cpp/test_instantiations.cpp,
+    call_order), so the core's order refuses it."""
     on = CTL.online(TASK)
     drive(on, CASE.model, 3)
     batch(on, CASE.model, None, 3, 50)
-    on._open = False  # what a begin_batch without abort would do, through the back door
-    mixed = drive(on, CASE.model, 3)
-    assert not np.array_equal(mixed[1], clean[1][3:])
+    with pytest.raises(RuntimeError, match="begin_batch\\(\\): called during a batch"):
+        on.begin_batch()
 
 
 def test_abort_between_batches_changes_nothing():
@@ -288,7 +354,7 @@ def test_abort_between_batches_changes_nothing():
 def test_one_batch_at_a_time_from_one_thread(tmp_path):
     on = CTL.online(TASK)
     on.begin_batch()
-    with pytest.raises(RuntimeError, match="begin_batch\\(\\) called twice"):
+    with pytest.raises(RuntimeError, match="begin_batch\\(\\): called during a batch"):
         on.begin_batch()
     on._lock.acquire()  # another thread inside a call
     try:
