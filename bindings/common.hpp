@@ -6,6 +6,8 @@
 #include <pybind11/pybind11.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <initializer_list>
 #include <limits>
 #include <optional>
@@ -155,11 +157,35 @@ struct ConstraintsData {
     };
     return {view(x[0]), view(x[1]), view(x[2]), view(x[3])};
   }
+  // In the precision of a run, each bound rounded inward (u_min up, u_max, du_max and v_max down),
+  // so that an input the rounded bounds admit keeps the bounds as given. ValueError where u_min and
+  // u_max admit no value of To at all (an input pinned at a value To cannot hold).
   template <class To>
   ConstraintsData<To> as() const {
     ConstraintsData<To> out;
-    for (size_t i = 0; i < 4; ++i)
-      if (x[i]) out.x[i] = x[i]->template cast<To>();
+    for (size_t i = 0; i < 4; ++i) {
+      if (!x[i]) continue;
+      const To toward = i == 0 ? std::numeric_limits<To>::infinity() : -std::numeric_limits<To>::infinity();
+      out.x[i] = x[i]->unaryExpr([&](Scalar v) {
+        To r = To(v);
+        if (i == 0 ? Scalar(r) < v : Scalar(r) > v) r = std::nextafter(r, toward);  // NaN compares false
+        return r;
+      });
+    }
+    if (x[0] && x[1]) {  // (sizes other than 1 and T are the core's to refuse: Status::bound_length)
+      const Index na = x[0]->size(), nb = x[1]->size(), n = std::max(na, nb);
+      for (Index t = 0; (na == 1 || na == n) && (nb == 1 || nb == n) && t < n; ++t) {
+        const Index a = na == 1 ? 0 : t, b = nb == 1 ? 0 : t;
+        if ((*x[0])[a] <= (*x[1])[b] && !((*out.x[0])[a] <= (*out.x[1])[b])) {
+          char text[200];
+          std::snprintf(text, sizeof text, "u_min = %.17g and u_max = %.17g at sample %ld", double((*x[0])[a]),
+                        double((*x[1])[b]), long(t));
+          throw py::value_error(std::string(text) +
+                                " admit no input in single precision: give bounds that float32 holds, or run in "
+                                "double");
+        }
+      }
+    }
     return out;
   }
 };

@@ -182,7 +182,8 @@ void check_divergence(const ipilc::PaperCase& pc) {
 void check_overflow_is_divergence() {
   // An input that overflows: the largest gain the weights allow (1 / (2 sqrt S) for b1^2 = S),
   // a target at the signal limit, and u(.,k-1) at the top of the range: u(t,k-1) + v is inf, the
-  // fallback is used, and that is divergence.
+  // fallback is used, and that is divergence. (A memory like that is refused by setup, Status::memory,
+  // as an input beyond signal_limit: it is written here between batches, where the caller may.)
   const int times[1] = {3};
   const double target[1] = {4e153};
   const ipilc::Task<double> task{times, target, 1, 5};
@@ -194,11 +195,14 @@ void check_overflow_is_divergence() {
   const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Constant(1, 1, 1e-300)};
   ipilc::Controller<double> ctl;
   ipilc::Settings<double> settings{ipilc::ReferenceMode::fixed, 0.0, ipilc::Start::memory, 1.0};
+  CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::memory);
+  settings.start = ipilc::Start::rest;
   CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::divergence);
   settings.divergence = std::nan("");
   CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::divergence);
   settings.divergence = std::numeric_limits<double>::infinity();  // off: overflow still counts
   CHECK(ctl.setup(model, tuning, task, batch, settings) == ipilc::Status::ok);
+  std::fill(u.begin(), u.end(), std::numeric_limits<double>::max());
   ctl.begin_batch();
   for (Index t = 0; t < 5; ++t) CHECK(std::isfinite(ctl.step(0.0)));
   ctl.end_batch(0.0);

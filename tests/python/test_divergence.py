@@ -109,13 +109,17 @@ def test_factor_and_numbering():
         ctl.run(STABLE.task, 20, reference="fixed", plant=PLANT, state=first.state, divergence=10.0)
 
 
-def test_an_overflowing_input_is_divergence():
-    model = Carima([-0.5], [1e-150])  # the largest gain S allows, a target at the signal limit, u at the top
+def test_an_input_that_could_overflow_cannot_enter():
+    """The largest gain S allows, a target at the signal limit, and u(., k-1) at the top of the range
+    would make u(t, k-1) + v overflow (the core then falls back and calls it divergence:
+    tests/cpp/test_embedded.cpp, check_overflow_is_divergence). Such a batch memory is refused: an
+    input obeys the signal bound of a measurement."""
+    model = Carima([-0.5], [1e-150])
     ctl = IPILC(model, N=2, M=1, Q=1.0, S=1e-300)
     task = ipilc.PointToPoint([3], [4e153], 5)
     big = np.finfo(float).max
-    res = ctl.run(task, 1, reference="fixed", initial_batch=(np.full(5, big), np.zeros(6)), on_divergence="ignore")
-    assert res.faults[0] > 0 and res.diverged_at == 1 and np.isfinite(res.u).all()
+    with pytest.raises(ValueError, match="batch memory"):
+        ctl.run(task, 1, reference="fixed", initial_batch=(np.full(5, big), np.zeros(6)))
 
 
 @pytest.mark.parametrize(

@@ -2,6 +2,7 @@
 which must refuse it with the core's own message (the core is the one owner of the rules); then
 the Python-only checks (types are TypeErrors, shapes ValueErrors) and the reliability findings."""
 
+import dataclasses
 import math
 import subprocess
 import threading
@@ -224,6 +225,33 @@ def test_a_measurement_beyond_the_bound_is_a_fault():
     for _ in range(TASK.T):
         online.step(0.0)
     assert math.isfinite(online.end_batch(0.0)) and online.faults == 0
+
+
+def test_an_input_beyond_the_bound_is_refused():
+    """Inputs obey the signal bound of measurements: 1e308 (finite, but it drives the outputs past the
+    bound, so that every later E_p is NaN) is refused from a restored state, a recorded batch and
+    Online.applied; within the bound, all three are taken."""
+    ctl = ipilc.IPILC(MODEL)
+    state = ctl.run(TASK, 2).state
+    big = state.u.copy()
+    big[10] = 1e308
+    bad = dataclasses.replace(state, u=big)
+    with pytest.raises(ValueError, match="batch memory"):
+        ctl.run(TASK, 1, state=bad)
+    y0 = np.zeros(TASK.T + 1)
+    with pytest.raises(ValueError, match="batch memory"):
+        ctl.run(TASK, 1, initial_batch=(big, y0))
+    limit = _core.signal_limit(TASK.s)
+    ok = state.u.copy()
+    ok[10] = limit
+    assert math.isfinite(ctl.run(TASK, 1, initial_batch=(ok, y0)).u[0, 0])
+    online = ctl.online(TASK)
+    online.begin_batch()
+    online.step(0.0)
+    with pytest.raises(ValueError, match="as a measurement"):
+        online.applied(1e308)
+    online.applied(limit)
+    assert online.u[0] == limit
 
 
 def test_the_limit_keeps_E_p_finite():

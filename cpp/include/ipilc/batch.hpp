@@ -35,10 +35,11 @@ struct Batch {
     return check_range(Status::reference, r.data(), T + 1, task.s);
   }
 
-  // The previous batch y(.,k-1), u(.,k-1) held here (a recorded or restored batch): finite, and y
-  // within the same bound.
+  // The previous batch y(.,k-1), u(.,k-1) held here (a recorded or restored batch): every value
+  // finite and within signal_limit(s), inputs as outputs (an input beyond it drives the plant's
+  // outputs past it: every E_p after it would be a lost measurement).
   Status check_memory(const Task<Scalar>& task) const {
-    const bool ok = in_range(y.data(), T + 1, task.s) && bounded(u.data(), T, std::numeric_limits<Scalar>::max());
+    const bool ok = in_range(y.data(), T + 1, task.s) && in_range(u.data(), T, task.s);
     return ok ? Status::ok : Status::memory;
   }
 };

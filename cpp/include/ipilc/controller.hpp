@@ -133,12 +133,13 @@ class Controller {
   // The input the actuator really applied at the last step of this batch (saturated, rate-limited,
   // or set by hand): written into the batch memory, u(t,k), which is what the next steps (the free
   // response of eq. 19 and the rate bound) and the next batch learn from. The same as writing
-  // batch.u[t] between step() calls. Status::applied before the batch's first step, or for a
-  // non-finite u; nothing changes then. A non-finite value written into batch.u directly is no
-  // input either: the next step (or end_batch) puts the command back and counts a fault.
+  // batch.u[t] between step() calls. Status::applied before the batch's first step, or for a u that
+  // is not finite or beyond signal_limit (as a measurement); nothing changes then. Such a value
+  // written into batch.u directly is no input either: the next step (or end_batch) puts the command
+  // back and counts a fault.
   Status applied(Scalar u) {
     if (!s_.batch) return Status::not_ready;
-    if (t_ == 0 || !std::isfinite(u)) return Status::applied;
+    if (t_ == 0 || !(std::abs(u) <= limit_)) return Status::applied;  // NaN too
     s_.batch->u[(t_ > s_.batch->T ? s_.batch->T : t_) - 1] = u;
     return Status::ok;
   }
@@ -248,9 +249,9 @@ class Controller {
   }
 
   // The input the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
-  // finite; else the command is put back and the sample counts as a fault (false).
+  // finite and within signal_limit; else the command is put back and the sample counts as a fault (false).
   bool take_applied(Index t) {
-    if (std::isfinite(s_.batch->u[t])) return true;
+    if (std::abs(s_.batch->u[t]) <= limit_) return true;
     s_.batch->u[t] = u_last_;
     ++s_.counts.faults;
     return false;

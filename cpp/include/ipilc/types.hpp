@@ -119,7 +119,7 @@ enum class Status : int {
   targets,           // a target is not finite, or so large that E_p could overflow
   batch_size,        // the batch memory is not sized for the task's T
   reference,         // the reference is not finite, or so large that E_p could overflow
-  memory,            // the batch memory y(.,k-1), u(.,k-1) is not finite, or y so large that E_p could overflow
+  memory,            // the batch memory y(.,k-1), u(.,k-1) is not finite, or so large that E_p could overflow
   disturbance,       // a disturbance value is not finite, or so large that E_p could overflow
   lambda0,           // updating reference with lambda0 outside (-2, 0)
   learning_gain,     // the learning gain gamma outside (0, 1]
@@ -188,7 +188,8 @@ inline const char* message(Status s) {
     case Status::reference:
       return "the reference must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::memory:
-      return "the batch memory y(.,k-1), u(.,k-1) must be finite, with |y| at most sqrt(max / (8 s))";
+      return "the batch memory y(.,k-1), u(.,k-1) must be finite and at most sqrt(max / (8 s)) in magnitude, as the "
+             "targets";
     case Status::disturbance:
       return "the disturbance must be finite and at most sqrt(max / (8 s)) in magnitude, as the targets";
     case Status::lambda0:
@@ -218,7 +219,8 @@ inline const char* message(Status s) {
     case Status::actuator:
       return "the actuator needs u_min <= u_max (u_min < inf, u_max > -inf) and du_max >= 0, none NaN";
     case Status::applied:
-      return "applied() reports the input of the last step of this batch: call it after step(), with a finite input";
+      return "applied() reports the input of the last step of this batch: call it after step(), with a finite input "
+             "at most sqrt(max / (8 s)) in magnitude, as a measurement";
     case Status::unbounded:
       return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, "
              "ipilc::QpLimiter>";
