@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import ipilc
-from ipilc import IPILC, Actuator, Constraints, _core, oracle
+from ipilc import IPILC, Actuator, Carima, Constraints, PointToPoint, _core, oracle
 from ipilc.oracle import sample_qp
 
 qpsolvers = pytest.importorskip("qpsolvers")
@@ -183,6 +183,46 @@ def assert_inside(u, c: Constraints, tol=1e-12, u_prev=None):
         assert np.all(np.abs(u - u_prev) <= b["v_max"] + scale)
 
 
+def test_bounds_that_can_be_met_are_met():
+    """A rate bound and an increment bound that hold together (u(., k-1) itself meets both) are never
+    relaxed: where the previous sample's QP left u(t-1, k) a few ulps past the edge it could reach,
+    the chain of the next sample is empty by about 1e-17, which is its own rounding (conventions
+    §10), not a conflict. The two cases of an attack on the constrained step: a 4-sample batch whose
+    sample 2 is pinned (v_max = 0), and firmware_sim's scalar bounds that broke v_max by 23 times."""
+    inf = np.inf
+    c = Constraints(du_max=0.1, v_max=[inf, inf, 0.0, inf])
+    res = IPILC(Carima([-0.5], [1.0]), N=3, M=3, constraints=c).run(PointToPoint([4], [5.0], T=4), 1)
+    assert res.relaxed.sum() == 0
+    assert_inside(res.u, c, tol=1e-15, u_prev=np.zeros((1, 4)))
+    model = Carima([-1.2309135041537194], [1.0, -1.2435681814269084, 0.030351298735721476])
+    c = Constraints(du_max=0.10106540546218387, v_max=0.009150254690831968)
+    ctl = IPILC(model, N=4, M=4, Q=144.0496188929749, S=0.04302502386879618, constraints=c)
+    res = ctl.run(PointToPoint([7], [-15.731582686452949], T=7), 15)
+    assert res.relaxed.sum() == 0
+    assert_inside(res.u, c, tol=1e-15, u_prev=np.r_[np.zeros((1, 7)), res.u[:-1]])
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1))
+def test_rate_and_increment_bounds_that_hold_together_are_never_relaxed(seed):
+    """Rate and increment bounds alone, per sample, on random plants and tunings whose horizons cover
+    the batch (N = M = T: each sample's QP sees every later bound, so no conflict hides beyond it):
+    from rest, and then batch after batch, u(., k-1) meets both (it met the rate bound last batch),
+    so nothing may be relaxed and every bound holds to rounding, in every batch."""
+    rng = np.random.default_rng(seed)
+    T = int(rng.integers(4, 12))
+    model = Carima(rng.uniform(-0.9, 0.9, int(rng.integers(1, 3))), rng.uniform(0.2, 2.0, int(rng.integers(1, 3))))
+    N = M = T
+    du = rng.uniform(0.01, 1.0, T)
+    vm = np.where(rng.random(T) < 0.2, 0.0, rng.uniform(0.0, 0.5, T))
+    c = Constraints(du_max=du, v_max=vm)
+    ctl = IPILC(model, N=N, M=M, Q=float(10 ** rng.uniform(-1, 3)), S=float(10 ** rng.uniform(-3, 1)), constraints=c)
+    times = np.unique(rng.integers(1, T + 1, 2))
+    res = ctl.run(PointToPoint(times, rng.uniform(-5, 5, len(times)), T=T), 6, on_divergence="ignore")
+    assert res.relaxed.sum() == 0
+    assert_inside(res.u, c, tol=1e-14, u_prev=np.r_[np.zeros((1, T)), res.u[:-1]])
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["stable", "unstable"])
 @pytest.mark.parametrize("kind", ["amplitude", "rate", "increment", "together"])
@@ -216,6 +256,25 @@ def test_float32_constrained_loops_are_within_1e_4_of_scale(name):
         assert np.abs(a - b).max() <= 1e-4 * np.abs(b).max(), what
     assert_inside(res.u.astype(float), c, tol=1e-6)
     assert res.faults.sum() == 0
+
+
+def test_float32_bounds_are_rounded_inward():
+    """In single precision each bound is rounded inward: u_max = 0.1 (no float32 holds it) becomes
+    0.099999994, not 0.10000000149 (the nearest), so that the applied input keeps the bound as given;
+    an input pinned at 0.1 (u_min = u_max) has no float32 value and is a ValueError, not a silent
+    0.10000000149."""
+    case = ipilc.paper_case("stable")
+    c = Constraints(u_min=-0.1, u_max=0.1, du_max=0.05)
+    res = IPILC(case.model, **case.tuning, constraints=c).run(case.task, 5, lambda0=case.lambda0, dtype=np.float32)
+    u = res.u.astype(np.float64)
+    assert u.max() <= 0.1 and u.min() >= -0.1
+    assert u.max() == float(np.nextafter(np.float32(0.1), np.float32(0)))  # the bound binds, at its inner float
+    du = np.diff(np.c_[np.zeros(len(u)), u], axis=1)
+    assert np.abs(du).max() <= 0.05 + 2 * float(np.spacing(np.float32(0.1)))  # differences of float32 inputs
+    pinned = Constraints(u_min=0.1, u_max=0.1)
+    IPILC(case.model, **case.tuning, constraints=pinned).run(case.task, 1, lambda0=case.lambda0)  # double: fine
+    with pytest.raises(ValueError, match="admit no input in single precision"):
+        IPILC(case.model, **case.tuning, constraints=pinned).run(case.task, 1, lambda0=case.lambda0, dtype=np.float32)
 
 
 def test_bounds_never_active_are_the_unconstrained_step_bit_for_bit():

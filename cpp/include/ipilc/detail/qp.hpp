@@ -58,8 +58,8 @@ class SampleQp {
   void reserve(Index Mmax) {
     J_.setZero(Mmax, Mmax);
     R_.setZero(Mmax, Mmax);
-    for (Vec* v : {&lo_, &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &amin_, &amax_, &du_, &vm_, &up_, &d_, &z_,
-                   &r_, &mu_, &rinv_, &xs_})
+    for (Vec* v : {&lo_,   &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &blo_,  &bhi_, &amin_,
+                   &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_})
       v->setZero(Mmax);
     active_.setZero(Mmax);
     state_.setZero(2 * Mmax);
@@ -155,10 +155,14 @@ class SampleQp {
     return ok;
   }
 
-  // The interval of u(t,k) the kept bounds of sample t itself allow (the first link of the chain of
-  // feasible()): where the applied input is clamped, and where a fallback input is put.
-  // The amplitude range last: it holds exactly even where the link is empty by rounding (feasible()).
+  // Where the applied input is clamped, and where a fallback input is put: first into the values
+  // from which the kept bounds of the later samples of the horizon can still be met (B_0 of form():
+  // the QP's solution is there up to its own rounding, which may leave it past that edge by more
+  // than the next sample's chain allows), then into the interval the kept bounds of sample t itself
+  // allow (the first link of the chain of feasible()), the amplitude range last: it holds exactly
+  // even where a link is empty by rounding (feasible()).
   Scalar clamp(Scalar u) const {
+    u = u < blo_[0] ? blo_[0] : (u > bhi_[0] ? bhi_[0] : u);
     u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
     return u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
   }
@@ -229,40 +233,47 @@ class SampleQp {
   //   I_0 = A_0 & [u_last -+ du_0],  I_j = A_j & (I_{j-1} -+ du_j),  A_j amplitude & increment:
   // the bounds admit a solution exactly when no I_j is empty (they couple neighbours only).
   // Beside each end of a link, a bound on its rounding error (elo_, ehi_): none for an amplitude
-  // bound, one rounding for u(t+j,k-1) -+ v_max, one more than the previous end's for a rate bound.
+  // bound; for a sum a -+ b one rounding of |a| + |b| (not of the sum: a - b cancels to a value far
+  // below its error), so eps (|u(t+j,k-1)| + v_max) for the increment bound, and for the rate bound
+  // the previous end's error plus eps (|end| + du_max). At j = 0 the previous end is u(t-1,k) itself,
+  // which the previous sample's clamp() put inside this sample's reach (its B_0) only to within the
+  // rounding of that interval's ends, one more eps (|u(t-1,k)| + du_max).
   void form(Kept kept) {
     const bool rate = kept != Kept::amplitude, increment = kept == Kept::all;
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     for (Index j = 0; j < mt_; ++j) {
       Scalar a = amin_[j], b = amax_[j], ea = 0, eb = 0;
       if (increment) {
-        const Scalar lo = up_[j] - vm_[j], hi = up_[j] + vm_[j];
+        const Scalar lo = up_[j] - vm_[j], hi = up_[j] + vm_[j], e = eps * (std::abs(up_[j]) + vm_[j]);
         if (lo > a) {  // larger(a, lo), and its error
           a = lo;
-          ea = eps * std::abs(lo);
+          ea = e;
         }
         if (hi < b) {
           b = hi;
-          eb = eps * std::abs(hi);
+          eb = e;
         }
       }
       Scalar ca = a, cb = b, eca = ea, ecb = eb;  // the chain's link
       if (rate) {
         const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
         const Scalar lo = from_lo - du_[j], hi = from_hi + du_[j];
+        const Scalar last = eps * (std::abs(u_last_) + du_[j]);  // j = 0
         if (lo > a) {
           ca = lo;
-          eca = (j == 0 ? Scalar(0) : elo_[j - 1]) + eps * std::abs(lo);
+          eca = (j == 0 ? last : elo_[j - 1]) + eps * (std::abs(from_lo) + du_[j]);
         }
         if (hi < b) {
           cb = hi;
-          ecb = (j == 0 ? Scalar(0) : ehi_[j - 1]) + eps * std::abs(hi);
+          ecb = (j == 0 ? last : ehi_[j - 1]) + eps * (std::abs(from_hi) + du_[j]);
         }
       }
       ulo_[j] = ca;
       uhi_[j] = cb;
       elo_[j] = eca;
       ehi_[j] = ecb;
+      blo_[j] = a;  // A_j, made B_j below
+      bhi_[j] = b;
       lo_[j] = (j == 0 ? ca : a) - up_[j];
       hi_[j] = (j == 0 ? cb : b) - up_[j];
       if (j > 0) {
@@ -271,6 +282,13 @@ class SampleQp {
         dhi_[j] = rate ? du_[j] - step : inf();
       }
     }
+    // The chain backwards: B_{Mt-1} = A_{Mt-1}, B_j = A_j & (B_{j+1} -+ du_{j+1}), the u(t+j,k) from
+    // which the kept bounds of samples t+j+1.. of the horizon can still be met (clamp()).
+    if (rate)
+      for (Index j = mt_ - 2; j >= 0; --j) {
+        blo_[j] = larger(blo_[j], blo_[j + 1] - du_[j + 1]);
+        bhi_[j] = smaller(bhi_[j], bhi_[j + 1] + du_[j + 1]);
+      }
   }
 
   // The rows formed with every kind kept (form(Kept::all)), relaxed in the order of Kept until the
@@ -523,6 +541,7 @@ class SampleQp {
 
   Mat J_, R_;
   Vec lo_, hi_, dlo_, dhi_, ulo_, uhi_, elo_, ehi_;  // the rows of form(), the chain, its errors
+  Vec blo_, bhi_;                                    // the chain backwards (form(), clamp())
   Vec amin_, amax_, du_, vm_, up_;                   // gather(): raw bounds and u(t+j,k-1)
   Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
