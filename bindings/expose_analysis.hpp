@@ -12,8 +12,8 @@
 namespace ipilc_py {
 
 // Each row of E as e_k of one batch from rest (ipilc::map_batch): the row of the result is
-// e_{k+1} = W e_k. Returns the map (rows) and each row's faults. The task's targets play no part
-// (the reference carries e_k), GIL released.
+// e_{k+1} = W e_k, and the row of "inputs" the increment U e_k. Returns both and each row's faults. The task's targets
+// play no part (the reference carries e_k), GIL released.
 inline py::dict batch_map(const ipilc::Carima<double>& model, const ipilc::Tuning<double>& tuning,
                           const TaskData<double>& task_in, const ipilc::Settings<double>& settings,
                           const ipilc::Carima<double>& plant_model, const Array<double>& E) {
@@ -25,7 +25,7 @@ inline py::dict batch_map(const ipilc::Carima<double>& model, const ipilc::Tunin
   TaskData<double> task = task_in;
   task.values.setZero();  // the reference carries e_k
   ipilc::Vector<double> y(T + 1), u(T), r = ipilc::Vector<double>::Zero(T + 1);
-  Array<double> out({rows, T});
+  Array<double> out({rows, T}), inputs({rows, T});
   py::array_t<Index> faults(rows);
   ipilc::Status status;
   {
@@ -36,11 +36,13 @@ inline py::dict batch_map(const ipilc::Carima<double>& model, const ipilc::Tunin
     s.start = ipilc::Start::rest;
     status = ctl.setup(model, tuning, task.task(), ipilc::Batch<double>(y.data(), u.data(), r.data(), T), s);
     for (Index i = 0; status == ipilc::Status::ok && i < rows; ++i)
-      faults.mutable_data()[i] = ipilc::map_batch(ctl, plant, E.data() + i * T, out.mutable_data() + i * T);
+      faults.mutable_data()[i] =
+          ipilc::map_batch(ctl, plant, E.data() + i * T, out.mutable_data() + i * T, inputs.mutable_data() + i * T);
   }
   raise_if(status);
   py::dict d;
   d["map"] = out;
+  d["inputs"] = inputs;
   d["faults"] = faults;
   return d;
 }

@@ -181,6 +181,21 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     return iterations, plant, w
 
 
+def check_initial_reference(initial_reference, task: PointToPoint):
+    """The one rule on an initial reference r(.,1): a name of INITIAL_REFERENCES (returned as it is),
+    or T+1 finite values within the signal bound (returned as a float array)."""
+    if isinstance(initial_reference, str):
+        if initial_reference not in INITIAL_REFERENCES:
+            raise ValueError(
+                f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
+                f"got {initial_reference!r}"
+            )
+        return initial_reference
+    r = array_shape("initial_reference", initial_reference, (task.T + 1,))
+    core(_core.check_range(_core.Status.reference, r, task.s))
+    return r
+
+
 def check_run(
     model: Carima, task: PointToPoint, iterations, reference, lambda0, initial_reference, plant, disturbance, keep="all"
 ):
@@ -196,15 +211,7 @@ def check_run(
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
     core(settings(reference, lam).check(), f"got {lambda0!r:.40}")
-    if isinstance(initial_reference, str):
-        if initial_reference not in INITIAL_REFERENCES:
-            raise ValueError(
-                f"initial_reference must be one of {INITIAL_REFERENCES} or an array of length T+1, "
-                f"got {initial_reference!r}"
-            )
-    else:
-        initial_reference = array_shape("initial_reference", initial_reference, (task.T + 1,))
-        core(_core.check_range(_core.Status.reference, initial_reference, task.s))
+    initial_reference = check_initial_reference(initial_reference, task)
     delay = model.delay
     if task.times[0] <= delay:
         warnings.warn(

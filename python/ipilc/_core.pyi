@@ -216,6 +216,7 @@ def sample_qp(
 
 class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]
+    inputs: npt.NDArray[np.float64]
     faults: npt.NDArray[np.int64]
 
 def batch_map(

@@ -12,9 +12,12 @@ rest per column), never from the lifted plant, which overflows on unstable plant
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import itertools
+import threading
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -33,6 +36,7 @@ DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T column
 KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iterations_to) only up to this
 ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
 POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
+TRANSIENT_BATCHES = 30  # the first batches whose predicted E_p and inputs tune() reports and ranks
 
 
 def _plants(plant, model: Carima) -> list[Carima]:
@@ -63,7 +67,11 @@ class _Map:
     plant: Carima
 
     def __call__(self, E: np.ndarray) -> np.ndarray:
-        """Rows of E as e_k; rows of the result e_{k+1}. ValueError if a batch lost samples."""
+        """Rows of E as e_k; rows of the result e_{k+1}. OverflowError if a batch lost samples."""
+        return self.batch(E)[0]
+
+    def batch(self, E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of E as e_k; rows of e_{k+1} and of the batch's input increments U e_k."""
         c = self.ctl
         out = _core.batch_map(
             c.model._as_core(),
@@ -78,7 +86,7 @@ class _Map:
                 "a batch of the map overflowed (the output left the core's signal range): the in-batch "
                 "loop on this plant is violently unstable"
             )
-        return out["map"]
+        return out["map"], out["inputs"]
 
 
 @dataclass(frozen=True, repr=False)
@@ -122,6 +130,7 @@ class Convergence:
     worst: int | None = None
     rhos: np.ndarray | None = None
     cases: tuple = field(default=())
+    _U: np.ndarray | None = None  # the input map, T x T, where W is kept
 
     @property
     def converges(self) -> bool:
@@ -168,6 +177,52 @@ class Convergence:
         """
         iterations = integer("iterations", iterations, 1)
         return np.fromiter(itertools.islice(self._errors(), iterations), float, iterations)
+
+    def peak_input(self, iterations: int = TRANSIENT_BATCHES) -> float:
+        """The largest ``|u(t, k)|`` of batches 1..iterations from the map and the input map: the
+        input of batch k is ``u_k = U (e_1 + .. + e_k)`` from rest (U e_k: the increments of a batch,
+        :func:`ipilc._core.batch_map`). On a plant set, the largest over the set; inf once a
+        prediction overflows. As exact as :meth:`predicted` for the unconstrained loop; a run under
+        actuator limits stays inside them instead.
+
+        Parameters
+        ----------
+        iterations : int, optional
+            How many batches (default TRANSIENT_BATCHES, 30).
+
+        Returns
+        -------
+        float
+        """
+        iterations = integer("iterations", iterations, 1)
+        if self.cases:
+            return max(c.peak_input(iterations) for c in self.cases)
+        e, u, peak = self._e1, np.zeros_like(self._e1), 0.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(iterations):
+                if self._U is not None:
+                    e_next, v = self._W @ e, self._U @ e
+                else:
+                    try:
+                        e_next, v = (x[0] for x in self._map.batch(e[None, :]))
+                    except OverflowError:
+                        return float("inf")
+                u = u + v
+                peak = max(peak, float(np.max(np.abs(u))))
+                e = e_next
+                if not np.isfinite(peak) or not np.all(np.isfinite(e)):
+                    return float("inf")
+        return peak
+
+    def transient(self, iterations: int = TRANSIENT_BATCHES) -> float:
+        """The largest predicted E_p over batches 1..iterations (on a plant set, over the set): how
+        far the learning strays before it converges, which rho does not say and ``norm < 1`` bounds."""
+        iterations = integer("iterations", iterations, 1)
+        if self.cases:
+            return max(c.transient(iterations) for c in self.cases)
+        with np.errstate(over="ignore", invalid="ignore"):
+            ep = self.predicted(iterations)
+        return float(np.max(ep)) if np.all(np.isfinite(ep)) else float("inf")
 
     def iterations_to(self, tol: float = 1e-6, limit: int = 10_000) -> int | None:
         """The first batch k whose predicted E_p is at most `tol`, or None within `limit` batches.
@@ -254,6 +309,40 @@ class Convergence:
         return fig
 
 
+_blas_lock = threading.Lock()
+_blas_depth = 0
+_blas_limits = None
+
+
+@contextlib.contextmanager
+def _blas(threads: int | None):
+    """BLAS held to `threads` threads while the block runs (threadpoolctl); None: as configured.
+    The dense problems here (W of T x T, a few hundred) never gain from more, and on a busy machine
+    they lose to oversubscription (docs/tuning.md). Nested and concurrent blocks (a plant set, a
+    tuning on threads) share one limit: the first sets it, the last one out restores it."""
+    global _blas_depth, _blas_limits
+    if threads is None:
+        yield
+        return
+    threads = integer("blas_threads", threads)
+    if threads < 1:
+        raise ValueError(f"blas_threads must be >= 1 or None, got {threads}")
+    from threadpoolctl import threadpool_limits
+
+    with _blas_lock:
+        if _blas_depth == 0:
+            _blas_limits = threadpool_limits(threads, user_api="blas")
+        _blas_depth += 1
+    try:
+        yield
+    finally:
+        with _blas_lock:
+            _blas_depth -= 1
+            if _blas_depth == 0:
+                _blas_limits.restore_original_limits()
+                _blas_limits = None
+
+
 def _positive(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x, np.nan)
 
@@ -295,11 +384,11 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
     keep = np.array([j for j in range(T) if j + 1 > dead or j + 1 in critical])
     try:
         if method == "dense":
-            W = m(np.eye(T)).T  # row j of the map's output is W e_j: column j of W
+            W, U = (x.T for x in m.batch(np.eye(T)))  # row j of the output is W e_j: column j of W (U alike)
             if not np.isfinite(W).all():
                 raise OverflowError
             eig, norm = _spectrum(W[np.ix_(keep, keep)])
-            return Convergence(float(np.max(np.abs(eig))), norm, eig, method, m.plant, m, e1, W)
+            return Convergence(float(np.max(np.abs(eig))), norm, eig, method, m.plant, m, e1, W, _U=U)
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
         R = len(keep)
@@ -333,6 +422,7 @@ def convergence(
     plant=None,
     initial_reference=None,
     method: str = "auto",
+    blas_threads: int | None = 1,
 ) -> Convergence:
     """The convergence certificate of a design: rho(W), ||W||_2 and the predicted E_p, before a run.
 
@@ -355,6 +445,9 @@ def convergence(
         Form W (T columns, T batches) and use all its eigenvalues, or find the largest with ARPACK
         on the map (one batch a product; the power estimate where ARPACK does not converge); 'auto'
         is dense up to T = DENSE_LIMIT (1000).
+    blas_threads : int or None, optional
+        BLAS threads while it runs (default 1: these problems never gain from more, and lose to
+        oversubscription on a busy machine); None leaves BLAS as configured.
 
     Returns
     -------
@@ -403,9 +496,10 @@ def convergence(
     if method == "arpack" and T - max(p.delay for p in plants) < 4 + task.s:
         method = "dense"
     e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
-    certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
+    with _blas(blas_threads):
+        certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
     if len(certs) > 1 and 8 * T * T * len(certs) > KEEP_W_BYTES:  # predictions then run batches of the map
-        certs = [dataclasses.replace(c, _W=None) for c in certs]
+        certs = [dataclasses.replace(c, _W=None, _U=None) for c in certs]
     if len(certs) == 1 and (plant is None or isinstance(plant, Carima)):
         return certs[0]
     rhos = np.array([c.rho for c in certs])
@@ -413,7 +507,7 @@ def convergence(
     w = certs[worst]
     norms = [c.norm for c in certs]
     norm = None if any(n is None for n in norms) else max(n for n in norms if n is not None)  # the largest
-    return Convergence(w.rho, norm, w.eigenvalues, w.method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs))
+    return Convergence(w.rho, norm, w.eigenvalues, w.method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs), w._U)
 
 
 def _integers(name: str, pair) -> tuple[int, int]:
@@ -523,9 +617,11 @@ def _grid(x) -> list:
     return list(x) if isinstance(x, (Sequence, np.ndarray)) and not isinstance(x, str) else [x]
 
 
-def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: float, point: dict) -> dict:
+def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: float, batches: int, point: dict) -> dict:
     """One tuning of the grid: its certificate's numbers, or the reason it is invalid (picklable)."""
-    row: dict[str, Any] = dict(point, rho=np.nan, norm=np.nan, iterations=np.nan, worst=-1, error="")
+    row: dict[str, Any] = dict(
+        point, rho=np.nan, norm=np.nan, iterations=np.nan, transient=np.nan, peak_input=np.nan, worst=-1, error=""
+    )
     try:
         ctl = IPILC(model, N=point["N"], M=point["M"], Q=point["Q"], S=point["S"], gamma=point["gamma"])
         cert = convergence(ctl, task, reference, point["lambda0"], plant=plants)
@@ -539,6 +635,8 @@ def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: fl
         rho=cert.rho,
         norm=max(known) if len(known) == len(norms) else np.nan,
         iterations=np.nan if k is None else k,
+        transient=cert.transient(batches),
+        peak_input=cert.peak_input(batches),
         worst=-1 if cert.worst is None else cert.worst,
     )
     return row
@@ -571,13 +669,11 @@ def map_on(executor, fn: Callable, items: list, tasks: int | None = None) -> lis
     """
     if executor is None:
         return [fn(x) for x in items]
-    from threadpoolctl import threadpool_limits
-
     if hasattr(executor, "get_executor"):  # a dask.distributed Client (its workers run BLAS on one thread)
         executor = executor.get_executor()
     size = 1 if tasks is None else max(1, -(-len(items) // tasks))
     chunks = [items[i : i + size] for i in range(0, len(items), size)]
-    with threadpool_limits(1):  # one BLAS thread per task: threads of this process share the cores
+    with _blas(1):  # one BLAS thread per task: threads of this process share the cores
         return [y for part in executor.map(functools.partial(_apply, fn), chunks) for y in part]
 
 
@@ -597,10 +693,21 @@ class Tuned:
     certificate : Convergence or None
         Its certificate (on the plant set, if one was given).
     table : pandas.DataFrame or numpy.recarray
-        One row per grid point: N, M, Q, S, lambda0, gamma, rho, norm, iterations (to `tol`,
-        NaN if not reached), worst (plant index, -1 for none), error (why a point is invalid, or '').
+        One row per grid point: N, M, Q, S, lambda0, gamma, rho, norm (worst over the plant set),
+        iterations (to `tol`, NaN if not reached), transient (the largest predicted E_p over the
+        first `batches`), peak_input (the largest predicted ``|u|`` over them), worst (plant index,
+        -1 for none), error (why a point is invalid, or '').
     objective : str
-        'rho' or 'iterations'.
+        'rho', 'iterations', 'norm' or 'transient'.
+    require : str or None
+        What the recommendation had to meet ('monotone', 'converges' or None).
+    met : bool
+        Whether some point of the grid met `require` (if not, the recommendation is the point
+        nearest to it, and tune warned).
+    simulated : list of dict or None
+        With ``constraints=``: the recommended design run under them on each plant of the set for
+        `batches` batches: ``E_p`` (the last batch's), ``peak_input``, ``relaxed`` (samples),
+        ``diverged_at``; else None.
     """
 
     ctl: IPILC | None
@@ -608,13 +715,17 @@ class Tuned:
     certificate: Convergence | None
     table: Any
     objective: str
+    require: str | None = None
+    met: bool = True
+    simulated: list | None = None
 
     def __repr__(self) -> str:
         return f"Tuned({self.ctl!r}, lambda0={self.lambda0}, {self.certificate!r}, {len(self.table)} points)"
 
 
 def _table(rows: list[dict]):
-    columns = ["N", "M", "Q", "S", "lambda0", "gamma", "rho", "norm", "iterations", "worst", "error"]
+    columns = ["N", "M", "Q", "S", "lambda0", "gamma", "rho", "norm", "iterations", "transient", "peak_input"]
+    columns += ["worst", "error"]
     try:
         import pandas as pd
     except ImportError:
@@ -636,6 +747,11 @@ def tune(
     objective: str = "rho",
     tol: float = 1e-6,
     executor=None,
+    blas_threads: int | None = 1,
+    require: str | None = "monotone",
+    max_input: float | None = None,
+    constraints=None,
+    batches: int = TRANSIENT_BATCHES,
 ) -> Tuned:
     """The best tuning over a grid, by its convergence certificate, serially, on threads or a cluster.
 
@@ -658,14 +774,31 @@ def tune(
         Learning gains to try (default 1).
     reference : {'updating', 'fixed'}, optional
         As in :meth:`IPILC.run`.
-    objective : {'rho', 'iterations'}, optional
-        Minimise rho (worst case), or the predicted batches to reach E_p <= `tol` (ties: rho).
+    objective : {'rho', 'iterations', 'norm', 'transient'}, optional
+        Among the points that meet `require`: minimise rho (worst case), the predicted batches to
+        reach E_p <= `tol` (ties: rho), ``||W||_2``, or the largest predicted E_p over the first
+        `batches` (default 'rho').
     tol : float, optional
         The E_p of the 'iterations' column and objective (default 1e-6).
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Where the points run: None (serially), any Executor (a ThreadPoolExecutor uses every core:
         the map and LAPACK release the GIL, and BLAS is held to one thread per task while it runs),
         or a Dask Client (``pip install ipilc[distributed]``). The grid goes in about 64 chunks.
+    blas_threads : int or None, optional
+        BLAS threads of this process while it runs, as in :func:`convergence` (default 1; with
+        None, an executor's tasks still run with one each).
+    require : {'monotone', 'converges'} or None, optional
+        What the recommended design must meet on every plant of the set (default 'monotone':
+        ``||W||_2 < 1``, so that ``|e_k|_2`` falls every batch from any start; 'converges': rho < 1,
+        which allows a transient of any size first). When no point meets it, the point nearest to
+        it (the smallest norm, or the smallest rho) is recommended, with a UserWarning.
+    max_input : float, optional
+        The input magnitude the plant can take (an actuator's range): a UserWarning when the
+        recommendation's predicted peak input (over the plant set, the first `batches`) exceeds it.
+    constraints : ipilc.Constraints, optional
+        Run the recommendation under these actuator limits on every plant of the set (``simulated``).
+    batches : int, optional
+        The first batches that transient, peak_input and the simulation cover (default 30).
 
     Returns
     -------
@@ -675,15 +808,26 @@ def tune(
     Raises
     ------
     ValueError
-        For an unknown objective or reference, or an empty grid. Invalid grid points are reported
-        in the table (``error``), not raised.
+        For an unknown objective, requirement or reference, or an empty grid. Invalid grid points
+        are reported in the table (``error``), not raised.
+
+    Warns
+    -----
+    UserWarning
+        When the recommendation is not monotone (``||W||_2 >= 1`` on some plant, or unknown), or its
+        predicted peak input exceeds `max_input`.
     """
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
     if not isinstance(task, PointToPoint):
         raise TypeError(f"task must be an ipilc.PointToPoint, got {type(task).__name__}")
-    if objective not in ("rho", "iterations"):
-        raise ValueError(f"objective must be 'rho' or 'iterations', got {objective!r:.40}")
+    if objective not in ("rho", "iterations", "norm", "transient"):
+        raise ValueError(f"objective must be 'rho', 'iterations', 'norm' or 'transient', got {objective!r:.40}")
+    if require not in ("monotone", "converges", None):
+        raise ValueError(f"require must be 'monotone', 'converges' or None, got {require!r:.40}")
+    batches = integer("batches", batches, 1)
+    if max_input is not None:
+        max_input = number("max_input", max_input)
     if reference not in ("updating", "fixed"):
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     tol = number("tol", tol)
@@ -694,19 +838,72 @@ def tune(
     points = [dict(zip(names, p)) for p in itertools.product(*axes)]
     if not points:
         raise ValueError("the grid is empty: every parameter needs at least one value")
-    rows = map_on(executor, functools.partial(_evaluate, model, task, plants, reference, tol), points, TUNE_TASKS)
+    with _blas(blas_threads):
+        evaluate = functools.partial(_evaluate, model, task, plants, reference, tol, batches)
+        rows = map_on(executor, evaluate, points, TUNE_TASKS)
     valid = [i for i, r in enumerate(rows) if not r["error"]]
     table = _table(rows)
     if not valid:
-        return Tuned(None, None, None, table, objective)
+        return Tuned(None, None, None, table, objective, require, False)
+
+    def finite(x: float) -> float:
+        return x if np.isfinite(x) else np.inf
 
     def key(i: int) -> tuple:
         r = rows[i]
-        it = r["iterations"] if np.isfinite(r["iterations"]) else np.inf
-        return (it, r["rho"], i) if objective == "iterations" else (r["rho"], i)
+        if objective == "iterations":
+            return (finite(r["iterations"]), r["rho"], i)
+        if objective == "norm":
+            return (finite(r["norm"]), r["rho"], i)
+        if objective == "transient":
+            return (finite(r["transient"]), r["rho"], i)
+        return (r["rho"], i)
 
-    best = rows[min(valid, key=key)]
-    ctl = IPILC(model, N=best["N"], M=best["M"], Q=best["Q"], S=best["S"], gamma=best["gamma"])
+    measure = {"monotone": "norm", "converges": "rho"}.get(require or "")
+    candidates = [i for i in valid if not measure or finite(rows[i][measure]) < 1]
+    met = bool(candidates)
+    if not met:  # nothing meets the requirement: the point nearest to it
+        nearest = min(valid, key=lambda i: (finite(rows[i][measure]), i))
+        candidates = [nearest]
+        warnings.warn(
+            f"no point of the grid is {require} over the plant set: recommending the one with the smallest "
+            f"{'||W||_2' if measure == 'norm' else 'rho'} ({rows[nearest][measure]:.4g}); widen the grid "
+            "(a smaller S, a longer N) or narrow the plant set",
+            UserWarning,
+            stacklevel=2,
+        )
+    best = rows[min(candidates, key=key)]
+    ctl = IPILC(model, N=best["N"], M=best["M"], Q=best["Q"], S=best["S"], gamma=best["gamma"], constraints=constraints)
     lam = best["lambda0"] if reference == "updating" else None
-    cert = convergence(ctl, task, reference, DEFAULTS["lambda0"] if lam is None else lam, plant=plants)
-    return Tuned(ctl, lam, cert, table, objective)
+    lam_run = DEFAULTS["lambda0"] if lam is None else lam
+    unconstrained = IPILC(model, N=best["N"], M=best["M"], Q=best["Q"], S=best["S"], gamma=best["gamma"])
+    cert = convergence(unconstrained, task, reference, lam_run, plant=plants)
+    if not finite(best["norm"]) < 1 and not (require == "monotone" and not met):  # (that warned already)
+        warnings.warn(
+            f"the recommended design is not monotone (||W||_2 = {best['norm']:.4g} >= 1 over the plant set, or "
+            f"unknown): its E_p may grow before it falls (predicted peak {best['transient']:.4g} in the first "
+            f"{batches} batches); require='monotone' asks for one that cannot",
+            UserWarning,
+            stacklevel=2,
+        )
+    if max_input is not None and not best["peak_input"] <= max_input:
+        warnings.warn(
+            f"the recommended design's predicted peak input {best['peak_input']:.4g} exceeds max_input = "
+            f"{max_input:.4g} (over the plant set, the first {batches} batches)",
+            UserWarning,
+            stacklevel=2,
+        )
+    simulated = None
+    if constraints is not None:
+        simulated = []
+        for p in plants or [model]:
+            res = ctl.run(task, batches, reference=reference, lambda0=lam_run, plant=p, on_divergence="ignore")
+            simulated.append(
+                dict(
+                    E_p=float(res.errors[-1]),
+                    peak_input=float(np.max(np.abs(res.u))),
+                    relaxed=int(np.sum(res.relaxed)),
+                    diverged_at=res.diverged_at,
+                )
+            )
+    return Tuned(ctl, lam, cert, table, objective, require, met, simulated)

@@ -11,14 +11,13 @@ import numpy as np
 from . import _core
 from ._checks import (
     DEFAULTS,
-    INITIAL_REFERENCES,
     Start,
-    array_shape,
     check_actuator,
     check_adapt,
     check_constraints,
     check_design,
     check_divergence,
+    check_initial_reference,
     check_memory,
     check_run,
     check_signal,
@@ -195,11 +194,10 @@ class IPILC:
         -------
         ndarray, shape (T+1,)
         """
-        if isinstance(initial_reference, str):
-            if initial_reference not in INITIAL_REFERENCES:
-                raise ValueError(f"initial_reference must be one of {INITIAL_REFERENCES} or an array")
-            return _core.initial_reference(initial_reference, task.times, task.values, task.T, number("start", start))
-        r = array_shape("initial_reference", initial_reference, (task.T + 1,)).copy()
+        r = check_initial_reference(initial_reference, task)
+        if isinstance(r, str):
+            return _core.initial_reference(r, task.times, task.values, task.T, number("start", start))
+        r = r.copy()
         r[task.times] = task.values
         return r
 

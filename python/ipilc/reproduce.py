@@ -639,8 +639,11 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
 
 
 def main(out: str | Path = "out") -> int:
+    from .analysis import _blas
+
     start = time.perf_counter()
-    data = compute()
+    with _blas(1):  # small dense problems: one BLAS thread (docs/tuning.md)
+        data = compute()
     computed = time.perf_counter() - start
     paths = write_figures(data, Path(out))
     elapsed = time.perf_counter() - start

@@ -322,6 +322,42 @@ def test_the_spectrum_is_exact_where_it_can_be():
         assert norm == pytest.approx(norm_a * scale, rel=1e-12)
 
 
+def test_the_certificate_runs_blas_on_one_thread_and_restores_it(monkeypatch):
+    """convergence and tune hold BLAS to one thread while they run (blas_threads=1, the default) and
+    give the original back after, also after certificates that ran at once on threads (the first in
+    sets the limit, the last out restores it); None leaves BLAS alone. (OpenBLAS reports its limit
+    per calling thread, so the workers' own view is not checked.)"""
+    import concurrent.futures
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    seen = []
+    certificate = analysis._certificate
+
+    def spy(*args):
+        seen.append(blas())
+        return certificate(*args)
+
+    monkeypatch.setattr(analysis, "_certificate", spy)
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    with threadpool_limits(2, user_api="blas"):
+        before = blas()
+        analysis.convergence(ctl, STABLE.task)
+        assert seen[-1] == [1] * len(before) and blas() == before
+        with concurrent.futures.ThreadPoolExecutor(2) as pool:
+            list(pool.map(lambda _: analysis.convergence(ctl, STABLE.task), range(8)))
+        assert blas() == before and analysis._blas_depth == 0
+        analysis.tune(STABLE.model, STABLE.task, N=[4, 6])
+        assert seen[-1] == [1] * len(before) and blas() == before
+        analysis.convergence(ctl, STABLE.task, blas_threads=None)
+        assert seen[-1] == before
+    with pytest.raises(ValueError, match="blas_threads"):
+        analysis.convergence(ctl, STABLE.task, blas_threads=0)
+
+
 def test_the_dead_time_is_left_out_of_the_certificate():
     """With the fixed reference, the samples within the plant's dead time keep their error forever
     (no input reaches them): an eigenvalue 1 of W that E_p never sees. The certificate is of the

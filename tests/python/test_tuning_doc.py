@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import ipilc
+from ipilc import analysis
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAGE = (ROOT / "docs" / "tuning.md").read_text()
@@ -30,8 +31,28 @@ def test_the_quoted_numbers(scope):
     assert f"{best.certificate.rho:.4f}" in PAGE
     fast, robust = scope["fast"], scope["robust"]
     assert f"rho={fast.rho:.5f}" in PAGE and f"worst plant {fast.worst} of {len(fast.cases)}" in PAGE
-    assert (robust.ctl.N, robust.ctl.M, float(robust.ctl.S[0, 0]), robust.lambda0) == (4, 1, 1e-2, -1.2)
-    assert f"rho <= {robust.certificate.rho:.3f}" in PAGE
+    assert (robust.ctl.N, robust.ctl.M, float(robust.ctl.S[0, 0]), robust.lambda0) == (8, 1, 0.1, -1.2)
+    assert f"rho <= {robust.certificate.rho:.3f}" in PAGE and f"norm <= {robust.certificate.norm:.3f}" in PAGE
+    with pytest.warns(UserWarning, match="not monotone"):
+        fastest = analysis.tune(
+            scope["model"],
+            scope["task"],
+            plants=scope["plants"],
+            require=None,
+            N=[2, 4, 8, 16],
+            M=[1, 3],
+            S=[1, 1e-1, 1e-2, 1e-3, 1e-4],
+            lambda0=[-0.5, -0.8, -1.0, -1.2],
+        )
+    assert f"rho {fastest.certificate.rho:.3f}) has `||W||_2` = {fastest.certificate.norm:.2g}" in PAGE
+    quick, safe = scope["quick"], scope["safe"]
+    c = quick.certificate
+    assert (quick.ctl.N, quick.ctl.M, float(quick.ctl.S[0, 0]), quick.lambda0) == (5, 1, 0.01, -0.5)
+    assert f"rho {c.rho:.3f}, norm {c.norm:.3g}" in PAGE and f"# {c.peak_input():.0f}: the heater" in PAGE
+    c = safe.certificate
+    assert (safe.ctl.N, safe.ctl.M, float(safe.ctl.S[0, 0]), safe.lambda0) == (10, 1, 0.1, -1.0)
+    assert f"rho {c.rho:.3f}, norm {c.norm:.3f}" in PAGE and f"# {c.peak_input():.1f}: within" in PAGE
+    assert f"# {max(r['E_p'] for r in safe.simulated):.2g} after 30" in PAGE
     assert "Q G'G = " + f"{5 * np.sum(scope['model'].markov(4) ** 2):.2f} S" in PAGE
     assert "g_1..g_4 = " + ", ".join(f"{g:.3g}" for g in scope["model"].markov(4)) in PAGE
 

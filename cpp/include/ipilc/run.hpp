@@ -119,10 +119,12 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
 // e_{k+1} = r(.,k+1) - y(.,k) = W e_k. The batch is run with the memory holding u(.,k-1) = y(.,k-1)
 // = 0 and r(.,k) = [0, e_k] (the critical entries of r are e_k's, as the targets would be), and
 // e_{k+1} is written to next (T values). So W comes from the step itself, never from the lifted
-// plant (which overflows on unstable plants). ctl: set up (it overwrites its batch memory). Returns
-// the batch's faults (a row with faults is not linear), or -1 when ctl is not set up.
+// plant (which overflows on unstable plants). The batch's inputs are the increments v_k = u(.,k) -
+// u(.,k-1) = U e_k, the input map, written to input (T values) unless it is null. ctl: set up (it
+// overwrites its batch memory). Returns the batch's faults (a row with faults is not linear), or -1
+// when ctl is not set up.
 template <class Ctl, class Plant, class Scalar>
-Index map_batch(Ctl& ctl, Plant& plant, const Scalar* e, Scalar* next) {
+Index map_batch(Ctl& ctl, Plant& plant, const Scalar* e, Scalar* next, Scalar* input = nullptr) {
   if (ctl.status() != Status::ok) return -1;
   Batch<Scalar> b = ctl.batch();  // a view of the controller's memory
   const Index T = b.T;
@@ -135,6 +137,7 @@ Index map_batch(Ctl& ctl, Plant& plant, const Scalar* e, Scalar* next) {
   for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(Scalar(0))));
   ctl.end_batch(plant.output(Scalar(0)));
   Eigen::Map<Vector<Scalar>>(next, T) = b.r.tail(T) - b.y.tail(T);
+  if (input) Eigen::Map<Vector<Scalar>>(input, T) = b.u;
   return ctl.faults();
 }
 
