@@ -219,6 +219,11 @@ class _BatchMap(TypedDict):
     inputs: npt.NDArray[np.float64]
     faults: npt.NDArray[np.int64]
 
+class _Spectrum(TypedDict):
+    eigenvalues: npt.NDArray[np.complex128]
+    norm: float
+
+def spectrum(W: npt.ArrayLike) -> _Spectrum: ...
 def batch_map(
     model: Carima, tuning: Tuning, task: Task, settings: Settings, plant: Carima, E: npt.ArrayLike
 ) -> _BatchMap: ...

@@ -197,16 +197,23 @@ class Convergence:
         iterations = integer("iterations", iterations, 1)
         if self.cases:
             return max(c.peak_input(iterations) for c in self.cases)
+        if self._U is not None:  # e_1..e_K by W, then every u_k = U s_k in one product
+            E = np.empty((iterations, self._e1.size))
+            e = self._e1
+            with np.errstate(over="ignore", invalid="ignore"):
+                for k in range(iterations):
+                    E[k] = e
+                    e = self._W @ e
+                u = np.cumsum(E, axis=0) @ self._U.T
+                peak = float(np.max(np.abs(u)))
+            return peak if np.isfinite(peak) else float("inf")
         e, u, peak = self._e1, np.zeros_like(self._e1), 0.0
         with np.errstate(over="ignore", invalid="ignore"):
             for _ in range(iterations):
-                if self._U is not None:
-                    e_next, v = self._W @ e, self._U @ e
-                else:
-                    try:
-                        e_next, v = (x[0] for x in self._map.batch(e[None, :]))
-                    except OverflowError:
-                        return float("inf")
+                try:
+                    e_next, v = (x[0] for x in self._map.batch(e[None, :]))
+                except OverflowError:
+                    return float("inf")
                 u = u + v
                 peak = max(peak, float(np.max(np.abs(u))))
                 e = e_next
@@ -220,8 +227,11 @@ class Convergence:
         iterations = integer("iterations", iterations, 1)
         if self.cases:
             return max(c.transient(iterations) for c in self.cases)
-        with np.errstate(over="ignore", invalid="ignore"):
-            ep = self.predicted(iterations)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                ep = self.predicted(iterations)
+        except OverflowError:  # a batch of the map overflowed
+            return float("inf")
         return float(np.max(ep)) if np.all(np.isfinite(ep)) else float("inf")
 
     def iterations_to(self, tol: float = 1e-6, limit: int = 10_000) -> int | None:
@@ -312,6 +322,7 @@ class Convergence:
 _blas_lock = threading.Lock()
 _blas_depth = 0
 _blas_limits = None
+_blas_controller = None  # threadpoolctl's view of the BLAS libraries, found once (a scan takes ~2 ms)
 
 
 @contextlib.contextmanager
@@ -327,11 +338,15 @@ def _blas(threads: int | None):
     threads = integer("blas_threads", threads)
     if threads < 1:
         raise ValueError(f"blas_threads must be >= 1 or None, got {threads}")
-    from threadpoolctl import threadpool_limits
-
+    global _blas_controller
     with _blas_lock:
         if _blas_depth == 0:
-            _blas_limits = threadpool_limits(threads, user_api="blas")
+            if _blas_controller is None:
+                import scipy.linalg.cython_lapack  # noqa: F401  (the LAPACK of _core.spectrum: loaded before the scan)
+                from threadpoolctl import ThreadpoolController
+
+                _blas_controller = ThreadpoolController()
+            _blas_limits = _blas_controller.limit(limits=threads, user_api="blas")
         _blas_depth += 1
     try:
         yield
@@ -363,10 +378,12 @@ def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
 
 
 def _spectrum(W: np.ndarray) -> tuple[np.ndarray, float]:
-    """The eigenvalues of a square W and ||W||_2, by NumPy's LAPACK (dgeev, balanced and permuted,
-    and dgesdd). NumPy's linalg releases the GIL in its loops (SciPy's wrappers hold it), so that
-    certificates on a thread pool run at once (docs/tuning.md)."""
-    return np.linalg.eigvals(W), float(np.linalg.svd(W, compute_uv=False)[0])
+    """The eigenvalues of a square W and ||W||_2: SciPy's LAPACK (dgeev, balanced and permuted, and
+    dgesdd) called from C++ without the GIL (_core.spectrum), so that certificates on a thread pool
+    run at once: SciPy's Python wrappers hold the GIL, and NumPy's linalg, which releases it, runs
+    no faster on two threads than on one here (docs/tuning.md)."""
+    spec = _core.spectrum(np.ascontiguousarray(W, dtype=float))
+    return spec["eigenvalues"], float(spec["norm"])
 
 
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
@@ -785,8 +802,8 @@ def tune(
         the map and LAPACK release the GIL, and BLAS is held to one thread per task while it runs),
         or a Dask Client (``pip install ipilc[distributed]``). The grid goes in about 64 chunks.
     blas_threads : int or None, optional
-        BLAS threads of this process while it runs, as in :func:`convergence` (default 1; with
-        None, an executor's tasks still run with one each).
+        BLAS threads while a serial tuning runs, as in :func:`convergence` (default 1); an
+        executor's tasks run with one each, whatever this is.
     require : {'monotone', 'converges'} or None, optional
         What the recommended design must meet on every plant of the set (default 'monotone':
         ``||W||_2 < 1``, so that ``|e_k|_2`` falls every batch from any start; 'converges': rho < 1,
@@ -838,8 +855,8 @@ def tune(
     points = [dict(zip(names, p)) for p in itertools.product(*axes)]
     if not points:
         raise ValueError("the grid is empty: every parameter needs at least one value")
-    with _blas(blas_threads):
-        evaluate = functools.partial(_evaluate, model, task, plants, reference, tol, batches)
+    evaluate = functools.partial(_evaluate, model, task, plants, reference, tol, batches)
+    with _blas(blas_threads if executor is None else None):  # an executor's tasks: one thread each (map_on)
         rows = map_on(executor, evaluate, points, TUNE_TASKS)
     valid = [i for i, r in enumerate(rows) if not r["error"]]
     table = _table(rows)
@@ -860,15 +877,24 @@ def tune(
         return (r["rho"], i)
 
     measure = {"monotone": "norm", "converges": "rho"}.get(require or "")
+    unknown = measure == "norm" and not any(np.isfinite(rows[i]["norm"]) for i in valid)
+    if unknown:
+        warnings.warn(
+            f"require='monotone' cannot be checked: ||W||_2 is unknown on the matrix-free path (T = {task.T} > "
+            f"DENSE_LIMIT = {DENSE_LIMIT}); recommending among the points that converge (rho < 1) instead",
+            UserWarning,
+            stacklevel=2,
+        )
+        measure = "rho"
     candidates = [i for i in valid if not measure or finite(rows[i][measure]) < 1]
     met = bool(candidates)
-    if not met:  # nothing meets the requirement: the point nearest to it
-        nearest = min(valid, key=lambda i: (finite(rows[i][measure]), i))
+    if not met:  # nothing meets the requirement: the point nearest to it (the objective breaks ties)
+        nearest = min(valid, key=lambda i: (finite(rows[i][measure]), key(i)))
         candidates = [nearest]
         warnings.warn(
-            f"no point of the grid is {require} over the plant set: recommending the one with the smallest "
-            f"{'||W||_2' if measure == 'norm' else 'rho'} ({rows[nearest][measure]:.4g}); widen the grid "
-            "(a smaller S, a longer N) or narrow the plant set",
+            f"no point of the grid is {'monotone' if measure == 'norm' else 'convergent'} over the plant set: "
+            f"recommending the one with the smallest {'||W||_2' if measure == 'norm' else 'rho'} "
+            f"({rows[nearest][measure]:.4g}); widen the grid (a smaller S, a longer N) or narrow the plant set",
             UserWarning,
             stacklevel=2,
         )
@@ -878,7 +904,7 @@ def tune(
     lam_run = DEFAULTS["lambda0"] if lam is None else lam
     unconstrained = IPILC(model, N=best["N"], M=best["M"], Q=best["Q"], S=best["S"], gamma=best["gamma"])
     cert = convergence(unconstrained, task, reference, lam_run, plant=plants)
-    if not finite(best["norm"]) < 1 and not (require == "monotone" and not met):  # (that warned already)
+    if not finite(best["norm"]) < 1 and not unknown and not (require == "monotone" and not met):  # (warned)
         warnings.warn(
             f"the recommended design is not monotone (||W||_2 = {best['norm']:.4g} >= 1 over the plant set, or "
             f"unknown): its E_p may grow before it falls (predicted peak {best['transient']:.4g} in the first "

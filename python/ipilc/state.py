@@ -300,6 +300,8 @@ _MEMBERS = {
     "b": ("f", ("nb",)),
 }
 _KINDS = {"f": "float64", "i": "an integer", "U": "text"}
+_HEADER_BYTES = 64 * 2**10  # an .npy member's header and a scalar fit in this (NumPy writes a few hundred)
+_TEXT_CHARS = 64  # the longest text member (the format tag, the reference mode)
 _MAX_ORDER = 10_000  # of a and b: far beyond any model, and bounded before they are read
 
 
@@ -309,8 +311,10 @@ class _NotAState(Exception):
 
 def _read_members(fh, name: str) -> dict:
     """The members of a state file that _MEMBERS names, each checked against its kind and shape from
-    the array's header before its data is read: no other member is decompressed, and what is read is
-    the memory that the state's own sizes need (3T + 2 values of memory, 4T of limits)."""
+    the array's header before its data is read: no other member is decompressed, no member whose
+    size in the zip's directory exceeds what its sizes need (the header within _HEADER_BYTES) is
+    opened, and what is read is the memory that the state's own sizes need (3T + 2 values of memory,
+    4T of limits)."""
     from . import _core
 
     try:
@@ -319,10 +323,18 @@ def _read_members(fh, name: str) -> dict:
             missing = sorted(set(_MEMBERS) - files.keys())
             if missing:
                 raise _NotAState(f"missing {missing}")
+            for key, (_, shape) in _MEMBERS.items():  # before any header is read: a scalar's member is small
+                if shape == () and files[key].file_size > _HEADER_BYTES:
+                    raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than a scalar needs")
+            arrays = [key for key, (_, shape) in _MEMBERS.items() if shape != ()]
+            for key in arrays:  # an array's header alone must fit, too
+                if _header_size(z, files[key]) > _HEADER_BYTES:
+                    raise _NotAState(f"its {key} has a header of more than {_HEADER_BYTES} bytes")
             headers = {key: _header(z, files[key]) for key in _MEMBERS}
             for key, (kind, shape) in _MEMBERS.items():
                 dtype, have = headers[key]
                 ok = dtype == np.float64 if kind == "f" else dtype.kind in ("iu" if kind == "i" else "U")
+                ok = ok and (kind != "U" or dtype.itemsize <= 4 * _TEXT_CHARS)
                 if not ok or len(have) != len(shape):
                     raise _NotAState(f"its {key} is {dtype} of shape {have}, not {_KINDS[kind]} with {len(shape)} axes")
             d = {key: _read(z, files[key]) for key, (_, shape) in _MEMBERS.items() if shape == ()}
@@ -346,6 +358,8 @@ def _read_members(fh, name: str) -> dict:
                 need = tuple(sizes[x] if isinstance(x, str) else x for x in shape)
                 if headers[key][1] != need:
                     raise ValueError(f"{name}: the state's {key} has shape {headers[key][1]}, its sizes need {need}")
+                if files[key].file_size > _HEADER_BYTES + headers[key][0].itemsize * int(np.prod(need)):
+                    raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than its shape needs")
             d.update({key: _read(z, files[key]) for key in _MEMBERS if key not in d})
     except _NotAState as e:
         raise ValueError(f"{name} is not an ipilc state file ({e})") from None
@@ -356,6 +370,19 @@ def _read_members(fh, name: str) -> dict:
     except Exception as e:  # a damaged zip can raise nearly anything (zipfile: NotImplementedError, ..)
         raise ValueError(f"{name} is not a readable ipilc state file: {type(e).__name__}: {e}") from None
     return d
+
+
+def _header_size(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> int:
+    """The header length an .npy member declares (its first 8 to 12 bytes), before NumPy reads it."""
+    with z.open(info) as f:
+        start = f.read(12)
+    if len(start) < 10 or start[:6] != b"\x93NUMPY":
+        raise _NotAState("a member is not an .npy array")
+    if start[6] == 1:
+        return int.from_bytes(start[8:10], "little")
+    if len(start) < 12:
+        raise _NotAState("a member is not an .npy array")
+    return int.from_bytes(start[8:12], "little")
 
 
 def _header(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> tuple[np.dtype, tuple]:

@@ -235,6 +235,14 @@ void call_order() {
   CHECK(std::isfinite(ctl.end_batch(0.0)) && !ctl.open());
   CHECK(ctl.expect(Call::end) == Status::no_batch && ctl.expect(Call::begin) == Status::ok);
   CHECK(std::isnan(ctl.end_batch(0.0)));
+  CHECK(ctl.applied(0.0) == Status::applied);  // after the end: no step of this batch to report
+  // Stepped into without begin_batch (after an abort, where step() works at once): open all the same.
+  ctl.begin_batch();
+  ctl.step(0.0);
+  CHECK(ctl.abort_batch() == Status::ok && !ctl.open());
+  ctl.step(0.0);
+  CHECK(ctl.open() && ctl.expect(Call::begin) == Status::batch_open && ctl.expect(Call::applied) == Status::ok);
+  CHECK(ctl.abort_batch() == Status::ok);
   // Why begin_batch during a batch is out of order: it undoes nothing, so the half batch stays in the
   // memory and the next batch differs from the one after an abort.
   std::vector<double> y2(T + 1), u2(T), r2(T + 1), undo2(3 * T + 2);

@@ -291,8 +291,57 @@ def test_plot_draws_the_spectrum_and_both_error_curves():
     np.testing.assert_allclose(predicted.get_ydata()[:8], simulated.get_ydata()[:8], rtol=1e-6)
 
 
+def test_the_core_spectrum_is_lapacks():
+    """_core.spectrum (SciPy's LAPACK dgeev and dgesdd, called without the GIL) against NumPy's, on
+    maps that are well scaled, one whose entries span 1e21, an exactly triangular one (N = M = 1,
+    FR: its eigenvalues are its diagonal, which only LAPACK's permutation finds exactly), and
+    matrices scaled 1e-20..1e20."""
+    ctl = IPILC(STABLE.model, **STABLE.tuning)
+    mats = [
+        analysis.convergence(ctl, STABLE.task, ref, plant=p).W
+        for ref in ("updating", "fixed")
+        for p in (None, Carima([-1.5, 0.7], [2.0, 1.0]))
+    ]
+    mats.append(
+        analysis.convergence(
+            IPILC(Carima([-1.5, 0.7], [0.0, 1.0, 0.5])), STABLE.task, plant=Carima([-1.5, 0.7], [1.0, 0.5])
+        ).W
+    )
+    tri = analysis.convergence(IPILC(STABLE.model, N=1, M=1), STABLE.task, "fixed").W
+    assert np.array_equal(tri, np.tril(tri))
+    mats.append(tri)
+    D = np.diag([1e-20, 1.0, 1e20])
+    mats.append(np.linalg.inv(D) @ np.array([[1.0, 1, 1], [1, 2, 1], [1, 1, 3]]) @ D)
+    rng = np.random.default_rng(0)
+    mats += [rng.standard_normal((n, n)) * np.logspace(-8, 8, n)[:, None] for n in (1, 2, 7, 60)]
+    for W in mats:  # NumPy's LAPACK build may round differently: within the top eigenvalue's condition
+        spec = ipilc._core.spectrum(W)
+        ref = np.linalg.eigvals(W)
+        rho = np.abs(ref).max()
+        assert abs(np.abs(spec["eigenvalues"]).max() - rho) <= 1e-12 * rho + 1e-15 * eigenvalue_condition(
+            W
+        ) * np.linalg.norm(W, 2)
+        assert spec["norm"] == pytest.approx(np.linalg.norm(W, 2), rel=1e-12)
+    assert np.abs(ipilc._core.spectrum(mats[4])["eigenvalues"]).max() == pytest.approx(0.770571, rel=1e-5)
+    A = rng.standard_normal((6, 6))  # every entry beyond 1e+-138: SciPy's dgeev alone gets these wrong
+    for scale in (1e140, 1e150, 1e-150, 1e300):
+        spec = ipilc._core.spectrum(A * scale)
+        assert np.abs(spec["eigenvalues"]).max() == pytest.approx(np.abs(np.linalg.eigvals(A)).max() * scale, rel=1e-12)
+        assert spec["norm"] == pytest.approx(np.linalg.norm(A, 2) * scale, rel=1e-12)
+    assert np.abs(ipilc._core.spectrum(tri)["eigenvalues"]).max() == pytest.approx(
+        np.abs(np.diag(tri)).max(), rel=1e-14
+    )
+    np.testing.assert_allclose(
+        np.sort(ipilc._core.spectrum(mats[6])["eigenvalues"].real), np.sort(np.linalg.eigvals(mats[6]).real), rtol=1e-9
+    )
+    with pytest.raises(ValueError, match="square"):
+        ipilc._core.spectrum(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        ipilc._core.spectrum(np.full((2, 2), np.nan))
+
+
 def test_the_spectrum_is_exact_where_it_can_be():
-    """analysis._spectrum (NumPy's dgeev and dgesdd) on what the certificate meets: a map whose
+    """analysis._spectrum (_core.spectrum) on what the certificate meets: a map whose
     top eigenvalue a dead-time mismatch sets (0.770571), an exactly triangular map (N = M = 1, FR: its
     eigenvalues are its diagonal, which dgeev's permutation finds exactly), a matrix whose entries
     span 1e40, and matrices scaled 1e+-150..1e300 (the spectrum scales with them); the norm against

@@ -256,6 +256,30 @@ def test_a_state_file_is_read_by_its_named_members_only(tmp_path):
         ipilc.State.load(huge)
 
 
+def test_a_crafted_header_or_text_member_is_refused_before_it_is_read(tmp_path):
+    """The zip directory's sizes and the .npy header length are checked before NumPy reads a member:
+    a format tag stored as 100 000 characters, or a y whose header claims 4 GiB, is refused
+    without the memory it asks for."""
+    import zipfile
+
+    path = tmp_path / "s.npz"
+    CTL.run(TASK, 3).state.save(path)
+    with np.load(path) as f:
+        d = dict(f)
+    np.savez_compressed(tmp_path / "text.npz", **{**d, "format": np.array("ipilc-state", dtype="<U100000")})
+    with pytest.raises(ValueError, match="format takes|format is"):
+        ipilc.State.load(tmp_path / "text.npz")
+    huge = tmp_path / "header.npz"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(huge, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "y.npy":
+                data = b"\x93NUMPY\x02\x00" + (2**32 - 1).to_bytes(4, "little") + b" " * 1000
+            dst.writestr(info, data)
+    with pytest.raises(ValueError, match="header of more than"):
+        ipilc.State.load(huge)
+
+
 @pytest.mark.parametrize(
     "member, value",
     [

@@ -101,3 +101,22 @@ def test_objectives_and_requirements_are_checked():
     t = analysis.tune(HEATER, TASK, PLANTS, objective="transient", N=[10, 20], M=[1, 2], S=[0.1, 1.0])
     valid = t.table[t.table.norm < 1]
     assert t.certificate.transient() == pytest.approx(valid.transient.min(), rel=1e-12)
+
+
+def test_a_point_whose_map_overflows_is_a_row_not_an_exception():
+    """A plant on which the in-batch loop is violently unstable: the map overflows, the point's row
+    says rho = inf (and transient, peak_input inf), and the tuning goes on."""
+    model, wild = Carima([-0.5], [1.0]), Carima([-0.5], [-1000.0])
+    with pytest.warns(UserWarning):
+        t = analysis.tune(model, PointToPoint([100, 200], [1.0, 1.0], T=200), wild, N=4, M=3)
+    assert np.isinf(t.table.rho[0]) and np.isinf(t.table.transient[0]) and np.isinf(t.table.peak_input[0])
+
+
+def test_without_norms_the_requirement_falls_back_to_convergence_and_the_objective():
+    """Past DENSE_LIMIT the norm is unknown (the matrix-free path): 'monotone' cannot be checked, tune
+    says so, and ranks the points that converge by the objective (here the fast one, not the first)."""
+    task = PointToPoint([400, 1100], [1.0, 1.0], T=1100)
+    model = Carima([-0.96], [0.04])
+    with pytest.warns(UserWarning, match="cannot be checked"):
+        t = analysis.tune(model, task, N=4, M=[1, 3], S=[1.0, 1e-4], lambda0=-1.2)
+    assert t.certificate.rho == pytest.approx(t.table.rho.min(), rel=1e-9)

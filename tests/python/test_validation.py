@@ -244,7 +244,7 @@ def test_an_input_beyond_the_bound_is_refused():
     limit = _core.signal_limit(TASK.s)
     ok = state.u.copy()
     ok[10] = limit
-    assert math.isfinite(ctl.run(TASK, 1, initial_batch=(ok, y0)).u[0, 0])
+    assert math.isfinite(ctl.run(TASK, 1, initial_batch=(ok, y0), on_divergence="ignore").u[0, 0])
     online = ctl.online(TASK)
     online.begin_batch()
     online.step(0.0)

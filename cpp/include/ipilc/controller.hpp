@@ -58,20 +58,23 @@ class Controller {
   // that keeps the order pays nothing for it. A host that wants errors asks first (ipilc.Online).
   Status expect(Call call) const {
     if (!s_.batch) return Status::not_ready;
+    const bool open = this->open();
     switch (call) {
       case Call::begin:
       case Call::between:
-        return open_ ? Status::batch_open : Status::ok;
+        return open ? Status::batch_open : Status::ok;
       case Call::step:
-        return !open_ ? Status::no_batch : (t_ < s_.batch->T ? Status::ok : Status::batch_over);
+        return !open ? Status::no_batch : (t_ < s_.batch->T ? Status::ok : Status::batch_over);
       case Call::applied:
-        return open_ && t_ > 0 ? Status::ok : Status::applied;
+        return open && t_ > 0 ? Status::ok : Status::applied;
       case Call::end:
-        return !open_ ? Status::no_batch : (t_ == s_.batch->T ? Status::ok : Status::batch_incomplete);
+        return !open ? Status::no_batch : (t_ == s_.batch->T ? Status::ok : Status::batch_incomplete);
     }
     return Status::ok;
   }
-  bool open() const { return open_; }  // a batch is begun and neither ended nor aborted
+  // A batch is begun and neither ended nor aborted, or stepped into without begin_batch (after setup
+  // or abort_batch, where step() works at once).
+  bool open() const { return s_.batch && (open_ || (t_ > 0 && t_ <= s_.batch->T)); }
 
   void begin_batch() {
     open_ = true;
@@ -110,10 +113,10 @@ class Controller {
       v = s_.gains.k.col(h - 1).head(h).dot(s_.batch->r.segment(t + 1, h) - s_.batch->y.segment(t + 1, h)) -
           s_.gains.cy.col(h - 1).dot(s_.dy) - s_.gains.cv.col(h - 1).dot(s_.v);
     }
-    const Scalar up = s_.batch->u[t];  // u(t,k-1)
-    Scalar u = up + v;                 // eq. (9)
-    const bool finite = std::isfinite(u);
-    if (!finite) {  // overflow: fall back to the previous batch's input
+    const Scalar up = s_.batch->u[t];           // u(t,k-1)
+    Scalar u = up + v;                          // eq. (9)
+    const bool finite = std::abs(u) <= limit_;  // NaN compares false
+    if (!finite) {  // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
       if (measured) {
         ++s_.counts.faults;
         ++s_.counts.overflows;
@@ -133,14 +136,14 @@ class Controller {
   // The input the actuator really applied at the last step of this batch (saturated, rate-limited,
   // or set by hand): written into the batch memory, u(t,k), which is what the next steps (the free
   // response of eq. 19 and the rate bound) and the next batch learn from. The same as writing
-  // batch.u[t] between step() calls. Status::applied before the batch's first step, or for a u that
-  // is not finite or beyond signal_limit (as a measurement); nothing changes then. Such a value
+  // batch.u[t] between step() calls. Status::applied before the batch's first step, after its end,
+  // or for a u that is not finite or beyond signal_limit (as a measurement); nothing changes then. Such a value
   // written into batch.u directly is no input either: the next step (or end_batch) puts the command
   // back and counts a fault.
   Status applied(Scalar u) {
     if (!s_.batch) return Status::not_ready;
-    if (t_ == 0 || !(std::abs(u) <= limit_)) return Status::applied;  // NaN too
-    s_.batch->u[(t_ > s_.batch->T ? s_.batch->T : t_) - 1] = u;
+    if (t_ == 0 || t_ > s_.batch->T || !(std::abs(u) <= limit_)) return Status::applied;  // NaN too
+    s_.batch->u[t_ - 1] = u;
     return Status::ok;
   }
 
