@@ -310,7 +310,7 @@ def test_constrained_image_instructions_and_stack(constrained, firmware):
 
 def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     """Controller<..., QpLimiter> against the plain image: the QP (detail/qp.hpp), the full gains and
-    the bounded step; measured +11232 bytes of flash, +952 bytes of RAM (the controller object: 280 -> 1216 B)."""
+    the bounded step; measured +17 832 bytes of flash (.text + .rodata), +1 108 bytes of RAM (.data + .bss)."""
     _, build = firmware
     flash, ram = section_sizes(build / "ipilc-m4.elf")
     flash_c, ram_c = section_sizes(build / "constrained.elf")
