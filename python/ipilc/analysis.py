@@ -353,7 +353,7 @@ def _blas(threads: int | None):
     finally:
         with _blas_lock:
             _blas_depth -= 1
-            if _blas_depth == 0:
+            if _blas_depth == 0 and _blas_limits is not None:
                 _blas_limits.restore_original_limits()
                 _blas_limits = None
 
@@ -928,7 +928,7 @@ def tune(
                 dict(
                     E_p=float(res.errors[-1]),
                     peak_input=float(np.max(np.abs(res.u))),
-                    relaxed=int(np.sum(res.relaxed)),
+                    relaxed=0 if res.relaxed is None else int(np.sum(res.relaxed)),
                     diverged_at=res.diverged_at,
                 )
             )
