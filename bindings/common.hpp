@@ -157,20 +157,14 @@ struct ConstraintsData {
     };
     return {view(x[0]), view(x[1]), view(x[2]), view(x[3])};
   }
-  // In the precision of a run, each bound rounded inward (u_min up, u_max, du_max and v_max down),
-  // so that an input the rounded bounds admit keeps the bounds as given. ValueError where u_min and
-  // u_max admit no value of To at all (an input pinned at a value To cannot hold).
+  // In the precision of a run, each bound rounded inward (ipilc::bound_in). ValueError where u_min
+  // and u_max admit no value of To at all (an input pinned at a value To cannot hold).
   template <class To>
   ConstraintsData<To> as() const {
     ConstraintsData<To> out;
     for (size_t i = 0; i < 4; ++i) {
       if (!x[i]) continue;
-      const To toward = i == 0 ? std::numeric_limits<To>::infinity() : -std::numeric_limits<To>::infinity();
-      out.x[i] = x[i]->unaryExpr([&](Scalar v) {
-        To r = To(v);
-        if (i == 0 ? Scalar(r) < v : Scalar(r) > v) r = std::nextafter(r, toward);  // NaN compares false
-        return r;
-      });
+      out.x[i] = x[i]->unaryExpr([i](Scalar v) { return ipilc::bound_in<To>(v, int(i)); });
     }
     if (x[0] && x[1]) {  // (sizes other than 1 and T are the core's to refuse: Status::bound_length)
       const Index na = x[0]->size(), nb = x[1]->size(), n = std::max(na, nb);

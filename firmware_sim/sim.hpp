@@ -261,11 +261,8 @@ class Simulation {
     if (check.check(Index(s.T)) != ipilc::Status::ok) return check.check(Index(s.T));
     ipilc::Bound<Scalar>* bounds[4] = {&constraints_.u_min, &constraints_.u_max, &constraints_.du_max,
                                        &constraints_.v_max};
-    for (int i = 0; i < 4; ++i) {  // in float rounded inward (u_min up, the others down), as Python's float32
-      limits_[i] = *given[i] ? Scalar(**given[i]) : Scalar(0);
-      if (*given[i] && (i == 0 ? double(limits_[i]) < **given[i] : double(limits_[i]) > **given[i]))
-        limits_[i] = std::nextafter(
-            limits_[i], i == 0 ? std::numeric_limits<Scalar>::infinity() : -std::numeric_limits<Scalar>::infinity());
+    for (int i = 0; i < 4; ++i) {  // in float rounded inward, as Python's float32 (ipilc::bound_in)
+      limits_[i] = *given[i] ? ipilc::bound_in<Scalar>(**given[i], i) : Scalar(0);
       *bounds[i] = ipilc::Bound<Scalar>{*given[i] ? &limits_[i] : nullptr, *given[i] ? 1 : 0};
     }
     const ipilc::Settings<Scalar> settings{s.settings.reference, Scalar(s.settings.lambda0), ipilc::Start::rest,

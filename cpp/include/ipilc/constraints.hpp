@@ -2,6 +2,7 @@
 // views caller-owned values, and the actuator model of a simulated run.
 #pragma once
 
+#include <cmath>
 #include <limits>
 
 #include "ipilc/types.hpp"
@@ -19,6 +20,17 @@ struct Bound {
   // The bound at sample t; `none` when absent.
   Scalar at(Index t, Scalar none) const { return size == 0 ? none : values[size == 1 ? 0 : t]; }
 };
+
+// Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max, as Limits::from) given in From, in the
+// precision To rounded inward: u_min up, the others down, so that an input the rounded bound admits
+// keeps the bound as given (a float run of double bounds). NaN and infinities pass as they are.
+template <class To, class From>
+To bound_in(From v, int kind) {
+  To r = To(v);
+  if (kind == 0 ? From(r) < v : From(r) > v)  // NaN compares false
+    r = std::nextafter(r, kind == 0 ? std::numeric_limits<To>::infinity() : -std::numeric_limits<To>::infinity());
+  return r;
+}
 
 // The bounds of the constrained step (conventions §10), each optional:
 //   amplitude  u_min(t) <= u(t,k) <= u_max(t)              (hard: never relaxed)
