@@ -37,6 +37,35 @@ def core(status, detail: str = "") -> None:
         raise ValueError(_core.message(status) + (f"; {detail}" if detail else ""))
 
 
+def first_failing(fails, n: int) -> int:
+    """The first item of n that breaks a rule of the core, given that all n together break it and
+    ``fails(p)`` asks the core about the first p: bisection, about log2(n) calls. The rule stays the
+    core's; this only finds where, for the message."""
+    lo, hi = 0, n  # fails(lo) is False (nothing breaks no rule), fails(hi) is True
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if fails(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi - 1
+
+
+def at(name: str, x: np.ndarray, flat: int) -> str:
+    """``name[i, j] = value`` for the item at flat index `flat` of x."""
+    index = np.unravel_index(flat, x.shape)
+    return f"{name}[{', '.join(map(str, index))}] = {x.flat[flat].item()!r:.30}"
+
+
+def core_range(status, name: str, x: np.ndarray, s: int) -> None:
+    """The core's range rule `status` on every value of x (check_range); its message names the first
+    bad value and where it is."""
+    flat = np.ascontiguousarray(x).reshape(-1)
+    if _core.check_range(status, flat, s) != _core.Status.ok:
+        i = first_failing(lambda p: _core.check_range(status, flat[:p], s) != _core.Status.ok, flat.size)
+        core(status, f"first at {at(name, np.asarray(x), i)} (at most {_core.signal_limit(s):.3g} for s = {s})")
+
+
 def real_array(name: str, x, what: str = "an array of real numbers") -> np.ndarray:
     """x as a float array; TypeError naming `name` for anything but real numbers."""
     try:
@@ -146,11 +175,26 @@ def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     M = integer("M", M)
     Q, S = weight("Q", Q, N), weight("S", S, M)
     gamma = number("gamma", gamma)
-    core(
-        _core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma)),
-        f"got N = {N}, M = {M}, gamma = {gamma:g}",
-    )
+    status = _core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma))
+    named = {_core.Status.q_not_spd: ("Q", Q), _core.Status.s_not_spd: ("S", S)}
+    if status in named:
+        core(status, weight_detail(*named[status]))
+    core(status, f"got N = {N}, M = {M}, gamma = {gamma:g}")
     return model, N, M, Q, S, gamma
+
+
+def weight_detail(name: str, w: np.ndarray) -> str:
+    """What is wrong with a weight the core refused, for its message: where it is not finite or not
+    symmetric, else its smallest eigenvalue."""
+    bad = np.flatnonzero(~np.isfinite(w))
+    if bad.size:
+        return f"got {at(name, w, int(bad[0]))}"
+    asym = np.abs(w - w.T)
+    if asym.max() > 0:
+        i = int(np.argmax(asym))
+        j = int(np.ravel_multi_index(np.unravel_index(i, w.shape)[::-1], w.shape))
+        return f"got {at(name, w, i)} but {at(name, w, j)}"
+    return f"got {name} = {weight_repr(w)}, whose smallest eigenvalue is {np.linalg.eigvalsh(w).min():.3g}"
 
 
 def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | None:
@@ -158,7 +202,7 @@ def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | Non
     if x is None:
         return None
     x = array_shape(name, x, shape)
-    core(_core.check_range(status, x, s), f"in {name}")
+    core_range(status, name, x, s)
     return x
 
 
@@ -181,6 +225,15 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     return iterations, plant, w
 
 
+def check_fixed_lambda0(reference: str, lambda0) -> None:
+    """The fixed reference has lambda = 0 (eq. 7): a lambda0 other than the default would be ignored."""
+    if reference == "fixed" and not (isinstance(lambda0, numbers.Real) and lambda0 == DEFAULTS["lambda0"]):
+        raise ValueError(
+            f"lambda0 = {lambda0!r:.40} has no effect with the fixed reference (its lambda is 0, eq. 7): "
+            "leave lambda0 out, or use reference='updating'"
+        )
+
+
 def check_initial_reference(initial_reference, task: PointToPoint):
     """The one rule on an initial reference r(.,1): a name of INITIAL_REFERENCES (returned as it is),
     or T+1 finite values within the signal bound (returned as a float array)."""
@@ -192,7 +245,7 @@ def check_initial_reference(initial_reference, task: PointToPoint):
             )
         return initial_reference
     r = array_shape("initial_reference", initial_reference, (task.T + 1,))
-    core(_core.check_range(_core.Status.reference, r, task.s))
+    core_range(_core.Status.reference, "initial_reference", r, task.s)
     return r
 
 
@@ -211,6 +264,7 @@ def check_run(
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
     core(settings(reference, lam).check(), f"got {lambda0!r:.40}")
+    check_fixed_lambda0(reference, lambda0)
     initial_reference = check_initial_reference(initial_reference, task)
     delay = model.delay
     if task.times[0] <= delay:
@@ -262,7 +316,11 @@ def check_start(
         raise TypeError("initial_batch must be a pair (u0, y0): u0 of length T, y0 of length T+1")
     u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
     y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))
-    core(_core.check_memory(y0, u0, task.s), "in initial_batch")
+    status = _core.check_memory(y0, u0, task.s)
+    if status != _core.Status.ok:
+        core_range(status, "initial_batch y0", y0, task.s)  # the memory's rule is each value's range
+        core_range(status, "initial_batch u0", u0, task.s)
+        core(status, "in initial_batch")
     return Start(u0, y0, ctl.initial_reference(task, r_init, start=float(y0[0])), 0)
 
 

@@ -550,7 +550,7 @@ def _shifted(model: Carima, gain: float, delay: int, a_factor=None, b_factor=Non
         b = np.r_[np.zeros(delay), b]
     elif delay < 0:
         b = b[-delay:]
-    return Carima(a, b, dt=model.dt)
+    return Carima(np.r_[1.0, a], b, a_full=True, dt=model.dt)
 
 
 def plant_set(
@@ -602,7 +602,9 @@ def plant_set(
             raise ValueError(f"sigma = {sigma} must be finite and > 0")
         thetas = rng.multivariate_normal(model.parameters, sigma**2 * model.covariance, size=samples)
         na, dead = model.na, model.delay
-        return [Carima(th[:na], np.r_[np.zeros(dead), th[na:]], dt=model.model.dt) for th in thetas]
+        return [
+            Carima(np.r_[1.0, th[:na]], np.r_[np.zeros(dead), th[na:]], a_full=True, dt=model.model.dt) for th in thetas
+        ]
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima or an identify.ArxResult, got {type(model).__name__}")
     g = (1.0, 1.0) if gain is None else _bounds("gain", gain)

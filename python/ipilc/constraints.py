@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._checks import core, number, real_array
+from ._checks import core, first_failing, number, real_array
 
 BOUNDS = ("u_min", "u_max", "du_max", "v_max")
 
@@ -73,7 +73,7 @@ class Constraints:
         object.__setattr__(self, "_arrays", arrays)
         sizes = {a.size for a in arrays if a is not None and a.size > 1}
         if len(sizes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
-            core(_core.Constraints(**dict(zip(BOUNDS, arrays))).check(sizes.pop() if sizes else 1))
+            self._check(sizes.pop() if sizes else 1)
 
     def __repr__(self) -> str:
         given = [f"{n}={_show(a)}" for n, a in zip(BOUNDS, self._arrays) if a is not None]
@@ -106,11 +106,27 @@ class Constraints:
                 raise ValueError(
                     f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got {a.size}"
                 )
-        core(self._as_core().check(T))
+        self._check(T)
         return self._arrays
 
-    def _as_core(self) -> _core.Constraints:
-        return _core.Constraints(**dict(zip(BOUNDS, self._arrays)))
+    def _as_core(self, samples: int | None = None) -> _core.Constraints:
+        """The core's bounds; with `samples`, those of the first samples only (scalars kept)."""
+        arrays = self._arrays if samples is None else tuple(_first(a, samples) for a in self._arrays)
+        return _core.Constraints(**dict(zip(BOUNDS, arrays)))
+
+    def _check(self, T: int) -> None:
+        """The core's rules on the bounds over T samples; a broken one names the first sample and its values."""
+        status = self._as_core().check(T)
+        if status == _core.Status.ok:
+            return
+        detail = ""
+        if status != _core.Status.bound_length:
+            t = first_failing(lambda p: self._as_core(p).check(p) != _core.Status.ok, T) if T > 1 else 0
+            values = ", ".join(
+                f"{n} = {float(a[min(t, a.size - 1)])!r}" for n, a in zip(BOUNDS, self._arrays) if a is not None
+            )
+            detail = f"first at sample t = {t}: {values}"
+        core(status, detail)
 
     def arrays(self, T: int) -> dict:
         """Every bound over t = 0..T-1 (absent ones as -inf or inf), for Python-side references.
@@ -130,6 +146,11 @@ class Constraints:
         for name, a in zip(BOUNDS, self.for_task(T)):
             out[name] = np.full(T, fill[name]) if a is None else np.broadcast_to(a, (T,)).astype(float)
         return out
+
+
+def _first(a: np.ndarray | None, samples: int) -> np.ndarray | None:
+    """A bound over the first samples: a scalar as it is, an array cut to them."""
+    return a if a is None or a.size == 1 else a[:samples]
 
 
 def _show(a: np.ndarray) -> str:

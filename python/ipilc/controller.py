@@ -611,6 +611,8 @@ class Online:
         self._enter("applied()")
         try:
             self._c.applied(u)  # RuntimeError before a step of an open batch; ValueError if not finite
+        except ValueError as e:
+            raise ValueError(f"{e}; got u = {u!r}") from None
         finally:
             self._lock.release()
 

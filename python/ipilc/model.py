@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from . import _core
-from ._checks import core, integer, number, real_array, vector
+from ._checks import at, core, core_range, first_failing, integer, number, real_array, vector
 
 
 class Carima:
@@ -19,25 +19,26 @@ class Carima:
     Parameters
     ----------
     a : array_like, shape (n,)
-        ``a1..an``; the leading 1 of A is implied and is not passed.
+        ``a1..an``; the leading 1 of A is implied and is not passed (with ``a_full=True``:
+        ``[1, a1, .., an]``).
     b : array_like, shape (m,)
         ``b1..bm``; leading zeros are extra input dead time, but b must not be all zero.
+    a_full : bool, optional
+        Whether a is the whole of A, leading 1 included. Without it, ``a[0] == 1`` is refused: it
+        is far more often a full denominator passed as a than a first coefficient of exactly 1
+        (which ``a_full=True`` writes as ``[1, 1, ..]``).
     dt : float, optional
         The sample time in seconds, if known (set by :meth:`from_control`); used by
         :meth:`to_control` and :meth:`PointToPoint.from_seconds`.
-
-    Warns
-    -----
-    UserWarning
-        If ``a[0] == 1``: the full denominator ``[1, a1, ..]`` may have been passed as a.
 
     Raises
     ------
     TypeError
         If a or b holds anything but real numbers.
     ValueError
-        If a or b is not 1-D (a shape), or, with the core's message, is empty, has a non-finite
-        entry, or b is all zero.
+        If a or b is not 1-D (a shape); if ``a[0] == 1`` without ``a_full=True``, or ``a[0] != 1``
+        with it; or, with the core's message, a or b is empty, has a non-finite entry (named), or b
+        is all zero.
 
     Examples
     --------
@@ -46,17 +47,28 @@ class Carima:
     array([1. , 2. , 2.3])
     """
 
-    def __init__(self, a, b, *, dt: float | None = None):
-        self.a = vector("a", a)
-        self.b = vector("b", b)
-        core(_core.Carima(self.a, self.b).check())
-        if self.a[0] == 1.0:
-            warnings.warn(
-                "a[0] == 1: a holds a1..an, the leading 1 of A is implied; if this is a full "
-                "denominator [1, a1, ..], use Carima.from_polynomials or Carima.from_control",
-                UserWarning,
-                stacklevel=2,
+    def __init__(self, a, b, *, a_full: bool = False, dt: float | None = None):
+        a = vector("a", a)
+        if a_full:
+            if a.size < 2 or a[0] != 1.0:
+                raise ValueError(
+                    f"with a_full=True, a must be [1, a1, ..] with at least one a_i, got {a.tolist()!r:.80}; "
+                    "Carima.from_polynomials normalises another leading coefficient"
+                )
+            a = a[1:]
+        elif a.size and a[0] == 1.0:
+            raise ValueError(
+                f"a[0] == 1 in a = {a.tolist()!r:.80}: a holds a1..an, the leading 1 of A is implied. For a "
+                "full denominator [1, a1, ..] pass a_full=True (or use Carima.from_polynomials or "
+                "Carima.from_control); for a1 = 1 too: a_full=True with [1, 1, ..]"
             )
+        self.a = a
+        self.b = vector("b", b)
+        status = _core.Carima(self.a, self.b).check()
+        for name, x, bad in (("a", self.a, _core.Status.a_not_finite), ("b", self.b, _core.Status.b_not_finite)):
+            if status == bad:
+                core(status, f"got {at(name, x, int(np.flatnonzero(~np.isfinite(x))[0]))}")
+        core(status)
         self.a.setflags(write=False)
         self.b.setflags(write=False)
         self.dt = None if dt is None else _sample_time(dt)
@@ -92,9 +104,7 @@ class Carima:
                 f"B must be [0, B1, ..]: B0 = {B[0] if B.size else None} would be direct feedthrough "
                 "(this CARIMA model has B = b1 q^-1 + ..)"
             )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # a1 = 1 is a legitimate coefficient here
-            return cls(A[1:] / A[0], B[1:] / A[0], dt=dt)
+        return cls(A / A[0], B[1:] / A[0], a_full=True, dt=dt)
 
     @classmethod
     def from_control(cls, sys, delay: int = 0, dt: float | None = None, method: str = "zoh") -> Carima:
@@ -151,9 +161,7 @@ class Carima:
             )
         n = den.size - 1  # num(z)/den(z) = q^-(n-d) num(q^-1 form) / den(q^-1 form), d = deg num
         b = np.r_[np.zeros(n - num.size), num]  # b_1 .. b_n
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            return cls(den[1:] / den[0], np.r_[np.zeros(delay), b / den[0]], dt=sys_dt)
+        return cls(den / den[0], np.r_[np.zeros(delay), b / den[0]], a_full=True, dt=sys_dt)
 
     def to_control(self, dt: float | None = None):
         """The model as a python-control ``TransferFunction`` in z (``pip install ipilc[control]``).
@@ -238,7 +246,8 @@ class Carima:
         return _core.Carima(self.a, self.b)
 
     def __repr__(self) -> str:
-        return f"Carima(a={self.a.tolist()}, b={self.b.tolist()}" + (")" if self.dt is None else f", dt={self.dt:g})")
+        a = f"a={self.a.tolist()}" if self.a[0] != 1.0 else f"a={[1.0] + self.a.tolist()}, a_full=True"
+        return f"Carima({a}, b={self.b.tolist()}" + (")" if self.dt is None else f", dt={self.dt:g})")
 
 
 def _sample_time(dt) -> float:
@@ -331,8 +340,16 @@ class PointToPoint:
         if self.values.size != t.size:
             raise ValueError(f"values must have one entry per time: {t.size} times, {self.values.size} values")
         T_core = self.T if abs(self.T) <= _core.max_T + 1 else _core.max_T + 1
+        status = _core.Task(self.times, self.values, T_core).check()
+        if status == _core.Status.times and self.T <= _core.max_T and t.size:
+            i = first_failing(
+                lambda p: _core.Task(self.times[:p], self.values[:p], T_core).check() != _core.Status.ok, t.size
+            )
+            core(status, f"got {at('times', raw, i)} in times {np.asarray(times).tolist()!r:.80}, T = {self.T}")
+        if status == _core.Status.targets:
+            core_range(status, "values", self.values, t.size)
         core(
-            _core.Task(self.times, self.values, T_core).check(),
+            status,
             f"got times {np.asarray(times).tolist()!r:.80}, T = {self.T}"
             + (
                 f" (a batch of T samples needs {24 * (self.T + 1):.3g} bytes for y, u and r)"

@@ -107,9 +107,10 @@ def problems(draw):
     S = weight(M, draw(st.floats(0.1, 5)))
     kw = dict(
         reference=draw(st.sampled_from(["updating", "fixed"])),
-        lambda0=draw(st.floats(-1.9, -0.1)),
         initial_reference=draw(st.sampled_from(["smooth", "linear", "zero"])),
     )
+    if kw["reference"] == "updating":  # the fixed reference refuses a lambda0 it would ignore
+        kw["lambda0"] = draw(st.floats(-1.9, -0.1))
     return ipilc.Carima(a, b), ipilc.PointToPoint(times, values, T), dict(N=N, M=M, Q=Q, S=S), kw
 
 

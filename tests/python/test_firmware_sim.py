@@ -100,7 +100,12 @@ def python_flag(K: int, reference="updating", initial="smooth", dtype=np.float64
     task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
     ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"])
     return ctl.run(
-        task, iterations=K, reference=reference, lambda0=c["lambda0"], initial_reference=initial, dtype=dtype
+        task,
+        iterations=K,
+        reference=reference,
+        initial_reference=initial,
+        dtype=dtype,
+        **({"lambda0": c["lambda0"]} if reference == "updating" else {}),
     )
 
 
@@ -558,7 +563,7 @@ def core_message(**bounds) -> str:
     pc = ipilc.paper_case("stable")
     with pytest.raises(ValueError) as e:
         ipilc.IPILC(pc.model, **pc.tuning, constraints=ipilc.Constraints(**bounds)).run(pc.task, 1)
-    return str(e.value)
+    return str(e.value).split("; first at")[0]  # Python adds where; firmware_sim prints the rule
 
 
 @pytest.mark.parametrize(

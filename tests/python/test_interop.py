@@ -114,10 +114,13 @@ def test_from_polynomials_normalises():
     assert model.dt == 0.2
 
 
-def test_a_full_denominator_passed_as_a_warns():
+def test_a_full_denominator_passed_as_a_is_refused():
     num, den = control.tfdata(control.tf([1.0, 0.5], [1.0, -1.5, 0.7], dt=1))
-    with pytest.warns(UserWarning, match=r"a\[0\] == 1: a holds a1..an"):
+    with pytest.raises(ValueError, match=r"a\[0\] == 1 in a = \[1.0, -1.5, 0.7\]: a holds a1..an.*a_full=True"):
         ipilc.Carima(a=den[0][0], b=num[0][0])
+    full = ipilc.Carima(a=den[0][0], b=num[0][0], a_full=True)
+    np.testing.assert_array_equal(full.a, [-1.5, 0.7])
+    assert repr(ipilc.Carima([1.0, 1.0], [1.0], a_full=True)) == "Carima(a=[1.0, 1.0], a_full=True, b=[1.0])"
 
 
 def test_to_control_without_python_control_names_the_extra(monkeypatch):

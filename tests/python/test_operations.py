@@ -465,16 +465,19 @@ def test_float32_takes_noise_and_a_recorded_batch():
     "kw, match",
     [
         (dict(noise=np.zeros((2, T))), r"noise must have shape \(2, 101\)"),
-        (dict(noise=np.full((2, T + 1), np.nan)), "the measurement noise must be finite.*in noise"),
+        (
+            dict(noise=np.full((2, T + 1), np.nan)),
+            r"the measurement noise must be finite.*; first at noise\[0, 0\] = nan \(at most",
+        ),
         (dict(initial_batch=(np.zeros(T - 1), np.zeros(T + 1))), r"initial_batch u0 must have shape \(100,\)"),
         (dict(initial_batch=(np.zeros(T), np.zeros(T))), r"initial_batch y0 must have shape \(101,\)"),
         (
             dict(initial_batch=(np.zeros(T), np.full(T + 1, np.nan))),
-            "the batch memory .* must be finite.*initial_batch",
+            r"the batch memory .* must be finite.*; first at initial_batch y0\[0\] = nan",
         ),
         (
             dict(initial_batch=(np.full(T, np.inf), np.zeros(T + 1))),
-            "the batch memory .* must be finite.*initial_batch",
+            r"the batch memory .* must be finite.*; first at initial_batch u0\[0\] = inf",
         ),
     ],
 )

@@ -399,9 +399,11 @@ def test_weights_are_made_exactly_symmetric():
         ipilc.IPILC(MODEL, Q=np.triu(np.ones((4, 4))))
 
 
-def test_fixed_reference_ignores_lambda0():
-    res = ipilc.IPILC(MODEL).run(TASK, 2, reference="fixed", lambda0=5.0)
+def test_fixed_reference_keeps_its_reference_and_refuses_a_lambda0_it_would_ignore():
+    res = ipilc.IPILC(MODEL).run(TASK, 2, reference="fixed", lambda0=_core.defaults["lambda0"])
     np.testing.assert_array_equal(res.reference[0], res.reference[1])
+    with pytest.raises(ValueError, match=r"^lambda0 = 5.0 has no effect with the fixed reference"):
+        ipilc.IPILC(MODEL).run(TASK, 2, reference="fixed", lambda0=5.0)
 
 
 @pytest.mark.parametrize("cls", [ipilc.IPILC, oracle.IPILC])
