@@ -196,7 +196,7 @@ ipilc::Tuning<To> as(const ipilc::Tuning<double>& t) {
 }
 template <class To>
 ipilc::Settings<To> as(const ipilc::Settings<double>& s) {
-  return {s.reference, To(s.lambda0), s.start, To(s.divergence)};
+  return {s.reference, To(s.lambda0), s.start, To(s.divergence), s.window, To(s.tolerance), To(s.growth)};
 }
 template <class To>
 ipilc::RlsSettings<To> as(const ipilc::RlsSettings<double>& r) {

@@ -42,7 +42,14 @@ inline void expose_checks(py::module_& m) {
       .value("applied", ipilc::Status::applied)
       .value("unbounded", ipilc::Status::unbounded)
       .value("diverging", ipilc::Status::diverging)
-      .value("not_ready", ipilc::Status::not_ready);
+      .value("not_ready", ipilc::Status::not_ready)
+      .value("batch_open", ipilc::Status::batch_open)
+      .value("no_batch", ipilc::Status::no_batch)
+      .value("batch_over", ipilc::Status::batch_over)
+      .value("batch_incomplete", ipilc::Status::batch_incomplete)
+      .value("rising", ipilc::Status::rising)
+      .value("stalled", ipilc::Status::stalled)
+      .value("supervision", ipilc::Status::supervision);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
       "check_range",
@@ -101,6 +108,9 @@ inline void expose_checks(py::module_& m) {
   defaults["initial_covariance"] = ipilc::Defaults::initial_covariance;
   defaults["min_information"] = ipilc::Defaults::min_information;
   defaults["divergence"] = ipilc::Defaults::divergence;
+  defaults["window"] = ipilc::Defaults::window;
+  defaults["tolerance"] = ipilc::Defaults::tolerance;
+  defaults["growth"] = ipilc::Defaults::growth;
   m.attr("defaults") = defaults;
   m.attr("max_N") = ipilc::max_N;
   m.attr("max_M") = ipilc::max_M;

@@ -61,7 +61,7 @@ class Online {
   Index relaxed() const { return ctl_.relaxed(); }
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
-  bool diverging() const { return ctl_.batch_status() == ipilc::Status::diverging; }  // the last ended batch
+  ipilc::Status verdict() const { return ctl_.batch_status(); }  // of the last ended batch
   double level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
   Index T() const { return task_.T; }
@@ -103,7 +103,7 @@ inline void expose_online(py::module_& m) {
       .def_property_readonly("open", &Online::open)
       .def_property_readonly("relaxed", &Online::relaxed)
       .def_property_readonly("faults", &Online::faults)
-      .def_property_readonly("diverging", &Online::diverging)
+      .def_property_readonly("verdict", &Online::verdict)
       .def_property_readonly("level", &Online::level)
       .def_property_readonly("time", &Online::time)
       .def_property_readonly("T", &Online::T)

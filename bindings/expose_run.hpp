@@ -153,6 +153,7 @@ py::dict run(const RunArgs& in) {
   if (actuator) u_plant.emplace(std::vector<py::ssize_t>{keep, T});
   py::array_t<Index> faults(iterations), relaxed(iterations);
   Index diverged_at = 0;
+  std::vector<ipilc::Status> verdicts(static_cast<size_t>(iterations), ipilc::Status::ok);
   Scalar level = 0;
   // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
   // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
@@ -178,7 +179,8 @@ py::dict run(const RunArgs& in) {
                                   y_plant ? y_plant->mutable_data() : nullptr,
                                   &diverged_at,
                                   u_plant ? u_plant->mutable_data() : nullptr,
-                                  relaxed.mutable_data()};
+                                  relaxed.mutable_data(),
+                                  verdicts.data()};
   std::optional<Adaptation<Scalar>> adapt;
   Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
   if (rls) adapt.emplace(Adaptation<Scalar>{*rls, models.mutable_data()});
@@ -206,6 +208,9 @@ py::dict run(const RunArgs& in) {
   out["relaxed"] = batches(relaxed);
   if (u_plant) out["u_plant"] = rows(*u_plant);  // the input the actuator applied (u: the batch memory)
   out["diverged_at"] = diverged_at;
+  py::array_t<int> verdict(ran);  // batch_status() after each batch run, as ints of _core.Status
+  for (Index k = 0; k < ran; ++k) verdict.mutable_at(k) = static_cast<int>(verdicts[static_cast<size_t>(k)]);
+  out["verdicts"] = verdict;
   out["level"] = level;
   out["y"] = rows(y);
   out["u"] = rows(u);

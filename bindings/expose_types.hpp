@@ -16,17 +16,24 @@ inline void expose_types(py::module_& m) {
       .value("memory", ipilc::Start::memory);
 
   using Settings = ipilc::Settings<double>;
-  py::class_<Settings>(m, "Settings", "ipilc::Settings: reference, lambda0, start, divergence (Defaults).")
-      .def(py::init([](ipilc::ReferenceMode reference, double lambda0, ipilc::Start start, double divergence) {
-             return Settings{reference, lambda0, start, divergence};
+  py::class_<Settings>(m, "Settings",
+                       "ipilc::Settings: reference, lambda0, start, divergence, the supervisor's window, tolerance "
+                       "and growth (Defaults).")
+      .def(py::init([](ipilc::ReferenceMode reference, double lambda0, ipilc::Start start, double divergence,
+                       Index window, double tolerance, double growth) {
+             return Settings{reference, lambda0, start, divergence, window, tolerance, growth};
            }),
            py::kw_only(), py::arg("reference") = ipilc::ReferenceMode::updating,
            py::arg("lambda0") = ipilc::Defaults::lambda0, py::arg("start") = ipilc::Start::rest,
-           py::arg("divergence") = ipilc::Defaults::divergence)
+           py::arg("divergence") = ipilc::Defaults::divergence, py::arg("window") = ipilc::Defaults::window,
+           py::arg("tolerance") = ipilc::Defaults::tolerance, py::arg("growth") = ipilc::Defaults::growth)
       .def_readwrite("reference", &Settings::reference)
       .def_readwrite("lambda0", &Settings::lambda0)
       .def_readwrite("start", &Settings::start)
       .def_readwrite("divergence", &Settings::divergence)
+      .def_readwrite("window", &Settings::window)
+      .def_readwrite("tolerance", &Settings::tolerance)
+      .def_readwrite("growth", &Settings::growth)
       .def("check", &Settings::check);
 
   using Model = ipilc::Carima<double>;

@@ -30,6 +30,8 @@ const char* const usage_text =
     "options:\n"
     "  --iterations K [30]  --float  --csv FILE  --initial-reference smooth|linear|zero [smooth]\n"
     "  --seed S [1] (eq. 27's generator)  --divergence F [1000] (the divergence guard's factor, > 1; inf: off)\n"
+    "  --window W [10] --tolerance E [1e-6] --growth G [10] (the supervisor: W rising batches past G times\n"
+    "  the best E_p, or W batches of still inputs, while E_p > E sum y_r^2; W = 0: off)\n"
     "  --fault-samples T1,..,Tj --fault-iteration K [--fault-value nan|inf|-inf [nan]]\n"
     "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
     "  --u-min X --u-max X (u_min <= u <= u_max)  --du-max X (|u(t,k) - u(t-1,k)| <= du_max, u(-1,k) = 0)\n"
@@ -37,8 +39,9 @@ const char* const usage_text =
     "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
-    "line on stderr, one for each iteration with relaxed bounds, and one for the first iteration the\n"
-    "divergence guard flags; --csv FILE: a header and k,t,y,u,r,w for t = 0..T of every iteration\n"
+    "line on stderr, one for each iteration with relaxed bounds, one for the first iteration the\n"
+    "divergence guard or the supervisor's growth flags, one for the first it finds stalled; --csv FILE: a header and "
+    "k,t,y,u,r,w for t = 0..T of every iteration\n"
     "(u: the input applied, inside the limits).\n"
     "exit status: 0 done, 2 bad flag or value.\n";
 
@@ -168,9 +171,17 @@ int execute(const Spec& spec, const char* csv_path) {
                    "(v_max relaxed first, then du_max)\n",
                    int(k + 1), int(sim.relaxed()[size_t(k)]));
   }
-  if (sim.diverged_at())  // the core's divergence guard (Controller::batch_status), once
-    std::fprintf(stderr, "firmware_sim: iteration %d: %s\n", int(sim.diverged_at()),
-                 ipilc::message(ipilc::Status::diverging));
+  // The core's divergence guard and supervisor (Controller::batch_status): the first batch that
+  // diverged or rose, and the first that stalled, once each.
+  bool grew = false, stalled = false;
+  for (Index k = 0; k < sim.iterations(); ++k) {
+    const ipilc::Status v = sim.verdicts()[size_t(k)];
+    bool& seen = v == ipilc::Status::stalled ? stalled : grew;
+    if (v != ipilc::Status::ok && !seen) {
+      seen = true;
+      std::fprintf(stderr, "firmware_sim: iteration %d: %s\n", int(k + 1), ipilc::message(v));
+    }
+  }
   if (csv) {
     // y: the outputs the controller kept (at a failed measurement, y(t,k-1)); r: the reference used
     // in iteration k; u(T) does not exist (conventions §1) and is written as nan; w: the disturbance.
@@ -256,6 +267,17 @@ const Flag flags[] = {
      [](const char* v, Options& o) { return parse_double(v, o.spec.initial_covariance); }},
     {"--divergence", "a number", Flag::option,
      [](const char* v, Options& o) { return parse_double(v, o.spec.settings.divergence); }},
+    {"--window", "an integer in 0..1000000", Flag::option,
+     [](const char* v, Options& o) {
+       int w = 0;
+       const bool ok = parse_int(v, 0, 1000000, w);
+       o.spec.settings.window = w;
+       return ok;
+     }},
+    {"--tolerance", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.settings.tolerance); }},
+    {"--growth", "a number", Flag::option,
+     [](const char* v, Options& o) { return parse_double(v, o.spec.settings.growth); }},
     {"--iterations", "an integer in 1..1000000", Flag::option,
      [](const char* v, Options& o) { return parse_int(v, 1, 1000000, o.spec.iterations); }},
     {"--csv", "a file name", Flag::option, [](const char* v, Options& o) { return (o.csv = v) != nullptr; }},
@@ -390,6 +412,9 @@ int main(int argc, char** argv) {
     s.abort_iteration = spec.abort_iteration;
     s.abort_sample = spec.abort_sample;
     s.settings.divergence = spec.settings.divergence;
+    s.settings.window = spec.settings.window;
+    s.settings.tolerance = spec.settings.tolerance;
+    s.settings.growth = spec.settings.growth;
     s.u_min = spec.u_min;
     s.u_max = spec.u_max;
     s.du_max = spec.du_max;

@@ -149,6 +149,7 @@ class Simulation {
         errors_(K_),
         faults_(K_),
         relaxed_(K_),
+        verdicts_(K_, ipilc::Status::ok),
         Y_(keep_ * (T_ + 1)),
         U_(keep_ * T_),
         R_(keep_ * (T_ + 1)),
@@ -190,6 +191,7 @@ class Simulation {
   const std::vector<Index>& faults() const { return faults_; }
   // Per iteration: the samples whose bounds were relaxed (Controller::relaxed; 0 without limits).
   const std::vector<Index>& relaxed() const { return relaxed_; }
+  const std::vector<ipilc::Status>& verdicts() const { return verdicts_; }  // batch_status() after each batch
   // Row k-1 (iteration k), row-major: y, r (T+1 values), u (T values), w (T+1 values, if eq. 27).
   const std::vector<Scalar>& y() const { return Y_; }
   const std::vector<Scalar>& u() const { return U_; }
@@ -208,6 +210,7 @@ class Simulation {
     ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
                               at(R_, T_ + 1),         keep_ ? count : 0,      nullptr,        &diverged};
     rec.relaxed = relaxed_.data() + first;
+    rec.verdicts = verdicts_.data() + first;
     ipilc::RunOptions<Scalar> options;
     if (spec_.eq27) options.disturbance = w_.data() + first * (T_ + 1);
     ipilc::run(ctl_, sensor_, count, rec, options);
@@ -265,8 +268,9 @@ class Simulation {
       limits_[i] = *given[i] ? ipilc::bound_in<Scalar>(**given[i], i) : Scalar(0);
       *bounds[i] = ipilc::Bound<Scalar>{*given[i] ? &limits_[i] : nullptr, *given[i] ? 1 : 0};
     }
-    const ipilc::Settings<Scalar> settings{s.settings.reference, Scalar(s.settings.lambda0), ipilc::Start::rest,
-                                           Scalar(s.settings.divergence)};
+    const ipilc::Settings<Scalar> settings{
+        s.settings.reference, Scalar(s.settings.lambda0),   ipilc::Start::rest,       Scalar(s.settings.divergence),
+        s.settings.window,    Scalar(s.settings.tolerance), Scalar(s.settings.growth)};
     return ctl_.setup(model_, tuning, task, batch, settings, s.bounded() ? &constraints_ : nullptr,
                       s.adapt ? &rls : nullptr);
   }
@@ -292,6 +296,7 @@ class Simulation {
   std::vector<Scalar> y_, u_, r_, undo_, values_;
   std::vector<Scalar> errors_;
   std::vector<Index> faults_, relaxed_;
+  std::vector<ipilc::Status> verdicts_;
   std::vector<Scalar> Y_, U_, R_, w_;
   Scalar limits_[4] = {};  // u_min, u_max, du_max, v_max as given (constraints_ views them)
   ipilc::Constraints<Scalar> constraints_{};

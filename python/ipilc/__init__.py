@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, NamedTuple
 from ._core import paper_cases
 from .adaptive import RLS
 from .constraints import Actuator, Constraints
-from .controller import IPILC, DivergenceWarning, Online
+from .controller import IPILC, DivergenceWarning, Online, StallWarning, Supervisor
 from .model import Carima, PointToPoint
 from .results import BatchResult, Result
 from .state import State
@@ -25,6 +25,8 @@ __all__ = [
     "Online",
     "Result",
     "DivergenceWarning",
+    "StallWarning",
+    "Supervisor",
     "BatchResult",
     "State",
     "RLS",

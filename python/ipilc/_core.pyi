@@ -42,7 +42,15 @@ class Status:
     unbounded: ClassVar[Status]
     diverging: ClassVar[Status]
     not_ready: ClassVar[Status]
+    batch_open: ClassVar[Status]
+    no_batch: ClassVar[Status]
+    batch_over: ClassVar[Status]
+    batch_incomplete: ClassVar[Status]
+    rising: ClassVar[Status]
+    stalled: ClassVar[Status]
+    supervision: ClassVar[Status]
     __members__: ClassVar[dict[str, Status]]
+    def __init__(self, value: int) -> None: ...
     @property
     def name(self) -> str: ...
     def __int__(self) -> int: ...
@@ -58,13 +66,17 @@ class _Defaults(TypedDict):
     initial_covariance: float
     min_information: float
     divergence: float
+    window: int
+    tolerance: float
+    growth: float
 
 class _RunOutput(TypedDict, total=False):
     errors: npt.NDArray[np.floating[Any]]
     faults: npt.NDArray[np.int64]
     relaxed: npt.NDArray[np.int64]  # samples per batch whose bounds were relaxed
     u_plant: npt.NDArray[np.floating[Any]]  # only with an actuator: the input it applied
-    diverged_at: int  # the first batch the divergence guard flagged, 0 for none
+    diverged_at: int  # the first batch the divergence guard flagged (or rising), 0 for none
+    verdicts: npt.NDArray[np.int32]  # batch_status() after each batch run, as ints of Status
     level: float  # the guard's level after the run (Controller::level)
     y: npt.NDArray[np.floating[Any]]
     u: npt.NDArray[np.floating[Any]]
@@ -118,8 +130,19 @@ class Settings:
     lambda0: float
     start: Start
     divergence: float
+    window: int
+    tolerance: float
+    growth: float
     def __init__(
-        self, *, reference: ReferenceMode = ..., lambda0: float = ..., start: Start = ..., divergence: float = ...
+        self,
+        *,
+        reference: ReferenceMode = ...,
+        lambda0: float = ...,
+        start: Start = ...,
+        divergence: float = ...,
+        window: int = ...,
+        tolerance: float = ...,
+        growth: float = ...,
     ) -> None: ...
     def check(self) -> Status: ...
 
@@ -255,7 +278,7 @@ class Online:
     @property
     def faults(self) -> int: ...
     @property
-    def diverging(self) -> bool: ...
+    def verdict(self) -> Status: ...
     @property
     def level(self) -> float: ...
     @property

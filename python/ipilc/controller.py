@@ -22,6 +22,7 @@ from ._checks import (
     check_run,
     check_signal,
     check_start,
+    core,
     integer,
     kept_iterations,
     number,
@@ -39,7 +40,68 @@ from .state import State
 class DivergenceWarning(RuntimeWarning):
     """A run diverges: a batch's E_p rose above the divergence factor times the run's level (``sum
     y_r^2``, or the first E_p if larger), or an input overflowed (the core's guard,
-    ``Controller::batch_status``). Issued once per run or Online."""
+    ``Controller::batch_status``), or E_p rose batch after batch past the supervisor's growth over
+    its best (:class:`Supervisor`). Issued once per run or Online."""
+
+
+class StallWarning(RuntimeWarning):
+    """The learning has stalled: the inputs stood still over the supervisor's window while E_p stayed
+    above its tolerance (:class:`Supervisor`, ``Controller::batch_status``). Issued once per run or
+    Online."""
+
+
+@dataclass(frozen=True)
+class Supervisor:
+    """What the core's supervisor watches beside the divergence guard (``Controller::batch_status``),
+    while E_p is above ``tolerance * sum y_r^2`` (below it the run has converged):
+
+    - **growth**: E_p rose in each of the last `window` batches to more than `growth` times the best
+      E_p so far (a :class:`DivergenceWarning`, ``Result.diverged_at``): a constrained loop, whose
+      inputs cannot overflow, grows so without ever reaching the guard's level;
+    - **stall**: the inputs stood still in each of the last `window` batches (no input moved from
+      the batch before by more than 64 eps times the largest) and E_p did not halve (a
+      :class:`StallWarning`, ``Result.stalled_at``): bounds that keep the targets out of reach, or
+      a model the plant has left.
+
+    The defaults fire on none of the paper's runs, disturbance or noise studies
+    (tests/python/test_supervisor.py); docs/operations.md.
+
+    Parameters
+    ----------
+    window : int, optional
+        Batches in a row (default 10); 0 turns the supervisor off.
+    tolerance : float, optional
+        E_p below ``tolerance * sum y_r^2`` is converged (default 1e-6); finite, >= 0.
+    growth : float, optional
+        The rise over the best E_p that counts as growth (default 10); > 1.
+    """
+
+    window: int = DEFAULTS["window"]
+    tolerance: float = DEFAULTS["tolerance"]
+    growth: float = DEFAULTS["growth"]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "window", integer("window", self.window))
+        object.__setattr__(self, "tolerance", number("tolerance", self.tolerance))
+        object.__setattr__(self, "growth", number("growth", self.growth))
+        core(
+            self._settings(_core.Settings()).check(),
+            f"got window = {self.window}, tolerance = {self.tolerance:g}, growth = {self.growth:g}",
+        )
+
+    def _settings(self, s: _core.Settings) -> _core.Settings:
+        """The core's settings s with this supervisor's."""
+        s.window, s.tolerance, s.growth = self.window, self.tolerance, self.growth
+        return s
+
+
+def check_supervisor(supervisor) -> Supervisor:
+    """The default Supervisor for None, else an ipilc.Supervisor (its values checked when it was made)."""
+    if supervisor is None:
+        return Supervisor()
+    if not isinstance(supervisor, Supervisor):
+        raise TypeError(f"supervisor must be an ipilc.Supervisor or None, got {type(supervisor).__name__}")
+    return supervisor
 
 
 @dataclass(frozen=True)
@@ -68,15 +130,38 @@ class Gains:
     cv: np.ndarray
 
 
-def warn_divergence(k: int, ep: float, level: float, divergence: float, stacklevel: int) -> None:
-    """The one DivergenceWarning of a run or an Online: batch k, its E_p, and the core's level."""
+def warn_verdict(verdict, k: int, ep: float, level: float, divergence: float, sup: Supervisor, stacklevel: int):
+    """The one DivergenceWarning (diverging or rising) or StallWarning of a run or an Online: batch k,
+    its E_p, and what the core compared it with."""
+    if verdict == _core.Status.stalled:
+        text = (
+            f"batch {k}: the learning has stalled at E_p = {ep:.3g}: the inputs stood still for {sup.window} "
+            f"batches while E_p stayed above {sup.tolerance:g} times sum y_r^2; bounds may keep the targets out of "
+            "reach, or the model may be too far from the plant"
+        )
+        warnings.warn(text, StallWarning, stacklevel=stacklevel)
+        return
+    if verdict == _core.Status.rising:
+        text = (
+            f"batch {k} diverges: E_p = {ep:.3g} rose in each of the last {sup.window} batches, to more than "
+            f"{sup.growth:g} times the best E_p so far"
+        )
+    else:
+        text = (
+            f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
+            "larger of sum y_r^2 and the first E_p), or an input overflowed"
+        )
     warnings.warn(
-        f"batch {k} diverges: E_p = {ep:.3g}, above {divergence:g} times the guard's level {level:.3g} (the "
-        f"larger of sum y_r^2 and the first E_p), or an input overflowed; check the model against the plant "
-        f"(ipilc.analysis.convergence) or lower the gains",
+        text + "; check the model against the plant (ipilc.analysis.convergence) or lower the gains",
         DivergenceWarning,
         stacklevel=stacklevel,
     )
+
+
+def _first(verdicts: np.ndarray, *which) -> int | None:
+    """The first batch (1-based) whose verdict is one of `which`, or None."""
+    hit = np.flatnonzero(np.isin(verdicts, [int(w) for w in which]))
+    return int(hit[0]) + 1 if hit.size else None
 
 
 class IPILC:
@@ -219,6 +304,7 @@ class IPILC:
         divergence: float = DEFAULTS["divergence"],
         on_divergence: str = "warn",
         actuator: Actuator | None = None,
+        supervisor: Supervisor | None = None,
     ) -> Result:
         """Run batches of IPILC against a simulated CARIMA plant.
 
@@ -270,20 +356,24 @@ class IPILC:
             overflowed, or its E_p exceeds this factor times ``sum y_r^2`` (the E_p of no output at
             all), or times the run's first E_p if that is larger. inf: only an overflow counts.
         on_divergence : {'warn', 'stop', 'ignore'}, optional
-            At the first diverging batch: issue a :class:`DivergenceWarning` (default), stop the run
-            there (the result ends with that batch; also warns), or neither. It is recorded in
-            ``Result.diverged_at`` in every case.
+            At the first diverging (or rising) batch: issue a :class:`DivergenceWarning` (default),
+            stop the run there (the result ends with that batch; also warns), or neither. It is
+            recorded in ``Result.diverged_at`` in every case. A stall is a :class:`StallWarning`
+            unless 'ignore', never a stop (``Result.stalled_at``).
         actuator : Actuator, optional
             A saturating, rate-limited actuator before the plant, unknown to the controller;
             ``Result.u`` is what it applied. With its ``feedback`` the controller learns from the
             applied input (anti-windup); without, from its own command (``Result.u_commanded``).
+        supervisor : Supervisor, optional
+            What the core watches beside the guard: growth against the best E_p and a stall
+            (default ``Supervisor()``; ``Supervisor(window=0)`` turns it off).
 
         Returns
         -------
         Result
             ``errors`` (E_p of every batch from the measured output, eq. 25), ``y``, ``u``,
             ``reference``, ``y_measured`` of the kept batches, ``faults``, ``state``,
-            ``diverged_at``; ``k`` numbers the kept rows; with `adapt`, ``models`` and
+            ``diverged_at``, ``stalled_at``; ``k`` numbers the kept rows; with `adapt`, ``models`` and
             ``adaptation``. ``plot()`` and ``to_pandas()``.
 
         Raises
@@ -318,6 +408,7 @@ class IPILC:
         check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
         check_adapt(adapt)
         divergence = check_divergence(divergence, on_divergence)
+        sup = check_supervisor(supervisor)
         actuator = check_actuator(actuator)
         stop = on_divergence == "stop"
         # float32: the core casts its double inputs and checks every value again (what is finite in
@@ -326,7 +417,7 @@ class IPILC:
             self.model._as_core(),
             self._tuning(),
             task._as_core(),
-            settings(reference, lam, divergence),
+            sup._settings(settings(reference, lam, divergence)),
             initial_reference=start.reference,
             iterations=iterations,
             keep=kept,
@@ -342,12 +433,14 @@ class IPILC:
             float32=np.dtype(dtype) == np.float32,
         )
         diverged = int(out["diverged_at"]) or None
+        stalled = _first(out["verdicts"], _core.Status.stalled)
         if diverged is not None and stop:  # the batches after it were not run
             iterations = diverged
-        if diverged is not None and on_divergence != "ignore":
-            warn_divergence(
-                start.iteration + diverged, out["errors"][diverged - 1], out["level"], divergence, stacklevel=3
-            )
+        for k in (diverged, stalled):
+            if k is not None and on_divergence != "ignore":
+                verdict = _core.Status(int(out["verdicts"][k - 1]))
+                ep = out["errors"][k - 1]
+                warn_verdict(verdict, start.iteration + k, ep, out["level"], divergence, sup, stacklevel=3)
         end = (
             None
             if adapt is not None
@@ -382,6 +475,7 @@ class IPILC:
             models=models,
             adaptation=adaptation,
             diverged_at=None if diverged is None else start.iteration + diverged,
+            stalled_at=None if stalled is None else start.iteration + stalled,
             relaxed=out["relaxed"],
             u_commanded=commanded,
         )
@@ -397,6 +491,7 @@ class IPILC:
         adapt: RLS | None = None,
         divergence: float = DEFAULTS["divergence"],
         on_divergence: str = "warn",
+        supervisor: Supervisor | None = None,
     ) -> Online:
         """A per-sample controller for a real plant, with the same numbers as :meth:`run`.
 
@@ -419,8 +514,11 @@ class IPILC:
         divergence : float, optional
             As in :meth:`run`: the divergence guard's factor (default 1e3).
         on_divergence : {'warn', 'stop', 'ignore'}, optional
-            At the first diverging batch, ``end_batch`` warns (default); 'stop' also makes the next
-            ``begin_batch`` raise RuntimeError; 'ignore' only records it (``Online.diverged_at``).
+            At the first diverging (or rising) batch, ``end_batch`` warns (default); 'stop' also
+            makes the next ``begin_batch`` raise RuntimeError; 'ignore' only records it
+            (``Online.diverged_at``). A stall warns unless 'ignore' (``Online.stalled_at``).
+        supervisor : Supervisor, optional
+            As in :meth:`run`.
 
         Returns
         -------
@@ -448,6 +546,7 @@ class IPILC:
             adapt,
             divergence,
             on_divergence,
+            check_supervisor(supervisor),
         )
 
 
@@ -484,11 +583,15 @@ class Online:
         The divergence guard's factor (see :meth:`IPILC.run`).
     on_divergence : {'warn', 'stop', 'ignore'}, optional
         What the first diverging batch does (see :meth:`IPILC.online`).
+    supervisor : Supervisor, optional
+        What the core watches beside the guard (see :class:`Supervisor`).
 
     Attributes
     ----------
     diverged_at : int or None
-        The first batch the divergence guard flagged, or None.
+        The first batch the divergence guard flagged or the supervisor found rising, or None.
+    stalled_at : int or None
+        The first batch the supervisor found stalled, or None.
     """
 
     def __init__(
@@ -501,8 +604,9 @@ class Online:
         adapt: RLS | None = None,
         divergence: float = DEFAULTS["divergence"],
         on_divergence: str = "warn",
+        supervisor: Supervisor | None = None,
     ):
-        self._begin(ctl, task, reference, lambda0, start, adapt, divergence, on_divergence)
+        self._begin(ctl, task, reference, lambda0, start, adapt, divergence, on_divergence, supervisor)
 
     def _begin(
         self,
@@ -514,16 +618,19 @@ class Online:
         adapt: RLS | None = None,
         divergence: float = DEFAULTS["divergence"],
         on_divergence: str = "warn",
+        supervisor: Supervisor | None = None,
         diverged_at: int | None = None,
+        stalled_at: int | None = None,
     ) -> None:
         self.task = task
         self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
+        self._supervisor = check_supervisor(supervisor)
         self._c = _core.Online(
             ctl.model._as_core(),
             ctl._tuning(),
             task._as_core(),
-            settings(reference, lambda0, self._divergence),
+            self._supervisor._settings(settings(reference, lambda0, self._divergence)),
             initial_reference=start.reference,
             u0=start.u0,
             y0=start.y0,
@@ -531,7 +638,7 @@ class Online:
             adapt=None if adapt is None else adapt._as_core(),
         )
         self.iteration = start.iteration  # batches ended so far
-        self.diverged_at = diverged_at
+        self.diverged_at, self.stalled_at = diverged_at, stalled_at
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
@@ -641,10 +748,15 @@ class Online:
         try:
             ep = self._c.end_batch(y)  # RuntimeError before all T steps of an open batch
             self.iteration += 1
-            if self._c.diverging and self.diverged_at is None:
-                self.diverged_at = self.iteration
-                if self._on_divergence != "ignore":
-                    warn_divergence(self.iteration, ep, self._c.level, self._divergence, stacklevel=3)
+            verdict = self._c.verdict
+            growing = verdict in (_core.Status.diverging, _core.Status.rising)
+            for first, seen in (("diverged_at", growing), ("stalled_at", verdict == _core.Status.stalled)):
+                if seen and getattr(self, first) is None:
+                    setattr(self, first, self.iteration)
+                    if self._on_divergence != "ignore":
+                        warn_verdict(
+                            verdict, self.iteration, ep, self._c.level, self._divergence, self._supervisor, stacklevel=3
+                        )
             return ep
         finally:
             self._lock.release()
@@ -711,7 +823,9 @@ class Online:
             "state": self.state(),
             "divergence": self._divergence,
             "on_divergence": self._on_divergence,
+            "supervisor": self._supervisor,
             "diverged_at": self.diverged_at,
+            "stalled_at": self.stalled_at,
         }
 
     def __setstate__(self, d: dict) -> None:
@@ -725,7 +839,9 @@ class Online:
             None,
             d.get("divergence", DEFAULTS["divergence"]),
             d.get("on_divergence", "warn"),
+            d.get("supervisor"),
             d.get("diverged_at"),
+            d.get("stalled_at"),
         )
 
     @property

@@ -147,8 +147,10 @@ class Result(BatchResult):
         (estimates whose gains could not be formed); None without adaptation.
     diverged_at : int or None
         The first batch k the divergence guard flagged (E_p above ``divergence`` times ``sum
-        y_r^2``, or the first E_p if larger; or an input overflow), or None. With
-        ``on_divergence='stop'`` the run ended there.
+        y_r^2``, or the first E_p if larger; or an input overflow) or the supervisor found rising
+        (:class:`Supervisor`), or None. With ``on_divergence='stop'`` the run ended there.
+    stalled_at : int or None
+        The first batch k the supervisor found stalled (:class:`Supervisor`), or None.
     relaxed : ndarray of int, shape (iterations,)
         Samples of each batch whose bounds admitted no solution and were relaxed (``v_max`` first,
         then ``du_max``; :class:`Constraints`); zeros without constraints.
@@ -164,6 +166,7 @@ class Result(BatchResult):
     models: list | None = None
     adaptation: dict | None = None
     diverged_at: int | None = None
+    stalled_at: int | None = None
     relaxed: np.ndarray | None = None
     u_commanded: np.ndarray | None = None
 

@@ -211,6 +211,77 @@ void check_overflow_is_divergence() {
   CHECK(ctl.batch_status() == ipilc::Status::ok);  // a verdict per batch
 }
 
+// The supervisor beside the guard (Controller::batch_status): a stall where bounds keep the target
+// out of reach, growth below the guard's level, neither on a run that converges, and its settings' rule.
+void check_supervisor() {
+  const int times[1] = {3};
+  const double target[1] = {10.0};
+  const ipilc::Task<double> task{times, target, 1, 5};
+  std::vector<double> y(6), u(5), r(6, 0.0);
+  const ipilc::Batch<double> batch(y.data(), u.data(), r.data(), 5);
+  ipilc::Carima<double> model;
+  model.a = Eigen::VectorXd::Constant(1, -0.5);
+  model.b = Eigen::VectorXd::Constant(1, 1.0);
+  const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(2, 2) * 5.0, Eigen::MatrixXd::Identity(1, 1)};
+  const double u_max = 1.0;  // y(3) <= 1 + 0.5 + 0.25 < 10: the target is out of reach
+  ipilc::Constraints<double> bounds;
+  bounds.u_max = ipilc::Bound<double>{&u_max, 1};
+  ipilc::Controller<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::QpLimiter> ctl;
+  ipilc::CarimaPlant<double> plant(model);
+  const auto batch_on = [&](auto&& measure) {
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < 5; ++t) plant.input(ctl.step(measure(t, plant.output(0.0))));
+    ctl.end_batch(measure(5, plant.output(0.0)));
+    return ctl.batch_status();
+  };
+  const auto as_is = [](Index, double v) { return v; };
+  CHECK(ctl.setup(model, tuning, task, batch, {}, &bounds) == ipilc::Status::ok);
+  Index stalled_at = 0;
+  for (Index k = 1; k <= 40; ++k) {
+    const ipilc::Status v = batch_on(as_is);
+    CHECK(v == ipilc::Status::ok || v == ipilc::Status::stalled);
+    if (v == ipilc::Status::stalled && stalled_at == 0) stalled_at = k;
+  }
+  // The inputs reach u_max and stay: a stall once they have stood still for the window.
+  CHECK(stalled_at > ipilc::Defaults::window && stalled_at < 30);
+  ipilc::Settings<double> off;
+  off.window = 0;
+  CHECK(ctl.setup(model, tuning, task, batch, off, &bounds) == ipilc::Status::ok);
+  for (Index k = 1; k <= 40; ++k) CHECK(batch_on(as_is) == ipilc::Status::ok);
+
+  // Without bounds the target is reached: no verdict.
+  CHECK(ctl.setup(model, tuning, task, batch, {}, nullptr) == ipilc::Status::ok);
+  for (Index k = 1; k <= 40; ++k) CHECK(batch_on(as_is) == ipilc::Status::ok);
+
+  // Growth: a sensor whose error at t = 3 grows by 1.5 each batch, from 0.01; E_p = 1e-4 1.5^(2k)
+  // stays far below the guard's level (1e3 sum y_r^2 = 1e5) for these 25 batches, and rises in
+  // every one: rising from the batch whose E_p passes growth times the best, after `window` rises.
+  CHECK(ctl.setup(model, tuning, task, batch, {}, nullptr) == ipilc::Status::ok);
+  double drift = 0.01;
+  Index rising_at = 0;
+  for (Index k = 1; k <= 25; ++k, drift *= 1.5) {
+    const ipilc::Status v = batch_on([&](Index t, double v) { return t == 3 ? target[0] - drift : v; });
+    CHECK(v == ipilc::Status::ok || v == ipilc::Status::rising);
+    if (v == ipilc::Status::rising && rising_at == 0) rising_at = k;
+  }
+  CHECK(rising_at == ipilc::Defaults::window + 1);  // rises from batch 2 on; 1.5^20 > 10 long before
+  CHECK(ctl.level() == 100.0);                      // the guard never fired: its level is sum y_r^2
+
+  ipilc::Settings<double> bad;
+  bad.window = -1;
+  CHECK(bad.check() == ipilc::Status::supervision);
+  bad = {};
+  bad.tolerance = std::numeric_limits<double>::quiet_NaN();
+  CHECK(bad.check() == ipilc::Status::supervision);
+  bad.tolerance = std::numeric_limits<double>::infinity();
+  CHECK(bad.check() == ipilc::Status::supervision);
+  bad = {};
+  bad.growth = 1.0;
+  CHECK(bad.check() == ipilc::Status::supervision);
+  CHECK(ctl.setup(model, tuning, task, batch, bad, nullptr) == ipilc::Status::supervision);
+}
+
 int main() {
   // The guards are live: an Eigen allocation and an operator new under them are caught.
   const long news = heap_news;
@@ -249,6 +320,7 @@ int main() {
     check_divergence<float>(pc);
   }
   check_overflow_is_divergence();
+  check_supervisor();
   check_adaptive<float>(ipilc::paper_cases[1]);
 
   // m = 1, fixed sizes: the instantiation without past inputs agrees with the dynamic one.

@@ -461,15 +461,22 @@ def bound_flags(bounds: dict) -> list[str]:
     return [a for name, v in bounds.items() for a in (f"--{name.replace('_', '-')}", repr(v))]
 
 
-def python_bounded(args: list[str], bounds: dict, K: int, dtype=np.float64) -> ipilc.Result:
+def python_bounded(args: list[str], bounds: dict, K: int, dtype=np.float64, **kw) -> ipilc.Result:
     constraints = ipilc.Constraints(**bounds)
     if args[:1] == ["--case"]:
         pc = ipilc.paper_case(args[1])
         ctl = ipilc.IPILC(pc.model, **pc.tuning, constraints=constraints)
-        return ctl.run(pc.task, iterations=K, lambda0=pc.lambda0, dtype=dtype)
+        return ctl.run(pc.task, iterations=K, lambda0=pc.lambda0, dtype=dtype, **kw)
     c = FLAG_CASE
     ctl = ipilc.IPILC(ipilc.Carima(c["a"], c["b"]), N=c["N"], M=c["M"], Q=c["Q"], S=c["S"], constraints=constraints)
-    return ctl.run(ipilc.PointToPoint(c["times"], c["values"], c["T"]), iterations=K, lambda0=c["lambda0"], dtype=dtype)
+    task = ipilc.PointToPoint(c["times"], c["values"], c["T"])
+    return ctl.run(task, iterations=K, lambda0=c["lambda0"], dtype=dtype, **kw)
+
+
+def stalled_of(stderr: str) -> int | None:
+    """The iteration firmware_sim's stderr names as the first stalled one (the core's supervisor)."""
+    found = re.findall(r"iteration (\d+): the learning has stalled", stderr)
+    return int(found[0]) if found else None
 
 
 def relaxed_of(stderr: str, K: int) -> np.ndarray:
@@ -525,9 +532,11 @@ def test_bounded_case_float_agrees_to_float_accuracy(fwsim, tmp_path, case):
     run = Run(fwsim, [*args, *bound_flags(bounds), "--iterations", str(K), "--float"], tmp_path, case)
     s = 4 if args[0] == "--case" else len(FLAG_CASE["times"])
     for dtype in (np.float32, np.float64):
-        res = python_bounded(args, bounds, K, dtype=dtype)
+        res = python_bounded(args, bounds, K, dtype=dtype, on_divergence="ignore")
         tol = np.sqrt(s) * 2 * ULPS * EPS32 * max(1.0, np.abs(res.y).max())
         assert np.abs(np.sqrt(run.errors) - np.sqrt(res.errors)).max() <= tol, dtype
+        if dtype == np.float32:  # the same core in float: the same supervisor's verdict
+            assert stalled_of(run.stderr) == res.stalled_at
     assert np.abs(run.y - res.y).max() > 0  # float is not double
     assert_within_bounds(run.u, bounds, np.float32)
 

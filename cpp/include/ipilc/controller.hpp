@@ -81,6 +81,7 @@ class Controller {
     t_ = 0;
     next_critical_ = 0;
     ep_ = 0;
+    move_ = size_ = 0;
     s_.counts = StepCounts{};
     u_last_ = up_last_ = 0;
     verdict_ = Status::ok;
@@ -100,8 +101,11 @@ class Controller {
       undo_[T + 1 + t] = s_.batch->r[t];
       undo_[2 * (T + 1) + t] = s_.batch->u[t];
     }
-    if (t > 0 && s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
-      s_.v[0] = s_.batch->u[t - 1] - up_last_;  // the free response remembers it
+    if (t > 0) {
+      if (s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
+        s_.v[0] = s_.batch->u[t - 1] - up_last_;                                    // the free response remembers it
+      settle(t - 1);
+    }
     const bool measured = measure(t, y);
     const Index NN = s_.gains.k.rows();
     const Index h = NN < s_.batch->T - t ? NN : s_.batch->T - t;  // N_t = min(N, T - t)
@@ -152,6 +156,7 @@ class Controller {
   Scalar end_batch(Scalar y) {
     if (!s_.batch || t_ != s_.batch->T) return std::numeric_limits<Scalar>::quiet_NaN();
     if (s_.batch->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
+    settle(t_ - 1);
     measure(s_.batch->T, y);
     t_ = s_.batch->T + 1;
     open_ = false;
@@ -167,6 +172,14 @@ class Controller {
   // a large disturbance or a bad start as often as an unstable loop). Else ok. A NaN E_p (a lost
   // critical measurement) is a fault, not divergence. Two comparisons per batch; the run goes on
   // unless the caller stops it.
+  // Beside the guard, the supervisor (Settings::window, tolerance, growth), for what the level
+  // misses, while E_p is above tolerance * sum y_r^2 (below it the run has converged):
+  // Status::rising when E_p rose in each of the last `window` batches to more than `growth` times
+  // the best E_p so far (a constrained loop whose inputs cannot overflow grows so); Status::stalled
+  // when the inputs stood still (Tolerances::still) in each of the last `window` batches while E_p
+  // did not fall by Defaults::stall_fall (bounds that keep the targets out of reach, a model the
+  // plant has left). Divergence first, then growth, then a stall; a window of 0 turns both off.
+  // Counted from setup; a few comparisons per batch and two per step.
   Status batch_status() const { return verdict_; }
   Scalar level() const { return level_; }  // the guard's level: sum y_r^2, or the first E_p if larger
 
@@ -246,6 +259,11 @@ class Controller {
     judged_ = false;
     level_ = 0;
     for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
+    window_ = settings.window;
+    growth_ = settings.growth;
+    floor_ = settings.tolerance * level_;
+    last_ep_ = best_ = std::numeric_limits<Scalar>::infinity();
+    rises_ = still_ = 0;
     begin_batch();
     open_ = false;  // between batches; step() works at once all the same
     return Status::ok;
@@ -270,6 +288,32 @@ class Controller {
     if (!judged_ && ep_ > level_) level_ = ep_;  // the first finite E_p since setup
     if (judged_ && level_ > 0 && ep_ > factor_ * level_) verdict_ = Status::diverging;
     judged_ = true;
+    supervise();
+  }
+
+  // The supervisor (batch_status): growth against the best E_p so far, then a stall.
+  void supervise() {
+    rises_ = ep_ > last_ep_ ? rises_ + 1 : 0;
+    last_ep_ = ep_;
+    if (ep_ < best_) best_ = ep_;
+    const bool above = ep_ > floor_;
+    if (!above || move_ > Scalar(Tolerances::still) * std::numeric_limits<Scalar>::epsilon() * size_)
+      still_ = 0;
+    else if (still_++ == 0)
+      ep_still_ = ep_;  // E_p of the first still batch
+    if (window_ == 0 || verdict_ != Status::ok || !above) return;
+    if (rises_ >= window_ && ep_ > growth_ * best_)
+      verdict_ = Status::rising;
+    else if (still_ >= window_ && ep_ > Scalar(Defaults::stall_fall) * ep_still_)
+      verdict_ = Status::stalled;
+  }
+
+  // Sample t's input is final (commanded, or applied): how far the batch's inputs moved from the
+  // last batch's, and how large they are, for the supervisor's still batch.
+  void settle(Index t) {
+    const Scalar u = std::abs(s_.batch->u[t]), move = std::abs(s_.batch->u[t] - up_last_);
+    if (move > move_) move_ = move;
+    if (u > size_) size_ = u;
   }
 
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
@@ -317,6 +361,10 @@ class Controller {
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether
   // a finite E_p has set it, the verdict.
   Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
+  // The supervisor: its settings (floor_ = tolerance * sum y_r^2), the batch's largest input move and
+  // input, the run's last and best E_p, the batches rising and still in a row, E_p when they got still.
+  Index window_ = Defaults::window, rises_ = 0, still_ = 0;
+  Scalar growth_ = Scalar(Defaults::growth), floor_ = 0, move_ = 0, size_ = 0, last_ep_ = 0, best_ = 0, ep_still_ = 0;
   bool judged_ = false, open_ = false;
   Status verdict_ = Status::ok;
 };

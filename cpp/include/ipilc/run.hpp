@@ -19,9 +19,10 @@ struct Record {
   Scalar* r;       // keep x (T+1): the reference used in that iteration
   Index keep;
   Scalar* y_plant = nullptr;     // keep x (T+1), or null: the plant's own output, before the noise
-  Index* diverged_at = nullptr;  // or null: the first iteration 1..K the guard judged diverging, else 0
+  Index* diverged_at = nullptr;  // or null: the first iteration 1..K judged diverging or rising, else 0
   Scalar* u_plant = nullptr;     // keep x T, or null: the input the actuator applied (run's actuator)
   Index* relaxed = nullptr;      // iterations, or null: samples whose bounds were relaxed (conventions §10)
+  Status* verdicts = nullptr;  // iterations, or null: batch_status() after each batch (ok, diverging, rising, stalled)
 };
 
 // The row of a Record that batch k (0-based) of a run of `iterations` writes, or < 0 (not kept). With
@@ -36,7 +37,7 @@ inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
 // K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t]: disturbance is the equation error of eq. (1),
 // through 1/A; noise is added to the measurement only, what a sensor does (the controller gets
 // y + noise, the plant runs on). stop: end the run after the first batch the divergence guard
-// judges diverging (batch_status); the last kept row then holds that batch (rows of iterations not
+// judges diverging or rising (batch_status); the last kept row then holds that batch (rows of iterations not
 // run are not written). actuator: the plant gets the command through it (Actuator::apply), and with
 // its feedback the controller is told what was applied (Controller::applied).
 template <class Scalar>
@@ -106,7 +107,9 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
       VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
       VectorMap<Scalar>(out.u + row * T, T) = b.u;
     }
-    if (ctl.batch_status() == Status::diverging) {
+    const Status verdict = ctl.batch_status();
+    if (out.verdicts) out.verdicts[k] = verdict;
+    if (verdict == Status::diverging || verdict == Status::rising) {
       if (out.diverged_at && *out.diverged_at == 0) *out.diverged_at = k + 1;
       if (stop) break;
     }

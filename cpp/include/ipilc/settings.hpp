@@ -2,6 +2,8 @@
 // named defaults, checked once by setup.
 #pragma once
 
+#include <limits>
+
 #include "ipilc/types.hpp"
 
 namespace ipilc {
@@ -24,12 +26,20 @@ struct Settings {
   // The divergence guard (Controller::batch_status): a batch whose E_p exceeds this factor times
   // the run's level is diverging; > 1, inf: only an overflowing input is.
   Scalar divergence = Scalar(Defaults::divergence);
+  // The supervisor (Controller::batch_status): its window in batches (0: off), the tolerance on
+  // E_p relative to sum y_r^2 below which a run is converged, and the growth over the best E_p.
+  Index window = Defaults::window;
+  Scalar tolerance = Scalar(Defaults::tolerance);
+  Scalar growth = Scalar(Defaults::growth);
 
   // The rules: lambda0 in (-2, 0) for the updating reference (eqs. 7-8: the reference moves toward
-  // the output only there), then the guard's factor > 1.
+  // the output only there), then the guard's factor > 1, then the supervisor's.
   Status check() const {
     if (reference == ReferenceMode::updating && !(lambda0 > Scalar(-2) && lambda0 < Scalar(0))) return Status::lambda0;
     if (!(divergence > Scalar(1))) return Status::divergence;
+    if (window < 0 || !(tolerance >= Scalar(0) && tolerance < std::numeric_limits<Scalar>::infinity()) ||
+        !(growth > Scalar(1)))
+      return Status::supervision;
     return Status::ok;
   }
 };

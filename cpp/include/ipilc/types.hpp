@@ -76,6 +76,11 @@ struct Defaults {
   // The divergence guard (Controller::guard): a batch whose E_p exceeds this factor times the run's
   // level (sum y_r^2, or the first E_p if larger) is diverging.
   static constexpr double divergence = 1e3;
+  // The supervisor beside it (Controller::batch_status, docs/operations.md): over `window` batches,
+  // a stall is inputs that stay still while E_p, above tolerance * sum y_r^2, does not fall by
+  // `stall_fall`; growth is E_p rising batch after batch to more than `growth` times its best.
+  static constexpr int window = 10;
+  static constexpr double tolerance = 1e-6, growth = 10.0, stall_fall = 0.5;
 };
 
 // The core's numerical allowances, each a count of machine epsilons (or of iterations) with its
@@ -97,6 +102,9 @@ struct Tolerances {
   // An empty link of the feasibility chain whose ends cross by at most qp_crossing times their
   // rounding errors is rounding, not a conflict of bounds.
   static constexpr int qp_crossing = 2;
+  // A batch's inputs are still (the supervisor's stall) when none moved from the last batch's by
+  // more than `still` eps times the largest of them: rounding, not learning.
+  static constexpr int still = 64;
 };
 
 // What a check found; the core never throws, it reports. message() is the one text of each rule:
@@ -141,6 +149,10 @@ enum class Status : int {
   no_batch,          // step() or end_batch() with no batch open
   batch_over,        // step() after all T steps of the batch
   batch_incomplete,  // end_batch() before all T steps of the batch
+  // The supervisor (Controller::batch_status), beside diverging: end_batch's verdicts, and its settings' rule.
+  rising,       // E_p rose batch after batch over the window, past Settings::growth times the best E_p so far
+  stalled,      // the inputs stood still over the window while E_p stayed above the tolerance
+  supervision,  // Settings: window < 0, tolerance not finite or < 0, growth not > 1
 };
 
 // The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
@@ -236,6 +248,15 @@ inline const char* message(Status s) {
       return "all T steps of the batch are taken: end it with end_batch(y(T))";
     case Status::batch_incomplete:
       return "the batch needs all T steps (t = 0..T-1) first";
+    case Status::rising:
+      return "the run diverges: E_p rose in every batch of the supervisor's window, to more than its growth factor "
+             "times the best E_p so far";
+    case Status::stalled:
+      return "the learning has stalled: the inputs stood still over the supervisor's window while E_p stayed above "
+             "its tolerance times sum y_r^2 (bounds the targets cannot be reached within, or a model too far from "
+             "the plant)";
+    case Status::supervision:
+      return "the supervisor needs window >= 0 (0: off), a finite tolerance >= 0 and a growth factor > 1";
   }
   return "unknown status";
 }
