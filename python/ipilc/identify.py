@@ -180,9 +180,11 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     ------
     ValueError
         If the data hold a NaN or inf (it says where), there are too few samples for the
-        parameters, or the regressors are rank-deficient (data that do not determine the model:
-        a zero input, data constant from the first sample, or orders too high for the data). A
-        step from rest does determine it.
+        parameters, the regressors are rank-deficient (data that do not determine the model:
+        a zero input, data constant from the first sample, or orders too high for the data), or
+        y does not vary over t >= 1 (no response to the input; compare's fit undefined). A step
+        from rest does determine the model, unless the plant settles within one sample (its
+        outputs are then constant from t = 1).
 
     Examples
     --------
@@ -213,6 +215,7 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
             "do not determine a model of these orders (a zero input, data constant from the first "
             "sample, or orders too high for the data); use a richer input or lower orders"
         )
+    _varying("y's differences" if increments else "y", ys)
     theta_s, *_ = np.linalg.lstsq(Phis, target, rcond=None)
     theta = theta_s / scale
     resid = target - Phi @ theta
@@ -237,6 +240,19 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     )
 
 
+def _varying(name: str, ys: list[np.ndarray]) -> None:
+    """ValueError unless the outputs vary over t >= 1: a constant y shows no response to the input,
+    and compare's fit (its spread about the mean) is undefined."""
+    y = np.concatenate([yb[1:] for yb in ys])
+    if not y.size:
+        raise ValueError(f"{name} has no sample t >= 1 to compare with")
+    if y.min() == y.max():
+        raise ValueError(
+            f"{name} does not vary over t >= 1 (every sample is {y[0]:g}): it shows no response to the "
+            "input, and compare's fit is undefined; record the response to a varying input"
+        )
+
+
 def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
     """MATLAB compare's fit (percent) of the simulated model over all batches, t >= 1."""
     err, dev = [], []
@@ -249,7 +265,7 @@ def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
         err.append(yb[1:] - sim[1:])
         dev.append(yb[1:] - mean)
     num, den = np.linalg.norm(np.concatenate(err)), np.linalg.norm(np.concatenate(dev))
-    return float(100.0 * (1.0 - num / den)) if den > 0 else float("nan")
+    return float(100.0 * (1.0 - num / den))  # den > 0: the outputs vary (_varying)
 
 
 @dataclass(frozen=True)
@@ -304,13 +320,16 @@ def select_order(
     Raises
     ------
     ValueError
-        If no point of the grid can be fitted, or the criterion needs data that were not given.
+        If no point of the grid can be fitted, the criterion needs data that were not given, or
+        the validation outputs do not vary over t >= 1 (their fit is undefined).
     """
     if criterion not in ("aic", "validation"):
         raise ValueError(f"criterion must be 'aic' or 'validation', got {criterion!r}")
     if criterion == "validation" and validation is None:
         raise ValueError("criterion='validation' needs validation=(u_val, y_val), batches not used for the fit")
     val = _data(validation[0], validation[1], bool(increments)) if validation is not None else None
+    if val is not None:
+        _varying("validation y's differences" if increments else "validation y", val[1])
     rows: list[dict[str, Any]] = []
     fits: list[tuple[ArxResult, float]] = []
     for a, b, d in product(na, nb, delay):
