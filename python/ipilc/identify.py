@@ -26,6 +26,9 @@ from .model import Carima
 
 __all__ = ["ArxResult", "arx", "select_order", "OrderTable"]
 
+_TINY = np.finfo(float).tiny  # the smallest normal float, 2.2e-308
+_SMALLEST_UNIT = np.sqrt(_TINY)  # 1.5e-154: a parameter's unit below it, its variance underflows
+
 
 @dataclass(frozen=True)
 class ArxResult:
@@ -47,13 +50,14 @@ class ArxResult:
         MATLAB ``compare``'s fit in percent, of the model simulated from the inputs (not one step
         ahead): ``100 (1 - ||y - y_sim|| / ||y - mean(y)||)``, pooled over every sample t >= 1 of
         every batch (``compare`` gives one per experiment); with ``increments=True``, of the
-        differences.
+        differences. -inf where the simulated model overflows (an unstable fit).
     na, nb, delay : int
         The orders and the dead time.
     rows : int
         The number of equations (samples t >= 1 of every batch used).
     rss : float
-        The residual sum of squares.
+        The residual sum of squares: inf (or 0) where it leaves the float range, for sigma beyond
+        about 1e154 (or below 1e-154); sigma, the covariance and aic do not.
     increments : bool
         Whether it was fitted on the differences of consecutive batches.
     """
@@ -77,8 +81,11 @@ class ArxResult:
 
     @property
     def aic(self) -> float:
-        """Akaike's criterion, ``rows log(RSS / rows) + 2 (na + nb)``."""
-        return float(self.rows * np.log(max(self.rss, np.finfo(float).tiny) / self.rows) + 2 * (self.na + self.nb))
+        """Akaike's criterion, ``rows log(RSS / rows) + 2 (na + nb)``, with ``RSS = sigma^2 (rows - na - nb)``
+        in logarithms (so it holds where RSS leaves the float range; an exact fit counts as RSS = 2.2e-308)."""
+        p = self.na + self.nb
+        log_rss = 2 * np.log(self.sigma) + np.log(self.rows - p) if self.sigma > 0 else np.log(_TINY)
+        return float(self.rows * (log_rss - np.log(self.rows)) + 2 * p)
 
     def __repr__(self) -> str:
         return (
@@ -127,9 +134,30 @@ def _data(u, y, increments: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
             raise ValueError("increments=True needs at least two batches (it fits their differences)")
         if len({b.size for b in us}) > 1 or len({b.size for b in ys}) > 1:
             raise ValueError("increments=True needs batches of one length (the differences are taken sample by sample)")
-        us = [us[k] - us[k - 1] for k in range(1, len(us))]
-        ys = [ys[k] - ys[k - 1] for k in range(1, len(ys))]
+        with np.errstate(over="ignore"):
+            us = [us[k] - us[k - 1] for k in range(1, len(us))]
+            ys = [ys[k] - ys[k - 1] for k in range(1, len(ys))]
+        for name, rows in (("u", us), ("y", ys)):
+            for k, b in enumerate(rows):
+                bad = np.flatnonzero(~np.isfinite(b))
+                if bad.size:
+                    raise ValueError(
+                        f"{name}'s differences overflow between batches {k} and {k + 1} "
+                        f"at t = {int(bad[0])} ({b[bad[0]]})"
+                    )
+    _normal("u's differences" if increments else "u", us)
+    _normal("y's differences" if increments else "y", ys)
     return us, ys
+
+
+def _normal(name: str, rows: list[np.ndarray]) -> None:
+    """ValueError when a signal's largest magnitude is subnormal: its samples have lost precision."""
+    peak = max((float(np.max(np.abs(b))) for b in rows if b.size), default=0.0)
+    if 0 < peak < _TINY:
+        raise ValueError(
+            f"{name} is below the normal float range: its largest magnitude {peak:.3g} is under {_TINY:.3g}, "
+            "so its samples have lost precision; rescale it"
+        )
 
 
 def _regressors(ub: np.ndarray, yb: np.ndarray, na: int, nb: int, delay: int) -> np.ndarray:
@@ -205,10 +233,16 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
             f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
             f"record more or longer batches, or lower the orders"
         )
-    scale = np.linalg.norm(Phi, axis=0)  # columns to unit norm: the rank test is blind to units
-    scale[scale == 0] = 1.0
-    Phis = Phi / scale
-    s = np.linalg.svd(Phis, compute_uv=False)
+    # Columns, then the target, to unit norm, each divided first by its largest magnitude (the norm
+    # of raw data overflows beyond 1e154 and underflows below 1e-154): theta = theta_s * unit, and
+    # the rank test, the solve and sigma are blind to the data's units.
+    peak = np.max(np.abs(Phi), axis=0)
+    peak[peak == 0] = 1.0  # a zero column stays zero: the rank test refuses it
+    Phi /= peak
+    norm = np.linalg.norm(Phi, axis=0)
+    norm[norm == 0] = 1.0
+    Phi /= norm
+    U, s, Vt = np.linalg.svd(Phi, full_matrices=False)
     if s[-1] <= 1e-10 * s[0]:
         raise ValueError(
             f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the data "
@@ -216,20 +250,22 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
             "sample, or orders too high for the data); use a richer input or lower orders"
         )
     _varying("y's differences" if increments else "y", ys)
-    theta_s, *_ = np.linalg.lstsq(Phis, target, rcond=None)
-    theta = theta_s / scale
-    resid = target - Phi @ theta
-    rss = float(resid @ resid)
+    ty = float(np.max(np.abs(target)))
+    tn = float(np.linalg.norm(target / ty))
+    ts = target / ty / tn
+    theta_s = Vt.T @ ((U.T @ ts) / s)
+    resid = ts - Phi @ theta_s
+    rss_s = float(resid @ resid)
     dof = rows - p
-    sigma2 = rss / dof
-    cov = sigma2 * np.linalg.inv(Phis.T @ Phis) / np.outer(scale, scale)
+    cov_s = rss_s / dof * (Vt.T / s**2) @ Vt  # sigma^2 (Phi' Phi)^-1, from the SVD
+    theta, cov, sigma, rss = _unscaled(theta_s, cov_s, rss_s, dof, ty, tn, peak, norm, na)
     model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]])
     fit = _fit(model, us, ys)
     return ArxResult(
         model=model,
         parameters=theta,
         covariance=cov,
-        sigma=float(np.sqrt(sigma2)),
+        sigma=sigma,
         fit=fit,
         na=na,
         nb=nb,
@@ -238,6 +274,44 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
         rss=rss,
         increments=bool(increments),
     )
+
+
+def _unscaled(
+    theta_s: np.ndarray,
+    cov_s: np.ndarray,
+    rss_s: float,
+    dof: int,
+    ty: float,
+    tn: float,
+    peak: np.ndarray,
+    norm: np.ndarray,
+    na: int,
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """theta, its covariance, sigma and RSS in the data's units (theta = theta_s (ty / peak) (tn / norm)).
+
+    ValueError when the data's scales put a parameter, its variance or sigma beyond the float range;
+    RSS alone may leave it (inf, or 0, for sigma beyond about 1e154, or below 1e-154).
+    """
+    with np.errstate(over="ignore"):
+        unit = (ty / peak) * (tn / norm)
+        theta = theta_s * unit
+        cov = cov_s * np.outer(unit, unit)
+        sigma = ty * (tn * np.sqrt(rss_s / dof))
+        rss = sigma**2 * dof
+    ok = np.isfinite(theta) & np.all(np.isfinite(cov), axis=0) & (unit >= _SMALLEST_UNIT)
+    if not ok.all():
+        j = int(np.flatnonzero(~ok)[0])
+        log_unit = np.log10(ty) + np.log10(tn) - np.log10(peak[j]) - np.log10(norm[j])
+        order = round(log_unit + (np.log10(abs(theta_s[j])) if theta_s[j] else 0.0))
+        name, sig, ratio = (f"a{j + 1}", "y", "y(t)/y(t-i)") if j < na else (f"b{j - na + 1}", "u", "y/u")
+        raise ValueError(
+            f"the data's scales put {name} of order 1e{order:+d} (|y| up to {ty:.3g}, |{sig}| up to "
+            f"{peak[j]:.3g}): a parameter and its variance must be floats, so identification needs "
+            f"{ratio} within about 1e-154..1e+154; rescale u or y"
+        )
+    if not np.isfinite(sigma):
+        raise ValueError(f"y's scale (up to {ty:.3g}) puts sigma beyond the float range; rescale y")
+    return theta, cov, float(sigma), float(rss)
 
 
 def _varying(name: str, ys: list[np.ndarray]) -> None:
@@ -254,18 +328,22 @@ def _varying(name: str, ys: list[np.ndarray]) -> None:
 
 
 def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
-    """MATLAB compare's fit (percent) of the simulated model over all batches, t >= 1."""
-    err, dev = [], []
-    mean = np.concatenate([yb[1:] for yb in ys]).mean()
+    """MATLAB compare's fit (percent) of the simulated model over all batches, t >= 1, in units of
+    y's largest sample (so that no norm overflows or underflows); -inf where the simulation overflows."""
+    sims = []
     for ub, yb in zip(us, ys):
         T = yb.size - 1
         uu = np.zeros(T)
         uu[: min(T, ub.size)] = ub[:T]
-        sim = model.simulate(uu)
-        err.append(yb[1:] - sim[1:])
-        dev.append(yb[1:] - mean)
-    num, den = np.linalg.norm(np.concatenate(err)), np.linalg.norm(np.concatenate(dev))
-    return float(100.0 * (1.0 - num / den))  # den > 0: the outputs vary (_varying)
+        sims.append(model.simulate(uu)[1:])
+    sim = np.concatenate(sims)
+    if not np.all(np.isfinite(sim)):
+        return -np.inf
+    y = np.concatenate([yb[1:] for yb in ys])
+    unit = np.max(np.abs(y))  # > 0: the outputs vary (_varying)
+    with np.errstate(over="ignore"):
+        yn, sn = y / unit, sim / unit
+        return float(100.0 * (1.0 - np.linalg.norm(yn - sn) / np.linalg.norm(yn - yn.mean())))
 
 
 @dataclass(frozen=True)

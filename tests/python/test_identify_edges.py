@@ -30,3 +30,53 @@ def test_select_order_names_validation_outputs_that_do_not_vary():
     U, Y = noisy()
     with pytest.raises(ValueError, match=r"validation y does not vary over t >= 1 \(every sample is 2\)"):
         identify.select_order(U, Y, na=(2,), nb=(2,), delay=(0,), validation=(U, np.full((3, 81), 2.0)))
+
+
+# Scaling u and y by s rounds every sample once (2^-53 relative): the regressors, column-scaled, are
+# those of s = 1 to that rounding, so the parameters and sigma move by about cond(regressors) x 1e-16
+# (measured: under 3e-15 here; rtol 1e-12 leaves a factor of 300) and the covariance, through the
+# residual sum (5% of the outputs), by under 3e-13 (rtol 1e-10); the fit, in percent, by 6e-14.
+@pytest.mark.parametrize("s", [1e-300, 1e-150, 1e150, 1e200, 1e300])
+def test_identification_is_scale_invariant(s):
+    U, Y = noisy()
+    ref = identify.arx(U, Y, na=2, nb=2)
+    res = identify.arx(s * U, s * Y, na=2, nb=2)
+    np.testing.assert_allclose(res.parameters, ref.parameters, rtol=1e-12)
+    np.testing.assert_allclose(res.model.b, ref.model.b, rtol=1e-12)
+    np.testing.assert_allclose(res.covariance, ref.covariance, rtol=1e-10)
+    assert res.sigma == pytest.approx(s * ref.sigma, rel=1e-12)
+    assert res.fit == pytest.approx(ref.fit, abs=1e-9)
+    assert res.aic == pytest.approx(ref.aic + 2 * res.rows * np.log(s), rel=1e-12)  # shifted alike at every order
+
+
+@pytest.mark.parametrize("su, sy", [(1e-50, 1e100), (1e100, 1e-50), (1.0, 1e-140), (1e-300, 1e-300 * 1e150)])
+def test_b_scales_with_y_over_u_and_a_does_not_change(su, sy):
+    U, Y = noisy()
+    ref = identify.arx(U, Y, na=2, nb=2)
+    res = identify.arx(su * U, sy * Y, na=2, nb=2)
+    g = sy / su
+    np.testing.assert_allclose(res.parameters[:2], ref.parameters[:2], rtol=1e-12)
+    np.testing.assert_allclose(res.parameters[2:], g * ref.parameters[2:], rtol=1e-12)
+    np.testing.assert_allclose(res.std, np.r_[1, 1, g, g] * ref.std, rtol=1e-10)
+    assert res.fit == pytest.approx(ref.fit, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    "su, sy, match",
+    [
+        (1e-300, 1.0, r"b1 of order 1e\+300 .* y/u within about 1e-154\.\.1e\+154"),  # its variance overflows
+        (1e200, 1e-200, r"b1 of order 1e-400 .* y/u within about 1e-154\.\.1e\+154"),  # b underflows
+        (1.0, 1e-320, r"y is below the normal float range: its largest magnitude \S+e-31\d is under 2\.23e-308"),
+        (1e-315, 1e-315, r"u is below the normal float range"),
+    ],
+)
+def test_scales_out_of_the_float_range_are_named(su, sy, match):
+    U, Y = noisy()
+    with pytest.raises(ValueError, match=match):
+        identify.arx(su * U, sy * Y, na=2, nb=2)
+
+
+def test_differences_that_overflow_are_named():
+    U = np.array([np.full(20, 1e308), np.full(20, -1e308)])
+    with pytest.raises(ValueError, match=r"u's differences overflow between batches 0 and 1 at t = 0 \(-inf\)"):
+        identify.arx(U, U, na=1, nb=1, increments=True)
