@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _checks
 from ._checks import integer, real_array
 from .model import Carima
 
@@ -28,6 +29,7 @@ __all__ = ["ArxResult", "arx", "select_order", "OrderTable"]
 
 _TINY = np.finfo(float).tiny  # the smallest normal float, 2.2e-308
 _SMALLEST_UNIT = np.sqrt(_TINY)  # 1.5e-154: a parameter's unit below it, its variance underflows
+_REGRESSOR_COPIES = 3  # the regressor, LAPACK's copy of it and the SVD's U, while arx solves
 
 
 @dataclass(frozen=True)
@@ -193,7 +195,7 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     y : array_like
         The outputs, laid out as u; each batch as long as its u, or one sample longer.
     na, nb : int
-        The orders of A and B (>= 1).
+        The orders of A and B (>= 1; na, and delay + nb, at most the longest batch's samples t >= 1).
     delay : int, optional
         Extra dead time in samples (B = q^-(delay+1) (b1 + b2 q^-1 + ..)); default 0.
     increments : bool, optional
@@ -208,7 +210,10 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     ------
     ValueError
         If the data hold a NaN or inf (it says where), there are too few samples for the
-        parameters, the regressors are rank-deficient (data that do not determine the model:
+        parameters, a lag reaches back beyond the longest batch, the regressor would not fit in this
+        machine's memory (these three before it is built), the data's scales put a parameter or
+        its variance beyond the float range (y/u outside about 1e-154..1e154, or subnormal data),
+        the regressors are rank-deficient (data that do not determine the model:
         a zero input, data constant from the first sample, or orders too high for the data), or
         y does not vary over t >= 1 (no response to the input; compare's fit undefined). A step
         from rest does determine the model, unless the plant settles within one sample (its
@@ -224,15 +229,9 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     """
     na, nb, delay = _orders(na, nb, delay)
     us, ys = _data(u, y, bool(increments))
+    rows, p = _sizes(ys, na, nb, delay), na + nb
     Phi = np.vstack([_regressors(ub, yb, na, nb, delay) for ub, yb in zip(us, ys)])
     target = np.concatenate([yb[1:] for yb in ys])
-    p = na + nb
-    rows = target.size
-    if rows <= p:
-        raise ValueError(
-            f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
-            f"record more or longer batches, or lower the orders"
-        )
     # Columns, then the target, to unit norm, each divided first by its largest magnitude (the norm
     # of raw data overflows beyond 1e154 and underflows below 1e-154): theta = theta_s * unit, and
     # the rank test, the solve and sigma are blind to the data's units.
@@ -274,6 +273,40 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
         rss=rss,
         increments=bool(increments),
     )
+
+
+def _sizes(ys: list[np.ndarray], na: int, nb: int, delay: int) -> int:
+    """The number of equations, once the rules that need no regressor hold (ValueError otherwise,
+    before anything is built): more equations than parameters, every lag reaching into the longest
+    batch, and the regressor within this machine's memory."""
+    rows = sum(max(yb.size - 1, 0) for yb in ys)
+    longest = max(max(yb.size - 1, 0) for yb in ys)  # the most equations (samples t >= 1) of one batch
+    p = na + nb
+    if rows <= p:
+        raise ValueError(
+            f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
+            f"record more or longer batches, or lower the orders"
+        )
+    if na > longest:
+        raise ValueError(
+            f"na = {na} reaches back beyond the longest batch ({longest} samples t >= 1): y(t - na) is "
+            f"zero in every equation; na in 1..{longest}"
+        )
+    if delay + nb > longest:
+        room = f"delay in 0..{longest - nb}" if nb <= longest else f"nb at most {longest} even with no delay"
+        raise ValueError(
+            f"delay = {delay} with nb = {nb} reaches back beyond the longest batch ({longest} samples "
+            f"t >= 1): u(t - delay - nb) is zero in every equation; delay + nb must be at most {longest}, so {room}"
+        )
+    need = _REGRESSOR_COPIES * np.dtype(float).itemsize * rows * p
+    have = _checks.PHYSICAL_MEMORY
+    if have is not None and need > have:
+        raise ValueError(
+            f"{rows} equations x {p} parameters need {need / 2**30:.3g} GiB for the regressor "
+            f"({_REGRESSOR_COPIES} copies while it is solved), more than this machine's {have / 2**30:.3g} GiB; "
+            "fit fewer or shorter batches, or lower the orders"
+        )
+    return rows
 
 
 def _unscaled(

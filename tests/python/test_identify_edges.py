@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ipilc
-from ipilc import identify
+from ipilc import _checks, identify
 
 PLANT = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 
@@ -80,3 +80,51 @@ def test_differences_that_overflow_are_named():
     U = np.array([np.full(20, 1e308), np.full(20, -1e308)])
     with pytest.raises(ValueError, match=r"u's differences overflow between batches 0 and 1 at t = 0 \(-inf\)"):
         identify.arx(U, U, na=1, nb=1, increments=True)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(delay=2**70), r"delay = 1180591620717411303424 with nb = 2 .* delay in 0\.\.78"),
+        (dict(delay=79), r"delay = 79 with nb = 2 .* delay in 0\.\.78"),
+        (dict(na=81), r"na = 81 reaches back beyond the longest batch .* na in 1\.\.80"),
+        (dict(nb=100), r"delay = 0 with nb = 100 .* at most 80"),
+    ],
+)
+def test_orders_and_delays_beyond_the_batches_are_named(kw, match):
+    U, Y = noisy(K=4)  # 80 samples t >= 1 a batch, 320 equations
+    with pytest.raises(ValueError, match=match):
+        identify.arx(U, Y, **{"na": 2, "nb": 2, **kw})
+
+
+def test_select_order_reports_a_delay_beyond_the_batches():
+    U, Y = noisy()
+    table = identify.select_order(U, Y, na=(2,), nb=(2,), delay=(0, 2**70))
+    assert table.best.delay == 0
+    assert "delay = 1180591620717411303424" in table.rows[-1]["error"]
+
+
+@pytest.fixture
+def unbuilt(monkeypatch):
+    """Fails a test in which arx builds a regressor."""
+
+    def built(*args):
+        raise AssertionError("the regressor was built before the orders were checked")
+
+    monkeypatch.setattr(identify, "_regressors", built)
+
+
+def test_too_high_orders_are_refused_before_the_regressor_is_built(unbuilt):
+    """Before: na = 100000 on 950 equations built a 760 MB regressor (39 s) before refusing."""
+    U, Y = noisy(K=10, T=95)
+    with pytest.raises(ValueError, match="too few samples: 950 equations"):
+        identify.arx(U, Y, na=100_000, nb=1)
+    with pytest.raises(ValueError, match="delay = 1180591620717411303424"):
+        identify.arx(U, Y, na=1, nb=1, delay=2**70)
+
+
+def test_a_regressor_beyond_the_machine_s_memory_is_refused_before_it_is_built(unbuilt, monkeypatch):
+    monkeypatch.setattr(_checks, "PHYSICAL_MEMORY", 2**20)  # a machine of 1 MiB
+    U, Y = noisy(K=10, T=95)  # 950 rows x 60 parameters, three copies: 1.3 MiB
+    with pytest.raises(ValueError, match=r"950 equations x 60 parameters need 0\.00127 GiB .* machine's 0\.000977 GiB"):
+        identify.arx(U, Y, na=30, nb=30)
