@@ -576,7 +576,8 @@ def plant_set(
     seed : int or numpy.random.Generator, optional
         For the draws.
     sigma : float, optional
-        With a fitted model: how many standard deviations the draws spread (default 1).
+        With a fitted model: how many standard deviations the draws spread (default 1); finite, > 0,
+        and small enough that every drawn coefficient is a float.
 
     Returns
     -------
@@ -585,8 +586,9 @@ def plant_set(
     Raises
     ------
     ValueError
-        For bounds out of order, a delay that removes more than b's leading zeros, or
-        coefficients (or a fitted model) without samples.
+        For bounds out of order, a delay that removes more than b's leading zeros, coefficients
+        (or a fitted model) without samples, or a sigma that is not finite and > 0 or spreads a
+        drawn coefficient beyond the float range (the message gives the largest sigma that fits).
     """
     rng = np.random.default_rng(seed)
     if isinstance(model, ArxResult):
@@ -598,9 +600,20 @@ def plant_set(
             )
         samples = integer("samples", samples, 1)
         sigma = number("sigma", sigma)
-        if not (np.isfinite(sigma) and sigma > 0):
-            raise ValueError(f"sigma = {sigma} must be finite and > 0")
-        thetas = rng.multivariate_normal(model.parameters, sigma**2 * model.covariance, size=samples)
+        mean, std = model.parameters, model.std
+        unit = np.where(std > 0, std, 1.0)  # drawn in units of each std: NumPy's check of the covariance is absolute
+        corr = model.covariance / np.outer(unit, unit)
+        spread = unit * rng.multivariate_normal(np.zeros_like(mean), corr, size=samples)  # N(0, covariance)
+        with np.errstate(over="ignore", invalid="ignore"):
+            thetas = mean + sigma * spread  # N(mean, sigma^2 covariance), without squaring sigma
+        if not (sigma > 0 and np.all(np.isfinite(thetas))):
+            with np.errstate(divide="ignore", over="ignore"):  # inf: no finite sigma overflows that coefficient
+                limit = np.min((np.finfo(float).max - np.abs(mean)) / np.max(np.abs(spread), axis=0))
+            bound = (
+                f" and at most {limit:.3g} for these draws (beyond, a drawn coefficient overflows; the "
+                f"largest standard deviation is {np.max(std):.3g})"
+            )
+            raise ValueError(f"sigma = {sigma:g} must be finite, > 0" + (bound if np.isfinite(limit) else ""))
         na, dead = model.na, model.delay
         return [Carima(th[:na], np.r_[np.zeros(dead), th[na:]], dt=model.model.dt) for th in thetas]
     if not isinstance(model, Carima):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ipilc
-from ipilc import _checks, identify
+from ipilc import _checks, analysis, identify
 
 PLANT = ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
 
@@ -128,3 +128,43 @@ def test_a_regressor_beyond_the_machine_s_memory_is_refused_before_it_is_built(u
     U, Y = noisy(K=10, T=95)  # 950 rows x 60 parameters, three copies: 1.3 MiB
     with pytest.raises(ValueError, match=r"950 equations x 60 parameters need 0\.00127 GiB .* machine's 0\.000977 GiB"):
         identify.arx(U, Y, na=30, nb=30)
+
+
+def fitted():
+    U, Y = noisy()
+    return identify.arx(U, Y, na=2, nb=2)
+
+
+def test_plant_sets_from_a_fit_refuse_a_spread_that_overflows():
+    """Before: sigma = 1e300 raised OverflowError (sigma**2) even where every drawn coefficient is a float."""
+    fit = fitted()  # parameters near 1, standard deviations near 0.01
+    wide = analysis.plant_set(fit, samples=5, seed=0, sigma=1e300)
+    assert all(np.all(np.isfinite(np.r_[p.a, p.b])) for p in wide)
+    U, Y = noisy()
+    large = identify.arx(1e-100 * U, Y, na=2, nb=2)  # b near 1e100, its standard deviation 1e98
+    with pytest.raises(ValueError, match=r"sigma = 1e\+300 must be finite, > 0 and at most \S+e\+2\d\d for these"):
+        analysis.plant_set(large, samples=5, seed=0, sigma=1e300)
+    for bad in (0.0, -1.0, np.inf, np.nan):
+        with pytest.raises(ValueError, match=f"sigma = {bad:g} must be finite, > 0"):
+            analysis.plant_set(fit, samples=5, seed=0, sigma=bad)
+
+
+def coefficients(plants):
+    return np.array([np.r_[p.a, p.b] for p in plants])
+
+
+def test_plant_sets_from_a_fit_spread_in_proportion_to_sigma():
+    fit = fitted()
+    theta = coefficients(analysis.plant_set(fit, samples=5, seed=0))
+    wide = coefficients(analysis.plant_set(fit, samples=5, seed=0, sigma=1e150))  # far off, every coefficient finite
+    np.testing.assert_allclose(wide, fit.parameters + 1e150 * (theta - fit.parameters), rtol=1e-6)
+
+
+def test_plant_sets_from_a_fit_in_any_units_are_the_same_plants():
+    """Before: b near 1e100 (u in units 1e100 times larger) failed NumPy's absolute check of the
+    covariance (RuntimeWarning: not positive-semidefinite)."""
+    U, Y = noisy()
+    fit, large = identify.arx(U, Y, na=2, nb=2), identify.arx(1e-100 * U, Y, na=2, nb=2)
+    ref = coefficients(analysis.plant_set(fit, samples=50, seed=0))
+    got = coefficients(analysis.plant_set(large, samples=50, seed=0))
+    np.testing.assert_allclose(got, ref * np.r_[1, 1, 1e100, 1e100], rtol=1e-9)
