@@ -210,14 +210,14 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     ------
     ValueError
         If the data hold a NaN or inf (it says where), there are too few samples for the
-        parameters, a lag reaches back beyond the longest batch, the regressor would not fit in this
-        machine's memory (these three before it is built), the data's scales put a parameter or
-        its variance beyond the float range (y/u outside about 1e-154..1e154, or subnormal data),
-        the regressors are rank-deficient (data that do not determine the model:
-        a zero input, data constant from the first sample, or orders too high for the data), or
-        y does not vary over t >= 1 (no response to the input; compare's fit undefined). A step
-        from rest does determine the model, unless the plant settles within one sample (its
-        outputs are then constant from t = 1).
+        parameters, a lag reaches back beyond the longest batch, the regressor would not fit in
+        this machine's memory (these three before it is built), the data's scales put a parameter
+        or its variance beyond the float range (y/u outside about 1e-154..1e154, or subnormal
+        data), the regressors are rank-deficient (data that do not determine the model: a zero
+        input, data constant from the first sample, or orders too high for the data), or y does
+        not vary over t >= 1 (no response to the input; compare's fit undefined). A step from rest
+        does determine the model, unless the plant settles within one sample (its outputs are
+        then constant from t = 1).
 
     Examples
     --------
