@@ -36,9 +36,12 @@ NOISE_WINDOW = slice(10, 50)  # iterations 11-50
 CERT_LAMBDAS = np.linspace(-1.95, -0.05, 39)  # lambda0 for rho(W) of each case
 HEAT_LAMBDAS = np.linspace(-1.9, -0.1, 19)
 HEAT_RATIOS = np.logspace(-2, 4, 13)  # Q/S, with Q = 5: S = 5 / ratio
-# Fig. 7 (beyond the paper): actuator limits at a fraction of the unconstrained run's peak |u| and of
-# its largest sample-to-sample change; the applied-input study over WINDUP_ITERATIONS batches.
-LIMIT_AMPLITUDE, LIMIT_RATE, WINDUP_ITERATIONS = 0.6, 0.6, 150
+# Fig. 7 (beyond the paper): actuator limits at a fraction of the unconstrained run's peak |u| and of its
+# largest sample-to-sample change, over LIMIT_ITERATIONS batches. They bind, and the amplitude is above the
+# smallest one that meets the points at that rate (_needed_amplitude), so the constrained optimum is E_p = 0;
+# why 90 % (at 85 % IPILC's N = 4 moves too late): docs/constraints.md. The unknown-limit study: the same
+# amplitude, over WINDUP_ITERATIONS batches.
+LIMIT_AMPLITUDE, LIMIT_RATE, LIMIT_ITERATIONS, WINDUP_ITERATIONS = 0.9, 0.6, 60, 150
 # The unknown-limit study: (reference, feedback of the applied input; None: the controller is told the limit).
 WINDUP_RUNS = {
     "FR, feedback": ("fixed", True),
@@ -149,21 +152,51 @@ class Certificates:
 @dataclass(frozen=True)
 class LimitRuns:
     """Fig. 7: per case, E_p of unconstrained IPILC-UR, constrained IPILC-UR and the constrained lifted
-    baseline (None when qpsolvers is missing, or a LiftedMatrixError's text), their last inputs and the
-    bounds; and case 2 against an actuator the controller does not know, with and without feedback."""
+    baseline (missing when qpsolvers is, or a LiftedMatrixError's text), their last inputs, the bounds and
+    the smallest |u| that meets the points under them; and case 2 against the same amplitude limit in an
+    actuator the controller does not know, with and without feedback of the applied input."""
 
     bounds: dict[str, tuple[float, float]]  # case -> (u_max = -u_min, du_max)
-    errors: dict[str, dict[str, np.ndarray]]  # case -> method -> E_p(1..K)
-    inputs: dict[str, dict[str, np.ndarray]]  # case -> method -> u(., K)
+    needed: dict[str, float]  # case -> the smallest u_max = -u_min that meets the points under du_max
+    errors: dict[str, dict[str, np.ndarray]]  # case -> method -> E_p(1..LIMIT_ITERATIONS)
+    inputs: dict[str, dict[str, np.ndarray]]  # case -> method -> u(., LIMIT_ITERATIONS)
     lifted: dict[str, str]  # case -> "no error" or why the lifted baseline did not run
     windup: dict[str, np.ndarray]  # WINDUP_RUNS label -> E_p(1..WINDUP); label + "_u": max |u| remembered per batch
+
+
+def _needed_amplitude(model, task: PointToPoint, du_max: float) -> float:
+    """The smallest a such that some input with |u(t)| <= a and |u(t) - u(t-1)| <= du_max (u(-1) = 0)
+    puts the lifted model's output on every point: the linear program min a s.t. G_p u = y_r (HiGHS)."""
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+
+    Gp = baselines.point_rows(model, task)
+    T = task.T
+    eye, ones = sp.identity(T, format="csr"), np.ones((T, 1))
+    D = eye - sp.eye(T, k=-1, format="csr")  # u(t) - u(t-1), u(-1) = 0
+    rows = sp.vstack(  # x = [u; a]: |u(t)| <= a, |u(t) - u(t-1)| <= du_max
+        [sp.hstack([eye, -ones]), sp.hstack([-eye, -ones]), sp.hstack([D, 0 * ones]), sp.hstack([-D, 0 * ones])],
+        format="csr",
+    )
+    lp = linprog(
+        np.r_[np.zeros(T), 1.0],
+        A_ub=rows,
+        b_ub=np.r_[np.zeros(2 * T), np.full(2 * T, du_max)],
+        A_eq=np.c_[Gp, np.zeros(task.s)],
+        b_eq=task.values,
+        bounds=(None, None),
+        method="highs",
+    )
+    if lp.status != 0:
+        raise RuntimeError(f"the amplitude the points need was not found: {lp.message}")
+    return float(lp.x[-1])
 
 
 def limits(cases: dict, iterations: int) -> LimitRuns:
     """Fig. 7: IPILC-UR with actuator limits, against the constrained lifted baseline."""
     from .constraints import Actuator, Constraints
 
-    bounds, errors, inputs, lifted = {}, {}, {}, {}
+    bounds, needed, errors, inputs, lifted = {}, {}, {}, {}, {}
     for key, case in cases.items():
         free = IPILC(case.model, **case.tuning).run(
             case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
@@ -174,7 +207,7 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
         bounded = IPILC(case.model, **case.tuning, constraints=c).run(
             case.task, iterations, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
         )
-        bounds[key] = (amp, rate)
+        bounds[key], needed[key] = (amp, rate), _needed_amplitude(case.model, case.task, rate)
         errors[key] = {"IPILC-UR": free.errors, "IPILC-UR, bounded": bounded.errors}
         inputs[key] = {"IPILC-UR": free.u[-1], "IPILC-UR, bounded": bounded.u[-1]}
         try:
@@ -206,7 +239,7 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
         )
         windup[label] = r.errors
         windup[label + "_u"] = np.abs(r.u if r.u_commanded is None else r.u_commanded).max(axis=1)
-    return LimitRuns(bounds, errors, inputs, lifted, windup)
+    return LimitRuns(bounds, needed, errors, inputs, lifted, windup)
 
 
 def certificates(cases: dict, iterations: int) -> Certificates:
@@ -302,7 +335,7 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
         late=LateRuns(r.errors, float(np.abs(r.y).max()), lifted),
         noise=noise_study(stable, seeds),
         certificates=certificates({"unstable": unstable, "stable": stable}, iterations),
-        limits=limits({"stable": stable, "unstable": unstable}, iterations),
+        limits=limits({"stable": stable, "unstable": unstable}, LIMIT_ITERATIONS),
     )
 
 
@@ -563,79 +596,153 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     save(fig, 8)
     paths.append(out / "fig8_heat.csv")
 
-    # Fig. 7: what actuator limits cost in convergence, and learning from the applied input
-    lim = data.limits
-    fig = Figure(figsize=(13.5, 7.6), layout="constrained")
+    # Fig. 7: what actuator limits cost in convergence, and a limit the controller is not told
+    save(_fig7(data.limits, out), 7)
+    paths += [out / "fig7_inputs.csv", out / "fig7_bounds.csv", out / "fig7_windup.csv"]
+    return paths
+
+
+FIG7_STYLES = {"IPILC-UR": ("C0", "-"), "IPILC-UR, bounded": ("C1", "-"), "lifted QP (OSQP)": ("C2", "--")}
+WINDUP_LOOKS = {
+    "FR, feedback": ("C1", "-"),
+    "FR, no feedback": ("C3", "--"),
+    "UR, feedback": ("C0", "-"),
+    "UR, no feedback": ("C4", "--"),
+    "UR, told the limit": ("k", ":"),
+}
+NOTE_WIDTH = 200  # characters a line of Fig. 7's note (fontsize 8, 13.5 in wide; the tests check that it fits)
+
+
+def _slug(name: str) -> str:
+    return name.replace(", ", "_").replace(" ", "_")
+
+
+def _fig7_note(lim: LimitRuns) -> str:
+    """The note under Fig. 7: what panel (c) shows and why (docs/conventions.md §10), from the data; and
+    why a lifted baseline is missing, in full."""
+    import textwrap
+
+    amp = lim.bounds["stable"][0]
+    w = {label: lim.windup[label][-1] for label in WINDUP_RUNS}
+    wound = lim.windup["FR, no feedback_u"][-1] / amp
+    note = (
+        f"(c, f) The actuator clips the command to |u| <= {amp:.3g}, and the controller is not told. With FR, "
+        f"E_p stops at {w['FR, feedback']:.2g} whether the applied input is reported or not; not reported, the "
+        f"input the controller remembers winds up to {wound:.0f} times the limit (f). With UR, reporting the "
+        "applied input does not help: the reference relaxes toward the clipped output, which predictions made "
+        "for unclipped moves do not explain, and E_p grows batch after batch "
+        f"(k = {WINDUP_ITERATIONS}: {w['UR, feedback']:.3g} reported, {w['UR, no feedback']:.3g} not). "
+        f"Told the limit (Constraints), UR meets the points (E_p({WINDUP_ITERATIONS}) = "
+        f"{w['UR, told the limit']:.2g}). docs/conventions.md §10."
+    )
+    lines = [textwrap.fill(note, NOTE_WIDTH, break_on_hyphens=False)]
+    for key, why in lim.lifted.items():
+        if why != "no error":
+            text = f"Case {'12'[key == 'stable']}: the lifted QP was not run: {why}"
+            lines.append(textwrap.fill(text, NOTE_WIDTH, break_on_hyphens=False))
+    return "\n".join(lines)
+
+
+def _fig7_lines(lim: LimitRuns) -> list[str]:
+    """What Fig. 7 shows, for the terminal: the bounds, what the points need, the last E_p of each run."""
+    lines = []
+    for key, runs in lim.errors.items():
+        amp, rate = lim.bounds[key]
+        number = "12"[key == "stable"]
+        last = ", ".join(f"{name} {e[-1]:.4g}" for name, e in runs.items())
+        lines.append(
+            f"Fig. 7, case {number}: |u| <= {amp:.4g}, |du| <= {rate:.4g} (the smallest |u| bound that meets the "
+            f"points at that rate: {lim.needed[key]:.4g}); E_p({next(iter(runs.values())).size}): {last}"
+        )
+        if lim.lifted[key] != "no error":
+            lines.append(f"Fig. 7, case {number}: the constrained lifted baseline was not run: {lim.lifted[key]}")
+    lines.append(
+        f"Fig. 7 (c), case 2, |u| <= {lim.bounds['stable'][0]:.4g} not told to the controller, E_p(1) -> "
+        f"E_p({WINDUP_ITERATIONS}) and the largest |u| it remembers: "
+        + "; ".join(
+            f"{label} {lim.windup[label][0]:.4g} -> {lim.windup[label][-1]:.4g}, {lim.windup[label + '_u'][-1]:.4g}"
+            for label in WINDUP_RUNS
+        )
+    )
+    return lines
+
+
+def _fig7(lim: LimitRuns, out: Path):
+    """Fig. 7 as a Figure (not saved), with its data written to out/fig7.csv (E_p), fig7_inputs.csv
+    (the last inputs), fig7_bounds.csv and fig7_windup.csv."""
+    from matplotlib.figure import Figure
+
+    K = lim.errors["stable"]["IPILC-UR"].size
+    k = np.arange(1, K + 1)
+    fig = Figure(figsize=(13.5, 8.4), layout="constrained")
     axes = fig.subplots(2, 3)
     header, cols = ["k"], [k]
-    styles = {"IPILC-UR": ("C0", "-"), "IPILC-UR, bounded": ("C1", "-"), "lifted QP (OSQP)": ("C2", "--")}
+    t = np.arange(lim.inputs["stable"]["IPILC-UR"].size)
+    u_header, u_cols = ["t"], [t]
     for row, key in enumerate(("stable", "unstable")):
         ex, ux = axes[row, 0], axes[row, 1]
         amp, rate = lim.bounds[key]
+        need = lim.needed[key]
         number = "12"[key == "stable"]
         for name, e in lim.errors[key].items():
-            color, ls = styles[name]
-            ex.semilogy(k, _positive(e), color=color, ls=ls, lw=2, label=name)
-            ux.step(
-                np.arange(lim.inputs[key][name].size),
-                lim.inputs[key][name],
-                where="post",
-                color=color,
-                ls=ls,
-                lw=1.5,
-                label=name,
-            )
-            header.append(f"{key}_{name.replace(', ', '_').replace(' ', '_')}")
+            color, ls = FIG7_STYLES[name]
+            last = "0" if e[-1] == 0 else f"{e[-1]:.1e}"
+            ex.semilogy(k, _positive(e), color=color, ls=ls, lw=2, label=f"{name} (E_p({K}) {last})")
+            u = lim.inputs[key][name]
+            ux.step(t, u, where="post", color=color, ls=ls, lw=1.5)
+            header.append(f"{key}_{_slug(name)}")
             cols.append(e)
+            u_header.append(f"{key}_{_slug(name)}")
+            u_cols.append(u)
         ux.axhline(amp, color="k", lw=0.8, ls=":")
-        ux.axhline(-amp, color="k", lw=0.8, ls=":", label=f"|u| <= {amp:.3g}, |du| <= {rate:.3g}")
-        ex.set(xlabel="iteration k", ylabel="E_p(k)", title=f"({'ad'[row]}) case {number} ({key}): E_p")
-        ux.set(
-            xlabel="t",
-            ylabel=f"u(t, {data.iterations})",
-            title=f"({'be'[row]}) case {number}: inputs, k = {data.iterations}",
+        ux.axhline(-amp, color="k", lw=0.8, ls=":", label=f"bounds |u| <= {amp:.3g}, |du| <= {rate:.3g}")
+        ux.axhline(need, color="0.4", lw=0.8, ls="-.")
+        ux.axhline(-need, color="0.4", lw=0.8, ls="-.", label=f"|u| the points need: {need:.3g}")
+        ex.set(
+            xlabel="iteration k",
+            ylabel="E_p(k)",
+            title=f"({'ad'[row]}) case {number} ({key}): E_p; the bounds admit E_p = 0",
         )
-        if lim.lifted[key] != "no error":
-            ex.text(0.02, 0.02, "lifted QP: " + lim.lifted[key][:60], transform=ex.transAxes, fontsize=7)
-        for a in (ex, ux):
-            a.grid(True, alpha=0.3)
-            a.legend(fontsize=8)
+        title = f"({'be'[row]}) case {number}: inputs, k = {K} (lines as in {'ad'[row]})"
+        ux.set(xlabel="t", ylabel=f"u(t, {K})", title=title)
+        ex.grid(True, alpha=0.3)
+        ex.legend(fontsize=8)
+        ux.grid(True, alpha=0.3)
+        ux.legend(fontsize=8, loc="lower left")
     kw = np.arange(1, WINDUP_ITERATIONS + 1)
     wx, cx = axes[0, 2], axes[1, 2]
-    looks = {
-        "FR, feedback": ("C1", "-"),
-        "FR, no feedback": ("C3", "--"),
-        "UR, feedback": ("C0", "-"),
-        "UR, no feedback": ("C4", "--"),
-        "UR, told the limit": ("k", ":"),
-    }
-    for label, (color, ls) in looks.items():
+    amp = lim.bounds["stable"][0]
+    for label, (color, ls) in WINDUP_LOOKS.items():
         wx.semilogy(kw, _positive(lim.windup[label]), color=color, ls=ls, lw=2, label=label)
         cx.semilogy(kw, lim.windup[label + "_u"], color=color, ls=ls, lw=2, label=label)
-    cx.axhline(lim.bounds["stable"][0], color="0.5", lw=0.8, label="actuator limit")
-    wx.set(
-        xlabel="iteration k",
-        ylabel="E_p(k)",
-        title=f"(c) case 2, an unknown limit |u| <= {lim.bounds['stable'][0]:.3g}",
-    )
+    cx.axhline(amp, color="0.5", lw=0.8, label="actuator limit")
+    wx.set(xlabel="iteration k", ylabel="E_p(k)", title=f"(c) case 2: |u| <= {amp:.3g}, not told")
     cx.set(xlabel="iteration k", ylabel="max |u| the controller remembers", title="(f) windup without feedback")
     for a in (wx, cx):
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(
-        f"Fig. 7: actuator limits, |u| <= {LIMIT_AMPLITUDE:.0%} of the unconstrained peak, |du| <= "
-        f"{LIMIT_RATE:.0%} of its largest step (conventions §10)"
+        f"Fig. 7: actuator limits |u| <= {LIMIT_AMPLITUDE:.0%} of the unconstrained peak, |du| <= {LIMIT_RATE:.0%} "
+        "of its largest step: they bind, and the points stay within reach (conventions §10)"
     )
+    fig.supxlabel(_fig7_note(lim), x=0.01, ha="left", multialignment="left", fontsize=8)
     _save_csv(out / "fig7.csv", header, cols)
-    save(fig, 7)
-    names = [label.replace(", ", "_").replace(" ", "_") for label in WINDUP_RUNS]
+    _save_csv(out / "fig7_inputs.csv", u_header, u_cols)
+    cases = ("stable", "unstable")
+    _save_csv(
+        out / "fig7_bounds.csv",
+        ["case", "u_max", "du_max", "u_needed"],
+        [np.array([2, 1])]
+        + [np.array([lim.bounds[c][i] for c in cases]) for i in (0, 1)]
+        + [np.array([lim.needed[c] for c in cases])],
+    )
+    names = [_slug(label) for label in WINDUP_RUNS]
     _save_csv(
         out / "fig7_windup.csv",
         ["k"] + names + [f"{n}_max_u" for n in names],
         [kw] + [lim.windup[label] for label in WINDUP_RUNS] + [lim.windup[label + "_u"] for label in WINDUP_RUNS],
     )
-    paths.append(out / "fig7_windup.csv")
-    return paths
+    return fig
 
 
 def main(out: str | Path = "out") -> int:
@@ -650,8 +757,6 @@ def main(out: str | Path = "out") -> int:
     print(table(data))
     print("")
     print(f"wrote {len(paths)} files to {Path(out)}/: " + ", ".join(p.name for p in paths))
-    for key, why in data.limits.lifted.items():
-        if why != "no error":
-            print(f"Fig. 7, case {'12'[key == 'stable']}: the constrained lifted baseline was not run: {why}")
+    print("\n".join(_fig7_lines(data.limits)))
     print(f"section 4 computed in {computed:.2f} s, figures written, {elapsed:.2f} s in all")
     return 0

@@ -3,6 +3,7 @@ table, from one run."""
 
 import contextlib
 import io
+import pathlib
 import subprocess
 import sys
 
@@ -14,13 +15,35 @@ from ipilc.__main__ import main
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
+def overflow(fig):
+    """How far (inches) what the figure draws leaves its canvas on each side, as saved (110 dpi)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    fig.set_dpi(110)
+    fig.canvas.draw()
+    drawn = fig.get_tightbbox(fig.canvas.get_renderer())
+    w, h = fig.get_size_inches()
+    return max(0.0, -drawn.x0), max(0.0, -drawn.y0), max(0.0, drawn.x1 - w), max(0.0, drawn.y1 - h)
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
+    """ipilc reproduce, with how far each figure's text leaves its PNG (0: all of it is on the image)."""
+    from matplotlib.figure import Figure
+
     out = tmp_path_factory.mktemp("reproduce")
-    text = io.StringIO()
-    with contextlib.redirect_stdout(text):
+    text, cut = io.StringIO(), {}
+    savefig = Figure.savefig
+
+    def checked(fig, path, *args, **kwargs):
+        cut[pathlib.Path(path).name] = max(overflow(fig))
+        return savefig(fig, path, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(text):
+        mp.setattr(Figure, "savefig", checked)
         rc = main(["reproduce", "--out", str(out)])
-    return rc, out, text.getvalue()
+    return rc, out, text.getvalue(), cut
 
 
 def csv(path):
@@ -34,21 +57,23 @@ FIGURES = (1, 2, 3, 4, 5, 6, 7, 8, 9)
 
 @pytest.mark.slow
 def test_writes_the_figures_with_data(run):
-    rc, out, _ = run
+    rc, out, _, cut = run
     assert rc == 0
+    assert cut == {f"fig{n}.png": 0.0 for n in FIGURES}  # every title, legend and note inside its image
     for n in FIGURES:
         png = (out / f"fig{n}.png").read_bytes()
         assert png[:8] == PNG_MAGIC and len(png) > 20_000  # a drawn figure, not an empty canvas
         header, data = csv(out / f"fig{n}.csv")
         assert data.shape[1] == len(header) and np.all(np.isfinite(data))
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")] + ["fig8_heat.csv", "fig7_windup.csv"]
+        [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")]
+        + ["fig8_heat.csv", "fig7_inputs.csv", "fig7_bounds.csv", "fig7_windup.csv"]
     )
 
 
 @pytest.mark.slow
 def test_figure_data_show_the_claims(run):
-    _, out, _ = run
+    _, out, _, _ = run
     h, d = csv(out / "fig1.csv")
     assert h == ["k", "ipilc_ur", "gradient_p2p", "norm_optimal_p2p"] and d.shape == (30, 4)
     assert d[-1, 1] < 1e-8 and d[-1, 2] > 50
@@ -84,7 +109,7 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
     import ipilc
     from ipilc import analysis
 
-    _, out, _ = run
+    _, out, _, _ = run
     h, d = csv(out / "fig8.csv")
     assert h == ["lambda0", "rho_ur_unstable", "rho_ur_stable"] and d.shape == (39, 3)
     stable = ipilc.paper_case("stable")
@@ -101,41 +126,111 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
 
 
 @pytest.mark.slow
-def test_fig7_limits_cost_convergence_and_the_applied_input_stops_windup(run):
-    _, out, _ = run
+def test_fig7_bounds_that_bind_and_that_the_points_can_meet(run):
+    """(a, b, d, e): the bounds bind, the points are within reach under them (the constrained optimum is
+    E_p = 0), and both bounded loops converge to it without breaking a bound."""
+    _, out, text, _ = run
     h, d = csv(out / "fig7.csv")
-    assert h == [
-        "k",
-        "stable_IPILC-UR",
-        "stable_IPILC-UR_bounded",
-        "stable_lifted_QP_(OSQP)",
-        "unstable_IPILC-UR",
-        "unstable_IPILC-UR_bounded",
-        "unstable_lifted_QP_(OSQP)",
-    ]
-    col = {name: d[:, i] for i, name in enumerate(h)}
-    for key in ("stable", "unstable"):
-        assert col[f"{key}_IPILC-UR"][-1] < 1e-8  # unconstrained: the targets are reached
-        bounded = col[f"{key}_IPILC-UR_bounded"]
-        assert bounded[-1] > 1e3 * col[f"{key}_IPILC-UR"][-1]  # 60 % of the peak |u| cannot reach them
-        assert np.all(np.isfinite(bounded)) and bounded[-1] < bounded[0]  # but it learns within them
-    h, w = csv(out / "fig7_windup.csv")  # docs/conventions.md §10 quotes these
+    methods = ["IPILC-UR", "IPILC-UR_bounded", "lifted_QP_(OSQP)"]
+    assert h == ["k"] + [f"{key}_{m}" for key in ("stable", "unstable") for m in methods] and d.shape == (60, 7)
+    e = {name: d[:, i] for i, name in enumerate(h)}
+    hu, u = csv(out / "fig7_inputs.csv")
+    assert hu == ["t"] + h[1:] and u.shape == (100, 7)
+    u = {name: u[:, i] for i, name in enumerate(hu)}
+    hb, b = csv(out / "fig7_bounds.csv")
+    assert hb == ["case", "u_max", "du_max", "u_needed"] and b[:, 0].tolist() == [2, 1]
+    for key, (_, u_max, du_max, needed) in zip(("stable", "unstable"), b):
+        assert needed < 0.8 * u_max  # the points are within reach, with a margin
+        free = u[f"{key}_IPILC-UR"]
+        assert np.abs(free).max() > u_max  # the unconstrained input breaks the bounds
+        for m, slack in (("IPILC-UR_bounded", 1e-12), ("lifted_QP_(OSQP)", 1e-7)):  # OSQP holds them to ~1e-9
+            bounded = u[f"{key}_{m}"]
+            assert np.abs(bounded).max() <= u_max + slack
+            assert np.abs(np.diff(bounded, prepend=0.0)).max() <= du_max + slack
+        assert np.isclose(np.abs(u[f"{key}_IPILC-UR_bounded"]), u_max, rtol=0, atol=1e-12).any()  # and they bind
+        assert np.all(np.diff(e[f"{key}_IPILC-UR_bounded"]) <= 0)  # E_p falls every batch
+    # Case 2: both bounded loops at the optimum E_p = 0 (to rounding) by k = 60; case 1 (unstable) on the way.
+    assert e["stable_IPILC-UR_bounded"][-1] < 1e-15 and e["stable_lifted_QP_(OSQP)"][-1] < 1e-15
+    assert e["unstable_IPILC-UR_bounded"][-1] < 1e-7 and e["unstable_lifted_QP_(OSQP)"][-1] < 1e-4
+    assert e["unstable_IPILC-UR_bounded"][-1] < 1e-8 * e["unstable_IPILC-UR_bounded"][0]
+    assert (
+        "Fig. 7, case 2: |u| <= 1.148, |du| <= 0.3438 (the smallest |u| bound that meets the points at that "
+        "rate: 0.9033)" in text
+    )
+
+
+@pytest.mark.slow
+def test_fig7_a_limit_the_controller_is_not_told(run):
+    """(c, f), the numbers docs/conventions.md §10 quotes: the same amplitude limit in an actuator the
+    controller does not know. Reporting the applied input stops the windup of the memory, but with UR
+    it does not stop the drift; told the limit, UR meets the points."""
+    _, out, _, _ = run
+    u_max = csv(out / "fig7_bounds.csv")[1][0, 1]
+    h, w = csv(out / "fig7_windup.csv")
     runs = ["FR_feedback", "FR_no_feedback", "UR_feedback", "UR_no_feedback", "UR_told_the_limit"]
     assert h == ["k"] + runs + [f"{r}_max_u" for r in runs] and w.shape == (150, 11)
     col = {name: w[:, i] for i, name in enumerate(h)}
-    limit = col["FR_feedback_max_u"][0]
     for r in ("FR_feedback", "UR_feedback", "UR_told_the_limit"):  # the memory holds what was applied
-        assert np.all(col[f"{r}_max_u"] <= limit + 1e-12)
+        assert np.all(col[f"{r}_max_u"] <= u_max + 1e-12) and col[f"{r}_max_u"][-1] == pytest.approx(u_max)
     for r in ("FR_no_feedback", "UR_no_feedback"):  # without feedback the commands wind up
-        assert col[f"{r}_max_u"][-1] > 300 * limit
-    assert col["FR_feedback"][-1] == pytest.approx(col["FR_no_feedback"][-1], rel=1e-4)  # same saturated input
-    assert col["UR_feedback"][-1] > 10 * col["UR_feedback"][0]  # UR drifts under a limit it does not know
-    assert col["UR_told_the_limit"][-1] < col["UR_told_the_limit"][0]  # and settles when told
+        assert col[f"{r}_max_u"][-1] > 30 * u_max
+    assert col["FR_feedback"][-1] == pytest.approx(col["FR_no_feedback"][-1], rel=1e-4)  # the same clipped input
+    assert 0.01 < col["FR_feedback"][-1] < col["FR_feedback"][0]  # FR stops short of the points
+    for r in ("UR_feedback", "UR_no_feedback"):  # UR drifts under a limit it is not told, reported or not
+        assert col[r][-1] > 100 * col[r][0]
+    assert col["UR_feedback"][-1] > col["UR_no_feedback"][-1]  # reporting the applied input does not help
+    assert col["UR_told_the_limit"][-1] < 1e-20  # told, it meets the points
+
+
+def test_fig7_note_says_in_full_why_the_lifted_baseline_is_missing(monkeypatch, tmp_path):
+    """Without qpsolvers Fig. 7 is drawn without the lifted QP, and its note gives the whole reason
+    (it used to be cut at 60 characters), inside the image."""
+    import ipilc
+    from ipilc import baselines, reproduce
+
+    def missing():
+        raise ImportError("ConstrainedNormOptimalP2P needs qpsolvers with OSQP: pip install ipilc[qp]")
+
+    monkeypatch.setattr(baselines, "_qpsolvers", missing)
+    cases = {key: ipilc.paper_case(key) for key in ("stable", "unstable")}
+    lim = reproduce.limits(cases, 5)
+    assert set(lim.errors["stable"]) == {"IPILC-UR", "IPILC-UR, bounded"}
+    fig = reproduce._fig7(lim, tmp_path)
+    note = " ".join(t.get_text().replace("\n", " ") for t in fig.texts)  # the suptitle and the note
+    for number in "21":
+        assert f"Case {number}: the lifted QP was not run: ConstrainedNormOptimalP2P needs qpsolvers" in note
+    assert note.count("pip install ipilc[qp]") == 2
+    assert max(overflow(fig)) == 0.0
+    assert f"(k = 150: {lim.windup['UR, feedback'][-1]:.3g} reported" in note  # panel (c), from the data
+
+
+def test_fig7_needed_amplitude_is_where_the_points_come_within_reach():
+    """_needed_amplitude (an LP on the lifted rows) against a least-squares QP (Clarabel): 1 % below it
+    the points cannot be met under the rate bound, 1 % above they can."""
+    qpsolvers = pytest.importorskip("qpsolvers")
+    import scipy.sparse as sp
+
+    import ipilc
+    from ipilc import baselines, reproduce
+
+    case = ipilc.paper_case("stable")
+    T, rate = case.task.T, 0.35
+    needed = reproduce._needed_amplitude(case.model, case.task, rate)
+    Gp = baselines.point_rows(case.model, case.task)
+    eye = sp.identity(T, format="csc")
+    D = eye - sp.eye(T, k=-1, format="csc")
+    G = sp.vstack([eye, -eye, D, -D], format="csc")
+    best = {}
+    for f in (0.99, 1.01):
+        h = np.r_[np.full(2 * T, f * needed), np.full(2 * T, rate)]
+        x = qpsolvers.solve_ls(sp.csc_matrix(Gp), case.task.values, G, h, solver="clarabel")
+        best[f] = float(np.sum((Gp @ x - case.task.values) ** 2))
+    assert best[0.99] > 1e-3 and best[1.01] < 1e-8
 
 
 @pytest.mark.slow
 def test_prints_the_table(run):
-    _, out, text = run
+    _, out, text, _ = run
     for label in ("1 unstable", "2 stable", "2 + eq. 27", "2 + white"):
         for method in ("IPILC-UR", "gradient P2P", "norm-optimal P2P"):
             assert any(line.startswith(label) and method in line for line in text.splitlines()), (label, method)
