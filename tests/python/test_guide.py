@@ -88,9 +88,26 @@ def test_constraints_quoted_numbers(constraints):
     assert ns["res"].faults.sum() == 0
     ratio = np.abs(ns["wound"].u_commanded).max() / ns["sat"]
     assert f"{ratio:.0f} times the limit by batch 30" in page
+    from ipilc import reproduce
+
+    assert f"{reproduce.LIMIT_AMPLITUDE * ns['top']:.3f}" == f"{ns['sat']:.3f}"  # "as Fig. 7: 90 % of the peak"
+    assert f"# {ns['top']:.3f}, {ns['step']:.3f}" in page
+    assert reproduce.LIMIT_RATE == 0.6 and reproduce.LIMIT_ITERATIONS == 60  # "Fig. 7's runs"
+    assert f"E_p stops at {ns['bounded'](0.85).errors[-1]:.3f}" in page
     case = ns["case"]
-    linear = ipilc.IPILC(case.model, **case.tuning).run(case.task, 30, initial_reference="linear")
-    assert f"{0.6 * np.abs(linear.u).max():.3f}" == f"{ns['sat']:.3f}"  # "as Fig. 7: 60 % of the peak of UR"
+    needed = reproduce._needed_amplitude(case.model, case.task, 0.6 * ns["step"])
+    assert f"they need |u| up to {needed:.3f}, no more" in page and needed < 0.85 * ns["top"]
+
+
+def test_constraints_the_lifted_baseline_meets_what_ipilc_does_not(constraints):
+    """At 85 % of the peak the lifted QP meets the points by batch 30 ("E_p < 1e-20 by batch 30")."""
+    pytest.importorskip("qpsolvers")
+    ns = constraints
+    top, step, case = ns["top"], ns["step"], ns["case"]
+    c = ipilc.Constraints(u_min=-0.85 * top, u_max=0.85 * top, du_max=0.6 * step)
+    from ipilc import baselines
+
+    assert baselines.ConstrainedNormOptimalP2P(case.model, c).run(case.task, 30).errors[-1] < 1e-20
 
 
 def test_constraints_online_learns_the_applied_input(constraints):

@@ -13,6 +13,7 @@ import pytest
 from ipilc.__main__ import main
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def overflow(fig):
@@ -153,6 +154,13 @@ def test_fig7_bounds_that_bind_and_that_the_points_can_meet(run):
     assert e["stable_IPILC-UR_bounded"][-1] < 1e-15 and e["stable_lifted_QP_(OSQP)"][-1] < 1e-15
     assert e["unstable_IPILC-UR_bounded"][-1] < 1e-7 and e["unstable_lifted_QP_(OSQP)"][-1] < 1e-4
     assert e["unstable_IPILC-UR_bounded"][-1] < 1e-8 * e["unstable_IPILC-UR_bounded"][0]
+    quoted = [f"{e[f'unstable_{m}'][-1]:.1e}".replace("e-0", "e-") for m in methods[1:]]
+    caption = " ".join((ROOT / "docs" / "constraints.md").read_text().split())
+    assert (
+        "on case 2 both are below 1e-15 by batch 60 (rounding); on case 1, E_p(60) = {} against {}".format(*quoted)
+        in caption
+    )
+    assert f"dash-dot in b, e: {b[0, 3]:.3g} on case 2, {b[1, 3]:.3g} on case 1" in caption
     assert (
         "Fig. 7, case 2: |u| <= 1.148, |du| <= 0.3438 (the smallest |u| bound that meets the points at that "
         "rate: 0.9033)" in text
@@ -180,6 +188,43 @@ def test_fig7_a_limit_the_controller_is_not_told(run):
         assert col[r][-1] > 100 * col[r][0]
     assert col["UR_feedback"][-1] > col["UR_no_feedback"][-1]  # reporting the applied input does not help
     assert col["UR_told_the_limit"][-1] < 1e-20  # told, it meets the points
+    table = (ROOT / "docs" / "conventions.md").read_text()  # its rows, as this run gives them
+    rows = ["FR | applied input reported", "FR | learns from its own commands", "UR | applied input reported"]
+    rows += ["UR | learns from its own commands", "UR | told the limit (`Constraints`)"]
+    for r, row in zip(runs, rows):
+        last = "< 1e-20" if r == "UR_told_the_limit" else f"{col[r][-1]:.3g}"  # E_p at rounding: no digits
+        assert f"| {row} | {col[r][0]:.3g} | {last} | {col[f'{r}_max_u'][-1]:.3g} |" in table, r
+
+
+@pytest.mark.slow
+def test_fig7_c_as_conventions_explains_it(run):
+    """docs/conventions.md §10 on Fig. 7 (c): with FR the applied inputs with and without feedback differ
+    by up to 0.03 and E_p by 7e-4; with UR the point lost is the last one, the reference before it sinks
+    toward the clipped output, and the oracle drifts the same way."""
+    import ipilc
+    from ipilc import oracle
+
+    _, out, _, _ = run
+    u_max = csv(out / "fig7_bounds.csv")[1][0, 1]
+    case = ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(case.model, **case.tuning)
+    args = dict(lambda0=case.lambda0, initial_reference="linear", on_divergence="ignore")
+    fr = {
+        fb: ctl.run(case.task, 150, reference="fixed", actuator=ipilc.Actuator(-u_max, u_max, feedback=fb), **args)
+        for fb in (True, False)
+    }
+    assert 0.02 < np.abs(fr[True].u - fr[False].u).max() < 0.031
+    assert 5e-4 < np.abs(fr[True].errors - fr[False].errors).max() < 8e-4
+    act = ipilc.Actuator(-u_max, u_max, feedback=True)
+    ur = ctl.run(case.task, 150, actuator=act, **args)
+    miss = (case.task.values - ur.y[-1, case.task.times]) ** 2
+    assert miss[-1] > 0.99 * ur.errors[-1] and case.task.times[-1] == 92  # the last point is the one lost
+    assert np.all(ur.reference[-1, 89:92] < ur.reference[0, 89:92] - 1)  # the reference sank before it
+    np.testing.assert_allclose(ur.reference[-1, 89:92], ur.y[-2, 89:92], atol=0.5)  # toward the output
+    ref = oracle.IPILC(case.model, **case.tuning).run(
+        case.task, 150, lambda0=case.lambda0, initial_reference="linear", actuator=act
+    )
+    np.testing.assert_allclose(ref.errors, ur.errors, rtol=1e-6)  # the method's drift, not the core's
 
 
 def test_fig7_note_says_in_full_why_the_lifted_baseline_is_missing(monkeypatch, tmp_path):
