@@ -162,6 +162,7 @@ class LimitRuns:
     inputs: dict[str, dict[str, np.ndarray]]  # case -> method -> u(., LIMIT_ITERATIONS)
     lifted: dict[str, str]  # case -> "no error" or why the lifted baseline did not run
     windup: dict[str, np.ndarray]  # WINDUP_RUNS label -> E_p(1..WINDUP); label + "_u": max |u| remembered per batch
+    flagged: dict[str, int | None]  # WINDUP_RUNS label -> the batch the core's guard or supervisor found diverging
 
 
 def _needed_amplitude(model, task: PointToPoint, du_max: float) -> float:
@@ -220,7 +221,8 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
             lifted[key] = f"{type(err).__name__}: {err}"
     stable = cases["stable"]
     amp = bounds["stable"][0]
-    windup = {}
+    windup: dict[str, np.ndarray] = {}
+    flagged: dict[str, int | None] = {}
     for label, (reference, feedback) in WINDUP_RUNS.items():
         if feedback is None:  # the controller told the limit instead
             ctl = IPILC(stable.model, **stable.tuning, constraints=Constraints(u_min=-amp, u_max=amp))
@@ -239,7 +241,8 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
         )
         windup[label] = r.errors
         windup[label + "_u"] = np.abs(r.u if r.u_commanded is None else r.u_commanded).max(axis=1)
-    return LimitRuns(bounds, needed, errors, inputs, lifted, windup)
+        flagged[label] = r.diverged_at
+    return LimitRuns(bounds, needed, errors, inputs, lifted, windup, flagged)
 
 
 def certificates(cases: dict, iterations: int) -> Certificates:
@@ -631,7 +634,9 @@ def _fig7_note(lim: LimitRuns) -> str:
         f"input the controller remembers winds up to {wound:.0f} times the limit (f). With UR, reporting the "
         "applied input does not help: the reference relaxes toward the clipped output, which predictions made "
         "for unclipped moves do not explain, and E_p grows batch after batch "
-        f"(k = {WINDUP_ITERATIONS}: {w['UR, feedback']:.3g} reported, {w['UR, no feedback']:.3g} not). "
+        f"(k = {WINDUP_ITERATIONS}: {w['UR, feedback']:.3g} reported, {w['UR, no feedback']:.3g} not); the "
+        f"core's supervisor flags it as divergence at batch {lim.flagged['UR, feedback']} (reported) and "
+        f"{lim.flagged['UR, no feedback']} (not): E_p rose ten batches in a row past ten times its best. "
         f"Told the limit (Constraints), UR meets the points (E_p({WINDUP_ITERATIONS}) = "
         f"{w['UR, told the limit']:.2g}). docs/conventions.md §10."
     )

@@ -247,6 +247,11 @@ def test_fig7_note_says_in_full_why_the_lifted_baseline_is_missing(monkeypatch, 
     assert note.count("pip install ipilc[qp]") == 2
     assert max(overflow(fig)) == 0.0
     assert f"(k = 150: {lim.windup['UR, feedback'][-1]:.3g} reported" in note  # panel (c), from the data
+    # The supervisor flags both UR runs that grow against the unknown limit, neither FR run nor UR told it.
+    ur = lim.flagged["UR, feedback"], lim.flagged["UR, no feedback"]
+    assert all(k is not None and 10 < k < 150 for k in ur)
+    assert all(lim.flagged[label] is None for label in ("FR, feedback", "FR, no feedback", "UR, told the limit"))
+    assert f"supervisor flags it as divergence at batch {ur[0]} (reported) and {ur[1]} (not)" in note
 
 
 def test_fig7_needed_amplitude_is_where_the_points_come_within_reach():
