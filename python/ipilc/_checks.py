@@ -93,6 +93,32 @@ def integer(name: str, x, minimum: int | None = None) -> int:
     return int(x)
 
 
+def samples(name: str, x, minimum: int | None = None) -> int:
+    """A whole number of samples: an integer, or a float that is one (3.0; 3.5 is refused)."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        raise TypeError(f"{name} must be a whole number of samples, got {x!r:.60}")
+    if not isinstance(x, numbers.Integral):
+        if not (np.isfinite(x) and float(x) == round(float(x))):
+            raise ValueError(f"{name} = {x!r:.30} is not a whole number of samples")
+        x = round(float(x))
+    return integer(name, int(x), minimum)
+
+
+def sample_time(name: str, dt) -> float | None:
+    """None, or a sample time in seconds: finite and > 0."""
+    if dt is None:
+        return None
+    dt = number(name, dt)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"{name} must be a positive number of seconds, got {dt}")
+    return dt
+
+
+def same_dt(a: float | None, b: float | None) -> bool:
+    """Two sample times agree: either unknown, or equal to 1e-9 (a time computed in seconds)."""
+    return a is None or b is None or abs(a - b) <= 1e-9 * max(a, b)
+
+
 def vector(name: str, x) -> np.ndarray:
     """A 1-D float array (its values are the core's to check)."""
     v = real_array(name, x, "a sequence of real numbers")
@@ -197,6 +223,17 @@ def weight_detail(name: str, w: np.ndarray) -> str:
     return f"got {name} = {weight_repr(w)}, whose smallest eigenvalue is {np.linalg.eigvalsh(w).min():.3g}"
 
 
+def timed(model: Carima, task: PointToPoint) -> PointToPoint:
+    """The task with the sample time the model and the task agree on (the one known, if one is):
+    ValueError when both know theirs and they differ."""
+    if not same_dt(model.dt, task.dt):
+        raise ValueError(
+            f"the task's dt = {task.dt:g} s is not the model's dt = {model.dt:g} s: build the task on the "
+            "model's sample grid (PointToPoint.from_seconds(..., dt=model.dt))"
+        )
+    return task if task.dt is not None or model.dt is None else task.with_dt(model.dt)
+
+
 def check_signal(name: str, x, shape: tuple, status, s: int) -> np.ndarray | None:
     """None, or x as a float array of this shape whose values pass the core's range rule `status`."""
     if x is None:
@@ -219,6 +256,11 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     plant = model if plant is None else plant
     if not isinstance(plant, Carima):
         raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
+    timed(model, task)
+    if not same_dt(model.dt, plant.dt):
+        raise ValueError(
+            f"the plant's dt = {plant.dt:g} s is not the model's dt = {model.dt:g} s: sample both at one rate"
+        )
     w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
     if keep not in KEEP:
         raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")

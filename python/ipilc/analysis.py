@@ -25,7 +25,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _core
-from ._checks import DEFAULTS, check_run, integer, number, settings
+from ._checks import DEFAULTS, check_run, integer, number, samples, settings
 from .controller import IPILC
 from .identify import ArxResult
 from .model import Carima, PointToPoint
@@ -528,7 +528,7 @@ def convergence(
 
 
 def _integers(name: str, pair) -> tuple[int, int]:
-    lo, hi = (integer(name, x) for x in pair)
+    lo, hi = (samples(name, x) for x in pair)
     if lo > hi:
         raise ValueError(f"{name} = ({lo}, {hi}): the lower bound exceeds the upper")
     return lo, hi

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import check_batches, integer, kept_iterations, number, positive_definite, weight
+from ._checks import check_batches, integer, kept_iterations, number, positive_definite, timed, weight
 from .constraints import Constraints
 from .model import Carima, PointToPoint
 from .results import BatchResult
@@ -288,7 +288,13 @@ class _LiftedP2P:
             if keep == "all" or k == iterations - 1:
                 Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u
         return self._result(
-            step, errors=np.sum(E**2, axis=1), y=Y, u=U, k=kept_iterations(iterations, keep), task=task, point_errors=E
+            step,
+            errors=np.sum(E**2, axis=1),
+            y=Y,
+            u=U,
+            k=kept_iterations(iterations, keep),
+            task=timed(self.model, task),
+            point_errors=E,
         )
 
 

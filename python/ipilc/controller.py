@@ -27,6 +27,7 @@ from ._checks import (
     kept_iterations,
     number,
     settings,
+    timed,
     weight_repr,
 )
 from .adaptive import RLS
@@ -467,7 +468,7 @@ class IPILC:
             y=out.get("y_plant", out["y"]),
             u=out.get("u_plant", out["u"]),
             k=start.iteration + kept_iterations(iterations, keep),
-            task=task,
+            task=timed(self.model, task),
             reference=out["reference"],
             faults=out["faults"],
             y_measured=out["y"],

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks
-from ._checks import integer, real_array
+from ._checks import integer, real_array, samples
 from .model import Carima
 
 __all__ = ["ArxResult", "arx", "select_order", "OrderTable"]
@@ -176,7 +176,7 @@ def _regressors(ub: np.ndarray, yb: np.ndarray, na: int, nb: int, delay: int) ->
 
 
 def _orders(na, nb, delay) -> tuple[int, int, int]:
-    na, nb, delay = integer("na", na), integer("nb", nb), integer("delay", delay)
+    na, nb, delay = integer("na", na), integer("nb", nb), samples("delay", delay)
     if na < 1 or nb < 1 or delay < 0:
         raise ValueError(
             f"na >= 1, nb >= 1 and delay >= 0 (a CARIMA model has n, m >= 1), got na = {na}, nb = {nb}, delay = {delay}"
@@ -184,7 +184,7 @@ def _orders(na, nb, delay) -> tuple[int, int, int]:
     return na, nb, delay
 
 
-def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> ArxResult:
+def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: float | None = None) -> ArxResult:
     """Fit an ARX model to recorded batches by least squares.
 
     Parameters
@@ -197,10 +197,14 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     na, nb : int
         The orders of A and B (>= 1; na, and delay + nb, at most the longest batch's samples t >= 1).
     delay : int, optional
-        Extra dead time in samples (B = q^-(delay+1) (b1 + b2 q^-1 + ..)); default 0.
+        Extra dead time in samples (B = q^-(delay+1) (b1 + b2 q^-1 + ..)); default 0. A float that
+        is a whole number (3.0) is taken, 3.5 is refused.
     increments : bool, optional
         Fit the differences of consecutive batches (eq. 11), which removes a disturbance that
         repeats every batch; needs at least two batches of one length.
+    dt : float, optional
+        The sample time of the data in seconds: the model carries it (a task at another dt is
+        then refused by a run).
 
     Returns
     -------
@@ -258,7 +262,7 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False) -> Arx
     dof = rows - p
     cov_s = rss_s / dof * (Vt.T / s**2) @ Vt  # sigma^2 (Phi' Phi)^-1, from the SVD
     theta, cov, sigma, rss = _unscaled(theta_s, cov_s, rss_s, dof, ty, tn, peak, norm, na)
-    model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]])
+    model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]], dt=dt)
     fit = _fit(model, us, ys)
     return ArxResult(
         model=model,

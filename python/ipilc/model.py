@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from . import _core
-from ._checks import at, core, core_range, first_failing, integer, number, real_array, vector
+from ._checks import at, core, core_range, first_failing, integer, number, real_array, sample_time, samples, vector
 
 
 class Carima:
@@ -71,7 +71,7 @@ class Carima:
         core(status)
         self.a.setflags(write=False)
         self.b.setflags(write=False)
-        self.dt = None if dt is None else _sample_time(dt)
+        self.dt = sample_time("dt", dt)
 
     @classmethod
     def from_polynomials(cls, A, B, *, dt: float | None = None) -> Carima:
@@ -117,7 +117,8 @@ class Carima:
             continuous one is sampled with `dt` and `method` (``control.sample_system``, or
             ``to_discrete`` for SciPy's).
         delay : int, optional
-            Whole samples of input dead time added in front of B (leading zeros of b).
+            Whole samples of input dead time added in front of B (leading zeros of b); a float that
+            is a whole number (3.0) is taken, 3.5 is refused.
         dt : float, optional
             The sample time for a continuous system (required then); for a discrete one it must
             be its own.
@@ -145,7 +146,7 @@ class Carima:
         """
         from scipy import signal  # here, not at import: scipy.signal takes longer to import than ipilc
 
-        delay = integer("delay", delay, 0)
+        delay = samples("delay", delay, 0)
         with warnings.catch_warnings():  # SciPy warns of the numerator's leading zeros, trimmed below
             warnings.simplefilter("ignore", signal.BadCoefficients)
             num, den, sys_dt = _transfer_function(sys, dt, method)
@@ -251,10 +252,12 @@ class Carima:
 
 
 def _sample_time(dt) -> float:
-    dt = float(real_array("dt", dt, "a positive number"))
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
-    return dt
+    """A sample time that must be given: finite and > 0 (TypeError for None)."""
+    if dt is None:
+        raise TypeError("dt must be a positive number of seconds, got None")
+    out = sample_time("dt", dt)
+    assert out is not None
+    return out
 
 
 def _control():
@@ -310,6 +313,9 @@ class PointToPoint:
         Targets ``y_r(t_i)``: finite, and small enough that E_p cannot overflow (docs/conventions.md).
     T : int
         The last sample of a batch (``T + 1`` outputs, ``T`` inputs), ``1 <= T <= 2147483646``.
+    dt : float, optional
+        The sample time in seconds, if known (set by :meth:`from_seconds`): a run checks it against
+        the model's, and its results, plots and tables are then in seconds too.
 
     Raises
     ------
@@ -326,7 +332,8 @@ class PointToPoint:
     4
     """
 
-    def __init__(self, times, values, T):
+    def __init__(self, times, values, T, *, dt: float | None = None):
+        self.dt = sample_time("dt", dt)
         self.T = integer("T", T)
         t = vector("times", times)
         raw = np.asarray(times)
@@ -387,7 +394,7 @@ class PointToPoint:
         Examples
         --------
         >>> PointToPoint.from_seconds([0.5, 1.2], [1.0, 2.0], duration=2.0, dt=0.1)
-        PointToPoint(times=[5, 12], values=[1.0, 2.0], T=20)
+        PointToPoint(times=[5, 12], values=[1.0, 2.0], T=20, dt=0.1)
         """
         dt = _sample_time(dt)
         samples = vector("times", times) / dt
@@ -403,7 +410,26 @@ class PointToPoint:
                     f"{name}: {float(given.ravel()[i]):g} s is not on the sample grid of dt = {dt:g} s "
                     f"({float(x[i]):.6g} samples)"
                 )
-        return cls(np.round(samples).astype(np.int64), values, int(round(length)))
+        return cls(np.round(samples).astype(np.int64), values, int(round(length)), dt=dt)
+
+    def with_dt(self, dt: float | None) -> PointToPoint:
+        """The same task with another sample time.
+
+        Parameters
+        ----------
+        dt : float or None
+            The sample time in seconds, or None (unknown).
+
+        Returns
+        -------
+        PointToPoint
+        """
+        return PointToPoint(self.times, self.values, self.T, dt=dt)
+
+    @property
+    def seconds(self) -> np.ndarray | None:
+        """The critical times in seconds, ``t_i dt``; None when dt is unknown."""
+        return None if self.dt is None else self.times * self.dt
 
     @property
     def s(self) -> int:
@@ -431,4 +457,5 @@ class PointToPoint:
         return _core.Task(self.times, self.values, self.T)
 
     def __repr__(self) -> str:
-        return f"PointToPoint(times={self.times.tolist()}, values={self.values.tolist()}, T={self.T})"
+        dt = "" if self.dt is None else f", dt={self.dt:g}"
+        return f"PointToPoint(times={self.times.tolist()}, values={self.values.tolist()}, T={self.T}{dt})"

@@ -27,6 +27,7 @@ from ._checks import (
     check_start,
     core,
     kept_iterations,
+    timed,
 )
 from .adaptive import RLS
 from .adaptive import estimated_model as _model
@@ -256,7 +257,7 @@ class IPILC:
             relaxed=relaxed,
             u_commanded=commanded,
             k=start.iteration + kept_iterations(iterations, keep),
-            task=task,
+            task=timed(self.model, task),
             reference=R[kept],
             faults=np.zeros(iterations, dtype=np.int64),
             y_measured=Ym[kept],

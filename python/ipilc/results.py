@@ -35,7 +35,8 @@ class BatchResult:
     k : ndarray of int, shape (kept,)
         The iteration numbers of the rows of `y` and `u`.
     task : PointToPoint
-        The task the run tracked.
+        The task the run tracked, with the sample time the model and the task agree on (``task.dt``,
+        None when neither knows it): `dt` and `time`, and plot() and to_pandas() in seconds then.
     """
 
     errors: np.ndarray
@@ -51,8 +52,18 @@ class BatchResult:
 
     @property
     def t(self) -> np.ndarray:
-        """The time axis ``0..T`` of `y` (`u` has its first T entries)."""
+        """The time axis ``0..T`` of `y` in samples (`u` has its first T entries)."""
         return np.arange(self.task.T + 1)
+
+    @property
+    def dt(self) -> float | None:
+        """The sample time in seconds, or None when neither the model nor the task knows it."""
+        return self.task.dt
+
+    @property
+    def time(self) -> np.ndarray | None:
+        """The time axis in seconds, ``t dt``; None when dt is unknown."""
+        return None if self.dt is None else self.t * self.dt
 
     def _signals(self) -> dict:
         """The per-sample signals beyond y and u, each (kept, T+1), for plot() and to_pandas()."""
@@ -66,7 +77,8 @@ class BatchResult:
         )
 
     def to_pandas(self) -> pandas.DataFrame:
-        """The kept samples as a DataFrame indexed by (k, t), one column per signal.
+        """The kept samples as a DataFrame indexed by (k, t), one column per signal; by (k, time),
+        the time in seconds, when dt is known (``attrs["dt"]`` holds it).
 
         Columns ``y``, ``u`` (NaN at t = T, where no input exists) and, where the result has them,
         the others (``reference``). Needs pandas: ``pip install ipilc[pandas]``.
@@ -83,8 +95,11 @@ class BatchResult:
         u = np.full((kept, T1), np.nan)
         u[:, :-1] = self.u
         columns = {"y": self.y, "u": u, **self._signals()}
-        index = pd.MultiIndex.from_product([self.k, self.t], names=["k", "t"])
-        return pd.DataFrame({name: np.asarray(x).ravel() for name, x in columns.items()}, index=index)
+        axis, name = (self.t, "t") if self.time is None else (self.time, "time")
+        index = pd.MultiIndex.from_product([self.k, axis], names=["k", name])
+        frame = pd.DataFrame({name: np.asarray(x).ravel() for name, x in columns.items()}, index=index)
+        frame.attrs["dt"] = self.dt
+        return frame
 
     def plot(self, iterations: Sequence[int] | None = None) -> matplotlib.figure.Figure:
         """E_p against k, and y (with the targets), u and the other signals of chosen iterations.
@@ -111,12 +126,13 @@ class BatchResult:
         positive = np.where(self.errors > 0, self.errors, np.nan)
         axes[0].semilogy(k_axis, positive, "o-", ms=3)
         axes[0].set(xlabel="iteration k", ylabel="E_p(k), eq. (25)")
+        scale, xlabel = (1.0, "t (samples)") if self.dt is None else (self.dt, "time (s)")
         for ax, (name, x) in zip(axes[1:], signals.items()):
             for k in dict.fromkeys(ks):
-                ax.plot(np.arange(x.shape[1]), x[rows[k]], label=f"k = {k}")
+                ax.plot(np.arange(x.shape[1]) * scale, x[rows[k]], label=f"k = {k}")
             if name == "y":
-                ax.plot(self.task.times, self.task.values, "kx", label="targets")
-            ax.set(xlabel="t", ylabel=name)
+                ax.plot(self.task.times * scale, self.task.values, "kx", label="targets")
+            ax.set(xlabel=xlabel, ylabel=name)
             ax.legend(fontsize="small")
         return fig
 

@@ -9,10 +9,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import same_dt
 from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
-VERSION = 2  # 2: the actuator limits are part of the identity
+VERSION = 3  # 2: the actuator limits are part of the identity; 3: the sample time dt
+READS = (2, 3)  # a version-2 file loads with dt unknown
 # The largest iteration a state may hold: every later batch count stays exact, in int64 and as a float.
 MAX_ITERATION = 2**53 - 1
 
@@ -138,8 +140,8 @@ class State:
         Returns
         -------
         list of str
-            The names that differ (a, b, N, M, Q, S, gamma, times, values, T, reference_mode,
-            lambda0, limits); empty when the state belongs to them.
+            The names that differ (a, b, N, M, Q, S, gamma, times, values, T, dt, reference_mode,
+            lambda0, limits; dt only when both know theirs); empty when the state belongs to them.
         """
         mine = self._identity()
         theirs = _identity(
@@ -154,7 +156,7 @@ class State:
             lambda0,
             _limits(ctl.constraints, task.T),
         )
-        return [name for name in mine if not np.array_equal(mine[name], theirs[name])]
+        return [name for name in mine if not _same(name, mine[name], theirs[name])]
 
     def check(self, ctl, task: PointToPoint, reference_mode: str, lambda0: float) -> None:
         """ValueError naming each difference, unless this state belongs to this design and task.
@@ -229,8 +231,9 @@ class State:
         with open(path, "rb") as fh:  # ours to close, whatever the zip holds (FileNotFoundError as is)
             d = _read_members(fh, name)
         try:
-            model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]])
-            task = PointToPoint(d["times"], d["values"], int(d["T"]))
+            dt = None if np.isnan(d["dt"]) else float(d["dt"])
+            model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]], dt=dt)
+            task = PointToPoint(d["times"], d["values"], int(d["T"]), dt=dt)
             state = cls(
                 y=d["y"],
                 u=d["u"],
@@ -274,7 +277,9 @@ class State:
         return ""
 
 
-_IDENTITY = ("a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "reference_mode", "lambda0", "limits")
+_IDENTITY = (
+    "a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "dt", "reference_mode", "lambda0", "limits"
+)  # fmt: skip
 
 # The members of a state file and what each must be: its kind (f: float64, i: an integer, U: text)
 # and its shape, in the sizes that the scalars T, N, M and the lengths s (times), na (a), nb (b) give.
@@ -287,6 +292,7 @@ _MEMBERS = {
     "iteration": ("i", ()),
     "gamma": ("f", ()),
     "lambda0": ("f", ()),
+    "dt": ("f", ()),  # seconds, NaN when unknown (from version 3)
     "reference_mode": ("U", ()),
     "y": ("f", ("T+1",)),
     "u": ("f", ("T",)),
@@ -320,30 +326,38 @@ def _read_members(fh, name: str) -> dict:
     try:
         with zipfile.ZipFile(fh) as z:
             files = {info.filename.removesuffix(".npy"): info for info in z.infolist()}
-            missing = sorted(set(_MEMBERS) - files.keys())
+            members = dict(_MEMBERS)
+            if "dt" not in files:  # a version-2 file, if its version says so (below)
+                del members["dt"]
+            missing = sorted(set(members) - files.keys())
             if missing:
                 raise _NotAState(f"missing {missing}")
-            for key, (_, shape) in _MEMBERS.items():  # before any header is read: a scalar's member is small
+            for key, (_, shape) in members.items():  # before any header is read: a scalar's member is small
                 if shape == () and files[key].file_size > _HEADER_BYTES:
                     raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than a scalar needs")
-            arrays = [key for key, (_, shape) in _MEMBERS.items() if shape != ()]
+            arrays = [key for key, (_, shape) in members.items() if shape != ()]
             for key in arrays:  # an array's header alone must fit, too
                 if _header_size(z, files[key]) > _HEADER_BYTES:
                     raise _NotAState(f"its {key} has a header of more than {_HEADER_BYTES} bytes")
-            headers = {key: _header(z, files[key]) for key in _MEMBERS}
-            for key, (kind, shape) in _MEMBERS.items():
+            headers = {key: _header(z, files[key]) for key in members}
+            for key, (kind, shape) in members.items():
                 dtype, have = headers[key]
                 ok = dtype == np.float64 if kind == "f" else dtype.kind in ("iu" if kind == "i" else "U")
                 ok = ok and (kind != "U" or dtype.itemsize <= 4 * _TEXT_CHARS)
                 if not ok or len(have) != len(shape):
                     raise _NotAState(f"its {key} is {dtype} of shape {have}, not {_KINDS[kind]} with {len(shape)} axes")
-            d = {key: _read(z, files[key]) for key, (_, shape) in _MEMBERS.items() if shape == ()}
+            d = {key: _read(z, files[key]) for key, (_, shape) in members.items() if shape == ()}
             if str(d["format"]) != FORMAT:
                 raise _NotAState("its format tag")
-            if int(d["version"]) != VERSION:
+            version = int(d["version"])
+            if version not in READS or ("dt" in members) != (version >= 3):
                 raise ValueError(
-                    f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads version {VERSION}"
+                    f"{name} is an ipilc state of version {d['version'].tolist()!r}"
+                    + (" without its dt" if version in READS else "")
+                    + f"; this ipilc reads versions {', '.join(map(str, READS))}"
                 )
+            if "dt" not in members:
+                d["dt"] = np.array(np.nan)
             T, N, M = (int(d[k]) for k in ("T", "N", "M"))
             if not (1 <= T <= _core.max_T and 1 <= M <= N <= _core.max_N):
                 raise ValueError(f"{name}: the state's sizes are out of range: T = {T}, N = {N}, M = {M}")
@@ -354,13 +368,13 @@ def _read_members(fh, name: str) -> dict:
                     f"{name}: the state's task or model is out of range: {sizes['s']} critical times for T = {T}, "
                     f"orders {sizes['na']} and {sizes['nb']}"
                 )
-            for key, (_, shape) in _MEMBERS.items():
+            for key, (_, shape) in members.items():
                 need = tuple(sizes[x] if isinstance(x, str) else x for x in shape)
                 if headers[key][1] != need:
                     raise ValueError(f"{name}: the state's {key} has shape {headers[key][1]}, its sizes need {need}")
                 if files[key].file_size > _HEADER_BYTES + headers[key][0].itemsize * int(np.prod(need)):
                     raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than its shape needs")
-            d.update({key: _read(z, files[key]) for key in _MEMBERS if key not in d})
+            d.update({key: _read(z, files[key]) for key in members if key not in d})
     except _NotAState as e:
         raise ValueError(f"{name} is not an ipilc state file ({e})") from None
     except ValueError as e:
@@ -419,8 +433,23 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
         task.times,
         task.values,
         np.array(task.T),
+        np.array(_dt(model, task)),
         np.array(reference_mode),
         np.array(float(lambda0)),
         np.asarray(limits, dtype=np.float64),
     )
     return dict(zip(_IDENTITY, values))
+
+
+def _dt(model: Carima, task: PointToPoint) -> float:
+    """The sample time a state keeps: the task's, else the model's; NaN when neither knows it."""
+    dt = task.dt if task.dt is not None else model.dt
+    return np.nan if dt is None else float(dt)
+
+
+def _same(name: str, mine: np.ndarray, theirs: np.ndarray) -> bool:
+    """One member of two identities agrees; dt only where both know it (same_dt)."""
+    if name == "dt":
+        a, b = (None if np.isnan(x) else float(x) for x in (mine, theirs))
+        return same_dt(a, b)
+    return np.array_equal(mine, theirs)
