@@ -13,6 +13,7 @@ the types' modules import this one.
 
 from __future__ import annotations
 
+import math
 import numbers
 import os
 import warnings
@@ -98,7 +99,7 @@ def samples(name: str, x, minimum: int | None = None) -> int:
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
         raise TypeError(f"{name} must be a whole number of samples, got {x!r:.60}")
     if not isinstance(x, numbers.Integral):
-        if not (np.isfinite(x) and float(x) == round(float(x))):
+        if not (math.isfinite(float(x)) and float(x) == round(float(x))):
             raise ValueError(f"{name} = {x!r:.30} is not a whole number of samples")
         x = round(float(x))
     return integer(name, int(x), minimum)

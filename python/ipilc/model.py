@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from . import _core
-from ._checks import at, core, core_range, first_failing, integer, number, real_array, sample_time, samples, vector
+from ._checks import at, core, core_range, first_failing, integer, number, sample_time, samples, vector
 
 
 class Carima:

@@ -5,7 +5,6 @@ different rates are refused, and a delay in whole samples may be written as a fl
 import numpy as np
 import pytest
 
-import ipilc
 from ipilc import IPILC, Carima, PointToPoint, State, analysis, baselines, identify, oracle
 
 control = pytest.importorskip("control")
@@ -97,7 +96,7 @@ def test_a_version_2_state_loads_with_dt_unknown(tmp_path):
     np.testing.assert_array_equal(old.u, res.state.u)
     members["version"] = np.array(3)  # version 3 without dt is not a state
     np.savez(tmp_path / "v3.npz", **members)
-    with pytest.raises(ValueError, match=r"is an ipilc state of version 3 without its dt; this ipilc reads versions 2, 3"):
+    with pytest.raises(ValueError, match=r"of version 3 without its dt; this ipilc reads versions 2, 3"):
         State.load(tmp_path / "v3.npz")
 
 
