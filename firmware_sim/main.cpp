@@ -345,6 +345,8 @@ const Flag flags[] = {
 constexpr double max_samples = 2.0e9;
 // eq. 27's w and --csv's records hold iterations x (T+1) values.
 constexpr double max_stored_samples = 2.0e8;
+// At most this much work in one run (multiply-adds, ipilc::setup_cost and step_cost): about 10 s.
+constexpr double max_work = 2.0e10;
 
 // Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
 template <template <class, int, int, int, int> class Limiter>
@@ -430,6 +432,20 @@ int main(int argc, char** argv) {
   if (samples > max_samples) return bad("--iterations x (--T + 1) must not exceed 2e9 samples (about 10 s)");
   if ((spec.eq27 || o.csv != nullptr) && samples > max_stored_samples)
     return bad("with eq. 27 or --csv, --iterations x (--T + 1) must not exceed 2e8 samples");
+  // The work, from the sizes, before anything is computed: setup's gains (again after every batch
+  // when adapting) and every sample's step at its worst.
+  const Index n = Index(spec.a.size()), m = Index(spec.b.size());
+  const ipilc::Cost setup = ipilc::setup_cost(n, m, spec.N, spec.M, spec.T, spec.bounded());
+  const double step = ipilc::step_cost(n, m, spec.N, spec.M, spec.bounded());
+  const double work = setup.work * (spec.adapt ? 1.0 + spec.iterations : 1.0) + samples * step;
+  if (work > max_work) {
+    char message[200];
+    std::snprintf(message, sizeof message,
+                  "the run needs about %.2g multiply-adds (setup %.2g%s, at most %.3g a sample), more than 2e10 "
+                  "(about 10 s): lower --N, --M, --T or --iterations",
+                  work, setup.work, spec.adapt ? " after every batch" : "", step);
+    return bad(message);
+  }
 
   if (spec.bounded()) return dispatch<ipilc::QpLimiter>(o);
   return dispatch<ipilc::NoLimiter>(o);

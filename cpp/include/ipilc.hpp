@@ -16,3 +16,4 @@
 #include "ipilc/adaptive.hpp"
 #include "ipilc/plant.hpp"
 #include "ipilc/run.hpp"
+#include "ipilc/cost.hpp"

@@ -414,13 +414,36 @@ def _physical_memory() -> int | None:
 PHYSICAL_MEMORY = _physical_memory()  # bytes, or None where the system does not say
 
 
-def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int) -> None:
+WORK_WARNING = 1e11  # multiply-adds (ipilc::setup_cost, step_cost) past which a run says how long it takes
+
+
+def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int, ctl=None, adapt: bool = False) -> None:
     """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
-    faults) would not fit in this machine's memory, with what they would need."""
-    need = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
+    faults) and, given the design ctl, gains would not fit in this machine's memory, with what they
+    would need; a UserWarning saying how long it takes when its work (the core's estimate from the
+    sizes: setup, again after every batch when adapting, and every step at its worst) passes
+    WORK_WARNING."""
+    arrays = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
+    gains, setup, step = 0.0, 0.0, 0.0
+    if ctl is not None:
+        n, m, bounded = ctl.model.a.size, ctl.model.b.size, ctl.constraints is not None
+        values, setup = _core.setup_cost(n, m, ctl.N, ctl.M, task.T, bounded)
+        gains = itemsize * values
+        step = _core.step_cost(n, m, ctl.N, ctl.M, bounded)
     have = PHYSICAL_MEMORY
-    if have is not None and need > have:
+    if have is not None and arrays + gains > have:
         raise ValueError(
-            f"T = {task.T} and {kept} kept iteration(s) need {need / 2**30:.3g} GiB for y, u and r, "
-            f"more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration"
+            f"T = {task.T} and {kept} kept iteration(s) need {arrays / 2**30:.3g} GiB for y, u and r"
+            + (f" and the gains {gains / 2**30:.3g} GiB" if gains else "")
+            + f", more than this machine's {have / 2**30:.3g} GiB; keep='last' keeps one iteration"
+            + (", and lower N, M or T shrink the gains" if gains else "")
+        )
+    work = setup * (1 + iterations if adapt else 1) + iterations * task.T * step
+    if work > WORK_WARNING:
+        warnings.warn(
+            f"this run needs about {work:.2g} multiply-adds (setup {setup:.2g}"
+            + (" after every batch" if adapt else "")
+            + f", at most {step:.3g} a sample, {iterations} x {task.T} samples): minutes or more at 1e9 a second",
+            UserWarning,
+            stacklevel=3,
         )

@@ -59,8 +59,8 @@ class Supervisor:
     - **growth**: E_p rose in each of the last `window` batches to more than `growth` times the best
       E_p so far (a :class:`DivergenceWarning`, ``Result.diverged_at``): a constrained loop, whose
       inputs cannot overflow, grows so without ever reaching the guard's level;
-    - **stall**: the inputs stood still in each of the last `window` batches (no input moved from
-      the batch before by more than 64 eps times the largest) and E_p did not halve (a
+    - **stall**: the inputs stood still in each of the last `window` batches (``sum |u(t,k) -
+      u(t,k-1)| <= 64 eps sum |u(t,k)|``) and E_p did not halve (a
       :class:`StallWarning`, ``Result.stalled_at``): bounds that keep the targets out of reach, or
       a model the plant has left.
 
@@ -406,7 +406,8 @@ class IPILC:
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
-        check_memory(task, iterations, kept * (2 if noise is not None else 1), np.dtype(dtype).itemsize)
+        itemsize = np.dtype(dtype).itemsize
+        check_memory(task, iterations, kept * (2 if noise is not None else 1), itemsize, self, adapt is not None)
         check_adapt(adapt)
         divergence = check_divergence(divergence, on_divergence)
         sup = check_supervisor(supervisor)
@@ -538,6 +539,7 @@ class IPILC:
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
         check_divergence(divergence, on_divergence)
+        check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
         return Online(
             self,
             task,

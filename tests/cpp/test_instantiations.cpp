@@ -275,7 +275,28 @@ void call_order() {
   CHECK(differ);
 }
 
+// setup_cost (cost.hpp) counts what Gains::compute allocates with dynamic sizes, with and without
+// the constrained step's full gains, for horizons capped by T and not; its work grows as N^3 M / 3.
+void setup_cost_counts_the_gains() {
+  ipilc::Carima<double> model;
+  model.a = Eigen::VectorXd::Constant(2, -0.4);
+  model.b = Eigen::VectorXd::Constant(3, 0.5);
+  for (const Index T : {Index(5), Index(40)})
+    for (const bool full : {false, true}) {
+      const ipilc::Tuning<double> tuning{Eigen::MatrixXd::Identity(12, 12), Eigen::MatrixXd::Identity(4, 4)};
+      ipilc::Gains<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic, true> g;
+      CHECK(g.compute(model, tuning, T, full) == ipilc::Status::ok);
+      const double allocated = double(g.g.size() + g.k.size() + g.cy.size() + g.cv.size() + g.full.k.size() +
+                                      g.full.cy.size() + g.full.cv.size() + g.full.J.size());
+      CHECK(ipilc::setup_cost(2, 3, 12, 4, T, full).values == allocated);
+    }
+  const double big = ipilc::setup_cost(1, 1, 1000, 100, 1000, true).work;
+  CHECK(big > 1e9 * 100 / 3 && big < 2e9 * 100 / 3);  // sum_h h^2 M_t and the lower terms
+  CHECK(ipilc::step_cost(2, 2, 4, 3, false) == 7.0);  // N + n + m - 1 multiply-adds of eq. (23)
+}
+
 int main() {
+  setup_cost_counts_the_gains();
   call_order();
   degenerate_qp_cases();
   nan_written_into_memory();

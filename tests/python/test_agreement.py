@@ -10,8 +10,8 @@ import ipilc
 from ipilc import oracle
 
 
-def compare(model, task, tuning, iterations, **kw):
-    res = ipilc.IPILC(model, **tuning).run(task, iterations, **kw)
+def compare(model, task, tuning, iterations, on_divergence="warn", **kw):
+    res = ipilc.IPILC(model, **tuning).run(task, iterations, on_divergence=on_divergence, **kw)
     ref = oracle.IPILC(model, **tuning).run(task, iterations, **kw)
     for field in ("u", "y", "reference", "errors"):
         assert_agree(getattr(res, field), getattr(ref, field), 1e-9, field)
@@ -117,8 +117,10 @@ def problems(draw):
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(problems(), st.integers(1, 4))
 def test_randomized_models(problem, iterations):
+    """The core against the oracle whatever a random design does: one that diverges agrees too (the
+    guard's and the supervisor's warnings are test_supervisor's)."""
     model, task, tuning, kw = problem
-    compare(model, task, tuning, iterations, **kw)
+    compare(model, task, tuning, iterations, on_divergence="ignore", **kw)
 
 
 def test_keep_last_keeps_the_last_iteration_only():

@@ -535,8 +535,10 @@ def test_bounded_case_float_agrees_to_float_accuracy(fwsim, tmp_path, case):
         res = python_bounded(args, bounds, K, dtype=dtype, on_divergence="ignore")
         tol = np.sqrt(s) * 2 * ULPS * EPS32 * max(1.0, np.abs(res.y).max())
         assert np.abs(np.sqrt(run.errors) - np.sqrt(res.errors)).max() <= tol, dtype
-        if dtype == np.float32:  # the same core in float: the same supervisor's verdict
-            assert stalled_of(run.stderr) == res.stalled_at
+        if dtype == np.float32:  # the same core in float: the same supervisor's verdict. Its batch may
+            # differ: the two float runs are not bit for bit (above), and a batch is still once its
+            # moves fall below 64 eps of the inputs, where rounding decides.
+            assert (stalled_of(run.stderr) is None) == (res.stalled_at is None)
     assert np.abs(run.y - res.y).max() > 0  # float is not double
     assert_within_bounds(run.u, bounds, np.float32)
 

@@ -29,7 +29,8 @@ def test_a_constrained_loop_that_freezes_above_its_targets_is_a_stall():
     k = res.stalled_at
     assert k is not None and res.diverged_at is None
     frozen = res.u[k - WINDOW - 1 : k]  # the window's batches and the one before: the same inputs
-    assert np.abs(frozen - frozen[0]).max() <= 64 * np.finfo(float).eps * np.abs(frozen).max()
+    moves = np.abs(np.diff(frozen, axis=0)).sum(axis=1)
+    assert np.all(moves <= 64 * np.finfo(float).eps * np.abs(frozen[1:]).sum(axis=1))
     assert res.errors[k - 1] > 1e-6 * np.sum(TASK.values**2)  # above the tolerance: the targets are not met
     assert np.abs(res.u[k - WINDOW - 2] - res.u[k - WINDOW - 1]).max() > 0  # still only from there on
     quiet = STALLING.run(TASK, 40, lambda0=-1.0, plant=PLANTS[0], supervisor=Supervisor(window=0))

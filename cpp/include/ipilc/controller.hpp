@@ -81,7 +81,7 @@ class Controller {
     t_ = 0;
     next_critical_ = 0;
     ep_ = 0;
-    move_ = size_ = 0;
+    move_ = 0;
     s_.counts = StepCounts{};
     u_last_ = up_last_ = 0;
     verdict_ = Status::ok;
@@ -101,11 +101,8 @@ class Controller {
       undo_[T + 1 + t] = s_.batch->r[t];
       undo_[2 * (T + 1) + t] = s_.batch->u[t];
     }
-    if (t > 0) {
-      if (s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
-        s_.v[0] = s_.batch->u[t - 1] - up_last_;                                    // the free response remembers it
-      settle(t - 1);
-    }
+    if (t > 0 && s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
+      s_.v[0] = s_.batch->u[t - 1] - up_last_;  // the free response remembers it
     const bool measured = measure(t, y);
     const Index NN = s_.gains.k.rows();
     const Index h = NN < s_.batch->T - t ? NN : s_.batch->T - t;  // N_t = min(N, T - t)
@@ -129,6 +126,7 @@ class Controller {
       u = up;
     }
     u = limiter_.limit(s_, t, h, measured && finite, u, v);
+    move_ += std::abs(v);  // the supervisor's still batch (batch_status)
     s_.batch->u[t] = u;
     push_front(s_.v, v);
     u_last_ = u;
@@ -156,7 +154,6 @@ class Controller {
   Scalar end_batch(Scalar y) {
     if (!s_.batch || t_ != s_.batch->T) return std::numeric_limits<Scalar>::quiet_NaN();
     if (s_.batch->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
-    settle(t_ - 1);
     measure(s_.batch->T, y);
     t_ = s_.batch->T + 1;
     open_ = false;
@@ -179,7 +176,8 @@ class Controller {
   // when the inputs stood still (Tolerances::still) in each of the last `window` batches while E_p
   // did not fall by Defaults::stall_fall (bounds that keep the targets out of reach, a model the
   // plant has left). Divergence first, then growth, then a stall; a window of 0 turns both off.
-  // Counted from setup; a few comparisons per batch and two per step.
+  // Counted from setup; one addition a step (the moves), a pass over the batch's inputs and a few
+  // comparisons at end_batch.
   Status batch_status() const { return verdict_; }
   Scalar level() const { return level_; }  // the guard's level: sum y_r^2, or the first E_p if larger
 
@@ -272,7 +270,10 @@ class Controller {
   // The input the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
   // finite and within signal_limit; else the command is put back and the sample counts as a fault (false).
   bool take_applied(Index t) {
-    if (std::abs(s_.batch->u[t]) <= limit_) return true;
+    if (std::abs(s_.batch->u[t]) <= limit_) {
+      move_ += std::abs(s_.batch->u[t] - up_last_);  // the applied move counts beside the commanded one
+      return true;
+    }
     s_.batch->u[t] = u_last_;
     ++s_.counts.faults;
     return false;
@@ -297,7 +298,9 @@ class Controller {
     last_ep_ = ep_;
     if (ep_ < best_) best_ = ep_;
     const bool above = ep_ > floor_;
-    if (!above || move_ > Scalar(Tolerances::still) * std::numeric_limits<Scalar>::epsilon() * size_)
+    Scalar size = 0;  // sum |u(t,k)|, once a batch (the step counts only the moves)
+    for (Index t = 0; t < s_.batch->T; ++t) size += std::abs(s_.batch->u[t]);
+    if (!above || move_ > Scalar(Tolerances::still) * std::numeric_limits<Scalar>::epsilon() * size)
       still_ = 0;
     else if (still_++ == 0)
       ep_still_ = ep_;  // E_p of the first still batch
@@ -306,14 +309,6 @@ class Controller {
       verdict_ = Status::rising;
     else if (still_ >= window_ && ep_ > Scalar(Defaults::stall_fall) * ep_still_)
       verdict_ = Status::stalled;
-  }
-
-  // Sample t's input is final (commanded, or applied): how far the batch's inputs moved from the
-  // last batch's, and how large they are, for the supervisor's still batch.
-  void settle(Index t) {
-    const Scalar u = std::abs(s_.batch->u[t]), move = std::abs(s_.batch->u[t] - up_last_);
-    if (move > move_) move_ = move;
-    if (u > size_) size_ = u;
   }
 
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
@@ -361,10 +356,10 @@ class Controller {
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether
   // a finite E_p has set it, the verdict.
   Scalar factor_ = Scalar(Defaults::divergence), level_ = 0;
-  // The supervisor: its settings (floor_ = tolerance * sum y_r^2), the batch's largest input move and
-  // input, the run's last and best E_p, the batches rising and still in a row, E_p when they got still.
+  // The supervisor: its settings (floor_ = tolerance * sum y_r^2), the batch's input moves (sum |u(t,k)
+  // - u(t,k-1)|), the run's last and best E_p, the batches rising and still in a row, E_p when they got still.
   Index window_ = Defaults::window, rises_ = 0, still_ = 0;
-  Scalar growth_ = Scalar(Defaults::growth), floor_ = 0, move_ = 0, size_ = 0, last_ep_ = 0, best_ = 0, ep_still_ = 0;
+  Scalar growth_ = Scalar(Defaults::growth), floor_ = 0, move_ = 0, last_ep_ = 0, best_ = 0, ep_still_ = 0;
   bool judged_ = false, open_ = false;
   Status verdict_ = Status::ok;
 };

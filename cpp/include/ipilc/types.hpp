@@ -102,8 +102,9 @@ struct Tolerances {
   // An empty link of the feasibility chain whose ends cross by at most qp_crossing times their
   // rounding errors is rounding, not a conflict of bounds.
   static constexpr int qp_crossing = 2;
-  // A batch's inputs are still (the supervisor's stall) when none moved from the last batch's by
-  // more than `still` eps times the largest of them: rounding, not learning.
+  // A batch's inputs are still (the supervisor's stall) when they moved from the last batch's by
+  // at most `still` eps of their size, sum |u(t,k) - u(t,k-1)| <= still eps sum |u(t,k)|: rounding,
+  // not learning.
   static constexpr int still = 64;
 };
 

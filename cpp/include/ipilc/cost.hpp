@@ -1,0 +1,44 @@
+// What a controller of given sizes costs, from the sizes alone, so that a host can refuse a setup or
+// a run, or say how long it takes, before it starts (firmware_sim, the Python package). Work is
+// counted in multiply-adds to its leading terms (a small factor off the instructions); values are
+// what Gains::compute allocates with dynamic sizes (fixed sizes hold them from compile time).
+#pragma once
+
+#include "ipilc/types.hpp"
+
+namespace ipilc {
+
+struct Cost {
+  double values = 0;  // Scalars allocated
+  double work = 0;    // multiply-adds
+};
+
+// Setup: Gains::compute for h = 1..min(N, T). Its values: g, k, cy, cv, and with full (QpLimiter)
+// every row of K_t, their folds and J. Its work per h, M_t = min(M, h), eqs. (18)-(22): Q_t G_t
+// (h^2 M_t), G_t'Q_t G_t (h M_t^2), the Cholesky factor (M_t^3 / 3), the folds ((n + m - 1) h), and
+// with full K_t (2 h M_t^2) and its folds ((n + m - 1) h M_t).
+inline Cost setup_cost(Index n, Index m, Index N, Index M, Index T, bool full) {
+  const Index H = N < T ? N : T;
+  const double rows = double(H), folds = double(n + m - 1), MM = double(M);
+  Cost c;
+  c.values = rows + rows * rows + folds * rows;
+  if (full) c.values += rows * rows * MM + folds * rows * MM + rows * MM * MM;
+  for (Index h = 1; h <= H; ++h) {
+    const double hh = double(h), Mh = double(h < M ? h : M);
+    c.work += hh * hh * Mh + hh * Mh * Mh + Mh * Mh * Mh / 3 + folds * hh;
+    if (full) c.work += 2 * hh * Mh * Mh + folds * hh * Mh;
+  }
+  return c;
+}
+
+// One step at most (N_t = N): eq. (23)'s dot products (N + n + m - 1); with bounds (QpLimiter), V*
+// of all M moves (M times that) and the sample QP at its iteration bound (Tolerances::qp_iterations
+// (M + 1)), each iteration about 4 M^2 (its search, the step z = J d and the factor's update), run
+// twice at most (with the relaxation tiers, then without).
+inline double step_cost(Index n, Index m, Index N, Index M, bool bounded) {
+  const double row = double(N + n + m - 1), MM = double(M);
+  if (!bounded) return row;
+  return MM * row + 2.0 * Tolerances::qp_iterations * (MM + 1) * 4 * MM * MM;
+}
+
+}  // namespace ipilc
