@@ -140,15 +140,15 @@ def test_no_heap_during_the_batches(firmware):
 def test_stack_and_instructions_per_step(firmware):
     out, _ = firmware
     stack_setup, stack_batches = out["stack"]
-    assert 0 < stack_batches <= 256  # measured 28 bytes: the step's frames
-    assert 0 < stack_setup <= 4096  # Gains::compute with its LLT: about 1.4 KB
+    assert 0 < stack_batches <= 256  # measured 24 bytes: the step's frames
+    assert 0 < stack_setup <= 4096  # Gains::compute with its LLT: measured 1 188 bytes
     _, passes, loop_ticks = out["loop"]
     # -icount shift=10: 1024 ns per instruction, SysTick at 25 MHz: 25.6 ticks per instruction.
     assert abs(loop_ticks - 25.6 * 2 * passes) <= 26
     total, steps, _, peak = out["step"]
     assert steps == K * CASE.task.T
     mean = total / steps / 25.6
-    # About 120 instructions; a double-precision or heap regression would cost thousands.
+    # Measured 143.3 instructions; a double-precision or heap regression would cost thousands.
     assert 20 < mean < 400 and peak / 25.6 < 400
 
 
@@ -166,8 +166,8 @@ def test_flash_and_ram_of_the_controller(firmware):
     flash0, ram0 = section_sizes(build / "baseline.elf")  # same image without the controller
     T = CASE.task.T
     batch_memory = 4 * (3 * T + 2)  # y(0..T), u(0..T-1), r(0..T) in float
-    assert batch_memory <= ram - ram0 <= batch_memory + 1024  # measured: 1628 bytes
-    assert 0 < flash - flash0 <= 64 * 1024  # measured: about 20 KB, mostly Gains::compute's LLT
+    assert batch_memory <= ram - ram0 <= batch_memory + 1024  # measured: 1 708 bytes
+    assert 0 < flash - flash0 <= 64 * 1024  # measured: 25 648 bytes, mostly Gains::compute's LLT
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407 (168 MHz M4F)
 
 
@@ -210,7 +210,7 @@ def test_adaptive_image_learns_the_plant_without_heap(adaptive, fwsim):
     )
     assert_errors_close(out["errors"], errors_of(host.stdout)[1], "adaptive M4 vs host firmware_sim --float")
     _, _, _, peak = out["step"]
-    assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 440 instructions a step (RLS included)
+    assert out["step"][0] / out["step"][1] / 25.6 < 1000  # measured 466.2 instructions a step (RLS included)
 
 
 def test_flash_and_ram_added_by_adaptation(firmware):
@@ -293,9 +293,9 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
 
 
 def test_constrained_image_instructions_and_stack(constrained, firmware):
-    """What the sample QP costs a step: measured mean 2414 instructions, worst 10393 (plain: 138 and
-    142), worst batch mean 4809 (batch 1, where the bounds are active almost everywhere); stack 784
-    bytes in the batches (plain: 24)."""
+    """What the sample QP costs a step: measured mean 940.9 instructions, worst 3 712 (plain: 143.3
+    and 147), worst batch mean 2 408.5 (batch 1, where the bounds are active almost everywhere);
+    stack 648 bytes in the batches (plain: 24)."""
     out, text = constrained
     plain, _ = firmware
     total, steps, _, peak = out["step"]
@@ -310,7 +310,7 @@ def test_constrained_image_instructions_and_stack(constrained, firmware):
 
 def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     """Controller<..., QpLimiter> against the plain image: the QP (detail/qp.hpp), the full gains and
-    the bounded step; measured +17 832 bytes of flash (.text + .rodata), +1 108 bytes of RAM (.data + .bss)."""
+    the bounded step; measured +17 904 bytes of flash (.text + .rodata), +1 108 bytes of RAM (.data + .bss)."""
     _, build = firmware
     flash, ram = section_sizes(build / "ipilc-m4.elf")
     flash_c, ram_c = section_sizes(build / "constrained.elf")
