@@ -16,6 +16,7 @@ import contextlib
 import dataclasses
 import functools
 import itertools
+import math
 import threading
 import warnings
 from collections.abc import Iterator, Sequence
@@ -37,6 +38,10 @@ KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iteratio
 ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
 POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
 TRANSIENT_BATCHES = 30  # the first batches whose predicted E_p and inputs tune() reports and ranks
+EPS = float(np.finfo(float).eps)
+RHO_RESOLUTION = 0.01  # rho is determined when its error estimate is below this fraction of |1 - rho|
+CLUSTER = EPS**0.5  # computed eigenvalues within CLUSTER ||B||_1 of the top one count as one multiple eigenvalue
+INVERSE_STEPS = 3  # at most, of inverse iteration for the top eigenvalue's invariant subspaces
 
 
 def _plants(plant, model: Carima) -> list[Carima]:
@@ -117,6 +122,16 @@ class Convergence:
         On a plant set, rho of every plant; else None.
     cases : tuple of Convergence
         On a plant set, the certificate of every plant; else empty.
+    rho_condition : float or None
+        The condition number of the top eigenvalue of W (balanced as LAPACK balances it; of the whole
+        cluster, where it is multiple): how much rounding of W can move it. None where it is not computed:
+        the matrix-free path (it needs the adjoint of the map) and an overflowed map. On a plant set, the
+        largest over the set.
+    rho_error : float or None
+        The estimate of rho's error in double precision that the condition gives: about
+        ``n eps ||W|| rho_condition`` for W of size n, balanced (first order; for a defective eigenvalue
+        of multiplicity m, the m-th root of that, by Henrici's theorem). None where the condition is.
+        On a plant set, the largest.
     """
 
     rho: float
@@ -131,11 +146,39 @@ class Convergence:
     rhos: np.ndarray | None = None
     cases: tuple = field(default=())
     _U: np.ndarray | None = None  # the input map, T x T, where W is kept
+    rho_condition: float | None = None
+    rho_error: float | None = None
+
+    @property
+    def rho_determined(self) -> bool | None:
+        """Whether double precision determines rho: ``rho_error <= RHO_RESOLUTION |1 - rho|`` (0.01:
+        the decrement 1 - rho per batch, which sets how many batches a run takes, known to 1 %, and so
+        the verdict rho < 1). None where the error is unknown (matrix-free path, overflow). On a plant
+        set, over every plant: False if one is not, else None if one is unknown."""
+        if self.cases:
+            verdicts = [c.rho_determined for c in self.cases]
+            return False if False in verdicts else None if None in verdicts else True
+        if self.rho_error is None:
+            return None
+        return bool(self.rho_error <= RHO_RESOLUTION * abs(1.0 - self.rho))
+
+    @property
+    def rho_bound(self) -> float:
+        """What the certificate vouches for as the asymptotic rate: rho where it is determined (or its
+        accuracy unknown), else ``||W||_2``, which bounds rho from above in any precision. On a plant
+        set, the largest over the set."""
+        if self.cases:
+            return max(c.rho_bound for c in self.cases)
+        if self.rho_determined is False and self.norm is not None:
+            return float(self.norm)
+        return float(self.rho)
 
     @property
     def converges(self) -> bool:
-        """rho < 1: the error of every batch tends to zero (on every plant of a set)."""
-        return bool(self.rho < 1)
+        """``rho_bound < 1``: the error of every batch tends to zero (on every plant of a set). rho < 1
+        where rho is determined or its accuracy unknown; where it is not determined, ``||W||_2 < 1``
+        (the norm certifies what rho cannot)."""
+        return bool(self.rho_bound < 1)
 
     @property
     def monotone(self) -> bool | None:
@@ -155,8 +198,14 @@ class Convergence:
     def __repr__(self) -> str:
         norm = "None" if self.norm is None else f"{self.norm:.4g}"
         on = f", worst plant {self.worst} of {len(self.cases)}" if self.cases else ""
+        rho, by = f"{self.rho:.6g}", ""
+        if self.rho_determined is False:
+            rho += f" not determined (error ~{self.rho_error:.2g}, condition {self.rho_condition:.2g})"
+            by = " by the norm"
+        elif self.rho_determined is None and np.isfinite(self.rho):
+            rho += " (accuracy unknown)"
         return (
-            f"Convergence(rho={self.rho:.6g}, norm={norm}, converges={self.converges}, "
+            f"Convergence(rho={rho}, norm={norm}, converges={self.converges}{by}, "
             f"monotone={self.monotone}, method={self.method!r}{on})"
         )
 
@@ -386,6 +435,155 @@ def _spectrum(W: np.ndarray) -> tuple[np.ndarray, float]:
     return spec["eigenvalues"], float(spec["norm"])
 
 
+def _subspace(lu, piv, solve, M: np.ndarray, X: np.ndarray, trans: int, tol: float) -> np.ndarray | None:
+    """An orthonormal basis of the invariant subspace of M (B, or B^H with trans 2) nearest the shift of
+    the factored B - shift I, by inverse iteration from X; None unless its residual reaches `tol`."""
+    for _ in range(INVERSE_STEPS):
+        X, info = solve(lu, piv, X, trans=trans)
+        if info != 0 or not np.isfinite(X).all():
+            return None
+        X = np.linalg.qr(X)[0]
+        MX = M @ X
+        if np.linalg.norm(MX - X @ (X.conj().T @ MX)) <= tol:
+            return X
+    return None
+
+
+def _by_inverse_iteration(B: np.ndarray, cluster: np.ndarray, tol: float) -> tuple[float, float] | None:
+    """The condition of the top eigenvalue of B, with the computed eigenvalues `cluster` around it (m in
+    all), and ``||N||_2`` of their block's Schur form, from their right and left invariant subspaces X, Y
+    by inverse iteration (one LU), shifted off the cluster by its spread so that all of it grows alike;
+    None where that does not converge (a defective eigenvalue)."""
+    from scipy.linalg import get_lapack_funcs, schur
+
+    n, m = B.shape[0], cluster.size
+    center = complex(np.mean(cluster))
+    center += float(np.max(np.abs(cluster - center)))
+    shift = center if center.imag else center.real
+    start = np.random.default_rng(0).standard_normal((n, m)).astype(type(shift))
+    size = float(np.abs(B).sum(axis=0).max()) or 1.0
+    for offset in (0.0, 1.0, 1024.0):  # off an exact eigenvalue (a triangular W), where B - shift I is singular
+        A = B - (shift + offset * EPS * size) * np.eye(n)
+        getrf, getrs = get_lapack_funcs(("getrf", "getrs"), (A,))
+        lu, piv, info = getrf(A)
+        if info == 0:
+            break
+    else:
+        return None
+    X = _subspace(lu, piv, getrs, B, start, 0, tol)
+    Y = None if X is None else _subspace(lu, piv, getrs, B.conj().T, start, 2, tol)
+    if X is None or Y is None:
+        return None
+    smallest = float(np.linalg.svd(Y.conj().T @ X, compute_uv=False)[-1])
+    condition = 1.0 / smallest if smallest > 0 else float("inf")
+    nu = 0.0 if m == 1 else float(np.linalg.norm(np.triu(schur(X.conj().T @ B @ X, output="complex")[0], 1), 2))
+    return condition, nu
+
+
+def _by_schur(B: np.ndarray, radius: float) -> tuple[float, float, int]:
+    """The condition of B's top eigenvalue with those within `radius` of it (m in all), ``||N||_2`` of
+    their block's Schur form and m, from the Schur form reordered with them first (LAPACK's trsen: the
+    reciprocal condition ``s = 1 / sqrt(1 + ||R||_F^2)`` of their mean, ``T11 R - R T22 = T12``; Golub &
+    Van Loan §7.6.3). The top is taken from this Schur form's own eigenvalues."""
+    from scipy.linalg import schur
+    from scipy.linalg.lapack import ztrsen
+
+    T, Z = schur(B.astype(complex), output="complex")
+    diag = np.diag(T)
+    select = np.abs(diag - diag[np.argmax(np.abs(diag))]) <= radius
+    n = B.shape[0]
+    T, _, _, m, s, _, info = ztrsen(select.astype(np.int32), T, Z, job="E", wantq=0, lwork=max(1, n * n // 2))
+    m = int(m)
+    nu = float(np.linalg.norm(np.triu(T[:m, :m], 1), 2))
+    if info != 0 or not s > 0:  # the selected eigenvalues are not separated from the rest, to rounding
+        return float("inf"), nu, m
+    return 1.0 / float(s), nu, m
+
+
+def _accuracy(W: np.ndarray, eig: np.ndarray) -> tuple[float, float]:
+    """The condition number of W's top eigenvalue and the error estimate of rho it gives.
+
+    B is W balanced as dgeev balances it (dgebal): permuted to ``[[T1, X, Y], [0, B22, Z], [0, 0, T3]]``
+    with T1, T3 upper triangular, and B22 scaled. W's zeros are exact (an input that cannot reach an output
+    in a batch leaves it exactly 0), so the eigenvalues dgebal isolates on the diagonal of T1 and T3 are
+    W's diagonal entries, condition 1, and those of B22 do not depend on the rest. Rounding perturbs B by
+    about ``delta = n eps ||B||_1`` (n = the size of W): dgeev's backward error is p(n) eps ||B|| (LAPACK
+    Users' Guide §4.8.1 takes p(n) = 1), and W's n columns are n batches of the core, each rounded on its
+    own; tests/python/test_analysis.py checks that rho from two independent constructions of W and from
+    two LAPACK builds agree within the estimate. In B22, the top eigenvalue, with the computed
+    eigenvalues within CLUSTER ||B||_1 of it (m in all: a multiple one), has right and left invariant
+    subspaces X, Y; its condition is the norm of their spectral projector, ``1 / sigma_min(Y^H X)`` for
+    orthonormal X, Y, which for a simple eigenvalue is ``||x|| ||y|| / |y^H x|`` (Golub & Van Loan, Matrix
+    Computations, 4th ed., §7.2.2). X and Y come from inverse iteration (one LU), or where that does not
+    converge, from the ordered Schur form (:func:`_by_schur`). Its error estimate is ``theta = condition
+    delta`` for m = 1 (first order, as in the Users' Guide) and, for a multiple eigenvalue,
+    Henrici's bound (:func:`_henrici`) for its m x m block perturbed by theta: a defective eigenvalue moves
+    like the m-th root of the perturbation, a semisimple one like theta. rho's error is how far the larger
+    of the two tops (isolated, B22) can move. Where the condition is huge (beyond ~1e12), the eigenvectors
+    are not determined in double either, and the condition is only an order of magnitude."""
+    from scipy.linalg.lapack import dgebal
+
+    n = W.shape[0]
+    B, lo, hi = dgebal(W, scale=1, permute=1)[:3]
+    size = float(np.abs(B).sum(axis=0).max())  # ||B||_1, LAPACK's ABNRM
+    delta = n * EPS * size
+    if size == 0:
+        return 1.0, 0.0
+    isolated = np.r_[np.diag(B)[:lo], np.diag(B)[hi + 1 :]]
+    rest = list(eig)
+    for d in isolated:  # dgeev reads these off the diagonal: the same numbers
+        rest.pop(int(np.argmin(np.abs(np.asarray(rest) - d))))
+    parts = []  # (top modulus, condition, error) of the isolated eigenvalues and of B22
+    if isolated.size:
+        parts.append((float(np.max(np.abs(isolated))), 1.0, delta))
+    if rest:
+        middle = np.asarray(rest)
+        condition, error = _block_accuracy(B[lo : hi + 1, lo : hi + 1], middle, size, delta)
+        parts.append((float(np.max(np.abs(middle))), condition, error))
+    rho = max(p[0] for p in parts)
+    error = max(max(p[0] + p[2] for p in parts) - rho, rho - max(p[0] - p[2] for p in parts))
+    return max(parts)[1], float(error)
+
+
+def _block_accuracy(B: np.ndarray, eig: np.ndarray, size: float, delta: float) -> tuple[float, float]:
+    """The condition of the top eigenvalue of B (eigenvalues `eig`) and its error under a perturbation
+    of size `delta` (:func:`_accuracy`)."""
+    top = eig[np.argmax(np.abs(eig))]
+    cluster = eig[np.abs(eig - top) <= CLUSTER * size]
+    m = cluster.size
+    found = _by_inverse_iteration(B, cluster, CLUSTER * size)
+    if found is None:
+        condition, nu, m = _by_schur(B, CLUSTER * size)
+    else:
+        condition, nu = found
+    return condition, _henrici(condition * delta, nu, m)
+
+
+def _henrici(theta: float, nu: float, m: int) -> float:
+    """How far an eigenvalue of ``D + N + E`` can lie from those of the m x m Schur form ``D + N``
+    (``nu = ||N||_2``, ``theta = ||E||_2``): the largest delta with ``sum_{k<m} theta nu^k / delta^(k+1)
+    >= 1``, the inequality in the proof of Henrici's theorem (Golub & Van Loan, Theorem 7.2.3), whose
+    statement ``max(theta', theta'^(1/m))``, ``theta' = theta sum_{k<m} nu^k``, bounds it from above.
+    theta for N = 0 (a semisimple eigenvalue), the m-th root of the perturbation for a defective one."""
+    if m == 1 or nu == 0 or not math.isfinite(theta) or theta == 0:
+        return theta
+
+    def log_sum(logs: list[float]) -> float:
+        top = max(logs)
+        return top + math.log(sum(math.exp(x - top) for x in logs))
+
+    terms = [math.log(theta) + k * math.log(nu) for k in range(m)]  # log(theta nu^k), k < m
+    total = log_sum(terms)  # log theta'
+    lo, hi = math.log(theta), max(total, total / m)
+    for _ in range(60):  # bisection in log delta (the sum falls as delta grows), to about 1e-16 of the range
+        mid = 0.5 * (lo + hi)
+        if log_sum([t - (k + 1) * mid for k, t in enumerate(terms)]) >= 0:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(hi)
+
+
 def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
     """rho, norm and the spectrum of one map, without the relaxed samples no input reaches.
 
@@ -404,8 +602,13 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
             W, U = (x.T for x in m.batch(np.eye(T)))  # row j of the output is W e_j: column j of W (U alike)
             if not np.isfinite(W).all():
                 raise OverflowError
-            eig, norm = _spectrum(W[np.ix_(keep, keep)])
-            return Convergence(float(np.max(np.abs(eig))), norm, eig, method, m.plant, m, e1, W, _U=U)
+            reached = W[np.ix_(keep, keep)]
+            eig, norm = _spectrum(reached)
+            condition, error = _accuracy(reached, eig)
+            rho = float(np.max(np.abs(eig)))
+            return Convergence(
+                rho, norm, eig, method, m.plant, m, e1, W, _U=U, rho_condition=condition, rho_error=error
+            )
         from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
         R = len(keep)
@@ -470,7 +673,8 @@ def convergence(
     -------
     Convergence
         ``rho``, ``norm``, ``converges``, ``monotone``, ``rate``, ``iterations_to(tol)``,
-        ``predicted(k)``, ``plot()``.
+        ``predicted(k)``, ``plot()``; how well double precision determines rho: ``rho_condition``,
+        ``rho_error``, ``rho_determined``, ``rho_bound``.
 
     Raises
     ------
@@ -489,9 +693,15 @@ def convergence(
     ``(1 + lambda(t)) e(t)`` alone, and with the fixed reference they would put an eigenvalue 1
     in W that no tuning can move. A critical time inside the dead time stays in: its eigenvalue 1
     is real (that target can never be learnt), and the certificate says it does not converge.
-    Eigenvalues of a very non-normal W (``norm`` orders of magnitude above 1) are sensitive to
-    rounding: there rho can change with T, and the transient, not rho, decides what a run does
-    (docs/tuning.md).
+    An eigenvalue of a non-normal W can be so sensitive to rounding that double precision does not
+    determine it: on case 1 with the fixed reference, rho differs in the second decimal between two
+    constructions of W and two LAPACK builds, while the norm agrees to rounding (docs/tuning.md).
+    The certificate estimates rho's error from the condition of the top eigenvalue (``rho_error``);
+    where it is not small against ``1 - rho`` (``rho_determined`` False), it says so and certifies by
+    the norm instead (``converges`` is then ``||W||_2 < 1``, ``rho_bound`` the norm). The matrix-free
+    path has no condition (no left eigenvectors without the map's adjoint): ``rho_determined`` is None
+    there. The transient, not rho, decides what a run does when the norm is orders of magnitude
+    above 1 (docs/tuning.md).
 
     Examples
     --------
@@ -524,7 +734,24 @@ def convergence(
     w = certs[worst]
     norms = [c.norm for c in certs]
     norm = None if any(n is None for n in norms) else max(n for n in norms if n is not None)  # the largest
-    return Convergence(w.rho, norm, w.eigenvalues, w.method, w.plant, w._map, e1, w._W, worst, rhos, tuple(certs), w._U)
+    conditions = [c.rho_condition for c in certs if c.rho_condition is not None]
+    errors = [c.rho_error for c in certs if c.rho_error is not None]
+    return Convergence(
+        w.rho,
+        norm,
+        w.eigenvalues,
+        w.method,
+        w.plant,
+        w._map,
+        e1,
+        w._W,
+        worst,
+        rhos,
+        tuple(certs),
+        w._U,
+        rho_condition=max(conditions) if conditions else None,
+        rho_error=max(errors) if errors else None,
+    )
 
 
 def _integers(name: str, pair) -> tuple[int, int]:
@@ -636,20 +863,21 @@ def _grid(x) -> list:
 
 def _evaluate(model: Carima, task: PointToPoint, plants, reference: str, tol: float, batches: int, point: dict) -> dict:
     """One tuning of the grid: its certificate's numbers, or the reason it is invalid (picklable)."""
-    row: dict[str, Any] = dict(
-        point, rho=np.nan, norm=np.nan, iterations=np.nan, transient=np.nan, peak_input=np.nan, worst=-1, error=""
-    )
+    row: dict[str, Any] = dict(point, rho=np.nan, rho_error=np.nan, rho_bound=np.nan, norm=np.nan, iterations=np.nan)
+    row.update(transient=np.nan, peak_input=np.nan, worst=-1, error="")
     try:
         ctl = IPILC(model, N=point["N"], M=point["M"], Q=point["Q"], S=point["S"], gamma=point["gamma"])
         cert = convergence(ctl, task, reference, point["lambda0"], plant=plants)
     except (ValueError, TypeError, OverflowError) as exc:
         row["error"] = str(exc)
         return row
-    k = cert.iterations_to(tol) if cert.converges else None
+    k = cert.iterations_to(tol) if cert.rho < 1 else None  # from W's products, which rounding leaves as they are
     norms = [c.norm for c in cert.cases] if cert.cases else [cert.norm]
     known = [n for n in norms if n is not None]
     row.update(
         rho=cert.rho,
+        rho_error=np.nan if cert.rho_error is None else cert.rho_error,
+        rho_bound=cert.rho_bound,
         norm=max(known) if len(known) == len(norms) else np.nan,
         iterations=np.nan if k is None else k,
         transient=cert.transient(batches),
@@ -710,8 +938,9 @@ class Tuned:
     certificate : Convergence or None
         Its certificate (on the plant set, if one was given).
     table : pandas.DataFrame or numpy.recarray
-        One row per grid point: N, M, Q, S, lambda0, gamma, rho, norm (worst over the plant set),
-        iterations (to `tol`, NaN if not reached), transient (the largest predicted E_p over the
+        One row per grid point: N, M, Q, S, lambda0, gamma, rho, rho_error (NaN: unknown), rho_bound
+        (what it is ranked by: rho, or ``||W||_2`` where rho is not determined), norm (worst over the
+        plant set), iterations (to `tol`, NaN if not reached), transient (the largest predicted E_p over the
         first `batches`), peak_input (the largest predicted ``|u|`` over them), worst (plant index,
         -1 for none), error (why a point is invalid, or '').
     objective : str
@@ -741,7 +970,8 @@ class Tuned:
 
 
 def _table(rows: list[dict]):
-    columns = ["N", "M", "Q", "S", "lambda0", "gamma", "rho", "norm", "iterations", "transient", "peak_input"]
+    columns = ["N", "M", "Q", "S", "lambda0", "gamma", "rho", "rho_error", "rho_bound", "norm", "iterations"]
+    columns += ["transient", "peak_input"]
     columns += ["worst", "error"]
     try:
         import pandas as pd
@@ -792,8 +1022,9 @@ def tune(
     reference : {'updating', 'fixed'}, optional
         As in :meth:`IPILC.run`.
     objective : {'rho', 'iterations', 'norm', 'transient'}, optional
-        Among the points that meet `require`: minimise rho (worst case), the predicted batches to
-        reach E_p <= `tol` (ties: rho), ``||W||_2``, or the largest predicted E_p over the first
+        Among the points that meet `require`: minimise rho (worst case; ``||W||_2`` for a point whose
+        rho double precision does not determine: ``Convergence.rho_bound``), the predicted batches to
+        reach E_p <= `tol` (ties: rho_bound), ``||W||_2``, or the largest predicted E_p over the first
         `batches` (default 'rho').
     tol : float, optional
         The E_p of the 'iterations' column and objective (default 1e-6).
@@ -807,8 +1038,9 @@ def tune(
     require : {'monotone', 'converges'} or None, optional
         What the recommended design must meet on every plant of the set (default 'monotone':
         ``||W||_2 < 1``, so that ``|e_k|_2`` falls every batch from any start; 'converges': rho < 1,
-        which allows a transient of any size first). When no point meets it, the point nearest to
-        it (the smallest norm, or the smallest rho) is recommended, with a UserWarning.
+        ``||W||_2 < 1`` where rho is not determined, which allows a transient of any size first).
+        When no point meets it, the point nearest to it (the smallest norm, or the smallest
+        rho_bound) is recommended, with a UserWarning.
     max_input : float, optional
         The input magnitude the plant can take (an actuator's range): a UserWarning when the
         recommendation's predicted peak input (over the plant set, the first `batches`) exceeds it.
@@ -866,17 +1098,17 @@ def tune(
     def finite(x: float) -> float:
         return x if np.isfinite(x) else np.inf
 
-    def key(i: int) -> tuple:
+    def key(i: int) -> tuple:  # rho_bound, not rho: a rho that double does not determine ranks by its norm
         r = rows[i]
         if objective == "iterations":
-            return (finite(r["iterations"]), r["rho"], i)
+            return (finite(r["iterations"]), r["rho_bound"], i)
         if objective == "norm":
-            return (finite(r["norm"]), r["rho"], i)
+            return (finite(r["norm"]), r["rho_bound"], i)
         if objective == "transient":
-            return (finite(r["transient"]), r["rho"], i)
-        return (r["rho"], i)
+            return (finite(r["transient"]), r["rho_bound"], i)
+        return (r["rho_bound"], i)
 
-    measure = {"monotone": "norm", "converges": "rho"}.get(require or "")
+    measure = {"monotone": "norm", "converges": "rho_bound"}.get(require or "")
     unknown = measure == "norm" and not any(np.isfinite(rows[i]["norm"]) for i in valid)
     if unknown:
         warnings.warn(
@@ -885,16 +1117,17 @@ def tune(
             UserWarning,
             stacklevel=2,
         )
-        measure = "rho"
+        measure = "rho_bound"
     candidates = [i for i in valid if not measure or finite(rows[i][measure]) < 1]
     met = bool(candidates)
     if not met:  # nothing meets the requirement: the point nearest to it (the objective breaks ties)
         nearest = min(valid, key=lambda i: (finite(rows[i][measure]), key(i)))
         candidates = [nearest]
+        smallest = "||W||_2" if measure == "norm" else "rho (||W||_2 where rho is not determined)"
         warnings.warn(
             f"no point of the grid is {'monotone' if measure == 'norm' else 'convergent'} over the plant set: "
-            f"recommending the one with the smallest {'||W||_2' if measure == 'norm' else 'rho'} "
-            f"({rows[nearest][measure]:.4g}); widen the grid (a smaller S, a longer N) or narrow the plant set",
+            f"recommending the one with the smallest {smallest} ({rows[nearest][measure]:.4g}); widen the grid "
+            "(a smaller S, a longer N) or narrow the plant set",
             UserWarning,
             stacklevel=2,
         )

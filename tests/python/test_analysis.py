@@ -92,6 +92,110 @@ def test_map_matches_the_oracle(name, reference, plant):
     bound = max(1e-10, 10 * eigenvalue_condition(W) * np.linalg.norm(cert.W - W, 2))
     assert abs(cert.rho - rho) <= bound
     assert cert.norm == pytest.approx(np.linalg.norm(W, 2), rel=1e-10)
+    # rho from the oracle's W and from NumPy's LAPACK (not the core's) on either W: within rho_error.
+    others = [np.abs(ipilc._core.spectrum(W)["eigenvalues"]).max(), rho, np.abs(np.linalg.eigvals(cert.W)).max()]
+    assert max(abs(r - cert.rho) for r in others) <= cert.rho_error
+
+
+def test_case_1_with_the_fixed_reference_has_no_rho_in_double_and_the_norm_certifies():
+    """Issue 25, item 7: case 1 (FR) has a top eigenvalue of condition ~1e13 or more, so rho is not
+    determined in double: the oracle's map and NumPy's LAPACK give other values (0.735, 0.724 against
+    0.734), all within rho_error, while the norm, 0.857, agrees to rounding. The certificate says so and
+    certifies by the norm; on a plant set, one such plant is enough."""
+    ctl = IPILC(UNSTABLE.model, **UNSTABLE.tuning)
+    cert = analysis.convergence(ctl, UNSTABLE.task, "fixed")
+    W = oracle_map(ctl, UNSTABLE.model, UNSTABLE.task, "fixed", UNSTABLE.lambda0)
+    assert cert.norm == pytest.approx(np.linalg.norm(W, 2), rel=1e-12) == pytest.approx(0.857278, abs=5e-7)
+    others = [np.abs(ipilc._core.spectrum(W)["eigenvalues"]).max()]
+    others += [np.abs(np.linalg.eigvals(V)).max() for V in (W, cert.W)]
+    spread = max(abs(r - cert.rho) for r in others)
+    assert analysis.RHO_RESOLUTION * (1 - cert.rho) < spread <= cert.rho_error  # not determined, as estimated
+    assert cert.rho_condition > 1e12 and cert.rho_determined is False
+    assert cert.converges and cert.rho_bound == cert.norm and cert.monotone
+    assert "not determined" in repr(cert) and "converges=True by the norm" in repr(cert)
+    both = analysis.convergence(ctl, UNSTABLE.task, "fixed", plant=[STABLE.model, UNSTABLE.model])
+    assert [c.rho_determined for c in both.cases] == [True, False] and both.rho_determined is False
+    assert both.rho_bound == max(c.rho_bound for c in both.cases)
+
+
+def balanced(W: np.ndarray) -> np.ndarray:
+    """W as dgeev balances it (dgebal, permuted and scaled)."""
+    from scipy.linalg.lapack import dgebal
+
+    return dgebal(W, scale=1, permute=1)[0]
+
+
+@pytest.mark.parametrize(
+    "name, reference, T",
+    [
+        ("unstable", "updating", 100),
+        ("stable", "fixed", 100),
+        ("stable", "updating", 100),
+        ("stable", "updating", 200),
+    ],
+)
+def test_the_condition_is_that_of_the_top_eigenvectors(name, reference, T):
+    """rho_condition (inverse iteration from the core's eigenvalue) against SciPy's left and right
+    eigenvectors of the balanced W: ||x|| ||y|| / |y'x| for a simple top eigenvalue, and for the
+    multiple one of case 2 (UR; its critical times share a rate: 2 eigenvalues within 1e-8 at T = 100,
+    4 at T = 200, where one eigenvector pair alone gives 2.0), the norm of the spectral projector of
+    those eigenvalues, 1 / sigma_min(Qy' Qx) of their orthonormal bases."""
+    import scipy.linalg
+
+    case = ipilc.paper_case(name)
+    task = scaled_task(case, T)
+    cert = analysis.convergence(IPILC(case.model, **case.tuning), task, reference, case.lambda0)
+    B = balanced(cert.W)
+    w, vl, vr = scipy.linalg.eig(B, left=True, right=True)
+    top = w[np.argmax(np.abs(w))]
+    near = np.abs(w - top) <= analysis.CLUSTER * np.abs(B).sum(axis=0).max()
+    qx, qy = np.linalg.qr(vr[:, near])[0], np.linalg.qr(vl[:, near])[0]
+    condition = 1 / np.linalg.svd(qy.conj().T @ qx, compute_uv=False)[-1]
+    assert (near.sum() > 1) == (name == "stable" and reference == "updating")
+    assert cert.rho_condition == pytest.approx(condition, rel=1e-4)
+    assert cert.rho_determined and cert.rho_error < 1e-9
+
+
+def test_henrici_bound():
+    """_henrici: theta for a semisimple eigenvalue; for a 2 x 2 Jordan block [[l, nu], [0, l]] perturbed
+    by theta in its corner the eigenvalues move by exactly sqrt(theta nu), within the bound's root
+    (theta + sqrt(theta^2 + 4 theta nu)) / 2; and never beyond Henrici's statement max(t, t^(1/m))."""
+    assert analysis._henrici(1e-14, 0.0, 3) == 1e-14 and analysis._henrici(1e-14, 0.5, 1) == 1e-14
+    theta, nu = 1e-12, 0.07
+    moved = np.abs(np.linalg.eigvals(np.array([[0.5, nu], [theta, 0.5]])) - 0.5).max()
+    assert moved == pytest.approx(np.sqrt(theta * nu), rel=1e-6)
+    assert analysis._henrici(theta, nu, 2) == pytest.approx((theta + np.sqrt(theta**2 + 4 * theta * nu)) / 2, rel=1e-9)
+    for m in (2, 4, 30):
+        t = theta * sum(nu**k for k in range(m))
+        assert theta <= analysis._henrici(theta, nu, m) <= max(t, t ** (1 / m))
+    J = np.diag(np.full(3, 0.5)) + np.diag([1.0, 1.0], 1)  # a defective eigenvalue moves like a cube root
+    E = np.zeros((3, 3))
+    E[2, 0] = 1e-15
+    moved = np.abs(np.linalg.eigvals(J + E) - 0.5).max()
+    nu = np.linalg.norm(np.triu(J, 1), 2)
+    assert moved == pytest.approx(1e-5, rel=1e-3) and moved <= analysis._henrici(1e-15, nu, 3) < 1.01e-5
+
+
+def test_eigenvalues_that_balancing_isolates_are_exact():
+    """A heater plant with a sample more dead time than its model makes W triangular up to a
+    permutation (its zeros are exact): rho is a diagonal entry, condition 1, though it is a defective
+    double eigenvalue (the two critical times share it) that rounding of a dense W would move by ~4e-3."""
+    import math
+
+    heater = Carima([-math.exp(-1 / 30)], [0.0, 0.0, 0.0, 2 * (1 - math.exp(-1 / 30))])
+    task = PointToPoint([60, 90], [50.0, 50.0], 90)
+    plant = Carima(heater.a, np.r_[0.0, 1.2 * heater.b])  # 20 % more gain, one more sample of dead time
+    cert = analysis.convergence(IPILC(heater, N=5, M=2, S=0.01), task, lambda0=-0.5, plant=plant)
+    keep = np.arange(plant.delay, task.T)
+    W = cert.W[np.ix_(keep, keep)]
+    assert cert.rho == np.abs(np.diag(W)).max() and np.sum(np.abs(cert.eigenvalues) == cert.rho) == 2
+    assert cert.rho_condition == 1.0 and cert.rho_determined
+    B = balanced(W)
+    size = float(np.abs(B).sum(axis=0).max())
+    delta = W.shape[0] * analysis.EPS * size
+    assert cert.rho_error <= delta
+    dense = analysis._block_accuracy(B, cert.eigenvalues, size, delta)[1]  # the same matrix, taken as dense
+    assert dense > analysis.RHO_RESOLUTION * (1 - cert.rho)
 
 
 @pytest.mark.parametrize("reference", ["updating", "fixed"])
@@ -234,6 +338,8 @@ def test_large_T_takes_the_matrix_free_path():
     task = scaled_task(STABLE, 20_000)  # a dense W would be 3.2 GB
     cert = analysis.convergence(ctl, task)
     assert cert.method == "arpack" and cert.W is None and cert.norm is None and cert.monotone is None
+    assert cert.rho_condition is None and cert.rho_determined is None and cert.converges == (cert.rho < 1)
+    assert "(accuracy unknown)" in repr(cert)
     dense = analysis.convergence(ctl, scaled_task(STABLE, 300), method="dense")
     arpack = analysis.convergence(ctl, scaled_task(STABLE, 300), method="arpack")
     assert arpack.rho == pytest.approx(dense.rho, rel=1e-10) and cert.rho == pytest.approx(dense.rho, rel=1e-8)
@@ -258,6 +364,17 @@ def test_tune_is_the_same_serially_on_threads_and_reports_invalid_points():
     )
     by_k = analysis.tune(STABLE.model, STABLE.task, objective="iterations", **grid)
     assert by_k.certificate.iterations_to(1e-6) == valid.iterations.min()
+
+
+def test_tune_does_not_rank_by_a_rho_that_double_does_not_determine():
+    """Case 1, FR, S = 2: N = 4 has the smaller rho (0.860 against 0.882 for N = 5), but double does not
+    determine it (rho_error ~ 1), and its norm, 0.982, is all that is certain; tune ranks it by the
+    norm and recommends N = 5, whose rho is determined."""
+    tuned = analysis.tune(UNSTABLE.model, UNSTABLE.task, reference="fixed", N=[4, 5], M=3, S=2.0)
+    t = tuned.table
+    assert t.rho[0] < t.rho[1] and np.isnan(t.rho_error).sum() == 0
+    assert t.rho_error[0] > analysis.RHO_RESOLUTION * (1 - t.rho[0]) and t.rho_bound[0] == t.norm[0] > t.rho[1]
+    assert t.rho_bound[1] == t.rho[1] and tuned.ctl.N == 5 and tuned.certificate.rho_determined
 
 
 @pytest.mark.slow
