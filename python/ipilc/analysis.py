@@ -442,7 +442,7 @@ def _subspace(lu, piv, solve, M: np.ndarray, X: np.ndarray, trans: int, tol: flo
         X, info = solve(lu, piv, X, trans=trans)
         if info != 0 or not np.isfinite(X).all():
             return None
-        X = np.linalg.qr(X)[0]
+        X = X / np.linalg.norm(X) if X.shape[1] == 1 else np.linalg.qr(X)[0]
         MX = M @ X
         if np.linalg.norm(MX - X @ (X.conj().T @ MX)) <= tol:
             return X
@@ -474,10 +474,12 @@ def _by_inverse_iteration(B: np.ndarray, cluster: np.ndarray, tol: float) -> tup
     Y = None if X is None else _subspace(lu, piv, getrs, B.conj().T, start, 2, tol)
     if X is None or Y is None:
         return None
+    if m == 1:  # ||x|| ||y|| / |y^H x|
+        smallest = abs(complex(np.vdot(Y, X)))
+        return (1.0 / smallest if smallest > 0 else float("inf")), 0.0
     smallest = float(np.linalg.svd(Y.conj().T @ X, compute_uv=False)[-1])
     condition = 1.0 / smallest if smallest > 0 else float("inf")
-    nu = 0.0 if m == 1 else float(np.linalg.norm(np.triu(schur(X.conj().T @ B @ X, output="complex")[0], 1), 2))
-    return condition, nu
+    return condition, float(np.linalg.norm(np.triu(schur(X.conj().T @ B @ X, output="complex")[0], 1), 2))
 
 
 def _by_schur(B: np.ndarray, radius: float) -> tuple[float, float, int]:
@@ -575,7 +577,7 @@ def _henrici(theta: float, nu: float, m: int) -> float:
     terms = [math.log(theta) + k * math.log(nu) for k in range(m)]  # log(theta nu^k), k < m
     total = log_sum(terms)  # log theta'
     lo, hi = math.log(theta), max(total, total / m)
-    for _ in range(60):  # bisection in log delta (the sum falls as delta grows), to about 1e-16 of the range
+    for _ in range(40):  # bisection in log delta (the sum falls as delta grows), to 1e-12 of the range
         mid = 0.5 * (lo + hi)
         if log_sum([t - (k + 1) * mid for k, t in enumerate(terms)]) >= 0:
             lo = mid
