@@ -137,13 +137,19 @@ def noise_study(case, seeds=SEEDS, iterations: int = NOISE_ITERATIONS, sigma: fl
 
 @dataclass(frozen=True)
 class Certificates:
-    """Fig. 8: rho(W) against lambda0 per case (UR) and with the fixed reference; E_p predicted by the
-    map for the runs of Figs. 1-2; rho over (lambda0, Q/S) for case 2."""
+    """Fig. 8: rho(W) against lambda0 per case (UR) and with the fixed reference, with whether double
+    precision determines it and the norm that certifies where it does not; E_p predicted by the map
+    for the runs of Figs. 1-2; rho over (lambda0, Q/S) for case 2."""
 
     rho_ur: dict[str, np.ndarray]  # case -> rho at CERT_LAMBDAS
     rho_fr: dict[str, float]
     predicted: dict[str, np.ndarray]  # case -> E_p(1..K) of IPILC-UR from the map
     heat: np.ndarray  # (len(HEAT_RATIOS), len(HEAT_LAMBDAS)), case 2, UR
+    determined_ur: dict[str, np.ndarray]  # case -> Convergence.rho_determined at CERT_LAMBDAS
+    norm_ur: dict[str, np.ndarray]  # case -> ||W||_2 at CERT_LAMBDAS
+    determined_fr: dict[str, bool]
+    norm_fr: dict[str, float]
+    heat_determined: np.ndarray  # as heat: False where tune ranks by the norm (rho not determined)
 
 
 @dataclass(frozen=True)
@@ -211,11 +217,16 @@ def limits(cases: dict, iterations: int) -> LimitRuns:
 
 def certificates(cases: dict, iterations: int) -> Certificates:
     """The certificates of Fig. 8, each from ipilc.analysis (the map the core computes)."""
-    rho_ur, rho_fr, predicted = {}, {}, {}
+    rho_ur, rho_fr, predicted, determined_ur, norm_ur, determined_fr, norm_fr = {}, {}, {}, {}, {}, {}, {}
     for key, case in cases.items():
         ctl = IPILC(case.model, **case.tuning)
-        rho_ur[key] = np.array([analysis.convergence(ctl, case.task, lambda0=lam).rho for lam in CERT_LAMBDAS])
-        rho_fr[key] = analysis.convergence(ctl, case.task, "fixed").rho
+        ur = [analysis.convergence(ctl, case.task, lambda0=lam) for lam in CERT_LAMBDAS]
+        rho_ur[key] = np.array([c.rho for c in ur])
+        determined_ur[key] = np.array([c.rho_determined is not False for c in ur])
+        norm_ur[key] = np.array([c.norm for c in ur], dtype=float)
+        fr = analysis.convergence(ctl, case.task, "fixed")
+        rho_fr[key], determined_fr[key] = fr.rho, fr.rho_determined is not False
+        norm_fr[key] = np.nan if fr.norm is None else fr.norm
         predicted[key] = analysis.convergence(
             ctl, case.task, lambda0=case.lambda0, initial_reference=INITIAL_REFERENCE
         ).predicted(iterations)
@@ -230,7 +241,19 @@ def certificates(cases: dict, iterations: int) -> Certificates:
         lambda0=list(HEAT_LAMBDAS),
     )
     rho = np.asarray(tuned.table["rho"], dtype=float)  # the grid in order: S outer, lambda0 inner
-    return Certificates(rho_ur, rho_fr, predicted, rho.reshape(len(HEAT_RATIOS), len(HEAT_LAMBDAS)))
+    ranked = np.asarray(tuned.table["rho_bound"], dtype=float)  # the norm where rho is not determined
+    shape = (len(HEAT_RATIOS), len(HEAT_LAMBDAS))
+    return Certificates(
+        rho_ur,
+        rho_fr,
+        predicted,
+        rho.reshape(shape),
+        determined_ur,
+        norm_ur,
+        determined_fr,
+        norm_fr,
+        (ranked == rho).reshape(shape),
+    )
 
 
 @dataclass(frozen=True)
@@ -536,8 +559,17 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     ax, bx, cx = fig.subplots(1, 3)
     header, cols = ["lambda0"], [np.asarray(CERT_LAMBDAS, dtype=float)]
     for key, color in (("unstable", "C3"), ("stable", "C0")):
-        ax.plot(CERT_LAMBDAS, cert.rho_ur[key], color=color, lw=2, label=f"case {'12'[key == 'stable']} ({key}), UR")
-        ax.axhline(cert.rho_fr[key], color=color, ls="--", lw=1.2, label=f"case {'12'[key == 'stable']}, FR")
+        number = "12"[key == "stable"]
+        ax.plot(CERT_LAMBDAS, cert.rho_ur[key], color=color, lw=2, label=f"case {number} ({key}), UR")
+        loose = ~cert.determined_ur[key]  # hollow: double does not determine rho; the norm above it certifies
+        ax.vlines(CERT_LAMBDAS[loose], cert.rho_ur[key][loose], cert.norm_ur[key][loose], color=color, lw=0.8)
+        ax.plot(CERT_LAMBDAS[loose], cert.rho_ur[key][loose], "o", mfc="white", mec=color, ms=6)
+        ax.plot(CERT_LAMBDAS[loose], cert.norm_ur[key][loose], "_", color=color, ms=8)
+        if cert.determined_fr[key]:
+            ax.axhline(cert.rho_fr[key], color=color, ls="--", lw=1.2, label=f"case {number}, FR")
+        else:
+            ax.axhline(cert.rho_fr[key], color=color, ls=":", lw=1.2, label=f"case {number}, FR: rho not determined")
+            ax.axhline(cert.norm_fr[key], color=color, ls="-.", lw=1.0, label=f"case {number}, FR: ||W||_2, certifies")
         header += [f"rho_ur_{key}"]
         cols += [cert.rho_ur[key]]
         runs = data.stable if key == "stable" else data.unstable
@@ -545,18 +577,28 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
             k, _positive(cert.predicted[key]), color=color, lw=1.5, label=f"case {'12'[key == 'stable']}: predicted"
         )
         bx.semilogy(k, _positive(runs.errors["IPILC-UR"]), "o", color=color, ms=3, label="simulated")
+    ax.plot([], [], "o", mfc="white", mec="k", ms=6, label="rho not determined in double")
+    ax.plot([], [], "_", color="k", ms=8, label="  its ||W||_2, which certifies")
+    for key in ("unstable", "stable"):
+        header += [f"determined_ur_{key}", f"norm_ur_{key}"]
+        cols += [cert.determined_ur[key].astype(float), cert.norm_ur[key]]
     ax.axhline(1.0, color="k", lw=0.8)
-    ax.set(xlabel="lambda0", ylabel="rho(W)", title="(a) rho(W) against lambda0 (FR: dashed)")
+    ax.set(xlabel="lambda0", ylabel="rho(W)", ylim=(0, 1.05), title="(a) rho(W) against lambda0 (FR: dashed)")
     bx.set(xlabel="iteration k", ylabel="E_p(k)", title=f"(b) IPILC-UR, lambda0 = -0.8, r(.,1) {INITIAL_REFERENCE}")
     im = cx.pcolormesh(HEAT_LAMBDAS, HEAT_RATIOS, cert.heat, shading="nearest", cmap="viridis")
     cx.contour(HEAT_LAMBDAS, HEAT_RATIOS, cert.heat, levels=[0.5, 0.9], colors="w", linewidths=1)
+    loose = np.argwhere(~cert.heat_determined)  # rho not determined: tune ranks these by the norm
+    x, y = HEAT_LAMBDAS[loose[:, 1]], HEAT_RATIOS[loose[:, 0]]
+    cx.plot(x, y, "x", color="r", ms=7, clip_on=False, label="rho not determined")
+    if loose.size:
+        cx.legend(fontsize=8, loc="upper right")
     cx.set(yscale="log", xlabel="lambda0", ylabel="Q / S (Q = 5)", title="(c) case 2: rho(W) (white: 0.5, 0.9)")
     fig.colorbar(im, ax=cx, label="rho(W)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=7, loc="lower left", ncol=2)
     bx.grid(True, alpha=0.3)
     bx.legend(fontsize=8)
-    fig.suptitle("Fig. 8: convergence certificate rho(W) of the batch-to-batch map (ipilc.analysis)")
+    fig.suptitle("Fig. 8: the convergence certificate (ipilc.analysis); hollow, x: rho not determined in double")
     _save_csv(out / "fig8.csv", header, cols)
     heat_header = ["q_over_s"] + [f"lambda0_{lam:.2f}" for lam in HEAT_LAMBDAS]
     _save_csv(out / "fig8_heat.csv", heat_header, [HEAT_RATIOS] + list(cert.heat.T))

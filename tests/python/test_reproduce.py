@@ -86,13 +86,18 @@ def test_fig8_certificates_agree_with_the_runs_and_the_analysis(run):
 
     _, out, _ = run
     h, d = csv(out / "fig8.csv")
-    assert h == ["lambda0", "rho_ur_unstable", "rho_ur_stable"] and d.shape == (39, 3)
-    stable = ipilc.paper_case("stable")
+    assert h[:3] == ["lambda0", "rho_ur_unstable", "rho_ur_stable"] and d.shape == (39, 7)
+    assert h[3:] == ["determined_ur_unstable", "norm_ur_unstable", "determined_ur_stable", "norm_ur_stable"]
+    stable, unstable = ipilc.paper_case("stable"), ipilc.paper_case("unstable")
     ctl = ipilc.IPILC(stable.model, **stable.tuning)
     i = int(np.argmin(np.abs(d[:, 0] + 0.8)))
     assert d[i, 0] == pytest.approx(-0.8)
     assert d[i, 2] == analysis.convergence(ctl, stable.task, lambda0=-0.8).rho
-    assert np.all(d[:, 1:] < 1)  # both cases converge for every lambda0 in (-2, 0) with the paper's tuning
+    # Fig. 8 (a) marks where double does not determine rho: case 1 near lambda0 = -2 and 0, never case 2
+    edge = analysis.convergence(ipilc.IPILC(unstable.model, **unstable.tuning), unstable.task, lambda0=d[0, 0])
+    assert d[0, 3] == 0 and edge.rho_determined is False and d[0, 4] == edge.norm
+    assert d[:, 5].all() and d[i, 3] == 1 and np.all(d[:, 1] <= d[:, 4]) and np.all(d[:, 2] <= d[:, 6])
+    assert np.all(d[:, [1, 2, 4, 6]] < 1)  # both cases converge for every lambda0 in (-2, 0), rho and norm
     _, f1 = csv(out / "fig1.csv")
     assert np.all(d[:, 1] > 0.5)  # the unstable case is never faster than rho 0.5
     h, heat = csv(out / "fig8_heat.csv")
