@@ -68,3 +68,47 @@ def test_the_transient_example():
         ipilc.analysis.convergence(ipilc.IPILC(stable.model, **stable.tuning), stable.task, lambda0=lam).rho
         for lam in (-1.5, -1.1, -0.8)
     )  # "near -1.3"
+
+
+def test_the_accuracy_numbers():
+    """The numbers of "How accurate is rho": case 1 (FR) against the oracle's map and NumPy's LAPACK,
+    where Fig. 8 marks rho as not determined, and the transient example's rho_error."""
+    from test_analysis import eigenvalue_condition, oracle_map
+
+    from ipilc import reproduce
+    from ipilc.bench import scaled_task
+
+    flat = " ".join(PAGE.split())  # the page's text, whatever its line breaks
+    case1, case2 = ipilc.paper_case("unstable"), ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(case1.model, **case1.tuning)
+    fr = analysis.convergence(ctl, case1.task, "fixed")
+    assert repr(fr) in PAGE and f"within `rho_error` of {fr.rho:.4f}" in flat
+    W = oracle_map(ctl, case1.model, case1.task, "fixed", case1.lambda0)
+    assert f"gives {np.abs(ipilc._core.spectrum(W)['eigenvalues']).max():.4f} with the core's LAPACK" in flat
+    assert f"and {np.abs(np.linalg.eigvals(W)).max():.4f} with NumPy's" in flat
+    assert f"# {np.abs(np.linalg.eigvals(fr.W)).max():.4f}: NumPy's LAPACK" in flat
+    assert f"the norm {fr.norm:.6f} in all four" in flat
+
+    def e(x, digits):
+        return f"{x:.{digits}e}".replace("e+", "e").replace("e-0", "e-").replace("e0", "e")
+
+    assert f"condition at {e(eigenvalue_condition(fr.W), 1)}" in flat
+    assert f"inverse iteration at {e(fr.rho_condition, 1)}" in flat
+    ur = {lam: analysis.convergence(ctl, case1.task, lambda0=lam) for lam in reproduce.CERT_LAMBDAS}
+    loose = [lam for lam, c in ur.items() if not c.rho_determined]
+    assert np.allclose(loose, [-1.95, -1.9, -1.85, -0.15, -0.1, -0.05])
+    assert f"(rho_error {e(ur[reproduce.CERT_LAMBDAS[23]].rho_error, 1)} at -0.8)" in flat
+    ctl2 = ipilc.IPILC(case2.model, **case2.tuning)
+    assert all(analysis.convergence(ctl2, case2.task, lambda0=lam).rho_determined for lam in reproduce.CERT_LAMBDAS)
+    heat = analysis.convergence(ipilc.IPILC(case2.model, N=4, M=3, Q=5.0, S=500.0), case2.task, lambda0=-1.9)
+    assert heat.rho_determined is False and f"rho {heat.rho:.4f}, rho_error {heat.rho_error:.2g}" in flat
+    model, plant = ipilc.Carima([-1.5, 0.7], [0.0, 1.0, 0.5]), ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
+    errors = [
+        analysis.convergence(ipilc.IPILC(model), scaled_task(case2, T), plant=plant).rho_error for T in (100, 200, 400)
+    ]
+    assert (
+        "`rho_error` "
+        + ", ".join(f"1e{int(np.floor(np.log10(x)))}" for x in errors[:2])
+        + f" and 1e{int(np.floor(np.log10(errors[2])))}"
+        in flat
+    )
