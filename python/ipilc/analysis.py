@@ -187,7 +187,8 @@ class Convergence:
 
     @property
     def rate(self) -> float:
-        """The predicted asymptotic ratio E_p(k+1) / E_p(k), ``rho**2``."""
+        """The predicted asymptotic ratio E_p(k+1) / E_p(k), ``rho**2`` (as well determined as rho is:
+        ``rho_determined``)."""
         return float(self.rho) ** 2
 
     @property
@@ -346,7 +347,9 @@ class Convergence:
             xlabel="Re",
             ylabel="Im",
             aspect="equal",
-            title=f"rho = {self.rho:.4g}" + ("" if self.norm is None else f", ||W|| = {self.norm:.4g}"),
+            title=f"rho = {self.rho:.4g}"
+            + (" (not determined)" if self.rho_determined is False else "")
+            + ("" if self.norm is None else f", ||W|| = {self.norm:.4g}"),
         )
         ax0.legend(loc="upper right", fontsize=8)
         k = np.arange(1, iterations + 1)
