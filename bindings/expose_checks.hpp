@@ -79,6 +79,7 @@ inline void expose_checks(py::module_& m) {
       },
       py::arg("n"), py::arg("m"), py::arg("N"), py::arg("M"), py::arg("T"), py::arg("full"),
       "ipilc::setup_cost: (values the gains allocate, multiply-adds of computing them).");
+  m.attr("long_work") = ipilc::long_work;
   m.def("step_cost", &ipilc::step_cost, py::arg("n"), py::arg("m"), py::arg("N"), py::arg("M"), py::arg("bounded"),
         "ipilc::step_cost: the multiply-adds of one step at most.");
   m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),

@@ -345,8 +345,6 @@ const Flag flags[] = {
 constexpr double max_samples = 2.0e9;
 // eq. 27's w and --csv's records hold iterations x (T+1) values.
 constexpr double max_stored_samples = 2.0e8;
-// At most this much work in one run (multiply-adds, ipilc::setup_cost and step_cost): about 10 s.
-constexpr double max_work = 2.0e10;
 
 // Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
 template <template <class, int, int, int, int> class Limiter>
@@ -438,12 +436,12 @@ int main(int argc, char** argv) {
   const ipilc::Cost setup = ipilc::setup_cost(n, m, spec.N, spec.M, spec.T, spec.bounded());
   const double step = ipilc::step_cost(n, m, spec.N, spec.M, spec.bounded());
   const double work = setup.work * (spec.adapt ? 1.0 + spec.iterations : 1.0) + samples * step;
-  if (work > max_work) {
+  if (work > ipilc::long_work) {  // multiply-adds, about 10 s
     char message[200];
     std::snprintf(message, sizeof message,
-                  "the run needs about %.2g multiply-adds (setup %.2g%s, at most %.3g a sample), more than 2e10 "
+                  "the run needs about %.2g multiply-adds (setup %.2g%s, at most %.3g a sample), more than %.2g "
                   "(about 10 s): lower --N, --M, --T or --iterations",
-                  work, setup.work, spec.adapt ? " after every batch" : "", step);
+                  work, setup.work, spec.adapt ? " after every batch" : "", step, ipilc::long_work);
     return bad(message);
   }
 

@@ -414,15 +414,12 @@ def _physical_memory() -> int | None:
 PHYSICAL_MEMORY = _physical_memory()  # bytes, or None where the system does not say
 
 
-WORK_WARNING = 1e11  # multiply-adds (ipilc::setup_cost, step_cost) past which a run says how long it takes
-
-
 def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int, ctl=None, adapt: bool = False) -> None:
     """ValueError before a run whose arrays (y, u, r of the kept iterations, the batch memory, E_p and
     faults) and, given the design ctl, gains would not fit in this machine's memory, with what they
     would need; a UserWarning saying how long it takes when its work (the core's estimate from the
-    sizes: setup, again after every batch when adapting, and every step at its worst) passes
-    WORK_WARNING."""
+    sizes: setup, again after every batch when adapting, and every step at its worst) passes the
+    core's long_work (about 10 s)."""
     arrays = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
     gains, setup, step = 0.0, 0.0, 0.0
     if ctl is not None:
@@ -439,11 +436,12 @@ def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int, 
             + (", and lower N, M or T shrink the gains" if gains else "")
         )
     work = setup * (1 + iterations if adapt else 1) + iterations * task.T * step
-    if work > WORK_WARNING:
+    if work > _core.long_work:
         warnings.warn(
             f"this run needs about {work:.2g} multiply-adds (setup {setup:.2g}"
             + (" after every batch" if adapt else "")
-            + f", at most {step:.3g} a sample, {iterations} x {task.T} samples): minutes or more at 1e9 a second",
+            + f", at most {step:.3g} a sample, {iterations} x {task.T} samples): about "
+            f"{work / _core.long_work * 10:.0f} s or more",
             UserWarning,
             stacklevel=3,
         )

@@ -25,7 +25,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from ._checks import DEFAULTS, check_run, integer, number, samples, settings
 from .controller import IPILC
 from .identify import ArxResult
@@ -37,6 +37,7 @@ DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T column
 KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iterations_to) only up to this
 ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
 POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
+ARPACK_NCV, ARPACK_RESTARTS = 40, 30  # ARPACK's basis and restarts on the map
 TRANSIENT_BATCHES = 30  # the first batches whose predicted E_p and inputs tune() reports and ranks
 EPS = float(np.finfo(float).eps)
 RHO_RESOLUTION = 0.01  # rho is determined when its error estimate is below this fraction of |1 - rho|
@@ -273,7 +274,18 @@ class Convergence:
 
     def transient(self, iterations: int = TRANSIENT_BATCHES) -> float:
         """The largest predicted E_p over batches 1..iterations (on a plant set, over the set): how
-        far the learning strays before it converges, which rho does not say and ``norm < 1`` bounds."""
+        far the learning strays before it converges, which rho does not say and ``norm < 1`` bounds.
+
+        Parameters
+        ----------
+        iterations : int, optional
+            The batches looked at (default TRANSIENT_BATCHES, 30).
+
+        Returns
+        -------
+        float
+            inf where a batch of the map overflows.
+        """
         iterations = integer("iterations", iterations, 1)
         if self.cases:
             return max(c.transient(iterations) for c in self.cases)
@@ -412,6 +424,33 @@ def _blas(threads: int | None):
 
 def _positive(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x, np.nan)
+
+
+def _announce(ctl: IPILC, T: int, plants: int, method: str) -> None:
+    """Before the certificates: ValueError if their arrays would not fit in this machine's memory,
+    a UserWarning saying how long they take past the core's long_work, from the sizes (the batches of
+    the map at the step's cost, ipilc::step_cost; LAPACK's eigenvalues and norm, about 20 T^3 for a
+    dense W; ARPACK's orthogonalisation, ncv^2 T a restart, and the power estimate after it)."""
+    step = _core.step_cost(ctl.model.a.size, ctl.model.b.size, ctl.N, ctl.M, False)
+    if method == "dense":
+        work, need = T * T * step + 20.0 * T**3, 8.0 * 4 * T * T  # W, U and LAPACK's copies
+    else:
+        batches = ARPACK_NCV * ARPACK_RESTARTS + POWER_BATCHES
+        work, need = batches * T * step + ARPACK_NCV**2 * T * ARPACK_RESTARTS, 8.0 * (ARPACK_NCV + 4) * T
+    work *= plants
+    have = _checks.PHYSICAL_MEMORY
+    if have is not None and need > have:
+        raise ValueError(
+            f"the certificate at T = {T} ({method}) needs about {need / 2**30:.3g} GiB, more than this machine's "
+            f"{have / 2**30:.3g} GiB"
+        )
+    if work > _core.long_work:
+        warnings.warn(
+            f"the certificate at T = {T} ({method}, {plants} plant(s)) needs about {work:.2g} multiply-adds: "
+            f"about {work / _core.long_work * 10:.0f} s or more",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def _power(apply: Callable[[np.ndarray], np.ndarray], n: int) -> float:
@@ -627,7 +666,14 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
         k = min(ARPACK_EIGENVALUES, R - 2)
         try:
             eig = eigs(
-                op, k=k, which="LM", ncv=min(R, 40), maxiter=30, tol=1e-10, return_eigenvectors=False, v0=np.ones(R)
+                op,
+                k=k,
+                which="LM",
+                ncv=min(R, ARPACK_NCV),
+                maxiter=ARPACK_RESTARTS,
+                tol=1e-10,
+                return_eigenvectors=False,
+                v0=np.ones(R),
             )
         except ArpackNoConvergence:
             return Convergence(_power(reach, R), None, np.array([], complex), "power", m.plant, m, e1)
@@ -714,7 +760,7 @@ def convergence(
     >>> case = paper_case("stable")
     >>> cert = convergence(IPILC(case.model, **case.tuning), case.task)
     >>> cert.converges, round(cert.rho, 4)
-    (True, 0.2)
+    (True, 0.4402)
     """
     if not isinstance(ctl, IPILC):
         raise TypeError(f"ctl must be an ipilc.IPILC, got {type(ctl).__name__}")
@@ -727,11 +773,18 @@ def convergence(
         method = "dense" if T <= DENSE_LIMIT else "arpack"
     if method == "arpack" and T - max(p.delay for p in plants) < 4 + task.s:
         method = "dense"
+    _announce(ctl, T, len(plants), method)
     e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
+    # A plant set keeps W and U (2 T^2 values each) for its predictions only up to KEEP_W_BYTES, and
+    # drops each as soon as it is made when they would not fit (predictions then run batches of the map).
+    keep = len(plants) == 1 or 16 * T * T * len(plants) <= KEEP_W_BYTES
     with _blas(blas_threads):
-        certs = [_certificate(_Map(ctl, task, reference, lam, p), e1, method) for p in plants]
-    if len(certs) > 1 and 8 * T * T * len(certs) > KEEP_W_BYTES:  # predictions then run batches of the map
-        certs = [dataclasses.replace(c, _W=None, _U=None) for c in certs]
+        certs = []
+        for p in plants:
+            c = _certificate(_Map(ctl, task, reference, lam, p), e1, method)
+            if not keep:  # c then holds no W: the one made is freed before the next plant's
+                c = dataclasses.replace(c, _W=None, _U=None)
+            certs.append(c)
     if len(certs) == 1 and (plant is None or isinstance(plant, Carima)):
         return certs[0]
     rhos = np.array([c.rho for c in certs])

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 from agree import assert_agree
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import ipilc
@@ -204,6 +204,7 @@ def test_bounds_that_can_be_met_are_met():
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1))
+@example(seed=2257)  # u(4, 6) put past sample 4's B_0 by 4e-17 where its first link crossed B_0 by rounding
 def test_rate_and_increment_bounds_that_hold_together_are_never_relaxed(seed):
     """Rate and increment bounds alone, per sample, on random plants and tunings whose horizons cover
     the batch (N = M = T: each sample's QP sees every later bound, so no conflict hides beyond it):

@@ -9,9 +9,9 @@ import pytest
 from numpydoc.docscrape import ClassDoc, FunctionDoc
 
 import ipilc
-from ipilc import baselines, controller, disturbances, model
+from ipilc import analysis, baselines, controller, disturbances, identify, model
 
-MODULES = [ipilc, baselines, disturbances]
+MODULES = [ipilc, baselines, disturbances, analysis, identify]
 
 
 def public_api():
@@ -90,7 +90,9 @@ def test_documented(name, obj):
         assert not extra, f"{name}: documents parameters it does not take: {extra}"
 
 
-@pytest.mark.parametrize("module", [ipilc, model, controller, baselines, disturbances], ids=lambda m: m.__name__)
+@pytest.mark.parametrize(
+    "module", [ipilc, model, controller, baselines, disturbances, analysis, identify], ids=lambda m: m.__name__
+)
 def test_examples_run(module):
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)

@@ -7,6 +7,7 @@ import subprocess
 import time
 import warnings
 
+import numpy as np
 import pytest
 
 import ipilc
@@ -59,3 +60,50 @@ def test_gains_beyond_this_machines_memory_are_refused(monkeypatch):
         ctl.online(task)
     values, _ = _core.setup_cost(1, 1, 200, 50, 200, True)
     assert values == 200 + 200**2 + 200 + 200**2 * 50 + 200 * 50 + 200 * 50**2  # g, k, cy; full k, cy, J
+
+
+def test_a_long_certificate_says_how_long_before_starting():
+    pc = ipilc.paper_case("stable")
+    ctl = ipilc.IPILC(pc.model, **pc.tuning)
+    task = ipilc.PointToPoint([300_000, 900_000], [1.0, 2.0], T=1_000_000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        start = time.perf_counter()
+        with pytest.raises(UserWarning, match=r"^the certificate at T = 1000000 \(arpack, 1 plant\(s\)\) needs about"):
+            ipilc.analysis.convergence(ctl, task)
+        assert time.perf_counter() - start < 1  # it spent 32 s and 525 MB before
+
+
+def test_a_certificate_beyond_memory_is_refused(monkeypatch):
+    monkeypatch.setattr(_checks, "PHYSICAL_MEMORY", 2**20)
+    pc = ipilc.paper_case("stable")
+    with pytest.raises(ValueError, match=r"^the certificate at T = 1000 \(dense\) needs about 0.0298 GiB, more than"):
+        ipilc.analysis.convergence(ipilc.IPILC(pc.model, **pc.tuning), ipilc.PointToPoint([500], [1.0], T=1000))
+
+
+def test_a_plant_set_beyond_keep_w_drops_each_w_as_it_is_made(monkeypatch):
+    """40 plants at T = 200 would keep 40 W and U (25 MB) past a KEEP_W_BYTES of 1 MB: each certificate's
+    W is gone before the next is made, not after all of them."""
+    import gc
+    import weakref
+
+    from ipilc import analysis
+
+    monkeypatch.setattr(analysis, "KEEP_W_BYTES", 2**20)
+    made, alive_when_next = [], []
+    real = analysis._certificate
+
+    def watched(*args, **kwargs):
+        gc.collect()
+        alive_when_next.append(sum(ref() is not None for ref in made))
+        cert = real(*args, **kwargs)
+        made.append(weakref.ref(cert._W))
+        return cert
+
+    monkeypatch.setattr(analysis, "_certificate", watched)
+    pc = ipilc.paper_case("stable")
+    task = ipilc.PointToPoint([100, 200], [1.0, 2.0], T=200)
+    plants = analysis.plant_set(pc.model, gain=(0.8, 1.2), samples=40, seed=1)
+    cert = analysis.convergence(ipilc.IPILC(pc.model, **pc.tuning), task, plant=plants)
+    assert len(made) == 40 and max(alive_when_next) == 0
+    assert cert.W is None and np.isfinite(cert.rho)

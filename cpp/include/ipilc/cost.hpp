@@ -8,6 +8,11 @@
 
 namespace ipilc {
 
+// Work past which a host says how long it takes (Python) or refuses it (firmware_sim): about 10 s
+// at the 2e9 multiply-adds a second a PC core reaches on these loops (firmware_sim, one batch of
+// T = N = 1000, M = 10: 3.3e9 in 1.3 s).
+constexpr double long_work = 2e10;
+
 struct Cost {
   double values = 0;  // Scalars allocated
   double work = 0;    // multiply-adds

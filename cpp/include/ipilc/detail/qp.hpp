@@ -160,11 +160,17 @@ class SampleQp {
   // the QP's solution is there up to its own rounding, which may leave it past that edge by more
   // than the next sample's chain allows), then into the interval the kept bounds of sample t itself
   // allow (the first link of the chain of feasible()), the amplitude range last: it holds exactly
-  // even where a link is empty by rounding (feasible()).
-  Scalar clamp(Scalar u) const {
+  // even where a link is empty by rounding (feasible()). Where the first link and B_0 cross by
+  // rounding, u ends past B_0's edge; by how much is kept for sample t+1, whose chain starts from
+  // this u (form()).
+  Scalar clamp(Scalar u) {
     u = u < blo_[0] ? blo_[0] : (u > bhi_[0] ? bhi_[0] : u);
     u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
-    return u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
+    u = u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
+    placed_ = larger(Scalar(0), larger(u - bhi_[0], blo_[0] - u));
+    placed_u_ = u;
+    placed_t_ = t_;
+    return u;
   }
 
   // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
@@ -218,6 +224,10 @@ class SampleQp {
   void gather(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
     mt_ = Mt;
     u_last_ = u_last;
+    // u(t-1,k) as the clamp of sample t-1 left it (not an input applied instead): its distance past
+    // that sample's B_0 is part of this chain's rounding (form()).
+    carried_ = t == placed_t_ + 1 && u_last == placed_u_ ? placed_ : Scalar(0);
+    t_ = t;
     for (Index j = 0; j < Mt; ++j) {
       amin_[j] = c.u_min(t + j);
       amax_[j] = c.u_max(t + j);
@@ -237,7 +247,8 @@ class SampleQp {
   // below its error), so eps (|u(t+j,k-1)| + v_max) for the increment bound, and for the rate bound
   // the previous end's error plus eps (|end| + du_max). At j = 0 the previous end is u(t-1,k) itself,
   // which the previous sample's clamp() put inside this sample's reach (its B_0) only to within the
-  // rounding of that interval's ends, one more eps (|u(t-1,k)| + du_max).
+  // rounding of that interval's ends, one more eps (|u(t-1,k)| + du_max), and the distance by which
+  // that clamp left it past B_0 where its own first link crossed B_0 by rounding (carried_).
   void form(Kept kept) {
     const bool rate = kept != Kept::amplitude, increment = kept == Kept::all;
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
@@ -258,7 +269,7 @@ class SampleQp {
       if (rate) {
         const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
         const Scalar lo = from_lo - du_[j], hi = from_hi + du_[j];
-        const Scalar last = eps * (std::abs(u_last_) + du_[j]);  // j = 0
+        const Scalar last = eps * (std::abs(u_last_) + du_[j]) + carried_;  // j = 0
         if (lo > a) {
           ca = lo;
           eca = (j == 0 ? last : elo_[j - 1]) + eps * (std::abs(from_lo) + du_[j]);
@@ -546,8 +557,10 @@ class SampleQp {
   Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
   Flags active_, state_;                             // active_: 2 row + side of each active constraint
-  Index mt_ = 0;
+  Index mt_ = 0, t_ = 0, placed_t_ = -2;             // this sample, and the one whose clamp placed_ describes
   Scalar u_last_ = 0;
+  // The last clamp: how far past its B_0 it left u (placed_u_), and what this sample's chain carries of it.
+  Scalar placed_ = 0, placed_u_ = 0, carried_ = 0;
   Hint no_hint_;  // solve() without one
 };
 
