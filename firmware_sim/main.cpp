@@ -207,6 +207,7 @@ struct Options {
   const char* name = nullptr;  // --case
   const char* csv = nullptr;
   bool use_float = false, fixed = false, have_fault_samples = false, have_fault_iteration = false;
+  bool have_lambda0 = false;
 };
 
 // One flag: its parser (false: the value is not what `expects` says), and whether it describes the
@@ -241,7 +242,7 @@ const Flag flags[] = {
     {"--S", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.S); }},
     {"--gamma", "a number", Flag::case_flag, [](const char* v, Options& o) { return parse_double(v, o.spec.gamma); }},
     {"--lambda0", "a number", Flag::case_flag,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.settings.lambda0); }},
+     [](const char* v, Options& o) { return o.have_lambda0 = parse_double(v, o.spec.settings.lambda0); }},
     {"--reference", "updating or fixed", Flag::case_flag,
      [](const char* v, Options& o) {
        o.fixed = !std::strcmp(v, "fixed");
@@ -389,6 +390,8 @@ int main(int argc, char** argv) {
 
   Spec& spec = o.spec;
   if (o.have_fault_samples != o.have_fault_iteration) return bad("--fault-samples and --fault-iteration go together");
+  if (o.fixed && o.have_lambda0 && o.spec.settings.lambda0 != ipilc::Defaults::lambda0)  // as Python's run()
+    return bad("--lambda0 has no effect with --reference fixed (its lambda is 0, eq. 7): leave it out");
   if (o.have_fault_iteration && spec.fault_iteration > spec.iterations)
     return bad("--fault-iteration: must lie in 1..iterations");
   if (o.fixed) spec.settings.reference = ipilc::ReferenceMode::fixed;

@@ -268,7 +268,17 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
     b = bounds_of(text)
     ctl = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(**b))
     for dtype in (np.float32, np.float64):
-        res = ctl.run(CASE.task, K, reference="updating", lambda0=CASE.lambda0, initial_reference="smooth", dtype=dtype)
+        # These limits keep case 2's targets out of reach: the supervisor finds the run stalled (a
+        # StallWarning, test_supervisor's subject; here recorded only).
+        res = ctl.run(
+            CASE.task,
+            K,
+            reference="updating",
+            lambda0=CASE.lambda0,
+            initial_reference="smooth",
+            dtype=dtype,
+            on_divergence="ignore",
+        )
         assert not res.relaxed.any()
         assert_errors_close(out["errors"], res.errors, f"constrained M4 vs ipilc.IPILC {dtype.__name__}")
         assert np.all(res.u >= b["u_min"]) and np.all(res.u <= b["u_max"])
@@ -293,8 +303,8 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
 
 
 def test_constrained_image_instructions_and_stack(constrained, firmware):
-    """What the sample QP costs a step: measured mean 940.9 instructions, worst 3 712 (plain: 143.3
-    and 147), worst batch mean 2 408.5 (batch 1, where the bounds are active almost everywhere);
+    """What the sample QP costs a step: measured mean 947.6 instructions, worst 3 740 (plain: 143.3
+    and 147), worst batch mean 2 431.9 (batch 1, where the bounds are active almost everywhere);
     stack 648 bytes in the batches (plain: 24)."""
     out, text = constrained
     plain, _ = firmware
@@ -310,7 +320,7 @@ def test_constrained_image_instructions_and_stack(constrained, firmware):
 
 def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     """Controller<..., QpLimiter> against the plain image: the QP (detail/qp.hpp), the full gains and
-    the bounded step; measured +17 904 bytes of flash (.text + .rodata), +1 108 bytes of RAM (.data + .bss)."""
+    the bounded step; measured +18 096 bytes of flash (.text + .rodata), +1 128 bytes of RAM (.data + .bss)."""
     _, build = firmware
     flash, ram = section_sizes(build / "ipilc-m4.elf")
     flash_c, ram_c = section_sizes(build / "constrained.elf")

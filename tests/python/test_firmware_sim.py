@@ -155,7 +155,8 @@ def test_initial_reference_flag(fwsim, tmp_path, name, initial):
 
 @pytest.mark.parametrize("reference", ["updating", "fixed"])
 def test_flag_case_agrees_with_python_in_double(fwsim, tmp_path, reference):
-    args = [*FLAG_ARGS, "--reference", reference, "--initial-reference", "linear", "--iterations", "25"]
+    flags = FLAG_ARGS if reference == "updating" else FLAG_ARGS[:-2]  # the fixed reference takes no lambda0
+    args = [*flags, "--reference", reference, "--initial-reference", "linear", "--iterations", "25"]
     run = Run(fwsim, args, tmp_path, reference)
     assert_agree_double(run, python_flag(25, reference, "linear"))
     assert run.errors[-1] < 1e-3 * run.errors[0]
@@ -612,3 +613,12 @@ def test_usage_names_the_bound_flags(fwsim):
     p = subprocess.run([fwsim, "--help"], capture_output=True, text=True, timeout=60)
     for flag in ("--u-min", "--u-max", "--du-max", "--v-max"):
         assert flag in p.stdout
+
+
+def test_a_lambda0_the_fixed_reference_would_ignore_is_refused(fwsim):
+    """As Python's run(): a --lambda0 other than the default with --reference fixed is an error."""
+    p = subprocess.run([fwsim, *FLAG_ARGS, "--reference", "fixed"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.startswith("firmware_sim: --lambda0 has no effect with --reference fixed")
+    default = [*FLAG_ARGS[:-1], "-0.8", "--reference", "fixed", "--iterations", "2"]
+    assert subprocess.run([fwsim, *default], capture_output=True, text=True, timeout=60).returncode == 0

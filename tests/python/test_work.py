@@ -26,7 +26,7 @@ def test_firmware_sim_refuses_a_setup_beyond_its_cap_at_once(fwsim):
     assert p.stderr.startswith(
         f"firmware_sim: the run needs about {setup + 30 * 1000 * _core.step_cost(1, 1, 1000, 100, True):.2g} "
     )
-    assert f"(setup {setup:.2g}, at most" in p.stderr and "more than 2e10 (about 10 s)" in p.stderr
+    assert f"(setup {setup:.2g}, at most" in p.stderr and f"more than {_core.long_work:.2g} (about 10 s)" in p.stderr
     assert elapsed < 5  # it spent 10 s and 888 MB in setup before
     assert values * 8 > 800e6  # the gains it would have allocated
     # Without bounds and with M = 10 the setup is 3.3e9 multiply-adds: within the cap, and it runs.
