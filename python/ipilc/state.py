@@ -415,8 +415,8 @@ def _read(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> np.ndarray:
 
 def _limits(constraints, T: int) -> np.ndarray:
     """A design's actuator limits (an ipilc.Constraints or None) over t = 0..T-1, absent ones -inf or inf."""
-    if constraints is None:
-        return np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]).repeat(T, axis=1)
+    if constraints is None:  # a read-only view of one column: a run's memory stays 32 bytes a sample
+        return np.broadcast_to(np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]), (4, T))
     return np.array(list(constraints.arrays(T).values()), dtype=np.float64)
 
 
