@@ -167,7 +167,7 @@ def test_flash_and_ram_of_the_controller(firmware):
     T = CASE.task.T
     batch_memory = 4 * (3 * T + 2)  # y(0..T), u(0..T-1), r(0..T) in float
     assert batch_memory <= ram - ram0 <= batch_memory + 1024  # measured: 1 708 bytes
-    assert 0 < flash - flash0 <= 64 * 1024  # measured: 25 648 bytes, mostly Gains::compute's LLT
+    assert 0 < flash - flash0 <= 64 * 1024  # measured: 25 752 bytes, mostly Gains::compute's LLT
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407 (168 MHz M4F)
 
 
@@ -303,8 +303,8 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
 
 
 def test_constrained_image_instructions_and_stack(constrained, firmware):
-    """What the sample QP costs a step: measured mean 947.6 instructions, worst 3 740 (plain: 143.3
-    and 147), worst batch mean 2 431.9 (batch 1, where the bounds are active almost everywhere);
+    """What the sample QP costs a step: measured mean 948.9 instructions, worst 3 739 (plain: 143.3
+    and 147), worst batch mean 2 431.4 (batch 1, where the bounds are active almost everywhere);
     stack 648 bytes in the batches (plain: 24)."""
     out, text = constrained
     plain, _ = firmware
@@ -320,7 +320,7 @@ def test_constrained_image_instructions_and_stack(constrained, firmware):
 
 def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     """Controller<..., QpLimiter> against the plain image: the QP (detail/qp.hpp), the full gains and
-    the bounded step; measured +18 096 bytes of flash (.text + .rodata), +1 128 bytes of RAM (.data + .bss)."""
+    the bounded step; measured +18 024 bytes of flash (.text + .rodata), +1 128 bytes of RAM (.data + .bss)."""
     _, build = firmware
     flash, ram = section_sizes(build / "ipilc-m4.elf")
     flash_c, ram_c = section_sizes(build / "constrained.elf")

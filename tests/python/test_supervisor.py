@@ -165,3 +165,23 @@ def test_bad_supervisor_settings(kw, error, match):
 def test_supervisor_must_be_a_supervisor():
     with pytest.raises(TypeError, match=r"^supervisor must be an ipilc.Supervisor or None, got dict"):
         IPILC(HEATER, **FAST).run(TASK, 2, supervisor=dict(window=3))
+
+
+def test_a_saturating_actuator_that_reports_back_is_a_stall():
+    """A limit the controller is not told, with feedback: the plant gets the same clipped input every
+    batch while the command keeps pushing past it. What counts is the applied move (0), not the
+    commanded one: a stall. Without feedback the remembered command winds up: not still, no stall."""
+    model = Carima([-0.5], [1.0])
+    task = PointToPoint([3], [10.0], T=5)  # y(3) <= 1.75 with |u| <= 1: out of reach
+    ctl = IPILC(model, N=2, M=1)
+    with pytest.warns(ipilc.StallWarning):
+        told = ctl.run(task, 40, actuator=ipilc.Actuator(u_min=-1.0, u_max=1.0, feedback=True))
+    assert told.stalled_at is not None and told.stalled_at <= 2 + WINDOW + 5
+    wound = ctl.run(task, 40, actuator=ipilc.Actuator(u_min=-1.0, u_max=1.0, feedback=False), on_divergence="ignore")
+    assert wound.stalled_at is None
+
+
+def test_a_tolerance_whose_floor_overflows_is_refused():
+    task = PointToPoint([3], [1e150], T=5)
+    with pytest.raises(ValueError, match=r"^the supervisor needs .*with tolerance \* sum y_r\^2 finite"):
+        IPILC(Carima([-0.5], [1.0]), N=2, M=1).run(task, 1, supervisor=Supervisor(tolerance=1e300))

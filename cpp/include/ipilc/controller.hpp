@@ -239,6 +239,10 @@ class Controller {
     if (ms != Status::ok) return ms;
     const Status ss = settings.check();
     if (ss != Status::ok) return ss;
+    Scalar level = 0;  // sum y_r^2 <= max / 8 (Task::check)
+    for (Index i = 0; i < task.s; ++i) level += task.values[i] * task.values[i];
+    if (!(settings.tolerance * level < std::numeric_limits<Scalar>::infinity()))
+      return Status::supervision;  // the supervisor's floor overflows in this precision
     const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows());
     if (cs != Status::ok) return cs;
     const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
@@ -255,8 +259,7 @@ class Controller {
     s_.dy.setZero(model.order_a());
     s_.v.setZero(model.order_b() - 1);
     judged_ = false;
-    level_ = 0;
-    for (Index i = 0; i < task.s; ++i) level_ += task.values[i] * task.values[i];  // <= max / 8: checked
+    level_ = level;
     window_ = settings.window;
     growth_ = settings.growth;
     floor_ = settings.tolerance * level_;
@@ -271,7 +274,8 @@ class Controller {
   // finite and within signal_limit; else the command is put back and the sample counts as a fault (false).
   bool take_applied(Index t) {
     if (std::abs(s_.batch->u[t]) <= limit_) {
-      move_ += std::abs(s_.batch->u[t] - up_last_);  // the applied move counts beside the commanded one
+      // The applied move replaces the commanded one the step counted (|u_last_ - up_last_|).
+      move_ += std::abs(s_.batch->u[t] - up_last_) - std::abs(u_last_ - up_last_);
       return true;
     }
     s_.batch->u[t] = u_last_;

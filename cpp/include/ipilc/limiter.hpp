@@ -81,7 +81,10 @@ class QpLimiter {
   }
 
   bool active() const { return on_; }
-  void begin_batch() { hint_.t = -1; }
+  void begin_batch() {
+    hint_.t = -1;
+    qp_.forget();
+  }
 
   // The common case first: the whole horizon at fixed sizes, V* inside every bound (else
   // inside_fixed leaves V* in x_ for the QP: formed). solve: a measured sample whose u did not
@@ -91,7 +94,10 @@ class QpLimiter {
     bool formed = false;
     if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
       if (solve && h == N) {
-        if (limits_.scalar() ? inside_fixed<true>(s, t, v) : inside_fixed<false>(s, t, v)) return u;
+        if (limits_.scalar() ? inside_fixed<true>(s, t, v) : inside_fixed<false>(s, t, v)) {
+          qp_.forget();  // u(t,k) is V*'s, no clamp's
+          return u;
+        }
         formed = true;
       }
     return bound(s, t, h, solve, formed, v);
@@ -149,7 +155,10 @@ class QpLimiter {
         const Scalar* up_t = b.u.data() + t;
         const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up_t, u_last, J, x_, hint_)
                                    : qp_.solve(limits_, t, Mt, up_t, u_last, J, x_, hint_);
-        if (o.untouched) return up + v;  // V* breaks no bound (SampleQp::inside): bit for bit
+        if (o.untouched) {  // V* breaks no bound (SampleQp::inside): bit for bit
+          qp_.forget();
+          return up + v;
+        }
         relaxed = o.kept != Kept::all;
         if (o.solved && std::isfinite(x_[0])) {
           const Scalar u = qp_.clamp(up + x_[0]);

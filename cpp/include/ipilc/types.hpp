@@ -153,7 +153,7 @@ enum class Status : int {
   // The supervisor (Controller::batch_status), beside diverging: end_batch's verdicts, and its settings' rule.
   rising,       // E_p rose batch after batch over the window, past Settings::growth times the best E_p so far
   stalled,      // the inputs stood still over the window while E_p stayed above the tolerance
-  supervision,  // Settings: window < 0, tolerance not finite or < 0, growth not > 1
+  supervision,  // Settings: window < 0, tolerance not finite or < 0 (or tolerance sum y_r^2 not), growth not > 1
 };
 
 // The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
@@ -257,7 +257,8 @@ inline const char* message(Status s) {
              "its tolerance times sum y_r^2 (bounds the targets cannot be reached within, or a model too far from "
              "the plant)";
     case Status::supervision:
-      return "the supervisor needs window >= 0 (0: off), a finite tolerance >= 0 and a growth factor > 1";
+      return "the supervisor needs window >= 0 (0: off), a finite tolerance >= 0 (with tolerance * sum y_r^2 finite) "
+             "and a growth factor > 1";
   }
   return "unknown status";
 }

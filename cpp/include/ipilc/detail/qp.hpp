@@ -173,6 +173,9 @@ class SampleQp {
     return u;
   }
 
+  // Forget the last clamp: a new batch, or a sample whose input no clamp placed (V* inside).
+  void forget() { placed_t_ = -2; }
+
   // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
   // into the bounds of sample t alone, relaxed as solve() relaxes them.
   Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
