@@ -11,7 +11,7 @@ bounds admit a solution is asked of a linear program (SciPy's HiGHS).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -411,3 +411,226 @@ class _Rls:
                 except np.linalg.LinAlgError:
                     return False
         return True
+
+
+# --- The multivariable oracle (ny outputs, nu inputs), on plain arrays ----------------------------------------
+# Written from the MIMO conventions as they stand: the block matrices of eq. (11) at each sample, A1^-1 and the
+# full K formed every step, one sample at a time, slow on purpose. It depends on neither the Python model classes
+# nor the C++ core. Shapes: a (n, ny, ny) with a[i-1] = A_i, b (m, ny, nu) with b[j-1] = B_j; signals time-major,
+# y (T+1, ny), u (T, nu), r (T+1, ny). With ny = nu = 1 it computes what IPILC.run above computes.
+
+
+def _model_blocks(a, b, what: str = "model"):
+    """a (n, ny, ny) and b (m, ny, nu) as float arrays, their sizes checked."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim != 3 or a.shape[0] < 1 or a.shape[1] != a.shape[2]:
+        raise ValueError(f"{what}: a must be (n, ny, ny) with n >= 1, got {a.shape}")
+    if b.ndim != 3 or b.shape[0] < 1 or b.shape[1] != a.shape[1] or b.shape[2] < 1:
+        raise ValueError(f"{what}: b must be (m, ny, nu) with m >= 1 and ny = {a.shape[1]}, got {b.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or not np.any(b):
+        raise ValueError(f"{what}: a and b must be finite and b not all zero")
+    return a, b
+
+
+def block_matrices(a, b, Nt: int):
+    """The block version of carima_matrices: A0 (Nt ny x n ny), A1 (Nt ny x Nt ny), B0 (Nt ny x (m-1) nu) and
+    B1 (Nt ny x Nt nu). Block row j (0-based) is eq. (11), ``sum_i A_i dy(t+j+1-i) = sum_l B_l v(t+j+1-l)``
+    with A_0 = I, over dy(t-n+1..t), dy(t+1..t+Nt), v(t-m+1..t-1), v(t..t+Nt-1), each stacked time-major
+    (oldest first), so that ``A0 dy_past + A1 dy_future = B0 v_past + B1 v_future``."""
+    a, b = _model_blocks(a, b)
+    n, ny, _ = a.shape
+    m, _, nu = b.shape
+    alpha = [np.eye(ny), *a]  # alpha[i] = A_i multiplies dy(. - i)
+    A0, A1 = np.zeros((Nt * ny, n * ny)), np.zeros((Nt * ny, Nt * ny))
+    B0, B1 = np.zeros((Nt * ny, (m - 1) * nu)), np.zeros((Nt * ny, Nt * nu))
+    for j in range(Nt):
+        rows = slice(j * ny, (j + 1) * ny)
+        for p in range(n):  # dy(t-n+1+p): lag j + n - p from t+j+1
+            lag = j + n - p
+            if lag <= n:
+                A0[rows, p * ny : (p + 1) * ny] = alpha[lag]
+        for c in range(Nt):  # dy(t+1+c): lag j - c
+            if 0 <= j - c <= n:
+                A1[rows, c * ny : (c + 1) * ny] = alpha[j - c]
+        for p in range(m - 1):  # v(t-m+1+p): lag j + m - p
+            lag = j + m - p
+            if lag <= m:
+                B0[rows, p * nu : (p + 1) * nu] = b[lag - 1]
+        for c in range(Nt):  # v(t+c): lag j + 1 - c
+            if 1 <= j + 1 - c <= m:
+                B1[rows, c * nu : (c + 1) * nu] = b[j - c]
+    return A0, A1, B0, B1
+
+
+def _points_blocks(points, T: int, ny: int):
+    """The task: one (times, values) pair per output, times strictly increasing inside 1..T."""
+    if len(points) != ny:
+        raise ValueError(f"points: one (times, values) pair per output, {ny} outputs, got {len(points)}")
+    out = []
+    for j, (times, values) in enumerate(points):
+        times = np.asarray(times).reshape(-1)
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if times.size and not np.issubdtype(times.dtype, np.integer):
+            if not np.all(times == np.round(times)):
+                raise ValueError(f"points of output {j}: times must be whole samples")
+        times = times.astype(np.int64)
+        if times.size != values.size:
+            raise ValueError(f"points of output {j}: {times.size} times but {values.size} values")
+        if times.size and (times[0] < 1 or times[-1] > T or np.any(np.diff(times) <= 0)):
+            raise ValueError(f"points of output {j}: times must be strictly increasing inside 1..{T}")
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"points of output {j}: targets must be finite")
+        out.append((times, values))
+    return out
+
+
+def reference_blocks(points, T: int, ny: int, mode="smooth", start=None) -> np.ndarray:
+    """r(.,1) of the MIMO conventions, (T+1, ny): per output, the SISO rule (reference_init) through
+    (0, start_j) and output j's points, held after its last point, targets pinned; an output with no
+    points is constant start_j. `mode` is 'smooth', 'linear' or 'zero' (as reference_init), or a
+    (T+1, ny) array whose values at the critical times are overwritten by the targets. `start`: a
+    scalar or one value per output (None: 0, from rest)."""
+    from types import SimpleNamespace
+
+    points = _points_blocks(points, T, ny)
+    start = np.broadcast_to(np.asarray(0.0 if start is None else start, dtype=float), (ny,))
+    if not isinstance(mode, str):
+        r = np.array(mode, dtype=float)
+        if r.shape != (T + 1, ny):
+            raise ValueError(f"initial reference: shape {(T + 1, ny)} expected, got {r.shape}")
+    else:
+        if mode not in ("smooth", "linear", "zero"):
+            raise ValueError(f"initial reference: mode must be 'smooth', 'linear' or 'zero', got {mode!r}")
+        r = np.empty((T + 1, ny))
+        for j, (times, values) in enumerate(points):
+            if times.size == 0:
+                r[:, j] = start[j]
+            else:  # the SISO rule, on a duck-typed task of this output's points
+                task = cast(PointToPoint, SimpleNamespace(T=T, times=times, values=values))  # T, times, values
+                r[:, j] = reference_init(task, mode, float(start[j]))
+    for j, (times, values) in enumerate(points):
+        r[times, j] = values  # eq. (6)
+    return r
+
+
+def _weight_blocks(W, H: int, size: int, what: str) -> np.ndarray:
+    """Q ((H size) square) or S: a scalar (times I), one value per output/input repeated over the
+    horizon (time-major), or the full matrix; symmetric positive definite."""
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 0:
+        W = float(W) * np.eye(H * size)
+    elif W.ndim == 1 and W.size == size:
+        W = np.diag(np.tile(W, H))
+    if W.shape != (H * size, H * size):
+        raise ValueError(f"{what}: a scalar, {size} values or a {H * size} square matrix, got shape {W.shape}")
+    if not np.all(np.isfinite(W)) or not np.array_equal(W, W.T):
+        raise ValueError(f"{what} must be finite and symmetric")
+    try:
+        np.linalg.cholesky(W)
+    except np.linalg.LinAlgError:
+        raise ValueError(f"{what} must be positive definite") from None
+    return W
+
+
+def run_blocks(
+    a,
+    b,
+    points,
+    T: int,
+    N: int,
+    M: int,
+    Q,
+    S,
+    *,
+    iterations: int,
+    gamma: float = 1.0,
+    lambda0=-0.8,
+    reference: str = "updating",
+    initial_reference=None,
+    plant=None,
+    disturbance=None,
+    initial_batch=None,
+) -> dict:
+    """IPILC with ny outputs and nu inputs, from the block matrices of eqs. (9)-(23), one sample at a time.
+
+    a (n, ny, ny), b (m, ny, nu): the model. points: ny pairs (times, values), one per output (an output
+    may have none). Q: the (N ny) square weight (or a scalar, or ny values repeated over the horizon),
+    S: the (M nu) square weight (likewise). lambda0: a scalar or one value per output, used with
+    reference='updating'; 'fixed' keeps r(.,1). initial_reference: None (the smooth rule from y0(0)),
+    'smooth', 'linear', 'zero' or a (T+1, ny) array (targets pinned). plant: (a, b) of the plant (default
+    the model). disturbance: (iterations, T+1, ny), the equation error w added to the plant's y(t).
+    initial_batch: (u0 (T, nu), y0 (T+1, ny)), iteration 0 (default u = y = 0).
+
+    Returns a dict: y (K, T+1, ny), u (K, T, nu), r (K, T+1, ny) (the reference each batch used),
+    errors (K,) E_p of eq. (25) summed over the outputs, next_reference (T+1, ny)."""
+    a, b = _model_blocks(a, b)
+    n, ny, _ = a.shape
+    m, _, nu = b.shape
+    pa, pb = (a, b) if plant is None else _model_blocks(plant[0], plant[1], "plant")
+    if pb.shape[1:] != (ny, nu):
+        raise ValueError(f"plant: {ny} outputs and {nu} inputs as the model, got b of shape {pb.shape}")
+    T, N, M, K = int(T), int(N), int(M), int(iterations)
+    if not (T >= 1 and 1 <= M <= N and K >= 1 and 0.0 < gamma <= 1.0):
+        raise ValueError("need T >= 1, 1 <= M <= N, iterations >= 1 and 0 < gamma <= 1")
+    task = _points_blocks(points, T, ny)
+    Q, S = _weight_blocks(Q, N, ny, "Q"), _weight_blocks(S, M, nu, "S")
+    if reference == "fixed":
+        lam = np.zeros(ny)
+    elif reference == "updating":
+        lam = np.broadcast_to(np.asarray(lambda0, dtype=float), (ny,)).copy()
+        if not np.all((lam > -2.0) & (lam < 0.0)):
+            raise ValueError(f"lambda0 must lie in (-2, 0) with the updating reference, got {lambda0!r}")
+    else:
+        raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r}")
+    lam_t = np.tile(lam, (T + 1, 1))  # eq. (8), per output
+    for j, (times, _) in enumerate(task):
+        lam_t[times, j] = 0.0
+    w = None
+    if disturbance is not None:
+        w = np.asarray(disturbance, dtype=float)
+        if w.shape != (K, T + 1, ny):
+            raise ValueError(f"disturbance: shape {(K, T + 1, ny)} expected, got {w.shape}")
+    if initial_batch is None:
+        y_prev, u_prev = np.zeros((T + 1, ny)), np.zeros((T, nu))  # iteration 0
+    else:
+        u_prev = np.array(initial_batch[0], dtype=float).reshape(T, nu)
+        y_prev = np.array(initial_batch[1], dtype=float).reshape(T + 1, ny)
+    r = reference_blocks(points, T, ny, "smooth" if initial_reference is None else initial_reference, y_prev[0])
+    pad = max(n, m)
+    Y, U, R = np.zeros((K, T + 1, ny)), np.zeros((K, T, nu)), np.zeros((K, T + 1, ny))
+    for k in range(K):
+        wk = np.zeros((T + 1, ny)) if w is None else w[k]
+        y, u = np.zeros((T + 1, ny)), np.zeros((T, nu))
+        dy, v = np.zeros((pad + T + 1, ny)), np.zeros((pad + T, nu))
+        for t in range(T + 1):
+            # plant, eq. (1): y(t) = -sum A_i y(t-i) + sum B_j u(t-j) + w(t)
+            y[t] = (
+                wk[t]
+                - sum(pa[i - 1] @ y[t - i] for i in range(1, pa.shape[0] + 1) if t - i >= 0)
+                + sum(pb[j - 1] @ u[t - j] for j in range(1, pb.shape[0] + 1) if t - j >= 0)
+            )
+            dy[pad + t] = y[t] - y_prev[t]
+            if t == T:
+                break
+            Nt = min(N, T - t)
+            Mt = min(M, Nt)
+            A0, A1, B0, B1 = block_matrices(a, b, Nt)
+            A1inv = np.linalg.inv(A1)
+            G = (A1inv @ B1)[:, : Mt * nu]  # eq. (18), v(t+Mt..) = 0
+            dy_past = dy[pad + t - n + 1 : pad + t + 1].reshape(-1)  # dy(t-n+1..t), time-major
+            v_past = v[pad + t - m + 1 : pad + t].reshape(-1)  # v(t-m+1..t-1)
+            F = A1inv @ (B0 @ v_past) - A1inv @ (A0 @ dy_past)  # eq. (19)
+            H = y_prev[t + 1 : t + Nt + 1].reshape(-1)  # eq. (20)
+            Qt, St = Q[: Nt * ny, : Nt * ny], S[: Mt * nu, : Mt * nu]
+            Kt = np.linalg.inv(G.T @ Qt @ G + St) @ G.T @ Qt  # eq. (22)
+            V = Kt @ (r[t + 1 : t + Nt + 1].reshape(-1) - F - H)  # eq. (23), all Mt moves
+            v[pad + t] = gamma * V[:nu]  # the applied increment
+            u[t] = u_prev[t] + v[pad + t]  # eq. (9)
+        Y[k], U[k], R[k] = y, u, r
+        r = r + lam_t * (r - y)  # eq. (7), per output
+        r[0] = R[k, 0]  # r(0) is not updated
+        y_prev, u_prev = y, u
+    errors = np.zeros(K)
+    for j, (times, values) in enumerate(task):  # eq. (25), summed over the outputs
+        errors = errors + np.sum((values - Y[:, times, j]) ** 2, axis=-1)
+    return dict(y=Y, u=U, r=R, errors=errors, next_reference=r)
