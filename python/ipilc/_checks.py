@@ -202,7 +202,7 @@ def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
     M = integer("M", M)
     Q, S = weight("Q", Q, N), weight("S", S, M)
     gamma = number("gamma", gamma)
-    status = _core.check_design(_core.Carima(model.a, model.b), _core.Tuning(Q, S, gamma))
+    status = _core.check_design(model._as_core(), _core.Tuning(Q, S, gamma))  # MIMO: NotImplementedError for now
     named = {_core.Status.q_not_spd: ("Q", Q), _core.Status.s_not_spd: ("S", S)}
     if status in named:
         core(status, weight_detail(*named[status]))
@@ -226,7 +226,18 @@ def weight_detail(name: str, w: np.ndarray) -> str:
 
 def timed(model: Carima, task: PointToPoint) -> PointToPoint:
     """The task with the sample time the model and the task agree on (the one known, if one is):
-    ValueError when both know theirs and they differ."""
+    ValueError when both know theirs and they differ, or when the task has points for another number
+    of outputs than the model has."""
+    if task.ny != model.ny:
+        raise ValueError(
+            f"the task has points for {task.ny} output(s) and the model has {model.ny}: "
+            + (
+                f"give them per output, PointToPoint([times_1, .., times_{model.ny}], [values_1, ..], T) "
+                "(an output may have none)"
+                if model.ny > 1
+                else "a SISO model takes PointToPoint(times, values, T)"
+            )
+        )
     if not same_dt(model.dt, task.dt):
         raise ValueError(
             f"the task's dt = {task.dt:g} s is not the model's dt = {model.dt:g} s: build the task on the "
@@ -258,6 +269,10 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
     if not isinstance(plant, Carima):
         raise TypeError(f"plant must be an ipilc.Carima or None, got {type(plant).__name__}")
     timed(model, task)
+    if (plant.ny, plant.nu) != (model.ny, model.nu):
+        raise ValueError(
+            f"the plant has {plant.ny} output(s) x {plant.nu} input(s) and the model {model.ny} x {model.nu}"
+        )
     if not same_dt(model.dt, plant.dt):
         raise ValueError(
             f"the plant's dt = {plant.dt:g} s is not the model's dt = {model.dt:g} s: sample both at one rate"

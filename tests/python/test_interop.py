@@ -80,11 +80,6 @@ def test_a_converted_model_runs_and_converges():
             ValueError,
             "not strictly proper .* direct feedthrough",
         ),
-        (
-            lambda: ipilc.Carima.from_control(control.tf([[[1.0]], [[1.0]]], [[[1.0, 0.5]], [[1.0, 0.2]]], dt=1)),
-            ValueError,
-            "must be SISO, got 2 outputs x 1 inputs",
-        ),
         (lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 1.0])), ValueError, "continuous: give dt"),
         (
             lambda: ipilc.Carima.from_control(control.tf([1.0], [1.0, 0.5], dt=0.1), dt=0.2),
@@ -105,6 +100,13 @@ def test_a_converted_model_runs_and_converges():
 def test_bad_systems(make, error, match):
     with pytest.raises(error, match=match):
         make()
+
+
+def test_a_mimo_system_is_a_mimo_model():
+    # Refused before issue 23 ("must be SISO"); test_mimo_model.py checks the MIMO models.
+    model = ipilc.Carima.from_control(control.tf([[[1.0]], [[1.0]]], [[[1.0, 0.5]], [[1.0, 0.2]]], dt=1))
+    assert (model.ny, model.nu) == (2, 1)
+    np.testing.assert_allclose(model.markov(2)[:, :, 0], [[1.0, 1.0], [-0.5, -0.2]])
 
 
 def test_from_polynomials_normalises():
