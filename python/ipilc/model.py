@@ -249,7 +249,9 @@ class Carima:
         ``det(zI - A)``), so that A is diagonal: ``A_jj`` is that product and
         ``B_ji = num_ji * (the other factors) * q^-delay[j, i]``. Row j's order is the sum of the
         orders of its distinct channel denominators (a common factor of two different
-        denominators is not cancelled); n is the largest row's, the others padded with zeros.
+        denominators is not cancelled); n is the largest row's, the others padded with zeros. A
+        state space's numerators are ``det(zI - A)`` times its Markov parameters ``C A^(k-1) B``
+        (cut at degree n), so a channel its structure makes zero or delayed keeps exact zeros.
 
         Examples
         --------
@@ -652,17 +654,23 @@ def _channel_delays(delay, ny: int, nu: int) -> np.ndarray:
 
 
 def _state_space_channels(A, B, C, D) -> list:
-    """[j][i] = (num, den) in descending powers of z of a discrete state space's channels (SciPy's
-    ss2tf, input by input: every den is det(zI - A))."""
-    from scipy import signal
-
-    A, B, C, D = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (A, B, C, D))
-    out: list = [[None] * B.shape[1] for _ in range(C.shape[0])]
-    for i in range(B.shape[1]):
-        num, den = signal.ss2tf(A, B, C, D, input=i)
-        for j in range(C.shape[0]):
-            out[j][i] = (np.atleast_2d(num)[j], den)
-    return out
+    """[j][i] = (num, den) in descending powers of z of a discrete state space's channels: den is
+    det(zI - A) for every channel, and the numerators are den times the Markov parameters
+    ``g_k = C A^(k-1) B`` cut at degree n (Cayley-Hamilton), so that a channel the structure makes
+    zero (or slower) has exact zeros, not the rounding of a difference of polynomials."""
+    A, B, C = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (A, B, C))
+    n, ny, nu = A.shape[0], C.shape[0], B.shape[1]
+    D = np.zeros((ny, nu)) + np.asarray(D, dtype=float)
+    den = np.atleast_1d(np.real(np.poly(A))) if n else np.ones(1)
+    g, x = [], B
+    for _ in range(n):
+        g.append(C @ x)
+        x = A @ x
+    num = np.zeros((n + 1, ny, nu))
+    num[0] = D  # feedthrough: the coefficient of z^n (refused as not strictly proper)
+    for k in range(1, n + 1):  # num_k = sum_{i=0}^{k-1} den_i g_{k-i}
+        num[k] = sum((den[i] * g[k - i - 1] for i in range(k)), np.zeros((ny, nu)))
+    return [[(num[:, j, i], den) for i in range(nu)] for j in range(ny)]
 
 
 def _channel_functions(sys, ny: int, nu: int, dt, method):

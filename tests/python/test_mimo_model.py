@@ -266,6 +266,20 @@ def test_a_continuous_state_space_matches_python_controls_forced_response():
     np.testing.assert_allclose(model.simulate(u), expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max())
 
 
+def test_a_state_space_keeps_the_zeros_its_structure_makes():
+    # u0 -> x0 -> x1 -> y0 (two samples), u1 -> x2 -> y1 (one), u1 never reaches y0, u0 never y1
+    A = np.array([[0.5, 0.0, 0.0], [1.0, 0.3, 0.0], [0.0, 0.0, 0.2]])
+    B = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    C = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    model = Carima.from_control(control.ss(A, B, C, np.zeros((2, 2)), dt=1))
+    np.testing.assert_array_equal(model.delays, [[1, 3], [3, 0]])  # a zero channel counts all m = 3
+    np.testing.assert_array_equal(model.b_blocks[:, 0, 1], 0.0)
+    np.testing.assert_array_equal(model.b_blocks[:, 1, 0], 0.0)
+    np.testing.assert_allclose(model.a_blocks[:, 0, 0], np.poly([0.5, 0.3, 0.2])[1:], rtol=1e-14)
+    np.testing.assert_allclose(model.b_blocks[:, 0, 0], [0.0, 1.0, -0.2], atol=1e-15)
+    np.testing.assert_allclose(model.b_blocks[:, 1, 1], [1.0, -0.8, 0.15], atol=1e-15)
+
+
 def test_a_transfer_function_matrix_matches_each_channels_step():
     G = control.tf(
         [[[1.0], [2.0, 0.4]], [[0.0], [1.0, 0.5]], [[3.0], [0.5]]],
