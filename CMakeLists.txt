@@ -97,7 +97,7 @@ if(IPILC_BUILD_PYTHON)
   python_add_library(
     _core MODULE WITH_SOABI bindings/expose_run.cpp bindings/module.cpp bindings/expose_analysis.cpp
     bindings/expose_checks.cpp bindings/expose_gains.cpp bindings/expose_online.cpp bindings/expose_reference.cpp
-    bindings/expose_types.cpp bindings/expose_run_float.cpp)
+    bindings/expose_types.cpp bindings/expose_run_float.cpp bindings/expose_mimo.cpp)
   target_link_libraries(_core PRIVATE ipilc pybind11::headers)
   install(TARGETS _core DESTINATION ipilc)
 endif()

@@ -120,21 +120,33 @@ inline std::vector<int> to_times(const Array<long long>& times) {
 
 // A task and the storage its ipilc::Task views (times as C ints, targets in Scalar): _core.Task
 // (double), and its copy in the precision of a run.
+// With ny outputs: the output of each point too (ordered by time, then output), and ny.
 template <class Scalar>
 struct TaskData {
   std::vector<int> times;
   ipilc::Vector<Scalar> values;
   Index T;
-  TaskData(std::vector<int> times_in, ipilc::Vector<Scalar> values_in, Index T_)
-      : times(std::move(times_in)), values(std::move(values_in)), T(T_) {}
-  TaskData(const Array<long long>& times_in, const Array<Scalar>& values_in, Index T_)
+  std::vector<int> outputs;  // empty: SISO (every point on output 0)
+  Index ny = 1;
+  TaskData(std::vector<int> times_in, ipilc::Vector<Scalar> values_in, Index T_, std::vector<int> outputs_in = {},
+           Index ny_ = 1)
+      : times(std::move(times_in)), values(std::move(values_in)), T(T_), outputs(std::move(outputs_in)), ny(ny_) {}
+  TaskData(const Array<long long>& times_in, const Array<Scalar>& values_in, Index T_,
+           const py::object& outputs_in = py::none(), Index ny_ = 1)
       : TaskData(to_times(times_in), to_vector(values_in, "values"), T_) {
     if (values.size() != Index(times.size())) throw py::value_error("values must have one entry per time");
+    ny = ny_;
+    if (!outputs_in.is_none()) {
+      outputs = to_times(Array<long long>::ensure(outputs_in));
+      if (outputs.size() != times.size()) throw py::value_error("outputs must have one entry per time");
+    }
   }
-  ipilc::Task<Scalar> task() const { return {times.data(), values.data(), Index(times.size()), T}; }
+  ipilc::Task<Scalar> task() const {
+    return {times.data(), values.data(), Index(times.size()), T, outputs.empty() ? nullptr : outputs.data(), ny};
+  }
   template <class To>
   TaskData<To> as() const {
-    return {times, values.template cast<To>(), T};
+    return {times, values.template cast<To>(), T, outputs, ny};
   }
 };
 

@@ -49,7 +49,10 @@ inline void expose_checks(py::module_& m) {
       .value("batch_incomplete", ipilc::Status::batch_incomplete)
       .value("rising", ipilc::Status::rising)
       .value("stalled", ipilc::Status::stalled)
-      .value("supervision", ipilc::Status::supervision);
+      .value("supervision", ipilc::Status::supervision)
+      .value("channels", ipilc::Status::channels)
+      .value("unreachable", ipilc::Status::unreachable)
+      .value("points", ipilc::Status::points);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
       "check_range",

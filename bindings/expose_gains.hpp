@@ -19,6 +19,7 @@ inline py::dict gains(const ipilc::Carima<double>& model, const ipilc::Tuning<do
   out["k"] = MatrixX<double>(g.k);
   out["cy"] = MatrixX<double>(g.cy);
   out["cv"] = MatrixX<double>(g.cv);
+  out["full_rank"] = g.full_rank;
   return out;
 }
 

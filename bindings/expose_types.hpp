@@ -34,7 +34,8 @@ inline void expose_types(py::module_& m) {
       .def_readwrite("window", &Settings::window)
       .def_readwrite("tolerance", &Settings::tolerance)
       .def_readwrite("growth", &Settings::growth)
-      .def("check", &Settings::check);
+      .def(
+          "check", [](const Settings& s, Index ny) { return s.check(ny); }, py::arg("ny") = 1);
 
   using Model = ipilc::Carima<double>;
   py::class_<Model>(m, "Carima", "ipilc::Carima: a = [a1..an], b = [b1..bm] (the leading 1 of A implied).")
@@ -62,9 +63,11 @@ inline void expose_types(py::module_& m) {
 
   using Task = TaskData<double>;
   py::class_<Task>(m, "Task", "ipilc::Task with its storage: critical times, targets, the batch length T.")
-      .def(py::init<const Array<long long>&, const Array<double>&, Index>(), py::arg("times"), py::arg("values"),
-           py::arg("T"))
+      .def(py::init<const Array<long long>&, const Array<double>&, Index, const py::object&, Index>(),
+           py::arg("times"), py::arg("values"), py::arg("T"), py::kw_only(), py::arg("outputs") = py::none(),
+           py::arg("ny") = 1)
       .def_readonly("T", &Task::T)
+      .def_readonly("ny", &Task::ny)
       .def("check", [](const Task& t) { return t.task().check(); });
 
   using Constraints = ConstraintsData<double>;

@@ -8,6 +8,7 @@ namespace py = pybind11;
 void bind_analysis(py::module_& m);
 void bind_checks(py::module_& m);
 void bind_gains(py::module_& m);
+void bind_mimo(py::module_& m);
 void bind_online(py::module_& m);
 void bind_reference(py::module_& m);
 void bind_run(py::module_& m);
@@ -23,4 +24,5 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::bind_reference(m);
   ipilc_py::bind_gains(m);
   ipilc_py::bind_analysis(m);
+  ipilc_py::bind_mimo(m);
 }

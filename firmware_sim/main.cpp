@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "mimo.hpp"
 #include "sim.hpp"
 #include "ipilc/detail/paper_cases.hpp"
 
@@ -20,7 +21,7 @@ using fwsim::Index;
 using fwsim::Spec;
 
 const char* const usage_text =
-    "usage: firmware_sim --case unstable|stable|stable-fixed|stable-disturbed [options]\n"
+    "usage: firmware_sim --case unstable|stable|stable-fixed|stable-disturbed|wood-berry [options]\n"
     "       firmware_sim --a A1,..,An --b B1,..,Bm --points T1:Y1,..,Ts:Ys --T T [case flags] [options]\n"
     "case flags (not with --case; defaults in brackets):\n"
     "  --N N [4]  --M M [3]  --Q Q [5]  --S S [1] (multiples of the identity)  --gamma G [1]\n"
@@ -222,11 +223,11 @@ struct Flag {
 // Types only: every rule on the values (horizons, weights, lambda0, times, targets) is the core's,
 // checked by Controller::setup with the core's message (ipilc::message).
 const Flag flags[] = {
-    {"--case", "unstable, stable, stable-fixed or stable-disturbed", Flag::option,
+    {"--case", "unstable, stable, stable-fixed, stable-disturbed or wood-berry", Flag::option,
      [](const char* v, Options& o) {
        o.name = v;
        return !std::strcmp(v, "unstable") || !std::strcmp(v, "stable") || !std::strcmp(v, "stable-fixed") ||
-              !std::strcmp(v, "stable-disturbed");
+              !std::strcmp(v, "stable-disturbed") || !std::strcmp(v, "wood-berry");
      }},
     {"--a", "numbers a1,..,an", Flag::required, [](const char* v, Options& o) { return parse_doubles(v, o.spec.a); }},
     {"--b", "numbers b1,..,bm", Flag::required, [](const char* v, Options& o) { return parse_doubles(v, o.spec.b); }},
@@ -348,6 +349,54 @@ constexpr double max_samples = 2.0e9;
 constexpr double max_stored_samples = 2.0e8;
 
 // Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
+// --case wood-berry: the multivariable case (firmware_sim/mimo.hpp), k E_p on stdout, the CSV with a
+// column per channel.
+template <class Scalar>
+int execute_wood_berry(const Options& o) {
+  ipilc::Settings<Scalar> settings;
+  settings.lambda0 = Scalar(ipilc::WoodBerry::lambda0);
+  settings.divergence = Scalar(o.spec.settings.divergence);
+  settings.window = o.spec.settings.window;
+  settings.tolerance = Scalar(o.spec.settings.tolerance);
+  settings.growth = Scalar(o.spec.settings.growth);
+  fwsim::WoodBerryRun<Scalar> sim(o.spec.iterations, settings);
+  if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));
+  std::FILE* f = nullptr;
+  if (o.csv) {
+    f = std::fopen(o.csv, "w");
+    if (!f) return bad(std::string("--csv: cannot open ") + o.csv + " for writing: " + std::strerror(errno));
+  }
+  const ipilc::Status status = sim.run();
+  if (status != ipilc::Status::ok) return bad(ipilc::message(status));
+  bool grew = false, stalled = false;
+  for (Index k = 0; k < sim.iterations(); ++k) {
+    std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
+    if (sim.faults()[size_t(k)] > 0)
+      std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
+                   int(k + 1), int(sim.faults()[size_t(k)]));
+    const ipilc::Status v = sim.verdicts()[size_t(k)];
+    bool& seen = v == ipilc::Status::stalled ? stalled : grew;
+    if (v != ipilc::Status::ok && !seen) {
+      seen = true;
+      std::fprintf(stderr, "firmware_sim: iteration %d: %s\n", int(k + 1), ipilc::message(v));
+    }
+  }
+  if (f) {  // u(T) does not exist (conventions §1): nan
+    constexpr Index T = ipilc::WoodBerry::T;
+    std::fprintf(f, "k,t,y1,y2,u1,u2,r1,r2\n");
+    for (Index k = 0; k < sim.iterations(); ++k)
+      for (Index t = 0; t <= T; ++t) {
+        const size_t i = size_t((k * (T + 1) + t) * 2), j = size_t((k * T + t) * 2);
+        const double u1 = t < T ? double(sim.u()[j]) : std::nan(""), u2 = t < T ? double(sim.u()[j + 1]) : std::nan("");
+        std::fprintf(f, "%d,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", int(k + 1), int(t), double(sim.y()[i]),
+                     double(sim.y()[i + 1]), u1, u2, double(sim.r()[i]), double(sim.r()[i + 1]));
+      }
+    if (std::fclose(f) != 0) return bad(std::string("--csv: cannot write ") + o.csv);
+  }
+  std::fflush(stdout);
+  return 0;
+}
+
 template <template <class, int, int, int, int> class Limiter>
 int dispatch(const Options& o) {
   constexpr int D = ipilc::Dynamic;
@@ -404,6 +453,14 @@ int main(int argc, char** argv) {
           "--lambda0 --reference --disturbance --plant-a --plant-b --adapt --forgetting "
           "--initial-covariance)");
     const std::string c = o.name;
+    if (c == "wood-berry") {  // the multivariable case: its own run (firmware_sim/mimo.hpp)
+      if (spec.bounded() || spec.abort_iteration || o.have_fault_iteration || o.fixed)
+        return bad("--case wood-berry takes --iterations, --float, --csv and the supervisor's flags only (bounds, "
+                   "faults, abort and the fixed reference are SISO only so far)");
+      if (double(spec.iterations) * double(ipilc::WoodBerry::T + 1) > max_stored_samples)
+        return bad("--case wood-berry keeps every batch: --iterations x 61 must not exceed 2e8 samples");
+      return o.use_float ? execute_wood_berry<float>(o) : execute_wood_berry<double>(o);
+    }
     const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");
     s.initial = spec.initial;

@@ -24,14 +24,21 @@ namespace ipilc {
 // Limiter: the policy for actuator limits (limiter.hpp): NoLimiter, or QpLimiter, with which each
 // step solves the QP of its sample (conventions §10) whenever the unconstrained step would break a
 // bound of setup's constraints.
+// ny, nu: outputs and inputs (docs/mimo.md); the default 1, 1 is the SISO controller of the paper,
+// whose step(y) returns u. With more, step(y, u) reads ny measurements and writes nu inputs, and
+// the batch memory, the task and the tuning are the multivariable ones (time-major).
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
-          template <class, int, int, int, int> class Limiter = NoLimiter>
+          template <class, int, int, int, int> class Limiter = NoLimiter, int ny = 1, int nu = 1>
 class Controller {
  public:
-  using Sz = Sizes<Scalar, n, m, N, M>;
+  using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
   using LimiterT = Limiter<Scalar, n, m, N, M>;
-  using StateT = StepState<Scalar, n, m, N, M, LimiterT::full_gains>;
+  using StateT = StepState<Scalar, n, m, N, M, LimiterT::full_gains, ny, nu>;
   using GainsT = typename StateT::GainsT;
+  using Model = Carima<Scalar, n, m, ny, nu>;
+  using TuningT = Tuning<Scalar, N, M, ny, nu>;
+  static constexpr bool siso = ny == 1 && nu == 1;
+  static_assert(siso || !LimiterT::full_gains, "input bounds (QpLimiter) are SISO");
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
   // against the task (Batch::check, and Batch::check_memory when settings.start is Start::memory),
@@ -41,9 +48,8 @@ class Controller {
   // constraints (viewed, not copied: its values must outlive the controller): the actuator limits
   // (Constraints::check against T; Status::unbounded with NoLimiter); null or none given: the
   // unconstrained step.
-  Status setup(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-               const Batch<Scalar>& batch, const Settings<Scalar>& settings = {},
-               const Constraints<Scalar>* constraints = nullptr) {
+  Status setup(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
+               const Settings<Scalar>& settings = {}, const Constraints<Scalar>* constraints = nullptr) {
     status_ = setup_(model, tuning, task, batch, settings, constraints);
     return status_;
   }
@@ -83,57 +89,25 @@ class Controller {
     ep_ = 0;
     move_ = 0;
     s_.counts = StepCounts{};
-    u_last_ = up_last_ = 0;
+    u_last_.setZero(inputs_);
+    up_last_.setZero(inputs_);
     verdict_ = Status::ok;
     s_.dy.setZero();
     s_.v.setZero();
     limiter_.begin_batch();
   }
 
-  // y = y(t,k) measured; returns u(t,k). Past t = T-1 it returns 0 and changes nothing.
+  // y = y(t,k) measured; returns u(t,k). Past t = T-1 it returns 0 and changes nothing. (SISO)
   Scalar step(Scalar y) {
-    if (!s_.batch) return Scalar(0);  // never set up: there is no memory to read
-    const Index t = t_;
-    if (t >= s_.batch->T) return Scalar(0);
-    if (undo_) {  // sample t of y(.,k-1), r(.,k), u(.,k-1), before measure() and eq. (9) overwrite it
-      const Index T = s_.batch->T;
-      undo_[t] = s_.batch->y[t];
-      undo_[T + 1 + t] = s_.batch->r[t];
-      undo_[2 * (T + 1) + t] = s_.batch->u[t];
-    }
-    if (t > 0 && s_.batch->u[t - 1] != u_last_ && take_applied(t - 1) && s_.v.size() > 0)  // an applied input:
-      s_.v[0] = s_.batch->u[t - 1] - up_last_;  // the free response remembers it
-    const bool measured = measure(t, y);
-    const Index NN = s_.gains.k.rows();
-    const Index h = NN < s_.batch->T - t ? NN : s_.batch->T - t;  // N_t = min(N, T - t)
-    Scalar v = 0;
-    if (measured) {
-      // eq. (23): v(t,k) = first row of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in,
-      // and the learning gain too (setup scales the gains by gamma); the applied increment is
-      // what the free response of eq. (19) remembers.
-      v = s_.gains.k.col(h - 1).head(h).dot(s_.batch->r.segment(t + 1, h) - s_.batch->y.segment(t + 1, h)) -
-          s_.gains.cy.col(h - 1).dot(s_.dy) - s_.gains.cv.col(h - 1).dot(s_.v);
-    }
-    const Scalar up = s_.batch->u[t];           // u(t,k-1)
-    Scalar u = up + v;                          // eq. (9)
-    const bool finite = std::abs(u) <= limit_;  // NaN compares false
-    if (!finite) {  // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
-      if (measured) {
-        ++s_.counts.faults;
-        ++s_.counts.overflows;
-      }
-      v = 0;
-      u = up;
-    }
-    u = limiter_.limit(s_, t, h, measured && finite, u, v);
-    move_ += std::abs(v);  // the supervisor's still batch (batch_status)
-    s_.batch->u[t] = u;
-    push_front(s_.v, v);
-    u_last_ = u;
-    up_last_ = up;
-    t_ = t + 1;
+    static_assert(siso, "step(y) is SISO: step(y, u) reads ny outputs and writes nu inputs");
+    Scalar u;
+    step_(&y, &u);
     return u;
   }
+
+  // y: the ny outputs y(t,k) measured; writes the nu inputs u(t,k). Past t = T-1 it writes zeros
+  // and changes nothing.
+  void step(const Scalar* y, Scalar* u) { step_(y, u); }
 
   // The input the actuator really applied at the last step of this batch (saturated, rate-limited,
   // or set by hand): written into the batch memory, u(t,k), which is what the next steps (the free
@@ -142,18 +116,30 @@ class Controller {
   // or for a u that is not finite or beyond signal_limit (as a measurement); nothing changes then. Such a value
   // written into batch.u directly is no input either: the next step (or end_batch) puts the command
   // back and counts a fault.
-  Status applied(Scalar u) {
+  // With nu inputs: u holds all nu of them, each under the rule (none is written unless all pass).
+  Status applied(const Scalar* u) {
     if (!s_.batch) return Status::not_ready;
-    if (t_ == 0 || t_ > s_.batch->T || !(std::abs(u) <= limit_)) return Status::applied;  // NaN too
-    s_.batch->u[t_ - 1] = u;
+    if (t_ == 0 || t_ > s_.batch->T) return Status::applied;
+    for (Index i = 0; i < inputs_; ++i)
+      if (!(std::abs(u[i]) <= limit_)) return Status::applied;  // NaN too
+    for (Index i = 0; i < inputs_; ++i) s_.batch->u[(t_ - 1) * inputs_ + i] = u[i];
     return Status::ok;
   }
+  Status applied(Scalar u) {
+    static_assert(siso, "applied(u) is SISO: applied(u) with nu values");
+    return applied(&u);
+  }
 
-  // y = y(T,k), the last output of the batch; returns E_p(k) of eq. (25), NaN when a critical
-  // output could not be measured, or when called before all T steps.
+  // y = y(T,k), the last output of the batch; returns E_p(k) of eq. (25) (summed over the outputs),
+  // NaN when a critical output could not be measured, or when called before all T steps.
   Scalar end_batch(Scalar y) {
+    static_assert(siso, "end_batch(y) is SISO: end_batch(y) with ny values");
+    return end_batch(&y);
+  }
+  Scalar end_batch(const Scalar* y) {
     if (!s_.batch || t_ != s_.batch->T) return std::numeric_limits<Scalar>::quiet_NaN();
-    if (s_.batch->u[t_ - 1] != u_last_) take_applied(t_ - 1);  // the next batch learns from it
+    for (Index i = 0; i < inputs_; ++i)  // the next batch learns from an applied input
+      if (s_.batch->u[(t_ - 1) * inputs_ + i] != u_last_[i]) take_applied(t_ - 1, i);
     measure(s_.batch->T, y);
     t_ = s_.batch->T + 1;
     open_ = false;
@@ -190,12 +176,14 @@ class Controller {
     if (!s_.batch) return Status::not_ready;
     Scalar* undo = undo_;
     if (!undo) return Status::no_undo;
-    const Index T = s_.batch->T;
+    const Index T = s_.batch->T, p = outputs_, q = inputs_;
     if (t_ > T) return Status::ok;
     for (Index t = 0; t < t_; ++t) {  // samples 0..t_-1 were measured (y, r) and stepped (u)
-      s_.batch->y[t] = undo[t];
-      s_.batch->r[t] = undo[T + 1 + t];
-      s_.batch->u[t] = undo[2 * (T + 1) + t];
+      for (Index j = 0; j < p; ++j) {
+        s_.batch->y[t * p + j] = undo[t * p + j];
+        s_.batch->r[t * p + j] = undo[(T + 1 + t) * p + j];
+      }
+      for (Index i = 0; i < q; ++i) s_.batch->u[t * q + i] = undo[2 * (T + 1) * p + t * q + i];
     }
     begin_batch();
     open_ = false;  // (step() works at once, as after begin_batch, for a loop that restarts now)
@@ -206,9 +194,11 @@ class Controller {
   // adaptive.hpp), computed as setup computes them into the caller's `scratch`, then swapped in.
   // Anything but ok leaves the gains as they were. Fixed sizes: no heap; dynamic sizes allocate
   // scratch the first time.
-  Status update_model(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, GainsT& scratch) {
+  Status update_model(const Model& model, const TuningT& tuning, GainsT& scratch) {
     if (!s_.batch) return Status::not_ready;
-    if (model.order_a() != s_.dy.size() || model.order_b() != s_.v.size() + 1) return Status::bad_size;
+    if (model.outputs() != outputs_ || model.inputs() != inputs_ || model.order_a() * outputs_ != s_.dy.size() ||
+        (model.order_b() - 1) * inputs_ != s_.v.size())
+      return Status::bad_size;
     const Status s = make_gains(scratch, model, tuning, s_.batch->T, limiter_.active());
     if (s == Status::ok) std::swap(s_.gains, scratch);
     return s;
@@ -217,14 +207,17 @@ class Controller {
   Index faults() const { return s_.counts.faults; }    // samples of this batch whose fallback was used
   Index relaxed() const { return s_.counts.relaxed; }  // samples of this batch whose bounds were relaxed (§10)
   Index time() const { return t_; }
+  Index outputs() const { return outputs_; }
+  Index inputs() const { return inputs_; }
+  const GainsT& gains() const { return s_.gains; }  // once setup() returned ok
   const Batch<Scalar>& batch() const {  // once setup() returned ok
     eigen_assert(s_.batch.has_value());
     return *s_.batch;
   }
 
  private:
-  Status setup_(const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning, const Task<Scalar>& task,
-                const Batch<Scalar>& batch, const Settings<Scalar>& settings, const Constraints<Scalar>* constraints) {
+  Status setup_(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
+                const Settings<Scalar>& settings, const Constraints<Scalar>* constraints) {
     s_.batch.reset();
     undo_ = nullptr;
     const Status as = LimiterT::admits(constraints);
@@ -233,11 +226,14 @@ class Controller {
     if (ds != Status::ok) return ds;
     const Status ts = task.check();
     if (ts != Status::ok) return ts;
+    if (task.ny != model.outputs() || batch.nu != model.inputs() ||
+        (ny != Dynamic && model.outputs() != ny) || (nu != Dynamic && model.inputs() != nu))
+      return Status::channels;
     const Status bs = batch.check(task);
     if (bs != Status::ok) return bs;
     const Status ms = settings.start == Start::memory ? batch.check_memory(task) : Status::ok;
     if (ms != Status::ok) return ms;
-    const Status ss = settings.check();
+    const Status ss = settings.check(task.ny);
     if (ss != Status::ok) return ss;
     Scalar level = 0;  // sum y_r^2 <= max / 8 (Task::check)
     for (Index i = 0; i < task.s; ++i) level += task.values[i] * task.values[i];
@@ -248,16 +244,20 @@ class Controller {
     const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
     task_ = task;
+    outputs_ = model.outputs();
+    inputs_ = model.inputs();
+    horizon_ = s_.gains.k.rows() / outputs_;
     limit_ = signal_limit<Scalar>(task.s);
     s_.batch.emplace(batch);
     undo_ = batch.undo;
     if (settings.start == Start::rest) s_.batch->reset();
     pin_targets(task_, s_.batch->r);
-    lambda0_ =
-        settings.reference == ReferenceMode::updating ? settings.lambda0 : Scalar(0);  // fixed: lambda = 0 in eq. (7)
+    lambda_.resize(outputs_);
+    for (Index j = 0; j < outputs_; ++j)  // fixed: lambda = 0 in eq. (7)
+      lambda_[j] = settings.reference == ReferenceMode::updating ? settings.rate(j) : Scalar(0);
     factor_ = settings.divergence;
-    s_.dy.setZero(model.order_a());
-    s_.v.setZero(model.order_b() - 1);
+    s_.dy.setZero(model.order_a() * outputs_);
+    s_.v.setZero((model.order_b() - 1) * inputs_);
     judged_ = false;
     level_ = level;
     window_ = settings.window;
@@ -270,15 +270,74 @@ class Controller {
     return Status::ok;
   }
 
-  // The input the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
+  // The step, inlined into both forms (the SISO one keeps y and u in registers).
+  EIGEN_ALWAYS_INLINE void step_(const Scalar* y, Scalar* u_out) {
+    const Index q = ins();
+    if (!s_.batch || t_ >= s_.batch->T) {  // never set up (no memory to read), or past the batch
+      for (Index i = 0; i < q; ++i) u_out[i] = Scalar(0);
+      return;
+    }
+    const Index t = t_, p = outs();
+    Batch<Scalar>& b = *s_.batch;
+    if (undo_) {  // sample t of y(.,k-1), r(.,k), u(.,k-1), before measure() and eq. (9) overwrite it
+      const Index T = b.T;
+      for (Index j = 0; j < p; ++j) {
+        undo_[t * p + j] = b.y[t * p + j];
+        undo_[(T + 1 + t) * p + j] = b.r[t * p + j];
+      }
+      for (Index i = 0; i < q; ++i) undo_[2 * (T + 1) * p + t * q + i] = b.u[t * q + i];
+    }
+    for (Index i = 0; t > 0 && i < q; ++i)  // an applied input: the free response remembers it
+      if (b.u[(t - 1) * q + i] != u_last_[i] && take_applied(t - 1, i) && s_.v.size() > 0)
+        s_.v[i] = b.u[(t - 1) * q + i] - up_last_[i];
+    const bool measured = measure(t, y);
+    const Index NN = N != Dynamic ? Index(N) : horizon_;
+    const Index h = NN < b.T - t ? NN : b.T - t;  // N_t = min(N, T - t)
+    typename Sz::VecU moves;                                   // v(t,k), pushed once every input has it
+    if constexpr (nu == Dynamic) moves.resize(q);
+    for (Index i = 0; i < q; ++i) {
+      const Index col = (h - 1) * q + i;
+      Scalar v = 0;
+      if (measured) {
+        // eq. (23): v_i(t,k) = row i of K_t . (r(t+1..t+N_t, k) - F(t,k) - H(t,k)), F folded in,
+        // and the learning gain too (setup scales the gains by gamma); the applied increment is
+        // what the free response of eq. (19) remembers.
+        v = s_.gains.k.col(col).head(h * p).dot(b.r.segment((t + 1) * p, h * p) - b.y.segment((t + 1) * p, h * p)) -
+            s_.gains.cy.col(col).dot(s_.dy) - s_.gains.cv.col(col).dot(s_.v);
+      }
+      const Scalar up = b.u[t * q + i];           // u_i(t,k-1)
+      Scalar u = up + v;                          // eq. (9)
+      const bool finite = std::abs(u) <= limit_;  // NaN compares false
+      if (!finite) {  // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
+        if (measured) {
+          ++s_.counts.faults;
+          ++s_.counts.overflows;
+        }
+        v = 0;
+        u = up;
+      }
+      u = limiter_.limit(s_, t, h, measured && finite, u, v);
+      move_ += std::abs(v);  // the supervisor's still batch (batch_status)
+      b.u[t * q + i] = u;
+      moves[i] = v;
+      u_last_[i] = u;
+      up_last_[i] = up;
+      u_out[i] = u;
+    }
+    push_front(s_.v, moves, q);
+    t_ = t + 1;
+  }
+
+  // The input i the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
   // finite and within signal_limit; else the command is put back and the sample counts as a fault (false).
-  bool take_applied(Index t) {
-    if (std::abs(s_.batch->u[t]) <= limit_) {
+  bool take_applied(Index t, Index i) {
+    Scalar& u = s_.batch->u[t * inputs_ + i];
+    if (std::abs(u) <= limit_) {
       // The applied move replaces the commanded one the step counted (|u_last_ - up_last_|).
-      move_ += std::abs(s_.batch->u[t] - up_last_) - std::abs(u_last_ - up_last_);
+      move_ += std::abs(u - up_last_[i]) - std::abs(u_last_[i] - up_last_[i]);
       return true;
     }
-    s_.batch->u[t] = u_last_;
+    u = u_last_[i];
     ++s_.counts.faults;
     return false;
   }
@@ -303,7 +362,7 @@ class Controller {
     if (ep_ < best_) best_ = ep_;
     const bool above = ep_ > floor_;
     Scalar size = 0;  // sum |u(t,k)|, once a batch (the step counts only the moves)
-    for (Index t = 0; t < s_.batch->T; ++t) size += std::abs(s_.batch->u[t]);
+    for (Index t = 0; t < s_.batch->u.size(); ++t) size += std::abs(s_.batch->u[t]);
     if (!above || move_ > Scalar(Tolerances::still) * std::numeric_limits<Scalar>::epsilon() * size)
       still_ = 0;
     else if (still_++ == 0)
@@ -317,44 +376,61 @@ class Controller {
 
   // The gains of the step for h = 1..min(N, T): eqs. (18)-(22), and the learning gain folded in
   // (u = u(t,k-1) + gamma v: eq. 23 is linear, so its gains are scaled).
-  static Status make_gains(GainsT& gains, const Carima<Scalar, n, m>& model, const Tuning<Scalar, N, M>& tuning,
-                           Index T, bool full) {
+  static Status make_gains(GainsT& gains, const Model& model, const TuningT& tuning, Index T, bool full) {
     const Status gs = gains.compute(model, tuning, T, full);
     if (gs == Status::ok && tuning.gamma != Scalar(1)) gains.scale(tuning.gamma);
     return gs;
   }
 
-  // Records y(t,k): dy(t) for the free response, E_p at a critical time, and eq. (7) in place,
-  // since r(t,k) is not needed again in batch k. A y that is not finite, or beyond signal_limit (E_p
-  // could overflow), is a lost measurement: y(t,k-1) is kept (dy = 0), and it is counted.
-  bool measure(Index t, Scalar y) {
-    const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t;
-    if (critical) ++next_critical_;
-    if (!(std::abs(y) <= limit_)) {  // NaN compares false
-      ++s_.counts.faults;
-      push_front(s_.dy, Scalar(0));
-      if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
-      return false;
+  // Records y(t,k), output by output: dy(t) for the free response, E_p at a critical point, and
+  // eq. (7) in place, since r(t,k) is not needed again in batch k. A y_j that is not finite, or
+  // beyond signal_limit (E_p could overflow), is a lost measurement: y_j(t,k-1) is kept (dy_j = 0),
+  // and it is counted. Whether any output was measured (else the step falls back to u(t,k-1)).
+  EIGEN_ALWAYS_INLINE bool measure(Index t, const Scalar* y) {
+    const Index p = outs();
+    Batch<Scalar>& b = *s_.batch;
+    typename Sz::VecY dy;  // dy(t), pushed once every output has it
+    if constexpr (ny == Dynamic) dy.resize(p);
+    bool any = false;
+    for (Index j = 0; j < p; ++j) {
+      const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t &&
+                            (ny == 1 || task_.output(next_critical_) == j);
+      if (critical) ++next_critical_;
+      if (!(std::abs(y[j]) <= limit_)) {  // NaN compares false
+        ++s_.counts.faults;
+        dy[j] = Scalar(0);
+        if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
+        continue;
+      }
+      any = true;
+      dy[j] = y[j] - b.y[t * p + j];
+      b.y[t * p + j] = y[j];
+      if (critical) {
+        const Scalar e = task_.values[next_critical_ - 1] - y[j];  // y_r(t_i) - y(t_i,k), eq. (25)
+        ep_ += e * e;
+      } else if (t >= 1) {
+        Scalar& r = b.r[t * p + j];
+        r += lambda_[j] * (r - y[j]);  // eq. (7), lambda(t) = lambda0 off the points (8)
+      }
     }
-    push_front(s_.dy, y - s_.batch->y[t]);
-    s_.batch->y[t] = y;
-    if (critical) {
-      const Scalar e = task_.values[next_critical_ - 1] - y;  // y_r(t_i) - y(t_i,k), eq. (25)
-      ep_ += e * e;
-    } else if (t >= 1) {
-      s_.batch->r[t] += lambda0_ * (s_.batch->r[t] - y);  // eq. (7), lambda(t) = lambda0 off the points (8)
-    }
-    return true;
+    push_front(s_.dy, dy, p);
+    return any;
   }
+
+  // The outputs and inputs, known at compile time unless Dynamic.
+  Index outs() const { return ny != Dynamic ? Index(ny) : outputs_; }
+  Index ins() const { return nu != Dynamic ? Index(nu) : inputs_; }
 
   StateT s_;  // the gains, the batch memory's view, the past increments, the counts
   Task<Scalar> task_{};
-  Scalar lambda0_ = 0;
+  Index outputs_ = ny == Dynamic ? 1 : ny, inputs_ = nu == Dynamic ? 1 : nu;
+  Index horizon_ = 0;           // N (the gains' rows hold min(N, T) samples)
+  typename Sz::VecY lambda_{};  // eq. (8)'s rate of each output: lambda0, 0 for the fixed reference
   Scalar* undo_ = nullptr;  // Batch::undo, or null
   Scalar limit_ = 0;        // signal_limit(s)
   Status status_ = Status::not_ready;
   Index t_ = 0, next_critical_ = 0;
-  Scalar u_last_ = 0, up_last_ = 0;  // the last step's u(t,k) and u(t,k-1): an applied input differs
+  typename Sz::VecU u_last_{}, up_last_{};  // the last step's u(t,k) and u(t,k-1): an applied input differs
   LimiterT limiter_;
   Scalar ep_ = 0;
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether

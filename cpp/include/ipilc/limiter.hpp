@@ -31,14 +31,14 @@ struct StepCounts {
 };
 
 // What the controller's step keeps from sample to sample, which its limiter reads (and counts into).
-template <class Scalar, int n, int m, int N, int M, bool Full>
+template <class Scalar, int n, int m, int N, int M, bool Full, int ny = 1, int nu = 1>
 struct StepState {
-  using Sz = Sizes<Scalar, n, m, N, M>;
-  using GainsT = Gains<Scalar, n, m, N, M, Full>;
+  using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
+  using GainsT = Gains<Scalar, n, m, N, M, Full, ny, nu>;
   GainsT gains;
   std::optional<Batch<Scalar>> batch;  // a view: set by Controller::setup, no heap
-  typename Sz::VecA dy;                // dy(t), .., dy(t-n+1)
-  typename Sz::VecPastV v;             // v(t-1), .., v(t-m+1)
+  typename Sz::VecA dy;                // dy(t), .., dy(t-n+1), ny values each
+  typename Sz::VecPastV v;             // v(t-1), .., v(t-m+1), nu values each
   StepCounts counts;
 };
 

@@ -8,7 +8,8 @@
 namespace ipilc {
 
 // Where a run writes: errors and faults for every iteration; y, u, r (row-major, one row per
-// iteration) for the last `keep` iterations only, so that very long batches need not be kept.
+// iteration) for the last `keep` iterations only, so that very long batches need not be kept. With
+// ny outputs and nu inputs a row holds (T+1) ny outputs and T nu inputs, time-major (Batch).
 // The last row of y and u may be the batch memory itself (the run ends with it there).
 template <class Scalar>
 struct Record {
@@ -34,12 +35,13 @@ inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
 }
 
 // What a run feeds its loop besides the plant; each null (or false) for none. w and noise are
-// K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t]: disturbance is the equation error of eq. (1),
+// K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t] (ny outputs: K x (T+1) x ny, time-major): disturbance is the equation error of eq. (1),
 // through 1/A; noise is added to the measurement only, what a sensor does (the controller gets
 // y + noise, the plant runs on). stop: end the run after the first batch the divergence guard
 // judges diverging or rising (batch_status); the last kept row then holds that batch (rows of iterations not
 // run are not written). actuator: the plant gets the command through it (Actuator::apply), and with
-// its feedback the controller is told what was applied (Controller::applied).
+// its feedback the controller is told what was applied (Controller::applied); SISO only (the
+// actuator has one input's limits).
 template <class Scalar>
 struct RunOptions {
   const Scalar* disturbance = nullptr;
@@ -55,6 +57,12 @@ struct NoObserver {
   void operator()(Index, const Ctl&) const {}
 };
 
+// Whether a plant is SISO (output(w) returns y): CarimaPlant says so, any other plant is.
+template <class P, class = void>
+struct siso_plant : std::true_type {};
+template <class P>
+struct siso_plant<P, std::void_t<decltype(P::siso)>> : std::bool_constant<P::siso> {};
+
 // Runs iterations k = 1..K from the batch memory's current contents, as `options` says (above).
 // Runs nothing unless ctl is set up.
 template <class Ctl, class Plant, class Scalar, class Observer = NoObserver>
@@ -66,20 +74,39 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
   const bool stop = options.stop;
   if (ctl.status() != Status::ok) return ctl.status();
   if (actuator && actuator->check() != Status::ok) return actuator->check();
+  constexpr bool siso = siso_plant<Plant>::value;
+  if (actuator && !siso) return Status::channels;
   const Batch<Scalar>& b = ctl.batch();
-  const Index T = b.T;
+  const Index T = b.T, p = b.ny, q = b.nu;
+  if constexpr (!siso)
+    if (plant.outputs() != p || plant.inputs() != q) return Status::channels;
   if (out.diverged_at) *out.diverged_at = 0;
   for (Index k = 0; k < iterations; ++k) {
     const Index row = kept_row(k, iterations, out.keep, stop);
-    if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1), T + 1) = b.r;
-    const Scalar* wk = w ? w + k * (T + 1) : nullptr;
-    const Scalar* nk = noise ? noise + k * (T + 1) : nullptr;
-    Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) : nullptr;
-    Scalar* up = row >= 0 && out.u_plant ? out.u_plant + row * T : nullptr;
+    if (row >= 0) VectorMap<Scalar>(out.r + row * (T + 1) * p, (T + 1) * p) = b.r;
+    const Scalar* wk = w ? w + k * (T + 1) * p : nullptr;
+    const Scalar* nk = noise ? noise + k * (T + 1) * p : nullptr;
+    Scalar* yp = row >= 0 && out.y_plant ? out.y_plant + row * (T + 1) * p : nullptr;
+    Scalar* up = row >= 0 && out.u_plant ? out.u_plant + row * T * q : nullptr;
     before(k, static_cast<const Ctl&>(ctl));
     ctl.begin_batch();
     plant.reset();
-    if (!nk && !yp && !actuator) {  // the plain loop, kept free of the branches below (it is the hot one)
+    if constexpr (!siso) {  // ny outputs, nu inputs: the samples through small buffers
+      typename Plant::Sz::VecY y(p), measured(p);
+      typename Plant::Sz::VecU u(q);
+      for (Index t = 0; t <= T; ++t) {
+        plant.output(wk ? wk + t * p : nullptr, y.data());
+        if (yp) VectorMap<Scalar>(yp + t * p, p) = y;
+        measured = y;
+        if (nk) measured += Eigen::Map<const Vector<Scalar>>(nk + t * p, p);
+        if (t == T) {
+          out.errors[k] = ctl.end_batch(measured.data());
+          break;
+        }
+        ctl.step(measured.data(), u.data());
+        plant.input(u.data());
+      }
+    } else if (!nk && !yp && !actuator) {  // the plain loop, kept free of the branches below (it is the hot one)
       for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(wk ? wk[t] : Scalar(0))));
       out.errors[k] = ctl.end_batch(plant.output(wk ? wk[T] : Scalar(0)));
     } else {
@@ -104,8 +131,8 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
     out.faults[k] = ctl.faults();
     if (out.relaxed) out.relaxed[k] = ctl.relaxed();
     if (row >= 0) {
-      VectorMap<Scalar>(out.y + row * (T + 1), T + 1) = b.y;
-      VectorMap<Scalar>(out.u + row * T, T) = b.u;
+      VectorMap<Scalar>(out.y + row * (T + 1) * p, (T + 1) * p) = b.y;
+      VectorMap<Scalar>(out.u + row * T * q, T * q) = b.u;
     }
     const Status verdict = ctl.batch_status();
     if (out.verdicts) out.verdicts[k] = verdict;

@@ -31,17 +31,29 @@ struct Settings {
   Index window = Defaults::window;
   Scalar tolerance = Scalar(Defaults::tolerance);
   Scalar growth = Scalar(Defaults::growth);
+  // One rate of eq. (8) per output (ny values, viewed), or null: lambda0 for every output.
+  const Scalar* lambda0s = nullptr;
 
   // The rules: lambda0 in (-2, 0) for the updating reference (eqs. 7-8: the reference moves toward
   // the output only there), then the guard's factor > 1, then the supervisor's.
-  Status check() const {
-    if (reference == ReferenceMode::updating && !(lambda0 > Scalar(-2) && lambda0 < Scalar(0))) return Status::lambda0;
+  Status check(Index ny = 1) const {
+    if (reference == ReferenceMode::updating) {
+      if (!lambda0s && !in_rate(lambda0)) return Status::lambda0;
+      for (Index j = 0; lambda0s && j < ny; ++j)
+        if (!in_rate(lambda0s[j])) return Status::lambda0;
+    }
     if (!(divergence > Scalar(1))) return Status::divergence;
     if (window < 0 || !(tolerance >= Scalar(0) && tolerance < std::numeric_limits<Scalar>::infinity()) ||
         !(growth > Scalar(1)))
       return Status::supervision;
     return Status::ok;
   }
+
+  // The rate of output j (eq. 8).
+  Scalar rate(Index j) const { return lambda0s ? lambda0s[j] : lambda0; }
+
+ private:
+  static bool in_rate(Scalar l) { return l > Scalar(-2) && l < Scalar(0); }
 };
 
 }  // namespace ipilc

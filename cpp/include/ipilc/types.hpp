@@ -18,39 +18,56 @@ constexpr int minus_one(int m) { return m == Dynamic ? Dynamic : m - 1; }
 constexpr int times(int a, int b) { return a == Dynamic || b == Dynamic ? Dynamic : a * b; }
 
 // The sizes of one controller instantiation, with every alias it uses (conventions §2).
-// n, m: orders of A and B; N, M: prediction and control horizons. Any of them may be Dynamic.
-template <class Scalar_, int n_, int m_, int N_, int M_>
+// n, m: orders of A and B; N, M: prediction and control horizons; ny, nu: outputs and inputs (1, 1:
+// SISO, where every alias is the scalar model's own). Any of them may be Dynamic. Signals and their
+// histories are stacked time-major (docs/mimo.md): sample t of an output history holds ny values.
+template <class Scalar_, int n_, int m_, int N_, int M_, int ny_ = 1, int nu_ = 1>
 struct Sizes {
   using Scalar = Scalar_;
-  static constexpr int n = n_, m = m_, N = N_, M = M_, mv = minus_one(m_);
+  static constexpr int n = n_, m = m_, N = N_, M = M_, ny = ny_, nu = nu_, mv = minus_one(m_);
+  static constexpr int na = times(n_, ny_), nb = times(m_, nu_), pv = times(mv, nu_);  // history lengths
+  static constexpr int Ny = times(N_, ny_), Mu = times(M_, nu_);                      // stacked horizons
   static_assert(std::is_floating_point<Scalar>::value, "Scalar must be float or double");
   static_assert(n == Dynamic || n >= 1, "n >= 1");
   static_assert(m == Dynamic || m >= 1, "m >= 1");
   static_assert(N == Dynamic || N >= 1, "N >= 1");
   static_assert(M == Dynamic || M >= 1, "M >= 1");
   static_assert(N == Dynamic || M == Dynamic || M <= N, "M <= N");
+  static_assert(ny == Dynamic || ny >= 1, "ny >= 1");
+  static_assert(nu == Dynamic || nu >= 1, "nu >= 1");
 
-  using VecA = Eigen::Matrix<Scalar, n, 1>;       // a1..an, or dy(t), dy(t-1), .., dy(t-n+1)
-  using VecB = Eigen::Matrix<Scalar, m, 1>;       // b1..bm
-  using VecPastV = Eigen::Matrix<Scalar, mv, 1>;  // v(t-1), .., v(t-m+1); empty when m = 1
-  using VecN = Eigen::Matrix<Scalar, N, 1>;       // Markov parameters g_1..g_N
-  using MatQ = Eigen::Matrix<Scalar, N, N>;
-  using MatS = Eigen::Matrix<Scalar, M, M>;
-  // Folded gains, one column per horizon length N_t = 1..N (column N_t - 1).
-  using GainK = Eigen::Matrix<Scalar, N, N>;
-  using GainY = Eigen::Matrix<Scalar, n, N>;
-  using GainV = Eigen::Matrix<Scalar, mv, N>;
-  // Scratch of at most N x M entries, on the stack when the sizes are fixed.
-  using ScratchNM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, N, M>;
-  using ScratchMM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
-  using ScratchM = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
-  using ScratchN = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, N, 1>;
-  // The constrained step's gains (Gains::full), block h-1 for N_t = h: the columns (h-1)M ..
+  // The model's coefficients, stacked blocks: A_1..A_n (each ny x ny) and B_1..B_m (ny x nu) one
+  // under the other; SISO: the vectors a1..an and b1..bm.
+  using ModelA = Eigen::Matrix<Scalar, na, ny>;
+  using ModelB = Eigen::Matrix<Scalar, times(m_, ny_), nu>;
+  using VecA = Eigen::Matrix<Scalar, na, 1>;       // dy(t), dy(t-1), .., dy(t-n+1), ny values each
+  using VecB = Eigen::Matrix<Scalar, nb, 1>;       // u(t-1), .., u(t-m), nu values each (the plant's)
+  using VecPastV = Eigen::Matrix<Scalar, pv, 1>;   // v(t-1), .., v(t-m+1); empty when m = 1
+  using VecY = Eigen::Matrix<Scalar, ny, 1>;       // one sample of the outputs
+  using VecU = Eigen::Matrix<Scalar, nu, 1>;       // one sample of the inputs
+  using VecN = Eigen::Matrix<Scalar, Ny, nu>;      // Markov blocks g_1..g_N (ny x nu each)
+  using MatQ = Eigen::Matrix<Scalar, Ny, Ny>;
+  using MatS = Eigen::Matrix<Scalar, Mu, Mu>;
+  // Folded gains, nu columns per horizon length N_t = 1..N (columns (N_t - 1) nu ..).
+  using GainK = Eigen::Matrix<Scalar, Ny, times(N_, nu_)>;
+  using GainY = Eigen::Matrix<Scalar, na, times(N_, nu_)>;
+  using GainV = Eigen::Matrix<Scalar, pv, times(N_, nu_)>;
+  // Scratch of at most N ny x M nu entries, on the stack when the sizes are fixed.
+  using ScratchNM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, Ny, Mu>;
+  using ScratchMM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, Mu, Mu>;
+  using ScratchM = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Mu, 1>;
+  using ScratchN = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Ny, 1>;
+  // The constrained step's gains (Gains::full, SISO), block h-1 for N_t = h: the columns (h-1)M ..
   // (h-1)M + M_t - 1 of the transposed gains (each row of K_t contiguous), the rows of J.
   using StackK = Eigen::Matrix<Scalar, N, times(N, M)>;
   using StackY = Eigen::Matrix<Scalar, n, times(N, M)>;
   using StackV = Eigen::Matrix<Scalar, mv, times(N, M)>;
   using StackJ = Eigen::Matrix<Scalar, times(N, M), M>;
+};
+
+// How many outputs and inputs a task, a batch memory or a model has (SISO: one each).
+struct Channels {
+  Index ny = 1, nu = 1;
 };
 
 // Host-side dynamic vector and a view of caller-owned memory.
@@ -154,6 +171,10 @@ enum class Status : int {
   rising,       // E_p rose batch after batch over the window, past Settings::growth times the best E_p so far
   stalled,      // the inputs stood still over the window while E_p stayed above the tolerance
   supervision,  // Settings: window < 0, tolerance not finite or < 0 (or tolerance sum y_r^2 not), growth not > 1
+  // Multivariable (ny outputs, nu inputs):
+  channels,     // the model's, the task's, the batch memory's, Q's or S's outputs and inputs disagree
+  unreachable,  // a column of B all zero: that input never reaches any output
+  points,       // critical points not ordered by time then output, or an output outside 0..ny-1
 };
 
 // The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
@@ -256,6 +277,15 @@ inline const char* message(Status s) {
       return "the learning has stalled: the inputs stood still over the supervisor's window while E_p stayed above "
              "its tolerance times sum y_r^2 (bounds the targets cannot be reached within, or a model too far from "
              "the plant)";
+    case Status::channels:
+      return "the channels disagree: a is (n ny) x ny and b (m ny) x nu (stacked blocks), the task and the batch "
+             "memory have the model's ny outputs (and the memory its nu inputs), Q is (N ny) square and S (M nu) "
+             "square";
+    case Status::unreachable:
+      return "an input never reaches any output: every column of B (every input) needs a nonzero coefficient";
+    case Status::points:
+      return "the critical points must be ordered by time, then by output, each (time, output) once, every output "
+             "inside 0..ny-1";
     case Status::supervision:
       return "the supervisor needs window >= 0 (0: off), a finite tolerance >= 0 (with tolerance * sum y_r^2 finite) "
              "and a growth factor > 1";
@@ -296,6 +326,14 @@ template <class Vec, class Scalar>
 inline void push_front(Vec& h, Scalar x) {
   for (Index i = h.size() - 1; i > 0; --i) h[i] = h[i - 1];
   if (h.size() > 0) h[0] = x;
+}
+
+// The same for a history of samples of `width` values each (one sample: x[0..width)): the newest
+// sample in front. Width 1 is push_front.
+template <class Vec, class X>
+inline void push_front(Vec& h, const X& x, Index width) {
+  for (Index i = h.size() - 1; i >= width; --i) h[i] = h[i - width];
+  for (Index i = 0; i < width && i < h.size(); ++i) h[i] = x[i];
 }
 
 }  // namespace ipilc

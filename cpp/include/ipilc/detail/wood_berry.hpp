@@ -1,0 +1,98 @@
+// The Wood-Berry distillation column (Wood & Berry 1973), the multivariable case (docs/mimo.md),
+// defined once: firmware_sim, the C++ tests and (through the bindings) pytest read it from here.
+// Minutes; y1 the top composition, y2 the bottom one; u1 the reflux, u2 the steam flow. Channel
+// G_ji = K e^{-theta s} / (tau s + 1), sampled at dt = 1 min with a zero-order hold and the dead
+// time an exact number of samples: K (1 - p) q^{-1-theta} / (1 - p q^{-1}), p = exp(-dt / tau).
+#pragma once
+
+#include <cmath>
+
+#include "ipilc/model.hpp"
+#include "ipilc/task.hpp"
+
+namespace ipilc {
+
+struct WoodBerry {
+  // Row j (output), column i (input).
+  static constexpr double gain[2][2] = {{12.8, -18.9}, {6.6, -19.4}};
+  static constexpr double tau[2][2] = {{16.7, 21.0}, {10.9, 14.4}};
+  static constexpr int dead[2][2] = {{1, 3}, {7, 3}};
+  static constexpr double dt = 1.0;
+  static constexpr int T = 60;
+  // The critical points, ordered by time then output: a set-point change of both compositions,
+  // y1 to +1 and y2 to -1, at t = 20 (about a time constant), 40 and 60 (held to the batch's end).
+  static constexpr int s = 6;
+  static constexpr int times[s] = {20, 20, 40, 40, 60, 60};
+  static constexpr int outputs[s] = {0, 1, 0, 1, 0, 1};
+  static constexpr double values[s] = {1.0, -1.0, 1.0, -1.0, 1.0, -1.0};
+  // The tuning of the named case (docs/mimo.md): N = 15 >= M + the steam's 3 samples of dead time
+  // (the rank rule), M = 3, Q = I, S = I, the updating reference.
+  static constexpr int N = 15, M = 3;
+  static constexpr double Q = 1.0, S = 1.0, lambda0 = -0.8;
+  // The exact column written over one denominator per output row: A diagonal of order 2 (each row
+  // the product of its two channels' poles), B of order 1 + the longest dead time + 1 = 9.
+  static constexpr int n = 2, m = 9;
+  // The controller's model (docs/mimo.md): one time constant per output row, that of its diagonal
+  // channel (16.7 and 14.4 min), every channel's gain and dead time kept; n = 1, m = 8.
+  static constexpr int n1 = 1, m1 = 8;
+};
+
+// The pole of channel (j, i) at dt.
+inline double wood_berry_pole(int j, int i) { return std::exp(-WoodBerry::dt / WoodBerry::tau[j][i]); }
+
+// The exact column, each output row over the product of its channels' denominators:
+// A_j = (1 - p_j0 q^-1)(1 - p_j1 q^-1), B_ji = K_ji (1 - p_ji) q^{-1-theta_ji} (1 - p_jk q^-1), k != i.
+// gains: each channel's gain multiplied by it, delays: added to each channel's dead time (a plant
+// of the robustness study; null: the nominal column).
+template <class Scalar, int n = Dynamic, int m = Dynamic, int ny = Dynamic, int nu = Dynamic>
+Carima<Scalar, n, m, ny, nu> wood_berry_model(const double (*gains)[2] = nullptr, const int (*delays)[2] = nullptr) {
+  int dead[2][2];
+  int mm = 0;
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      dead[j][i] = WoodBerry::dead[j][i] + (delays ? delays[j][i] : 0);
+      mm = dead[j][i] + 2 > mm ? dead[j][i] + 2 : mm;
+    }
+  if (m != Dynamic) mm = m;  // a fixed order: the nominal column's 9
+  Carima<Scalar, n, m, ny, nu> model;
+  model.a.setZero(2 * 2, 2);
+  model.b.setZero(mm * 2, 2);
+  for (int j = 0; j < 2; ++j) {
+    const double p0 = wood_berry_pole(j, 0), p1 = wood_berry_pole(j, 1);
+    model.a(0 * 2 + j, j) = Scalar(-(p0 + p1));
+    model.a(1 * 2 + j, j) = Scalar(p0 * p1);
+    for (int i = 0; i < 2; ++i) {
+      const double g = WoodBerry::gain[j][i] * (gains ? gains[j][i] : 1.0) * (1.0 - wood_berry_pole(j, i));
+      const double other = wood_berry_pole(j, 1 - i);  // the other channel's pole, in this row's numerator
+      const int lag = 1 + dead[j][i];                    // B_lag holds the first coefficient
+      model.b((lag - 1) * 2 + j, i) = Scalar(g);
+      model.b(lag * 2 + j, i) = Scalar(-g * other);
+    }
+  }
+  return model;
+}
+
+// The controller's model of the named case: row j over (1 - p_jj q^-1) alone, channel (j, i) as
+// K_ji (1 - p_jj) q^{-1-theta_ji} / (1 - p_jj q^-1): the same gains and dead times, one time
+// constant per output.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int ny = Dynamic, int nu = Dynamic>
+Carima<Scalar, n, m, ny, nu> wood_berry_first_order() {
+  Carima<Scalar, n, m, ny, nu> model;
+  model.a.setZero(2, 2);
+  model.b.setZero(WoodBerry::m1 * 2, 2);
+  for (int j = 0; j < 2; ++j) {
+    const double p = wood_berry_pole(j, j);
+    model.a(j, j) = Scalar(-p);
+    for (int i = 0; i < 2; ++i) model.b(WoodBerry::dead[j][i] * 2 + j, i) = Scalar(WoodBerry::gain[j][i] * (1.0 - p));
+  }
+  return model;
+}
+
+// The named case's task; it views WoodBerry's arrays and `values` (s entries), converted here.
+template <class Scalar>
+Task<Scalar> wood_berry_task(Scalar* values) {
+  for (int i = 0; i < WoodBerry::s; ++i) values[i] = Scalar(WoodBerry::values[i]);
+  return Task<Scalar>{WoodBerry::times, values, WoodBerry::s, WoodBerry::T, WoodBerry::outputs, 2};
+}
+
+}  // namespace ipilc

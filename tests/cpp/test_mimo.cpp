@@ -1,0 +1,207 @@
+// The multivariable controller (docs/mimo.md): a decoupled 2x2 is two SISO controllers (to 1e-12),
+// the fixed-size Wood-Berry instantiation equals the dynamic one and converges, the step allocates
+// nothing (EIGEN_RUNTIME_NO_MALLOC), and the channel rules refuse what does not fit.
+#include "no_malloc.hpp"  // first: before Eigen
+
+#include <cmath>
+#include <vector>
+
+#include "check.hpp"
+#include "ipilc.hpp"
+#include "ipilc/detail/paper_cases.hpp"
+#include "ipilc/detail/wood_berry.hpp"
+
+using ipilc::Index;
+constexpr int D = ipilc::Dynamic;
+
+// E_p of K batches of one SISO paper case, with the fixed reference.
+std::vector<double> siso_errors(const ipilc::PaperCase& pc, Index K, std::vector<double>& y_last) {
+  const auto model = ipilc::model_of<double>(pc);
+  double values[4];
+  const auto task = ipilc::task_of(pc, values);
+  const Index T = pc.T;
+  std::vector<double> y(T + 1), u(T), r(T + 1), e(K);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  ipilc::Controller<double> ctl;
+  CHECK(ctl.setup(model, ipilc::tuning_of<double>(pc), task, batch) == ipilc::Status::ok);
+  ipilc::CarimaPlant<double> plant(model);
+  for (Index k = 0; k < K; ++k) {
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(0)));
+    e[k] = ctl.end_batch(plant.output(0));
+  }
+  y_last = y;
+  return e;
+}
+
+// Both paper cases side by side as one decoupled 2x2 (A, B, Q, S block diagonal): the same E_p sum
+// and the same outputs as the two SISO runs.
+void decoupled_is_two_siso() {
+  const Index K = 8, T = 100, N = 4, M = 3;
+  std::vector<double> y1, y2;
+  const auto e1 = siso_errors(ipilc::paper_cases[0], K, y1), e2 = siso_errors(ipilc::paper_cases[1], K, y2);
+  ipilc::Carima<double, D, D, D, D> model;
+  model.a.setZero(4, 2);
+  model.b.setZero(4, 2);
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      model.a(i * 2 + j, j) = ipilc::paper_cases[j].a[i];
+      model.b(i * 2 + j, j) = ipilc::paper_cases[j].b[i];
+    }
+  ipilc::Tuning<double, D, D, D, D> tuning{5.0 * Eigen::MatrixXd::Identity(N * 2, N * 2),
+                                           Eigen::MatrixXd::Identity(M * 2, M * 2)};
+  // The points of both cases, ordered by time then output.
+  std::vector<int> times, outputs;
+  std::vector<double> values;
+  for (int t = 1; t <= T; ++t)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 4; ++i)
+        if (ipilc::paper_cases[j].times[i] == t) {
+          times.push_back(t);
+          outputs.push_back(j);
+          values.push_back(ipilc::paper_cases[j].values[i]);
+        }
+  const ipilc::Task<double> task{times.data(), values.data(), Index(times.size()), T, outputs.data(), 2};
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const double*>(nullptr));
+  ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D> ctl;
+  CHECK(ctl.setup(model, tuning, task, batch) == ipilc::Status::ok);
+  CHECK(ctl.gains().full_rank);
+  ipilc::CarimaPlant<double, D, D, D, D> plant(model);
+  double yt[2], ut[2];
+  for (Index k = 0; k < K; ++k) {
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, yt);
+      ctl.step(yt, ut);
+      plant.input(ut);
+    }
+    plant.output(nullptr, yt);
+    const double ep = ctl.end_batch(yt);
+    CHECK(close(ep, e1[k] + e2[k], 1e-12));
+  }
+  double worst = 0;
+  for (Index t = 0; t <= T; ++t)
+    worst = std::fmax(worst, std::fmax(std::fabs(y[2 * t] - y1[t]) / (1 + std::fabs(y1[t])),
+                                       std::fabs(y[2 * t + 1] - y2[t]) / (1 + std::fabs(y2[t]))));
+  CHECK(worst <= 1e-12);
+}
+
+// Wood-Berry: K batches with the instantiation Ctl; E_p of each.
+template <class Ctl, class Plant>
+std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
+  using WB = ipilc::WoodBerry;
+  constexpr int T = WB::T;
+  const auto model = ipilc::wood_berry_model<double>();
+  double values[WB::s];
+  const auto task = ipilc::wood_berry_task<double>(values);
+  typename Ctl::Model m{model.a, model.b};
+  typename Ctl::TuningT tuning{WB::Q * Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
+                               WB::S * Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1)), undo(2 * 2 * (T + 1) + 2 * T), e(K);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2}, undo.data());
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const double*>(nullptr));
+  Ctl ctl;
+  CHECK(ctl.setup(m, tuning, task, batch) == ipilc::Status::ok);
+  CHECK(ctl.gains().full_rank);  // N = 12 >= M + 3
+  Plant plant(typename Plant::Model{model.a, model.b});
+  double yt[2], ut[2];
+  if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
+  for (Index k = 0; k < K; ++k) {
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, yt);
+      ctl.step(yt, ut);
+      plant.input(ut);
+    }
+    plant.output(nullptr, yt);
+    e[k] = ctl.end_batch(yt);
+  }
+  // An aborted batch puts the memory back: the next batch is as if it never ran.
+  const std::vector<double> y_before = y, u_before = u, r_before = r;
+  ctl.begin_batch();
+  plant.reset();
+  for (Index t = 0; t < T / 2; ++t) {
+    plant.output(nullptr, yt);
+    yt[1] += 0.3;  // a disturbed batch, then aborted
+    ctl.step(yt, ut);
+    plant.input(ut);
+  }
+  CHECK(ctl.abort_batch() == ipilc::Status::ok);
+  if (no_malloc) Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(y == y_before && u == u_before && r == r_before);
+  return e;
+}
+
+void wood_berry_fixed_equals_dynamic() {
+  using WB = ipilc::WoodBerry;
+  const Index K = 20;
+  const auto fixed = wood_berry_errors<ipilc::Controller<double, WB::n, WB::m, WB::N, WB::M, ipilc::NoLimiter, 2, 2>,
+                                       ipilc::CarimaPlant<double, WB::n, WB::m, 2, 2>>(K, true);
+  const auto dynamic = wood_berry_errors<ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D>,
+                                         ipilc::CarimaPlant<double, D, D, D, D>>(K, false);
+  for (Index k = 0; k < K; ++k) CHECK(close(fixed[size_t(k)], dynamic[size_t(k)], 1e-12));
+  CHECK(fixed[0] > 0.01);                // the first batch misses the points
+  CHECK(fixed[K - 1] < 1e-6 * fixed[0]);  // and the loop learns them (the plant is the model)
+}
+
+// The rules of the channels, in the core's words (Status).
+void channel_rules() {
+  using WB = ipilc::WoodBerry;
+  auto model = ipilc::wood_berry_model<double>();
+  double values[WB::s];
+  auto task = ipilc::wood_berry_task<double>(values);
+  const Index T = WB::T;
+  ipilc::Tuning<double, D, D, D, D> tuning{Eigen::MatrixXd::Identity(24, 24), Eigen::MatrixXd::Identity(6, 6)};
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
+  ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D> ctl;
+  CHECK(ctl.setup(model, tuning, task, batch) == ipilc::Status::ok);
+  // Q not (N ny) square: the channels.
+  ipilc::Tuning<double, D, D, D, D> odd{Eigen::MatrixXd::Identity(23, 23), Eigen::MatrixXd::Identity(6, 6)};
+  CHECK(ctl.setup(model, odd, task, batch) == ipilc::Status::channels);
+  // N = 3 does not exceed the steam's dead time of 3 samples: no move of it is seen.
+  ipilc::Tuning<double, D, D, D, D> shortN{Eigen::MatrixXd::Identity(6, 6), Eigen::MatrixXd::Identity(6, 6)};
+  CHECK(ctl.setup(model, shortN, task, batch) == ipilc::Status::delay);
+  // N = 5, M = 3: set up, but G is rank deficient (5 < 3 + 3).
+  ipilc::Tuning<double, D, D, D, D> rank{Eigen::MatrixXd::Identity(10, 10), Eigen::MatrixXd::Identity(6, 6)};
+  CHECK(ctl.setup(model, rank, task, batch) == ipilc::Status::ok && !ctl.gains().full_rank);
+  // The batch memory of one input, the task of one output.
+  ipilc::Batch<double> narrow(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 1});
+  CHECK(ctl.setup(model, tuning, task, narrow) == ipilc::Status::channels);
+  ipilc::Task<double> one = task;  // the first point alone, on the only output
+  one.s = 1;
+  one.ny = 1;
+  one.outputs = nullptr;
+  CHECK(ctl.setup(model, tuning, one, batch) == ipilc::Status::channels);
+  // Points out of order, or on an output the task does not have.
+  int times[2] = {30, 20}, outs[2] = {0, 1};
+  double vals[2] = {1, 1};
+  ipilc::Task<double> bad{times, vals, 2, T, outs, 2};
+  CHECK(bad.check() == ipilc::Status::times);
+  int same[2] = {20, 20}, back[2] = {1, 0}, high[2] = {0, 2};
+  CHECK((ipilc::Task<double>{same, vals, 2, T, back, 2}.check()) == ipilc::Status::points);
+  CHECK((ipilc::Task<double>{same, vals, 2, T, high, 2}.check()) == ipilc::Status::points);
+  CHECK((ipilc::Task<double>{same, vals, 2, T, outs, 2}.check()) == ipilc::Status::ok);
+  // An input that reaches no output.
+  auto deaf = model;
+  deaf.b.col(1).setZero();
+  CHECK(deaf.check() == ipilc::Status::unreachable);
+  // A stacked a that is not (n ny) x ny.
+  ipilc::Carima<double, D, D, D, D> ragged{Eigen::MatrixXd::Ones(3, 2), model.b};
+  CHECK(ragged.check() == ipilc::Status::channels);
+  // The input delays: reflux 1 (G11 has 1 sample of dead time), steam 3.
+  CHECK(model.input_delay(0) == 1 && model.input_delay(1) == 3 && model.delay() == 3);
+}
+
+int main() {
+  decoupled_is_two_siso();
+  wood_berry_fixed_equals_dynamic();
+  channel_rules();
+  return report("test_mimo");
+}
