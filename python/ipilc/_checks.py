@@ -128,8 +128,11 @@ def vector(name: str, x) -> np.ndarray:
     return np.ascontiguousarray(v)
 
 
-def weight(name: str, x, size: int) -> np.ndarray:
-    """A weighting matrix: a scalar (that multiple of I) or a (size, size) array.
+def weight(name: str, x, size: int, channels: int = 1, what: str = "") -> np.ndarray:
+    """A weighting matrix: a scalar (that multiple of I) or a (size, size) array. With several
+    channels (ny outputs for Q, nu inputs for S: docs/mimo.md), the matrix is (size channels)
+    square, time-major, and a 1-D array of `channels` values is one weight per output (input),
+    the same at every sample of the horizon.
 
     Made exactly symmetric ((w + w')/2) when it is symmetric to rounding (1e-12 relative), so that
     the core's tighter symmetry check accepts it; whether it is positive definite is the core's rule.
@@ -139,10 +142,19 @@ def weight(name: str, x, size: int) -> np.ndarray:
     w = real_array(name, x, "a scalar or an array of real numbers")
     if size < 1 or size > _core.max_N:
         return np.zeros((max(size, 0), 0))
+    if what and w.ndim == 1:  # one weight per output (input) of a multivariable model
+        if w.shape != (channels,):
+            raise ValueError(
+                f"{name} per {what} must have {channels} values (one per {what}), got shape {w.shape}; or give a "
+                f"scalar or the ({size * channels}, {size * channels}) matrix"
+            )
+        w = np.kron(np.eye(size), np.diag(w))
+    full = size * channels
     if w.ndim == 0:
-        w = np.diag(np.full(size, float(w)))
-    if w.shape != (size, size):
-        raise ValueError(f"{name} must be a scalar or a ({size}, {size}) array, got shape {w.shape}")
+        w = np.diag(np.full(full, float(w)))
+    if w.shape != (full, full):
+        per = f", {channels} values (one per {what})" if channels > 1 else ""
+        raise ValueError(f"{name} must be a scalar{per} or a ({full}, {full}) array, got shape {w.shape}")
     if np.all(np.isfinite(w)) and np.allclose(w, w.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(w).max())):
         w = (w + w.T) / 2
     return np.ascontiguousarray(w)
@@ -200,9 +212,13 @@ def check_design(model: Carima, N, M, Q, S, gamma=DEFAULTS["gamma"]):
         raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
     N = integer("N", N)
     M = integer("M", M)
-    Q, S = weight("Q", Q, N), weight("S", S, M)
     gamma = number("gamma", gamma)
-    status = _core.check_design(model._as_core(), _core.Tuning(Q, S, gamma))  # MIMO: NotImplementedError for now
+    if model.is_siso:
+        Q, S = weight("Q", Q, N), weight("S", S, M)
+        status = _core.check_design(model._as_core(), _core.Tuning(Q, S, gamma))
+    else:
+        Q, S = weight("Q", Q, N, model.ny, "output"), weight("S", S, M, model.nu, "input")
+        status = _core.check_design_mimo(model._as_core(), _core.Tuning(Q, S, gamma))
     named = {_core.Status.q_not_spd: ("Q", Q), _core.Status.s_not_spd: ("S", S)}
     if status in named:
         core(status, weight_detail(*named[status]))
@@ -277,7 +293,7 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
         raise ValueError(
             f"the plant's dt = {plant.dt:g} s is not the model's dt = {model.dt:g} s: sample both at one rate"
         )
-    w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
+    w = check_signal("disturbance", disturbance, (iterations, *samples_shape(task)), _core.Status.disturbance, task.s)
     if keep not in KEEP:
         raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
     return iterations, plant, w
@@ -302,9 +318,35 @@ def check_initial_reference(initial_reference, task: PointToPoint):
                 f"got {initial_reference!r}"
             )
         return initial_reference
-    r = array_shape("initial_reference", initial_reference, (task.T + 1,))
+    r = array_shape("initial_reference", initial_reference, samples_shape(task))
     core_range(_core.Status.reference, "initial_reference", r, task.s)
     return r
+
+
+def require_siso(model: Carima, what: str) -> None:
+    """ValueError for a multivariable model where only SISO is available so far (docs/mimo.md)."""
+    if not model.is_siso:
+        raise ValueError(
+            f"{what} is not available for a multivariable model yet (SISO only); a model with "
+            f"{model.ny} outputs and {model.nu} inputs runs with IPILC.run (docs/mimo.md)"
+        )
+
+
+def samples_shape(task: PointToPoint) -> tuple:
+    """The shape of one batch of outputs or references: (T+1,), or (T+1, ny) with ny outputs."""
+    return (task.T + 1,) if task.ny == 1 else (task.T + 1, task.ny)
+
+
+def check_rates(lambda0, ny: int):
+    """lambda0 of the updating reference: one number, or one per output (ny > 1), each in (-2, 0)."""
+    if ny > 1 and np.ndim(lambda0) == 1:
+        lam = array_shape("lambda0", lambda0, (ny,))
+        for j, x in enumerate(lam):
+            core(settings("updating", float(x)).check(), f"got lambda0[{j}] = {x!r}")
+        return lam
+    lam = number("lambda0", lambda0)
+    core(settings("updating", lam).check(), f"got {lambda0!r:.40}")
+    return lam
 
 
 def check_run(
@@ -320,10 +362,11 @@ def check_run(
         raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     if reference not in _core.ReferenceMode.__members__:
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
-    lam = number("lambda0", lambda0) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
-    core(settings(reference, lam).check(), f"got {lambda0!r:.40}")
+    lam = check_rates(lambda0, task.ny) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
     check_fixed_lambda0(reference, lambda0)
     initial_reference = check_initial_reference(initial_reference, task)
+    if not model.is_siso:
+        return iterations, lam, initial_reference, plant, w
     delay = model.delay
     if task.times[0] <= delay:
         warnings.warn(

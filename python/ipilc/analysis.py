@@ -26,7 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _checks, _core
-from ._checks import DEFAULTS, check_run, integer, number, samples, settings
+from ._checks import DEFAULTS, check_run, integer, number, require_siso, samples, settings
 from .controller import IPILC
 from .identify import ArxResult
 from .model import Carima, PointToPoint
@@ -764,6 +764,7 @@ def convergence(
     """
     if not isinstance(ctl, IPILC):
         raise TypeError(f"ctl must be an ipilc.IPILC, got {type(ctl).__name__}")
+    require_siso(ctl.model, "the convergence certificate")
     _, lam, r_init, _, _ = check_run(ctl.model, task, 1, reference, lambda0, initial_reference, None, None)
     plants = _plants(plant, ctl.model)
     if method not in ("auto", "dense", "arpack"):

@@ -12,6 +12,7 @@ from . import _core
 from ._checks import (
     DEFAULTS,
     Start,
+    array_shape,
     check_actuator,
     check_adapt,
     check_constraints,
@@ -23,9 +24,11 @@ from ._checks import (
     check_signal,
     check_start,
     core,
+    core_range,
     integer,
     kept_iterations,
     number,
+    require_siso,
     settings,
     timed,
     weight_repr,
@@ -123,12 +126,19 @@ class Gains:
         Column ``h - 1``: the free response of eq. (19) from ``dy_past``, folded with that row.
     cv : ndarray, shape (m-1, H)
         Column ``h - 1``: the same from ``v_past``.
+    full_rank : bool
+        Whether G over the M moves has full column rank by the model's structure: every move of
+        every input reaches an output within N samples, ``N >= M + d`` for the largest input delay
+        d (docs/mimo.md). With ny outputs and nu inputs, markov is (H ny, nu) (the blocks stacked),
+        and input i of horizon length h is column ``(h - 1) nu + i`` of k, cy, cv (rows: the stacked
+        samples).
     """
 
     markov: np.ndarray
     k: np.ndarray
     cy: np.ndarray
     cv: np.ndarray
+    full_rank: bool
 
 
 def warn_verdict(verdict, k: int, ep: float, level: float, divergence: float, sup: Supervisor, stacklevel: int):
@@ -229,6 +239,8 @@ class IPILC:
     ):
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
         self.constraints = check_constraints(constraints)
+        if self.constraints is not None and not self.model.is_siso:
+            raise ValueError("constraints are not available for a multivariable model yet (SISO only)")
 
     def __repr__(self) -> str:
         g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
@@ -259,6 +271,9 @@ class IPILC:
         Gains
         """
         limit = self.N if T is None else integer("T", T)
+        if not self.model.is_siso:  # columns (h-1) nu + i (docs/mimo.md)
+            g = _core.gains_mimo(self.model._as_core(), _core.Tuning(self.Q, self.S), limit)
+            return Gains(markov=g["markov"], k=g["k"], cy=g["cy"], cv=g["cv"], full_rank=g["full_rank"])
         return Gains(**_core.gains(self.model._as_core(), _core.Tuning(self.Q, self.S), limit))
 
     def initial_reference(self, task: PointToPoint, initial_reference="smooth", start: float = 0.0) -> np.ndarray:
@@ -280,6 +295,20 @@ class IPILC:
         -------
         ndarray, shape (T+1,)
         """
+        if not self.model.is_siso:  # (T+1, ny): each output through its own points (docs/mimo.md)
+            timed(self.model, task)
+            ny = self.model.ny
+            if isinstance(initial_reference, str):
+                check_initial_reference(initial_reference, task)
+                y0 = None if start is None or np.ndim(start) == 0 and start == 0 else array_shape("start", start, (ny,))
+                flat = _core.initial_reference_mimo(initial_reference, task._as_core(), y0)
+                return flat.reshape(task.T + 1, ny)
+            r = array_shape("initial_reference", initial_reference, (task.T + 1, ny))
+            core_range(_core.Status.reference, "initial_reference", r, task.s)
+            r = r.copy()
+            for j, (t, v) in enumerate(task.per_output):
+                r[t, j] = v
+            return r
         r = check_initial_reference(initial_reference, task)
         if isinstance(r, str):
             return _core.initial_reference(r, task.times, task.values, task.T, number("start", start))
@@ -398,6 +427,11 @@ class IPILC:
         >>> more.k.tolist()
         [31, 32, 33, 34, 35]
         """
+        if not self.model.is_siso:
+            return self._run_mimo(
+                task, iterations, reference, lambda0, initial_reference, plant, disturbance, noise, initial_batch,
+                state, keep, dtype, adapt, divergence, on_divergence, actuator, supervisor,
+            )  # fmt: skip
         iterations, lam, _, plant, w = check_run(
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
         )
@@ -482,6 +516,75 @@ class IPILC:
             u_commanded=commanded,
         )
 
+    def _run_mimo(
+        self, task, iterations, reference, lambda0, initial_reference, plant, disturbance, noise, initial_batch,
+        state, keep, dtype, adapt, divergence, on_divergence, actuator, supervisor,
+    ) -> Result:  # fmt: skip
+        """run() with ny outputs and nu inputs (docs/mimo.md): the same loop in the core, the arrays
+        with a channel axis; what is SISO only so far is refused by name."""
+        for name, given in (("state", state), ("adapt", adapt), ("actuator", actuator)):
+            if given is not None:
+                raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
+        iterations, lam, _, plant, _ = check_run(self.model, task, iterations, reference, lambda0, None, plant, None, keep)
+        ny, nu, T = self.model.ny, self.model.nu, task.T
+        w = check_signal("disturbance", disturbance, (iterations, T + 1, ny), _core.Status.disturbance, task.s)
+        noise = check_signal("noise", noise, (iterations, T + 1, ny), _core.Status.noise, task.s)
+        r1 = "smooth" if initial_reference is None else initial_reference
+        u0 = y0 = None
+        if initial_batch is not None:
+            if not isinstance(initial_batch, (tuple, list)) or len(initial_batch) != 2:
+                raise TypeError("initial_batch must be a pair (u0, y0)")
+            u0 = check_signal("initial_batch u0", initial_batch[0], (T, nu), _core.Status.memory, task.s)
+            y0 = check_signal("initial_batch y0", initial_batch[1], (T + 1, ny), _core.Status.memory, task.s)
+        r1 = self.initial_reference(task, r1, start=None if y0 is None else y0[0])
+        if np.dtype(dtype) not in (np.float64, np.float32):
+            raise ValueError(f"dtype must be float64 or float32, got {dtype}")
+        kept = iterations if keep == "all" else 1
+        divergence = check_divergence(divergence, on_divergence)
+        sup = check_supervisor(supervisor)
+        stop = on_divergence == "stop"
+        scalar = np.ndim(lam) == 0
+        flat = None if y0 is None else (np.ravel(u0), np.ravel(y0))
+        out = _core.run_mimo(
+            self.model._as_core(),
+            self._tuning(),
+            task._as_core(),
+            sup._settings(settings(reference, float(lam) if scalar else DEFAULTS["lambda0"], divergence)),
+            initial_reference=np.ravel(r1),
+            iterations=iterations,
+            keep=kept,
+            plant=plant._as_core(),
+            disturbance=None if w is None else w.reshape(iterations, -1),
+            noise=None if noise is None else noise.reshape(iterations, -1),
+            u0=None if flat is None else flat[0],
+            y0=None if flat is None else flat[1],
+            lambda0s=None if scalar else np.asarray(lam, dtype=float),
+            stop=stop,
+            float32=np.dtype(dtype) == np.float32,
+        )
+        diverged = int(out["diverged_at"]) or None
+        stalled = _first(out["verdicts"], _core.Status.stalled)
+        if diverged is not None and stop:
+            iterations = diverged
+        for k in (diverged, stalled):
+            if k is not None and on_divergence != "ignore":
+                verdict = _core.Status(int(out["verdicts"][k - 1]))
+                warn_verdict(verdict, k, out["errors"][k - 1], out["level"], divergence, sup, stacklevel=4)
+        return Result(
+            errors=out["errors"],
+            y=out.get("y_plant", out["y"]),
+            u=out["u"],
+            k=kept_iterations(iterations, keep),
+            task=timed(self.model, task),
+            reference=out["reference"],
+            faults=out["faults"],
+            y_measured=out["y"],
+            state=None,
+            diverged_at=diverged,
+            stalled_at=stalled,
+            relaxed=np.zeros(len(out["errors"]), dtype=np.int64),
+        )
+
     def online(
         self,
         task: PointToPoint,
@@ -536,6 +639,7 @@ class IPILC:
         >>> online.end_batch(0.0)
         1.0
         """
+        require_siso(self.model, "online()")
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
         check_divergence(divergence, on_divergence)

@@ -27,7 +27,6 @@ from ._checks import (
     vector,
 )
 
-MIMO_PENDING = "MIMO core binding pending"
 
 
 class Carima:
@@ -548,11 +547,11 @@ class Carima:
         """B in the core's storage: (m*ny, nu) float, rows ``j*ny..j*ny+ny-1 = B_{j+1}``."""
         return np.ascontiguousarray(self.b_blocks.reshape(self.m * self.ny, self.nu), dtype=float)
 
-    def _as_core(self) -> _core.Carima:
-        """The core's Carima (ipilc::Carima in double)."""
+    def _as_core(self):
+        """The core's Carima (ipilc::Carima in double): _core.Carima, or _core.CarimaMimo with ny
+        outputs and nu inputs (stacked blocks)."""
         if not self.is_siso:
-            # For the core's author: return _core.Carima(self._stacked_a(), self._stacked_b()).
-            raise NotImplementedError(MIMO_PENDING)
+            return _core.CarimaMimo(self._stacked_a(), self._stacked_b())
         return _core.Carima(self.a, self.b)
 
     def __repr__(self) -> str:
@@ -1183,7 +1182,8 @@ class PointToPoint:
     def _as_core(self) -> _core.Task:
         """The core's Task (ipilc::Task with its storage)."""
         if self._ny > 1:
-            raise NotImplementedError(MIMO_PENDING)  # the core's author: from flat()
+            times, outputs, values = self.flat()
+            return _core.Task(times.astype(np.int64), values, self.T, outputs=outputs.astype(np.int64), ny=self._ny)
         return _core.Task(self.times, self.values, self.T)
 
     def __repr__(self) -> str:

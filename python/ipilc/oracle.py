@@ -173,6 +173,26 @@ class IPILC:
         least squares on the increments of eq. (11), written from the equations below. With
         constraints, each sample's QP by a general solver (sample_qp); with `actuator`, its own
         saturation and rate limit."""
+        if not self.model.is_siso:  # the block formulation (run_blocks), what it covers
+            given = dict(noise=noise, state=state, adapt=adapt, actuator=actuator, constraints=self.constraints)
+            for name, value in given.items():
+                if value is not None:
+                    raise ValueError(f"the oracle's {name}= is SISO only so far")
+            if keep != "all":
+                raise ValueError("the oracle's multivariable run keeps every batch (keep='all')")
+            plant = self.model if plant is None else plant
+            out = run_blocks(
+                self.model.a_blocks, self.model.b_blocks, task.per_output, task.T, self.N, self.M, self.Q, self.S,
+                iterations=iterations, gamma=self.gamma, lambda0=lambda0, reference=reference,
+                initial_reference=initial_reference, plant=(plant.a_blocks, plant.b_blocks),
+                disturbance=disturbance, initial_batch=initial_batch,
+            )  # fmt: skip
+            K = len(out["errors"])
+            return Result(
+                errors=out["errors"], y=out["y"], u=out["u"], k=np.arange(1, K + 1), task=timed(self.model, task),
+                reference=out["r"], faults=np.zeros(K, dtype=np.int64), y_measured=out["y"], state=None,
+                relaxed=np.zeros(K, dtype=np.int64),
+            )  # fmt: skip
         iterations, lam, _, plant, w = check_run(
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
         )

@@ -28,9 +28,9 @@ class BatchResult:
     ----------
     errors : ndarray, shape (iterations,)
         ``E_p(k)`` of eq. (25), k = 1..iterations: the sum of squared errors at the critical times.
-    y : ndarray, shape (kept, T+1)
+    y : ndarray, shape (kept, T+1), or (kept, T+1, ny) with ny outputs
         Outputs ``y(t, k)`` of the kept iterations.
-    u : ndarray, shape (kept, T)
+    u : ndarray, shape (kept, T), or (kept, T, nu) with nu inputs
         Inputs ``u(t, k)`` of the kept iterations.
     k : ndarray of int, shape (kept,)
         The iteration numbers of the rows of `y` and `u`.
@@ -91,13 +91,18 @@ class BatchResult:
             import pandas as pd
         except ImportError:
             raise ImportError("to_pandas() needs pandas: pip install ipilc[pandas]") from None
-        kept, T1 = self.y.shape
-        u = np.full((kept, T1), np.nan)
+        kept, T1 = self.y.shape[:2]
+        u = np.full((kept, T1, *self.u.shape[2:]), np.nan)
         u[:, :-1] = self.u
         columns = {"y": self.y, "u": u, **self._signals()}
         axis, name = (self.t, "t") if self.time is None else (self.time, "time")
         index = pd.MultiIndex.from_product([self.k, axis], names=["k", name])
-        frame = pd.DataFrame({name: np.asarray(x).ravel() for name, x in columns.items()}, index=index)
+        if self.y.ndim == 3:  # ny outputs, nu inputs: a channel level under each signal
+            data = {(name, j): np.asarray(x)[..., j].ravel() for name, x in columns.items() for j in range(x.shape[2])}
+            frame = pd.DataFrame(data, index=index)
+            frame.columns = pd.MultiIndex.from_tuples(frame.columns, names=["signal", "channel"])
+        else:
+            frame = pd.DataFrame({name: np.asarray(x).ravel() for name, x in columns.items()}, index=index)
         frame.attrs["dt"] = self.dt
         return frame
 
@@ -121,6 +126,8 @@ class BatchResult:
         if missing:
             raise ValueError(f"iterations {missing} were not kept (kept: {self.k.tolist()}); run with keep='all'")
         signals = {"y": self.y, "u": self.u, **self._signals()}
+        if self.y.ndim == 3:  # one panel per channel: y_1.., u_1.., reference_1..
+            signals = {f"{name}_{j + 1}": x[..., j] for name, x in signals.items() for j in range(x.shape[2])}
         fig, axes = plt.subplots(1 + len(signals), 1, figsize=(7, 2.2 * (1 + len(signals))), constrained_layout=True)
         k_axis = np.arange(self.iterations) + int(self.k[-1]) - self.iterations + 1  # k[-1]: the last batch
         positive = np.where(self.errors > 0, self.errors, np.nan)
@@ -132,6 +139,9 @@ class BatchResult:
                 ax.plot(np.arange(x.shape[1]) * scale, x[rows[k]], label=f"k = {k}")
             if name == "y":
                 ax.plot(self.task.times * scale, self.task.values, "kx", label="targets")
+            elif name.startswith("y_"):  # output j's own points
+                times, values = self.task.per_output[int(name[2:]) - 1]
+                ax.plot(times * scale, values, "kx", label="targets")
             ax.set(xlabel=xlabel, ylabel=name)
             ax.legend(fontsize="small")
         return fig

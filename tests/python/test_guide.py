@@ -17,7 +17,7 @@ import ipilc
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-GUIDE = ["getting-started.md", "constraints.md", "embedded.md", "reproduction.md", "testing.md"]
+GUIDE = ["getting-started.md", "constraints.md", "embedded.md", "reproduction.md", "testing.md", "mimo.md"]
 # Pages whose Python blocks run elsewhere, or are fragments (a plant's recorded data, a restart).
 ELSEWHERE = {"models.md": "test_models_doc.py", "tuning.md": "test_tuning_doc.py", "operations.md": "fragments"}
 
@@ -58,6 +58,16 @@ def test_every_python_block_of_the_docs_runs_somewhere():
     with_blocks = {p.name for p in DOCS.glob("*.md") if blocks(p.name)}
     assert with_blocks <= set(GUIDE) | set(ELSEWHERE), with_blocks - set(GUIDE) - set(ELSEWHERE)
     assert blocks("getting-started.md") and blocks("constraints.md")
+
+
+def test_mimo_page_runs():
+    """docs/mimo.md's Wood-Berry example: the same column as the core's named case."""
+    ns = run_page("mimo.md")
+    wb = ipilc._core.wood_berry()
+    assert np.allclose(ns["model"]._stacked_a(), wb["a"], rtol=1e-15, atol=0)
+    assert np.allclose(ns["model"]._stacked_b(), wb["b"], rtol=1e-15, atol=0)
+    assert np.allclose(ns["column"]._stacked_a(), wb["plant_a"], rtol=1e-15, atol=0)
+    assert np.allclose(ns["column"]._stacked_b(), wb["plant_b"], rtol=1e-15, atol=0)
 
 
 def test_getting_started(getting_started, capsys):
