@@ -224,10 +224,8 @@ def weight_detail(name: str, w: np.ndarray) -> str:
     return f"got {name} = {weight_repr(w)}, whose smallest eigenvalue is {np.linalg.eigvalsh(w).min():.3g}"
 
 
-def timed(model: Carima, task: PointToPoint) -> PointToPoint:
-    """The task with the sample time the model and the task agree on (the one known, if one is):
-    ValueError when both know theirs and they differ, or when the task has points for another number
-    of outputs than the model has."""
+def same_outputs(model: Carima, task: PointToPoint) -> None:
+    """ValueError when the task has points for another number of outputs than the model has."""
     if task.ny != model.ny:
         raise ValueError(
             f"the task has points for {task.ny} output(s) and the model has {model.ny}: "
@@ -238,6 +236,13 @@ def timed(model: Carima, task: PointToPoint) -> PointToPoint:
                 else "a SISO model takes PointToPoint(times, values, T)"
             )
         )
+
+
+def timed(model: Carima, task: PointToPoint) -> PointToPoint:
+    """The task with the sample time the model and the task agree on (the one known, if one is):
+    ValueError when both know theirs and they differ, or when the task has points for another number
+    of outputs than the model has."""
+    same_outputs(model, task)
     if not same_dt(model.dt, task.dt):
         raise ValueError(
             f"the task's dt = {task.dt:g} s is not the model's dt = {model.dt:g} s: build the task on the "
@@ -277,7 +282,8 @@ def check_batches(model: Carima, task: PointToPoint, iterations, plant, disturba
         raise ValueError(
             f"the plant's dt = {plant.dt:g} s is not the model's dt = {model.dt:g} s: sample both at one rate"
         )
-    w = check_signal("disturbance", disturbance, (iterations, task.T + 1), _core.Status.disturbance, task.s)
+    shape = (iterations, task.T + 1) if model.is_siso else (iterations, task.T + 1, model.ny)
+    w = check_signal("disturbance", disturbance, shape, _core.Status.disturbance, task.s)
     if keep not in KEEP:
         raise ValueError(f"keep must be 'all' or 'last', got {keep!r}")
     return iterations, plant, w

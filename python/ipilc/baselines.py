@@ -20,6 +20,15 @@ By default only the s rows of G are formed (`lifted="rows"`); `lifted="full"` fo
 lifted_matrix() first, for the cost comparison. For an unstable plant the entries of G grow like
 ``|pole|^t`` (case 1: g_t ~ 2^(t/2), infinite in double precision from g_2049 on): any infinite or NaN
 entry, gain or output raises LiftedOverflowError instead of being returned.
+
+Multivariable models (ny outputs, nu inputs; docs/mimo.md): the signals are stacked time-major,
+``y(1..T)`` as ``T ny`` values (index ``(t-1) ny + j``) and ``u(0..T-1)`` as ``T nu`` (index
+``t nu + i``), and G is the block lower-triangular Toeplitz matrix of the Markov blocks
+``g_1, g_2, ..`` (each ny x nu), block (i, j) = ``g_{i-j+1}``. The critical points are the (t, output)
+pairs in the order of ``task.flat()``, one row of G and one entry of e each; the laws above are then
+the same on these stacked vectors, and E_p sums over outputs and points. A run's y is
+(iterations, T+1, ny) and u (iterations, T, nu). SISO is the case ny = nu = 1 with its own shapes
+((T, T), y (iterations, T+1), u (iterations, T)). ConstrainedNormOptimalP2P is SISO only so far.
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve, toeplitz
 
-from ._checks import check_batches, integer, kept_iterations, number, positive_definite, timed, weight
+from ._checks import check_batches, integer, kept_iterations, number, positive_definite, same_outputs, timed, weight
 from .constraints import Constraints
 from .model import Carima, PointToPoint
 from .results import BatchResult
@@ -50,7 +59,7 @@ __all__ = [
     "lifted_matrix",
     "point_rows",
 ]
-MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full T x T lifted matrix (float64): T <= 8192
+MAX_LIFTED_BYTES = 512 * 2**20  # default cap on the full (T ny) x (T nu) lifted matrix (float64): SISO T <= 8192
 LIFTED = ("rows", "full")
 
 
@@ -63,7 +72,7 @@ class LiftedOverflowError(LiftedMatrixError, OverflowError):
 
 
 class LiftedTooLargeError(LiftedMatrixError, MemoryError):
-    """The full T x T lifted matrix would exceed the memory cap; it is not formed."""
+    """The full lifted matrix (T x T, MIMO (T ny) x (T nu)) would exceed the memory cap; it is not formed."""
 
 
 class LiftedSolverError(LiftedMatrixError):
@@ -79,7 +88,8 @@ class LiftedResult(BatchResult):
     Attributes
     ----------
     point_errors : ndarray, shape (iterations, s)
-        ``e_k = y_r - y_k(t_i)`` at each critical time.
+        ``e_k = y_r - y_k(t_i)`` at each critical time (MIMO: at each (time, output) point, in the
+        order of ``task.flat()``).
     """
 
     point_errors: np.ndarray
@@ -109,12 +119,15 @@ def _require_finite(x: np.ndarray, what: str, hint: str) -> np.ndarray:
 
 
 def _markov(model: Carima, count: int) -> np.ndarray:
-    g = model.markov(count)  # lfilter: overflow gives inf/NaN silently
-    if not np.all(np.isfinite(g)):
-        t = int(np.argmax(~np.isfinite(g))) + 1
+    """The Markov blocks g_1..g_count, shape (count, ny, nu) (SISO: (count, 1, 1), from lfilter)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # SISO's lfilter is silent; the MIMO recursion is not
+        g = model.markov(count).reshape(count, model.ny, model.nu)
+    bad = ~np.isfinite(g).reshape(count, -1).all(axis=1)
+    if np.any(bad):
+        t = int(np.argmax(bad)) + 1
         raise LiftedOverflowError(
             f"Markov parameter g_{t} of the lifted matrix is not finite (|g_{t - 1}| = "
-            f"{abs(g[t - 2]) if t > 1 else 0.0:.3g}): the plant is unstable and g_t "
+            f"{np.abs(g[t - 2]).max() if t > 1 else 0.0:.3g}): the plant is unstable and g_t "
             f"exceeds the double range before t = {count}; a lifted model cannot "
             "represent this batch"
         )
@@ -124,6 +137,10 @@ def _markov(model: Carima, count: int) -> np.ndarray:
 def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> np.ndarray:
     """The full lifted matrix G: ``y(1..T) = G u(0..T-1)``, ``G[i, j] = g_{i-j+1}`` for i >= j.
 
+    MIMO: the signals stacked time-major, G's block (i, j) (ny x nu, 0-based) is ``g_{i-j+1}`` for
+    i >= j: ``G[i ny + l, j nu + c] = g_{i-j+1}[l, c]``, the response of output l at ``t = i + 1`` to a
+    unit pulse on input c at ``t = j``.
+
     Parameters
     ----------
     model : Carima
@@ -131,11 +148,12 @@ def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> n
     T : int
         The batch length.
     max_bytes : int, optional
-        Refuse (LiftedTooLargeError, without allocating) when the ``8 T^2`` bytes exceed this.
+        Refuse (LiftedTooLargeError, without allocating) when the ``8 T^2`` bytes (MIMO
+        ``8 T^2 ny nu``) exceed this.
 
     Returns
     -------
-    ndarray, shape (T, T)
+    ndarray, shape (T, T), MIMO (T ny, T nu)
 
     Raises
     ------
@@ -148,15 +166,23 @@ def lifted_matrix(model: Carima, T: int, max_bytes: int = MAX_LIFTED_BYTES) -> n
         raise TypeError(f"model must be an ipilc.Carima, got {type(model).__name__}")
     T = integer("T", T, 1)
     max_bytes = integer("max_bytes", max_bytes, 0)
-    need = 8 * T * T
+    ny, nu = model.ny, model.nu
+    need = 8 * T * T * ny * nu
     if need > max_bytes:
+        size = "8 T^2 bytes" if model.is_siso else f"8 T^2 ny nu bytes, ny = {ny}, nu = {nu}"
         raise LiftedTooLargeError(
             f"the full lifted matrix for T = {T} needs {need / 2**20:.4g} MiB "
-            f"(8 T^2 bytes), above the cap of {max_bytes / 2**20:.4g} MiB; "
+            f"({size}), above the cap of {max_bytes / 2**20:.4g} MiB; "
             "use the point rows (lifted='rows') or raise max_bytes"
         )
     g = _markov(model, T)
-    return toeplitz(g, np.zeros(T))
+    if model.is_siso:  # the same values as the block loop below; toeplitz writes them without T Python steps
+        return toeplitz(g[:, 0, 0], np.zeros(T))
+    G = np.zeros((T, ny, T, nu))
+    for lag in range(T):  # block diagonal i - j = lag holds g_{lag+1}
+        i = np.arange(lag, T)
+        G[i, :, i - lag, :] = g[lag]
+    return G.reshape(T * ny, T * nu)
 
 
 def point_rows(
@@ -164,29 +190,41 @@ def point_rows(
 ) -> np.ndarray:
     """``G_p = Phi G``: the rows ``t_1..t_s`` of the lifted matrix, ``y(t_i) = G_p[i] . u(0..T-1)``.
 
+    MIMO: one row per critical point (t_i, output j_i), in the order of ``task.flat()``, row
+    ``(t_i - 1) ny + j_i`` of G: ``y_{j_i}(t_i) = G_p[i] . u`` with u stacked time-major (T nu).
+
     Parameters
     ----------
     model : Carima
         The model.
     task : PointToPoint
-        The critical times.
+        The critical times (MIMO: per output, as many outputs as the model has).
     lifted : {'rows', 'full'}, optional
-        'rows' forms them from ``g_1..g_{t_s}`` only; 'full' forms all of G first (the cost
-        comparison).
+        'rows' forms them from the Markov blocks ``g_1..g_{t_s}`` only (t_s the last critical time);
+        'full' forms all of G first (the cost comparison).
     max_bytes : int, optional
         The cap of :func:`lifted_matrix` for 'full'.
 
     Returns
     -------
-    ndarray, shape (s, T)
+    ndarray, shape (s, T), MIMO (s, T nu)
+
+    Raises
+    ------
+    ValueError
+        If lifted is not 'rows' or 'full', or the task has points for another number of outputs than
+        the model has.
     """
     if lifted not in LIFTED:
         raise ValueError(f"lifted must be one of {LIFTED}, got {lifted!r}")
+    same_outputs(model, task)
+    times, outputs, _ = task.flat()
     if lifted == "full":
-        return lifted_matrix(model, task.T, max_bytes)[task.times - 1].copy()
-    g = _markov(model, int(task.times[-1]))
-    lag = task.times[:, None] - 1 - np.arange(task.T)[None, :]  # G_p[i, j] = g_{t_i - j} for j < t_i
-    return np.where(lag >= 0, g[np.clip(lag, 0, None)], 0.0)
+        return lifted_matrix(model, task.T, max_bytes)[(times - 1) * model.ny + outputs].copy()
+    g = _markov(model, int(times[-1]))
+    lag = times[:, None] - 1 - np.arange(task.T)[None, :]  # G_p[i, (j, c)] = g_{t_i - j}[j_i, c] for j < t_i
+    rows = np.where((lag >= 0)[..., None], g[np.clip(lag, 0, None), outputs[:, None], :], 0.0)
+    return rows.reshape(times.size, task.T * model.nu)
 
 
 def _gram(Gp: np.ndarray) -> np.ndarray:
@@ -201,7 +239,8 @@ def _gram(Gp: np.ndarray) -> np.ndarray:
 
 
 class _LiftedP2P:
-    """Shared run loop: u_k = u_{k-1} + L e_{k-1} against the plant (conventions §5)."""
+    """Shared run loop: u_k = u_{k-1} + L e_{k-1} against the plant (conventions §5), on the stacked
+    vectors: u time-major (T nu), e in the order of ``task.flat()`` (s); SISO nu = 1."""
 
     def __init__(self, model: Carima, lifted: str, max_bytes: int):
         if not isinstance(model, Carima):
@@ -222,7 +261,9 @@ class _LiftedP2P:
 
         Returns
         -------
-        ndarray, shape (T, s)
+        ndarray, shape (T, s), MIMO (T nu, s)
+            Rows: u stacked time-major (index ``t nu + i``); columns: the points in the order of
+            ``task.flat()``.
         """
         raise NotImplementedError
 
@@ -253,7 +294,7 @@ class _LiftedP2P:
             Number of batches, >= 1.
         plant : Carima, optional
             The simulated plant; default: the model.
-        disturbance : array_like, shape (iterations, T+1), optional
+        disturbance : array_like, shape (iterations, T+1), MIMO (iterations, T+1, ny), optional
             ``w(t,k)`` added to the plant equation (eq. 1).
         keep : {'all', 'last'}, optional
             Keep y and u of every batch, or of the last only.
@@ -261,32 +302,40 @@ class _LiftedP2P:
         Returns
         -------
         LiftedResult
+            y (kept, T+1) and u (kept, T); MIMO y (kept, T+1, ny) and u (kept, T, nu). E_p sums over
+            the outputs and their points.
 
         Raises
         ------
+        ValueError
+            If the task has points for another number of outputs than the model has, or the
+            disturbance has another shape.
         LiftedOverflowError
             When a gain, an input or an output overflows.
         """
         iterations, plant, w = check_batches(self.model, task, iterations, plant, disturbance, keep)
         step = self._stepper(task)
+        model, T = self.model, task.T
+        y_shape, u_shape = ((T + 1,), (T,)) if model.is_siso else ((T + 1, model.ny), (T, model.nu))
         kept = iterations if keep == "all" else 1
-        Y, U = np.zeros((kept, task.T + 1)), np.zeros((kept, task.T))
+        Y, U = np.zeros((kept, *y_shape)), np.zeros((kept, *u_shape))
         E = np.zeros((iterations, task.s))
-        u, e = np.zeros(task.T), task.values.copy()  # iteration 0: u_0 = 0, e_0 = y_r
+        times, outputs, values = task.flat()
+        u, e = np.zeros(T * model.nu), values.copy()  # iteration 0: u_0 = 0, e_0 = y_r
         for k in range(iterations):
             with np.errstate(over="ignore", invalid="ignore"):
                 u = step(k, u, e)
-                y = plant.simulate(u, None if w is None else w[k])
-            _require_finite(u, f"input u of iteration {k + 1}", "the lifted update overflowed")
+                y = plant.simulate(u.reshape(u_shape), None if w is None else w[k])
+            _require_finite(u.reshape(u_shape), f"input u of iteration {k + 1}", "the lifted update overflowed")
             _require_finite(
                 y,
-                f"plant output y(0..{task.T}) of iteration {k + 1}",
+                f"plant output y(0..{T}) of iteration {k + 1}",
                 "an unstable plant run without feedback overflows the double range within the batch",
             )
-            e = task.values - y[task.times]
+            e = values - y.reshape(T + 1, -1)[times, outputs]
             E[k] = e
             if keep == "all" or k == iterations - 1:
-                Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u
+                Y[min(k, kept - 1)], U[min(k, kept - 1)] = y, u.reshape(u_shape)
         return self._result(
             step,
             errors=np.sum(E**2, axis=1),
@@ -301,12 +350,16 @@ class _LiftedP2P:
 class GradientP2P(_LiftedP2P):
     """Gradient point-to-point ILC (Freeman et al. 2011): ``L = beta G_p'`` (docs/conventions.md §5).
 
+    MIMO: the same law on the stacked vectors (module docstring), G_p the (s, T nu) point rows of
+    the block lifted matrix and beta one step for all inputs.
+
     Parameters
     ----------
     model : Carima
         The model the lifted matrix is formed from.
     beta : float, optional
-        The step size; default ``1 / ||G_p||_2^2``.
+        The step size; default ``1 / ||G_p||_2^2`` (with model = plant the point error then never
+        grows: ``e_k = (I - beta G_p G_p')^k y_r``).
     lifted : {'rows', 'full'}, optional
         See :func:`point_rows`.
     max_bytes : int, optional
@@ -336,7 +389,7 @@ class GradientP2P(_LiftedP2P):
 
         Parameters
         ----------
-        Gp : ndarray, shape (s, T)
+        Gp : ndarray, shape (s, T), MIMO (s, T nu)
             The point rows of the lifted matrix.
 
         Returns
@@ -363,7 +416,10 @@ def _weights(q, r) -> tuple:
 
 
 def _show_weights(q, r: float) -> str:
-    q = f"{float(q):g}" if np.ndim(q) == 0 else f"<{np.shape(q)[0]}x{np.shape(q)[1]} array>"
+    if np.ndim(q) == 1:  # MIMO: one weight per output
+        q = "[" + ", ".join(f"{float(x):g}" for x in np.asarray(q)) + "]"
+    else:
+        q = f"{float(q):g}" if np.ndim(q) == 0 else f"<{np.shape(q)[0]}x{np.shape(q)[1]} array>"
     return f", q={q}, r={r:g}"
 
 
@@ -373,12 +429,19 @@ class NormOptimalP2P(_LiftedP2P):
     ``u_k = argmin ||e_k||_Q^2 + ||u_k - u_{k-1}||_R^2``, so
     ``L = R^-1 G_p' (Q^-1 + G_p R^-1 G_p')^-1`` (docs/conventions.md §5).
 
+    MIMO: the same law on the stacked vectors (module docstring): e the s point errors in the order
+    of ``task.flat()``, u the T nu inputs time-major. Q weighs the points, as for SISO, and may also
+    be one weight per output (the points of output j weighed by ``q[j]``), the per-output Q of
+    IPILC; R = r I weighs every input alike (scale the inputs to weigh them apart).
+
     Parameters
     ----------
     model : Carima
         The model the lifted matrix is formed from.
-    q : float or array_like, shape (s, s), optional
-        Q: a positive scalar (that multiple of I) or a symmetric positive definite matrix.
+    q : float or array_like, shape (s, s) or (ny,), optional
+        Q: a positive scalar (that multiple of I) or a symmetric positive definite (s, s) matrix over
+        the points (in the order of ``task.flat()``); MIMO also ny positive values, one per output
+        (Q diagonal).
     r : float, optional
         R = r I, r > 0.
     lifted : {'rows', 'full'}, optional
@@ -392,13 +455,24 @@ class NormOptimalP2P(_LiftedP2P):
     ):
         super().__init__(model, lifted, max_bytes)
         self.q, self.r = _weights(q, r)
+        if not model.is_siso and np.ndim(q) == 1:
+            q = np.asarray(q, dtype=float)
+            if q.size != model.ny or not np.all(np.isfinite(q) & (q > 0)):
+                raise ValueError(
+                    f"q given per output must be ny = {model.ny} positive finite values, got {q.tolist()!r:.80} "
+                    "(a positive scalar, or an SPD s x s matrix over the points, are the other forms)"
+                )
+            self.q = q
 
     def _params(self) -> str:
         return _show_weights(self.q, self.r)
 
     def gain(self, task: PointToPoint) -> np.ndarray:
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
-        Q = positive_definite("q", weight("q", self.q, task.s))
+        if np.ndim(self.q) == 1:  # one weight per output (MIMO only, checked above)
+            Q = np.diag(self.q[task.flat()[1]])
+        else:
+            Q = positive_definite("q", weight("q", self.q, task.s))
         M = np.linalg.inv(Q) + _gram(Gp) / self.r  # Q^-1 + G_p R^-1 G_p' (s x s, SPD)
         return cho_solve(cho_factor(M), Gp).T / self.r  # R^-1 G_p' M^-1 (M symmetric)
 
@@ -565,7 +639,7 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
     TypeError
         If constraints is not an :class:`ipilc.Constraints`, or model not a Carima.
     ValueError
-        If q, r or lifted is invalid, or solver is not a string.
+        If q, r or lifted is invalid, or solver is not a string; for a MIMO model (SISO only so far).
 
     Examples
     --------
@@ -588,6 +662,11 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
         solver: str = "osqp",
     ):
         super().__init__(model, lifted, max_bytes)
+        if not model.is_siso:
+            raise ValueError(
+                f"ConstrainedNormOptimalP2P is SISO only so far; this model has {model.ny} outputs x "
+                f"{model.nu} inputs (NormOptimalP2P and GradientP2P take a MIMO model)"
+            )
         if not isinstance(constraints, Constraints):
             raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
         if not isinstance(solver, str):
