@@ -343,13 +343,14 @@ def samples_shape(task: PointToPoint) -> tuple:
     return (task.T + 1,) if task.ny == 1 else (task.T + 1, task.ny)
 
 
-def check_rates(lambda0, ny: int):
-    """lambda0 of the updating reference: one number, or one per output (ny > 1), each in (-2, 0)."""
-    if ny > 1 and np.ndim(lambda0) == 1:
-        lam = array_shape("lambda0", lambda0, (ny,))
-        for j, x in enumerate(lam):
+def check_rates(lambda0, ny: int, per_output: bool) -> float | np.ndarray:
+    """lambda0 of the updating reference: one number, or one per output (per_output: a multivariable
+    model, ny outputs), each in (-2, 0)."""
+    if per_output and np.ndim(lambda0) == 1:
+        rates = array_shape("lambda0", lambda0, (ny,))
+        for j, x in enumerate(rates):
             core(settings("updating", float(x)).check(), f"got lambda0[{j}] = {x!r}")
-        return lam
+        return rates
     lam = number("lambda0", lambda0)
     core(settings("updating", lam).check(), f"got {lambda0!r:.40}")
     return lam
@@ -368,7 +369,8 @@ def check_run(
         raise TypeError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
     if reference not in _core.ReferenceMode.__members__:
         raise ValueError(f"reference must be 'updating' or 'fixed', got {reference!r:.40}")
-    lam = check_rates(lambda0, task.ny) if reference == "updating" else 0.0  # FR: lambda = 0 in eq. (7)
+    # FR: lambda = 0 in eq. (7)
+    lam = check_rates(lambda0, model.ny, not model.is_siso) if reference == "updating" else 0.0
     check_fixed_lambda0(reference, lambda0)
     initial_reference = check_initial_reference(initial_reference, task)
     if not model.is_siso:

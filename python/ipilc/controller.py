@@ -276,7 +276,7 @@ class IPILC:
             return Gains(markov=g["markov"], k=g["k"], cy=g["cy"], cv=g["cv"], full_rank=g["full_rank"])
         return Gains(**_core.gains(self.model._as_core(), _core.Tuning(self.Q, self.S), limit))
 
-    def initial_reference(self, task: PointToPoint, initial_reference="smooth", start: float = 0.0) -> np.ndarray:
+    def initial_reference(self, task: PointToPoint, initial_reference="smooth", start=0.0) -> np.ndarray:
         """The reference of the first batch, ``r(.,1)``, with the targets pinned (eq. 6).
 
         Parameters
@@ -290,6 +290,8 @@ class IPILC:
         start : float, optional
             ``y(0, 0)``, the first output of iteration 0: 0 from rest (default), the recorded one
             with an initial batch, so that a constant offset (absolute units) offsets r alike.
+            With ny outputs, one value per output (or 0). The reference is then (T+1, ny), each
+            output through its own points (docs/mimo.md).
 
         Returns
         -------
@@ -525,7 +527,9 @@ class IPILC:
         for name, given in (("state", state), ("adapt", adapt), ("actuator", actuator)):
             if given is not None:
                 raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
-        iterations, lam, _, plant, _ = check_run(self.model, task, iterations, reference, lambda0, None, plant, None, keep)
+        iterations, lam, _, plant, _ = check_run(
+            self.model, task, iterations, reference, lambda0, None, plant, None, keep
+        )
         ny, nu, T = self.model.ny, self.model.nu, task.T
         w = check_signal("disturbance", disturbance, (iterations, T + 1, ny), _core.Status.disturbance, task.s)
         noise = check_signal("noise", noise, (iterations, T + 1, ny), _core.Status.noise, task.s)
@@ -544,7 +548,7 @@ class IPILC:
         sup = check_supervisor(supervisor)
         stop = on_divergence == "stop"
         scalar = np.ndim(lam) == 0
-        flat = None if y0 is None else (np.ravel(u0), np.ravel(y0))
+        flat = None if u0 is None or y0 is None else (np.ravel(u0), np.ravel(y0))
         out = _core.run_mimo(
             self.model._as_core(),
             self._tuning(),

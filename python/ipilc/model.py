@@ -28,7 +28,6 @@ from ._checks import (
 )
 
 
-
 class Carima:
     """The CARIMA model ``A(q^-1) y = B(q^-1) u + w`` of eqs. (1)-(3), SISO or multivariable.
 

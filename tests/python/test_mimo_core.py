@@ -132,7 +132,9 @@ def test_wood_berry_firmware_sim_is_python(fwsim, tmp_path):
         task, iterations=20, plant=plant, dtype=np.float32
     )
     ep32 = np.array([float(line.split()[1]) for line in single.splitlines()])
-    assert np.array_equal(ep32, f32.errors.astype(np.float64))
+    # float: firmware_sim's fixed sizes and Python's dynamic ones round differently (E_p to 1e-4 of E_p(1))
+    assert np.max(np.abs(ep32 - f32.errors)) <= 1e-4 * f32.errors[0]
+    assert np.max(np.abs(ep32 - ep)) <= 1e-4 * ep[0]
     bad = subprocess.run([fwsim, "--case", "wood-berry", "--u-max", "1"], capture_output=True, text=True)
     assert bad.returncode == 2 and "SISO only" in bad.stderr
 
