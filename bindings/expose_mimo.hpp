@@ -53,8 +53,9 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   const auto y0 = in_precision<Scalar>(y0_in, {(T + 1) * p}, "initial_batch y0");
   if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
   const auto lambdas = in_precision<Scalar>(lambda0s_in, {p}, "lambda0");
-  ipilc::Settings<Scalar> settings{settings_d.reference, Scalar(settings_d.lambda0), settings_d.start,
-                                   Scalar(settings_d.divergence), settings_d.window, Scalar(settings_d.tolerance),
+  ipilc::Settings<Scalar> settings{settings_d.reference,      Scalar(settings_d.lambda0),
+                                   settings_d.start,          Scalar(settings_d.divergence),
+                                   settings_d.window,         Scalar(settings_d.tolerance),
                                    Scalar(settings_d.growth), lambdas ? lambdas->data() : nullptr};
   settings.start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
 
@@ -136,7 +137,8 @@ inline py::dict wood_berry(const py::object& gains_in, const py::object& delays_
   }
   if (!delays_in.is_none()) {
     const auto d = Array<long long>::ensure(delays_in);
-    if (!d || d.ndim() != 2 || d.shape(0) != 2 || d.shape(1) != 2) throw py::value_error("delays must have shape (2, 2)");
+    if (!d || d.ndim() != 2 || d.shape(0) != 2 || d.shape(1) != 2)
+      throw py::value_error("delays must have shape (2, 2)");
     for (int k = 0; k < 4; ++k) {
       delays[k / 2][k % 2] = int(d.data()[k]);
       if (ipilc::WoodBerry::dead[k / 2][k % 2] + delays[k / 2][k % 2] < 0)
@@ -213,8 +215,7 @@ inline void expose_mimo(py::module_& m) {
       py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
       py::arg("initial_reference"), py::arg("iterations"), py::arg("keep"), py::arg("plant"),
       py::arg("disturbance") = py::none(), py::arg("noise") = py::none(), py::arg("u0") = py::none(),
-      py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("stop") = false,
-      py::arg("float32") = false,
+      py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("stop") = false, py::arg("float32") = false,
       "Run `iterations` batches of multivariable IPILC against a CARIMA plant; arrays flat and time-major in, "
       "(K, T+1, ny) and (K, T, nu) out.");
   m.def("wood_berry", &wood_berry, py::arg("gains") = py::none(), py::arg("delays") = py::none(),

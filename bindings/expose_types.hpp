@@ -63,9 +63,8 @@ inline void expose_types(py::module_& m) {
 
   using Task = TaskData<double>;
   py::class_<Task>(m, "Task", "ipilc::Task with its storage: critical times, targets, the batch length T.")
-      .def(py::init<const Array<long long>&, const Array<double>&, Index, const py::object&, Index>(),
-           py::arg("times"), py::arg("values"), py::arg("T"), py::kw_only(), py::arg("outputs") = py::none(),
-           py::arg("ny") = 1)
+      .def(py::init<const Array<long long>&, const Array<double>&, Index, const py::object&, Index>(), py::arg("times"),
+           py::arg("values"), py::arg("T"), py::kw_only(), py::arg("outputs") = py::none(), py::arg("ny") = 1)
       .def_readonly("T", &Task::T)
       .def_readonly("ny", &Task::ny)
       .def("check", [](const Task& t) { return t.task().check(); });

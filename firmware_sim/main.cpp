@@ -455,8 +455,9 @@ int main(int argc, char** argv) {
     const std::string c = o.name;
     if (c == "wood-berry") {  // the multivariable case: its own run (firmware_sim/mimo.hpp)
       if (spec.bounded() || spec.abort_iteration || o.have_fault_iteration || o.fixed)
-        return bad("--case wood-berry takes --iterations, --float, --csv and the supervisor's flags only (bounds, "
-                   "faults, abort and the fixed reference are SISO only so far)");
+        return bad(
+            "--case wood-berry takes --iterations, --float, --csv and the supervisor's flags only (bounds, "
+            "faults, abort and the fixed reference are SISO only so far)");
       if (double(spec.iterations) * double(ipilc::WoodBerry::T + 1) > max_stored_samples)
         return bad("--case wood-berry keeps every batch: --iterations x 61 must not exceed 2e8 samples");
       return o.use_float ? execute_wood_berry<float>(o) : execute_wood_berry<double>(o);

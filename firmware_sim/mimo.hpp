@@ -41,12 +41,13 @@ class WoodBerryRun {
     tuning.S = Scalar(WB::S) * Ctl::TuningT::Sz::MatS::Identity();
     ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T, ipilc::Channels{ny, nu});
     ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const Scalar*>(nullptr));
-    status_ = ctl_.setup(ipilc::wood_berry_first_order<Scalar, WB::n1, WB::m1, ny, nu>(), tuning, task, batch, settings);
+    status_ =
+        ctl_.setup(ipilc::wood_berry_first_order<Scalar, WB::n1, WB::m1, ny, nu>(), tuning, task, batch, settings);
   }
 
   ipilc::Status status() const { return status_; }
   ipilc::Status run() {
-    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), ys_.data(), us_.data(), rs_.data(), K_,
+    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), ys_.data(), us_.data(), rs_.data(),      K_,
                                     nullptr,        nullptr,        nullptr,    nullptr,    verdicts_.data()};
     return ipilc::run(ctl_, plant_, K_, rec);
   }

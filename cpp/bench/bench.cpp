@@ -783,6 +783,8 @@ void print_constrained(const ConstrainedResult& c) {
 
 }  // namespace
 
+#include "bench_mimo.hpp"  // the multivariable part, on the harness above
+
 int main(int argc, char** argv) {
   int reps = 21;
   double min_s = 0.02;   // at least 20 ms per repetition
@@ -849,6 +851,7 @@ int main(int argc, char** argv) {
   std::printf("  \"step_ns_straightforward\": %.4g,\n", sft.median_ns);
   std::printf("  \"speedup_fixed_double_vs_straightforward\": %.4g,\n", sft.median_ns / fd.step.median_ns);
   print_constrained(cons);
+  print_mimo(K, reps, min_s);
   std::printf("  \"timings_ns_per_sample\": {\n");
   print_timing("step_fixed_double", fd.step);
   print_timing("step_fixed_float", ff.step);

@@ -39,6 +39,8 @@ __all__ = [
     "oracle",
     "paper_cases",
     "paper_case",
+    "wood_berry",
+    "WoodBerryCase",
     "PaperCase",
     "get_include",
     "get_cmake_dir",
@@ -140,3 +142,65 @@ def paper_case(name: str) -> PaperCase:
                 c["lambda0"],
             )
     raise ValueError(f"no paper case {name!r}; the cases are {[c['name'] for c in paper_cases]}")
+
+
+class WoodBerryCase(NamedTuple):
+    """The Wood-Berry distillation column (Wood & Berry 1973; docs/mimo.md), the multivariable case.
+
+    Attributes
+    ----------
+    model : Carima
+        The controller's model: one time constant per output row, every channel's gain and dead time.
+    plant : Carima
+        The column itself, sampled exactly, each row over one denominator (with `gains` and `delays`
+        of :func:`wood_berry`, a plant of the robustness study).
+    task : PointToPoint
+        y1 to +1 and y2 to -1 at t = 20, 40 and 60 (T = 60, dt = 1 min).
+    tuning : dict
+        N, M, Q, S, for ``IPILC(model, **tuning)``.
+    lambda0 : float
+        For ``run(task, lambda0=lambda0)``.
+    """
+
+    model: Carima
+    plant: Carima
+    task: PointToPoint
+    tuning: dict  # N, M, Q, S
+    lambda0: float
+
+
+def wood_berry(gains=None, delays=None) -> WoodBerryCase:
+    """The Wood-Berry column as defined once in C++ (detail/wood_berry.hpp).
+
+    Parameters
+    ----------
+    gains : array_like, shape (2, 2), optional
+        Factors on the plant's channel gains (the model keeps the nominal ones).
+    delays : array_like of int, shape (2, 2), optional
+        Samples added to the plant's channel dead times.
+
+    Returns
+    -------
+    WoodBerryCase
+
+    Examples
+    --------
+    >>> case = wood_berry()
+    >>> res = IPILC(case.model, **case.tuning).run(case.task, 20, plant=case.plant)
+    >>> res.y.shape, bool(res.errors[-1] < 1e-6 * res.errors[0])
+    ((20, 61, 2), True)
+    """
+    from ._core import wood_berry as core_case
+
+    c = core_case(gains, delays)
+    dt = float(c["dt"])
+    times, outputs, values = c["times"], c["outputs"], c["values"]
+    per = [outputs == j for j in range(2)]
+    task = PointToPoint([times[o] for o in per], [values[o] for o in per], c["T"], dt=dt)
+    return WoodBerryCase(
+        Carima(c["a"].reshape(-1, 2, 2), c["b"].reshape(-1, 2, 2), dt=dt),
+        Carima(c["plant_a"].reshape(-1, 2, 2), c["plant_b"].reshape(-1, 2, 2), dt=dt),
+        task,
+        {k: c[k] for k in ("N", "M", "Q", "S")},
+        float(c["lambda0"]),
+    )

@@ -8,6 +8,9 @@
   iterations), and the core's per-sample QP against every solver qpsolvers has here, on the QPs of
   one constrained batch (constrained_qps);
 - run_us, oracle_ratio: IPILC.run and ipilc.oracle.IPILC.run on the stable case, 30 iterations;
+- mimo (in cpp) and wood_berry: the Wood-Berry 2x2 step from ipilc_bench beside one fixed-size
+  matrix-vector product of its multiply-adds and a straightforward block form, ns per step for
+  ny = nu = 1..4, and IPILC.run on the column against the oracle's block formulation;
 - scaling: one iteration of IPILC and of the lifted baselines for T = 1e2..1e7, time and memory,
   each point in a forked child process, up to where a method fails;
 - analysis: ipilc.analysis.convergence on case 2 (T = 100 dense, T = 1e4 matrix-free), and tune()
@@ -180,6 +183,40 @@ def python_runs(quick: bool) -> dict:
         "run_reps": n_run,
         "oracle_reps": n_oracle,
     }
+
+
+def wood_berry_runs(quick: bool) -> dict:
+    """IPILC.run on the Wood-Berry column (docs/mimo.md), 30 iterations, against the oracle's block
+    formulation; medians per call."""
+    import ipilc
+
+    case = ipilc.wood_berry()
+    fast, slow = ipilc.IPILC(case.model, **case.tuning), ipilc.oracle.IPILC(case.model, **case.tuning)
+    task, plant = case.task, case.plant
+    run = lambda: fast.run(task, 30, plant=plant)  # noqa: E731
+    oracle = lambda: slow.run(task, 30, plant=plant)  # noqa: E731
+    run()
+    n_run, n_oracle = (21, 3) if quick else (201, 5)
+    run_s, oracle_s = median_seconds(run, n_run), median_seconds(oracle, n_oracle)
+    return {"run_us": run_s * 1e6, "oracle_us": oracle_s * 1e6, "oracle_ratio": oracle_s / run_s, "run_reps": n_run}
+
+
+def mimo_table(res: dict) -> list[str]:
+    """The multivariable lines of table(): ipilc_bench's Wood-Berry step and IPILC.run's."""
+    m = res["cpp"].get("mimo")
+    if not m:
+        return [f"multivariable: {find_binary()} has no Wood-Berry step: rebuild ipilc_bench"]
+    s, mv, r = m["step_ns"], m["matvec_ns"], m["ratio_step_to_matvec"]
+    sc = m["scaling_N10_M3_ns"]
+    return [
+        f"Wood-Berry 2x2 step ({m['madds_per_step']} multiply-adds): double {s['fixed_double']:.3g} ns, float "
+        f"{s['fixed_float']:.3g} ns; one fixed-size matrix-vector product of as many: {mv['double']:.3g} / "
+        f"{mv['float']:.3g} ns (ratio {r['double']:.2f} / {r['float']:.2f}); straightforward block form "
+        f"{m['step_ns_straightforward']:.4g} ns ({m['speedup_vs_straightforward']:.0f} x)",
+        "  ns per step at N = 10, M = 3, ny = nu = 1..4: " + ", ".join(f"{sc[k]:.3g}" for k in ("1", "2", "3", "4")),
+        f"  IPILC.run on Wood-Berry, 30 iterations: {res['wood_berry']['run_us']:.1f} us, oracle "
+        f"{res['wood_berry']['oracle_us'] / 1e3:.1f} ms, ratio {res['wood_berry']['oracle_ratio']:.0f}",
+    ]
 
 
 def _qp_rows(W: np.ndarray, vstar: np.ndarray, up: np.ndarray, u_last: float, window: dict, kept: int):
@@ -560,6 +597,7 @@ def table(res: dict) -> str:
         f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
         f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}"
     )
+    lines.extend(mimo_table(res))
     for r in res.get("constrained_runs", []):
         lifted = (
             f"lifted QP (OSQP) {r['lifted_s']:.3g} s, E_p {r['lifted_ep']:.4g}, ratio {r['ratio']:.0f}"
@@ -698,6 +736,7 @@ def bench(quick: bool = False, json_path: str | None = None, plot_path: str | No
     else:  # an ipilc_bench from before the constrained step
         res["constrained"] = {"error": f"{find_binary()} has no constrained step: rebuild ipilc_bench"}
     res.update(python_runs(quick))
+    res["wood_berry"] = wood_berry_runs(quick)
     res["constrained_runs"] = constrained_runs(quick)
     res["analysis"] = analysis_runs(quick)
     res["scaling"] = scaling(quick, cap, Ts)

@@ -146,7 +146,7 @@ void wood_berry_fixed_equals_dynamic() {
   const auto dynamic = wood_berry_errors<ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D>,
                                          ipilc::CarimaPlant<double, D, D, D, D>>(K, false);
   for (Index k = 0; k < K; ++k) CHECK(close(fixed[size_t(k)], dynamic[size_t(k)], 1e-12));
-  CHECK(fixed[0] > 0.01);                // the first batch misses the points
+  CHECK(fixed[0] > 0.01);                 // the first batch misses the points
   CHECK(fixed[K - 1] < 1e-6 * fixed[0]);  // and the loop learns them (the plant is the model)
 }
 

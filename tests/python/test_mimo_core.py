@@ -8,7 +8,7 @@ from mimo_route import run_route
 from test_mimo_oracle import CASES, make_case, worst
 
 import ipilc
-from ipilc import _core, oracle
+from ipilc import oracle
 
 
 def core_run(args, kw, dtype=np.float64):
@@ -79,16 +79,9 @@ def test_decoupled_equals_two_siso_runs():
 
 
 def wood_berry():
-    """The named case from the core (detail/wood_berry.hpp): the controller's model, the column (the
-    plant), the task, the tuning."""
-    wb = _core.wood_berry()
-    a, b = wb["a"].reshape(-1, 2, 2), wb["b"].reshape(-1, 2, 2)
-    plant = ipilc.Carima(wb["plant_a"].reshape(-1, 2, 2), wb["plant_b"].reshape(-1, 2, 2), dt=wb["dt"])
-    times, outputs, values = np.array(wb["times"]), np.array(wb["outputs"]), np.array(wb["values"])
-    task = ipilc.PointToPoint(
-        [times[outputs == j] for j in range(2)], [values[outputs == j] for j in range(2)], wb["T"], dt=wb["dt"]
-    )
-    return ipilc.Carima(a, b, dt=wb["dt"]), plant, task, wb
+    """The named case (ipilc.wood_berry, from detail/wood_berry.hpp): model, plant, task, tuning as a dict."""
+    case = ipilc.wood_berry()
+    return case.model, case.plant, case.task, {**case.tuning, "lambda0": case.lambda0}
 
 
 def test_wood_berry_converges_and_matches_the_oracle():

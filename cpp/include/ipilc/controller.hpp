@@ -138,8 +138,8 @@ class Controller {
   }
   Scalar end_batch(const Scalar* y) {
     if (!s_.batch || t_ != s_.batch->T) return std::numeric_limits<Scalar>::quiet_NaN();
-    for (Index i = 0; i < inputs_; ++i)  // the next batch learns from an applied input
-      if (s_.batch->u[(t_ - 1) * inputs_ + i] != u_last_[i]) take_applied(t_ - 1, i);
+    for (Index i = 0; i < ins(); ++i)  // the next batch learns from an applied input
+      if (s_.batch->u[(t_ - 1) * ins() + i] != u_last_[i]) take_applied(t_ - 1, i);
     measure(s_.batch->T, y);
     t_ = s_.batch->T + 1;
     open_ = false;
@@ -210,7 +210,7 @@ class Controller {
   Index outputs() const { return outputs_; }
   Index inputs() const { return inputs_; }
   const GainsT& gains() const { return s_.gains; }  // once setup() returned ok
-  const Batch<Scalar>& batch() const {  // once setup() returned ok
+  const Batch<Scalar>& batch() const {              // once setup() returned ok
     eigen_assert(s_.batch.has_value());
     return *s_.batch;
   }
@@ -226,8 +226,8 @@ class Controller {
     if (ds != Status::ok) return ds;
     const Status ts = task.check();
     if (ts != Status::ok) return ts;
-    if (task.ny != model.outputs() || batch.nu != model.inputs() ||
-        (ny != Dynamic && model.outputs() != ny) || (nu != Dynamic && model.inputs() != nu))
+    if (task.ny != model.outputs() || batch.nu != model.inputs() || (ny != Dynamic && model.outputs() != ny) ||
+        (nu != Dynamic && model.inputs() != nu))
       return Status::channels;
     const Status bs = batch.check(task);
     if (bs != Status::ok) return bs;
@@ -287,13 +287,14 @@ class Controller {
       }
       for (Index i = 0; i < q; ++i) undo_[2 * (T + 1) * p + t * q + i] = b.u[t * q + i];
     }
-    for (Index i = 0; t > 0 && i < q; ++i)  // an applied input: the free response remembers it
-      if (b.u[(t - 1) * q + i] != u_last_[i] && take_applied(t - 1, i) && s_.v.size() > 0)
-        s_.v[i] = b.u[(t - 1) * q + i] - up_last_[i];
+    if (t > 0)
+      for (Index i = 0; i < q; ++i)  // an applied input: the free response remembers it
+        if (b.u[(t - 1) * q + i] != u_last_[i] && take_applied(t - 1, i) && s_.v.size() > 0)
+          s_.v[i] = b.u[(t - 1) * q + i] - up_last_[i];
     const bool measured = measure(t, y);
     const Index NN = N != Dynamic ? Index(N) : horizon_;
     const Index h = NN < b.T - t ? NN : b.T - t;  // N_t = min(N, T - t)
-    typename Sz::VecU moves;                                   // v(t,k), pushed once every input has it
+    typename Sz::VecU moves;                      // v(t,k), pushed once every input has it
     if constexpr (nu == Dynamic) moves.resize(q);
     for (Index i = 0; i < q; ++i) {
       const Index col = (h - 1) * q + i;
@@ -331,7 +332,7 @@ class Controller {
   // The input i the caller wrote at sample t, the last stepped one, over the command u_last_: kept if
   // finite and within signal_limit; else the command is put back and the sample counts as a fault (false).
   bool take_applied(Index t, Index i) {
-    Scalar& u = s_.batch->u[t * inputs_ + i];
+    Scalar& u = s_.batch->u[t * ins() + i];
     if (std::abs(u) <= limit_) {
       // The applied move replaces the commanded one the step counted (|u_last_ - up_last_|).
       move_ += std::abs(u - up_last_[i]) - std::abs(u_last_[i] - up_last_[i]);
@@ -426,8 +427,8 @@ class Controller {
   Index outputs_ = ny == Dynamic ? 1 : ny, inputs_ = nu == Dynamic ? 1 : nu;
   Index horizon_ = 0;           // N (the gains' rows hold min(N, T) samples)
   typename Sz::VecY lambda_{};  // eq. (8)'s rate of each output: lambda0, 0 for the fixed reference
-  Scalar* undo_ = nullptr;  // Batch::undo, or null
-  Scalar limit_ = 0;        // signal_limit(s)
+  Scalar* undo_ = nullptr;      // Batch::undo, or null
+  Scalar limit_ = 0;            // signal_limit(s)
   Status status_ = Status::not_ready;
   Index t_ = 0, next_critical_ = 0;
   typename Sz::VecU u_last_{}, up_last_{};  // the last step's u(t,k) and u(t,k-1): an applied input differs

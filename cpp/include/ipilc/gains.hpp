@@ -11,8 +11,8 @@ namespace ipilc {
 
 // Constant tuning: weights of the cost (21). Q is N x N, S is M x M; Q_t, S_t are their leading
 // blocks. With ny outputs and nu inputs, Q is N ny square and S M nu square, time-major (block
-// (i, j) of Q weighs the outputs at t+1+i and t+1+j). gamma in (0, 1] scales the increment the law of eq. (23) computes before it is applied,
-// u(t,k) = u(t,k-1) + gamma v(t,k) (eq. 9 at gamma = 1, the paper): slower learning, less noise.
+// (i, j) of Q weighs the outputs at t+1+i and t+1+j). gamma in (0, 1] scales the increment the law of eq. (23) computes
+// before it is applied, u(t,k) = u(t,k-1) + gamma v(t,k) (eq. 9 at gamma = 1, the paper): slower learning, less noise.
 template <class Scalar, int N = Dynamic, int M = Dynamic, int ny = 1, int nu = 1>
 struct Tuning {
   using Sz = Sizes<Scalar, 1, 1, N, M, ny, nu>;

@@ -68,8 +68,8 @@ class CarimaPlant {
 
  private:
   Model model_;
-  typename Sz::VecA y_;  // y(t-1), .., y(t-n), ny values each
-  typename Sz::VecB u_;  // u(t-1), .., u(t-m), nu values each
+  typename Sz::VecA y_;                                // y(t-1), .., y(t-n), ny values each
+  typename Sz::VecB u_;                                // u(t-1), .., u(t-m), nu values each
   Eigen::Matrix<Scalar, siso ? 0 : Sz::na, ny> arow_;  // (SISO: empty)
   Eigen::Matrix<Scalar, siso ? 0 : Sz::nb, ny> brow_;
 };

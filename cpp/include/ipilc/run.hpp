@@ -35,13 +35,12 @@ inline Index kept_row(Index k, Index iterations, Index keep, bool stop) {
 }
 
 // What a run feeds its loop besides the plant; each null (or false) for none. w and noise are
-// K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t] (ny outputs: K x (T+1) x ny, time-major): disturbance is the equation error of eq. (1),
-// through 1/A; noise is added to the measurement only, what a sensor does (the controller gets
-// y + noise, the plant runs on). stop: end the run after the first batch the divergence guard
-// judges diverging or rising (batch_status); the last kept row then holds that batch (rows of iterations not
-// run are not written). actuator: the plant gets the command through it (Actuator::apply), and with
-// its feedback the controller is told what was applied (Controller::applied); SISO only (the
-// actuator has one input's limits).
+// K x (T+1), row-major, w(t,k) at w[(k-1)(T+1) + t] (ny outputs: K x (T+1) x ny, time-major): disturbance is the
+// equation error of eq. (1), through 1/A; noise is added to the measurement only, what a sensor does (the controller
+// gets y + noise, the plant runs on). stop: end the run after the first batch the divergence guard judges diverging or
+// rising (batch_status); the last kept row then holds that batch (rows of iterations not run are not written).
+// actuator: the plant gets the command through it (Actuator::apply), and with its feedback the controller is told what
+// was applied (Controller::applied); SISO only (the actuator has one input's limits).
 template <class Scalar>
 struct RunOptions {
   const Scalar* disturbance = nullptr;

@@ -26,7 +26,7 @@ struct Sizes {
   using Scalar = Scalar_;
   static constexpr int n = n_, m = m_, N = N_, M = M_, ny = ny_, nu = nu_, mv = minus_one(m_);
   static constexpr int na = times(n_, ny_), nb = times(m_, nu_), pv = times(mv, nu_);  // history lengths
-  static constexpr int Ny = times(N_, ny_), Mu = times(M_, nu_);                      // stacked horizons
+  static constexpr int Ny = times(N_, ny_), Mu = times(M_, nu_);                       // stacked horizons
   static_assert(std::is_floating_point<Scalar>::value, "Scalar must be float or double");
   static_assert(n == Dynamic || n >= 1, "n >= 1");
   static_assert(m == Dynamic || m >= 1, "m >= 1");
@@ -40,12 +40,12 @@ struct Sizes {
   // under the other; SISO: the vectors a1..an and b1..bm.
   using ModelA = Eigen::Matrix<Scalar, na, ny>;
   using ModelB = Eigen::Matrix<Scalar, times(m_, ny_), nu>;
-  using VecA = Eigen::Matrix<Scalar, na, 1>;       // dy(t), dy(t-1), .., dy(t-n+1), ny values each
-  using VecB = Eigen::Matrix<Scalar, nb, 1>;       // u(t-1), .., u(t-m), nu values each (the plant's)
-  using VecPastV = Eigen::Matrix<Scalar, pv, 1>;   // v(t-1), .., v(t-m+1); empty when m = 1
-  using VecY = Eigen::Matrix<Scalar, ny, 1>;       // one sample of the outputs
-  using VecU = Eigen::Matrix<Scalar, nu, 1>;       // one sample of the inputs
-  using VecN = Eigen::Matrix<Scalar, Ny, nu>;      // Markov blocks g_1..g_N (ny x nu each)
+  using VecA = Eigen::Matrix<Scalar, na, 1>;      // dy(t), dy(t-1), .., dy(t-n+1), ny values each
+  using VecB = Eigen::Matrix<Scalar, nb, 1>;      // u(t-1), .., u(t-m), nu values each (the plant's)
+  using VecPastV = Eigen::Matrix<Scalar, pv, 1>;  // v(t-1), .., v(t-m+1); empty when m = 1
+  using VecY = Eigen::Matrix<Scalar, ny, 1>;      // one sample of the outputs
+  using VecU = Eigen::Matrix<Scalar, nu, 1>;      // one sample of the inputs
+  using VecN = Eigen::Matrix<Scalar, Ny, nu>;     // Markov blocks g_1..g_N (ny x nu each)
   using MatQ = Eigen::Matrix<Scalar, Ny, Ny>;
   using MatS = Eigen::Matrix<Scalar, Mu, Mu>;
   // Folded gains, nu columns per horizon length N_t = 1..N (columns (N_t - 1) nu ..).

@@ -64,7 +64,7 @@ Carima<Scalar, n, m, ny, nu> wood_berry_model(const double (*gains)[2] = nullptr
     for (int i = 0; i < 2; ++i) {
       const double g = WoodBerry::gain[j][i] * (gains ? gains[j][i] : 1.0) * (1.0 - wood_berry_pole(j, i));
       const double other = wood_berry_pole(j, 1 - i);  // the other channel's pole, in this row's numerator
-      const int lag = 1 + dead[j][i];                    // B_lag holds the first coefficient
+      const int lag = 1 + dead[j][i];                  // B_lag holds the first coefficient
       model.b((lag - 1) * 2 + j, i) = Scalar(g);
       model.b(lag * 2 + j, i) = Scalar(-g * other);
     }
