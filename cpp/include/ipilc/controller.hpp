@@ -387,7 +387,7 @@ class Controller {
   // eq. (7) in place, since r(t,k) is not needed again in batch k. A y_j that is not finite, or
   // beyond signal_limit (E_p could overflow), is a lost measurement: y_j(t,k-1) is kept (dy_j = 0),
   // and it is counted. Whether any output was measured (else the step falls back to u(t,k-1)).
-  EIGEN_ALWAYS_INLINE bool measure(Index t, const Scalar* y) {
+  bool measure(Index t, const Scalar* y) {
     const Index p = outs();
     Batch<Scalar>& b = *s_.batch;
     typename Sz::VecY dy;  // dy(t), pushed once every output has it
