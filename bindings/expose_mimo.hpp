@@ -234,7 +234,7 @@ inline void expose_mimo(py::module_& m) {
                                                               : ipilc::InitialReference::smooth;
         if (mode != "linear" && mode != "zero" && mode != "smooth")
           throw py::value_error("initial_reference must be 'smooth', 'linear' or 'zero'");
-        ipilc::initial_reference(kind, t, r, y0 ? y0->data() : static_cast<const double*>(nullptr));
+        ipilc::initial_reference(kind, t, r, y0 ? y0->data() : nullptr);
         return r;
       },
       py::arg("mode"), py::arg("task"), py::arg("start") = py::none(),

@@ -40,7 +40,7 @@ class WoodBerryRun {
     tuning.Q = Scalar(WB::Q) * Ctl::TuningT::Sz::MatQ::Identity();
     tuning.S = Scalar(WB::S) * Ctl::TuningT::Sz::MatS::Identity();
     ipilc::Batch<Scalar> batch(y_.data(), u_.data(), r_.data(), T, ipilc::Channels{ny, nu});
-    ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const Scalar*>(nullptr));
+    ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
     status_ =
         ctl_.setup(ipilc::wood_berry_first_order<Scalar, WB::n1, WB::m1, ny, nu>(), tuning, task, batch, settings);
   }

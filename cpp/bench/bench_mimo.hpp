@@ -84,7 +84,7 @@ Timing wood_berry_step(Index K, int reps, double min_s, double& max_du) {
   Scalar values[WB::s];
   const auto task = ipilc::wood_berry_task<Scalar>(values);
   ipilc::Batch<Scalar> b = loop.batch();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r, static_cast<const Scalar*>(nullptr));
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
   loop.r0 = loop.r;
   typename Ctl::TuningT tuning;
   tuning.Q = Scalar(WB::Q) * Ctl::TuningT::Sz::MatQ::Identity();
@@ -238,7 +238,7 @@ Timing wood_berry_straightforward(Index K, int reps, double min_s, double& max_d
   double values[WB::s];
   const auto task = ipilc::wood_berry_task<double>(values);
   ipilc::Batch<double> b = loop.batch();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r, static_cast<const double*>(nullptr));
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
   loop.r0 = loop.r;
   typename Ctl::TuningT tuning;
   tuning.Q = WB::Q * Ctl::TuningT::Sz::MatQ::Identity();
@@ -303,7 +303,7 @@ double scaling_step(Index K, int reps, double min_s) {
   loop.u.assign(size_t(k * T), 0.0);
   loop.r.assign(size_t(k * (T + 1)), 0.0);
   ipilc::Batch<double> b = loop.batch();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r, static_cast<const double*>(nullptr));
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
   loop.r0 = loop.r;
   typename Ctl::TuningT tuning;
   tuning.Q = Ctl::TuningT::Sz::MatQ::Identity();

@@ -4,6 +4,7 @@
 #include "no_malloc.hpp"  // first: before Eigen
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "check.hpp"
@@ -66,7 +67,7 @@ void decoupled_is_two_siso() {
   const ipilc::Task<double> task{times.data(), values.data(), Index(times.size()), T, outputs.data(), 2};
   std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const double*>(nullptr));
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D> ctl;
   CHECK(ctl.setup(model, tuning, task, batch) == ipilc::Status::ok);
   CHECK(ctl.gains().full_rank);
@@ -91,7 +92,8 @@ void decoupled_is_two_siso() {
   CHECK(worst <= 1e-12);
 }
 
-// Wood-Berry: K batches with the instantiation Ctl; E_p of each.
+// Wood-Berry: K batches with the instantiation Ctl, then an aborted one; E_p of each. no_malloc: the
+// steps, end_batch and abort_batch with Eigen's heap closed (any size fixed or dynamic).
 template <class Ctl, class Plant>
 std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
   using WB = ipilc::WoodBerry;
@@ -104,12 +106,13 @@ std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
                                WB::S * Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
   std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1)), undo(2 * 2 * (T + 1) + 2 * T), e(K);
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2}, undo.data());
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r, static_cast<const double*>(nullptr));
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
   Ctl ctl;
   CHECK(ctl.setup(m, tuning, task, batch) == ipilc::Status::ok);
   CHECK(ctl.gains().full_rank);  // N = 12 >= M + 3
   Plant plant(typename Plant::Model{model.a, model.b});
   double yt[2], ut[2];
+  const int failures = eigen_assert_failures;  // Eigen's malloc guard counts here
   if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
   for (Index k = 0; k < K; ++k) {
     ctl.begin_batch();
@@ -134,6 +137,7 @@ std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
   }
   CHECK(ctl.abort_batch() == ipilc::Status::ok);
   if (no_malloc) Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(eigen_assert_failures == failures);
   CHECK(y == y_before && u == u_before && r == r_before);
   return e;
 }
@@ -144,7 +148,7 @@ void wood_berry_fixed_equals_dynamic() {
   const auto fixed = wood_berry_errors<ipilc::Controller<double, WB::n, WB::m, WB::N, WB::M, ipilc::NoLimiter, 2, 2>,
                                        ipilc::CarimaPlant<double, WB::n, WB::m, 2, 2>>(K, true);
   const auto dynamic = wood_berry_errors<ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D>,
-                                         ipilc::CarimaPlant<double, D, D, D, D>>(K, false);
+                                         ipilc::CarimaPlant<double, D, D, D, D>>(K, true);
   for (Index k = 0; k < K; ++k) CHECK(close(fixed[size_t(k)], dynamic[size_t(k)], 1e-12));
   CHECK(fixed[0] > 0.01);                 // the first batch misses the points
   CHECK(fixed[K - 1] < 1e-6 * fixed[0]);  // and the loop learns them (the plant is the model)
@@ -199,9 +203,83 @@ void channel_rules() {
   CHECK(model.input_delay(0) == 1 && model.input_delay(1) == 3 && model.delay() == 3);
 }
 
+// A sample with one output lost (conventions §8): every input falls back to u(t,k-1), one fault is
+// counted, the measured output is recorded and the lost one keeps y(t,k-1); a lost critical output
+// makes E_p NaN.
+void partial_loss() {
+  using WB = ipilc::WoodBerry;
+  constexpr int T = WB::T;
+  const auto model = ipilc::wood_berry_model<double>();
+  double values[WB::s];
+  const auto task = ipilc::wood_berry_task<double>(values);
+  ipilc::Tuning<double, D, D, D, D> tuning{Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
+                                           Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D> ctl;
+  CHECK(ctl.setup(model, tuning, task, batch) == ipilc::Status::ok);
+  ipilc::CarimaPlant<double, D, D, D, D> plant(model);
+  double yt[2], ut[2];
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < 4; ++k) {
+    const std::vector<double> y_prev = y, u_prev = u;
+    ctl.begin_batch();
+    plant.reset();
+    bool fell_back = true, kept = true;
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, yt);
+      const bool lose = k == 3 && (t == 5 || t == 20);  // y2 at t = 5, y1 at the critical t = 20
+      const double measured = yt[t == 5 ? 0 : 1];
+      if (lose) yt[t == 5 ? 1 : 0] = nan;
+      ctl.step(yt, ut);
+      if (lose) {
+        fell_back = fell_back && ut[0] == u_prev[2 * t] && ut[1] == u_prev[2 * t + 1];
+        const Index lost = t == 5 ? 1 : 0;
+        kept = kept && y[2 * t + lost] == y_prev[2 * t + lost] && y[2 * t + 1 - lost] == measured;
+      }
+      plant.input(ut);
+    }
+    plant.output(nullptr, yt);
+    const double ep = ctl.end_batch(yt);
+    CHECK(fell_back && kept);
+    CHECK(ctl.faults() == (k == 3 ? 2 : 0));
+    CHECK(k == 3 ? std::isnan(ep) : std::isfinite(ep));
+  }
+}
+
+// Fixed orders and horizons beside dynamic channels: the stacked sizes must hold exactly n, m blocks
+// and N, M samples (Status::bad_size), else the step would read past the gains.
+void fixed_sizes_dynamic_channels() {
+  using WB = ipilc::WoodBerry;
+  constexpr int T = WB::T;
+  const auto model = ipilc::wood_berry_model<double>();
+  double values[WB::s];
+  const auto task = ipilc::wood_berry_task<double>(values);
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
+  using Ctl = ipilc::Controller<double, WB::n, WB::m, WB::N, WB::M, ipilc::NoLimiter, D, D>;
+  typename Ctl::Model m{model.a, model.b};
+  auto tuning = [](Index NN, Index MM) {
+    return typename Ctl::TuningT{Eigen::MatrixXd::Identity(NN * 2, NN * 2), Eigen::MatrixXd::Identity(MM * 2, MM * 2)};
+  };
+  Ctl ctl;
+  CHECK(ctl.setup(m, tuning(WB::N, WB::M), task, batch) == ipilc::Status::ok);
+  CHECK(ctl.setup(m, tuning(WB::N - 3, WB::M), task, batch) == ipilc::Status::bad_size);
+  CHECK(ctl.setup(m, tuning(WB::N + 1, WB::M), task, batch) == ipilc::Status::bad_size);
+  CHECK(ctl.setup(m, tuning(WB::N, WB::M - 1), task, batch) == ipilc::Status::bad_size);
+  typename Ctl::Model short_a{model.a.topRows(2), model.b};  // n = 1 blocks for a fixed n = 2
+  CHECK(short_a.check() == ipilc::Status::bad_size);
+  CHECK(ctl.setup(short_a, tuning(WB::N, WB::M), task, batch) == ipilc::Status::bad_size);
+  typename Ctl::Model long_b{model.a, Eigen::MatrixXd::Ones(20, 2)};  // m = 10 blocks for a fixed m = 9
+  CHECK(long_b.check() == ipilc::Status::bad_size);
+}
+
 int main() {
   decoupled_is_two_siso();
   wood_berry_fixed_equals_dynamic();
   channel_rules();
+  partial_loss();
+  fixed_sizes_dynamic_channels();
   return report("test_mimo");
 }

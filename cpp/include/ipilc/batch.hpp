@@ -25,7 +25,7 @@ struct Batch {
   Index T, ny, nu;
   Scalar* undo;  // [y(0..T), r(0..T), u(0..T-1)] as before the batch, for the samples it has reached
 
-  // The values the undo storage holds: 3T+2 for SISO.
+  // The values the undo storage holds: 2 (T+1) ny + T nu (3T+2 for SISO).
   Index undo_size() const { return 2 * (T + 1) * ny + T * nu; }
 
   // Iteration 0 is not run: u(.,0) = 0, y(.,0) = 0 (conventions §1).

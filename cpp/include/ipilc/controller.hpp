@@ -170,8 +170,8 @@ class Controller {
   // Undoes the open batch: y(.,k-1), u(.,k-1), r(.,k) back as they were before begin_batch(), bit
   // for bit, and the controller between batches, so that the next batch (begin_batch) is as if this
   // one never ran; step() works at once too, as after begin_batch. Costs the
-  // batch's undo storage (3T+2 values, Batch::undo; Status::no_undo without it) and at most 3T+2
-  // copies. Between batches (after end_batch) there is nothing to undo: ok, nothing changes.
+  // batch's undo storage (Batch::undo_size() values, 3T+2 for SISO; Status::no_undo without it) and
+  // at most as many copies. Between batches (after end_batch) there is nothing to undo: ok, nothing changes.
   Status abort_batch() {
     if (!s_.batch) return Status::not_ready;
     Scalar* undo = undo_;
@@ -258,6 +258,7 @@ class Controller {
     factor_ = settings.divergence;
     s_.dy.setZero(model.order_a() * outputs_);
     s_.v.setZero((model.order_b() - 1) * inputs_);
+    moves_.resize(inputs_);
     judged_ = false;
     level_ = level;
     window_ = settings.window;
@@ -294,8 +295,9 @@ class Controller {
     const bool measured = measure(t, y);
     const Index NN = N != Dynamic ? Index(N) : horizon_;
     const Index h = NN < b.T - t ? NN : b.T - t;  // N_t = min(N, T - t)
-    typename Sz::VecU moves;                      // v(t,k), pushed once every input has it
-    if constexpr (nu == Dynamic) moves.resize(q);
+    typename Sz::VecU own;                        // v(t,k), pushed once every input has it
+    typename Sz::VecU& moves = moves_(own);       // (a dynamic nu: the room setup sized)
+    bool overflow = false;
     for (Index i = 0; i < q; ++i) {
       const Index col = (h - 1) * q + i;
       Scalar v = 0;
@@ -310,10 +312,7 @@ class Controller {
       Scalar u = up + v;                          // eq. (9)
       const bool finite = std::abs(u) <= limit_;  // NaN compares false
       if (!finite) {  // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
-        if (measured) {
-          ++s_.counts.faults;
-          ++s_.counts.overflows;
-        }
+        overflow = overflow || measured;
         v = 0;
         u = up;
       }
@@ -324,6 +323,10 @@ class Controller {
       u_last_[i] = u;
       up_last_[i] = up;
       u_out[i] = u;
+    }
+    if (overflow) {  // one fault a sample, however many inputs overflowed
+      ++s_.counts.faults;
+      ++s_.counts.overflows;
     }
     push_front(s_.v, moves, q);
     t_ = t + 1;
@@ -385,26 +388,25 @@ class Controller {
 
   // Records y(t,k), output by output: dy(t) for the free response, E_p at a critical point, and
   // eq. (7) in place, since r(t,k) is not needed again in batch k. A y_j that is not finite, or
-  // beyond signal_limit (E_p could overflow), is a lost measurement: y_j(t,k-1) is kept (dy_j = 0),
-  // and it is counted. Whether any output was measured (else the step falls back to u(t,k-1)).
+  // beyond signal_limit (E_p could overflow), is a lost measurement: y_j(t,k-1) is kept (dy_j = 0).
+  // Whether every output was measured: a sample with any output lost falls back to u(t,k-1) for
+  // every input and counts one fault (conventions §8); its measured outputs are recorded all the same.
   bool measure(Index t, const Scalar* y) {
     const Index p = outs();
     Batch<Scalar>& b = *s_.batch;
-    typename Sz::VecY dy;  // dy(t), pushed once every output has it
-    if constexpr (ny == Dynamic) dy.resize(p);
-    bool any = false;
+    shift(s_.dy, p);  // dy(t) goes in front, output by output
+    bool all = true;
     for (Index j = 0; j < p; ++j) {
       const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t &&
                             (ny == 1 || task_.output(next_critical_) == j);
       if (critical) ++next_critical_;
       if (!(std::abs(y[j]) <= limit_)) {  // NaN compares false
-        ++s_.counts.faults;
-        dy[j] = Scalar(0);
+        all = false;
+        s_.dy[j] = Scalar(0);
         if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
         continue;
       }
-      any = true;
-      dy[j] = y[j] - b.y[t * p + j];
+      s_.dy[j] = y[j] - b.y[t * p + j];
       b.y[t * p + j] = y[j];
       if (critical) {
         const Scalar e = task_.values[next_critical_ - 1] - y[j];  // y_r(t_i) - y(t_i,k), eq. (25)
@@ -414,8 +416,8 @@ class Controller {
         r += lambda_[j] * (r - y[j]);  // eq. (7), lambda(t) = lambda0 off the points (8)
       }
     }
-    push_front(s_.dy, dy, p);
-    return any;
+    if (!all) ++s_.counts.faults;
+    return all;
   }
 
   // The outputs and inputs, known at compile time unless Dynamic.
@@ -432,6 +434,7 @@ class Controller {
   Status status_ = Status::not_ready;
   Index t_ = 0, next_critical_ = 0;
   typename Sz::VecU u_last_{}, up_last_{};  // the last step's u(t,k) and u(t,k-1): an applied input differs
+  SampleRoom<typename Sz::VecU> moves_;     // the step's v(t,k) when nu is dynamic (none when fixed)
   LimiterT limiter_;
   Scalar ep_ = 0;
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether

@@ -97,6 +97,8 @@ struct Gains {
       return p == 1 && q == 1 ? Status::horizon : Status::channels;
     const Index NN = tuning.Q.rows() / p, MM = tuning.S.rows() / q;
     if (NN < 1 || MM < 1 || MM > NN || NN > max_N || MM > max_M) return Status::horizon;
+    // A fixed N or M with dynamic channels: Q and S sized at run time must hold exactly N and M samples.
+    if ((N != Dynamic && NN != N) || (M != Dynamic && MM != M)) return Status::bad_size;
     if (tuning.Q.cols() != tuning.Q.rows() || tuning.S.cols() != tuning.S.rows()) return Status::bad_size;
     if (!detail::symmetric_positive_definite(tuning.Q)) return Status::q_not_spd;
     if (!detail::symmetric_positive_definite(tuning.S)) return Status::s_not_spd;

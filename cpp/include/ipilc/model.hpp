@@ -42,6 +42,8 @@ struct Carima {
   Status check() const {
     if (a.size() < 1 || b.size() < 1) return Status::model_order;
     if (a.rows() % a.cols() != 0 || b.rows() % a.cols() != 0) return Status::channels;
+    // A fixed n or m with dynamic channels: the stacked blocks must hold exactly n and m of them.
+    if ((n != Dynamic && order_a() != n) || (m != Dynamic && order_b() != m)) return Status::bad_size;
     if (!a.allFinite()) return Status::a_not_finite;
     if (!b.allFinite()) return Status::b_not_finite;
     if ((b.array() == Scalar(0)).all()) return Status::b_all_zero;

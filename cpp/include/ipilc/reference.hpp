@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "ipilc/task.hpp"
 
@@ -23,9 +24,11 @@ void pin_targets(const Task<Scalar>& task, Ref& r) {
 // Writes r(0..T) for r of (T+1) ny values (time-major), for a task whose check() is ok: for each
 // output, through (0, y0) and that output's points; an output without points holds y0. start: y0
 // of each output (ny values), or null for rest. Every shape moves with y0: a constant offset of the
-// measurement (absolute units) offsets the reference alike.
+// measurement (absolute units) offsets the reference alike. (start's type is not deduced: nullptr
+// is rest.)
 template <class Scalar, class Ref>
-void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r, const Scalar* start) {
+void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r,
+                       const std::common_type_t<Scalar>* start) {
   const Index T = task.T, ny = task.ny;
   for (Index j = 0; j < ny; ++j) {
     const Scalar y00 = start ? start[j] : Scalar(0);
@@ -53,8 +56,15 @@ void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r, 
 
 // SISO: start is y0 itself.
 template <class Scalar, class Ref>
-void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r, Scalar start = Scalar(0)) {
+void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r, Scalar start) {
+  eigen_assert(task.ny == 1);
   initial_reference(mode, task, r, &start);
+}
+
+// From rest (y0 = 0 on every output).
+template <class Scalar, class Ref>
+void initial_reference(InitialReference mode, const Task<Scalar>& task, Ref& r) {
+  initial_reference(mode, task, r, nullptr);
 }
 
 }  // namespace ipilc

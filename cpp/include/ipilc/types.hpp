@@ -259,7 +259,8 @@ inline const char* message(Status s) {
       return "bounds need a controller instantiated with room for them: Controller<Scalar, n, m, N, M, "
              "ipilc::QpLimiter>";
     case Status::no_undo:
-      return "abort_batch() needs undo storage (3T+2 values) in the batch memory: Batch(y, u, r, T, undo)";
+      return "abort_batch() needs undo storage (Batch::undo_size(): 3T+2 values for one output and input) in the batch "
+             "memory: Batch(y, u, r, T, undo)";
     case Status::not_ready:
       return "the controller is not set up: setup() was not called or failed";
     case Status::batch_open:
@@ -328,12 +329,33 @@ inline void push_front(Vec& h, Scalar x) {
   if (h.size() > 0) h[0] = x;
 }
 
-// The same for a history of samples of `width` values each (one sample: x[0..width)): the newest
-// sample in front. Width 1 is push_front.
+// Moves a history of samples of `width` values each back by one sample: h[0..width) is then free
+// for the newest (the oldest is dropped).
+template <class Vec>
+inline void shift(Vec& h, Index width) {
+  for (Index i = h.size() - 1; i >= width; --i) h[i] = h[i - width];
+}
+
+// The same as push_front for such a history (one sample: x[0..width)). Width 1 is push_front.
 template <class Vec, class X>
 inline void push_front(Vec& h, const X& x, Index width) {
-  for (Index i = h.size() - 1; i >= width; --i) h[i] = h[i - width];
+  shift(h, width);
   for (Index i = 0; i < width && i < h.size(); ++i) h[i] = x[i];
 }
+
+// Room for one sample of a vector whose size is known only at setup (Vec dynamic: held here,
+// sized by resize() at setup, so that the step allocates nothing); for a fixed size nothing is
+// held, and room(own) is the caller's own, on its stack.
+template <class Vec, bool = Vec::RowsAtCompileTime == Dynamic>
+struct SampleRoom {
+  void resize(Index) {}
+  Vec& operator()(Vec& own) { return own; }
+};
+template <class Vec>
+struct SampleRoom<Vec, true> {
+  Vec room;
+  void resize(Index size) { room.setZero(size); }
+  Vec& operator()(Vec&) { return room; }
+};
 
 }  // namespace ipilc
