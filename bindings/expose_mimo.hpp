@@ -1,5 +1,5 @@
-// _core's multivariable layer (docs/mimo.md): CarimaMimo, run_mimo, gains_mimo and the Wood-Berry
-// case. The controller is ipilc::Controller with ny, nu Dynamic; a SISO model goes through _core.run.
+// _core's multivariable layer (docs/mimo.md): CarimaMimo, run_mimo, OnlineMimo, gains_mimo and the
+// Wood-Berry case. The controller is ipilc::Controller with ny, nu Dynamic; a SISO model goes through _core.run.
 #pragma once
 
 #include "common.hpp"
@@ -127,6 +127,88 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   return out;
 }
 
+// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (no bounds, adaptation or saved state
+// yet): step(y) reads ny values and returns nu. Owns the batch memory, its undo storage and the task
+// that its controller views; not copyable, so the views stay valid. u0, y0: iteration 0 as recorded
+// (None: from rest), flat and time-major.
+class OnlineMimo {
+ public:
+  OnlineMimo(const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
+             const ipilc::Settings<double>& settings, const py::object& r0, const py::object& u0_in,
+             const py::object& y0_in, const py::object& lambda0s_in)
+      : task_(task) {
+    check_length(task_.T);
+    raise_if(model.check());
+    const Index T = task_.T, p = model.outputs(), q = model.inputs();
+    r_ = to_vector(shaped<double>(r0, {(T + 1) * p}, "initial_reference"), "initial_reference");
+    const auto u0 = in_precision<double>(u0_in, {T * q}, "initial_batch u0");
+    const auto y0 = in_precision<double>(y0_in, {(T + 1) * p}, "initial_batch y0");
+    if (bool(u0) != bool(y0)) throw py::value_error("initial_batch needs both u0 and y0");
+    y_ = y0 ? to_vector(*y0, "y0") : ipilc::Vector<double>::Zero((T + 1) * p);
+    u_ = u0 ? to_vector(*u0, "u0") : ipilc::Vector<double>::Zero(T * q);
+    const auto lambdas = in_precision<double>(lambda0s_in, {p}, "lambda0");
+    ipilc::Settings<double> s = settings;
+    s.start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
+    s.lambda0s = lambdas ? lambdas->data() : nullptr;  // read at setup
+    ipilc::Batch<double> batch(y_.data(), u_.data(), r_.data(), T, ipilc::Channels{p, q});
+    undo_.setZero(batch.undo_size());
+    batch.undo = undo_.data();
+    ipilc::Status status;
+    {
+      py::gil_scoped_release release;  // the gains of a long horizon take a while
+      status = ctl_.setup(model, {tuning.Q, tuning.S, tuning.gamma}, task_.task(), batch, s);
+    }
+    raise_if(status);
+  }
+  OnlineMimo(const OnlineMimo&) = delete;
+  OnlineMimo& operator=(const OnlineMimo&) = delete;
+
+  // Each call first asks the core whether it comes in order (RuntimeError if not).
+  void begin_batch() {
+    raise_out_of_order("begin_batch()", ctl_.expect(ipilc::Call::begin));
+    ctl_.begin_batch();
+  }
+  ipilc::Vector<double> step(const Array<double>& y) {
+    sized(y, ctl_.outputs(), "y");
+    raise_out_of_order("step()", ctl_.expect(ipilc::Call::step));
+    ipilc::Vector<double> u(ctl_.inputs());
+    ctl_.step(y.data(), u.data());
+    return u;
+  }
+  double end_batch(const Array<double>& y) {
+    sized(y, ctl_.outputs(), "y");
+    raise_out_of_order("end_batch()", ctl_.expect(ipilc::Call::end));
+    return ctl_.end_batch(y.data());
+  }
+  void applied(const Array<double>& u) {
+    sized(u, ctl_.inputs(), "u");
+    raise_out_of_order("applied()", ctl_.expect(ipilc::Call::applied));
+    raise_if(ctl_.applied(u.data()));
+  }
+  void between(const std::string& what) const { raise_out_of_order(what.c_str(), ctl_.expect(ipilc::Call::between)); }
+  bool open() const { return ctl_.open(); }
+  void abort_batch() { raise_if(ctl_.abort_batch()); }
+  Index faults() const { return ctl_.faults(); }
+  ipilc::Status verdict() const { return ctl_.batch_status(); }  // of the last ended batch
+  double level() const { return ctl_.level(); }
+  Index time() const { return ctl_.time(); }
+  Index T() const { return task_.T; }
+  // Copies, flat and time-major: Python never holds a pointer into this object's memory.
+  ipilc::Vector<double> y() const { return y_; }
+  ipilc::Vector<double> u() const { return u_; }
+  ipilc::Vector<double> r() const { return r_; }
+
+ private:
+  static void sized(const Array<double>& x, Index size, const char* name) {
+    if (x.ndim() != 1 || x.shape(0) != size)
+      throw py::value_error(std::string(name) + " must have " + std::to_string(size) + " values, one per " +
+                            (name[0] == 'y' ? "output" : "input"));
+  }
+  TaskData<double> task_;
+  ipilc::Vector<double> y_, u_, r_, undo_;
+  MimoController<double> ctl_;
+};
+
 // The named case's model (gains and dead-time changes of a robustness plant) and its task.
 inline py::dict wood_berry(const py::object& gains_in, const py::object& delays_in) {
   double gains[2][2] = {{1, 1}, {1, 1}};
@@ -218,6 +300,28 @@ inline void expose_mimo(py::module_& m) {
       py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("stop") = false, py::arg("float32") = false,
       "Run `iterations` batches of multivariable IPILC against a CARIMA plant; arrays flat and time-major in, "
       "(K, T+1, ny) and (K, T, nu) out.");
+  py::class_<OnlineMimo>(m, "OnlineMimo")
+      .def(py::init<const MimoModel&, const ipilc::Tuning<double>&, const TaskData<double>&,
+                    const ipilc::Settings<double>&, const py::object&, const py::object&, const py::object&,
+                    const py::object&>(),
+           py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
+           py::arg("initial_reference"), py::arg("u0") = py::none(), py::arg("y0") = py::none(),
+           py::arg("lambda0s") = py::none())
+      .def("begin_batch", &OnlineMimo::begin_batch)
+      .def("step", &OnlineMimo::step, py::arg("y"))
+      .def("end_batch", &OnlineMimo::end_batch, py::arg("y"))
+      .def("abort_batch", &OnlineMimo::abort_batch)
+      .def("applied", &OnlineMimo::applied, py::arg("u"))
+      .def("between", &OnlineMimo::between, py::arg("what"))
+      .def_property_readonly("open", &OnlineMimo::open)
+      .def_property_readonly("faults", &OnlineMimo::faults)
+      .def_property_readonly("verdict", &OnlineMimo::verdict)
+      .def_property_readonly("level", &OnlineMimo::level)
+      .def_property_readonly("time", &OnlineMimo::time)
+      .def_property_readonly("T", &OnlineMimo::T)
+      .def_property_readonly("y", &OnlineMimo::y)
+      .def_property_readonly("u", &OnlineMimo::u)
+      .def_property_readonly("reference", &OnlineMimo::r);
   m.def("wood_berry", &wood_berry, py::arg("gains") = py::none(), py::arg("delays") = py::none(),
         "The Wood-Berry column (detail/wood_berry.hpp): the controller's model (a, b: one time constant per row), "
         "the exact column (plant_a, plant_b: one denominator per row), stacked; its task and tuning. gains (2 x 2 "

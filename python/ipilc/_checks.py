@@ -408,6 +408,8 @@ def check_start(
     from .state import State
 
     T = task.T
+    if state is not None and not ctl.model.is_siso:
+        raise ValueError("state= is not available for a multivariable model yet (SISO only)")
     if state is not None:
         if not isinstance(state, State):
             raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")
@@ -423,6 +425,11 @@ def check_start(
         return Start(None, None, ctl.initial_reference(task, r_init), 0)
     if isinstance(initial_batch, np.ndarray) or not hasattr(initial_batch, "__len__") or len(initial_batch) != 2:
         raise TypeError("initial_batch must be a pair (u0, y0): u0 of length T, y0 of length T+1")
+    if not ctl.model.is_siso:  # u0 (T, nu), y0 (T+1, ny); each value under the memory's range rule
+        ny, nu = ctl.model.ny, ctl.model.nu
+        u0 = check_signal("initial_batch u0", initial_batch[0], (T, nu), _core.Status.memory, task.s)
+        y0 = check_signal("initial_batch y0", initial_batch[1], (T + 1, ny), _core.Status.memory, task.s)
+        return Start(u0, y0, ctl.initial_reference(task, r_init, start=y0[0]), 0)
     u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
     y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))
     status = _core.check_memory(y0, u0, task.s)

@@ -28,6 +28,7 @@ from ._checks import (
     integer,
     kept_iterations,
     number,
+    real_array,
     require_siso,
     settings,
     timed,
@@ -524,23 +525,17 @@ class IPILC:
     ) -> Result:  # fmt: skip
         """run() with ny outputs and nu inputs (docs/mimo.md): the same loop in the core, the arrays
         with a channel axis; what is SISO only so far is refused by name."""
-        for name, given in (("state", state), ("adapt", adapt), ("actuator", actuator)):
+        for name, given in (("adapt", adapt), ("actuator", actuator)):
             if given is not None:
                 raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
         iterations, lam, _, plant, _ = check_run(
             self.model, task, iterations, reference, lambda0, None, plant, None, keep
         )
-        ny, nu, T = self.model.ny, self.model.nu, task.T
+        ny, T = self.model.ny, task.T
         w = check_signal("disturbance", disturbance, (iterations, T + 1, ny), _core.Status.disturbance, task.s)
         noise = check_signal("noise", noise, (iterations, T + 1, ny), _core.Status.noise, task.s)
-        r1 = "smooth" if initial_reference is None else initial_reference
-        u0 = y0 = None
-        if initial_batch is not None:
-            if not isinstance(initial_batch, (tuple, list)) or len(initial_batch) != 2:
-                raise TypeError("initial_batch must be a pair (u0, y0)")
-            u0 = check_signal("initial_batch u0", initial_batch[0], (T, nu), _core.Status.memory, task.s)
-            y0 = check_signal("initial_batch y0", initial_batch[1], (T + 1, ny), _core.Status.memory, task.s)
-        r1 = self.initial_reference(task, r1, start=None if y0 is None else y0[0])
+        start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
+        u0, y0, r1 = start.u0, start.y0, start.reference
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
@@ -643,11 +638,13 @@ class IPILC:
         >>> online.end_batch(0.0)
         1.0
         """
-        require_siso(self.model, "online()")
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
+        if adapt is not None:
+            require_siso(self.model, "adapt=")
         check_divergence(divergence, on_divergence)
-        check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
+        if self.model.is_siso:
+            check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
         return Online(
             self,
             task,
@@ -737,17 +734,33 @@ class Online:
         self._ctl, self._reference, self._lambda0, self._adapt = ctl, reference, lambda0, adapt
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
         self._supervisor = check_supervisor(supervisor)
-        self._c = _core.Online(
-            ctl.model._as_core(),
-            ctl._tuning(),
-            task._as_core(),
-            self._supervisor._settings(settings(reference, lambda0, self._divergence)),
-            initial_reference=start.reference,
-            u0=start.u0,
-            y0=start.y0,
-            constraints=ctl._bounds(task),
-            adapt=None if adapt is None else adapt._as_core(),
-        )
+        self._siso = ctl.model.is_siso
+        if self._siso:
+            self._c = _core.Online(
+                ctl.model._as_core(),
+                ctl._tuning(),
+                task._as_core(),
+                self._supervisor._settings(settings(reference, lambda0, self._divergence)),
+                initial_reference=start.reference,
+                u0=start.u0,
+                y0=start.y0,
+                constraints=ctl._bounds(task),
+                adapt=None if adapt is None else adapt._as_core(),
+            )
+        else:  # ny outputs, nu inputs: arrays flat and time-major to the core (docs/mimo.md)
+            scalar = np.ndim(lambda0) == 0
+            self._c = _core.OnlineMimo(
+                ctl.model._as_core(),
+                ctl._tuning(),
+                task._as_core(),
+                self._supervisor._settings(
+                    settings(reference, float(lambda0) if scalar else DEFAULTS["lambda0"], self._divergence)
+                ),
+                initial_reference=np.ravel(start.reference),
+                u0=None if start.u0 is None else np.ravel(start.u0),
+                y0=None if start.y0 is None else np.ravel(start.y0),
+                lambda0s=None if scalar else np.asarray(lambda0, dtype=float),
+            )
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at, self.stalled_at = diverged_at, stalled_at
         self._lock = threading.Lock()
@@ -779,41 +792,54 @@ class Online:
         finally:
             self._lock.release()
 
-    def step(self, y: float) -> float:
+    def step(self, y):
         """One sample: the measured ``y(t, k)`` in, the input ``u(t, k)`` of eq. (23) out.
 
         Parameters
         ----------
-        y : float
-            The measurement ``y(t, k)``; a non-finite one is a fault (``u(t, k-1)`` is applied).
+        y : float, or array_like of shape (ny,) for a multivariable model
+            The measurement ``y(t, k)``; a non-finite one is a fault (``u(t, k-1)`` is applied, to
+            every input when any output is lost).
 
         Returns
         -------
-        float
+        float, or ndarray of shape (nu,) for a multivariable model
             ``u(t, k)``.
 
         Raises
         ------
         TypeError
-            If y is not a real number.
+            If y is not a real number (SISO).
+        ValueError
+            If y does not have ny values (multivariable).
         RuntimeError
             Outside t = 0..T-1 of an open batch.
         """
-        y = number("y", y)
+        y = self._sample("y", y, self._ctl.model.ny)
         self._enter("step()")
         try:
             return self._c.step(y)  # RuntimeError outside t = 0..T-1 of an open batch
         finally:
             self._lock.release()
 
-    def applied(self, u: float) -> None:
+    def _sample(self, name: str, x, size: int):
+        """One sample of the outputs or inputs: a real number (SISO) or `size` of them."""
+        if self._siso:
+            return number(name, x)
+        v = real_array(name, x)
+        if v.shape != (size,):
+            what = "output" if name == "y" else "input"
+            raise ValueError(f"{name} must have {size} values, one per {what}, got shape {v.shape}")
+        return np.ascontiguousarray(v)
+
+    def applied(self, u) -> None:
         """Report the input the actuator really applied at the last step (saturated, rate-limited,
         overridden by hand), so that the controller learns from it and not from its command
         (anti-windup): the next steps and the next batch use it as ``u(t, k)``.
 
         Parameters
         ----------
-        u : float
+        u : float, or array_like of shape (nu,) for a multivariable model
             The applied ``u(t, k)`` of the last :meth:`step`; finite.
 
         Raises
@@ -821,11 +847,11 @@ class Online:
         TypeError
             If u is not a real number.
         ValueError
-            If u is not finite.
+            If u is not finite (or does not have nu values).
         RuntimeError
             Before the first step of an open batch.
         """
-        u = number("u", u)
+        u = self._sample("u", u, self._ctl.model.nu)
         self._enter("applied()")
         try:
             self._c.applied(u)  # RuntimeError before a step of an open batch; ValueError if not finite
@@ -834,12 +860,12 @@ class Online:
         finally:
             self._lock.release()
 
-    def end_batch(self, y: float) -> float:
+    def end_batch(self, y) -> float:
         """The last measurement ``y(T, k)`` in; E_p of the batch (eq. 25) out.
 
         Parameters
         ----------
-        y : float
+        y : float, or array_like of shape (ny,) for a multivariable model
             The measurement ``y(T, k)``.
 
         Returns
@@ -854,7 +880,7 @@ class Online:
         RuntimeError
             Before all T steps of an open batch.
         """
-        y = number("y", y)  # before anything changes: a bad value loses nothing
+        y = self._sample("y", y, self._ctl.model.ny)  # before anything changes: a bad value loses nothing
         self._enter("end_batch()")
         try:
             ep = self._c.end_batch(y)  # RuntimeError before all T steps of an open batch
@@ -899,6 +925,8 @@ class Online:
         self._enter("state()")
         try:
             self._c.between("state()")  # RuntimeError during a batch
+            if not self._siso:
+                raise ValueError("state() is not available for a multivariable model yet (SISO only)")
             if self._adapt is not None:
                 raise RuntimeError(
                     "state() of an adaptive Online: the estimate and its covariance are not kept in a "
@@ -964,7 +992,7 @@ class Online:
     @property
     def relaxed(self) -> int:
         """Samples of the current (or last ended) batch whose bounds were relaxed (see :class:`Constraints`)."""
-        return self._c.relaxed
+        return self._c.relaxed if self._siso else 0
 
     @property
     def model(self) -> Carima:
@@ -981,17 +1009,22 @@ class Online:
             else dict(unexcited=self._c.unexcited, rejected=self._c.rejected, faulty=self._c.faulty)
         )
 
+    def _channels(self, x: np.ndarray, width: int) -> np.ndarray:
+        """A copy from the core: as is (SISO), or (samples, width) for a multivariable model."""
+        return x if self._siso else x.reshape(-1, width)
+
     @property
     def reference(self) -> np.ndarray:
-        """r(.,k+1) after batch k (updated in place during the batch, eq. 7); a copy."""
-        return self._c.reference
+        """r(.,k+1) after batch k (updated in place during the batch, eq. 7); a copy, (T+1,) or (T+1, ny)."""
+        return self._channels(self._c.reference, self._ctl.model.ny)
 
     @property
     def y(self) -> np.ndarray:
-        """``y(.,k)`` as the controller keeps it (at a failed measurement, ``y(t,k-1)``); a copy."""
-        return self._c.y
+        """``y(.,k)`` as the controller keeps it (at a failed measurement, ``y(t,k-1)``); a copy,
+        (T+1,) or (T+1, ny)."""
+        return self._channels(self._c.y, self._ctl.model.ny)
 
     @property
     def u(self) -> np.ndarray:
-        """``u(.,k)``, the inputs of the current (or last) batch; a copy."""
-        return self._c.u
+        """``u(.,k)``, the inputs of the current (or last) batch; a copy, (T,) or (T, nu)."""
+        return self._channels(self._c.u, self._ctl.model.nu)

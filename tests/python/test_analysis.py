@@ -115,7 +115,8 @@ def test_case_1_with_the_fixed_reference_has_no_rho_in_double_and_the_norm_certi
     assert "not determined" in repr(cert) and "converges=True by the norm" in repr(cert)
     plt = pytest.importorskip("matplotlib.pyplot")
     fig = cert.plot(2, simulate=False)
-    assert fig.axes[0].get_title() == "rho = 0.7337 (not determined), ||W|| = 0.8573"
+    # rho's digits are LAPACK's (not determined: they differ between builds), the norm's are not.
+    assert fig.axes[0].get_title() == f"rho = {cert.rho:.4f} (not determined), ||W|| = 0.8573"
     plt.close(fig)
     both = analysis.convergence(ctl, UNSTABLE.task, "fixed", plant=[STABLE.model, UNSTABLE.model])
     assert [c.rho_determined for c in both.cases] == [True, False] and both.rho_determined is False

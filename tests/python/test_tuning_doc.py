@@ -82,18 +82,22 @@ def test_the_accuracy_numbers():
     case1, case2 = ipilc.paper_case("unstable"), ipilc.paper_case("stable")
     ctl = ipilc.IPILC(case1.model, **case1.tuning)
     fr = analysis.convergence(ctl, case1.task, "fixed")
-    assert repr(fr) in PAGE and f"within `rho_error` of {fr.rho:.4f}" in flat
+    # rho's digits are the LAPACK build's (not determined): the page quotes one build's, and every
+    # construction and LAPACK must agree with them to rho_error; the norm's digits are exact.
     W = oracle_map(ctl, case1.model, case1.task, "fixed", case1.lambda0)
-    assert f"gives {np.abs(ipilc._core.spectrum(W)['eigenvalues']).max():.4f} with the core's LAPACK" in flat
-    assert f"and {np.abs(np.linalg.eigvals(W)).max():.4f} with NumPy's" in flat
-    assert f"# {np.abs(np.linalg.eigvals(fr.W)).max():.4f}: NumPy's LAPACK" in flat
-    assert f"the norm {fr.norm:.6f} in all four" in flat
+    rhos = [fr.rho, np.abs(ipilc._core.spectrum(W)["eigenvalues"]).max()]
+    rhos += [np.abs(np.linalg.eigvals(V)).max() for V in (W, fr.W)]
+    quoted = [0.7325, 0.7329, 0.7237]
+    for q in quoted:
+        assert f"{q:.4f}" in flat
+    assert max(abs(a - b) for a in rhos for b in quoted) <= fr.rho_error
+    assert f"# False True {fr.norm:.6f}" in PAGE and f"the norm is {fr.norm:.6f} in all four" in flat
+    assert 1e15 < eigenvalue_condition(fr.W) < 1e17 and 1e13 < fr.rho_condition < 1e14  # "about 1e16", "1e13"
+    assert 0.5 < fr.rho_error < 2  # "about 1"
 
     def e(x, digits):
         return f"{x:.{digits}e}".replace("e+", "e").replace("e-0", "e-").replace("e0", "e")
 
-    assert f"condition at {e(eigenvalue_condition(fr.W), 1)}" in flat
-    assert f"inverse iteration at {e(fr.rho_condition, 1)}" in flat
     ur = {lam: analysis.convergence(ctl, case1.task, lambda0=lam) for lam in reproduce.CERT_LAMBDAS}
     loose = [lam for lam, c in ur.items() if not c.rho_determined]
     assert np.allclose(loose, [-1.95, -1.9, -1.85, -0.15, -0.1, -0.05])
@@ -101,7 +105,8 @@ def test_the_accuracy_numbers():
     ctl2 = ipilc.IPILC(case2.model, **case2.tuning)
     assert all(analysis.convergence(ctl2, case2.task, lambda0=lam).rho_determined for lam in reproduce.CERT_LAMBDAS)
     heat = analysis.convergence(ipilc.IPILC(case2.model, N=4, M=3, Q=5.0, S=500.0), case2.task, lambda0=-1.9)
-    assert heat.rho_determined is False and f"rho {heat.rho:.4f}, rho_error {heat.rho_error:.2g}" in flat
+    assert heat.rho_determined is False and f"rho {heat.rho:.4f}, rho_error about 0.004" in flat
+    assert 0.002 < heat.rho_error < 0.008
     model, plant = ipilc.Carima([-1.5, 0.7], [0.0, 1.0, 0.5]), ipilc.Carima([-1.5, 0.7], [1.0, 0.5])
     errors = [
         analysis.convergence(ipilc.IPILC(model), scaled_task(case2, T), plant=plant).rho_error for T in (100, 200, 400)
