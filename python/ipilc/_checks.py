@@ -429,6 +429,7 @@ def check_start(
         ny, nu = ctl.model.ny, ctl.model.nu
         u0 = check_signal("initial_batch u0", initial_batch[0], (T, nu), _core.Status.memory, task.s)
         y0 = check_signal("initial_batch y0", initial_batch[1], (T + 1, ny), _core.Status.memory, task.s)
+        assert u0 is not None and y0 is not None  # (check_signal returns None only for None)
         return Start(u0, y0, ctl.initial_reference(task, r_init, start=y0[0]), 0)
     u0 = array_shape("initial_batch u0", initial_batch[0], (T,))
     y0 = array_shape("initial_batch y0", initial_batch[1], (T + 1,))

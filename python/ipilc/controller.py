@@ -735,6 +735,7 @@ class Online:
         self._divergence, self._on_divergence = check_divergence(divergence, on_divergence), on_divergence
         self._supervisor = check_supervisor(supervisor)
         self._siso = ctl.model.is_siso
+        self._c: _core.Online | _core.OnlineMimo
         if self._siso:
             self._c = _core.Online(
                 ctl.model._as_core(),
@@ -992,22 +993,22 @@ class Online:
     @property
     def relaxed(self) -> int:
         """Samples of the current (or last ended) batch whose bounds were relaxed (see :class:`Constraints`)."""
-        return self._c.relaxed if self._siso else 0
+        return self._c.relaxed if isinstance(self._c, _core.Online) else 0  # (no bounds with ny, nu > 1 yet)
 
     @property
     def model(self) -> Carima:
         """The model the controller predicts with now: the design's, or with ``adapt=`` the estimate
         in use for the next batch."""
-        return _model(self._ctl.model, self._c.model) if self._adapt is not None else self._ctl.model
+        c = self._c
+        return _model(self._ctl.model, c.model) if isinstance(c, _core.Online) and self._adapt else self._ctl.model
 
     @property
     def adaptation(self) -> dict | None:
         """With ``adapt=``: ``unexcited``, ``faulty`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
-        return (
-            None
-            if self._adapt is None
-            else dict(unexcited=self._c.unexcited, rejected=self._c.rejected, faulty=self._c.faulty)
-        )
+        c = self._c
+        if self._adapt is None or not isinstance(c, _core.Online):  # (SISO only yet)
+            return None
+        return dict(unexcited=c.unexcited, rejected=c.rejected, faulty=c.faulty)
 
     def _channels(self, x: np.ndarray, width: int) -> np.ndarray:
         """A copy from the core: as is (SISO), or (samples, width) for a multivariable model."""
