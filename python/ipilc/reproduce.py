@@ -1,5 +1,6 @@
-"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them), Figs. 8 and 9, as PNG figures
-with the data behind each as CSV, and a table of E_p printed to the terminal.
+"""`ipilc reproduce`: the paper's section 4 (Figs. 1-6 and the claims around them), and beyond it Figs. 7-9 and
+Fig. 10 (the Wood-Berry column, multivariable), as PNG figures with the data behind each as CSV, and a table of
+E_p printed to the terminal.
 
 compute() does the numerics (no matplotlib); write_figures() draws with matplotlib's Agg canvas
 (matplotlib.figure.Figure, no pyplot, no global backend); table() formats the text report.
@@ -17,8 +18,8 @@ import numpy as np
 
 from . import analysis, baselines, disturbances
 from .controller import IPILC
-from .model import PointToPoint
-from .results import Result
+from .model import Carima, PointToPoint
+from .results import BatchResult, Result
 
 ITERATIONS = 30  # the paper's figures run 30 iterations
 SEEDS = tuple(range(20))  # Fig. 6: 20 seeds per disturbance model
@@ -50,6 +51,11 @@ WINDUP_RUNS = {
     "UR, no feedback": ("updating", False),
     "UR, told the limit": ("updating", None),
 }
+# Fig. 10 (beyond the paper): the Wood-Berry column, ipilc.wood_berry() (docs/mimo.md), over as many batches as
+# docs/mimo.md's robustness study, and on its plants: the column as given, each channel's dead time one sample
+# longer and shorter, each channel's gain 20 % higher and lower. The reference starts smooth, as there.
+WB_ITERATIONS, WB_DELAYS, WB_GAINS, WB_INITIAL_REFERENCE = 50, (1, -1), (1.2, 0.8), "smooth"
+WB_CONVERGED, WB_BLEW_UP = 1e-6, 1e3  # docs/mimo.md: E_p(50) below, E_p in some batch above, this x sum y_r^2
 
 
 def first_below(errors: np.ndarray, level: float = STUDY_LEVEL) -> int | None:
@@ -292,6 +298,68 @@ def certificates(cases: dict, iterations: int) -> Certificates:
     )
 
 
+def wood_berry_plants() -> dict[str, Carima]:
+    """docs/mimo.md's 17 plants, named as there: "nominal", "d11+1" .. "d22-1" (channel 11's dead time one
+    sample longer, ..), "K11x1.2" .. "K22x0.8" (channel 11's gain times 1.2, ..)."""
+    from . import wood_berry
+
+    plants = {"nominal": wood_berry().plant}
+    for j, i in np.ndindex(2, 2):
+        for d in WB_DELAYS:
+            delays = np.zeros((2, 2), dtype=int)
+            delays[j, i] = d
+            plants[f"d{j + 1}{i + 1}{d:+d}"] = wood_berry(delays=delays).plant
+    for j, i in np.ndindex(2, 2):
+        for g in WB_GAINS:
+            gains = np.ones((2, 2))
+            gains[j, i] = g
+            plants[f"K{j + 1}{i + 1}x{g:g}"] = wood_berry(gains=gains).plant
+    return plants
+
+
+@dataclass(frozen=True)
+class WoodBerryRuns:
+    """Fig. 10: every method on the column as given, and IPILC-UR and -FR on the plants of
+    wood_berry_plants(), WB_ITERATIONS batches each."""
+
+    runs: dict[str, BatchResult]  # method -> its run on the nominal plant: y (K, T+1, 2), u (K, T, 2)
+    plants: dict[str, dict[str, np.ndarray]]  # "IPILC-UR" / "IPILC-FR" -> plant -> E_p(1..K)
+    flagged: dict[str, dict[str, int | None]]  # as plants: the batch the core's supervisor found diverging
+
+
+def wood_berry_runs(iterations: int = WB_ITERATIONS) -> WoodBerryRuns:
+    """IPILC-UR, -FR and the MIMO lifted baselines on ipilc.wood_berry(); UR and FR on the 17 plants."""
+    from . import wood_berry
+
+    case = wood_berry()
+    ctl = IPILC(case.model, **case.tuning)
+
+    def ipilc_run(reference: str, plant: Carima) -> Result:  # FR diverges on some plants: shown, not warned of
+        return ctl.run(
+            case.task,
+            iterations,
+            reference=reference,
+            lambda0=case.lambda0,
+            initial_reference=WB_INITIAL_REFERENCE,
+            plant=plant,
+            on_divergence="ignore",
+        )
+
+    runs: dict[str, BatchResult] = {
+        "IPILC-UR": ipilc_run("updating", case.plant),
+        "IPILC-FR": ipilc_run("fixed", case.plant),
+        "gradient P2P": baselines.GradientP2P(case.model).run(case.task, iterations, plant=case.plant),
+        "norm-optimal P2P": baselines.NormOptimalP2P(case.model).run(case.task, iterations, plant=case.plant),
+    }
+    plants: dict[str, dict[str, np.ndarray]] = {}
+    flagged: dict[str, dict[str, int | None]] = {}
+    for name, reference in (("IPILC-UR", "updating"), ("IPILC-FR", "fixed")):
+        res = {key: ipilc_run(reference, plant) for key, plant in wood_berry_plants().items()}
+        plants[name] = {key: r.errors for key, r in res.items()}
+        flagged[name] = {key: r.diverged_at for key, r in res.items()}
+    return WoodBerryRuns(runs, plants, flagged)
+
+
 @dataclass(frozen=True)
 class Section4:
     """Everything section 4 shows, as arrays (see the figure writers for what goes where)."""
@@ -309,6 +377,7 @@ class Section4:
     noise: NoiseRuns  # Fig. 9, beyond the paper
     certificates: Certificates  # Fig. 8, beyond the paper
     limits: LimitRuns  # Fig. 7, beyond the paper
+    wood_berry: WoodBerryRuns  # Fig. 10, beyond the paper: multivariable
 
 
 def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
@@ -362,6 +431,7 @@ def compute(iterations: int = ITERATIONS, seeds=SEEDS) -> Section4:
         noise=noise_study(stable, seeds),
         certificates=certificates({"unstable": unstable, "stable": stable}, iterations),
         limits=limits({"stable": stable, "unstable": unstable}, LIMIT_ITERATIONS),
+        wood_berry=wood_berry_runs(),
     )
 
 
@@ -431,7 +501,47 @@ def table(data: Section4) -> str:
         lines.append(
             f"  gamma = {gamma:<4g} {e[:, NOISE_WINDOW].mean():.4g}   noise-free k = {'-' if hit is None else hit}"
         )
+    lines.append("")
+    lines += _fig10_lines(data.wood_berry)
     return "\n".join(lines)
+
+
+def _worst(errors: dict[str, np.ndarray], k: int) -> tuple[str, float]:
+    """The plant with the largest E_p(k), and that E_p."""
+    key = max(errors, key=lambda p: errors[p][k - 1])
+    return key, float(errors[key][k - 1])
+
+
+def _sum_yr2(task: PointToPoint) -> float:
+    """E_p of eq. (25) with y = 0 at every point: the scale of docs/mimo.md's criteria."""
+    return float(np.sum(task.flat()[2] ** 2))
+
+
+def _fig10_lines(wb: WoodBerryRuns) -> list[str]:
+    """What Fig. 10 shows, for the terminal: E_p per method on the column, and the robustness counts of
+    docs/mimo.md (converged: E_p(K) < WB_CONVERGED sum y_r^2; blew up: E_p > WB_BLEW_UP sum y_r^2 in a batch)."""
+    task = wb.runs["IPILC-UR"].task
+    K = wb.runs["IPILC-UR"].errors.size
+    scale = _sum_yr2(task)
+    ks = [k for k in (1, ITERATIONS, K) if k <= K]
+    lines = [
+        f"Wood-Berry column (ipilc.wood_berry(), 2 x 2, T = {task.T}, r(.,1) {WB_INITIAL_REFERENCE}), E_p at k = "
+        + ", ".join(map(str, ks))
+        + ": "
+        + "; ".join(f"{n} " + ", ".join(f"{r.errors[k - 1]:.3g}" for k in ks) for n, r in wb.runs.items())
+    ]
+    for name, errors in wb.plants.items():
+        converged = sum(bool(e[-1] < WB_CONVERGED * scale) for e in errors.values())
+        blew_up = [p for p, e in errors.items() if e.max() > WB_BLEW_UP * scale]
+        flagged = [f"{p} at {k}" for p, k in wb.flagged[name].items() if k is not None]
+        first, last = _worst(errors, 1), _worst(errors, K)
+        lines.append(
+            f"  {name} on {len(errors)} plants: E_p({K}) < {WB_CONVERGED * scale:.2g} on {converged}, blew up "
+            f"(E_p > {WB_BLEW_UP * scale:.2g}) on {len(blew_up)}{' (' + ', '.join(blew_up) + ')' if blew_up else ''}; "
+            f"worst E_p(1) {first[1]:.2g} ({first[0]}), worst E_p({K}) {last[1]:.2g} ({last[0]}); "
+            f"supervisor flagged {', '.join(flagged) if flagged else 'none'}"
+        )
+    return lines
 
 
 def _save_csv(path: Path, header: list[str], columns: list[np.ndarray]) -> None:
@@ -452,8 +562,8 @@ STYLE = {
 
 
 def write_figures(data: Section4, out: Path) -> list[Path]:
-    """Figs. 1-6 (the paper's), 7 (actuator limits), 8 and 9 as out/figN.png with out/figN.csv; returns the
-    paths written."""
+    """Figs. 1-6 (the paper's), 7 (actuator limits), 8, 9 and 10 (Wood-Berry) as out/figN.png with out/figN.csv;
+    returns the paths written."""
     from matplotlib.figure import Figure
 
     out.mkdir(parents=True, exist_ok=True)
@@ -644,6 +754,10 @@ def write_figures(data: Section4, out: Path) -> list[Path]:
     # Fig. 7: what actuator limits cost in convergence, and a limit the controller is not told
     save(_fig7(data.limits, out), 7)
     paths += [out / "fig7_inputs.csv", out / "fig7_bounds.csv", out / "fig7_windup.csv"]
+
+    # Fig. 10: the Wood-Berry column, multivariable: the methods, the signals, and the plants of docs/mimo.md
+    save(_fig10(data.wood_berry, out), 10)
+    paths += [out / "fig10_outputs.csv", out / "fig10_inputs.csv", out / "fig10_plants.csv"]
     return paths
 
 
@@ -788,6 +902,103 @@ def _fig7(lim: LimitRuns, out: Path):
         out / "fig7_windup.csv",
         ["k"] + names + [f"{n}_max_u" for n in names],
         [kw] + [lim.windup[label] for label in WINDUP_RUNS] + [lim.windup[label + "_u"] for label in WINDUP_RUNS],
+    )
+    return fig
+
+
+WB_CHANNELS = {"11": "C0", "12": "C1", "21": "C2", "22": "C3"}  # Fig. 10 (d, e): a colour per channel,
+WB_CHANGES = dict(  # a line per change, keyed as the plants' names end
+    zip([f"{d:+d}" for d in WB_DELAYS] + [f"x{g:g}" for g in WB_GAINS], ("-", "--", ":", "-."), strict=True)
+)
+
+
+def _plant_look(plant: str) -> dict:
+    """Fig. 10 (d, e): how a plant of wood_berry_plants() is drawn."""
+    if plant == "nominal":
+        return dict(color="k", lw=2.5, ls="-")
+    return dict(color=WB_CHANNELS[plant[1:3]], lw=1.2, ls=WB_CHANGES[plant[3:]])
+
+
+def _fig10(wb: WoodBerryRuns, out: Path):
+    """Fig. 10 as a Figure (not saved), with its data written to out/fig10.csv (E_p on the column, a),
+    fig10_outputs.csv and fig10_inputs.csv (b, c) and fig10_plants.csv (E_p on every plant, d-f)."""
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    ur, fr = wb.runs["IPILC-UR"], wb.runs["IPILC-FR"]
+    task, K = ur.task, ur.errors.size
+    k, t = np.arange(1, K + 1), np.arange(task.T + 1)
+    level = WB_CONVERGED * _sum_yr2(task)
+    fig = Figure(figsize=(13.5, 8.4), layout="constrained")
+    (ax, yx, ux), (dx, fx, wx) = fig.subplots(2, 3)
+
+    header, cols = ["k"], [k]
+    for name, r in wb.runs.items():
+        ax.semilogy(k, _positive(r.errors), label=f"{name} (E_p({K}) {r.errors[-1]:.1e})", **STYLE[name])
+        header.append(name.lower().replace(" ", "_").replace("-", "_"))
+        cols.append(r.errors)
+    ax.set(xlabel="batch k", ylabel="E_p(k)", title="(a) the column as given: E_p")
+    _save_csv(out / "fig10.csv", header, cols)
+
+    # (b, c): batch 1 (the same for UR and FR: the same r(.,1), from rest) and the last batch of each
+    runs = {  # label -> (the run, its row, the CSV tag, the line)
+        "k = 1": (ur, 0, "k1", dict(lw=1, ls=":")),
+        f"UR, k = {K}": (ur, -1, f"ur_k{K}", dict(lw=2, ls="-")),
+        f"FR, k = {K}": (fr, -1, f"fr_k{K}", dict(lw=1, ls="--")),
+    }
+    y_header, y_cols, u_header, u_cols = ["t"], [t], ["t"], [t[:-1]]
+    for j, color in enumerate(("C4", "C5")):
+        for label, (r, row, tag, look) in runs.items():
+            yx.plot(t, r.y[row, :, j], color=color, label=f"y{j + 1}, {label}", **look)
+            ux.step(t[:-1], r.u[row, :, j], where="post", color=color, label=f"u{j + 1}, {label}", **look)
+            y_header.append(f"y{j + 1}_{tag}")
+            y_cols.append(r.y[row, :, j])
+            u_header.append(f"u{j + 1}_{tag}")
+            u_cols.append(r.u[row, :, j])
+        times, values = task.per_output[j]
+        yx.plot(times, values, "o", color=color, mfc="none", ms=9, mew=1.5)
+    yx.plot([], [], "ko", mfc="none", ms=9, mew=1.5, label="critical points")
+    yx.set(xlabel="t (min)", ylabel="y(t, k)", title="(b) outputs: y1 top composition, y2 bottom")
+    ux.set(xlabel="t (min)", ylabel="u(t, k)", title="(c) inputs: u1 reflux, u2 steam")
+    _save_csv(out / "fig10_outputs.csv", y_header, y_cols)
+    _save_csv(out / "fig10_inputs.csv", u_header, u_cols)
+
+    p_header, p_cols = ["k"], [k]
+    for axis, name in ((dx, "IPILC-UR"), (fx, "IPILC-FR")):
+        for plant, e in wb.plants[name].items():
+            axis.semilogy(k, _positive(e), **_plant_look(plant))
+            p_header.append(f"{name[-2:].lower()}_{plant}")
+            p_cols.append(e)
+        axis.axhline(level, color="0.5", lw=0.8)
+        axis.set(
+            xlabel="batch k",
+            ylabel="E_p(k)",
+            title=f"({'de'[axis is fx]}) {name} on the {len(wb.plants[name])} plants"
+            + " (lines as in d)" * (axis is fx),
+        )
+    _save_csv(out / "fig10_plants.csv", p_header, p_cols)
+    keys = list(wb.plants["IPILC-UR"])
+    x = np.arange(len(keys))
+    for name, marker in (("IPILC-UR", "o"), ("IPILC-FR", "s")):
+        wx.semilogy(x, [wb.plants[name][p][-1] for p in keys], marker, color=STYLE[name]["color"])
+    wx.axhline(level, color="0.5", lw=0.8)
+    wx.set_xticks(x, keys, rotation=90, fontsize=8)
+    wx.set(ylabel=f"E_p({K})", title=f"(f) E_p({K}) per plant: UR o, FR squares")
+    handles = [Line2D([], [], **_plant_look("nominal"), label="nominal")]
+    handles += [Line2D([], [], color=c, lw=1.2, label=f"channel {ch}") for ch, c in WB_CHANNELS.items()]
+    handles += [
+        Line2D([], [], color="k", lw=1.2, ls=ls, label=f"dead time {ch}" if ch[0] in "+-" else f"gain {ch}")
+        for ch, ls in WB_CHANGES.items()
+    ]
+    dx.legend(handles=handles, fontsize=7, ncol=3, loc="lower left")
+    for a in (ax, yx, ux):
+        a.legend(fontsize=7)
+    for a in (ax, yx, ux, dx, fx, wx):
+        a.grid(True, alpha=0.3)
+    fig.suptitle(
+        f"Fig. 10: the Wood-Berry column (ipilc.wood_berry(), docs/mimo.md), 2 outputs and 2 inputs, T = {task.T}, "
+        f"r(.,1) {WB_INITIAL_REFERENCE}\n(d-f) on the column and with each dead time one sample longer or shorter, "
+        f"each gain 20 % higher or lower; grey: converged, E_p < {level:.2g} ({WB_CONVERGED:g} of sum y_r^2)"
     )
     return fig
 

@@ -1,4 +1,4 @@
-"""`ipilc reproduce`: the paper's six figures and Figs. 8 and 9 with their CSV data, and the printed
+"""`ipilc reproduce`: the paper's six figures and Figs. 7-10 with their CSV data, and the printed
 table, from one run."""
 
 import contextlib
@@ -53,7 +53,7 @@ def csv(path):
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-FIGURES = (1, 2, 3, 4, 5, 6, 7, 8, 9)
+FIGURES = (1, 2, 3, 4, 5, 6, 7, 8, 9, 10)
 
 
 @pytest.mark.slow
@@ -69,6 +69,7 @@ def test_writes_the_figures_with_data(run):
     assert sorted(p.name for p in out.iterdir()) == sorted(
         [f"fig{n}.{e}" for n in FIGURES for e in ("png", "csv")]
         + ["fig8_heat.csv", "fig7_inputs.csv", "fig7_bounds.csv", "fig7_windup.csv"]
+        + ["fig10_outputs.csv", "fig10_inputs.csv", "fig10_plants.csv"]
     )
 
 
@@ -281,6 +282,116 @@ def test_fig7_needed_amplitude_is_where_the_points_come_within_reach():
         x = qpsolvers.solve_ls(sp.csc_matrix(Gp), case.task.values, G, h, solver="clarabel")
         best[f] = float(np.sum((Gp @ x - case.task.values) ** 2))
     assert best[0.99] > 1e-3 and best[1.01] < 1e-8
+
+
+def docs_number(x):
+    """A number as docs/mimo.md writes it: 2 significant digits, e-2 for e-02."""
+    return f"{x:.1e}".replace("e-0", "e-").replace("e+0", "e").replace("e+", "e")
+
+
+def test_fig10_plants_are_those_of_docs_mimo():
+    """The 17 plants of docs/mimo.md's robustness study, named as there, each the column with the one
+    change its name says (the model of the case stays nominal)."""
+    import ipilc
+    from ipilc import reproduce
+
+    plants = reproduce.wood_berry_plants()
+    assert list(plants) == ["nominal"] + [f"d{c}{d}" for c in ("11", "12", "21", "22") for d in ("+1", "-1")] + [
+        f"K{c}x{g}" for c in ("11", "12", "21", "22") for g in ("1.2", "0.8")
+    ]
+    nominal = ipilc.wood_berry()
+    np.testing.assert_array_equal(plants["nominal"].b_blocks, nominal.plant.b_blocks)
+    delays = np.array([[1, 3], [7, 3]])
+    np.testing.assert_array_equal(nominal.plant.delays, delays)
+
+    def gain(p):  # steady-state gain per channel: sum(b) / (1 + sum(a)) of its (diagonal-A) row
+        return p.b_blocks.sum(axis=0) / (1.0 + p.a_blocks.sum(axis=0).diagonal())[:, None]
+
+    for name, plant in plants.items():
+        d, g = delays.copy(), np.ones((2, 2))
+        if name[0] == "d":
+            d[int(name[1]) - 1, int(name[2]) - 1] += int(name[3:])
+        elif name[0] == "K":
+            g[int(name[1]) - 1, int(name[2]) - 1] = float(name[4:])
+        np.testing.assert_array_equal(plant.delays, d, err_msg=name)
+        np.testing.assert_allclose(gain(plant), g * gain(nominal.plant), rtol=1e-12, err_msg=name)
+
+
+@pytest.mark.slow
+def test_fig10_is_the_wood_berry_case_run_directly(run):
+    """(a-c): the CSVs are IPILC.run and the lifted baselines on ipilc.wood_berry(), to the last bit; UR
+    and FR converge on the column, UR to the E_p docs/mimo.md quotes, and meets the points."""
+    import ipilc
+    from ipilc import baselines
+
+    _, out, text, _ = run
+    case = ipilc.wood_berry()
+    ctl = ipilc.IPILC(case.model, **case.tuning)
+    K = 50
+    direct = {
+        "ipilc_ur": ctl.run(case.task, K, plant=case.plant, reference="updating", lambda0=case.lambda0),
+        "ipilc_fr": ctl.run(case.task, K, plant=case.plant, reference="fixed"),
+        "gradient_p2p": baselines.GradientP2P(case.model).run(case.task, K, plant=case.plant),
+        "norm_optimal_p2p": baselines.NormOptimalP2P(case.model).run(case.task, K, plant=case.plant),
+    }
+    h, d = csv(out / "fig10.csv")
+    assert h == ["k", *direct] and d.shape == (K, 5)
+    np.testing.assert_array_equal(d[:, 0], np.arange(1, K + 1))
+    for name, r in direct.items():
+        np.testing.assert_array_equal(d[:, h.index(name)], r.errors, err_msg=name)
+    ur, fr = direct["ipilc_ur"], direct["ipilc_fr"]
+    hy, y = csv(out / "fig10_outputs.csv")
+    hu, u = csv(out / "fig10_inputs.csv")
+    assert y.shape == (61, 7) and u.shape == (60, 7)
+    for j in range(2):
+        for tag, r, row in (("k1", ur, 0), (f"ur_k{K}", ur, -1), (f"fr_k{K}", fr, -1)):
+            np.testing.assert_array_equal(y[:, hy.index(f"y{j + 1}_{tag}")], r.y[row, :, j])
+            np.testing.assert_array_equal(u[:, hu.index(f"u{j + 1}_{tag}")], r.u[row, :, j])
+        times, values = case.task.per_output[j]
+        np.testing.assert_allclose(y[times, hy.index(f"y{j + 1}_ur_k{K}")], values, atol=3e-9)
+    np.testing.assert_array_equal(ur.y[0], fr.y[0])  # batch 1 is one curve for both: the same r(.,1)
+    e = {name: d[:, h.index(name)] for name in direct}
+    mimo = " ".join((ROOT / "docs" / "mimo.md").read_text().split())
+    assert f"E_p(1) = {e['ipilc_ur'][0]:.3f} and E_p(50) = {docs_number(e['ipilc_ur'][-1])}" in mimo
+    assert e["ipilc_ur"][-1] < 1e-17 and np.all(np.diff(e["ipilc_ur"]) < 0)
+    assert e["ipilc_fr"][-1] < 6e-6 and np.all(np.diff(e["ipilc_fr"]) < 0)  # FR too (1e-6 of sum y_r^2), slower
+    assert e["ipilc_fr"][-1] > 1e6 * e["ipilc_ur"][-1]
+    assert e["gradient_p2p"][-1] > 0.05  # the gradient step 1 / ||G_p||^2 is slow on the column
+    ks = ", ".join(f"{e['ipilc_ur'][k - 1]:.3g}" for k in (1, 30, 50))
+    assert f"E_p at k = 1, 30, 50: IPILC-UR {ks};" in text
+
+
+@pytest.mark.slow
+def test_fig10_robustness_is_docs_mimo_study(run):
+    """(d-f): E_p(1) / E_p(50) of IPILC-UR on each of the 17 plants is docs/mimo.md's table (first order,
+    S = 1), and its summary row; UR converges on all 17. With FR the four plants whose diagonal dead time
+    is off end above their first batch (docs/mimo.md: the fixed reference diverges there)."""
+    _, out, text, _ = run
+    h, d = csv(out / "fig10_plants.csv")
+    assert d.shape == (50, 35) and h[0] == "k"
+    ur = {name[3:]: d[:, i] for i, name in enumerate(h) if name.startswith("ur_")}
+    fr = {name[3:]: d[:, i] for i, name in enumerate(h) if name.startswith("fr_")}
+    assert len(ur) == len(fr) == 17 and list(ur) == list(fr)
+    page = (ROOT / "docs" / "mimo.md").read_text()
+    for plant, e in ur.items():
+        row = next(line for line in page.splitlines() if line.startswith(f"| {plant} |"))
+        assert row.split(" | ")[3] == f"{docs_number(e[0])} / {docs_number(e[-1])}", plant
+    scale = 6.0  # sum y_r^2 of the task: three points at +1, three at -1
+    assert all(e[-1] < 1e-6 * scale and e.max() <= e[0] for e in ur.values())  # converged, never above E_p(1)
+    worst1 = max(ur, key=lambda p: ur[p][0])
+    worst = max(ur, key=lambda p: ur[p][-1])
+    nominal = ur["nominal"]
+    summary = (
+        f"| first order | 15 | 3 | 1 | {docs_number(nominal[0])} | {docs_number(nominal[-1])} | 17 | 0 | "
+        f"{docs_number(ur[worst1][0])} ({worst1}) | {docs_number(ur[worst][-1])} ({worst}) |"
+    )
+    assert summary in page
+    assert (worst, docs_number(ur[worst][-1])) == ("d11-1", "6.6e-9")
+    assert f"worst E_p(50) {ur[worst][-1]:.2g} ({worst})" in text
+    rising = {p for p, e in fr.items() if e[-1] > e[0]}
+    assert rising == {"d11+1", "d11-1", "d22+1", "d22-1"}
+    assert f"E_p(50) is {docs_number(fr['d22-1'][-1])} on d22-1" in " ".join(page.split())
+    assert sum(e[-1] < 1e-6 * scale for e in fr.values()) == 12  # the other 13 less d12+1 (2e-5, falling)
 
 
 @pytest.mark.slow
