@@ -86,9 +86,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--initial-reference", default="linear", choices=["smooth", "linear", "zero"])
     p.set_defaults(func=demo)
     p = sub.add_parser(
-        "reproduce", help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; Fig. 9, the learning gain"
+        "reproduce",
+        help="the paper's section 4: Figs. 1-6 (PNG + CSV) and the table of E_p; beyond it Figs. 7-9, and Fig. 10, "
+        "the Wood-Berry column",
     )
-    p.add_argument("--out", type=writable_dir, default="out", help="directory for fig1..fig6 .png/.csv (default: out)")
+    p.add_argument("--out", type=writable_dir, default="out", help="directory for fig1..fig10 .png/.csv (default: out)")
     p.set_defaults(func=reproduce)
     p = sub.add_parser("bench", help="step time (C++), run time vs the oracle, cost against T vs lifted methods")
     p.add_argument("--json", metavar="FILE", help="write the results as JSON")

@@ -359,6 +359,14 @@ def test_fig10_is_the_wood_berry_case_run_directly(run):
     assert e["gradient_p2p"][-1] > 0.05  # the gradient step 1 / ||G_p||^2 is slow on the column
     ks = ", ".join(f"{e['ipilc_ur'][k - 1]:.3g}" for k in (1, 30, 50))
     assert f"E_p at k = 1, 30, 50: IPILC-UR {ks};" in text
+    page = (ROOT / "docs" / "reproduction.md").read_text()  # its table and what it says of (b)
+    for name, label in zip(direct, ("IPILC-UR", "IPILC-FR", "gradient P2P", "norm-optimal P2P")):
+        assert f"| {label} | " + " | ".join(f"{e[name][k - 1]:.2e}" for k in (1, 30, 50)) + " |" in page
+    assert "FR holds both outputs within 1e-3 of r(.,1). UR's outputs differ from r(.,1) by up to 0.14" in " ".join(
+        page.split()
+    )
+    r1 = fr.reference[0]
+    assert np.abs(fr.y[-1, 20:] - r1[20:]).max() < 1e-3 and f"{np.abs(ur.y[-1, 20:] - r1[20:]).max():.2f}" == "0.14"
 
 
 @pytest.mark.slow
