@@ -7,6 +7,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from ._checks import (
@@ -793,7 +794,7 @@ class Online:
         finally:
             self._lock.release()
 
-    def step(self, y):
+    def step(self, y: float | npt.ArrayLike) -> float | np.ndarray:
         """One sample: the measured ``y(t, k)`` in, the input ``u(t, k)`` of eq. (23) out.
 
         Parameters
@@ -819,11 +820,12 @@ class Online:
         y = self._sample("y", y, self._ctl.model.ny)
         self._enter("step()")
         try:
-            return self._c.step(y)  # RuntimeError outside t = 0..T-1 of an open batch
+            c = self._c  # RuntimeError outside t = 0..T-1 of an open batch
+            return c.step(y) if isinstance(c, _core.OnlineMimo) else c.step(float(y))
         finally:
             self._lock.release()
 
-    def _sample(self, name: str, x, size: int):
+    def _sample(self, name: str, x, size: int) -> float | np.ndarray:
         """One sample of the outputs or inputs: a real number (SISO) or `size` of them."""
         if self._siso:
             return number(name, x)
@@ -833,7 +835,7 @@ class Online:
             raise ValueError(f"{name} must have {size} values, one per {what}, got shape {v.shape}")
         return np.ascontiguousarray(v)
 
-    def applied(self, u) -> None:
+    def applied(self, u: float | npt.ArrayLike) -> None:
         """Report the input the actuator really applied at the last step (saturated, rate-limited,
         overridden by hand), so that the controller learns from it and not from its command
         (anti-windup): the next steps and the next batch use it as ``u(t, k)``.
@@ -855,13 +857,14 @@ class Online:
         u = self._sample("u", u, self._ctl.model.nu)
         self._enter("applied()")
         try:
-            self._c.applied(u)  # RuntimeError before a step of an open batch; ValueError if not finite
+            c = self._c  # RuntimeError before a step of an open batch; ValueError if not finite
+            c.applied(u) if isinstance(c, _core.OnlineMimo) else c.applied(float(u))
         except ValueError as e:
             raise ValueError(f"{e}; got u = {u!r}") from None
         finally:
             self._lock.release()
 
-    def end_batch(self, y) -> float:
+    def end_batch(self, y: float | npt.ArrayLike) -> float:
         """The last measurement ``y(T, k)`` in; E_p of the batch (eq. 25) out.
 
         Parameters
@@ -884,7 +887,8 @@ class Online:
         y = self._sample("y", y, self._ctl.model.ny)  # before anything changes: a bad value loses nothing
         self._enter("end_batch()")
         try:
-            ep = self._c.end_batch(y)  # RuntimeError before all T steps of an open batch
+            c = self._c  # RuntimeError before all T steps of an open batch
+            ep = c.end_batch(y) if isinstance(c, _core.OnlineMimo) else c.end_batch(float(y))
             self.iteration += 1
             verdict = self._c.verdict
             growing = verdict in (_core.Status.diverging, _core.Status.rising)
