@@ -314,9 +314,10 @@ def check_fixed_lambda0(reference: str, lambda0) -> None:
         )
 
 
-def check_initial_reference(initial_reference, task: PointToPoint):
+def check_initial_reference(initial_reference, task: PointToPoint, model: Carima):
     """The one rule on an initial reference r(.,1): a name of INITIAL_REFERENCES (returned as it is),
-    or T+1 finite values within the signal bound (returned as a float array)."""
+    or one batch of finite values within the signal bound, samples_shape(model, task) (returned as a
+    float array)."""
     if isinstance(initial_reference, str):
         if initial_reference not in INITIAL_REFERENCES:
             raise ValueError(
@@ -324,7 +325,7 @@ def check_initial_reference(initial_reference, task: PointToPoint):
                 f"got {initial_reference!r}"
             )
         return initial_reference
-    r = array_shape("initial_reference", initial_reference, samples_shape(task))
+    r = array_shape("initial_reference", initial_reference, samples_shape(model, task))
     core_range(_core.Status.reference, "initial_reference", r, task.s)
     return r
 
@@ -338,9 +339,10 @@ def require_siso(model: Carima, what: str) -> None:
         )
 
 
-def samples_shape(task: PointToPoint) -> tuple:
-    """The shape of one batch of outputs or references: (T+1,), or (T+1, ny) with ny outputs."""
-    return (task.T + 1,) if task.ny == 1 else (task.T + 1, task.ny)
+def samples_shape(model: Carima, task: PointToPoint) -> tuple:
+    """The shape of one batch of outputs or references: (T+1,) for a SISO model, (T+1, ny) for a
+    multivariable one (one output too: a 1 x nu model's are (T+1, 1))."""
+    return (task.T + 1,) if model.is_siso else (task.T + 1, model.ny)
 
 
 def check_rates(lambda0, ny: int, per_output: bool) -> float | np.ndarray:
@@ -372,7 +374,7 @@ def check_run(
     # FR: lambda = 0 in eq. (7)
     lam = check_rates(lambda0, model.ny, not model.is_siso) if reference == "updating" else 0.0
     check_fixed_lambda0(reference, lambda0)
-    initial_reference = check_initial_reference(initial_reference, task)
+    initial_reference = check_initial_reference(initial_reference, task, model)
     if not model.is_siso:
         return iterations, lam, initial_reference, plant, w
     delay = model.delay

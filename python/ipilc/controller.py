@@ -25,7 +25,6 @@ from ._checks import (
     check_signal,
     check_start,
     core,
-    core_range,
     integer,
     kept_iterations,
     number,
@@ -302,18 +301,15 @@ class IPILC:
         if not self.model.is_siso:  # (T+1, ny): each output through its own points (docs/mimo.md)
             timed(self.model, task)
             ny = self.model.ny
-            if isinstance(initial_reference, str):
-                check_initial_reference(initial_reference, task)
+            r = check_initial_reference(initial_reference, task, self.model)
+            if isinstance(r, str):
                 y0 = None if start is None or np.ndim(start) == 0 and start == 0 else array_shape("start", start, (ny,))
-                flat = _core.initial_reference_mimo(initial_reference, task._as_core(), y0)
-                return flat.reshape(task.T + 1, ny)
-            r = array_shape("initial_reference", initial_reference, (task.T + 1, ny))
-            core_range(_core.Status.reference, "initial_reference", r, task.s)
+                return _core.initial_reference_mimo(r, task._as_core(), y0).reshape(task.T + 1, ny)
             r = r.copy()
             for j, (t, v) in enumerate(task.per_output):
                 r[t, j] = v
             return r
-        r = check_initial_reference(initial_reference, task)
+        r = check_initial_reference(initial_reference, task, self.model)
         if isinstance(r, str):
             return _core.initial_reference(r, task.times, task.values, task.T, number("start", start))
         r = r.copy()
@@ -431,21 +427,23 @@ class IPILC:
         >>> more.k.tolist()
         [31, 32, 33, 34, 35]
         """
-        if not self.model.is_siso:
-            return self._run_mimo(
-                task, iterations, reference, lambda0, initial_reference, plant, disturbance, noise, initial_batch,
-                state, keep, dtype, adapt, divergence, on_divergence, actuator, supervisor,
-            )  # fmt: skip
         iterations, lam, _, plant, w = check_run(
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
         )
-        noise = check_signal("noise", noise, (iterations, task.T + 1), _core.Status.noise, task.s)
+        siso = self.model.is_siso
+        if not siso:  # (docs/mimo.md: what is SISO only so far)
+            for name, given in (("adapt", adapt), ("actuator", actuator)):
+                if given is not None:
+                    raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
+        samples = (iterations, task.T + 1) if siso else (iterations, task.T + 1, self.model.ny)
+        noise = check_signal("noise", noise, samples, _core.Status.noise, task.s)
         start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
         if np.dtype(dtype) not in (np.float64, np.float32):
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
         itemsize = np.dtype(dtype).itemsize
-        check_memory(task, iterations, kept * (2 if noise is not None else 1), itemsize, self, adapt is not None)
+        if siso:
+            check_memory(task, iterations, kept * (2 if noise is not None else 1), itemsize, self, adapt is not None)
         check_adapt(adapt)
         divergence = check_divergence(divergence, on_divergence)
         sup = check_supervisor(supervisor)
@@ -453,25 +451,43 @@ class IPILC:
         stop = on_divergence == "stop"
         # float32: the core casts its double inputs and checks every value again (what is finite in
         # double may not be in float); with stop, it returns the batches up to the diverging one.
-        out = _core.run(
-            self.model._as_core(),
-            self._tuning(),
-            task._as_core(),
-            sup._settings(settings(reference, lam, divergence)),
-            initial_reference=start.reference,
+        common = dict(
+            initial_reference=np.ravel(start.reference),
             iterations=iterations,
             keep=kept,
             plant=plant._as_core(),
-            disturbance=w,
-            noise=noise,
-            u0=start.u0,
-            y0=start.y0,
-            constraints=self._bounds(task),
-            actuator=None if actuator is None else actuator._as_core(),
-            adapt=None if adapt is None else adapt._as_core(),
             stop=stop,
             float32=np.dtype(dtype) == np.float32,
         )
+        if siso:
+            out = _core.run(
+                self.model._as_core(),
+                self._tuning(),
+                task._as_core(),
+                sup._settings(settings(reference, lam, divergence)),
+                disturbance=w,
+                noise=noise,
+                u0=start.u0,
+                y0=start.y0,
+                constraints=self._bounds(task),
+                actuator=None if actuator is None else actuator._as_core(),
+                adapt=None if adapt is None else adapt._as_core(),
+                **common,
+            )
+        else:  # the arrays flat and time-major to the core, (K, T+1, ny) and (K, T, nu) back
+            scalar = np.ndim(lam) == 0
+            out = _core.run_mimo(
+                self.model._as_core(),
+                self._tuning(),
+                task._as_core(),
+                sup._settings(settings(reference, float(lam) if scalar else DEFAULTS["lambda0"], divergence)),
+                disturbance=None if w is None else w.reshape(iterations, -1),
+                noise=None if noise is None else noise.reshape(iterations, -1),
+                u0=None if start.u0 is None else np.ravel(start.u0),
+                y0=None if start.y0 is None else np.ravel(start.y0),
+                lambda0s=None if scalar else np.asarray(lam, dtype=float),
+                **common,
+            )
         diverged = int(out["diverged_at"]) or None
         stalled = _first(out["verdicts"], _core.Status.stalled)
         if diverged is not None and stop:  # the batches after it were not run
@@ -483,7 +499,7 @@ class IPILC:
                 warn_verdict(verdict, start.iteration + k, ep, out["level"], divergence, sup, stacklevel=3)
         end = (
             None
-            if adapt is not None
+            if adapt is not None or not siso  # (a multivariable State: SISO only so far)
             else State.of(  # the batch memory: the last kept rows
                 self,
                 task,
@@ -516,73 +532,8 @@ class IPILC:
             adaptation=adaptation,
             diverged_at=None if diverged is None else start.iteration + diverged,
             stalled_at=None if stalled is None else start.iteration + stalled,
-            relaxed=out["relaxed"],
+            relaxed=out.get("relaxed", np.zeros(len(out["errors"]), dtype=np.int64)),
             u_commanded=commanded,
-        )
-
-    def _run_mimo(
-        self, task, iterations, reference, lambda0, initial_reference, plant, disturbance, noise, initial_batch,
-        state, keep, dtype, adapt, divergence, on_divergence, actuator, supervisor,
-    ) -> Result:  # fmt: skip
-        """run() with ny outputs and nu inputs (docs/mimo.md): the same loop in the core, the arrays
-        with a channel axis; what is SISO only so far is refused by name."""
-        for name, given in (("adapt", adapt), ("actuator", actuator)):
-            if given is not None:
-                raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
-        iterations, lam, _, plant, _ = check_run(
-            self.model, task, iterations, reference, lambda0, None, plant, None, keep
-        )
-        ny, T = self.model.ny, task.T
-        w = check_signal("disturbance", disturbance, (iterations, T + 1, ny), _core.Status.disturbance, task.s)
-        noise = check_signal("noise", noise, (iterations, T + 1, ny), _core.Status.noise, task.s)
-        start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
-        u0, y0, r1 = start.u0, start.y0, start.reference
-        if np.dtype(dtype) not in (np.float64, np.float32):
-            raise ValueError(f"dtype must be float64 or float32, got {dtype}")
-        kept = iterations if keep == "all" else 1
-        divergence = check_divergence(divergence, on_divergence)
-        sup = check_supervisor(supervisor)
-        stop = on_divergence == "stop"
-        scalar = np.ndim(lam) == 0
-        flat = None if u0 is None or y0 is None else (np.ravel(u0), np.ravel(y0))
-        out = _core.run_mimo(
-            self.model._as_core(),
-            self._tuning(),
-            task._as_core(),
-            sup._settings(settings(reference, float(lam) if scalar else DEFAULTS["lambda0"], divergence)),
-            initial_reference=np.ravel(r1),
-            iterations=iterations,
-            keep=kept,
-            plant=plant._as_core(),
-            disturbance=None if w is None else w.reshape(iterations, -1),
-            noise=None if noise is None else noise.reshape(iterations, -1),
-            u0=None if flat is None else flat[0],
-            y0=None if flat is None else flat[1],
-            lambda0s=None if scalar else np.asarray(lam, dtype=float),
-            stop=stop,
-            float32=np.dtype(dtype) == np.float32,
-        )
-        diverged = int(out["diverged_at"]) or None
-        stalled = _first(out["verdicts"], _core.Status.stalled)
-        if diverged is not None and stop:
-            iterations = diverged
-        for k in (diverged, stalled):
-            if k is not None and on_divergence != "ignore":
-                verdict = _core.Status(int(out["verdicts"][k - 1]))
-                warn_verdict(verdict, k, out["errors"][k - 1], out["level"], divergence, sup, stacklevel=4)
-        return Result(
-            errors=out["errors"],
-            y=out.get("y_plant", out["y"]),
-            u=out["u"],
-            k=kept_iterations(iterations, keep),
-            task=timed(self.model, task),
-            reference=out["reference"],
-            faults=out["faults"],
-            y_measured=out["y"],
-            state=None,
-            diverged_at=diverged,
-            stalled_at=stalled,
-            relaxed=np.zeros(len(out["errors"]), dtype=np.int64),
         )
 
     def online(
