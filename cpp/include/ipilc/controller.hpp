@@ -259,6 +259,7 @@ class Controller {
     s_.dy.setZero(model.order_a() * outputs_);
     s_.v.setZero((model.order_b() - 1) * inputs_);
     moves_.resize(inputs_);
+    dys_.resize(outputs_);
     judged_ = false;
     level_ = level;
     window_ = settings.window;
@@ -297,7 +298,6 @@ class Controller {
     const Index h = NN < b.T - t ? NN : b.T - t;  // N_t = min(N, T - t)
     typename Sz::VecU own;                        // v(t,k), pushed once every input has it
     typename Sz::VecU& moves = moves_(own);       // (a dynamic nu: the room setup sized)
-    bool overflow = false;
     for (Index i = 0; i < q; ++i) {
       const Index col = (h - 1) * q + i;
       Scalar v = 0;
@@ -311,8 +311,11 @@ class Controller {
       const Scalar up = b.u[t * q + i];           // u_i(t,k-1)
       Scalar u = up + v;                          // eq. (9)
       const bool finite = std::abs(u) <= limit_;  // NaN compares false
-      if (!finite) {  // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
-        overflow = overflow || measured;
+      if (!finite) {     // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
+        if (measured) {  // one fault per input that overflowed
+          ++s_.counts.faults;
+          ++s_.counts.overflows;
+        }
         v = 0;
         u = up;
       }
@@ -323,10 +326,6 @@ class Controller {
       u_last_[i] = u;
       up_last_[i] = up;
       u_out[i] = u;
-    }
-    if (overflow) {  // one fault a sample, however many inputs overflowed
-      ++s_.counts.faults;
-      ++s_.counts.overflows;
     }
     push_front(s_.v, moves, q);
     t_ = t + 1;
@@ -394,7 +393,10 @@ class Controller {
   bool measure(Index t, const Scalar* y) {
     const Index p = outs();
     Batch<Scalar>& b = *s_.batch;
-    shift(s_.dy, p);  // dy(t) goes in front, output by output
+    // dy(t), pushed once every output has it: a local (stores into the history would alias the
+    // members), or for a dynamic ny the room setup sized.
+    typename Sz::VecY own;
+    typename Sz::VecY& dy = dys_(own);
     bool all = true;
     for (Index j = 0; j < p; ++j) {
       const bool critical = next_critical_ < task_.s && task_.times[next_critical_] == t &&
@@ -402,11 +404,11 @@ class Controller {
       if (critical) ++next_critical_;
       if (!(std::abs(y[j]) <= limit_)) {  // NaN compares false
         all = false;
-        s_.dy[j] = Scalar(0);
+        dy[j] = Scalar(0);
         if (critical) ep_ = std::numeric_limits<Scalar>::quiet_NaN();
         continue;
       }
-      s_.dy[j] = y[j] - b.y[t * p + j];
+      dy[j] = y[j] - b.y[t * p + j];
       b.y[t * p + j] = y[j];
       if (critical) {
         const Scalar e = task_.values[next_critical_ - 1] - y[j];  // y_r(t_i) - y(t_i,k), eq. (25)
@@ -416,6 +418,7 @@ class Controller {
         r += lambda_[j] * (r - y[j]);  // eq. (7), lambda(t) = lambda0 off the points (8)
       }
     }
+    push_front(s_.dy, dy, p);
     if (!all) ++s_.counts.faults;
     return all;
   }
@@ -434,7 +437,6 @@ class Controller {
   Status status_ = Status::not_ready;
   Index t_ = 0, next_critical_ = 0;
   typename Sz::VecU u_last_{}, up_last_{};  // the last step's u(t,k) and u(t,k-1): an applied input differs
-  SampleRoom<typename Sz::VecU> moves_;     // the step's v(t,k) when nu is dynamic (none when fixed)
   LimiterT limiter_;
   Scalar ep_ = 0;
   // The divergence guard: its factor (Settings::divergence), the level (sum y_r^2, or the first E_p if larger), whether
@@ -445,6 +447,10 @@ class Controller {
   Index window_ = Defaults::window, rises_ = 0, still_ = 0;
   Scalar growth_ = Scalar(Defaults::growth), floor_ = 0, move_ = 0, last_ep_ = 0, best_ = 0, ep_still_ = 0;
   bool judged_ = false, open_ = false;
+  // The step's v(t,k) and measure()'s dy(t) when nu, ny are dynamic; empty when fixed (beside the
+  // flags, in their padding).
+  SampleRoom<typename Sz::VecU> moves_;
+  SampleRoom<typename Sz::VecY> dys_;
   Status verdict_ = Status::ok;
 };
 
