@@ -71,31 +71,25 @@ struct MimoLoop {
   }
 };
 
-// The Wood-Berry named case in Scalar at its fixed sizes: the replayed step, ns per sample.
+// The Wood-Berry named case in Scalar at its fixed sizes (ipilc::WoodBerryLoop, set up on the
+// loop's batch memory): the replayed step, ns per sample.
 template <class Scalar>
 Timing wood_berry_step(Index K, int reps, double min_s, double& max_du) {
   using WB = ipilc::WoodBerry;
-  using Ctl = ipilc::Controller<Scalar, WB::n1, WB::m1, WB::N, WB::M, ipilc::NoLimiter, 2, 2>;
-  using Plant = ipilc::CarimaPlant<Scalar, WB::n, WB::m, 2, 2>;
-  MimoLoop<Ctl, Plant> loop(WB::T, 2, 2, K);
+  using Case = ipilc::WoodBerryLoop<Scalar>;
+  using Ctl = typename Case::Ctl;
+  MimoLoop<Ctl, typename Case::Plant> loop(WB::T, 2, 2, K);
   loop.y.assign(size_t(2 * (WB::T + 1)), Scalar(0));
   loop.u.assign(size_t(2 * WB::T), Scalar(0));
   loop.r.assign(size_t(2 * (WB::T + 1)), Scalar(0));
-  Scalar values[WB::s];
-  const auto task = ipilc::wood_berry_task<Scalar>(values);
-  ipilc::Batch<Scalar> b = loop.batch();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
+  Case wb;
+  Ctl& ctl = wb.ctl;
+  if (wb.setup(loop.batch()) != ipilc::Status::ok) std::abort();
   loop.r0 = loop.r;
-  typename Ctl::TuningT tuning;
-  tuning.Q = Scalar(WB::Q) * Ctl::TuningT::Sz::MatQ::Identity();
-  tuning.S = Scalar(WB::S) * Ctl::TuningT::Sz::MatS::Identity();
-  const auto model = ipilc::wood_berry_first_order<Scalar, WB::n1, WB::m1, 2, 2>();
-  Ctl ctl;
-  if (ctl.setup(model, tuning, task, loop.batch()) != ipilc::Status::ok) std::abort();
-  Plant plant(ipilc::wood_berry_model<Scalar, WB::n, WB::m, 2, 2>());
+  auto& plant = wb.plant;
   loop.record(ctl, plant);
   loop.restart();
-  if (ctl.setup(model, tuning, task, loop.batch()) != ipilc::Status::ok) std::abort();
+  if (wb.setup(loop.batch()) != ipilc::Status::ok) std::abort();
   max_du = loop.replay(ctl, true);
   return time_per_sample(
       [&] {
@@ -229,26 +223,15 @@ Timing wood_berry_straightforward(Index K, int reps, double min_s, double& max_d
                          {}};
   sf.Q *= WB::Q;
   // The recording: the library's closed loop (its outputs are what the straightforward form replays).
-  using Ctl = ipilc::Controller<double, WB::n1, WB::m1, WB::N, WB::M, ipilc::NoLimiter, 2, 2>;
-  using Plant = ipilc::CarimaPlant<double, WB::n, WB::m, 2, 2>;
-  MimoLoop<Ctl, Plant> loop(WB::T, 2, 2, K);
+  using Case = ipilc::WoodBerryLoop<double>;
+  MimoLoop<Case::Ctl, Case::Plant> loop(WB::T, 2, 2, K);
   loop.y.assign(size_t(2 * (WB::T + 1)), 0.0);
   loop.u.assign(size_t(2 * WB::T), 0.0);
   loop.r.assign(size_t(2 * (WB::T + 1)), 0.0);
-  double values[WB::s];
-  const auto task = ipilc::wood_berry_task<double>(values);
-  ipilc::Batch<double> b = loop.batch();
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, b.r);
+  Case wb;
+  if (wb.setup(loop.batch()) != ipilc::Status::ok) std::abort();
   loop.r0 = loop.r;
-  typename Ctl::TuningT tuning;
-  tuning.Q = WB::Q * Ctl::TuningT::Sz::MatQ::Identity();
-  tuning.S = WB::S * Ctl::TuningT::Sz::MatS::Identity();
-  Ctl ctl;
-  if (ctl.setup(ipilc::wood_berry_first_order<double, WB::n1, WB::m1, 2, 2>(), tuning, task, loop.batch()) !=
-      ipilc::Status::ok)
-    std::abort();
-  Plant plant(ipilc::wood_berry_model<double, WB::n, WB::m, 2, 2>());
-  loop.record(ctl, plant);
+  loop.record(wb.ctl, wb.plant);
   const auto replay = [&](bool compare) {
     sf.y.assign(size_t(2 * (WB::T + 1)), 0.0);
     sf.u.assign(size_t(2 * WB::T), 0.0);

@@ -1,6 +1,7 @@
 // The multivariable controller (docs/mimo.md): a decoupled 2x2 is two SISO controllers (to 1e-12),
 // the fixed-size Wood-Berry instantiation equals the dynamic one and converges, the step allocates
-// nothing (EIGEN_RUNTIME_NO_MALLOC), and the channel rules refuse what does not fit.
+// nothing (EIGEN_RUNTIME_NO_MALLOC), ipilc::WoodBerryLoop's batch is ipilc::run's, and the channel
+// rules refuse what does not fit.
 #include "no_malloc.hpp"  // first: before Eigen
 
 #include <cmath>
@@ -154,6 +155,29 @@ void wood_berry_fixed_equals_dynamic() {
   CHECK(fixed[K - 1] < 1e-6 * fixed[0]);  // and the loop learns them (the plant is the model)
 }
 
+// ipilc::WoodBerryLoop, the named case as firmware_sim, the Cortex-M4 image and ipilc_bench run it:
+// its batch() (the M4 image's loop, which times the step) gives ipilc::run's E_p bit for bit and
+// allocates nothing, and the loop learns.
+void wood_berry_loop() {
+  using Loop = ipilc::WoodBerryLoop<double>;
+  constexpr Index K = 20;
+  static Loop by_batch, by_run;  // static: 2 x 16 KB
+  CHECK(by_batch.setup(Loop::settings()) == ipilc::Status::ok);
+  CHECK(by_run.setup(Loop::settings()) == ipilc::Status::ok);
+  std::vector<double> e(K), e_run(K);
+  std::vector<Index> faults(K);
+  const int failures = eigen_assert_failures;
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (Index k = 0; k < K; ++k)
+    e[size_t(k)] = by_batch.batch([&](Index, const double* y, double* u) { by_batch.ctl.step(y, u); });
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(eigen_assert_failures == failures);
+  const ipilc::Record<double> rec{e_run.data(), faults.data(), nullptr, nullptr, nullptr, 0};
+  CHECK(by_run.run(K, rec) == ipilc::Status::ok);
+  CHECK(e == e_run);
+  CHECK(e[0] > 0.07 && e[K - 1] < 1e-6 * e[0]);  // 0.0775, then 8.6e-10: the model is first order per row
+}
+
 // The rules of the channels, in the core's words (Status).
 void channel_rules() {
   using WB = ipilc::WoodBerry;
@@ -278,6 +302,7 @@ void fixed_sizes_dynamic_channels() {
 int main() {
   decoupled_is_two_siso();
   wood_berry_fixed_equals_dynamic();
+  wood_berry_loop();
   channel_rules();
   partial_loss();
   fixed_sizes_dynamic_channels();

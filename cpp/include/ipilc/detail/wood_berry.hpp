@@ -1,5 +1,6 @@
 // The Wood-Berry distillation column (Wood & Berry 1973), the multivariable case (docs/mimo.md),
-// defined once: firmware_sim, the C++ tests and (through the bindings) pytest read it from here.
+// defined once: firmware_sim, the Cortex-M4 image, ipilc_bench, the C++ tests and (through the
+// bindings) pytest read it from here; WoodBerryLoop is its run at fixed sizes.
 // Minutes; y1 the top composition, y2 the bottom one; u1 the reflux, u2 the steam flow. Channel
 // G_ji = K e^{-theta s} / (tau s + 1), sampled at dt = 1 min with a zero-order hold and the dead
 // time an exact number of samples: K (1 - p) q^{-1-theta} / (1 - p q^{-1}), p = exp(-dt / tau).
@@ -7,7 +8,13 @@
 
 #include <cmath>
 
+#include "ipilc/batch.hpp"
+#include "ipilc/controller.hpp"
 #include "ipilc/model.hpp"
+#include "ipilc/plant.hpp"
+#include "ipilc/reference.hpp"
+#include "ipilc/run.hpp"
+#include "ipilc/settings.hpp"
 #include "ipilc/task.hpp"
 
 namespace ipilc {
@@ -94,5 +101,75 @@ Task<Scalar> wood_berry_task(Scalar* values) {
   for (int i = 0; i < WoodBerry::s; ++i) values[i] = Scalar(WoodBerry::values[i]);
   return Task<Scalar>{WoodBerry::times, values, WoodBerry::s, WoodBerry::T, WoodBerry::outputs, 2};
 }
+
+// The named case run the one way, at fixed sizes in Scalar: the controller's model (first order per
+// row, n1 = 1, m1 = 8) against the exact column as the plant (n = 2, m = 9), Q = WB::Q I, S = WB::S I,
+// r(.,1) the smooth initial reference; the batch memory and the targets are members. No heap, no
+// exceptions, no iostream: firmware_sim, the Cortex-M4 image and ipilc_bench use it. The controller
+// views this object's memory, so it is neither copied nor moved.
+template <class Scalar>
+class WoodBerryLoop {
+ public:
+  using WB = WoodBerry;
+  static constexpr int ny = 2, nu = 2, T = WB::T;
+  using Ctl = Controller<Scalar, WB::n1, WB::m1, WB::N, WB::M, NoLimiter, ny, nu>;
+  using Plant = CarimaPlant<Scalar, WB::n, WB::m, ny, nu>;
+
+  Ctl ctl;      // not ready until setup() returns ok
+  Plant plant;  // the exact column, at rest
+
+  WoodBerryLoop() : plant(wood_berry_model<Scalar, WB::n, WB::m, ny, nu>()) {}
+  WoodBerryLoop(const WoodBerryLoop&) = delete;
+  WoodBerryLoop& operator=(const WoodBerryLoop&) = delete;
+
+  static typename Ctl::Model model() { return wood_berry_first_order<Scalar, WB::n1, WB::m1, ny, nu>(); }
+  static typename Ctl::TuningT tuning() {
+    typename Ctl::TuningT tuning;
+    tuning.Q = Scalar(WB::Q) * Ctl::TuningT::Sz::MatQ::Identity();
+    tuning.S = Scalar(WB::S) * Ctl::TuningT::Sz::MatS::Identity();
+    return tuning;
+  }
+  // The named case's settings: the paper's defaults with WB::lambda0.
+  static Settings<Scalar> settings() {
+    Settings<Scalar> s;
+    s.lambda0 = Scalar(WB::lambda0);
+    return s;
+  }
+  // This object's batch memory: y(0..T), u(0..T-1), r(0..T), two values each, time-major.
+  Batch<Scalar> batch_memory() { return Batch<Scalar>(y_, u_, r_, T, Channels{ny, nu}); }
+
+  // r(.,1) into batch.r, then Controller::setup (which zeros y and u: iteration 0 at rest) on that
+  // memory (T samples, 2 outputs, 2 inputs; by default this object's own).
+  Status setup(const Settings<Scalar>& settings = {}) { return setup(batch_memory(), settings); }
+  Status setup(Batch<Scalar> batch, const Settings<Scalar>& settings = {}) {
+    const Task<Scalar> task = wood_berry_task<Scalar>(values_);  // viewed by the controller
+    initial_reference(InitialReference::smooth, task, batch.r);
+    return ctl.setup(model(), tuning(), task, batch, settings);
+  }
+
+  // Batches k = 1..iterations against the plant, recorded: ipilc::run.
+  Status run(Index iterations, const Record<Scalar>& record) { return ipilc::run(ctl, plant, iterations, record); }
+
+  // One batch against the plant from rest: begin_batch, then for t = 0..T-1 the plant's outputs y
+  // and step(t, y, u), which must make the controller's step (ctl.step(y, u); a firmware may time
+  // it), u into the plant; end_batch on y(T). Returns E_p of the batch. The same arithmetic as run().
+  template <class Step>
+  Scalar batch(Step&& step) {
+    Scalar y[ny], u[nu];
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, y);
+      step(t, static_cast<const Scalar*>(y), u);
+      plant.input(u);
+    }
+    plant.output(nullptr, y);
+    return ctl.end_batch(y);
+  }
+
+ private:
+  Scalar values_[WB::s];
+  Scalar y_[(T + 1) * ny] = {}, u_[T * nu] = {}, r_[(T + 1) * ny] = {};
+};
 
 }  // namespace ipilc
