@@ -23,7 +23,7 @@ LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc
            -Wl,-Map=$@.map $(addprefix -Wl$(comma)--wrap=,$(WRAP))
 
 .PHONY: all
-all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf
+all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf
 
 $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/main.o $(BUILD)/startup.o
@@ -46,11 +46,18 @@ $(BUILD)/constrained.elf: $(BUILD)/constrained.o $(BUILD)/startup.o $(HERE)/link
 $(BUILD)/constrained.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_CONSTRAINED -c -o $@ $<
 
+# The Wood-Berry column, 2 outputs and 2 inputs (main.cpp, IPILC_M4_WOOD_BERRY): the multivariable step.
+$(BUILD)/wood-berry.elf: $(BUILD)/wood-berry.o $(BUILD)/startup.o $(HERE)/link.ld
+	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/wood-berry.o $(BUILD)/startup.o
+
+$(BUILD)/wood-berry.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DIPILC_M4_WOOD_BERRY -c -o $@ $<
+
 $(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
-size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf
+size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf
 	$(SIZE) $^
 
 $(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)

@@ -1,9 +1,11 @@
 // firmware_sim for a Cortex-M4F (QEMU mps2-an386): the paper's case 2 ("stable") with the updating
 // reference, 30 iterations, in single precision, batch storage in static arrays, no heap (and, with
 // IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant; with IPILC_M4_CONSTRAINED, the same case
-// with actuator limits that bind, solved by the core's sample QP).
-// Prints `k E_p` lines like the host `firmware_sim --case stable --float`, then `# ` lines with the
-// heap count, the stack high-water mark and SysTick counts (instructions under `qemu -icount`).
+// with actuator limits that bind, solved by the core's sample QP; with IPILC_M4_WOOD_BERRY, the
+// multivariable Wood-Berry column, 2 outputs and 2 inputs).
+// Prints `k E_p` lines like the host `firmware_sim --case stable --float` (`--case wood-berry
+// --float`), then `# ` lines with the heap count, the stack high-water mark and SysTick counts
+// (instructions under `qemu -icount`).
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +16,9 @@
 
 #include "ipilc.hpp"
 #include "ipilc/detail/paper_cases.hpp"
+#ifdef IPILC_M4_WOOD_BERRY
+#include "ipilc/detail/wood_berry.hpp"
+#endif
 
 extern "C" void initialise_monitor_handles(void);
 
@@ -39,7 +44,15 @@ constexpr bool constrained = true;
 #else
 constexpr bool constrained = false;
 #endif
-static_assert(!(adaptive && constrained), "one image at a time");
+// -DIPILC_M4_WOOD_BERRY: the named multivariable case (detail/wood_berry.hpp) as the core runs it,
+// ipilc::WoodBerryLoop<float>: Controller<float, 1, 8, 15, 3, NoLimiter, 2, 2> (one time constant
+// per output row) against the exact column CarimaPlant<float, 2, 9, 2, 2>, T = 60, 6 critical points.
+#ifdef IPILC_M4_WOOD_BERRY
+constexpr bool wood_berry = true;
+#else
+constexpr bool wood_berry = false;
+#endif
+static_assert(int(baseline) + int(adaptive) + int(constrained) + int(wood_berry) <= 1, "one image at a time");
 
 // ---- Heap counter: every allocation entry point of newlib and libstdc++ (-Wl,--wrap=...) -------
 extern "C" {
@@ -132,6 +145,7 @@ std::uint32_t stack_used(const std::uint32_t* sp_at_paint) {  // bytes below sp_
                                     reinterpret_cast<std::uintptr_t>(p));
 }
 
+#ifndef IPILC_M4_WOOD_BERRY
 // ---- The paper's case 2, read from ipilc::paper_cases and converted to float -------------------
 const ipilc::PaperCase& stable_case() {
   for (const ipilc::PaperCase& c : ipilc::paper_cases)
@@ -220,6 +234,23 @@ __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
   ctl.emplace();
   return start(*ctl, model, ipilc::tuning_of<float, N, M>(pc), task, batch, float(pc.lambda0));
 }
+#else
+// ---- The Wood-Berry column: controller, plant, batch memory and targets in one static object ----
+using Loop = ipilc::WoodBerryLoop<float>;
+constexpr int T = Loop::T, K = 30;
+float errors[K];
+std::optional<Loop> loop;  // constructed in place: no heap
+
+// The step, kept out of line so that it can be timed and its frame read from -fstack-usage
+// (Loop::batch makes begin_batch and end_batch).
+__attribute__((noinline)) void ctl_step(const float* y, float* u) { loop->ctl.step(y, u); }
+
+// The one setup (the plant's model, checks, gains) once, at start-up; the named case's settings.
+__attribute__((noinline)) ipilc::Status setup() {
+  loop.emplace();
+  return loop->setup(Loop::settings());
+}
+#endif
 
 // Overhead of one ticks()..ticks() pair with nothing between, and SysTick ticks per instruction
 // from a loop of known length (2 instructions per pass: subs, bne).
@@ -252,10 +283,16 @@ int main() {
   std::free(probe);
   const std::uint32_t heap_probe = heap_calls - h0;
 
+#ifndef IPILC_M4_WOOD_BERRY
   const ipilc::PaperCase& pc = stable_case();
+#endif
   std::uint32_t* sp = paint_stack();
   const std::uint32_t heap_setup0 = heap_calls;
+#ifndef IPILC_M4_WOOD_BERRY
   const ipilc::Status st = baseline ? ipilc::Status::ok : setup(pc);
+#else
+  const ipilc::Status st = setup();
+#endif
   const std::uint32_t heap_setup = heap_calls - heap_setup0;
   const std::uint32_t stack_setup = stack_used(sp);
   if (st != ipilc::Status::ok) {
@@ -274,6 +311,40 @@ int main() {
   // The inputs applied (what the plant got): their range and largest rate, u(-1,k) = 0.
   float u_min_seen = 0.0f, u_max_seen = 0.0f, rate_max_seen = 0.0f;
   const std::uint32_t heap_batches0 = heap_calls;
+#ifdef IPILC_M4_WOOD_BERRY
+  // The inputs' range over both channels, the largest rate of either.
+  for (int k = 0; k < K; ++k) {
+    std::uint32_t batch_ticks = 0;
+    float u_last[Loop::nu] = {};
+    errors[k] = loop->batch([&](ipilc::Index t, const float* y, float* u) {
+      const std::uint32_t a = ticks();
+      ctl_step(y, u);
+      const std::uint32_t d = elapsed(a, ticks()) - overhead;
+      step_ticks += d;
+      batch_ticks += d;
+      if (d > step_max) {
+        step_max = d;
+        worst_k = std::uint32_t(k + 1);
+        worst_t = std::uint32_t(t);
+      }
+      step_min = d < step_min ? d : step_min;
+      ++steps;
+      for (int i = 0; i < Loop::nu; ++i) {
+        u_min_seen = u[i] < u_min_seen ? u[i] : u_min_seen;
+        u_max_seen = u[i] > u_max_seen ? u[i] : u_max_seen;
+        const float rate = u[i] > u_last[i] ? u[i] - u_last[i] : u_last[i] - u[i];
+        rate_max_seen = rate > rate_max_seen ? rate : rate_max_seen;
+        u_last[i] = u[i];
+      }
+    });
+    faults += static_cast<std::uint32_t>(loop->ctl.faults());
+    relaxed += static_cast<std::uint32_t>(loop->ctl.relaxed());
+    if (batch_ticks > batch_worst_ticks) {
+      batch_worst_ticks = batch_ticks;
+      batch_worst_k = std::uint32_t(k + 1);
+    }
+  }
+#else
   if constexpr (!baseline) {
     for (int k = 0; k < K; ++k) {
       ctl_begin();
@@ -310,6 +381,7 @@ int main() {
       }
     }
   }
+#endif
   const std::uint32_t heap_batches = heap_calls - heap_batches0;
   const std::uint32_t stack_batches = stack_used(sp);
   const std::uint32_t loop_passes = 10000;
@@ -337,10 +409,14 @@ int main() {
   }
   std::printf("# inputs: min %.9g, max %.9g, max rate %.9g; relaxed %lu\n", double(u_min_seen), double(u_max_seen),
               double(rate_max_seen), static_cast<unsigned long>(relaxed));
+#ifndef IPILC_M4_WOOD_BERRY
   if (!baseline) print_adaptation(*ctl);
+#endif
   bool within = true;  // the constrained image: amplitude exactly, rate up to the QP's rounding allowance
+#ifndef IPILC_M4_WOOD_BERRY
   if constexpr (constrained)
     within = u_min_seen >= u_lo && u_max_seen <= u_hi && rate_max_seen <= du_hi * (1.0f + 64.0f * __FLT_EPSILON__);
+#endif
   const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0 && within;
   std::printf("# %s\n", ok ? "ok" : "FAILED");
   return ok ? 0 : 1;

@@ -6,7 +6,9 @@
 # that of the firmware (0: ok), 124 if QEMU was stopped by the time limit, 77 if a tool is missing.
 # Environment: IPILC_M4_BUILD (build directory), IPILC_M4_TIMEOUT (seconds, default 120),
 # IPILC_PYTHON (the Python whose site-packages may hold cmeel-eigen), IPILC_M4_IMAGE (ipilc-m4,
-# the default, baseline, adaptive, or constrained: case 2 with actuator limits, the sample QP).
+# the default, baseline, adaptive, constrained: case 2 with actuator limits, the sample QP, or
+# wood-berry: the multivariable Wood-Berry column, 2 outputs and 2 inputs, like `firmware_sim
+# --case wood-berry --float`).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
