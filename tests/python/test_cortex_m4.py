@@ -1,4 +1,5 @@
-"""The Cortex-M4F firmware_sim (firmware_sim/cortex-m4) on QEMU's mps2-an386: case 2 with UR in float.
+"""The Cortex-M4F firmware_sim (firmware_sim/cortex-m4) on QEMU's mps2-an386: case 2 with UR in float
+(plain, adaptive, constrained) and the Wood-Berry column.
 
 Its E_p must match the host float builds, it must not touch the heap during the batches, and its
 stack, instruction count and size must stay within a microcontroller's budget.
@@ -10,6 +11,16 @@ sums dot products in SIMD order), each rounding of an output of size max|y_r| be
 eps * max|y_r| / 2; the learning loop contracts, so these differences do not grow with k. Measured:
 at most 2.0 eps max|y_r| between the M4 and the host float32 core, 1.1 against double. The test
 allows 8 eps max|y_r| (8.6e-6 in output units, against sqrt(E_p(1)) = 0.11).
+
+The Wood-Berry image (the multivariable column, 2 x 2, ipilc::WoodBerryLoop<float>) rounds more:
+its rows have two slow poles each (0.94 to 0.95 a sample), which carry a rounding forward for tens
+of samples, and gains up to 19.4. The same triangle inequality, through the double run: two float
+runs differ by at most the sum of their distances from double. Measured, on sqrt(E_p) over 30
+batches with max|y_r| = 1: the M4 11.2 eps from double, the host firmware_sim --float 10.5, the
+Python float32 core 13.4; between float builds 13.7 (M4 against firmware_sim), 19.1 (M4 against
+Python) and 15.9 (the two host builds against each other), so the M4 rounds no worse than the host
+builds do among themselves. The test allows 16 eps max|y_r| from double and 32 eps max|y_r| (two
+runs' 16, 3.8e-6 against sqrt(E_p(1)) = 0.28) between float builds.
 """
 
 import os
@@ -32,6 +43,12 @@ TOOLS = ("arm-none-eabi-g++", "arm-none-eabi-size", "qemu-system-arm", "make", "
 K = 30
 CASE = ipilc.paper_case("stable")
 TOL = 8 * np.finfo(np.float32).eps * np.abs(CASE.task.values).max()  # on sqrt(E_p), see above
+
+
+WB = ipilc.wood_berry()
+WB_REF = max(np.abs(v).max() for v in WB.task.values)  # max|y_r| over both outputs: 1
+WB_TOL = 32 * np.finfo(np.float32).eps * WB_REF  # between float builds, on sqrt(E_p), see above
+WB_TOL_DOUBLE = 16 * np.finfo(np.float32).eps * WB_REF  # a float build against double
 
 
 def run_image(build, image="ipilc-m4"):
@@ -92,9 +109,9 @@ def parse(text):
     }
 
 
-def assert_errors_close(actual, expected, what):
+def assert_errors_close(actual, expected, what, tol=TOL):
     diff = np.abs(np.sqrt(actual) - np.sqrt(np.asarray(expected, dtype=float)))
-    assert diff.max() <= TOL, f"{what}: max |sqrt(E_p) diff| {diff.max():.3g} at k={diff.argmax() + 1} > {TOL:.3g}"
+    assert diff.max() <= tol, f"{what}: max |sqrt(E_p) diff| {diff.max():.3g} at k={diff.argmax() + 1} > {tol:.3g}"
 
 
 def test_runs_thirty_iterations_and_learns(firmware):
@@ -327,3 +344,75 @@ def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     assert 0 < flash_c - flash <= 24 * 1024
     assert 0 < ram_c - ram <= 2048
     assert flash_c <= 1024 * 1024 and ram_c <= 192 * 1024
+
+
+@pytest.fixture(scope="module")
+def wood_berry(firmware):
+    """The Wood-Berry image (built with the others by run.sh), run once: (parsed output, its text)."""
+    _, build = firmware
+    text = run_image(build, "wood-berry")
+    return parse(text), text
+
+
+def test_wood_berry_image_learns_without_heap(wood_berry):
+    """The multivariable column on the M4: 30 batches of 60 steps (2 outputs, 2 inputs each), no
+    heap in the set-up nor in the batches, no fault, and E_p down to float rounding."""
+    out, _ = wood_berry
+    assert out["last"] == "# ok" and out["faults"] == 0
+    np.testing.assert_array_equal(out["k"], np.arange(1, K + 1))
+    probe, setup, batches = out["heap"]
+    assert probe >= 1 and setup == 0 and batches == 0
+    e = out["errors"]
+    assert 0.07 < e[0] < 0.085  # 0.0774821 in double
+    assert np.sqrt(e[-1]) <= WB_TOL  # down to float rounding (double: sqrt(E_p(30)) = 1.2e-6)
+
+
+def test_wood_berry_image_matches_host_float_and_double(wood_berry, fwsim):
+    """E_p against firmware_sim --case wood-berry --float (the same ipilc::WoodBerryLoop on the host)
+    and ipilc.IPILC.run(..., dtype=float32) within WB_TOL, against both in double within
+    WB_TOL_DOUBLE (the module's docstring)."""
+    out, _ = wood_berry
+    host = {}
+    for flag in ("--float", None):
+        proc = subprocess.run(
+            [fwsim, "--case", "wood-berry", *([flag] if flag else []), "--iterations", str(K)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=True,
+        )
+        host[flag] = errors_of(proc.stdout)
+        np.testing.assert_array_equal(host[flag][0], out["k"])
+    assert_errors_close(out["errors"], host["--float"][1], "Wood-Berry M4 vs host firmware_sim --float", WB_TOL)
+    assert_errors_close(out["errors"], host[None][1], "Wood-Berry M4 vs host firmware_sim", WB_TOL_DOUBLE)
+    ctl = ipilc.IPILC(WB.model, **WB.tuning)
+    for dtype, tol in ((np.float32, WB_TOL), (np.float64, WB_TOL_DOUBLE)):
+        res = ctl.run(WB.task, K, plant=WB.plant, lambda0=WB.lambda0, initial_reference="smooth", dtype=dtype)
+        assert_errors_close(out["errors"], res.errors, f"Wood-Berry M4 vs ipilc.IPILC {dtype.__name__}", tol)
+
+
+def test_wood_berry_image_stack_and_instructions(wood_berry):
+    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 034.1
+    instructions, 642 to 1 110; stack 140 bytes in the batches, 12 860 in the set-up (the 30 x 30 Q
+    and its check, Gains::compute)."""
+    out, _ = wood_berry
+    stack_setup, stack_batches = out["stack"]
+    assert 0 < stack_batches <= 512
+    assert 0 < stack_setup <= 16 * 1024  # within the image's 64 KB stack
+    total, steps, _, peak = out["step"]
+    assert steps == K * WB.task.T
+    mean = total / steps / 25.6
+    assert 200 < mean < 2500 and peak / 25.6 < 3000
+
+
+def test_flash_and_ram_of_the_wood_berry_image(firmware, wood_berry):
+    """Against the baseline image: measured +38 144 bytes of flash (.text + .rodata) and +8 088
+    bytes of RAM (.data + .bss: ipilc::WoodBerryLoop<float> is 7 960 bytes, its batch memory 1 456)."""
+    _, build = firmware
+    flash, ram = section_sizes(build / "wood-berry.elf")
+    flash0, ram0 = section_sizes(build / "baseline.elf")
+    T = WB.task.T
+    batch_memory = 4 * 2 * (3 * T + 2)  # y(0..T), u(0..T-1), r(0..T), 2 values each, in float
+    assert batch_memory <= ram - ram0 <= 12 * 1024
+    assert 0 < flash - flash0 <= 48 * 1024
+    assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407
