@@ -119,8 +119,6 @@ class WoodBerryLoop {
   Plant plant;  // the exact column, at rest
 
   WoodBerryLoop() : plant(wood_berry_model<Scalar, WB::n, WB::m, ny, nu>()) {}
-  WoodBerryLoop(const WoodBerryLoop&) = delete;
-  WoodBerryLoop& operator=(const WoodBerryLoop&) = delete;
 
   static typename Ctl::Model model() { return wood_berry_first_order<Scalar, WB::n1, WB::m1, ny, nu>(); }
   static typename Ctl::TuningT tuning() {
@@ -168,6 +166,8 @@ class WoodBerryLoop {
   }
 
  private:
+  WoodBerryLoop(const WoodBerryLoop&);  // not copied (nor moved): declared, never defined
+  WoodBerryLoop& operator=(const WoodBerryLoop&);
   Scalar values_[WB::s];
   Scalar y_[(T + 1) * ny] = {}, u_[T * nu] = {}, r_[(T + 1) * ny] = {};
 };
