@@ -392,8 +392,8 @@ def test_wood_berry_image_matches_host_float_and_double(wood_berry, fwsim):
 
 
 def test_wood_berry_image_stack_and_instructions(wood_berry):
-    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 034.1
-    instructions, 642 to 1 110; stack 140 bytes in the batches, 12 860 in the set-up (the 30 x 30 Q
+    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 053.0
+    instructions, 661 to 1 127; stack 172 bytes in the batches, 12 908 in the set-up (the 30 x 30 Q
     and its check, Gains::compute)."""
     out, _ = wood_berry
     stack_setup, stack_batches = out["stack"]
@@ -406,7 +406,7 @@ def test_wood_berry_image_stack_and_instructions(wood_berry):
 
 
 def test_flash_and_ram_of_the_wood_berry_image(firmware, wood_berry):
-    """Against the baseline image: measured +38 144 bytes of flash (.text + .rodata) and +8 088
+    """Against the baseline image: measured +38 272 bytes of flash (.text + .rodata) and +8 088
     bytes of RAM (.data + .bss: ipilc::WoodBerryLoop<float> is 7 960 bytes, its batch memory 1 456)."""
     _, build = firmware
     flash, ram = section_sizes(build / "wood-berry.elf")
