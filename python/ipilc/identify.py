@@ -14,7 +14,7 @@ repeats every batch.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from itertools import product
 from typing import Any
@@ -85,15 +85,19 @@ class ArxResult:
     def aic(self) -> float:
         """Akaike's criterion, ``rows log(RSS / rows) + 2 (na + nb)``, with ``RSS = sigma^2 (rows - na - nb)``
         in logarithms (so it holds where RSS leaves the float range; an exact fit counts as RSS = 2.2e-308)."""
-        p = self.na + self.nb
-        log_rss = 2 * np.log(self.sigma) + np.log(self.rows - p) if self.sigma > 0 else np.log(_TINY)
-        return float(self.rows * (log_rss - np.log(self.rows)) + 2 * p)
+        return _aic(self.sigma, self.rows, self.na + self.nb)
 
     def __repr__(self) -> str:
         return (
             f"ArxResult(na={self.na}, nb={self.nb}, delay={self.delay}, fit={self.fit:.2f}%, "
             f"sigma={self.sigma:.3g}, model={self.model!r})"
         )
+
+
+def _aic(sigma: float, rows: int, p: int) -> float:
+    """Akaike's criterion of a fit of p parameters to `rows` equations, from sigma (see ArxResult.aic)."""
+    log_rss = 2 * np.log(sigma) + np.log(rows - p) if sigma > 0 else np.log(_TINY)
+    return float(rows * (log_rss - np.log(rows)) + 2 * p)
 
 
 def _batches(name: str, x) -> list[np.ndarray]:
@@ -113,12 +117,17 @@ def _batches(name: str, x) -> list[np.ndarray]:
     for i, b in enumerate(rows):
         if b.ndim != 1:
             raise ValueError(f"{name}[{i}] must be 1-D, got shape {b.shape}")
-        bad = np.flatnonzero(~np.isfinite(b))
-        if bad.size:
-            raise ValueError(f"{name} is not finite in batch {i} at t = {int(bad[0])} ({b[bad[0]]})")
+        _finite(name, i, b)
     if not rows:
         raise ValueError(f"{name} holds no batch")
     return rows
+
+
+def _finite(name: str, k: int, b: np.ndarray) -> None:
+    """ValueError naming the first sample of batch k that is NaN or infinite."""
+    bad = np.flatnonzero(~np.isfinite(b))
+    if bad.size:
+        raise ValueError(f"{name} is not finite in batch {k} at t = {int(bad[0])} ({b[bad[0]]})")
 
 
 def _data(u, y, increments: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -132,24 +141,28 @@ def _data(u, y, increments: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
                 f"got {yb.size} and {ub.size}"
             )
     if increments:
-        if len(us) < 2:
-            raise ValueError("increments=True needs at least two batches (it fits their differences)")
-        if len({b.size for b in us}) > 1 or len({b.size for b in ys}) > 1:
+        if len(us) > 1 and (len({b.size for b in us}) > 1 or len({b.size for b in ys}) > 1):
             raise ValueError("increments=True needs batches of one length (the differences are taken sample by sample)")
-        with np.errstate(over="ignore"):
-            us = [us[k] - us[k - 1] for k in range(1, len(us))]
-            ys = [ys[k] - ys[k - 1] for k in range(1, len(ys))]
-        for name, rows in (("u", us), ("y", ys)):
-            for k, b in enumerate(rows):
-                bad = np.flatnonzero(~np.isfinite(b))
-                if bad.size:
-                    raise ValueError(
-                        f"{name}'s differences overflow between batches {k} and {k + 1} "
-                        f"at t = {int(bad[0])} ({b[bad[0]]})"
-                    )
+        us, ys = _differences("u", us), _differences("y", ys)
     _normal("u's differences" if increments else "u", us)
     _normal("y's differences" if increments else "y", ys)
     return us, ys
+
+
+def _differences(name: str, rows: list[np.ndarray]) -> list[np.ndarray]:
+    """The differences of consecutive batches (eq. 11), of one length; ValueError for fewer than two
+    batches, or where a difference overflows."""
+    if len(rows) < 2:
+        raise ValueError("increments=True needs at least two batches (it fits their differences)")
+    with np.errstate(over="ignore"):
+        out = [rows[k] - rows[k - 1] for k in range(1, len(rows))]
+    for k, b in enumerate(out):
+        bad = np.flatnonzero(~np.isfinite(b))
+        if bad.size:
+            raise ValueError(
+                f"{name}'s differences overflow between batches {k} and {k + 1} at t = {int(bad[0])} ({b[bad[0]]})"
+            )
+    return out
 
 
 def _normal(name: str, rows: list[np.ndarray]) -> None:
@@ -160,6 +173,55 @@ def _normal(name: str, rows: list[np.ndarray]) -> None:
             f"{name} is below the normal float range: its largest magnitude {peak:.3g} is under {_TINY:.3g}, "
             "so its samples have lost precision; rescale it"
         )
+
+
+@dataclass(frozen=True)
+class _Names:
+    """How messages name one output's orders and parameters: SISO plainly (na, nb, b1, y), an output
+    j of MIMO data by index (na[j], nb[j, i], b1 of input i -> output j, y[:, :, j])."""
+
+    a_order: int
+    b_orders: tuple[int, ...]  # nb, per input
+    j: int | None = None  # the output; None: SISO
+
+    @property
+    def na(self) -> str:
+        return "na" if self.j is None else f"na[{self.j}]"
+
+    def nb(self, i: int) -> str:
+        return "nb" if self.j is None else f"nb[{self.j}, {i}]"
+
+    def delay(self, i: int) -> str:
+        return "delay" if self.j is None else f"delay[{self.j}, {i}]"
+
+    @property
+    def y(self) -> str:
+        return "y" if self.j is None else f"y[:, :, {self.j}]"
+
+    @property
+    def of_output(self) -> str:
+        return "" if self.j is None else f" of output {self.j}"
+
+    @property
+    def parameters(self) -> str:
+        return "na + nb" if self.j is None else f"na[{self.j}] + nb[{self.j}, :].sum()"
+
+    @property
+    def rank_hint(self) -> str:
+        return "" if self.j is None else ", or inputs that move together"
+
+    def column(self, c: int) -> tuple[str, str, str]:
+        """(parameter, its signal, the ratio its scale is) of regressor column c."""
+        if c < self.a_order:
+            return f"a{c + 1}{self.of_output}", self.y, "y(t)/y(t-i)"
+        c -= self.a_order
+        i = 0
+        while c >= self.b_orders[i]:  # input i's b start after the b of the inputs before it
+            c -= self.b_orders[i]
+            i += 1
+        if self.j is None:
+            return f"b{c + 1}", "u", "y/u"
+        return f"b{c + 1} of input {i} -> output {self.j}", f"u[:, :, {i}]", "y/u"
 
 
 def _regressors(ub: np.ndarray, yb: np.ndarray, na: int, nb: int, delay: int) -> np.ndarray:
@@ -233,35 +295,12 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: fl
     """
     na, nb, delay = _orders(na, nb, delay)
     us, ys = _data(u, y, bool(increments))
-    rows, p = _sizes(ys, na, nb, delay), na + nb
+    rows = _sizes(ys, na, [nb], [delay])
     Phi = np.vstack([_regressors(ub, yb, na, nb, delay) for ub, yb in zip(us, ys)])
     target = np.concatenate([yb[1:] for yb in ys])
-    # Columns, then the target, to unit norm, each divided first by its largest magnitude (the norm
-    # of raw data overflows beyond 1e154 and underflows below 1e-154): theta = theta_s * unit, and
-    # the rank test, the solve and sigma are blind to the data's units.
-    peak = np.max(np.abs(Phi), axis=0)
-    peak[peak == 0] = 1.0  # a zero column stays zero: the rank test refuses it
-    Phi /= peak
-    norm = np.linalg.norm(Phi, axis=0)
-    norm[norm == 0] = 1.0
-    Phi /= norm
-    U, s, Vt = np.linalg.svd(Phi, full_matrices=False)
-    if s[-1] <= 1e-10 * s[0]:
-        raise ValueError(
-            f"the regressors are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): the data "
-            "do not determine a model of these orders (a zero input, data constant from the first "
-            "sample, or orders too high for the data); use a richer input or lower orders"
-        )
-    _varying("y's differences" if increments else "y", ys)
-    ty = float(np.max(np.abs(target)))
-    tn = float(np.linalg.norm(target / ty))
-    ts = target / ty / tn
-    theta_s = Vt.T @ ((U.T @ ts) / s)
-    resid = ts - Phi @ theta_s
-    rss_s = float(resid @ resid)
-    dof = rows - p
-    cov_s = rss_s / dof * (Vt.T / s**2) @ Vt  # sigma^2 (Phi' Phi)^-1, from the SVD
-    theta, cov, sigma, rss = _unscaled(theta_s, cov_s, rss_s, dof, ty, tn, peak, norm, na)
+    theta, cov, sigma, rss = _least_squares(
+        Phi, target, rows, lambda: _varying("y's differences" if increments else "y", ys), _Names(na, (nb,))
+    )
     model = Carima.from_polynomials(np.r_[1.0, theta[:na]], np.r_[np.zeros(delay + 1), theta[na:]], dt=dt)
     fit = _fit(model, us, ys)
     return ArxResult(
@@ -279,38 +318,77 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: fl
     )
 
 
-def _sizes(ys: list[np.ndarray], na: int, nb: int, delay: int) -> int:
+def _sizes(ys: list[np.ndarray], na: int, nb: Sequence[int], delay: Sequence[int], names: _Names | None = None) -> int:
     """The number of equations, once the rules that need no regressor hold (ValueError otherwise,
     before anything is built): more equations than parameters, every lag reaching into the longest
-    batch, and the regressor within this machine's memory."""
+    batch, and the regressor within this machine's memory. nb and delay have one entry per input
+    (SISO: one); names says how the messages name the orders (SISO: plainly)."""
+    names = names or _Names(na, tuple(nb))
     rows = sum(max(yb.size - 1, 0) for yb in ys)
     longest = max(max(yb.size - 1, 0) for yb in ys)  # the most equations (samples t >= 1) of one batch
-    p = na + nb
+    p = na + sum(nb)
     if rows <= p:
         raise ValueError(
-            f"too few samples: {rows} equations (samples t >= 1) for {p} parameters (na + nb); "
-            f"record more or longer batches, or lower the orders"
+            f"too few samples: {rows} equations (samples t >= 1) for {p} parameters{names.of_output} "
+            f"({names.parameters}); record more or longer batches, or lower the orders"
         )
     if na > longest:
         raise ValueError(
-            f"na = {na} reaches back beyond the longest batch ({longest} samples t >= 1): y(t - na) is "
-            f"zero in every equation; na in 1..{longest}"
+            f"{names.na} = {na} reaches back beyond the longest batch ({longest} samples t >= 1): y(t - na) is "
+            f"zero in every equation; {names.na} in 1..{longest}"
         )
-    if delay + nb > longest:
-        room = f"delay in 0..{longest - nb}" if nb <= longest else f"nb at most {longest} even with no delay"
-        raise ValueError(
-            f"delay = {delay} with nb = {nb} reaches back beyond the longest batch ({longest} samples "
-            f"t >= 1): u(t - delay - nb) is zero in every equation; delay + nb must be at most {longest}, so {room}"
-        )
+    for i, (b, d) in enumerate(zip(nb, delay)):
+        if d + b > longest:
+            dn, bn = names.delay(i), names.nb(i)
+            room = f"{dn} in 0..{longest - b}" if b <= longest else f"{bn} at most {longest} even with no delay"
+            raise ValueError(
+                f"{dn} = {d} with {bn} = {b} reaches back beyond the longest batch ({longest} samples "
+                f"t >= 1): u(t - delay - nb) is zero in every equation; {dn} + {bn} must be at most {longest}, "
+                f"so {room}"
+            )
     need = _REGRESSOR_COPIES * np.dtype(float).itemsize * rows * p
     have = _checks.PHYSICAL_MEMORY
     if have is not None and need > have:
         raise ValueError(
-            f"{rows} equations x {p} parameters need {need / 2**30:.3g} GiB for the regressor "
+            f"{rows} equations x {p} parameters{names.of_output} need {need / 2**30:.3g} GiB for the regressor "
             f"({_REGRESSOR_COPIES} copies while it is solved), more than this machine's {have / 2**30:.3g} GiB; "
             "fit fewer or shorter batches, or lower the orders"
         )
     return rows
+
+
+def _least_squares(
+    Phi: np.ndarray, target: np.ndarray, rows: int, varying: Callable[[], None], names: _Names
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """theta, its covariance, sigma and RSS of ``target = Phi theta`` by least squares: ValueError
+    for rank-deficient regressors, then whatever `varying` raises (outputs that do not vary), then
+    for the data's scales (:func:`_unscaled`)."""
+    # Columns, then the target, to unit norm, each divided first by its largest magnitude (the norm
+    # of raw data overflows beyond 1e154 and underflows below 1e-154): theta = theta_s * unit, and
+    # the rank test, the solve and sigma are blind to the data's units.
+    peak = np.max(np.abs(Phi), axis=0)
+    peak[peak == 0] = 1.0  # a zero column stays zero: the rank test refuses it
+    Phi /= peak
+    norm = np.linalg.norm(Phi, axis=0)
+    norm[norm == 0] = 1.0
+    Phi /= norm
+    U, s, Vt = np.linalg.svd(Phi, full_matrices=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise ValueError(
+            f"the regressors{names.of_output} are rank-deficient (condition {s[0] / max(s[-1], 1e-300):.3g}): "
+            "the data do not determine a model of these orders (a zero input, data constant from the first "
+            f"sample, or orders too high for the data{names.rank_hint}); use a richer input or lower orders"
+        )
+    varying()
+    ty = float(np.max(np.abs(target)))
+    tn = float(np.linalg.norm(target / ty))
+    ts = target / ty / tn
+    theta_s = Vt.T @ ((U.T @ ts) / s)
+    resid = ts - Phi @ theta_s
+    rss_s = float(resid @ resid)
+    dof = rows - Phi.shape[1]
+    cov_s = rss_s / dof * (Vt.T / s**2) @ Vt  # sigma^2 (Phi' Phi)^-1, from the SVD
+    return _unscaled(theta_s, cov_s, rss_s, dof, ty, tn, peak, norm, names)
 
 
 def _unscaled(
@@ -322,7 +400,7 @@ def _unscaled(
     tn: float,
     peak: np.ndarray,
     norm: np.ndarray,
-    na: int,
+    names: _Names,
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """theta, its covariance, sigma and RSS in the data's units (theta = theta_s (ty / peak) (tn / norm)).
 
@@ -340,14 +418,14 @@ def _unscaled(
         j = int(np.flatnonzero(~ok)[0])
         log_unit = np.log10(ty) + np.log10(tn) - np.log10(peak[j]) - np.log10(norm[j])
         order = round(log_unit + (np.log10(abs(theta_s[j])) if theta_s[j] else 0.0))
-        name, sig, ratio = (f"a{j + 1}", "y", "y(t)/y(t-i)") if j < na else (f"b{j - na + 1}", "u", "y/u")
+        name, sig, ratio = names.column(j)
         raise ValueError(
-            f"the data's scales put {name} of order 1e{order:+d} (|y| up to {ty:.3g}, |{sig}| up to "
+            f"the data's scales put {name} of order 1e{order:+d} (|{names.y}| up to {ty:.3g}, |{sig}| up to "
             f"{peak[j]:.3g}): a parameter and its variance must be floats, so identification needs "
             f"{ratio} within about 1e-154..1e+154; rescale u or y"
         )
     if not np.isfinite(sigma):
-        raise ValueError(f"y's scale (up to {ty:.3g}) puts sigma beyond the float range; rescale y")
+        raise ValueError(f"{names.y}'s scale (up to {ty:.3g}) puts sigma beyond the float range; rescale {names.y}")
     return theta, cov, float(sigma), float(rss)
 
 
@@ -366,13 +444,15 @@ def _varying(name: str, ys: list[np.ndarray]) -> None:
 
 def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
     """MATLAB compare's fit (percent) of the simulated model over all batches, t >= 1, in units of
-    y's largest sample (so that no norm overflows or underflows); -inf where the simulation overflows."""
+    y's largest sample (so that no norm overflows or underflows); -inf where the simulation overflows.
+    A batch of us is 1-D for a SISO model, (T, nu) for one output's MISO model."""
     sims = []
     for ub, yb in zip(us, ys):
         T = yb.size - 1
-        uu = np.zeros(T)
-        uu[: min(T, ub.size)] = ub[:T]
-        sims.append(model.simulate(uu)[1:])
+        uu = np.zeros((T, *ub.shape[1:]))
+        uu[: min(T, len(ub))] = ub[:T]
+        with np.errstate(over="ignore", invalid="ignore"):  # an unstable fit: -inf below
+            sims.append(model.simulate(uu)[1:].reshape(-1))  # one output: a MISO model's (T, 1) too
     sim = np.concatenate(sims)
     if not np.all(np.isfinite(sim)):
         return -np.inf
