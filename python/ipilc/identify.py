@@ -10,6 +10,14 @@ with ``d`` samples of extra dead time (``Carima.b`` then starts with d zeros). W
 ``increments=True`` it is fitted to the differences between consecutive batches,
 ``A dy = B du`` (eq. 11): the model the controller itself uses, blind to any disturbance that
 repeats every batch.
+
+MIMO data (u of shape (K, T, nu), y of shape (K, T+1, ny), time-major as ``Result.u`` and
+``Result.y`` of a MIMO run) get one MISO ARX per output j, each by the same least squares:
+
+    y_j(t) = -a1 y_j(t-1) - .. - a_na y_j(t-na) + sum_i [b1 u_i(t-d_ji-1) + .. + b_nb u_i(t-d_ji-nb_ji)] + e_j(t)
+
+its own denominator (A diagonal, as ``Carima.from_control`` writes a MIMO system) and an order and
+a dead time per channel.
 """
 
 from __future__ import annotations
@@ -17,15 +25,16 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from itertools import product
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _checks
 from ._checks import integer, real_array, samples
 from .model import Carima
 
-__all__ = ["ArxResult", "arx", "select_order", "OrderTable"]
+__all__ = ["ArxResult", "MimoArxResult", "arx", "select_order", "OrderTable", "MimoOrderTable"]
 
 _TINY = np.finfo(float).tiny  # the smallest normal float, 2.2e-308
 _SMALLEST_UNIT = np.sqrt(_TINY)  # 1.5e-154: a parameter's unit below it, its variance underflows
@@ -91,6 +100,85 @@ class ArxResult:
         return (
             f"ArxResult(na={self.na}, nb={self.nb}, delay={self.delay}, fit={self.fit:.2f}%, "
             f"sigma={self.sigma:.3g}, model={self.model!r})"
+        )
+
+
+@dataclass(frozen=True)
+class MimoArxResult:
+    """What :func:`arx` found in MIMO data: one MISO ARX per output, each with its own fit.
+
+    Output j's equation is ``A_j(q^-1) y_j = sum_i B_ji(q^-1) u_i + e_j``, with
+    ``A_j = 1 + a1 q^-1 + .. + a_na[j] q^-na[j]`` and ``B_ji = q^-(delay[j, i]+1) (b1 + .. +
+    b_nb[j, i] q^-(nb[j, i]-1))``. Each output is fitted on its own (its equation errors are not
+    assumed independent of the others', and nothing is pooled): every per-output attribute is what
+    :class:`ArxResult` holds for a SISO fit.
+
+    Attributes
+    ----------
+    model : Carima
+        The fitted model, ny outputs and nu inputs, with a diagonal A (``A_jj = A_j``) and
+        ``b[j][i]`` starting with ``delay[j, i]`` zeros (channels padded with zeros to a common m).
+    parameters : tuple of ndarray
+        Per output, ``[a1..a_na[j], b of input 0 (nb[j, 0]), b of input 1, ..]`` (the b after the
+        dead time).
+    covariance : tuple of ndarray
+        Per output, their covariance ``sigma_j^2 (Phi_j' Phi_j)^-1`` (as for :class:`ArxResult`).
+    sigma : ndarray, shape (ny,)
+        Each output's residual standard deviation.
+    fit : ndarray, shape (ny,)
+        Each output's MATLAB ``compare`` fit in percent, of its MISO model simulated from the
+        inputs (as for :class:`ArxResult`).
+    na : ndarray of int, shape (ny,)
+        Each output's order of A.
+    nb, delay : ndarray of int, shape (ny, nu)
+        Each channel's order of B and extra dead time (input i -> output j at ``[j, i]``).
+    rows : int
+        The number of equations of each output (samples t >= 1 of every batch used).
+    rss : ndarray, shape (ny,)
+        Each output's residual sum of squares (inf or 0 where it leaves the float range).
+    increments : bool
+        Whether it was fitted on the differences of consecutive batches.
+    """
+
+    model: Carima
+    parameters: tuple[np.ndarray, ...]
+    covariance: tuple[np.ndarray, ...]
+    sigma: np.ndarray
+    fit: np.ndarray
+    na: np.ndarray
+    nb: np.ndarray
+    delay: np.ndarray
+    rows: int
+    rss: np.ndarray
+    increments: bool
+
+    @property
+    def ny(self) -> int:
+        """The number of outputs."""
+        return self.nb.shape[0]
+
+    @property
+    def nu(self) -> int:
+        """The number of inputs."""
+        return self.nb.shape[1]
+
+    @property
+    def std(self) -> tuple[np.ndarray, ...]:
+        """Per output, the standard deviation of each parameter."""
+        return tuple(np.sqrt(np.diag(c)) for c in self.covariance)
+
+    @property
+    def aic(self) -> np.ndarray:
+        """Each output's Akaike criterion, ``rows log(RSS_j / rows) + 2 p_j`` (as :attr:`ArxResult.aic`),
+        shape (ny,)."""
+        return np.array([_aic(s, self.rows, t.size) for s, t in zip(self.sigma, self.parameters)])
+
+    def __repr__(self) -> str:
+        fit = ", ".join(f"{f:.2f}%" for f in self.fit)
+        sigma = ", ".join(f"{s:.3g}" for s in self.sigma)
+        return (
+            f"MimoArxResult(ny={self.ny}, nu={self.nu}, na={self.na.tolist()}, nb={self.nb.tolist()}, "
+            f"delay={self.delay.tolist()}, fit=[{fit}], sigma=[{sigma}], model={self.model!r})"
         )
 
 
@@ -246,21 +334,38 @@ def _orders(na, nb, delay) -> tuple[int, int, int]:
     return na, nb, delay
 
 
-def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: float | None = None) -> ArxResult:
-    """Fit an ARX model to recorded batches by least squares.
+def arx(
+    u,
+    y,
+    na: int | ArrayLike,
+    nb: int | ArrayLike,
+    delay: int | ArrayLike = 0,
+    increments: bool = False,
+    dt: float | None = None,
+) -> ArxResult | MimoArxResult:
+    """Fit an ARX model to recorded batches by least squares (MIMO: one MISO ARX per output).
 
     Parameters
     ----------
     u : array_like
-        The inputs: one batch (1-D), a 2-D array with a batch a row, or a list of batches of any
-        lengths.
+        The inputs. SISO: one batch (1-D), a 2-D array with a batch a row, or a list of batches of
+        any lengths. MIMO: a 3-D array (K, T, nu), ``u[k, t, i]`` (as ``Result.u``), or a list of
+        K batches (T, nu) of one length. A 3-D array, or a list of 2-D batches, is MIMO data; a
+        2-D array is always SISO (a batch a row).
     y : array_like
-        The outputs, laid out as u; each batch as long as its u, or one sample longer.
-    na, nb : int
-        The orders of A and B (>= 1; na, and delay + nb, at most the longest batch's samples t >= 1).
-    delay : int, optional
+        The outputs, laid out as u. SISO: each batch as long as its u, or one sample longer. MIMO:
+        (K, T+1, ny), exactly one sample longer than u (as ``Result.y``).
+    na : int or array_like of int, shape (ny,)
+        The order of A (>= 1; at most the longest batch's samples t >= 1). MIMO: one for every
+        output, or one per output.
+    nb : int or array_like of int, shape (ny, nu)
+        The order of B (>= 1; delay + nb at most the longest batch's samples t >= 1). MIMO: one
+        for every channel, or ``nb[j, i]`` for input i -> output j.
+    delay : int or array_like of int, shape (ny, nu), optional
         Extra dead time in samples (B = q^-(delay+1) (b1 + b2 q^-1 + ..)); default 0. A float that
-        is a whole number (3.0) is taken, 3.5 is refused.
+        is a whole number (3.0) is taken, 3.5 is refused. MIMO: one for every channel, or
+        ``delay[j, i]`` for input i -> output j. Besides one number, only exactly the shapes
+        (ny,) and (ny, nu) are taken: nothing else is broadcast.
     increments : bool, optional
         Fit the differences of consecutive batches (eq. 11), which removes a disturbance that
         repeats every batch; needs at least two batches of one length.
@@ -270,7 +375,9 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: fl
 
     Returns
     -------
-    ArxResult
+    ArxResult or MimoArxResult
+        MimoArxResult for MIMO data with ny > 1 or nu > 1 (1 x 1 data in the MIMO forms are SISO
+        data, and give an ArxResult, as a 1 x 1 Carima is the SISO model).
 
     Raises
     ------
@@ -283,7 +390,12 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: fl
         input, data constant from the first sample, or orders too high for the data), or y does
         not vary over t >= 1 (no response to the input; compare's fit undefined). A step from rest
         does determine the model, unless the plant settles within one sample (its outputs are
-        then constant from t = 1).
+        then constant from t = 1). MIMO, naming the output and the channel: each of these per
+        output; and u and y of other shapes than (K, T, nu) and (K, T+1, ny) (one of them MIMO
+        data and the other not, a different K, a y of T samples), batches of different lengths,
+        or an na, nb or delay of another shape than (ny,) or (ny, nu) or below its minimum.
+    TypeError
+        If an order is not an integer, or a delay not a whole number (named, ``delay[j, i]``).
 
     Examples
     --------
@@ -292,7 +404,26 @@ def arx(u, y, na: int, nb: int, delay: int = 0, increments: bool = False, dt: fl
     >>> fit = arx(u, plant.simulate(u), na=1, nb=1)
     >>> np.round(fit.parameters, 10).tolist()
     [-0.8, 0.5]
+
+    Two outputs and two inputs, a dead time per channel:
+
+    >>> plant = Carima(a=[[-0.5], [-0.8]], b=[[[1.0], [0.0, 0.5]], [[0.3], [1.0]]])
+    >>> U = np.random.default_rng(0).normal(size=(2, 40, 2))
+    >>> Y = np.array([plant.simulate(u) for u in U])
+    >>> fit = arx(U, Y, na=1, nb=1, delay=[[0, 1], [0, 0]])
+    >>> [np.round(p, 10).tolist() for p in fit.parameters]
+    [[-0.5, 1.0, 0.5], [-0.8, 0.3, 1.0]]
+    >>> fit.model.delays
+    array([[0, 1],
+           [0, 0]])
     """
+    if _mimo_form(u) or _mimo_form(y):
+        return _arx_mimo(u, y, na, nb, delay, bool(increments), dt)
+    return _arx_siso(u, y, na, nb, delay, bool(increments), dt)
+
+
+def _arx_siso(u, y, na, nb, delay, increments: bool, dt) -> ArxResult:
+    """arx for SISO data."""
     na, nb, delay = _orders(na, nb, delay)
     us, ys = _data(u, y, bool(increments))
     rows = _sizes(ys, na, [nb], [delay])
@@ -463,6 +594,226 @@ def _fit(model: Carima, us: list[np.ndarray], ys: list[np.ndarray]) -> float:
         return float(100.0 * (1.0 - np.linalg.norm(yn - sn) / np.linalg.norm(yn - yn.mean())))
 
 
+# MIMO data: u (K, T, nu) and y (K, T+1, ny), one MISO ARX per output.
+
+
+def _mimo_form(x) -> bool:
+    """Whether x is MIMO data: a 3-D array (batch, time, channel) or a list of 2-D batches."""
+    if isinstance(x, np.ndarray):
+        return x.ndim == 3
+    if not isinstance(x, Sequence) or isinstance(x, (str, bytes)) or not x:
+        return False
+    return _ndim(x) == 3 or all(_ndim(b) == 2 for b in x)
+
+
+def _ndim(x) -> int:
+    """np.ndim, or -1 for a ragged nesting."""
+    try:
+        return int(np.ndim(x))
+    except ValueError:
+        return -1
+
+
+def _mimo_batches(name: str, x, shape: str) -> np.ndarray:
+    """MIMO data as one array (K, samples, channels): a 3-D array, or a list of 2-D batches of one shape."""
+    if isinstance(x, np.ndarray) or (isinstance(x, Sequence) and _ndim(x) == 3):
+        arr = real_array(name, x)
+        if arr.ndim != 3:
+            raise ValueError(
+                f"{name} must be MIMO data as the other signal is: {shape}, or a list of 2-D batches; got "
+                f"shape {arr.shape} (a 2-D array is SISO data, a batch a row; add an axis, {name}[..., None], "
+                "for one channel)"
+            )
+    elif isinstance(x, Sequence) and not isinstance(x, (str, bytes)):
+        batches = [real_array(f"{name}[{k}]", b) for k, b in enumerate(x)]
+        for k, b in enumerate(batches):
+            if b.ndim != 2:
+                raise ValueError(
+                    f"{name}[{k}] must be a 2-D batch (samples, channels) as the other signal is MIMO data "
+                    f"({shape}), got shape {b.shape}"
+                )
+            if b.shape[0] != batches[0].shape[0]:
+                raise ValueError(
+                    f"{name}'s batches differ in length: {name}[0] has {batches[0].shape[0]} samples and "
+                    f"{name}[{k}] {b.shape[0]}; MIMO identification needs batches of one length, {shape}"
+                )
+            if b.shape[1] != batches[0].shape[1]:
+                raise ValueError(
+                    f"{name}[{k}] has {b.shape[1]} channel(s) (columns) and {name}[0] {batches[0].shape[1]}: "
+                    f"every batch has one column per channel, {shape}"
+                )
+        arr = np.stack(batches) if batches else np.zeros((0, 0, 0))
+    else:
+        raise TypeError(f"{name} must be an array or a list of batches, got {type(x).__name__}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} holds no batch")
+    return arr
+
+
+def _mimo_arrays(u, y, prefix: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """u (K, T, nu) and y (K, T+1, ny), their shapes checked against each other (nothing broadcast);
+    prefix names them in the messages ('validation ')."""
+    un, yn = prefix + "u", prefix + "y"
+    U = _mimo_batches(un, u, "(K, T, nu)")
+    Y = _mimo_batches(yn, y, "(K, T+1, ny)")
+    (K, T, nu), (Ky, L, ny) = U.shape, Y.shape
+    if Ky != K:
+        raise ValueError(f"{un} has {K} batches and {yn} {Ky} ({un} of shape {U.shape}, {yn} {Y.shape})")
+    if nu == 0 or ny == 0:
+        raise ValueError(
+            f"{un} of shape {U.shape} and {yn} of shape {Y.shape}: the data need at least one input (nu) and "
+            "one output (ny)"
+        )
+    if L != T + 1:
+        raise ValueError(
+            f"{yn} must have T+1 = {T + 1} samples a batch for {un}'s T = {T} (y(0..T) for u(0..T-1), as "
+            f"Result.y and Result.u), got {L}: {yn} of shape {Y.shape}, {un} {U.shape}"
+        )
+    return U, Y
+
+
+def _mimo_signals(U: np.ndarray, Y: np.ndarray, increments: bool, prefix: str = "") -> tuple[list, list]:
+    """(us, ys): us[i][k] input i of batch k, ys[j][k] output j (1-D), each finite, differenced
+    between consecutive batches with increments=True, and in the normal float range."""
+    us = [list(U[:, :, i]) for i in range(U.shape[2])]
+    ys = [list(Y[:, :, j]) for j in range(Y.shape[2])]
+    names = [f"{prefix}u[:, :, {i}]" for i in range(len(us))] + [f"{prefix}y[:, :, {j}]" for j in range(len(ys))]
+    signals = us + ys
+    for name, rows in zip(names, signals):
+        for k, b in enumerate(rows):
+            _finite(name, k, b)
+    if increments:
+        signals = [_differences(name, rows) for name, rows in zip(names, signals)]
+    for name, rows in zip(names, signals):
+        _normal(f"{name}'s differences" if increments else name, rows)
+    return signals[: len(us)], signals[len(us) :]
+
+
+def _per(name: str, x, shape: tuple[int, ...], check: Callable[[str, Any], int], low: int, why: str) -> np.ndarray:
+    """An order or delay of MIMO data: one whole number for every output (channel), or exactly one
+    per output (channel), `shape`: nothing else is broadcast. Each is checked by `check` (integer,
+    or samples for a delay) and must be >= low."""
+    each = "output" if len(shape) == 1 else "channel"
+    if _ndim(x) == 0:
+        values = np.full(shape, check(name, x), dtype=np.int64)
+        named = [name] * values.size
+    else:
+        try:
+            given = np.asarray(x, dtype=object)  # the items as given, for integer() and samples()
+        except ValueError:  # ragged beyond what an object array holds
+            given = np.empty(0, dtype=object)
+        if given.shape != shape:
+            size = f"{shape[0]} output(s)" + (f" x {shape[1]} input(s)" if len(shape) > 1 else "")
+            raise ValueError(
+                f"{name} must be one number (every {each}) or one per {each}, shape {shape} for data of "
+                f"{size}, got shape {given.shape}"
+            )
+        idx = list(np.ndindex(shape))
+        named = [f"{name}[{', '.join(map(str, i))}]" for i in idx]
+        values = np.array([check(n, given[i]) for n, i in zip(named, idx)], dtype=np.int64).reshape(shape)
+    if (values < low).any():
+        first = int(np.argmax(values.ravel() < low))
+        raise ValueError(f"{name} must be >= {low} ({why}), got {named[first]} = {values.ravel()[first]}")
+    return values
+
+
+def _mimo_orders(na, nb, delay, ny: int, nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """na (ny,), nb and delay (ny, nu), from one number each or exactly those shapes."""
+    return (
+        _per("na", na, (ny,), integer, 1, "each output's A has an a1: a CARIMA model has n >= 1"),
+        _per("nb", nb, (ny, nu), integer, 1, "each channel's B has a b1: every input is fitted to every output"),
+        _per("delay", delay, (ny, nu), samples, 0, "samples of extra dead time"),
+    )
+
+
+@dataclass(frozen=True)
+class _Output:
+    """One output's MISO fit: its 1 x nu model (the SISO model when nu = 1) and what ArxResult holds."""
+
+    model: Carima
+    na: int
+    nb: tuple[int, ...]  # per input
+    delay: tuple[int, ...]
+    a: np.ndarray  # a1..a_na
+    b: list[np.ndarray]  # per input, with the dead time's zeros
+    parameters: np.ndarray
+    covariance: np.ndarray
+    sigma: float
+    rss: float
+    fit: float
+    rows: int
+
+    @property
+    def aic(self) -> float:
+        return _aic(self.sigma, self.rows, self.parameters.size)
+
+
+def _inputs(us: list) -> list[np.ndarray]:
+    """The batches of the inputs as a 1 x nu model simulates them: (T, nu), or (T,) for one input."""
+    if len(us) == 1:
+        return us[0]
+    return [np.column_stack(batch) for batch in zip(*us)]
+
+
+def _mimo_sizes(ys: list[np.ndarray], j: int, na: int, nb, delay) -> int:
+    """_sizes for output j of MIMO data (its messages name the output and its channels)."""
+    nb, delay = [int(b) for b in nb], [int(d) for d in delay]
+    return _sizes(ys, na, nb, delay, _Names(na, tuple(nb), j))
+
+
+def _miso(us: list, ys: list[np.ndarray], j: int, na: int, nb, delay, rows: int, increments: bool) -> _Output:
+    """Output j's ARX, ``A_j y_j = sum_i B_ji u_i``, by the SISO fit's least squares (its rules on
+    the sizes already checked: `rows` equations)."""
+    nb, delay = [int(b) for b in nb], [int(d) for d in delay]
+    names = _Names(na, tuple(nb), j)
+    blocks = []
+    for k, yb in enumerate(ys):  # [-y_j(t-1)..-y_j(t-na), then each input's u_i(t-d-1)..u_i(t-d-nb)]
+        cols = [_regressors(us[0][k], yb, na, 0, 0)]
+        cols += [_regressors(us[i][k], yb, 0, nb[i], delay[i]) for i in range(len(us))]
+        blocks.append(np.hstack(cols))
+    Phi = np.vstack(blocks)
+    target = np.concatenate([yb[1:] for yb in ys])
+    name = f"{names.y}'s differences" if increments else names.y
+    theta, cov, sigma, rss = _least_squares(Phi, target, rows, lambda: _varying(name, ys), names)
+    ends = na + np.cumsum(nb)
+    b = [np.r_[np.zeros(d), theta[e - n : e]] for n, d, e in zip(nb, delay, ends)]
+    model = Carima([np.r_[1.0, theta[:na]]], [b], a_full=True)
+    fit = _fit(model, _inputs(us), ys)
+    return _Output(model, na, tuple(nb), tuple(delay), theta[:na], b, theta, cov, sigma, rss, fit, rows)
+
+
+def _assembled(outputs: list[_Output], increments: bool, dt) -> MimoArxResult:
+    """The MIMO result of one MISO fit per output: A diagonal (row j's denominator A_j), b per channel."""
+    model = Carima([np.r_[1.0, o.a] for o in outputs], [o.b for o in outputs], a_full=True, dt=dt)
+    return MimoArxResult(
+        model=model,
+        parameters=tuple(o.parameters for o in outputs),
+        covariance=tuple(o.covariance for o in outputs),
+        sigma=np.array([o.sigma for o in outputs]),
+        fit=np.array([o.fit for o in outputs]),
+        na=np.array([o.na for o in outputs], dtype=np.int64),
+        nb=np.array([o.nb for o in outputs], dtype=np.int64),
+        delay=np.array([o.delay for o in outputs], dtype=np.int64),
+        rows=outputs[0].rows,
+        rss=np.array([o.rss for o in outputs]),
+        increments=increments,
+    )
+
+
+def _arx_mimo(u, y, na, nb, delay, increments: bool, dt) -> ArxResult | MimoArxResult:
+    """arx for MIMO data: shapes, then the orders against them, then the signals; every output's
+    sizes are checked before any regressor is built."""
+    U, Y = _mimo_arrays(u, y)
+    ny, nu = Y.shape[2], U.shape[2]
+    na, nb, delay = _mimo_orders(na, nb, delay, ny, nu)
+    if ny == nu == 1:  # a 1 x 1 system is SISO, as Carima's 1 x 1 model is
+        return _arx_siso(U[:, :, 0], Y[:, :, 0], int(na[0]), int(nb[0, 0]), int(delay[0, 0]), increments, dt)
+    us, ys = _mimo_signals(U, Y, increments)
+    rows = [_mimo_sizes(ys[j], j, int(na[j]), nb[j], delay[j]) for j in range(ny)]
+    outputs = [_miso(us, ys[j], j, int(na[j]), nb[j], delay[j], rows[j], increments) for j in range(ny)]
+    return _assembled(outputs, increments, dt)
+
+
 @dataclass(frozen=True)
 class OrderTable:
     """What :func:`select_order` tried: one row per (na, nb, delay), best first.
@@ -492,15 +843,17 @@ def select_order(
     criterion: str = "aic",
     validation=None,
     increments: bool = False,
-) -> OrderTable:
+) -> OrderTable | MimoOrderTable:
     """Fit :func:`arx` over a grid of orders and dead times and keep the best.
 
     Parameters
     ----------
     u, y : array_like
-        The fitting batches, as for :func:`arx`.
+        The fitting batches, as for :func:`arx` (SISO or MIMO data).
     na, nb, delay : iterable of int, optional
-        The grid.
+        The grid. MIMO: each output is searched on its own, over every na and, for each input
+        independently, every nb and every delay: ``len(na) len(nb)^nu len(delay)^nu`` fits per
+        output (576 for the default grid and two inputs); each output keeps its own best.
     criterion : {'aic', 'validation'}, optional
         The lowest AIC on the fitting data (default), or the highest fit on held-out batches.
     validation : (u_val, y_val), optional
@@ -510,38 +863,122 @@ def select_order(
 
     Returns
     -------
-    OrderTable
+    OrderTable or MimoOrderTable
+        MimoOrderTable for MIMO data (ny > 1 or nu > 1): every output's table and best.
 
     Raises
     ------
     ValueError
-        If no point of the grid can be fitted, the criterion needs data that were not given, or
-        the validation outputs do not vary over t >= 1 (their fit is undefined).
+        If no point of the grid can be fitted (MIMO: for some output, named), the criterion needs
+        data that were not given, or the validation outputs do not vary over t >= 1 (their fit is
+        undefined); MIMO also validation data of another number of inputs or outputs, and the
+        data's shapes as :func:`arx` refuses them.
     """
     if criterion not in ("aic", "validation"):
         raise ValueError(f"criterion must be 'aic' or 'validation', got {criterion!r}")
     if criterion == "validation" and validation is None:
         raise ValueError("criterion='validation' needs validation=(u_val, y_val), batches not used for the fit")
+    if _mimo_form(u) or _mimo_form(y):
+        return _select_mimo(u, y, list(na), list(nb), list(delay), criterion, validation, bool(increments))
     val = _data(validation[0], validation[1], bool(increments)) if validation is not None else None
     if val is not None:
         _varying("validation y's differences" if increments else "validation y", val[1])
     rows: list[dict[str, Any]] = []
-    fits: list[tuple[ArxResult, float]] = []
+    fits: list[tuple[ArxResult, float, float]] = []
     for a, b, d in product(na, nb, delay):
         try:
-            res = arx(u, y, a, b, d, increments)
+            res = _arx_siso(u, y, a, b, d, bool(increments), None)
         except ValueError as e:
             rows.append(dict(na=a, nb=b, delay=d, aic=np.nan, fit=np.nan, validation_fit=np.nan, error=str(e)))
             continue
         vf = _fit(res.model, *val) if val is not None else np.nan
         rows.append(dict(na=a, nb=b, delay=d, aic=res.aic, fit=res.fit, validation_fit=vf, error=""))
-        fits.append((res, vf))
+        fits.append((res, res.aic, vf))
     if not fits:
         raise ValueError("no point of the grid could be fitted: " + "; ".join(str(r["error"]) for r in rows[:3]))
+    return OrderTable(best=_pick(fits, rows, criterion), rows=rows, criterion=criterion)
+
+
+_Fit = TypeVar("_Fit")
+
+
+def _pick(fits: list[tuple[_Fit, float, float]], rows: list[dict[str, Any]], criterion: str) -> _Fit:
+    """The best of (fit, aic, validation fit) by the criterion; the table's rows sorted best first
+    (the points that could not be fitted last)."""
     if criterion == "aic":
-        best, _ = min(fits, key=lambda rv: rv[0].aic)
+        best = min(fits, key=lambda f: f[1])[0]
         rows.sort(key=lambda r: np.inf if np.isnan(r["aic"]) else float(r["aic"]))
     else:
-        best, _ = max(fits, key=lambda rv: -np.inf if np.isnan(rv[1]) else rv[1])
+        best = max(fits, key=lambda f: -np.inf if np.isnan(f[2]) else f[2])[0]
         rows.sort(key=lambda r: np.inf if np.isnan(r["validation_fit"]) else -float(r["validation_fit"]))
-    return OrderTable(best=best, rows=rows, criterion=criterion)
+    return best
+
+
+@dataclass(frozen=True)
+class MimoOrderTable:
+    """What :func:`select_order` tried on MIMO data: each output's grid, best first, chosen independently.
+
+    Attributes
+    ----------
+    best : MimoArxResult
+        Every output's chosen fit, together (its model has each output's chosen orders and delays).
+    rows : list of list of dict
+        ``rows[j]``, output j's table: na, nb and delay (nb and delay tuples, one per input), aic,
+        fit (on the fitting data), validation_fit (on the held-out batches, or NaN) and error (why a
+        point could not be fitted, else '').
+    criterion : str
+        'aic' or 'validation'.
+    """
+
+    best: MimoArxResult
+    rows: list[list[dict[str, Any]]]
+    criterion: str
+
+
+def _select_mimo(
+    u, y, na: list, nb: list, delay: list, criterion: str, validation, increments: bool
+) -> OrderTable | MimoOrderTable:
+    """select_order for MIMO data: for each output, every na, and every nb and delay per input."""
+    U, Y = _mimo_arrays(u, y)
+    ny, nu = Y.shape[2], U.shape[2]
+    val = None
+    if validation is not None:
+        Uv, Yv = _mimo_arrays(validation[0], validation[1], "validation ")
+        if (Uv.shape[2], Yv.shape[2]) != (nu, ny):
+            raise ValueError(
+                f"the validation data have {Uv.shape[2]} input(s) and {Yv.shape[2]} output(s), the fitting data "
+                f"{nu} and {ny}"
+            )
+        val = (Uv, Yv)
+    if ny == nu == 1:  # SISO data, as arx takes them
+        siso = None if val is None else (val[0][:, :, 0], val[1][:, :, 0])
+        return select_order(U[:, :, 0], Y[:, :, 0], na, nb, delay, criterion, siso, increments)
+    us, ys = _mimo_signals(U, Y, increments)
+    vus, vys = _mimo_signals(*val, increments, "validation ") if val is not None else ([], [])
+    for j, vy in enumerate(vys):
+        _varying(f"validation y[:, :, {j}]'s differences" if increments else f"validation y[:, :, {j}]", vy)
+    grid = list(product(na, product(nb, repeat=nu), product(delay, repeat=nu)))
+    tables, chosen = [], []
+    for j in range(ny):
+        rows: list[dict[str, Any]] = []
+        fits: list[tuple[_Output, float, float]] = []
+        for a, bs, ds in grid:
+            point = dict(na=a, nb=bs, delay=ds)
+            try:
+                checked = [_orders(a, b, d) for b, d in zip(bs, ds)]
+                nbj, dj = [c[1] for c in checked], [c[2] for c in checked]
+                rows_j = _mimo_sizes(ys[j], j, checked[0][0], nbj, dj)
+                out = _miso(us, ys[j], j, checked[0][0], nbj, dj, rows_j, increments)
+            except ValueError as e:
+                rows.append(dict(point, aic=np.nan, fit=np.nan, validation_fit=np.nan, error=str(e)))
+                continue
+            vf = _fit(out.model, _inputs(vus), vys[j]) if val is not None else np.nan
+            rows.append(dict(point, aic=out.aic, fit=out.fit, validation_fit=vf, error=""))
+            fits.append((out, out.aic, vf))
+        if not fits:
+            raise ValueError(
+                f"no point of the grid could be fitted for output {j}: " + "; ".join(str(r["error"]) for r in rows[:3])
+            )
+        chosen.append(_pick(fits, rows, criterion))
+        tables.append(rows)
+    return MimoOrderTable(best=_assembled(chosen, increments, None), rows=tables, criterion=criterion)
