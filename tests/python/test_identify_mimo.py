@@ -369,7 +369,8 @@ U0, Y0 = data()
             Y0[:1, :6],
             dict(na=2, nb=2),
             ValueError,
-            r"too few samples: 5 equations \(samples t >= 1\) for 6 parameters of output 0 \(na\[0\] \+ nb\[0, :\]\.sum\(\)\)",
+            r"too few samples: 5 equations \(samples t >= 1\) for 6 parameters of output 0 "
+            r"\(na\[0\] \+ nb\[0, :\]\.sum\(\)\)",
         ),
         (
             U0,

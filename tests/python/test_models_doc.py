@@ -42,3 +42,15 @@ def test_the_quoted_numbers(scope):
         )
         err = np.abs(np.r_[r.models[-1].a, r.models[-1].b] - truth).max()
         assert f"{err:.0e}".replace("e-0", "e-") == text
+
+
+def test_the_mimo_identification_example(scope):
+    text = " ".join(PAGE.split())  # the quoted numbers, wherever a line breaks
+    column, run = scope["column"], scope["column_run"]
+    fit = ", ".join(f"{f:.2f}%" for f in column.fit)
+    assert f"delay=[[1, 3], [7, 3]], fit=[{fit}], ..." in text
+    assert f"E_p {run.errors[0]:.2g} -> {run.errors[-1]:.2g}" in text
+    g, truth = column.model.markov(60), scope["case"].plant.markov(60)
+    assert f"within {100 * np.abs(g - truth).max() / np.abs(truth).max():.1f}% of the plant's largest" in text
+    step, step_truth = np.cumsum(g, axis=0), np.cumsum(truth, axis=0)
+    assert f"step response within {100 * np.abs(step - step_truth).max() / np.abs(step_truth).max():.1f}%" in text
