@@ -410,8 +410,6 @@ def check_start(
     from .state import State
 
     T = task.T
-    if state is not None and not ctl.model.is_siso:
-        raise ValueError("state= is not available for a multivariable model yet (SISO only)")
     if state is not None:
         if not isinstance(state, State):
             raise TypeError(f"state must be an ipilc.State, got {type(state).__name__}")

@@ -499,7 +499,7 @@ class IPILC:
                 warn_verdict(verdict, start.iteration + k, ep, out["level"], divergence, sup, stacklevel=3)
         end = (
             None
-            if adapt is not None or not siso  # (a multivariable State: SISO only so far)
+            if adapt is not None
             else State.of(  # the batch memory: the last kept rows
                 self,
                 task,
@@ -881,8 +881,6 @@ class Online:
         self._enter("state()")
         try:
             self._c.between("state()")  # RuntimeError during a batch
-            if not self._siso:
-                raise ValueError("state() is not available for a multivariable model yet (SISO only)")
             if self._adapt is not None:
                 raise RuntimeError(
                     "state() of an adaptive Online: the estimate and its covariance are not kept in a "

@@ -13,8 +13,8 @@ from ._checks import same_dt
 from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
-VERSION = 3  # 2: the actuator limits are part of the identity; 3: the sample time dt
-READS = (2, 3)  # a version-2 file loads with dt unknown
+VERSION = 4  # 2: the actuator limits are part of the identity; 3: the sample time dt; 4: ny, nu
+READS = (2, 3, 4)  # a version-2 file loads with dt unknown; versions 2 and 3 are SISO
 # The largest iteration a state may hold: every later batch count stays exact, in int64 and as a float.
 MAX_ITERATION = 2**53 - 1
 
@@ -32,13 +32,16 @@ class State:
     Its arrays are float64 whatever the precision of the run that made it (float32 values are exact
     in float64), so a float32 run continued from it in float32 is bit for bit too.
 
+    With ny outputs and nu inputs (docs/mimo.md) the memory has a channel axis: y and the reference
+    (T+1, ny), u (T, nu).
+
     Attributes
     ----------
-    y : ndarray, shape (T+1,)
+    y : ndarray, shape (T+1,) or (T+1, ny)
         ``y(t, k)`` as the controller kept it.
-    u : ndarray, shape (T,)
+    u : ndarray, shape (T,) or (T, nu)
         ``u(t, k)``.
-    reference : ndarray, shape (T+1,)
+    reference : ndarray, shape (T+1,) or (T+1, ny)
         ``r(t, k+1)``, the reference of the next batch (eqs. 7-8).
     iteration : int
         ``k``, the batches run so far (0: none; the memory is iteration 0).
@@ -47,18 +50,19 @@ class State:
     N, M : int
         The horizons.
     Q, S : ndarray
-        The weights, (N, N) and (M, M).
+        The weights, (N ny, N ny) and (M nu, M nu).
     gamma : float
         The learning gain.
     task : PointToPoint
         The task.
     reference_mode : {'updating', 'fixed'}
         The reference of eqs. (7)-(8).
-    lambda0 : float
-        The rate of eq. (8) (0 with the fixed reference).
-    limits : ndarray, shape (4, T)
-        The design's actuator limits u_min, u_max, du_max, v_max at t = 0..T-1 (absent ones -inf or
-        inf): a state learned under limits belongs to a design with the same limits.
+    lambda0 : float or ndarray of shape (ny,)
+        The rate of eq. (8) (0 with the fixed reference); one per output, or one for all.
+    limits : ndarray, shape (4, T nu)
+        The design's actuator limits u_min, u_max, du_max, v_max at t = 0..T-1, time-major with nu
+        inputs (absent ones -inf or inf): a state learned under limits belongs to a design with the
+        same limits.
     """
 
     y: np.ndarray
@@ -100,10 +104,12 @@ class State:
         -------
         State
         """
-        return cls(
-            y=np.asarray(y, dtype=np.float64),
-            u=np.asarray(u, dtype=np.float64),
-            reference=np.asarray(reference, dtype=np.float64),
+        ny, nu = ctl.model.ny, ctl.model.nu
+        siso = ctl.model.is_siso
+        return cls(  # the memory in the model's shapes (the core hands it flat and time-major)
+            y=np.asarray(y, dtype=np.float64).reshape((-1,) if siso else (-1, ny)),
+            u=np.asarray(u, dtype=np.float64).reshape((-1,) if siso else (-1, nu)),
+            reference=np.asarray(reference, dtype=np.float64).reshape((-1,) if siso else (-1, ny)),
             iteration=int(iteration),
             model=ctl.model,
             N=ctl.N,
@@ -114,7 +120,7 @@ class State:
             task=task,
             reference_mode=reference_mode,
             lambda0=lambda0,
-            limits=_limits(ctl.constraints, task.T),
+            limits=_limits(ctl.constraints, task.T, nu),
         )
 
     def __repr__(self) -> str:
@@ -154,7 +160,7 @@ class State:
             task,
             reference_mode,
             lambda0,
-            _limits(ctl.constraints, task.T),
+            _limits(ctl.constraints, task.T, ctl.model.nu),
         )
         return [name for name in mine if not _same(name, mine[name], theirs[name])]
 
@@ -169,6 +175,12 @@ class State:
         problem = self.problem()
         if problem:
             raise ValueError(problem)
+        mine, theirs = (self.model.ny, self.model.nu), (ctl.model.ny, ctl.model.nu)
+        if mine != theirs:
+            raise ValueError(
+                f"this state is of a model with {mine[0]} output(s) and {mine[1]} input(s), the design's has "
+                f"{theirs[0]} and {theirs[1]} (the state's: {self!r})"
+            )
         diff = self.differences(ctl, task, reference_mode, lambda0)
         if diff:
             raise ValueError(
@@ -201,9 +213,9 @@ class State:
             path,
             format=np.array(FORMAT),
             version=np.array(VERSION),
-            y=self.y,
-            u=self.u,
-            reference=self.reference,
+            y=self.y.ravel(),  # flat and time-major, as the core holds it (_MEMBERS)
+            u=self.u.ravel(),
+            reference=self.reference.ravel(),
             iteration=np.array(self.iteration),
             **self._identity(),
         )
@@ -232,12 +244,27 @@ class State:
             d = _read_members(fh, name)
         try:
             dt = None if np.isnan(d["dt"]) else float(d["dt"])
-            model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]], dt=dt)
-            task = PointToPoint(d["times"], d["values"], int(d["T"]), dt=dt)
+            ny, nu, T = int(d["ny"]), int(d["nu"]), int(d["T"])
+            if ny == nu == 1:
+                model = Carima.from_polynomials(np.r_[1.0, d["a"]], np.r_[0.0, d["b"]], dt=dt)
+                task = PointToPoint(d["times"], d["values"], T, dt=dt)
+                lambda0 = float(d["lambda0"].reshape(-1)[0])
+                memory = {"y": d["y"], "u": d["u"], "reference": d["reference"]}
+            else:  # the blocks A_1..A_n, B_1..B_m and each output's points (docs/mimo.md)
+                model = Carima(d["a"].reshape(-1, ny, ny), d["b"].reshape(-1, ny, nu), dt=dt)
+                outputs = d["outputs"]
+                task = PointToPoint(
+                    [d["times"][outputs == j] for j in range(ny)],
+                    [d["values"][outputs == j] for j in range(ny)],
+                    T,
+                    dt=dt,
+                )
+                rates = d["lambda0"]
+                lambda0 = float(rates[0]) if np.all(rates == rates[0]) else rates
+                memory = {"y": d["y"].reshape(-1, ny), "u": d["u"].reshape(-1, nu), "reference": d["reference"]}
+                memory["reference"] = memory["reference"].reshape(-1, ny)
             state = cls(
-                y=d["y"],
-                u=d["u"],
-                reference=d["reference"],
+                **memory,
                 iteration=int(d["iteration"]),
                 model=model,
                 N=int(d["N"]),
@@ -247,7 +274,7 @@ class State:
                 gamma=float(d["gamma"]),
                 task=task,
                 reference_mode=str(d["reference_mode"]),
-                lambda0=float(d["lambda0"]),
+                lambda0=lambda0,
                 limits=d["limits"],
             )
         except (TypeError, ValueError, OverflowError) as e:
@@ -259,14 +286,15 @@ class State:
 
     def problem(self) -> str:
         """What is wrong with this state by itself (shapes, count), or '' when nothing is."""
-        T = self.task.T
+        T, ny, nu = self.task.T, self.model.ny, self.model.nu
+        siso = self.model.is_siso
         shapes = {
-            "y": (T + 1,),
-            "u": (T,),
-            "reference": (T + 1,),
-            "Q": (self.N, self.N),
-            "S": (self.M, self.M),
-            "limits": (4, T),
+            "y": (T + 1,) if siso else (T + 1, ny),
+            "u": (T,) if siso else (T, nu),
+            "reference": (T + 1,) if siso else (T + 1, ny),
+            "Q": (self.N * ny, self.N * ny),
+            "S": (self.M * nu, self.M * nu),
+            "limits": (4, T * nu),
         }
         for field, shape in shapes.items():
             have = np.shape(getattr(self, field))
@@ -278,11 +306,15 @@ class State:
 
 
 _IDENTITY = (
-    "a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "dt", "reference_mode", "lambda0", "limits"
+    "a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "dt", "reference_mode", "lambda0", "limits",
+    "ny", "nu", "outputs",
 )  # fmt: skip
+_CHANNELS = ("ny", "nu", "outputs")  # from version 4 (versions 2 and 3: SISO)
 
 # The members of a state file and what each must be: its kind (f: float64, i: an integer, U: text)
-# and its shape, in the sizes that the scalars T, N, M and the lengths s (times), na (a), nb (b) give.
+# and its shape, in the sizes that the scalars T, N, M, ny, nu and the lengths s (times), na (a), nb
+# (b) give. Every array is flat and time-major as the core holds it (y: (T+1) ny values; a: the
+# blocks A_1..A_n, n ny ny values); versions 2 and 3 are SISO (ny = nu = 1, lambda0 a scalar).
 _MEMBERS = {
     "format": ("U", ()),
     "version": ("i", ()),
@@ -291,20 +323,24 @@ _MEMBERS = {
     "M": ("i", ()),
     "iteration": ("i", ()),
     "gamma": ("f", ()),
-    "lambda0": ("f", ()),
+    "lambda0": ("f", ()),  # from version 4: ("ny",), one rate per output
     "dt": ("f", ()),  # seconds, NaN when unknown (from version 3)
+    "ny": ("i", ()),  # from version 4
+    "nu": ("i", ()),
     "reference_mode": ("U", ()),
-    "y": ("f", ("T+1",)),
-    "u": ("f", ("T",)),
-    "reference": ("f", ("T+1",)),
-    "Q": ("f", ("N", "N")),
-    "S": ("f", ("M", "M")),
-    "limits": ("f", (4, "T")),
+    "y": ("f", ("(T+1)ny",)),
+    "u": ("f", ("T nu",)),
+    "reference": ("f", ("(T+1)ny",)),
+    "Q": ("f", ("N ny", "N ny")),
+    "S": ("f", ("M nu", "M nu")),
+    "limits": ("f", (4, "T nu")),
     "times": ("i", ("s",)),
+    "outputs": ("i", ("s",)),  # from version 4
     "values": ("f", ("s",)),
     "a": ("f", ("na",)),
     "b": ("f", ("nb",)),
 }
+_MAX_CHANNELS = 1000  # of ny and nu: bounded before any array is read
 _KINDS = {"f": "float64", "i": "an integer", "U": "text"}
 _HEADER_BYTES = 64 * 2**10  # an .npy member's header and a scalar fit in this (NumPy writes a few hundred)
 _TEXT_CHARS = 64  # the longest text member (the format tag, the reference mode)
@@ -329,6 +365,11 @@ def _read_members(fh, name: str) -> dict:
             members = dict(_MEMBERS)
             if "dt" not in files:  # a version-2 file, if its version says so (below)
                 del members["dt"]
+            if "ny" in files:  # version 4, if its version says so (below): the channels
+                members["lambda0"] = ("f", ("ny",))
+            else:
+                for key in _CHANNELS:
+                    del members[key]
             missing = sorted(set(members) - files.keys())
             if missing:
                 raise _NotAState(f"missing {missing}")
@@ -350,18 +391,24 @@ def _read_members(fh, name: str) -> dict:
             if str(d["format"]) != FORMAT:
                 raise _NotAState("its format tag")
             version = int(d["version"])
-            if version not in READS or ("dt" in members) != (version >= 3):
+            if version not in READS or ("dt" in members) != (version >= 3) or ("ny" in members) != (version >= 4):
+                missing_part = " without its dt" if "dt" not in members else " without its ny, nu"
                 raise ValueError(
                     f"{name} is an ipilc state of version {d['version'].tolist()!r}"
-                    + (" without its dt" if version in READS else "")
+                    + (missing_part if version in READS else "")
                     + f"; this ipilc reads versions {', '.join(map(str, READS))}"
                 )
             if "dt" not in members:
                 d["dt"] = np.array(np.nan)
-            T, N, M = (int(d[k]) for k in ("T", "N", "M"))
+            if "ny" not in members:  # versions 2 and 3: SISO
+                d["ny"], d["nu"] = np.array(1), np.array(1)
+            T, N, M, ny, nu = (int(d[k]) for k in ("T", "N", "M", "ny", "nu"))
             if not (1 <= T <= _core.max_T and 1 <= M <= N <= _core.max_N):
                 raise ValueError(f"{name}: the state's sizes are out of range: T = {T}, N = {N}, M = {M}")
-            sizes = {"T": T, "T+1": T + 1, "N": N, "M": M}
+            if not (1 <= ny <= _MAX_CHANNELS and 1 <= nu <= _MAX_CHANNELS):
+                raise ValueError(f"{name}: the state's channels are out of range: ny = {ny}, nu = {nu}")
+            sizes = {"T": T, "T+1": T + 1, "N": N, "M": M, "ny": ny}
+            sizes.update({"(T+1)ny": (T + 1) * ny, "T nu": T * nu, "N ny": N * ny, "M nu": M * nu})
             sizes.update(s=headers["times"][1][0], na=headers["a"][1][0], nb=headers["b"][1][0])
             if sizes["s"] > T or max(sizes["na"], sizes["nb"]) > _MAX_ORDER:
                 raise ValueError(
@@ -375,6 +422,8 @@ def _read_members(fh, name: str) -> dict:
                 if files[key].file_size > _HEADER_BYTES + headers[key][0].itemsize * int(np.prod(need)):
                     raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than its shape needs")
             d.update({key: _read(z, files[key]) for key in members if key not in d})
+            if "outputs" not in d:  # versions 2 and 3: every point is the one output's
+                d["outputs"] = np.zeros(sizes["s"], dtype=np.int64)
     except _NotAState as e:
         raise ValueError(f"{name} is not an ipilc state file ({e})") from None
     except ValueError as e:
@@ -413,32 +462,39 @@ def _read(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> np.ndarray:
         return np.lib.format.read_array(f, allow_pickle=False)
 
 
-def _limits(constraints, T: int) -> np.ndarray:
-    """A design's actuator limits (an ipilc.Constraints or None) over t = 0..T-1, absent ones -inf or inf."""
+def _limits(constraints, T: int, nu: int = 1) -> np.ndarray:
+    """A design's actuator limits (an ipilc.Constraints or None) over t = 0..T-1, time-major with nu
+    inputs (4, T nu), absent ones -inf or inf."""
     if constraints is None:  # a read-only view of one column: a run's memory stays 32 bytes a sample
-        return np.broadcast_to(np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]), (4, T))
-    return np.array(list(constraints.arrays(T).values()), dtype=np.float64)
+        return np.broadcast_to(np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]), (4, T * nu))
+    return np.array(list(constraints.arrays(T).values()), dtype=np.float64)  # (bounds are SISO so far)
 
 
 def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0, limits) -> dict:
-    """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY)."""
-    values = (
-        model.a,
-        model.b,
+    """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY):
+    flat and time-major, the model's blocks and the points sorted by (time, output) as the core
+    takes them, one rate per output."""
+    times, outputs, targets = task.flat()
+    members = (
+        model.a_blocks.ravel(),
+        model.b_blocks.ravel(),
         np.array(N),
         np.array(M),
         Q,
         S,
         np.array(float(gamma)),
-        task.times,
-        task.values,
+        times,
+        targets,
         np.array(task.T),
         np.array(_dt(model, task)),
         np.array(reference_mode),
-        np.array(float(lambda0)),
+        np.broadcast_to(np.asarray(lambda0, dtype=np.float64), (model.ny,)).copy(),
         np.asarray(limits, dtype=np.float64),
+        np.array(model.ny),
+        np.array(model.nu),
+        outputs,
     )
-    return dict(zip(_IDENTITY, values))
+    return dict(zip(_IDENTITY, members))
 
 
 def _dt(model: Carima, task: PointToPoint) -> float:

@@ -207,7 +207,6 @@ def test_siso_only_features_say_so():
     model, plant, task, wb = wood_berry()
     ctl = ipilc.IPILC(model, N=wb["N"], M=wb["M"])
     for call in (
-        lambda: ctl.online(task).state(),
         lambda: ctl.online(task, adapt=ipilc.RLS()),
         lambda: ipilc.analysis.convergence(ctl, task),
         lambda: ctl.run(task, iterations=2, adapt=ipilc.RLS()),

@@ -2,7 +2,10 @@
 measurements of an IPILC.run, it gives run's inputs, E_p and reference bit for bit (the Wood-Berry
 column, a random 3 x 2 case with an initial batch and lambda0 per output); in a loop with a plant
 simulated here it converges as run does; a lost output falls back on every input; abort_batch undoes
-a batch; what is SISO only so far is refused by name, and bad samples are refused."""
+a batch; its state (save, load, pickle) restarts it bit for bit; what is SISO only so far is
+refused by name, and bad samples are refused."""
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -132,10 +135,56 @@ def test_online_refuses_by_name():
         online.end_batch([0.0, 0.0])
     online.abort_batch()
     with pytest.raises(ValueError, match="SISO only"):
-        online.state()
-    with pytest.raises(ValueError, match="SISO only"):
         ctl.online(WB.task, adapt=ipilc.RLS())
     siso = ipilc.IPILC(ipilc.Carima([-0.5], [1.0]), N=2, M=1).online(ipilc.PointToPoint([3], [1.0], T=5))
     siso.begin_batch()
     with pytest.raises(TypeError, match="real number"):
         siso.step([0.0, 0.0])
+
+
+def test_state_restarts_run_and_online_bit_for_bit(tmp_path):
+    """Result.state and Online.state() of a multivariable run, saved and loaded (and pickled), go on
+    as the run that never stopped; lambda0 per output is part of the state's identity."""
+    import pickle
+
+    ctl = ipilc.IPILC(WB.model, **WB.tuning)
+    lam = [-0.6, -0.9]
+    full = ctl.run(WB.task, 10, plant=WB.plant, lambda0=lam)
+    first = ctl.run(WB.task, 4, plant=WB.plant, lambda0=lam)
+    assert first.state.y.shape == (61, 2) and first.state.u.shape == (60, 2) and first.state.reference.shape == (61, 2)
+    first.state.save(tmp_path / "s.npz")
+    loaded = ipilc.State.load(tmp_path / "s.npz")
+    assert np.array_equal(loaded.lambda0, lam) and loaded.model.ny == 2 and loaded.task.ny == 2
+    for name in ("y", "u", "reference", "Q", "S"):
+        assert np.array_equal(getattr(loaded, name), getattr(first.state, name))
+    rest = ctl.run(WB.task, 6, plant=WB.plant, lambda0=lam, state=loaded)
+    assert np.array_equal(rest.errors, full.errors[4:]) and np.array_equal(rest.u, full.u[4:])
+    assert rest.k.tolist() == list(range(5, 11))
+    online = pickle.loads(pickle.dumps(ctl.online(WB.task, lambda0=lam, state=loaded)))
+    errors, u, _ = replay(online, SimpleNamespace(errors=full.errors[4:], y=full.y[4:]))  # batches 5..10
+    assert np.array_equal(errors, full.errors[4:]) and np.array_equal(u, full.u[4:])
+    assert np.array_equal(online.state().u, full.u[-1])
+    with pytest.raises(ValueError, match="lambda0 differ"):
+        ctl.run(WB.task, 2, plant=WB.plant, state=loaded)  # the default lambda0, not the state's
+    siso = ipilc.paper_case("stable")
+    with pytest.raises(ValueError, match="2 output\\(s\\) and 2 input\\(s\\), the design's has 1 and 1"):
+        ipilc.IPILC(siso.model, **siso.tuning).run(siso.task, 2, state=loaded)
+
+
+def test_a_multivariable_state_file_is_checked_by_its_channels(tmp_path):
+    """A version-4 file's arrays are sized by its ny, nu: a y of one output's length, channels out of
+    range, or a version 3 that claims channels are refused before the arrays are used."""
+    ctl = ipilc.IPILC(WB.model, **WB.tuning)
+    path = tmp_path / "s.npz"
+    ctl.run(WB.task, 2, plant=WB.plant).state.save(path)
+    with np.load(path) as f:
+        d = dict(f)
+    assert d["y"].shape == (61 * 2,) and int(d["ny"]) == 2 and d["outputs"].tolist() == [0, 1, 0, 1, 0, 1]
+    for name, change, message in (
+        ("short", {"y": d["y"][:61]}, "y has shape \\(61,\\), its sizes need \\(122,\\)"),
+        ("wide", {"ny": np.array(5000)}, "channels are out of range: ny = 5000"),
+        ("old", {"version": np.array(3)}, "version 3 without its ny, nu"),
+    ):
+        np.savez(tmp_path / f"{name}.npz", **{**d, **change})
+        with pytest.raises(ValueError, match=message):
+            ipilc.State.load(tmp_path / f"{name}.npz")

@@ -87,8 +87,9 @@ def test_the_state_keeps_dt(tmp_path):
 def test_a_version_2_state_loads_with_dt_unknown(tmp_path):
     res = IPILC(MODEL, N=10, M=1, S=0.1).run(TASK, 2)
     res.state.save(tmp_path / "s.npz")
-    with np.load(tmp_path / "s.npz") as z:
-        members = {k: z[k] for k in z.files if k != "dt"}
+    with np.load(tmp_path / "s.npz") as z:  # as version 2 wrote it: no dt, no channels, one lambda0
+        members = {k: z[k] for k in z.files if k not in ("dt", "ny", "nu", "outputs")}
+    members["lambda0"] = members["lambda0"][0]
     members["version"] = np.array(2)
     np.savez(tmp_path / "v2.npz", **members)
     old = State.load(tmp_path / "v2.npz")
@@ -96,8 +97,17 @@ def test_a_version_2_state_loads_with_dt_unknown(tmp_path):
     np.testing.assert_array_equal(old.u, res.state.u)
     members["version"] = np.array(3)  # version 3 without dt is not a state
     np.savez(tmp_path / "v3.npz", **members)
-    with pytest.raises(ValueError, match=r"of version 3 without its dt; this ipilc reads versions 2, 3"):
+    with pytest.raises(ValueError, match=r"of version 3 without its dt; this ipilc reads versions 2, 3, 4"):
         State.load(tmp_path / "v3.npz")
+    members["dt"] = np.array(0.5)  # version 3: dt, no channels
+    np.savez(tmp_path / "v3.npz", **members)
+    v3 = State.load(tmp_path / "v3.npz")
+    assert (
+        v3.task.dt == 0.5
+        and v3.lambda0 == res.state.lambda0
+        and not v3.differences(IPILC(MODEL, N=10, M=1, S=0.1), TASK, "updating", res.state.lambda0)
+    )
+    np.testing.assert_array_equal(v3.y, res.state.y)
 
 
 def test_identify_carries_dt():
