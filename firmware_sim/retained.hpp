@@ -28,10 +28,13 @@ inline std::uint32_t crc32(const void* data, std::size_t size, std::uint32_t crc
 
 // A fingerprint of what a state belongs to: the model, the tuning, the task, the reference and
 // lambda0 as applied (0 with the fixed reference). A snapshot of another design is refused, as
-// ipilc.State refuses it in Python.
-template <class Scalar, int n, int m, int N, int M>
-std::uint32_t fingerprint(const ipilc::Carima<Scalar, n, m>& model, const ipilc::Tuning<Scalar, N, M>& tuning,
-                          const ipilc::Task<Scalar>& task, ipilc::ReferenceMode mode, Scalar lambda0) {
+// ipilc.State refuses it in Python. With ny outputs and nu inputs (docs/mimo.md) the stacked model
+// and weights, the output of each point and the channels count too, and lambda0s (Settings::
+// lambda0s: one rate per output, or null for lambda0 on all); SISO's fingerprint is as it was.
+template <class Scalar, int n, int m, int N, int M, int ny, int nu>
+std::uint32_t fingerprint(const ipilc::Carima<Scalar, n, m, ny, nu>& model,
+                          const ipilc::Tuning<Scalar, N, M, ny, nu>& tuning, const ipilc::Task<Scalar>& task,
+                          ipilc::ReferenceMode mode, Scalar lambda0, const Scalar* lambda0s = nullptr) {
   std::uint32_t c = crc32(model.a.data(), sizeof(Scalar) * std::size_t(model.a.size()));
   c = crc32(model.b.data(), sizeof(Scalar) * std::size_t(model.b.size()), c);
   c = crc32(tuning.Q.data(), sizeof(Scalar) * std::size_t(tuning.Q.size()), c);
@@ -44,17 +47,29 @@ std::uint32_t fingerprint(const ipilc::Carima<Scalar, n, m>& model, const ipilc:
   if (mode == ipilc::ReferenceMode::fixed) lambda0 = Scalar(0);  // not used: not part of the design
   c = crc32(&T, sizeof T, c);
   c = crc32(&reference, sizeof reference, c);
-  return crc32(&lambda0, sizeof(Scalar), c);
+  c = crc32(&lambda0, sizeof(Scalar), c);
+  if (model.outputs() == 1 && model.inputs() == 1) return c;
+  const std::int64_t channels[2] = {model.outputs(), model.inputs()};
+  c = crc32(channels, sizeof channels, c);
+  for (ipilc::Index i = 0; i < task.s; ++i) {
+    const std::int64_t j = task.output(i);
+    c = crc32(&j, sizeof j, c);
+  }
+  if (lambda0s && mode == ipilc::ReferenceMode::updating)
+    c = crc32(lambda0s, sizeof(Scalar) * std::size_t(model.outputs()), c);
+  return c;
 }
 
-// One snapshot: a standard-layout struct of fixed size for a batch of T samples.
-template <class Scalar, int T>
+// One snapshot: a standard-layout struct of fixed size for a batch of T samples of ny outputs and
+// nu inputs, time-major as ipilc::Batch holds them.
+template <class Scalar, int T, int ny = 1, int nu = 1>
 struct Snapshot {
   static constexpr std::uint32_t magic_value = 0x434C5049u;  // "IPLC"
   static constexpr std::uint32_t layout = 1;                 // this struct's version
+  static constexpr int Y = (T + 1) * ny, U = T * nu;         // values of y (and r), of u
 
   std::uint32_t magic, version, design, iteration;  // iteration: batches ended
-  Scalar y[T + 1], u[T], r[T + 1];                  // y(.,k), u(.,k), r(.,k+1)
+  Scalar y[Y], u[U], r[Y];                          // y(.,k), u(.,k), r(.,k+1)
   std::uint32_t crc;                                // of everything above
 
   void save(const ipilc::Batch<Scalar>& batch, std::uint32_t design_, std::uint32_t iteration_) {
@@ -62,8 +77,8 @@ struct Snapshot {
     version = layout;
     design = design_;
     iteration = iteration_;
-    for (int t = 0; t <= T; ++t) y[t] = batch.y[t], r[t] = batch.r[t];
-    for (int t = 0; t < T; ++t) u[t] = batch.u[t];
+    for (int i = 0; i < Y; ++i) y[i] = batch.y[i], r[i] = batch.r[i];
+    for (int i = 0; i < U; ++i) u[i] = batch.u[i];
     crc = crc32(this, offsetof(Snapshot, crc));
   }
 
@@ -74,17 +89,19 @@ struct Snapshot {
   }
 
   void restore(ipilc::Batch<Scalar>& batch) const {
-    for (int t = 0; t <= T; ++t) batch.y[t] = y[t], batch.r[t] = r[t];
-    for (int t = 0; t < T; ++t) batch.u[t] = u[t];
+    for (int i = 0; i < Y; ++i) batch.y[i] = y[i], batch.r[i] = r[i];
+    for (int i = 0; i < U; ++i) batch.u[i] = u[i];
   }
 };
 
 // Two snapshots, written in turn: a reset while one is being written (it is then invalid) leaves
-// the other, one batch older. Retained RAM or flash: 2 x (3T+2) values and 20 bytes each.
-template <class Scalar, int T>
+// the other, one batch older. Retained RAM or flash: 2 x (3T+2) values and 20 bytes each (with ny
+// outputs and nu inputs, 2 (T+1) ny + T nu values).
+template <class Scalar, int T, int ny = 1, int nu = 1>
 struct Retained {
-  using Slot = Snapshot<Scalar, T>;
-  static_assert(offsetof(Slot, crc) == 16 + sizeof(Scalar) * (3 * T + 2), "no padding inside what the CRC covers");
+  using Slot = Snapshot<Scalar, T, ny, nu>;
+  static_assert(offsetof(Slot, crc) == 16 + sizeof(Scalar) * (2 * Slot::Y + Slot::U),
+                "no padding inside what the CRC covers");
   Slot slot[2];
 
   // Between batches (after end_batch): the batch memory and the count, into the older slot.
@@ -95,7 +112,7 @@ struct Retained {
   // After a reset: the newest intact snapshot of this design back into the batch memory; returns
   // the batches it had ended, or -1 when there is none (damaged, another design, first boot).
   long restore(ipilc::Batch<Scalar>& batch, std::uint32_t design) const {
-    if (batch.T != T) return -1;
+    if (batch.T != T || batch.ny != ny || batch.nu != nu) return -1;
     const bool a = slot[0].valid(design), b = slot[1].valid(design);
     if (!a && !b) return -1;
     const Slot& s = a && (!b || slot[0].iteration > slot[1].iteration) ? slot[0] : slot[1];

@@ -1,7 +1,8 @@
 // The learned state across a reset (firmware_sim/retained.hpp): a snapshot taken after each batch,
 // a reset in the middle of the next batch (or while a snapshot is written), and a new controller
 // restored from the newest intact snapshot runs on bit for bit as the one that never stopped; a
-// damaged snapshot, another layout or another design is refused.
+// damaged snapshot, another layout or another design is refused. The paper's cases (SISO) and the
+// Wood-Berry column (2 outputs, 2 inputs: ipilc::WoodBerryLoop).
 // Saving and restoring allocate nothing (EIGEN_RUNTIME_NO_MALLOC and a counting operator new).
 #include "no_malloc.hpp"  // first: before Eigen
 
@@ -12,6 +13,7 @@
 #include "heap_count.hpp"
 #include "retained.hpp"
 #include "ipilc/detail/paper_cases.hpp"
+#include "ipilc/detail/wood_berry.hpp"
 
 using ipilc::Index;
 constexpr int T = 100;  // the paper's cases
@@ -146,6 +148,82 @@ void check_case(const ipilc::PaperCase& pc) {
         fwsim::fingerprint(model, tuning, task, ipilc::ReferenceMode::fixed, Scalar(-0.3)));
 }
 
+// The Wood-Berry column at fixed sizes: snapshots after batches 1..5, a reset 20 samples into batch
+// 6, and a new loop restored from memory runs batches 6..K as the loop that never stopped, bit for
+// bit; a snapshot of another design or of other channels is refused.
+template <class Scalar>
+void check_wood_berry() {
+  using Loop = ipilc::WoodBerryLoop<Scalar>;
+  constexpr int TW = Loop::T, K = 9, reset_after = 5;
+  using Keep = fwsim::Retained<Scalar, TW, Loop::ny, Loop::nu>;
+  Scalar values[ipilc::WoodBerry::s];
+  const ipilc::Task<Scalar> task = ipilc::wood_berry_task<Scalar>(values);
+  const auto settings = Loop::settings();
+  const std::uint32_t design =
+      fwsim::fingerprint(Loop::model(), Loop::tuning(), task, settings.reference, settings.lambda0);
+  const auto step_of = [](Loop& loop, std::vector<Scalar>& u_out) {
+    return [&loop, &u_out](Index t, const Scalar* y, Scalar* u) {
+      loop.ctl.step(y, u);
+      u_out[size_t(2 * t)] = u[0];
+      u_out[size_t(2 * t + 1)] = u[1];
+    };
+  };
+  static Loop whole, before, after;  // (static: the loops hold their memory, 2.6 KB in double)
+  CHECK(whole.setup(settings) == ipilc::Status::ok);
+  std::vector<Scalar> errors(K), us(2 * TW);
+  std::vector<std::vector<Scalar>> inputs(K, std::vector<Scalar>(2 * TW));
+  for (int k = 0; k < K; ++k) errors[size_t(k)] = whole.batch(step_of(whole, inputs[size_t(k)]));
+
+  static Keep keep;
+  keep = Keep{};
+  CHECK(before.setup(settings) == ipilc::Status::ok);
+  for (int k = 0; k < reset_after; ++k) {
+    before.batch(step_of(before, us));
+    const long news = heap_news;
+    Eigen::internal::set_is_malloc_allowed(false);
+    keep.save(before.ctl.batch(), design, std::uint32_t(k + 1));
+    Eigen::internal::set_is_malloc_allowed(true);
+    CHECK(heap_news == news);
+  }
+  Scalar y[2], u[2];
+  before.ctl.begin_batch();
+  before.plant.reset();
+  for (Index t = 0; t < 20; ++t) {  // the working memory now mixes batches 5 and 6, then the reset
+    before.plant.output(nullptr, y);
+    before.ctl.step(y, u);
+    before.plant.input(u);
+  }
+  ipilc::Batch<Scalar> b = after.batch_memory();
+  for (Index i = 0; i < b.y.size(); ++i) b.y[i] = Scalar(1e30), b.r[i] = Scalar(-1e30);
+  const long news = heap_news;
+  Eigen::internal::set_is_malloc_allowed(false);
+  const long done = keep.restore(b, design);
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(heap_news == news && done == reset_after);
+  auto from_memory = settings;
+  from_memory.start = ipilc::Start::memory;
+  CHECK(after.ctl.setup(Loop::model(), Loop::tuning(), task, b, from_memory) == ipilc::Status::ok);
+  for (long k = done; k < K; ++k) {
+    CHECK(after.batch(step_of(after, us)) == errors[size_t(k)]);
+    CHECK(std::memcmp(us.data(), inputs[size_t(k)].data(), sizeof(Scalar) * us.size()) == 0);
+  }
+  // Refused: another lambda0 (on both outputs, or on one), a point moved to the other output, and a
+  // batch memory of other channels.
+  CHECK(keep.restore(b, fwsim::fingerprint(Loop::model(), Loop::tuning(), task, settings.reference, Scalar(-0.5))) ==
+        -1);
+  const Scalar rates[2] = {settings.lambda0, Scalar(-0.5)};
+  CHECK(keep.restore(b, fwsim::fingerprint(Loop::model(), Loop::tuning(), task, settings.reference, settings.lambda0,
+                                           rates)) == -1);
+  int swapped[ipilc::WoodBerry::s] = {1, 0, 0, 1, 0, 1};
+  ipilc::Task<Scalar> other = task;
+  other.outputs = swapped;
+  CHECK(keep.restore(
+            b, fwsim::fingerprint(Loop::model(), Loop::tuning(), other, settings.reference, settings.lambda0)) == -1);
+  std::vector<Scalar> y1(TW + 1), u1(TW), r1(TW + 1);
+  ipilc::Batch<Scalar> siso(y1.data(), u1.data(), r1.data(), TW);
+  CHECK(keep.restore(siso, design) == -1);
+}
+
 int main() {
   CHECK(fwsim::crc32("123456789", 9) == 0xCBF43926u);  // the CRC-32 check value
   constexpr int D = ipilc::Dynamic;
@@ -154,6 +232,8 @@ int main() {
     check_case<float, 2, 2, 4, 3>(pc);
     check_case<double, D, D, D, D>(pc);
   }
+  check_wood_berry<double>();
+  check_wood_berry<float>();
   CHECK(eigen_assert_failures == 0);
   return report("test_retained");
 }
