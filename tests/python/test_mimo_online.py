@@ -188,3 +188,16 @@ def test_a_multivariable_state_file_is_checked_by_its_channels(tmp_path):
         np.savez(tmp_path / f"{name}.npz", **{**d, **change})
         with pytest.raises(ValueError, match=message):
             ipilc.State.load(tmp_path / f"{name}.npz")
+
+
+def test_noise_and_gamma_online_is_run():
+    """Measurement noise (run's noise=, y_measured) and a learning gain below 1: Online fed run's
+    measured outputs gives run's inputs and E_p bit for bit; the plant's outputs are run's y."""
+    ctl = ipilc.IPILC(WB.model, N=WB.tuning["N"], M=WB.tuning["M"], Q=WB.tuning["Q"], S=WB.tuning["S"], gamma=0.6)
+    K, T = 6, WB.task.T
+    noise = 0.01 * np.random.default_rng(4).standard_normal((K, T + 1, 2))
+    res = ctl.run(WB.task, K, plant=WB.plant, noise=noise)
+    assert np.allclose(res.y_measured, res.y + noise, rtol=0, atol=1e-15)  # the plant's y, plus the noise
+    errors, u, _ = replay(ctl.online(WB.task), SimpleNamespace(errors=res.errors, y=res.y_measured))
+    assert np.array_equal(errors, res.errors) and np.array_equal(u, res.u)
+    assert not np.array_equal(res.u, ctl.run(WB.task, K, plant=WB.plant).u)  # the noise is in the loop
