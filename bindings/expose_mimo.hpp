@@ -127,8 +127,8 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   return out;
 }
 
-// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (no bounds, adaptation or saved state
-// yet): step(y) reads ny values and returns nu. Owns the batch memory, its undo storage and the task
+// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (no bounds or adaptation yet; Python's
+// Online keeps its state from y, u and the reference): step(y) reads ny values and returns nu. Owns the batch memory, its undo storage and the task
 // that its controller views; not copyable, so the views stay valid. u0, y0: iteration 0 as recorded
 // (None: from rest), flat and time-major.
 class OnlineMimo {

@@ -335,7 +335,7 @@ def require_siso(model: Carima, what: str) -> None:
     if not model.is_siso:
         raise ValueError(
             f"{what} is not available for a multivariable model yet (SISO only); a model with "
-            f"{model.ny} outputs and {model.nu} inputs runs with IPILC.run (docs/mimo.md)"
+            f"{model.ny} outputs and {model.nu} inputs runs with IPILC.run and IPILC.online (docs/mimo.md)"
         )
 
 

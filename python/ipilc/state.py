@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import same_dt
+from ._checks import PHYSICAL_MEMORY, same_dt
 from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
@@ -242,6 +242,12 @@ class State:
         name = repr(os.fspath(path))
         with open(path, "rb") as fh:  # ours to close, whatever the zip holds (FileNotFoundError as is)
             d = _read_members(fh, name)
+        ny = int(d["ny"])
+        order = d["times"].astype(np.int64) * ny + d["outputs"]  # the points by (time, output), as saved
+        if d["outputs"].size and not (0 <= d["outputs"].min() and d["outputs"].max() < ny):
+            raise ValueError(f"{name}: the state's points name outputs outside 0..{ny - 1}")
+        if np.any(np.diff(order) <= 0):
+            raise ValueError(f"{name}: the state's points are not in order of time and output")
         try:
             dt = None if np.isnan(d["dt"]) else float(d["dt"])
             ny, nu, T = int(d["ny"]), int(d["nu"]), int(d["T"])
@@ -362,23 +368,44 @@ def _read_members(fh, name: str) -> dict:
     try:
         with zipfile.ZipFile(fh) as z:
             files = {info.filename.removesuffix(".npy"): info for info in z.infolist()}
+            d = {}
+            for key, kind in (("format", "U"), ("version", "i")):  # first: they say which members follow
+                if key not in files:
+                    raise _NotAState(f"missing {key!r}")
+                if files[key].file_size > _HEADER_BYTES:
+                    raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than a scalar needs")
+                dtype, have = _header(z, files[key])
+                if dtype.kind not in ("U" if kind == "U" else "iu") or have != () or dtype.itemsize > 4 * _TEXT_CHARS:
+                    raise _NotAState(f"its {key} is {dtype} of shape {have}, not {_KINDS[kind]}")
+                d[key] = _read(z, files[key])
+            if str(d["format"]) != FORMAT:
+                raise _NotAState("its format tag")
+            version = int(d["version"])
+            if version not in READS:
+                raise ValueError(
+                    f"{name} is an ipilc state of version {d['version'].tolist()!r}; this ipilc reads versions "
+                    + ", ".join(map(str, READS))
+                )
             members = dict(_MEMBERS)
-            if "dt" not in files:  # a version-2 file, if its version says so (below)
+            if version < 3:  # the sample time, from version 3
                 del members["dt"]
-            if "ny" in files:  # version 4, if its version says so (below): the channels
-                members["lambda0"] = ("f", ("ny",))
-            else:
+            if version < 4:  # the channels, from version 4 (versions 2 and 3: SISO)
                 for key in _CHANNELS:
                     del members[key]
-            missing = sorted(set(members) - files.keys())
+            else:
+                members["lambda0"] = ("f", ("ny",))
+            missing = [key for key in members if key not in files]
             if missing:
-                raise _NotAState(f"missing {missing}")
+                raise ValueError(
+                    f"{name} is an ipilc state of version {version} without its {', '.join(missing)}; this ipilc "
+                    f"reads versions {', '.join(map(str, READS))}"
+                )
             for key, (_, shape) in members.items():  # before any header is read: a scalar's member is small
                 if shape == () and files[key].file_size > _HEADER_BYTES:
                     raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than a scalar needs")
-            arrays = [key for key, (_, shape) in members.items() if shape != ()]
-            for key in arrays:  # an array's header alone must fit, too
-                if _header_size(z, files[key]) > _HEADER_BYTES:
+            prefix = {key: _header_size(z, files[key]) for key in members}  # the .npy header's length
+            for key, length in prefix.items():  # an array's header alone must fit, too
+                if length > _HEADER_BYTES:
                     raise _NotAState(f"its {key} has a header of more than {_HEADER_BYTES} bytes")
             headers = {key: _header(z, files[key]) for key in members}
             for key, (kind, shape) in members.items():
@@ -387,17 +414,7 @@ def _read_members(fh, name: str) -> dict:
                 ok = ok and (kind != "U" or dtype.itemsize <= 4 * _TEXT_CHARS)
                 if not ok or len(have) != len(shape):
                     raise _NotAState(f"its {key} is {dtype} of shape {have}, not {_KINDS[kind]} with {len(shape)} axes")
-            d = {key: _read(z, files[key]) for key, (_, shape) in members.items() if shape == ()}
-            if str(d["format"]) != FORMAT:
-                raise _NotAState("its format tag")
-            version = int(d["version"])
-            if version not in READS or ("dt" in members) != (version >= 3) or ("ny" in members) != (version >= 4):
-                missing_part = " without its dt" if "dt" not in members else " without its ny, nu"
-                raise ValueError(
-                    f"{name} is an ipilc state of version {d['version'].tolist()!r}"
-                    + (missing_part if version in READS else "")
-                    + f"; this ipilc reads versions {', '.join(map(str, READS))}"
-                )
+            d.update({key: _read(z, files[key]) for key, (_, shape) in members.items() if shape == () and key not in d})
             if "dt" not in members:
                 d["dt"] = np.array(np.nan)
             if "ny" not in members:  # versions 2 and 3: SISO
@@ -410,17 +427,34 @@ def _read_members(fh, name: str) -> dict:
             sizes = {"T": T, "T+1": T + 1, "N": N, "M": M, "ny": ny}
             sizes.update({"(T+1)ny": (T + 1) * ny, "T nu": T * nu, "N ny": N * ny, "M nu": M * nu})
             sizes.update(s=headers["times"][1][0], na=headers["a"][1][0], nb=headers["b"][1][0])
-            if sizes["s"] > T or max(sizes["na"], sizes["nb"]) > _MAX_ORDER:
+            blocks_a, blocks_b = ny * ny, ny * nu  # values of one block A_i, B_j
+            if sizes["na"] % blocks_a or sizes["nb"] % blocks_b or not (sizes["na"] and sizes["nb"]):
+                raise ValueError(
+                    f"{name}: the state's model is not whole blocks: {sizes['na']} values of A in blocks of "
+                    f"{blocks_a}, {sizes['nb']} of B in blocks of {blocks_b}"
+                )
+            orders = sizes["na"] // blocks_a, sizes["nb"] // blocks_b
+            if sizes["s"] > T * ny or max(orders) > _MAX_ORDER:
                 raise ValueError(
                     f"{name}: the state's task or model is out of range: {sizes['s']} critical times for T = {T}, "
-                    f"orders {sizes['na']} and {sizes['nb']}"
+                    f"orders {orders[0]} and {orders[1]}"
                 )
+            need_bytes = 0
             for key, (_, shape) in members.items():
                 need = tuple(sizes[x] if isinstance(x, str) else x for x in shape)
                 if headers[key][1] != need:
                     raise ValueError(f"{name}: the state's {key} has shape {headers[key][1]}, its sizes need {need}")
-                if files[key].file_size > _HEADER_BYTES + headers[key][0].itemsize * int(np.prod(need)):
-                    raise _NotAState(f"its {key} takes {files[key].file_size} bytes, more than its shape needs")
+                data = headers[key][0].itemsize * int(np.prod(need))
+                if files[key].file_size != prefix[key] + data:  # the data is all there, and nothing else
+                    raise _NotAState(
+                        f"its {key} takes {files[key].file_size} bytes, its shape needs {prefix[key] + data}"
+                    )
+                need_bytes += data
+            if PHYSICAL_MEMORY is not None and need_bytes > PHYSICAL_MEMORY // 2:
+                raise ValueError(
+                    f"{name}: the state's arrays need {need_bytes / 2**30:.3g} GiB, more than half this "
+                    "machine's memory"
+                )
             d.update({key: _read(z, files[key]) for key in members if key not in d})
             if "outputs" not in d:  # versions 2 and 3: every point is the one output's
                 d["outputs"] = np.zeros(sizes["s"], dtype=np.int64)
@@ -436,16 +470,17 @@ def _read_members(fh, name: str) -> dict:
 
 
 def _header_size(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> int:
-    """The header length an .npy member declares (its first 8 to 12 bytes), before NumPy reads it."""
+    """The bytes before an .npy member's data: its magic, version and length field (10 or 12 bytes)
+    and the header length they declare, read from its first 12 bytes before NumPy reads it."""
     with z.open(info) as f:
         start = f.read(12)
     if len(start) < 10 or start[:6] != b"\x93NUMPY":
         raise _NotAState("a member is not an .npy array")
     if start[6] == 1:
-        return int.from_bytes(start[8:10], "little")
+        return 10 + int.from_bytes(start[8:10], "little")
     if len(start) < 12:
         raise _NotAState("a member is not an .npy array")
-    return int.from_bytes(start[8:12], "little")
+    return 12 + int.from_bytes(start[8:12], "little")
 
 
 def _header(z: zipfile.ZipFile, info: zipfile.ZipInfo) -> tuple[np.dtype, tuple]:
@@ -474,7 +509,7 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
     """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY):
     flat and time-major, the model's blocks and the points sorted by (time, output) as the core
     takes them, one rate per output."""
-    times, outputs, targets = task.flat()
+    times, outputs, targets = task.flat()  # (kept as int64, as files before version 4 have times)
     members = (
         model.a_blocks.ravel(),
         model.b_blocks.ravel(),
@@ -483,7 +518,7 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
         Q,
         S,
         np.array(float(gamma)),
-        times,
+        times.astype(np.int64),
         targets,
         np.array(task.T),
         np.array(_dt(model, task)),
@@ -492,7 +527,7 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
         np.asarray(limits, dtype=np.float64),
         np.array(model.ny),
         np.array(model.nu),
-        outputs,
+        outputs.astype(np.int64),
     )
     return dict(zip(_IDENTITY, members))
 

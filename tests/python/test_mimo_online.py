@@ -172,8 +172,11 @@ def test_state_restarts_run_and_online_bit_for_bit(tmp_path):
 
 
 def test_a_multivariable_state_file_is_checked_by_its_channels(tmp_path):
-    """A version-4 file's arrays are sized by its ny, nu: a y of one output's length, channels out of
-    range, or a version 3 that claims channels are refused before the arrays are used."""
+    """A version-4 file's arrays are sized by its ny, nu and checked before they are used: a y of one
+    output's length, channels out of range, a version 3 with a rate per output, a version 4 without
+    its channels, a point of an output the model does not have or out of order, a model that is not
+    whole blocks; a member whose header claims more data than it holds is refused before it is read;
+    the loaded state's task, model and limits are the saved ones."""
     ctl = ipilc.IPILC(WB.model, **WB.tuning)
     path = tmp_path / "s.npz"
     ctl.run(WB.task, 2, plant=WB.plant).state.save(path)
@@ -183,11 +186,38 @@ def test_a_multivariable_state_file_is_checked_by_its_channels(tmp_path):
     for name, change, message in (
         ("short", {"y": d["y"][:61]}, "y has shape \\(61,\\), its sizes need \\(122,\\)"),
         ("wide", {"ny": np.array(5000)}, "channels are out of range: ny = 5000"),
-        ("old", {"version": np.array(3)}, "version 3 without its ny, nu"),
+        ("old", {"version": np.array(3)}, "its lambda0 is float64 of shape \\(2,\\), not float64 with 0 axes"),
+        ("channels lost", {"version": np.array(4)}, "version 4 without its ny, nu, outputs"),
+        ("other output", {"outputs": np.array([0, 1, 0, 1, 0, 2])}, "outputs outside 0..1"),
+        ("out of order", {"outputs": np.array([1, 0, 0, 1, 0, 1])}, "not in order of time and output"),
+        ("no data", {"y": np.zeros(0)}, "y has shape \\(0,\\)"),
+        ("ragged a", {"a": d["a"][:3]}, "not whole blocks: 3 values of A in blocks of 4"),
     ):
-        np.savez(tmp_path / f"{name}.npz", **{**d, **change})
+        members = {**d, **change}
+        if name == "channels lost":
+            members = {k: v for k, v in members.items() if k not in ("ny", "nu", "outputs")}
+        np.savez(tmp_path / f"{name}.npz", **members)
         with pytest.raises(ValueError, match=message):
             ipilc.State.load(tmp_path / f"{name}.npz")
+    saved = ctl.run(WB.task, 2, plant=WB.plant).state
+    loaded = ipilc.State.load(path)
+    assert all(np.array_equal(a, b) for a, b in zip(loaded.task.flat(), saved.task.flat()))
+    assert loaded.task.T == saved.task.T and loaded.task.dt == saved.task.dt == loaded.model.dt
+    assert np.array_equal(loaded.model.a_blocks, saved.model.a_blocks)
+    assert np.array_equal(loaded.model.b_blocks, saved.model.b_blocks)
+    assert np.array_equal(loaded.limits, saved.limits) and loaded.limits.shape == (4, 120)
+    # A y whose header claims (T+1) ny values but holds none: refused by its size before it is read.
+    import zipfile
+
+    hollow = tmp_path / "hollow.npz"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(hollow, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "y.npy":
+                data = data[: len(data) - 8 * 122]  # the header alone
+            dst.writestr(info, data)
+    with pytest.raises(ValueError, match="its y takes .* bytes, its shape needs"):
+        ipilc.State.load(hollow)
 
 
 def test_noise_and_gamma_online_is_run():
