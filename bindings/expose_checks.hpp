@@ -76,15 +76,15 @@ inline void expose_checks(py::module_& m) {
       "Batch::check_memory: the rule on a recorded or restored batch y(.,k-1), u(.,k-1).");
   m.def(
       "setup_cost",
-      [](Index n, Index m, Index N, Index M, Index T, bool full) {
-        const ipilc::Cost c = ipilc::setup_cost(n, m, N, M, T, full);
+      [](Index n, Index m, Index N, Index M, Index T, bool full, Index ny, Index nu) {
+        const ipilc::Cost c = ipilc::setup_cost(n, m, N, M, T, full, ny, nu);
         return py::make_tuple(c.values, c.work);
       },
-      py::arg("n"), py::arg("m"), py::arg("N"), py::arg("M"), py::arg("T"), py::arg("full"),
-      "ipilc::setup_cost: (values the gains allocate, multiply-adds of computing them).");
+      py::arg("n"), py::arg("m"), py::arg("N"), py::arg("M"), py::arg("T"), py::arg("full"), py::arg("ny") = 1,
+      py::arg("nu") = 1, "ipilc::setup_cost: (values the gains allocate, multiply-adds of computing them).");
   m.attr("long_work") = ipilc::long_work;
   m.def("step_cost", &ipilc::step_cost, py::arg("n"), py::arg("m"), py::arg("N"), py::arg("M"), py::arg("bounded"),
-        "ipilc::step_cost: the multiply-adds of one step at most.");
+        py::arg("ny") = 1, py::arg("nu") = 1, "ipilc::step_cost: the multiply-adds of one step at most.");
   m.def("signal_limit", &ipilc::signal_limit<double>, py::arg("s"),
         "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(

@@ -128,9 +128,9 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
 }
 
 // _core.OnlineMimo: _core.Online for ny outputs and nu inputs (no bounds or adaptation yet; Python's
-// Online keeps its state from y, u and the reference): step(y) reads ny values and returns nu. Owns the batch memory, its undo storage and the task
-// that its controller views; not copyable, so the views stay valid. u0, y0: iteration 0 as recorded
-// (None: from rest), flat and time-major.
+// Online keeps its state from y, u and the reference): step(y) reads ny values and returns nu.
+// Owns the batch memory, its undo storage and the task that its controller views; not copyable,
+// so the views stay valid. u0, y0: iteration 0 as recorded (None: from rest), flat, time-major.
 class OnlineMimo {
  public:
   OnlineMimo(const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,

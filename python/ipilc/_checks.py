@@ -494,13 +494,14 @@ def check_memory(task: PointToPoint, iterations: int, kept: int, itemsize: int, 
     would need; a UserWarning saying how long it takes when its work (the core's estimate from the
     sizes: setup, again after every batch when adapting, and every step at its worst) passes the
     core's long_work (about 10 s)."""
-    arrays = itemsize * ((kept + 1) * 3 * (task.T + 1) + 2 * iterations)
+    ny, nu = (1, 1) if ctl is None else (ctl.model.ny, ctl.model.nu)
+    arrays = itemsize * ((kept + 1) * (2 * ny + nu) * (task.T + 1) + 2 * iterations)
     gains, setup, step = 0.0, 0.0, 0.0
     if ctl is not None:
-        n, m, bounded = ctl.model.a.size, ctl.model.b.size, ctl.constraints is not None
-        values, setup = _core.setup_cost(n, m, ctl.N, ctl.M, task.T, bounded)
+        n, m, bounded = ctl.model.n, ctl.model.m, ctl.constraints is not None
+        values, setup = _core.setup_cost(n, m, ctl.N, ctl.M, task.T, bounded, ny, nu)
         gains = itemsize * values
-        step = _core.step_cost(n, m, ctl.N, ctl.M, bounded)
+        step = _core.step_cost(n, m, ctl.N, ctl.M, bounded, ny, nu)
     have = PHYSICAL_MEMORY
     if have is not None and arrays + gains > have:
         raise ValueError(

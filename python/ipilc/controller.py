@@ -442,8 +442,7 @@ class IPILC:
             raise ValueError(f"dtype must be float64 or float32, got {dtype}")
         kept = iterations if keep == "all" else 1
         itemsize = np.dtype(dtype).itemsize
-        if siso:
-            check_memory(task, iterations, kept * (2 if noise is not None else 1), itemsize, self, adapt is not None)
+        check_memory(task, iterations, kept * (2 if noise is not None else 1), itemsize, self, adapt is not None)
         check_adapt(adapt)
         divergence = check_divergence(divergence, on_divergence)
         sup = check_supervisor(supervisor)
@@ -595,8 +594,7 @@ class IPILC:
         if adapt is not None:
             require_siso(self.model, "adapt=")
         check_divergence(divergence, on_divergence)
-        if self.model.is_siso:
-            check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
+        check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
         return Online(
             self,
             task,

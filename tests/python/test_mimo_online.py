@@ -231,3 +231,16 @@ def test_noise_and_gamma_online_is_run():
     errors, u, _ = replay(ctl.online(WB.task), SimpleNamespace(errors=res.errors, y=res.y_measured))
     assert np.array_equal(errors, res.errors) and np.array_equal(u, res.u)
     assert not np.array_equal(res.u, ctl.run(WB.task, K, plant=WB.plant).u)  # the noise is in the loop
+
+
+def test_a_multivariable_run_is_sized_before_it_starts():
+    """check_memory for ny outputs and nu inputs: the step's multiply-adds are Wood-Berry's 92, and
+    a run whose arrays cannot fit is refused before it starts."""
+    case = WB.tuning
+    assert ipilc._core.step_cost(WB.model.n, WB.model.m, case["N"], case["M"], False, 2, 2) == 92
+    assert ipilc._core.step_cost(2, 2, 4, 3, False) == 7  # SISO: N + n + m - 1
+    values, work = ipilc._core.setup_cost(WB.model.n, WB.model.m, case["N"], case["M"], WB.task.T, False, 2, 2)
+    assert values == 15 * 2 * 2 + 15 * 2 * 15 * 2 + (1 * 2 + 7 * 2) * 15 * 2  # g, k, cy and cv
+    assert work > ipilc._core.setup_cost(WB.model.n, WB.model.m, case["N"], case["M"], WB.task.T, False)[1]
+    with pytest.raises(ValueError, match="need .* GiB for y, u and r"):
+        ipilc.IPILC(WB.model, **WB.tuning).run(WB.task, 10**9, plant=WB.plant)

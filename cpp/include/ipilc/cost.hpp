@@ -21,28 +21,34 @@ struct Cost {
 // Setup: Gains::compute for h = 1..min(N, T). Its values: g, k, cy, cv, and with full (QpLimiter)
 // every row of K_t, their folds and J. Its work per h, M_t = min(M, h), eqs. (18)-(22): Q_t G_t
 // (h^2 M_t), G_t'Q_t G_t (h M_t^2), the Cholesky factor (M_t^3 / 3), the folds ((n + m - 1) h), and
-// with full K_t (2 h M_t^2) and its folds ((n + m - 1) h M_t).
-inline Cost setup_cost(Index n, Index m, Index N, Index M, Index T, bool full) {
+// with full K_t (2 h M_t^2) and its folds ((n + m - 1) h M_t). With ny outputs and nu inputs
+// (docs/mimo.md) the rows are h ny, the moves M_t nu, nu columns are folded (n ny + (m - 1) nu
+// each), and nu right-hand sides are solved with the factor; ny = nu = 1 is the count above.
+inline Cost setup_cost(Index n, Index m, Index N, Index M, Index T, bool full, Index ny = 1, Index nu = 1) {
   const Index H = N < T ? N : T;
-  const double rows = double(H), folds = double(n + m - 1), MM = double(M);
+  const double rows = double(H), MM = double(M), p = double(ny), q = double(nu);
+  const double folds = ny == 1 && nu == 1 ? double(n + m - 1) : double(n * ny + (m - 1) * nu);
   Cost c;
-  c.values = rows + rows * rows + folds * rows;
-  if (full) c.values += rows * rows * MM + folds * rows * MM + rows * MM * MM;
+  c.values =
+      ny == 1 && nu == 1 ? rows + rows * rows + folds * rows : rows * p * q + rows * p * rows * q + folds * rows * q;
+  if (full) c.values += rows * rows * MM + folds * rows * MM + rows * MM * MM;  // (bounds: SISO)
   for (Index h = 1; h <= H; ++h) {
-    const double hh = double(h), Mh = double(h < M ? h : M);
-    c.work += hh * hh * Mh + hh * Mh * Mh + Mh * Mh * Mh / 3 + folds * hh;
+    const double hh = double(h) * p, Mh = double(h < M ? h : M) * q;
+    c.work += hh * hh * Mh + hh * Mh * Mh + Mh * Mh * Mh / 3 + folds * hh * q + (q - 1) * Mh * Mh;
     if (full) c.work += 2 * hh * Mh * Mh + folds * hh * Mh;
   }
   return c;
 }
 
-// One step at most (N_t = N): eq. (23)'s dot products (N + n + m - 1); with bounds (QpLimiter), V*
-// of all M moves (M times that) and the sample QP at its iteration bound (Tolerances::qp_iterations
-// (M + 1)), each iteration about 4 M^2 (its search, the step z = J d and the factor's update), run
-// twice at most (with the relaxation tiers, then without).
-inline double step_cost(Index n, Index m, Index N, Index M, bool bounded) {
-  const double row = double(N + n + m - 1), MM = double(M);
+// One step at most (N_t = N): eq. (23)'s dot products (N + n + m - 1; with ny outputs and nu inputs
+// nu of them, N ny + n ny + (m - 1) nu each); with bounds (QpLimiter, SISO), V* of all M moves (M
+// times that) and the sample QP at its iteration bound (Tolerances::qp_iterations (M + 1)), each
+// iteration about 4 M^2 (its search, the step z = J d and the factor's update), run twice at most
+// (with the relaxation tiers, then without).
+inline double step_cost(Index n, Index m, Index N, Index M, bool bounded, Index ny = 1, Index nu = 1) {
+  const double row = ny == 1 && nu == 1 ? double(N + n + m - 1) : double(nu * (N * ny + n * ny + (m - 1) * nu));
   if (!bounded) return row;
+  const double MM = double(M);
   return MM * row + 2.0 * Tolerances::qp_iterations * (MM + 1) * 4 * MM * MM;
 }
 
