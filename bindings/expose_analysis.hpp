@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common.hpp"
+#include "expose_mimo.hpp"
 
 namespace ipilc_py {
 
@@ -40,6 +41,48 @@ inline py::dict batch_map(const ipilc::Carima<double>& model, const ipilc::Tunin
     for (Index i = 0; status == ipilc::Status::ok && i < rows; ++i)
       faults.mutable_data()[i] =
           ipilc::map_batch(ctl, plant, E.data() + i * T, out.mutable_data() + i * T, inputs.mutable_data() + i * T);
+  }
+  raise_if(status);
+  py::dict d;
+  d["map"] = out;
+  d["inputs"] = inputs;
+  d["faults"] = faults;
+  return d;
+}
+
+// batch_map for ny outputs and nu inputs, with the multivariable controller (conventions §9; docs/tuning.md's
+// MIMO section): each row of E is e_k over t = 1..T, time-major (e(t)_j at (t-1) ny + j: T ny values); the
+// rows of "map" are e_{k+1} = W e_k alike and those of "inputs" U e_k (T nu values, u(t)_i at t nu + i).
+// lambda0s: one rate per output (None: settings.lambda0 for all). GIL released.
+inline py::dict batch_map_mimo(const MimoModel& model, const ipilc::Tuning<double>& tuning,
+                               const TaskData<double>& task_in, const ipilc::Settings<double>& settings,
+                               const MimoModel& plant_model, const Array<double>& E, const py::object& lambda0s_in) {
+  expect(E, 2, "E");
+  raise_if(model.check());
+  raise_if(plant_model.check());
+  const Index p = model.outputs(), q = model.inputs(), T = task_in.T, rows = E.shape(0);
+  check_length(T);
+  if (plant_model.outputs() != p || plant_model.inputs() != q || task_in.ny != p) raise_if(ipilc::Status::channels);
+  if (E.shape(1) != T * p) throw py::value_error("E must have T ny columns, the task's T times the outputs");
+  const auto lambdas = in_precision<double>(lambda0s_in, {p}, "lambda0");
+  TaskData<double> task = task_in;
+  task.values.setZero();  // the reference carries e_k
+  ipilc::Vector<double> y((T + 1) * p), u(T * q), r = ipilc::Vector<double>::Zero((T + 1) * p);
+  Array<double> out({rows, T * p}), inputs({rows, T * q});
+  py::array_t<Index> faults(rows);
+  ipilc::Status status;
+  {
+    py::gil_scoped_release release;
+    MimoController<double> ctl;
+    ipilc::CarimaPlant<double, D, D, D, D> plant(plant_model);
+    ipilc::Settings<double> s = settings;
+    s.start = ipilc::Start::rest;
+    s.lambda0s = lambdas ? lambdas->data() : nullptr;  // read at setup
+    status = ctl.setup(model, {tuning.Q, tuning.S, tuning.gamma}, task.task(),
+                       ipilc::Batch<double>(y.data(), u.data(), r.data(), T, ipilc::Channels{p, q}), s);
+    for (Index i = 0; status == ipilc::Status::ok && i < rows; ++i)
+      faults.mutable_data()[i] = ipilc::map_batch(ctl, plant, E.data() + i * T * p, out.mutable_data() + i * T * p,
+                                                  inputs.mutable_data() + i * T * q);
   }
   raise_if(status);
   py::dict d;
@@ -122,6 +165,10 @@ inline void expose_analysis(py::module_& m) {
   m.def("batch_map", &batch_map, py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"),
         py::arg("plant"), py::arg("E"),
         "Each row e of E as e_k of one batch from rest; returns e_{k+1} = W e in each row.");
+  m.def("batch_map_mimo", &batch_map_mimo, py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"),
+        py::arg("plant"), py::arg("E"), py::arg("lambda0s") = py::none(),
+        "batch_map with ny outputs and nu inputs: rows of E (T ny values, time-major) as e_k; returns e_{k+1} = W e "
+        "(T ny) and U e (T nu) in each row.");
 }
 
 }  // namespace ipilc_py

@@ -23,6 +23,6 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::bind_online(m);
   ipilc_py::bind_reference(m);
   ipilc_py::bind_gains(m);
+  ipilc_py::bind_mimo(m);  // CarimaMimo before batch_map_mimo names it in its signature
   ipilc_py::bind_analysis(m);
-  ipilc_py::bind_mimo(m);
 }

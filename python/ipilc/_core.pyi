@@ -299,6 +299,15 @@ def spectrum(W: npt.ArrayLike) -> _Spectrum: ...
 def batch_map(
     model: Carima, tuning: Tuning, task: Task, settings: Settings, plant: Carima, E: npt.ArrayLike
 ) -> _BatchMap: ...
+def batch_map_mimo(
+    model: CarimaMimo,
+    tuning: Tuning,
+    task: Task,
+    settings: Settings,
+    plant: CarimaMimo,
+    E: npt.ArrayLike,
+    lambda0s: npt.ArrayLike | None = ...,
+) -> _BatchMap: ...
 
 class OnlineMimo:
     def __init__(

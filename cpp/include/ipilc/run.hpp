@@ -143,30 +143,43 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
   return Status::ok;
 }
 
-// One row of the batch-to-batch map of the error (docs/tuning.md): without noise, disturbance or
-// faults, and from rest, a batch is linear in e_k = r(.,k) - y(.,k-1) over t = 1..T, and so is
-// e_{k+1} = r(.,k+1) - y(.,k) = W e_k. The batch is run with the memory holding u(.,k-1) = y(.,k-1)
-// = 0 and r(.,k) = [0, e_k] (the critical entries of r are e_k's, as the targets would be), and
-// e_{k+1} is written to next (T values). So W comes from the step itself, never from the lifted
+// One row of the batch-to-batch map of the error (docs/tuning.md, conventions §9): without noise,
+// disturbance or faults, and from rest, a batch is linear in e_k = r(.,k) - y(.,k-1) over t = 1..T,
+// and so is e_{k+1} = r(.,k+1) - y(.,k) = W e_k. The batch is run with the memory holding u(.,k-1) =
+// y(.,k-1) = 0 and r(.,k) = [0, e_k] (the critical entries of r are e_k's, as the targets would be),
+// and e_{k+1} is written to next (T values). So W comes from the step itself, never from the lifted
 // plant (which overflows on unstable plants). The batch's inputs are the increments v_k = u(.,k) -
-// u(.,k-1) = U e_k, the input map, written to input (T values) unless it is null. ctl: set up (it
-// overwrites its batch memory). Returns the batch's faults (a row with faults is not linear), or -1
-// when ctl is not set up.
+// u(.,k-1) = U e_k, the input map, written to input (T values) unless it is null. With ny outputs and
+// nu inputs (a plant that is not SISO), e and next hold T ny values and input T nu, time-major as the
+// batch (e(t)_j at (t-1) ny + j for t = 1..T). ctl: set up (it overwrites its batch memory). Returns
+// the batch's faults (a row with faults is not linear), or -1 when ctl is not set up.
 template <class Ctl, class Plant, class Scalar>
 Index map_batch(Ctl& ctl, Plant& plant, const Scalar* e, Scalar* next, Scalar* input = nullptr) {
   if (ctl.status() != Status::ok) return -1;
   Batch<Scalar> b = ctl.batch();  // a view of the controller's memory
-  const Index T = b.T;
+  const Index T = b.T, p = b.ny, q = b.nu;
   b.y.setZero();
   b.u.setZero();
-  b.r[0] = 0;
-  b.r.tail(T) = Eigen::Map<const Vector<Scalar>>(e, T);
+  b.r.head(p).setZero();
+  b.r.tail(T * p) = Eigen::Map<const Vector<Scalar>>(e, T * p);
   ctl.begin_batch();
   plant.reset();
-  for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(Scalar(0))));
-  ctl.end_batch(plant.output(Scalar(0)));
-  Eigen::Map<Vector<Scalar>>(next, T) = b.r.tail(T) - b.y.tail(T);
-  if (input) Eigen::Map<Vector<Scalar>>(input, T) = b.u;
+  if constexpr (siso_plant<Plant>::value) {
+    for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(Scalar(0))));
+    ctl.end_batch(plant.output(Scalar(0)));
+  } else {
+    typename Plant::Sz::VecY y(p);
+    typename Plant::Sz::VecU u(q);
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, y.data());
+      ctl.step(y.data(), u.data());
+      plant.input(u.data());
+    }
+    plant.output(nullptr, y.data());
+    ctl.end_batch(y.data());
+  }
+  Eigen::Map<Vector<Scalar>>(next, T * p) = b.r.tail(T * p) - b.y.tail(T * p);
+  if (input) Eigen::Map<Vector<Scalar>>(input, T * q) = b.u;
   return ctl.faults();
 }
 
