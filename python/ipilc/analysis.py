@@ -26,14 +26,14 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _checks, _core
-from ._checks import DEFAULTS, check_run, integer, number, require_siso, samples, settings
+from ._checks import DEFAULTS, check_run, integer, number, samples, settings
 from .controller import IPILC
 from .identify import ArxResult
 from .model import Carima, PointToPoint
 
 __all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "map_on", "DENSE_LIMIT"]
 
-DENSE_LIMIT = 1000  # T above which W is not formed: ARPACK on the map (T columns cost T batches and T^2 values)
+DENSE_LIMIT = 1000  # T ny above which W is not formed: ARPACK on the map (n columns cost n batches and n^2 values)
 KEEP_W_BYTES = 256 * 2**20  # a plant set keeps every W (for predicted, iterations_to) only up to this
 ARPACK_EIGENVALUES = 2  # how many of the largest eigenvalues the matrix-free path finds
 POWER_BATCHES = 300  # batches of the power estimate, when ARPACK cannot separate a cluster at the top
@@ -46,11 +46,11 @@ INVERSE_STEPS = 3  # at most, of inverse iteration for the top eigenvalue's inva
 
 
 def _plants(plant, model: Carima) -> list[Carima]:
-    """None (the model), one Carima, or a non-empty sequence of them."""
+    """None (the model), one Carima, or a non-empty sequence of them, each with the model's outputs and inputs."""
     if plant is None:
         return [model]
     if isinstance(plant, Carima):
-        return [plant]
+        return [_channels(plant, model)]
     if isinstance(plant, (str, bytes)) or not isinstance(plant, Sequence):
         raise TypeError(f"plant must be a Carima, a sequence of them, or None, got {type(plant).__name__}")
     plants = list(plant)
@@ -59,7 +59,48 @@ def _plants(plant, model: Carima) -> list[Carima]:
     for i, p in enumerate(plants):
         if not isinstance(p, Carima):
             raise TypeError(f"plant[{i}] must be an ipilc.Carima, got {type(p).__name__}")
+        _channels(p, model, f"plant[{i}]")
     return plants
+
+
+def _channels(plant: Carima, model: Carima, name: str = "the plant") -> Carima:
+    """The plant, or ValueError if its outputs and inputs are not the model's."""
+    if (plant.ny, plant.nu) != (model.ny, model.nu):
+        raise ValueError(f"{name} has {plant.ny} output(s) x {plant.nu} input(s) and the model {model.ny} x {model.nu}")
+    return plant
+
+
+def _critical(task: PointToPoint, ny: int) -> np.ndarray:
+    """The entries of e over t = 1..T at each output's critical times, e stacked time-major as the core's
+    batch (e(t)_j at (t-1) ny + j; SISO: ``times - 1``), in increasing order."""
+    return np.sort(np.concatenate([(t - 1) * ny + j for j, (t, _) in enumerate(task.per_output)]))
+
+
+def _unreached(plant: Carima, T: int) -> np.ndarray:
+    """For each output j, r_j: the samples t = 1..r_j of y_j that no input reaches on this plant (at most T).
+
+    From rest, y_j(t) depends on the inputs only through the Markov blocks g_1..g_t (conventions §9), so
+    r_j + 1 is the first h whose g_h has a nonzero row j. It is found structurally, by the recursion
+    ``g_h = B_h - sum_i A_i g_{h-i}`` on which entries can be nonzero: a structural zero is an exact zero
+    of the plant's output too (its terms are all exact zeros), so those rows of W are exactly diagonal.
+    With A diagonal, ``r_j = min_i d_ji``, the channels' dead times; SISO, the dead time d."""
+    if plant.is_siso:
+        return np.array([min(plant.delay, T)])
+    A, B = plant.a_blocks != 0, plant.b_blocks != 0
+    first = np.full(plant.ny, T)
+    reached = np.zeros(plant.ny, dtype=bool)
+    g: list[np.ndarray] = []
+    for h in range(1, T + 1):
+        gh = B[h - 1].copy() if h <= B.shape[0] else np.zeros(B.shape[1:], dtype=bool)
+        for i in range(1, min(A.shape[0], h - 1) + 1):
+            gh |= (A[i - 1].astype(int) @ g[h - i - 1].astype(int)) > 0
+        g.append(gh)
+        new = gh.any(axis=1) & ~reached
+        first[new] = h - 1
+        reached |= new
+        if reached.all():
+            break
+    return first
 
 
 @dataclass(frozen=True, repr=False)
@@ -69,7 +110,7 @@ class _Map:
     ctl: IPILC
     task: PointToPoint
     reference: str
-    lambda0: float
+    lambda0: float | np.ndarray  # one per output, or one for all
     plant: Carima
 
     def __call__(self, E: np.ndarray) -> np.ndarray:
@@ -77,16 +118,29 @@ class _Map:
         return self.batch(E)[0]
 
     def batch(self, E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rows of E as e_k; rows of e_{k+1} and of the batch's input increments U e_k."""
+        """Rows of E as e_k; rows of e_{k+1} and of the batch's input increments U e_k (ny outputs and
+        nu inputs: T ny and T nu values a row, time-major)."""
         c = self.ctl
-        out = _core.batch_map(
-            c.model._as_core(),
-            c._tuning(),
-            self.task._as_core(),
-            settings(self.reference, self.lambda0),
-            self.plant._as_core(),
-            np.ascontiguousarray(E, dtype=float),
-        )
+        if c.model.is_siso:
+            out = _core.batch_map(
+                c.model._as_core(),
+                c._tuning(),
+                self.task._as_core(),
+                settings(self.reference, float(self.lambda0)),
+                self.plant._as_core(),
+                np.ascontiguousarray(E, dtype=float),
+            )
+        else:
+            scalar = np.ndim(self.lambda0) == 0
+            out = _core.batch_map_mimo(
+                c.model._as_core(),
+                c._tuning(),
+                self.task._as_core(),
+                settings(self.reference, float(self.lambda0) if scalar else DEFAULTS["lambda0"]),
+                self.plant._as_core(),
+                np.ascontiguousarray(E, dtype=float),
+                lambda0s=None if scalar else np.asarray(self.lambda0, dtype=float),
+            )
         if out["faults"].any():
             raise OverflowError(
                 "a batch of the map overflowed (the output left the core's signal range): the in-batch "
@@ -146,7 +200,7 @@ class Convergence:
     worst: int | None = None
     rhos: np.ndarray | None = None
     cases: tuple = field(default=())
-    _U: np.ndarray | None = None  # the input map, T x T, where W is kept
+    _U: np.ndarray | None = None  # the input map, (T nu) x (T ny), where W is kept
     rho_condition: float | None = None
     rho_error: float | None = None
 
@@ -194,7 +248,8 @@ class Convergence:
 
     @property
     def W(self) -> np.ndarray | None:
-        """The map itself, T x T (dense path, one plant), else None."""
+        """The map itself, T x T (ny outputs: T ny square, time-major, e(t)_j at (t-1) ny + j; dense path,
+        one plant), else None."""
         return self._W
 
     def __repr__(self) -> str:
@@ -258,7 +313,7 @@ class Convergence:
                 u = np.cumsum(E, axis=0) @ self._U.T
                 peak = float(np.max(np.abs(u)))
             return peak if np.isfinite(peak) else float("inf")
-        e, u, peak = self._e1, np.zeros_like(self._e1), 0.0
+        e, u, peak = self._e1, np.zeros(self._map.task.T * self._map.ctl.model.nu), 0.0
         with np.errstate(over="ignore", invalid="ignore"):
             for _ in range(iterations):
                 try:
@@ -328,7 +383,7 @@ class Convergence:
 
     def _errors(self) -> Iterator[float]:
         """E_p(1), E_p(2), .. from the map (W, or batches of it), from the run's first reference."""
-        e, idx = self._e1, self._map.task.times - 1  # e over t = 1..T
+        e, idx = self._e1, _critical(self._map.task, self._map.ctl.model.ny)  # e over t = 1..T
         while True:
             with np.errstate(over="ignore", invalid="ignore"):
                 e = self._W @ e if self._W is not None else self._map(e[None, :])[0]
@@ -368,12 +423,15 @@ class Convergence:
         ax1.semilogy(k, _positive(self.predicted(iterations)), "-", label="predicted (map)")
         if simulate:
             m = self._map
+            ny = m.ctl.model.ny
+            first = np.r_[np.zeros(ny), self._e1]  # r(., 1) = [0, e_1], time-major
+            lam: Any = m.lambda0 if m.reference == "updating" else DEFAULTS["lambda0"]  # (one per output: an array)
             run = m.ctl.run(
                 m.task,
                 iterations,
                 reference=m.reference,
-                lambda0=m.lambda0 if m.reference == "updating" else DEFAULTS["lambda0"],
-                initial_reference=np.r_[0.0, self._e1],
+                lambda0=lam,
+                initial_reference=first if m.ctl.model.is_siso else first.reshape(m.task.T + 1, ny),
                 plant=m.plant,
                 on_divergence="ignore",
             )
@@ -429,24 +487,31 @@ def _positive(x: np.ndarray) -> np.ndarray:
 def _announce(ctl: IPILC, T: int, plants: int, method: str) -> None:
     """Before the certificates: ValueError if their arrays would not fit in this machine's memory,
     a UserWarning saying how long they take past the core's long_work, from the sizes (the batches of
-    the map at the step's cost, ipilc::step_cost; LAPACK's eigenvalues and norm, about 20 T^3 for a
-    dense W; ARPACK's orthogonalisation, ncv^2 T a restart, and the power estimate after it)."""
-    step = _core.step_cost(ctl.model.a.size, ctl.model.b.size, ctl.N, ctl.M, False)
+    the map at the step's cost, ipilc::step_cost, or ``nu (N ny + n ny + (m-1) nu)`` with ny outputs and
+    nu inputs (docs/mimo.md); LAPACK's eigenvalues and norm, about 20 n^3 for a dense W of size n = T ny;
+    ARPACK's orthogonalisation, ncv^2 n a restart, and the power estimate after it)."""
+    model = ctl.model
+    if model.is_siso:
+        step = _core.step_cost(model.a.size, model.b.size, ctl.N, ctl.M, False)
+    else:
+        step = model.nu * (ctl.N * model.ny + model.n * model.ny + (model.m - 1) * model.nu)
+    n = T * model.ny
+    size = f"T = {T}" if model.ny == 1 else f"T = {T} with {model.ny} outputs"
     if method == "dense":
-        work, need = T * T * step + 20.0 * T**3, 8.0 * 4 * T * T  # W, U and LAPACK's copies
+        work, need = n * T * step + 20.0 * n**3, 8.0 * 4 * n * n  # W, U and LAPACK's copies
     else:
         batches = ARPACK_NCV * ARPACK_RESTARTS + POWER_BATCHES
-        work, need = batches * T * step + ARPACK_NCV**2 * T * ARPACK_RESTARTS, 8.0 * (ARPACK_NCV + 4) * T
+        work, need = batches * T * step + ARPACK_NCV**2 * n * ARPACK_RESTARTS, 8.0 * (ARPACK_NCV + 4) * n
     work *= plants
     have = _checks.PHYSICAL_MEMORY
     if have is not None and need > have:
         raise ValueError(
-            f"the certificate at T = {T} ({method}) needs about {need / 2**30:.3g} GiB, more than this machine's "
+            f"the certificate at {size} ({method}) needs about {need / 2**30:.3g} GiB, more than this machine's "
             f"{have / 2**30:.3g} GiB"
         )
     if work > _core.long_work:
         warnings.warn(
-            f"the certificate at T = {T} ({method}, {plants} plant(s)) needs about {work:.2g} multiply-adds: "
+            f"the certificate at {size} ({method}, {plants} plant(s)) needs about {work:.2g} multiply-adds: "
             f"about {work / _core.long_work * 10:.0f} s or more",
             UserWarning,
             stacklevel=3,
@@ -636,14 +701,18 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
     out leaves the other eigenvalues as they are. Off the critical times they are an eigenvalue 1
     with the fixed reference that no tuning moves and that E_p does not see; a critical time there
     stays in (its eigenvalue 1 is real: that target can never be learnt). Predictions use all of W.
+    With ny outputs, the same per output: y_j(t) for t <= r_j (:func:`_unreached`; ``min_i d_ji`` for
+    A diagonal), entries (t-1) ny + j of e.
     """
-    T = m.task.T
-    dead = m.plant.delay
-    critical = set(m.task.times.tolist())
-    keep = np.array([j for j in range(T) if j + 1 > dead or j + 1 in critical])
+    T, ny = m.task.T, m.ctl.model.ny
+    n = T * ny
+    critical = np.zeros(n, dtype=bool)
+    critical[_critical(m.task, ny)] = True
+    entry = np.arange(n)
+    keep = np.flatnonzero((entry // ny + 1 > _unreached(m.plant, T)[entry % ny]) | critical)
     try:
         if method == "dense":
-            W, U = (x.T for x in m.batch(np.eye(T)))  # row j of the output is W e_j: column j of W (U alike)
+            W, U = (x.T for x in m.batch(np.eye(n)))  # row j of the output is W e_j: column j of W (U alike)
             if not np.isfinite(W).all():
                 raise OverflowError
             reached = W[np.ix_(keep, keep)]
@@ -658,7 +727,7 @@ def _certificate(m: _Map, e1: np.ndarray, method: str) -> Convergence:
         R = len(keep)
 
         def reach(x: np.ndarray) -> np.ndarray:  # W[keep, keep] x: the map with zeros on the samples left out
-            e = np.zeros(T)
+            e = np.zeros(n)
             e[keep] = np.real(x)
             return m(e[None, :])[0, keep]
 
@@ -705,17 +774,18 @@ def convergence(
         The critical times (and targets, for the predicted E_p).
     reference : {'updating', 'fixed'}, optional
         As in :meth:`IPILC.run` (default 'updating').
-    lambda0 : float, optional
-        As in :meth:`IPILC.run`, in (-2, 0) for the updating reference (default -0.8).
+    lambda0 : float or array_like, optional
+        As in :meth:`IPILC.run`, in (-2, 0) for the updating reference (default -0.8); with ny
+        outputs, one value or one per output.
     plant : Carima or sequence of Carima, optional
         The plant (default: the model), or a plant set (:func:`plant_set`): then the worst case
-        is reported, with which plant gave it.
+        is reported, with which plant gave it. Each with the model's outputs and inputs.
     initial_reference : {'smooth', 'linear', 'zero'} or array_like, optional
         ``r(., 1)`` of the run the predicted E_p is for (default 'smooth'); rho does not depend on it.
     method : {'auto', 'dense', 'arpack'}, optional
         Form W (T columns, T batches) and use all its eigenvalues, or find the largest with ARPACK
         on the map (one batch a product; the power estimate where ARPACK does not converge); 'auto'
-        is dense up to T = DENSE_LIMIT (1000).
+        is dense up to a W of size T ny = DENSE_LIMIT (1000).
     blas_threads : int or None, optional
         BLAS threads while it runs (default 1: these problems never gain from more, and lose to
         oversubscription on a busy machine); None leaves BLAS as configured.
@@ -754,6 +824,12 @@ def convergence(
     there. The transient, not rho, decides what a run does when the norm is orders of magnitude
     above 1 (docs/tuning.md).
 
+    With ny outputs and nu inputs, W is the map of the stacked error of all outputs, T ny square and
+    time-major as the core's batch: entry ``(t-1) ny + j`` is output j at sample t = 1..T. It is built
+    the same way, one batch of the multivariable controller per unit vector; E_p sums each output's
+    critical times; the samples left out are, per output, those no input reaches (``t <= min_i d_ji``
+    for a diagonal A; docs/tuning.md).
+
     Examples
     --------
     >>> from ipilc import paper_case
@@ -764,21 +840,22 @@ def convergence(
     """
     if not isinstance(ctl, IPILC):
         raise TypeError(f"ctl must be an ipilc.IPILC, got {type(ctl).__name__}")
-    require_siso(ctl.model, "the convergence certificate")
     _, lam, r_init, _, _ = check_run(ctl.model, task, 1, reference, lambda0, initial_reference, None, None)
     plants = _plants(plant, ctl.model)
     if method not in ("auto", "dense", "arpack"):
         raise ValueError(f"method must be 'auto', 'dense' or 'arpack', got {method!r:.40}")
     T = task.T
+    n = T * ctl.model.ny  # the size of W
     if method == "auto":
-        method = "dense" if T <= DENSE_LIMIT else "arpack"
-    if method == "arpack" and T - max(p.delay for p in plants) < 4 + task.s:
+        method = "dense" if n <= DENSE_LIMIT else "arpack"
+    if method == "arpack" and n - max(int(_unreached(p, T).sum()) for p in plants) < 4 + task.s:
         method = "dense"
     _announce(ctl, T, len(plants), method)
-    e1 = ctl.initial_reference(task, r_init)[1:]  # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest
-    # A plant set keeps W and U (2 T^2 values each) for its predictions only up to KEEP_W_BYTES, and
+    # e_1 = r(., 1) - y(., 0), y(., 0) = 0 from rest; ny outputs: time-major
+    e1 = np.ravel(ctl.initial_reference(task, r_init)[1:])
+    # A plant set keeps W and U (2 n^2 values each) for its predictions only up to KEEP_W_BYTES, and
     # drops each as soon as it is made when they would not fit (predictions then run batches of the map).
-    keep = len(plants) == 1 or 16 * T * T * len(plants) <= KEEP_W_BYTES
+    keep = len(plants) == 1 or 16 * n * n * len(plants) <= KEEP_W_BYTES
     with _blas(blas_threads):
         certs = []
         for p in plants:
@@ -839,6 +916,80 @@ def _shifted(model: Carima, gain: float, delay: int, a_factor=None, b_factor=Non
     return Carima(np.r_[1.0, a], b, a_full=True, dt=model.dt)
 
 
+def _per_channel(name: str, x, ny: int, nu: int, whole: bool) -> np.ndarray:
+    """A (low, high) pair for every channel, or one per channel, shape (ny, nu, 2): as (ny, nu, 2)."""
+    check = _integers if whole else _bounds
+    if np.shape(x) == (2,):
+        return np.broadcast_to(np.array(check(name, x)), (ny, nu, 2))
+    if np.shape(x) != (ny, nu, 2):
+        raise ValueError(
+            f"{name} must be a pair (low, high) for every channel or one per channel, shape ({ny}, {nu}, 2); "
+            f"got shape {np.shape(x)}"
+        )
+    return np.array([[check(f"{name}[{j}, {i}]", x[j][i]) for i in range(nu)] for j in range(ny)])
+
+
+def _shifted_channels(model: Carima, gains: np.ndarray, delays: np.ndarray, a_factor=None, b_factor=None) -> Carima:
+    """The MIMO model with channel (j, i) of B (``b[:, j, i]``) scaled by gains[j, i] and delayed by
+    delays[j, i] samples (negative: its leading zeros removed); A and B scaled entry by entry by the factors."""
+    A = model.a_blocks * (1.0 if a_factor is None else a_factor)
+    B = model.b_blocks * (1.0 if b_factor is None else b_factor)
+    ny, nu = model.ny, model.nu
+    out = np.zeros((model.m + max(0, int(delays.max())), ny, nu))
+    for j in range(ny):
+        for i in range(nu):
+            d = int(delays[j, i])
+            channel = B[:, j, i] * gains[j, i]
+            channel = np.r_[np.zeros(d), channel] if d > 0 else channel[-d:]
+            out[: channel.size, j, i] = channel
+    used = np.flatnonzero(out.any(axis=(1, 2)))
+    out = out[: used[-1] + 1]  # no trailing zero blocks (every delay negative)
+    return Carima(np.concatenate([np.eye(ny)[None], A]), out, a_full=True, dt=model.dt)
+
+
+def _channel_set(model: Carima, gain, delay, c: float | None, samples: int | None, rng) -> list[Carima]:
+    """plant_set for ny outputs and nu inputs (its docstring)."""
+    ny, nu = model.ny, model.nu
+    g = _per_channel("gain", (1.0, 1.0) if gain is None else gain, ny, nu, False)
+    d = _per_channel("delay", (0, 0) if delay is None else delay, ny, nu, True)
+    if np.any(g[..., 0] <= 0):
+        raise ValueError("gain: the factors must be positive (a sign change is not a neighbour)")
+    dead = model.delays
+    for j, i in zip(*np.nonzero(d[..., 0] < -dead)):
+        raise ValueError(
+            f"delay[{j}, {i}] low = {d[j, i, 0]} removes more than channel ({j}, {i})'s {dead[j, i]} sample(s) of "
+            "dead time"
+        )
+    ones, zeros = np.ones((ny, nu)), np.zeros((ny, nu), dtype=int)
+    if samples is None:
+        if c is not None:
+            raise ValueError("coefficients= draws each coefficient: give samples=")
+        plants = [_shifted_channels(model, ones, zeros)]
+        for j in range(ny):
+            for i in range(nu):  # one channel at a time, the others nominal
+                for di in range(d[j, i, 0], d[j, i, 1] + 1):
+                    if di != 0:
+                        plants.append(_shifted_channels(model, ones, np.where(_unit(ny, nu, j, i), di, zeros)))
+                for gi in sorted({g[j, i, 0], g[j, i, 1]} - {1.0}):
+                    plants.append(_shifted_channels(model, np.where(_unit(ny, nu, j, i), gi, ones), zeros))
+        return plants
+    samples = integer("samples", samples, 1)
+    out = []
+    for _ in range(samples):
+        gi = rng.uniform(g[..., 0], g[..., 1])
+        di = rng.integers(d[..., 0], d[..., 1] + 1)
+        fa = None if c is None else rng.uniform(1 - c, 1 + c, model.a_blocks.shape)
+        fb = None if c is None else rng.uniform(1 - c, 1 + c, model.b_blocks.shape)
+        out.append(_shifted_channels(model, gi, di, fa, fb))
+    return out
+
+
+def _unit(ny: int, nu: int, j: int, i: int) -> np.ndarray:
+    mask = np.zeros((ny, nu), dtype=bool)
+    mask[j, i] = True
+    return mask
+
+
 def plant_set(
     model, gain=None, delay=None, coefficients=None, samples: int | None = None, seed=None, sigma: float = 1.0
 ) -> list[Carima]:
@@ -847,18 +998,26 @@ def plant_set(
     Parameters
     ----------
     model : Carima or identify.ArxResult
-        The nominal model, or a fitted one: then the plants are drawn from the normal distribution
-        of its parameters (``covariance``, scaled by `sigma`), and `samples` is required.
+        The nominal model, or a fitted one (SISO): then the plants are drawn from the normal
+        distribution of its parameters (``covariance``, scaled by `sigma`), and `samples` is required.
     gain : (low, high), optional
-        Relative bounds on the gain: b scaled by a factor in [low, high] (e.g. (0.8, 1.2)).
+        Relative bounds on the gain: b scaled by a factor in [low, high] (e.g. (0.8, 1.2)). With ny
+        outputs and nu inputs, per channel: channel (j, i) of B (``b[:, j, i]``) scaled, its gain
+        where A is diagonal; one pair for every channel, or an array (ny, nu, 2) of them.
     delay : (low, high) of int, optional
-        Extra dead time in samples, added to b's (negative: removes leading zeros of b).
+        Extra dead time in samples, added to b's (negative: removes leading zeros of b). MIMO: per
+        channel as gain, each channel's own leading zeros.
     coefficients : float, optional
         Relative bound on each coefficient: every a_i, b_i scaled by its own factor in
         [1 - c, 1 + c]; needs `samples`.
     samples : int, optional
-        Draw this many plants at random (uniform in the bounds). Default: the grid of the bounds'
-        corners, the nominal gain included (gain in {low, 1, high} if 1 lies between), every delay.
+        Draw this many plants at random (uniform in the bounds; MIMO: every channel at once, each
+        on its own). Default: the grid of the bounds' corners, the nominal gain included (gain in
+        {low, 1, high} if 1 lies between), every delay. MIMO: the nominal model, then one channel at
+        a time with the others nominal, channel (j, i) in order: each delay of its range but 0, then
+        its gain at low and high but 1 (a grid of every channel's corners would be their product:
+        6561 plants for a 2 x 2 with three gains and three delays a channel); on the Wood-Berry
+        column, ``plant_set(column, gain=(0.8, 1.2), delay=(-1, 1))`` is docs/mimo.md's panel.
     seed : int or numpy.random.Generator, optional
         For the draws.
     sigma : float, optional
@@ -906,15 +1065,17 @@ def plant_set(
         ]
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima or an identify.ArxResult, got {type(model).__name__}")
+    c = None if coefficients is None else number("coefficients", coefficients)
+    if c is not None and not (0 <= c < 1):
+        raise ValueError(f"coefficients = {c} must lie in [0, 1)")
+    if not model.is_siso:
+        return _channel_set(model, gain, delay, c, samples, rng)
     g = (1.0, 1.0) if gain is None else _bounds("gain", gain)
     if g[0] <= 0:
         raise ValueError(f"gain = {g}: the factors must be positive (a sign change is not a neighbour)")
     d = (0, 0) if delay is None else _integers("delay", delay)
     if d[0] < -model.delay:
         raise ValueError(f"delay low = {d[0]} removes more than the model's {model.delay} sample(s) of dead time")
-    c = None if coefficients is None else number("coefficients", coefficients)
-    if c is not None and not (0 <= c < 1):
-        raise ValueError(f"coefficients = {c} must lie in [0, 1)")
     if samples is None:
         if c is not None:
             raise ValueError("coefficients= draws each coefficient: give samples=")

@@ -208,7 +208,6 @@ def test_siso_only_features_say_so():
     ctl = ipilc.IPILC(model, N=wb["N"], M=wb["M"])
     for call in (
         lambda: ctl.online(task, adapt=ipilc.RLS()),
-        lambda: ipilc.analysis.convergence(ctl, task),
         lambda: ctl.run(task, iterations=2, adapt=ipilc.RLS()),
     ):
         with pytest.raises(ValueError, match="SISO only"):
