@@ -117,3 +117,13 @@ def test_the_accuracy_numbers():
         + f" and 1e{int(np.floor(np.log10(errors[2])))}"
         in flat
     )
+
+
+def test_the_mimo_numbers(scope):
+    """The section on several outputs: the Wood-Berry certificates and tune's pick, as quoted."""
+    ur, fr, steady = scope["ur"], scope["fr"], scope["steady"]
+    for cert in (ur, fr):
+        assert f"rho={cert.rho:.6g}, norm={cert.norm:.4g}" in PAGE and f"worst plant {cert.worst} of 17" in PAGE
+    assert f"rho <= {steady.certificate.rho:.3f}, norm <= {steady.certificate.norm:.3f}" in PAGE
+    t = steady.table
+    assert t.iterations[0] == 25 and t.iterations[1] == 52 and round(t.norm[3]) == 92 and f"{t.norm[0]:.2f}" == "1.10"
