@@ -28,7 +28,7 @@ import numpy as np
 from . import _checks, _core
 from ._checks import DEFAULTS, check_run, integer, number, samples, settings
 from .controller import IPILC
-from .identify import ArxResult
+from .identify import ArxResult, MimoArxResult
 from .model import Carima, PointToPoint
 
 __all__ = ["Convergence", "convergence", "plant_set", "tune", "Tuned", "map_on", "DENSE_LIMIT"]
@@ -1063,6 +1063,11 @@ def plant_set(
         return [
             Carima(np.r_[1.0, th[:na]], np.r_[np.zeros(dead), th[na:]], a_full=True, dt=model.model.dt) for th in thetas
         ]
+    if isinstance(model, MimoArxResult):
+        raise ValueError(
+            "plants drawn from a multivariable fit's covariance are SISO only so far: give its model (fit.model) "
+            "with gain= and delay= per channel"
+        )
     if not isinstance(model, Carima):
         raise TypeError(f"model must be an ipilc.Carima or an identify.ArxResult, got {type(model).__name__}")
     c = None if coefficients is None else number("coefficients", coefficients)

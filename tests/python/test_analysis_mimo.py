@@ -281,6 +281,12 @@ def test_plant_set_per_channel_is_the_panel():
     np.testing.assert_allclose(ours.rhos, theirs.rhos, rtol=1e-9)
 
 
+def wood_berry_batches():
+    """Two batches of the Wood-Berry column under random inputs, for a fit: u (2, T, 2), y (2, T+1, 2)."""
+    u = np.random.default_rng(0).normal(size=(2, WB.task.T, 2))
+    return u, np.stack([WB.plant.simulate(uk) for uk in u])
+
+
 def test_plant_set_per_channel_bounds_and_draws():
     """Bounds per channel (an (ny, nu, 2) array), draws that move every channel, and what is refused."""
     gain = [[(1.0, 1.0), (0.5, 2.0)], [(1.0, 1.0), (1.0, 1.0)]]
@@ -299,6 +305,9 @@ def test_plant_set_per_channel_bounds_and_draws():
         analysis.plant_set(WB.plant, delay=(-2, 0))
     with pytest.raises(ValueError, match="must be positive"):
         analysis.plant_set(WB.plant, gain=(0.0, 1.0))
+    fit = ipilc.identify.arx(*wood_berry_batches(), na=1, nb=8)
+    with pytest.raises(ValueError, match="SISO only so far: give its model"):
+        analysis.plant_set(fit, samples=3)
     with pytest.raises(ValueError, match="the plant has 2 output"):
         analysis.convergence(IPILC(ipilc.paper_case("stable").model), ipilc.paper_case("stable").task, plant=WB.plant)
 
