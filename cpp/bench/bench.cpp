@@ -38,6 +38,9 @@
 
 #include "ipilc.hpp"
 #include "ipilc/detail/paper_cases.hpp"
+#ifdef IPILC_BENCH_DAQP_VERSION
+#include "bench_daqp.hpp"
+#endif
 
 using ipilc::Index;
 using Clock = std::chrono::steady_clock;
@@ -419,6 +422,66 @@ Summary summarize(const std::vector<double>& x) {
   return s;
 }
 
+// ---- The sample QP against DAQP ("qp_vs_daqp") --------------------------------------------------
+
+// W = G_t'Q_tG_t + S_t of eq. (22) for horizon h and M_t = Mh moves, formed here from the model's
+// Markov blocks (ny x nu each), apart from the core's factor J = L^-T: DAQP's H.
+template <class Model, class QMat, class SMat>
+Eigen::MatrixXd horizon_metric(const Model& model, const QMat& Q, const SMat& S, Index h, Index Mh) {
+  const Index p = model.outputs(), q = model.inputs();
+  Eigen::MatrixXd g(h * p, q);
+  model.markov(g);
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(h * p, Mh * q);
+  for (Index i = 0; i < Mh; ++i) G.block(i * p, i * q, (h - i) * p, q) = g.topRows((h - i) * p);
+  const Eigen::MatrixXd Qh = Q.topLeftCorner(h * p, h * p), Sh = S.topLeftCorner(Mh * q, Mh * q);
+  return G.transpose() * Qh * G + Sh;
+}
+
+// The comparison's figures (one case). core_*: SampleQp::solve as the controller calls it, with
+// the warm start (Hint) the controller had, and without one; daqp_ns: DAQP set up once per
+// horizon length, then per QP only f and the bounds updated (its working set carried over from
+// the previous QP); quadprog_ns: daqp_quadprog, setup and solve per QP. Both with primal_tol =
+// daqp_primal_tol, at which DAQP's solutions agree with the core's to rounding; daqp_default_ns:
+// the warm solve at DAQP's default settings (primal_tol 1e-6: x within about that of the exact
+// solution). ns per QP, each the median over repetitions of a pass over every QP in order, the
+// passes interleaved.
+struct QpVsDaqp {
+  std::string error;  // empty: measured
+  int count = 0, relaxed_skipped = 0, batches = 0, not_optimal = 0, not_optimal_quadprog = 0;
+  long long box_active = 0, rate_active = 0;
+  int active_max = 0, daqp_iter_max = 0;
+  double core_ns = 0, core_cold_ns = 0, daqp_ns = 0, quadprog_ns = 0, ratio = 0, ratio_quadprog = 0;
+  double max_dx = 0, max_dx_quadprog = 0, max_dx_cold = 0, daqp_iter_mean = 0, core_iter_mean = 0;
+  double daqp_default_ns = 0, ratio_default = 0, max_dx_default = 0, primal_tol = 0;  // DAQP's default primal_tol
+  int not_optimal_default = 0;
+  double kkt = 0;  // Wood-Berry: the largest violation of the box QP's optimality conditions by DAQP's x
+  double u_ss[2] = {0, 0}, u_lo[2] = {0, 0}, u_hi[2] = {0, 0};  // Wood-Berry: the steady inputs, the box
+};
+
+#ifdef IPILC_BENCH_DAQP_VERSION
+constexpr double daqp_primal_tol = 1e-12;
+
+// Active rows of a solution: box rows (simple bounds) and the other rows, within tol.
+void count_active(const daqp_bench::Shape& s, const daqp_bench::Problem& p, const std::vector<double>& x, double tol,
+                  QpVsDaqp& out) {
+  int a = 0;
+  for (int i = 0; i < s.n; ++i) {
+    const bool on = x[size_t(i)] <= p.lower[size_t(i)] + tol || x[size_t(i)] >= p.upper[size_t(i)] - tol;
+    out.box_active += on;
+    a += on;
+  }
+  for (int r = 0; r < s.rows; ++r) {
+    double ax = 0;
+    for (int i = 0; i < s.n; ++i) ax += s.A[size_t(r * s.n + i)] * x[size_t(i)];
+    const size_t b = size_t(s.n + r);
+    const bool on = ax <= p.lower[b] + tol || ax >= p.upper[b] - tol;
+    out.rate_active += on;
+    a += on;
+  }
+  out.active_max = std::max(out.active_max, a);
+}
+#endif
+
 // One sample's QP as the constrained step forms it (QpLimiter::bound), kept to be timed alone.
 template <int M>
 struct SampleProblem {
@@ -428,6 +491,160 @@ struct SampleProblem {
   bool ran;  // V* broke a bound: the dual active set ran (else solve() returned V* as it came)
   typename ipilc::SampleQp<double, M>::Hint hint;  // the warm start it was given
 };
+
+// The sample QPs where the bounds bind (every batch of the binding run), solved by the core and by
+// DAQP on the same problems. For DAQP each is written as the dense QP of conventions §10 in the
+// moves V: H = W = G_t'Q_tG_t + S_t (horizon_metric), f = -W V*; simple bounds u_min - u(t+j,k-1)
+// <= V_j <= u_max - u(t+j,k-1), at j = 0 also the rate bound against u(t-1,k); rows V_j - V_{j-1}
+// within -+du_max - (u(t+j,k-1) - u(t+j-1,k-1)). The core's V is its QP's solution (before the
+// clamp that follows it in QpLimiter::bound).
+template <int M, class Model, class GainsT, class TuningT>
+QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const Model& model, const TuningT& tuning,
+                           const GainsT& gains, const ipilc::Constraints<double>& c, Index N, Index T, int reps,
+                           double min_s) {
+  QpVsDaqp out;
+#ifndef IPILC_BENCH_DAQP_VERSION
+  (void)problems, (void)model, (void)tuning, (void)gains, (void)c, (void)N, (void)T, (void)reps, (void)min_s;
+  out.error = IPILC_BENCH_DAQP_ERROR;
+#else
+  const ipilc::Limits<double> lim(c);  // scalars: sample 0's are every sample's
+  const double u_min = lim.u_min(0), u_max = lim.u_max(0), du = lim.du_max(0);
+  std::vector<daqp_bench::Shape> shapes(static_cast<size_t>(N));
+  for (Index h = 1; h <= N; ++h) {
+    const Index Mh = std::min<Index>(h, M);
+    daqp_bench::Shape& s = shapes[size_t(h - 1)];
+    s.n = int(Mh);
+    s.rows = int(Mh - 1);
+    const Eigen::MatrixXd W = horizon_metric(model, tuning.Q, tuning.S, h, Mh);
+    s.H.assign(W.data(), W.data() + W.size());
+    s.A.assign(size_t(s.rows * s.n), 0.0);
+    for (int r = 0; r < s.rows; ++r) {
+      s.A[size_t(r * s.n + r)] = -1.0;
+      s.A[size_t(r * s.n + r + 1)] = 1.0;
+    }
+  }
+  std::vector<const SampleProblem<M>*> set;
+  std::vector<daqp_bench::Problem> dense;
+  std::vector<Index> last_batch;
+  for (const auto& p : problems) {
+    if (!p.ran) continue;
+    const Index h = std::min<Index>(N, T - p.t);
+    const daqp_bench::Shape& s = shapes[size_t(h - 1)];
+    daqp_bench::Problem d;
+    d.shape = int(h - 1);
+    Eigen::Map<const Eigen::MatrixXd> W(s.H.data(), s.n, s.n);
+    Eigen::Map<const Eigen::VectorXd> xs(p.xstar, s.n);
+    const Eigen::VectorXd f = -(W * xs);
+    d.f.assign(f.data(), f.data() + f.size());
+    d.lower.resize(size_t(s.n + s.rows));
+    d.upper.resize(size_t(s.n + s.rows));
+    for (int j = 0; j < s.n; ++j) {
+      d.lower[size_t(j)] = u_min - p.up[j];
+      d.upper[size_t(j)] = u_max - p.up[j];
+    }
+    d.lower[0] = std::max(d.lower[0], p.u_last - du - p.up[0]);
+    d.upper[0] = std::min(d.upper[0], p.u_last + du - p.up[0]);
+    for (int r = 0; r < s.rows; ++r) {
+      const double step = p.up[r + 1] - p.up[r];
+      d.lower[size_t(s.n + r)] = -du - step;
+      d.upper[size_t(s.n + r)] = du - step;
+    }
+    set.push_back(&p);
+    dense.push_back(std::move(d));
+    if (last_batch.empty() || last_batch.back() != p.k) last_batch.push_back(p.k);
+  }
+  out.count = int(set.size());
+  out.batches = int(last_batch.size());
+  if (set.empty()) {
+    out.error = "no sample QP with a binding bound";
+    return out;
+  }
+
+  // The core, as bench_constrained times it: from V*, the factor J of the gains, the hint it had.
+  ipilc::SampleQp<double, M> qp;
+  qp.reserve(M);
+  typename ipilc::SampleQp<double, M>::Hint hint;
+  hint.reserve(M);
+  Eigen::Matrix<double, M, 1> x;
+  std::vector<Eigen::Matrix<double, M, 1>> core_x(set.size()), cold_x(set.size());
+  long long core_iters = 0;
+  const auto core = [&](size_t i, bool with_hint) {
+    const SampleProblem<M>& p = *set[i];
+    const Index h = std::min<Index>(N, T - p.t), at = (h - 1) * M;
+    for (Index j = 0; j < p.Mt; ++j) x[j] = p.xstar[j];
+    clobber();
+    if (!with_hint) return qp.solve(lim, p.t, p.Mt, p.up, p.u_last, gains.full.J.block(at, 0, p.Mt, p.Mt), x);
+    hint.t = p.hint.t;
+    for (Index j = 0; j < p.Mt; ++j) {
+      hint.box[j] = p.hint.box[j];
+      hint.rate[j] = p.hint.rate[j];
+    }
+    return qp.solve(lim, p.t, p.Mt, p.up, p.u_last, gains.full.J.block(at, 0, p.Mt, p.Mt), x, hint);
+  };
+  for (size_t i = 0; i < set.size(); ++i) {
+    const ipilc::QpOutcome o = core(i, true);
+    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed_skipped;  // not the dense QP above
+    core_iters += o.iterations;
+    core_x[i] = x;
+    core(i, false);
+    cold_x[i] = x;
+  }
+  out.core_iter_mean = double(core_iters) / double(set.size());
+
+  daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
+  daqp.solve_warm();
+  daqp.solve_quadprog();
+  dflt.solve_warm();
+  out.primal_tol = daqp.primal_tol();
+  out.not_optimal = daqp.not_optimal_warm();
+  out.not_optimal_quadprog = daqp.not_optimal_quadprog();
+  out.not_optimal_default = dflt.not_optimal_warm();
+  out.daqp_iter_mean = daqp.iterations_mean();
+  out.daqp_iter_max = daqp.iterations_max();
+  for (size_t i = 0; i < set.size(); ++i) {
+    const daqp_bench::Shape& s = shapes[size_t(dense[i].shape)];
+    for (int j = 0; j < s.n; ++j) {
+      out.max_dx = std::max(out.max_dx, std::fabs(core_x[i][j] - daqp.x_warm(i)[size_t(j)]));
+      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(core_x[i][j] - daqp.x_quadprog(i)[size_t(j)]));
+      out.max_dx_default = std::max(out.max_dx_default, std::fabs(core_x[i][j] - dflt.x_warm(i)[size_t(j)]));
+      out.max_dx_cold = std::max(out.max_dx_cold, std::fabs(core_x[i][j] - cold_x[i][j]));
+    }
+    count_active(s, dense[i], daqp.x_warm(i), 1e-9 * (1 + u_max + du), out);
+  }
+
+  // Timed: a pass over every QP in order, the five interleaved (time_interleaved).
+  const Interleaved t = time_interleaved({[&] {
+                                            for (size_t i = 0; i < set.size(); ++i) core(i, true);
+                                            sink = x[0];
+                                          },
+                                          [&] {
+                                            daqp.solve_warm();
+                                            sink = daqp.x_warm(0)[0];
+                                          },
+                                          [&] {
+                                            daqp.solve_quadprog();
+                                            sink = daqp.x_quadprog(0)[0];
+                                          },
+                                          [&] {
+                                            for (size_t i = 0; i < set.size(); ++i) core(i, false);
+                                            sink = x[0];
+                                          },
+                                          [&] {
+                                            dflt.solve_warm();
+                                            sink = dflt.x_warm(0)[0];
+                                          }},
+                                         (long long)set.size(), reps, min_s);
+  out.core_ns = t.t[0].median_ns;
+  out.daqp_ns = t.t[1].median_ns;
+  out.quadprog_ns = t.t[2].median_ns;
+  out.core_cold_ns = t.t[3].median_ns;
+  out.daqp_default_ns = t.t[4].median_ns;
+  out.ratio = t.ratio[1];
+  out.ratio_quadprog = t.ratio[2];
+  out.ratio_default = t.ratio[4];
+#endif
+  return out;
+}
 
 struct ConstrainedResult {
   double fraction, peak_u, peak_du, peak_du_amplitude, u_max, du_max, inactive;
@@ -450,6 +667,7 @@ struct ConstrainedResult {
   double check_median = 0;
   std::vector<Index> qp_samples;  // the samples t of those QPs
   double replay_diff, inactive_diff, mirror_diff, ep_last, ep_last_unconstrained;
+  QpVsDaqp daqp;  // the same QPs solved by DAQP (compare_with_daqp)
 };
 
 // The constrained step on a paper case (fixed sizes, double). Bounds that never bind (+-inactive)
@@ -651,6 +869,8 @@ ConstrainedResult bench_constrained(const ipilc::PaperCase& pc, Index K, int rep
     out.qp_max = *std::max_element(qp_ns.begin(), qp_ns.end());
     out.qp_mean = summarize(qp_ns).mean;
   }
+  out.daqp =
+      compare_with_daqp<M>(problems, lib.model, ipilc::tuning_of<double, N, M>(pc), gains, tight, pc.N, T, reps, min_s);
 
   // Per-step times: a steady clock read around every step of step_reps replays of the binding run,
   // less the clock's own cost (the median of back-to-back reads).
@@ -781,6 +1001,62 @@ void print_constrained(const ConstrainedResult& c) {
   std::printf("  },\n");
 }
 
+// The "qp_vs_daqp" object of the JSON: the SISO sample QP of the binding run, core against DAQP; the
+// Wood-Berry sample QPs, DAQP alone (the core has no multivariable QP yet).
+void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
+  std::printf("  \"qp_vs_daqp\": {\n");
+#ifdef IPILC_BENCH_DAQP_VERSION
+  std::printf("    \"daqp\": {\"version\": \"%s\", \"source\": \"C sources of the daqp sdist on PyPI, -O3\", ",
+              IPILC_BENCH_DAQP_VERSION);
+  std::printf("\"settings\": \"defaults, primal_tol %.3g (the _default entries: 1e-6)\"},\n", daqp_primal_tol);
+#endif
+  if (!s.error.empty()) {
+    std::printf("    \"error\": \"%s\"\n  },\n", s.error.c_str());
+    return;
+  }
+  std::printf("    \"siso\": {\"case\": \"constrained (the binding run)\", \"count\": %d, \"batches\": %d, ", s.count,
+              s.batches);
+  std::printf("\"relaxed_skipped\": %d,\n", s.relaxed_skipped);
+  std::printf("      \"core_ns\": %.4g, \"core_no_hint_ns\": %.4g, \"daqp_ns\": %.4g, \"daqp_quadprog_ns\": %.4g,\n",
+              s.core_ns, s.core_cold_ns, s.daqp_ns, s.quadprog_ns);
+  std::printf("      \"daqp_default_ns\": %.4g,\n", s.daqp_default_ns);
+  std::printf(
+      "      \"ratio_daqp_vs_core\": %.4g, \"ratio_daqp_quadprog_vs_core\": %.4g, \"ratio_daqp_default_vs_core\": "
+      "%.4g,\n",
+      s.ratio, s.ratio_quadprog, s.ratio_default);
+  std::printf("      \"iterations\": {\"core_mean\": %.4g, \"daqp_mean\": %.4g, \"daqp_max\": %d},\n", s.core_iter_mean,
+              s.daqp_iter_mean, s.daqp_iter_max);
+  std::printf("      \"active\": {\"box\": %lld, \"rate\": %lld, \"max_per_qp\": %d},\n", s.box_active, s.rate_active,
+              s.active_max);
+  std::printf(
+      "      \"checks\": {\"max_dx_daqp\": %.3g, \"max_dx_daqp_quadprog\": %.3g, \"max_dx_daqp_default\": %.3g, "
+      "\"max_dx_core_no_hint\": %.3g, \"daqp_not_optimal\": %d, \"daqp_quadprog_not_optimal\": %d, "
+      "\"daqp_default_not_optimal\": %d}},\n",
+      s.max_dx, s.max_dx_quadprog, s.max_dx_default, s.max_dx_cold, s.not_optimal, s.not_optimal_quadprog,
+      s.not_optimal_default);
+  if (!w.error.empty()) {
+    std::printf("    \"wood_berry\": {\"error\": \"%s\"}\n  },\n", w.error.c_str());
+    return;
+  }
+  std::printf("    \"wood_berry\": {\"variables\": 6, \"core\": null, \"count\": %d, \"batches\": %d,\n", w.count,
+              w.batches);
+  std::printf(
+      "      \"box\": {\"u_ss\": [%.6g, %.6g], \"u_min\": [%.6g, %.6g], \"u_max\": [%.6g, %.6g], \"fraction\": "
+      "0.05},\n",
+      w.u_ss[0], w.u_ss[1], w.u_lo[0], w.u_lo[1], w.u_hi[0], w.u_hi[1]);
+  std::printf(
+      "      \"daqp_ns\": %.4g, \"daqp_quadprog_ns\": %.4g, \"daqp_default_ns\": %.4g, \"ratio_quadprog_vs_warm\": "
+      "%.4g,\n",
+      w.daqp_ns, w.quadprog_ns, w.daqp_default_ns, w.ratio_quadprog);
+  std::printf("      \"iterations\": {\"daqp_mean\": %.4g, \"daqp_max\": %d},\n", w.daqp_iter_mean, w.daqp_iter_max);
+  std::printf("      \"active\": {\"box\": %lld, \"max_per_qp\": %d},\n", w.box_active, w.active_max);
+  std::printf(
+      "      \"checks\": {\"max_dx_warm_vs_quadprog\": %.3g, \"max_dx_warm_vs_default\": %.3g, \"kkt_max\": %.3g, "
+      "\"daqp_not_optimal\": %d, \"daqp_quadprog_not_optimal\": %d, \"daqp_default_not_optimal\": %d}}\n",
+      w.max_dx_quadprog, w.max_dx_default, w.kkt, w.not_optimal, w.not_optimal_quadprog, w.not_optimal_default);
+  std::printf("  },\n");
+}
+
 }  // namespace
 
 #include "bench_mimo.hpp"  // the multivariable part, on the harness above
@@ -852,6 +1128,7 @@ int main(int argc, char** argv) {
   std::printf("  \"speedup_fixed_double_vs_straightforward\": %.4g,\n", sft.median_ns / fd.step.median_ns);
   print_constrained(cons);
   print_mimo(K, reps, min_s);
+  print_qp_vs_daqp(cons.daqp, wood_berry_daqp(K, reps, min_s));
   std::printf("  \"timings_ns_per_sample\": {\n");
   print_timing("step_fixed_double", fd.step);
   print_timing("step_fixed_float", ff.step);

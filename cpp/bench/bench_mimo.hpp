@@ -306,6 +306,138 @@ double scaling_step(Index K, int reps, double min_s) {
       .median_ns;
 }
 
+// The Wood-Berry sample QPs, DAQP alone (the core's QP is SISO today: this is the figure its
+// multivariable QP must meet). The QP is the core's, in the M nu = 6 moves of a sample: minimise
+// (V - V*)' W (V - V*), W = G_t'Q_tG_t + S_t of the controller's model (horizon_metric), subject to
+// each input inside its box at t..t+M_t-1: u_ss,i -+ 5 % of |u_ss,i|, u_ss the steady inputs of the
+// set point (1, -1) (the research code's bounds). No constrained multivariable loop exists yet, so
+// the QPs are formed from the recorded unconstrained closed loop: at sample t of batch k >= 1,
+// u(t+j,k-1) is the previous batch's input moved into the box (as a constrained loop would have
+// applied it) and V*_j = u(t+j,k) - u(t+j,k-1), the unconstrained law's learning move; those where
+// u(t+j,k-1) + V*_j leaves the box are kept. DAQP as in compare_with_daqp (QpVsDaqp). Checked:
+// DAQP's x against its own one-shot solve, and the box QP's optimality conditions (inside the box;
+// the gradient Hx + f zero on the free moves, of the right sign at a bound).
+QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
+  QpVsDaqp out;
+#ifndef IPILC_BENCH_DAQP_VERSION
+  (void)K, (void)reps, (void)min_s;
+  out.error = IPILC_BENCH_DAQP_ERROR;
+#else
+  using WB = ipilc::WoodBerry;
+  constexpr Index ny = 2, nu = 2, T = WB::T, N = WB::N, M = WB::M;
+  using Case = ipilc::WoodBerryLoop<double>;
+  MimoLoop<Case::Ctl, Case::Plant> loop(T, ny, nu, K);
+  loop.y.assign(size_t(ny * (T + 1)), 0.0);
+  loop.u.assign(size_t(nu * T), 0.0);
+  loop.r.assign(size_t(ny * (T + 1)), 0.0);
+  Case wb;
+  if (wb.setup(loop.batch()) != ipilc::Status::ok) std::abort();
+  loop.record(wb.ctl, wb.plant);
+  // The steady inputs: the column's static gains times u_ss = the set point.
+  Eigen::Matrix2d G0;
+  G0 << WB::gain[0][0], WB::gain[0][1], WB::gain[1][0], WB::gain[1][1];
+  const Eigen::Vector2d uss = G0.partialPivLu().solve(Eigen::Vector2d(WB::values[0], WB::values[1]));
+  for (int i = 0; i < 2; ++i) {
+    out.u_ss[i] = uss[i];
+    out.u_lo[i] = uss[i] - 0.05 * std::fabs(uss[i]);
+    out.u_hi[i] = uss[i] + 0.05 * std::fabs(uss[i]);
+  }
+  const auto model = ipilc::wood_berry_first_order<double>();
+  const Eigen::MatrixXd Q = WB::Q * Eigen::MatrixXd::Identity(N * ny, N * ny);
+  const Eigen::MatrixXd S = WB::S * Eigen::MatrixXd::Identity(M * nu, M * nu);
+  std::vector<daqp_bench::Shape> shapes(static_cast<size_t>(N));
+  for (Index h = 1; h <= N; ++h) {
+    const Index Mh = std::min<Index>(h, M);
+    const Eigen::MatrixXd W = horizon_metric(model, Q, S, h, Mh);
+    shapes[size_t(h - 1)].n = int(Mh * nu);
+    shapes[size_t(h - 1)].H.assign(W.data(), W.data() + W.size());
+  }
+  std::vector<daqp_bench::Problem> dense;
+  std::vector<Index> batches;
+  const auto u_of = [&](Index k, Index t, Index i) { return double(loop.us[size_t((k * T + t) * nu + i)]); };
+  for (Index k = 1; k < K; ++k)
+    for (Index t = 0; t < T; ++t) {
+      const Index h = std::min<Index>(N, T - t), Mh = std::min<Index>(h, M);
+      const daqp_bench::Shape& s = shapes[size_t(h - 1)];
+      Eigen::VectorXd xs(Mh * nu), up(Mh * nu);
+      bool outside = false;
+      for (Index j = 0; j < Mh; ++j)
+        for (Index i = 0; i < nu; ++i) {
+          const double prev = u_of(k - 1, t + j, i);
+          up[j * nu + i] = std::min(std::max(prev, out.u_lo[i]), out.u_hi[i]);
+          xs[j * nu + i] = u_of(k, t + j, i) - prev;
+          const double u = up[j * nu + i] + xs[j * nu + i];
+          outside = outside || u < out.u_lo[i] || u > out.u_hi[i];
+        }
+      if (!outside) continue;
+      daqp_bench::Problem d;
+      d.shape = int(h - 1);
+      Eigen::Map<const Eigen::MatrixXd> W(s.H.data(), s.n, s.n);
+      const Eigen::VectorXd f = -(W * xs);
+      d.f.assign(f.data(), f.data() + f.size());
+      for (Index j = 0; j < Mh; ++j)
+        for (Index i = 0; i < nu; ++i) {
+          d.lower.push_back(out.u_lo[i] - up[j * nu + i]);
+          d.upper.push_back(out.u_hi[i] - up[j * nu + i]);
+        }
+      dense.push_back(std::move(d));
+      if (batches.empty() || batches.back() != k) batches.push_back(k);
+    }
+  out.count = int(dense.size());
+  out.batches = int(batches.size());
+  if (dense.empty()) {
+    out.error = "no Wood-Berry sample QP with a binding bound";
+    return out;
+  }
+  daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
+  daqp.solve_warm();
+  daqp.solve_quadprog();
+  dflt.solve_warm();
+  out.primal_tol = daqp.primal_tol();
+  out.not_optimal = daqp.not_optimal_warm();
+  out.not_optimal_quadprog = daqp.not_optimal_quadprog();
+  out.not_optimal_default = dflt.not_optimal_warm();
+  out.daqp_iter_mean = daqp.iterations_mean();
+  out.daqp_iter_max = daqp.iterations_max();
+  for (size_t q = 0; q < dense.size(); ++q) {
+    const daqp_bench::Shape& s = shapes[size_t(dense[q].shape)];
+    const std::vector<double>& xw = daqp.x_warm(q);
+    Eigen::Map<const Eigen::MatrixXd> W(s.H.data(), s.n, s.n);
+    Eigen::Map<const Eigen::VectorXd> xv(xw.data(), s.n), f(dense[q].f.data(), s.n);
+    const Eigen::VectorXd g = W * xv + f;
+    const double tol = 1e-9;
+    for (int i = 0; i < s.n; ++i) {
+      const size_t u = size_t(i);
+      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(xw[u] - daqp.x_quadprog(q)[u]));
+      out.max_dx_default = std::max(out.max_dx_default, std::fabs(xw[u] - dflt.x_warm(q)[u]));
+      const bool at_lo = xw[u] <= dense[q].lower[u] + tol, at_hi = xw[u] >= dense[q].upper[u] - tol;
+      const double stationary = at_lo ? std::max(0.0, -g[i]) : at_hi ? std::max(0.0, g[i]) : std::fabs(g[i]);
+      const double feasible = std::max({0.0, dense[q].lower[u] - xw[u], xw[u] - dense[q].upper[u]});
+      out.kkt = std::max({out.kkt, stationary, feasible});
+    }
+    count_active(s, dense[q], xw, tol, out);
+  }
+  const Interleaved t = time_interleaved({[&] {
+                                            daqp.solve_warm();
+                                            sink = daqp.x_warm(0)[0];
+                                          },
+                                          [&] {
+                                            daqp.solve_quadprog();
+                                            sink = daqp.x_quadprog(0)[0];
+                                          },
+                                          [&] {
+                                            dflt.solve_warm();
+                                            sink = dflt.x_warm(0)[0];
+                                          }},
+                                         (long long)dense.size(), reps, min_s);
+  out.daqp_ns = t.t[0].median_ns;
+  out.quadprog_ns = t.t[1].median_ns;
+  out.daqp_default_ns = t.t[2].median_ns;
+  out.ratio_quadprog = t.ratio[1];
+#endif
+  return out;
+}
+
 // The "mimo" object of the JSON.
 void print_mimo(Index K, int reps, double min_s) {
   using WB = ipilc::WoodBerry;
