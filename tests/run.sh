@@ -65,6 +65,13 @@ cmake -S . -B build/bench -DCMAKE_BUILD_TYPE=Release -DIPILC_BUILD_TESTS=OFF -DI
   > build/bench.log || { cat build/bench.log; exit 1; }
 cmake --build build/bench --target ipilc_bench -j2
 export IPILC_BENCH="$PWD/build/bench/cpp/bench/ipilc_bench"
+# Its DAQP comparison (the daqp sdist's C sources, fetched by CMake from PyPI): built, test_bench
+# requires it (IPILC_REQUIRE_DAQP=1); not obtainable, one line, and the bench says so in its JSON.
+if grep -q '^IPILC_DAQP_FOUND:INTERNAL=1$' build/bench/CMakeCache.txt; then
+  export IPILC_REQUIRE_DAQP=1
+else
+  echo "tests/run.sh: ipilc_bench was built without DAQP (see build/bench.log): its qp_vs_daqp is not checked"
+fi
 # The API reference from the installed package's docstrings, with the README and docs/ (warnings are errors).
 python -m sphinx -q -W --keep-going -c docs . build/docs
 echo "docs: build/docs/docs/index.html"

@@ -7,6 +7,9 @@
   bind: ns per step, per-step percentiles and worst sample, samples where the QP ran, its
   iterations), and the core's per-sample QP against every solver qpsolvers has here, on the QPs of
   one constrained batch (constrained_qps);
+- qp_vs_daqp (in cpp): the core's sample QP against DAQP's C library, both called from C++ inside
+  ipilc_bench on every binding QP of the constrained run, and DAQP alone on the Wood-Berry sample
+  QPs (daqp_table);
 - run_us, oracle_ratio: IPILC.run and ipilc.oracle.IPILC.run on the stable case, 30 iterations;
 - mimo (in cpp) and wood_berry: the Wood-Berry 2x2 step from ipilc_bench beside one fixed-size
   matrix-vector product of its multiply-adds and a straightforward block form, ns per step for
@@ -593,6 +596,8 @@ def table(res: dict) -> str:
     cs = c.get("constrained")
     if cs:
         lines.extend(constrained_table(cs, res.get("constrained_qp", {})))
+    if "qp_vs_daqp" in c:
+        lines.extend(daqp_table(c["qp_vs_daqp"]))
     lines.append(
         f"Python, stable case, 30 iterations: IPILC.run {res['run_us']:.1f} us, oracle "
         f"{res['oracle_us'] / 1e3:.1f} ms, ratio {res['oracle_ratio']:.0f}"
@@ -672,6 +677,29 @@ def constrained_table(cs: dict, qp: dict) -> list[str]:
             )
     elif qp.get("error"):
         lines.append(f"  qpsolvers: {qp['error']}")
+    return lines
+
+
+def daqp_table(d: dict) -> list[str]:
+    """The lines of table() for ipilc_bench's qp_vs_daqp: ns per QP, both called from C++."""
+    if "error" in d:
+        return [f"Sample QP against DAQP: not measured ({d['error']})"]
+    s, w = d["siso"], d["wood_berry"]
+    lines = [
+        f"Sample QP against DAQP {d['daqp']['version']} (C, called from C++; {d['daqp']['settings']}), "
+        f"{s['count']} binding QPs of the constrained run: core {s['core_ns']:.3g} ns per QP, DAQP set up "
+        f"{s['daqp_ns']:.3g} (ratio {s['ratio_daqp_vs_core']:.2f}), at its default tolerance "
+        f"{s['daqp_default_ns']:.3g}, daqp_quadprog {s['daqp_quadprog_ns']:.3g}; max |dV| "
+        f"{s['checks']['max_dx_daqp']:.2g}",
+    ]
+    if "error" in w:
+        lines.append(f"  Wood-Berry: {w['error']}")
+    else:
+        lines.append(
+            f"  Wood-Berry ({w['variables']} moves, {w['count']} binding QPs, DAQP alone: the core has no "
+            f"MIMO QP yet): DAQP set up {w['daqp_ns']:.3g} ns, default tolerance {w['daqp_default_ns']:.3g}, "
+            f"daqp_quadprog {w['daqp_quadprog_ns']:.3g}"
+        )
     return lines
 
 

@@ -3,6 +3,7 @@
 import importlib.util
 import json
 import os
+import subprocess
 
 import numpy as np
 import pytest
@@ -73,6 +74,7 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
         for key in ("core_ns", "core_python_ns", "fastest_ns", "ratio_core_vs_fastest", "ratio_core_python_vs_fastest"):
             assert np.isfinite(q[key]) and q[key] > 0, key
         assert all(v["median_ns"] > 0 for v in q["solvers"].values() if v["failed"] == 0)
+    assert "qp_vs_daqp" in res["cpp"]  # measured, or why not (test_sample_qp_against_daqp)
     runs = res["constrained_runs"]  # whole constrained runs against the lifted QP (quick: T = 100, 1000)
     assert [r["T"] for r in runs] == [100, 1000]
     for r in runs:
@@ -93,6 +95,32 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
     for method in bench.METHODS:
         assert rows[("stable", 1000)][method]["status"] == "ok"
         assert rows[("stable", 1000)][method]["traced_bytes"] > 0
+
+
+def test_sample_qp_against_daqp():
+    """ipilc_bench's qp_vs_daqp: the core's sample QP and DAQP's C library, both called from C++, on
+    the same QPs (bounds binding in each) give the same solutions; Wood-Berry by DAQP alone (the core
+    has no MIMO QP yet). No timed assertion."""
+    require_binary()
+    out = subprocess.run([str(bench.find_binary()), "--quick"], capture_output=True, text=True, check=True).stdout
+    d = json.loads(out)["qp_vs_daqp"]
+    if "error" in d:  # built without DAQP's sources: required where tests/run.sh had them
+        if os.environ.get("IPILC_REQUIRE_DAQP") == "1":
+            pytest.fail(f"ipilc_bench has no DAQP comparison: {d['error']}")
+        pytest.skip(d["error"])
+    s = d["siso"]
+    assert s["count"] > 0 and s["relaxed_skipped"] == 0
+    assert s["active"]["box"] > 0 and s["active"]["rate"] > 0 and s["active"]["max_per_qp"] >= 1
+    ch = s["checks"]
+    assert ch["max_dx_daqp"] < 1e-9 and ch["max_dx_daqp_quadprog"] < 1e-9 and ch["max_dx_core_no_hint"] < 1e-12
+    assert ch["daqp_not_optimal"] == ch["daqp_quadprog_not_optimal"] == ch["daqp_default_not_optimal"] == 0
+    timed = ("core_ns", "core_no_hint_ns", "daqp_ns", "daqp_quadprog_ns", "daqp_default_ns", "ratio_daqp_vs_core")
+    assert all(np.isfinite(s[key]) and s[key] > 0 for key in timed)
+    w = d["wood_berry"]
+    assert w["variables"] == 6 and w["core"] is None and w["count"] > 0 and w["active"]["box"] > 0
+    assert w["checks"]["kkt_max"] < 1e-9 and w["checks"]["max_dx_warm_vs_quadprog"] < 1e-9
+    assert w["checks"]["daqp_not_optimal"] == w["checks"]["daqp_quadprog_not_optimal"] == 0
+    assert np.isfinite(w["daqp_ns"]) and w["daqp_ns"] > 0 and w["daqp_quadprog_ns"] > 0
 
 
 def test_full_lifted_matrix_refused_above_cap():
