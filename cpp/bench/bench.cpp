@@ -1006,8 +1006,9 @@ void print_constrained(const ConstrainedResult& c) {
 void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
   std::printf("  \"qp_vs_daqp\": {\n");
 #ifdef IPILC_BENCH_DAQP_VERSION
-  std::printf("    \"daqp\": {\"version\": \"%s\", \"source\": \"C sources of the daqp sdist on PyPI, -O3\", ",
-              IPILC_BENCH_DAQP_VERSION);
+  std::printf(
+      "    \"daqp\": {\"version\": \"%s\", \"source\": \"C sources of the daqp sdist on PyPI, built with the bench\", ",
+      IPILC_BENCH_DAQP_VERSION);
   std::printf("\"settings\": \"defaults, primal_tol %.3g (the _default entries: 1e-6)\"},\n", daqp_primal_tol);
 #endif
   if (!s.error.empty()) {
