@@ -447,12 +447,13 @@ Eigen::MatrixXd horizon_metric(const Model& model, const QMat& Q, const SMat& S,
 // passes interleaved.
 struct QpVsDaqp {
   std::string error;  // empty: measured
-  int count = 0, relaxed_skipped = 0, batches = 0, not_optimal = 0, not_optimal_quadprog = 0;
+  // relaxed: QPs the core relaxed or did not finish, whose dense QP below is not the one it solved
+  int count = 0, relaxed = 0, batches = 0, not_optimal = 0, not_optimal_quadprog = 0;
   long long box_active = 0, rate_active = 0;
   int active_max = 0, daqp_iter_max = 0;
   double core_ns = 0, core_cold_ns = 0, daqp_ns = 0, quadprog_ns = 0, ratio = 0, ratio_quadprog = 0;
   double max_dx = 0, max_dx_quadprog = 0, max_dx_cold = 0, daqp_iter_mean = 0, core_iter_mean = 0;
-  double daqp_default_ns = 0, ratio_default = 0, max_dx_default = 0, primal_tol = 0;  // DAQP's default primal_tol
+  double daqp_default_ns = 0, ratio_default = 0, max_dx_default = 0;  // DAQP at its default primal_tol
   int not_optimal_default = 0;
   double kkt = 0;  // Wood-Berry: the largest violation of the box QP's optimality conditions by DAQP's x
   double u_ss[2] = {0, 0}, u_lo[2] = {0, 0}, u_hi[2] = {0, 0};  // Wood-Berry: the steady inputs, the box
@@ -492,12 +493,12 @@ struct SampleProblem {
   typename ipilc::SampleQp<double, M>::Hint hint;  // the warm start it was given
 };
 
-// The sample QPs where the bounds bind (every batch of the binding run), solved by the core and by
-// DAQP on the same problems. For DAQP each is written as the dense QP of conventions §10 in the
-// moves V: H = W = G_t'Q_tG_t + S_t (horizon_metric), f = -W V*; simple bounds u_min - u(t+j,k-1)
-// <= V_j <= u_max - u(t+j,k-1), at j = 0 also the rate bound against u(t-1,k); rows V_j - V_{j-1}
-// within -+du_max - (u(t+j,k-1) - u(t+j-1,k-1)). The core's V is its QP's solution (before the
-// clamp that follows it in QpLimiter::bound).
+// The sample QPs whose V* breaks a bound, so that the QP runs (every batch of the binding run),
+// solved by the core and by DAQP on the same problems. For DAQP each is written as the dense QP
+// of conventions §10 in the moves V: H = W = G_t'Q_tG_t + S_t (horizon_metric), f = -W V*; simple
+// bounds u_min - u(t+j,k-1) <= V_j <= u_max - u(t+j,k-1), at j = 0 also the rate bound against
+// u(t-1,k); rows V_j - V_{j-1} within -+du_max - (u(t+j,k-1) - u(t+j-1,k-1)). The core's V is its
+// QP's solution (before the clamp that follows it in QpLimiter::bound).
 template <int M, class Model, class GainsT, class TuningT>
 QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const Model& model, const TuningT& tuning,
                            const GainsT& gains, const ipilc::Constraints<double>& c, Index N, Index T, int reps,
@@ -525,7 +526,7 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
   }
   std::vector<const SampleProblem<M>*> set;
   std::vector<daqp_bench::Problem> dense;
-  std::vector<Index> last_batch;
+  std::vector<Index> batches;  // those with such a QP
   for (const auto& p : problems) {
     if (!p.ran) continue;
     const Index h = std::min<Index>(N, T - p.t);
@@ -551,10 +552,10 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
     }
     set.push_back(&p);
     dense.push_back(std::move(d));
-    if (last_batch.empty() || last_batch.back() != p.k) last_batch.push_back(p.k);
+    if (batches.empty() || batches.back() != p.k) batches.push_back(p.k);
   }
   out.count = int(set.size());
-  out.batches = int(last_batch.size());
+  out.batches = int(batches.size());
   if (set.empty()) {
     out.error = "no sample QP with a binding bound";
     return out;
@@ -583,7 +584,7 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
   };
   for (size_t i = 0; i < set.size(); ++i) {
     const ipilc::QpOutcome o = core(i, true);
-    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed_skipped;  // not the dense QP above
+    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed;  // not the dense QP above
     core_iters += o.iterations;
     core_x[i] = x;
     core(i, false);
@@ -595,7 +596,6 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
   daqp.solve_warm();
   daqp.solve_quadprog();
   dflt.solve_warm();
-  out.primal_tol = daqp.primal_tol();
   out.not_optimal = daqp.not_optimal_warm();
   out.not_optimal_quadprog = daqp.not_optimal_quadprog();
   out.not_optimal_default = dflt.not_optimal_warm();
@@ -1017,7 +1017,7 @@ void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
   }
   std::printf("    \"siso\": {\"case\": \"constrained (the binding run)\", \"count\": %d, \"batches\": %d, ", s.count,
               s.batches);
-  std::printf("\"relaxed_skipped\": %d,\n", s.relaxed_skipped);
+  std::printf("\"relaxed\": %d,\n", s.relaxed);
   std::printf("      \"core_ns\": %.4g, \"core_no_hint_ns\": %.4g, \"daqp_ns\": %.4g, \"daqp_quadprog_ns\": %.4g,\n",
               s.core_ns, s.core_cold_ns, s.daqp_ns, s.quadprog_ns);
   std::printf("      \"daqp_default_ns\": %.4g,\n", s.daqp_default_ns);

@@ -131,7 +131,6 @@ double Solver::iterations_mean() const {
   for (int v : impl_->iter_w) s += v;
   return impl_->iter_w.empty() ? 0.0 : s / double(impl_->iter_w.size());
 }
-double Solver::primal_tol() const { return impl_->settings.primal_tol; }
 int Solver::iterations_max() const {
   int m = 0;
   for (int v : impl_->iter_w) m = v > m ? v : m;

@@ -47,7 +47,6 @@ class Solver {
   int not_optimal_quadprog() const;
   double iterations_mean() const;  // of the last solve_warm()
   int iterations_max() const;
-  double primal_tol() const;  // the setting used
 
  private:
   struct Impl;

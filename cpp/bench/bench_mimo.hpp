@@ -393,7 +393,6 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
   daqp.solve_warm();
   daqp.solve_quadprog();
   dflt.solve_warm();
-  out.primal_tol = daqp.primal_tol();
   out.not_optimal = daqp.not_optimal_warm();
   out.not_optimal_quadprog = daqp.not_optimal_quadprog();
   out.not_optimal_default = dflt.not_optimal_warm();

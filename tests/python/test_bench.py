@@ -109,7 +109,7 @@ def test_sample_qp_against_daqp():
             pytest.fail(f"ipilc_bench has no DAQP comparison: {d['error']}")
         pytest.skip(d["error"])
     s = d["siso"]
-    assert s["count"] > 0 and s["relaxed_skipped"] == 0
+    assert s["count"] > 0 and s["relaxed"] == 0  # so each dense QP is the one the core solved
     assert s["active"]["box"] > 0 and s["active"]["rate"] > 0 and s["active"]["max_per_qp"] >= 1
     ch = s["checks"]
     assert ch["max_dx_daqp"] < 1e-9 and ch["max_dx_daqp_quadprog"] < 1e-9 and ch["max_dx_core_no_hint"] < 1e-12
