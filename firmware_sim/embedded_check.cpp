@@ -71,7 +71,13 @@ template Tuning<double, Dynamic, Dynamic> tuning_of<double, Dynamic, Dynamic>(co
 namespace fwsim {  // the firmware's side of a restart (retained.hpp)
 template struct Retained<float, 100>;
 template struct Retained<double, 100>;
-template std::uint32_t fingerprint<float, 2, 2, 4, 3>(const ipilc::Carima<float, 2, 2>&,
-                                                      const ipilc::Tuning<float, 4, 3>&, const ipilc::Task<float>&,
-                                                      ipilc::ReferenceMode, float);
+template struct Retained<float, 60, 2, 2>;  // the Wood-Berry column's memory
+template std::uint32_t fingerprint<float, 2, 2, 4, 3, 1, 1>(const ipilc::Carima<float, 2, 2>&,
+                                                            const ipilc::Tuning<float, 4, 3>&,
+                                                            const ipilc::Task<float>&, ipilc::ReferenceMode, float,
+                                                            const float*);
+template std::uint32_t fingerprint<float, 1, 8, 15, 3, 2, 2>(const ipilc::Carima<float, 1, 8, 2, 2>&,
+                                                             const ipilc::Tuning<float, 15, 3, 2, 2>&,
+                                                             const ipilc::Task<float>&, ipilc::ReferenceMode, float,
+                                                             const float*);
 }  // namespace fwsim
