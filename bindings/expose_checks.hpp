@@ -89,28 +89,45 @@ inline void expose_checks(py::module_& m) {
         "signal_limit: the largest magnitude of a target, reference, output or disturbance (double).");
   m.def(
       "sample_qp",
-      [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, double u_last,
-         const ConstraintsData<double>& data) {
-        // One sample's QP (detail/qp.hpp), as the step solves it: t = 0, the bounds given over its M_t rows.
+      [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, const py::object& u_last,
+         const ConstraintsData<double>& data, Index nu) {
+        // One sample's QP (detail/qp.hpp), as the step solves it: t = 0, the bounds given over its
+        // M_t rows of nu inputs (1, nu or M_t nu values, time-major); V time-major, M_t nu moves.
         const MatrixX<double> w = to_matrix(W, "W");
-        const Index Mt = w.rows();
+        const Index nv = w.rows(), Mt = nu >= 1 ? nv / nu : 0;
         ipilc::Vector<double> x = to_vector(vstar, "vstar");
-        if (w.cols() != Mt || x.size() != Mt || up.size() != Mt || Mt < 1)
-          throw py::value_error("W must be M x M, vstar and up of M values");
+        const Array<double> given_last = Array<double>::ensure(u_last);  // a float, or nu values
+        if (!given_last) throw py::type_error("u_last must be real numbers");
+        const ipilc::Vector<double> last =
+            Eigen::Map<const ipilc::Vector<double>>(given_last.data(), given_last.size());
+        if (nu < 1 || Mt < 1 || Mt * nu != nv || w.cols() != nv || x.size() != nv || up.size() != nv ||
+            last.size() != nu)
+          throw py::value_error("W must be (M nu) square, vstar and up of M nu values, u_last of nu");
         const ipilc::Constraints<double> c = data.constraints();
-        raise_if(c.check(Mt));
+        raise_if(c.check(Mt, nu));
         Eigen::LLT<MatrixX<double>> llt(w);
         if (llt.info() != Eigen::Success) raise_if(ipilc::Status::gains_singular);
-        MatrixX<double> J(Mt, Mt);
+        MatrixX<double> J(nv, nv);
         ipilc::inverse_factor(llt, J);  // as Gains::compute
-        ipilc::SampleQp<double> qp;
-        qp.reserve(Mt);
-        const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(c), 0, Mt, up.data(), u_last, J, x);
-        const double u0 = o.untouched ? up.data()[0] + x[0] : qp.clamp(up.data()[0] + x[0]);
-        return py::make_tuple(x, int(o.kept), o.iterations, o.solved, u0);
+        const ipilc::Limits<double> limits(c, nu);
+        const auto solve = [&](auto& qp, const auto& u_last) {
+          qp.reserve(Mt, nu);
+          const ipilc::QpOutcome o = qp.solve(limits, 0, Mt, up.data(), u_last, J, x);
+          ipilc::Vector<double> u0(nu);
+          for (Index i = 0; i < nu; ++i) u0[i] = o.untouched ? up.data()[i] + x[i] : qp.clamp(up.data()[i] + x[i], i);
+          const py::object first = nu == 1 ? py::object(py::float_(u0[0])) : py::object(py::cast(u0));
+          return py::make_tuple(x, int(o.kept), o.iterations, o.solved, first);
+        };
+        if (nu == 1) {  // the SISO step's own instantiation
+          ipilc::SampleQp<double> qp;
+          return solve(qp, last[0]);
+        }
+        ipilc::SampleQp<double, ipilc::Dynamic, ipilc::Dynamic> qp;
+        return solve(qp, last.data());
       },
-      py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("constraints"),
-      "SampleQp::solve on one sample: returns (V, kept, iterations, solved, u0 clamped).");
+      py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("constraints"), py::arg("nu") = 1,
+      "SampleQp::solve on one sample of nu inputs: returns (V, kept, iterations, solved, u0 clamped: a float, "
+      "or nu values).");
   py::dict defaults;
   defaults["N"] = ipilc::Defaults::N;
   defaults["M"] = ipilc::Defaults::M;

@@ -9,8 +9,8 @@ namespace ipilc_py {
 
 constexpr int D = ipilc::Dynamic;
 using MimoModel = ipilc::Carima<double, D, D, D, D>;
-template <class Scalar>
-using MimoController = ipilc::Controller<Scalar, D, D, D, D, ipilc::NoLimiter, D, D>;
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
+using MimoController = ipilc::Controller<Scalar, D, D, D, D, Limiter, D, D>;
 
 // An array of the given shape, or ValueError naming it and the shape it needs (never broadcast).
 template <class Scalar>
@@ -20,13 +20,15 @@ Array<Scalar> shaped(const py::object& x, std::initializer_list<Index> shape, co
   return *a;
 }
 
-// _core.run_mimo in one precision: as _core.run without bounds, actuator or adaptation; the arrays
-// time-major, y (keep, T+1, ny), u (keep, T, nu), reference (keep, T+1, ny).
+// _core.run_mimo in one precision: as _core.run without actuator or adaptation; the arrays
+// time-major, y (keep, T+1, ny), u (keep, T, nu), reference (keep, T+1, ny). constraints: the input
+// bounds, each 1, nu or T nu values (time-major), with ipilc::QpLimiter; none: the lean controller.
 template <class Scalar>
 py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_d, const TaskData<double>& task_d,
                   const ipilc::Settings<double>& settings_d, const py::object& initial_reference, Index iterations,
                   Index keep, const MimoModel& plant_d, const py::object& disturbance, const py::object& noise,
-                  const py::object& u0_in, const py::object& y0_in, const py::object& lambda0s_in, bool stop) {
+                  const py::object& u0_in, const py::object& y0_in, const py::object& lambda0s_in,
+                  const ConstraintsData<double>* constraints, bool stop) {
   using Model = ipilc::Carima<Scalar, D, D, D, D>;
   const Model model{model_d.a.cast<Scalar>(), model_d.b.cast<Scalar>()};
   const Model plant_model{plant_d.a.cast<Scalar>(), plant_d.b.cast<Scalar>()};
@@ -58,11 +60,13 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
                                    settings_d.window,         Scalar(settings_d.tolerance),
                                    Scalar(settings_d.growth), lambdas ? lambdas->data() : nullptr};
   settings.start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
+  const ConstraintsData<Scalar> bounds = constraints ? constraints->template as<Scalar>() : ConstraintsData<Scalar>{};
+  const ipilc::Constraints<Scalar> limits = bounds.constraints();
 
   Array<Scalar> errors(iterations), y({keep, T + 1, p}), u({keep, T, q}), r({keep, T + 1, p});
   std::optional<Array<Scalar>> y_plant;
   if (nz) y_plant.emplace(std::vector<py::ssize_t>{keep, T + 1, p});
-  py::array_t<Index> faults(iterations);
+  py::array_t<Index> faults(iterations), relaxed(iterations);
   Index diverged_at = 0;
   std::vector<ipilc::Status> verdicts(static_cast<size_t>(iterations), ipilc::Status::ok);
   ipilc::Vector<Scalar> ys, us;
@@ -87,7 +91,7 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
                                   y_plant ? y_plant->mutable_data() : nullptr,
                                   &diverged_at,
                                   nullptr,
-                                  nullptr,
+                                  relaxed.mutable_data(),
                                   verdicts.data()};
   ipilc::RunOptions<Scalar> options;
   options.disturbance = w ? w->data() : nullptr;
@@ -95,13 +99,19 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   options.stop = stop;
   Scalar level = 0;
   ipilc::Status status;
-  {
+  const auto go = [&](auto& ctl) {
     py::gil_scoped_release release;
     ipilc::CarimaPlant<Scalar, D, D, D, D> plant(plant_model);
-    MimoController<Scalar> ctl;
-    status = ctl.setup(model, tuning, task.task(), batch, settings);
+    status = ctl.setup(model, tuning, task.task(), batch, settings, limits.any() ? &limits : nullptr);
     if (status == ipilc::Status::ok) status = ipilc::run(ctl, plant, iterations, rec, options);
     level = ctl.level();
+  };
+  if (limits.any()) {  // the QpLimiter's workspace only where bounds are given
+    MimoController<Scalar, ipilc::QpLimiter> ctl;
+    go(ctl);
+  } else {
+    MimoController<Scalar> ctl;
+    go(ctl);
   }
   raise_if(status);
   const Index ran = stop && diverged_at != 0 ? diverged_at : iterations;
@@ -110,6 +120,7 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   py::dict out;
   out["errors"] = batches(errors);
   out["faults"] = batches(faults);
+  out["relaxed"] = batches(relaxed);
   out["diverged_at"] = diverged_at;
   py::array_t<int> verdict(ran);
   for (Index k = 0; k < ran; ++k) verdict.mutable_at(k) = static_cast<int>(verdicts[static_cast<size_t>(k)]);
@@ -127,7 +138,7 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   return out;
 }
 
-// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (no bounds or adaptation yet; Python's
+// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (input bounds; no adaptation yet; Python's
 // Online keeps its state from y, u and the reference): step(y) reads ny values and returns nu.
 // Owns the batch memory, its undo storage and the task that its controller views; not copyable,
 // so the views stay valid. u0, y0: iteration 0 as recorded (None: from rest), flat, time-major.
@@ -135,8 +146,8 @@ class OnlineMimo {
  public:
   OnlineMimo(const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
              const ipilc::Settings<double>& settings, const py::object& r0, const py::object& u0_in,
-             const py::object& y0_in, const py::object& lambda0s_in)
-      : task_(task) {
+             const py::object& y0_in, const py::object& lambda0s_in, const ConstraintsData<double>* constraints)
+      : task_(task), bounds_(constraints ? *constraints : ConstraintsData<double>{}), limits_(bounds_.constraints()) {
     check_length(task_.T);
     raise_if(model.check());
     const Index T = task_.T, p = model.outputs(), q = model.inputs();
@@ -156,7 +167,8 @@ class OnlineMimo {
     ipilc::Status status;
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
-      status = ctl_.setup(model, {tuning.Q, tuning.S, tuning.gamma}, task_.task(), batch, s);
+      status = ctl_.setup(model, {tuning.Q, tuning.S, tuning.gamma}, task_.task(), batch, s,
+                          limits_.any() ? &limits_ : nullptr);
     }
     raise_if(status);
   }
@@ -189,6 +201,7 @@ class OnlineMimo {
   bool open() const { return ctl_.open(); }
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
+  Index relaxed() const { return ctl_.relaxed(); }
   ipilc::Status verdict() const { return ctl_.batch_status(); }  // of the last ended batch
   double level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
@@ -205,8 +218,10 @@ class OnlineMimo {
                             (name[0] == 'y' ? "output" : "input"));
   }
   TaskData<double> task_;
+  ConstraintsData<double> bounds_;  // the bounds' storage, viewed by limits_ and the controller
+  ipilc::Constraints<double> limits_;
   ipilc::Vector<double> y_, u_, r_, undo_;
-  MimoController<double> ctl_;
+  MimoController<double, ipilc::QpLimiter> ctl_;  // without bounds, the unconstrained step to the bit
 };
 
 // The named case's model (gains and dead-time changes of a robustness plant) and its task.
@@ -288,25 +303,27 @@ inline void expose_mimo(py::module_& m) {
       [](const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
          const ipilc::Settings<double>& settings, const py::object& initial_reference, Index iterations, Index keep,
          const MimoModel& plant, const py::object& disturbance, const py::object& noise, const py::object& u0,
-         const py::object& y0, const py::object& lambda0s, bool stop, bool float32) {
+         const py::object& y0, const py::object& lambda0s, const ConstraintsData<double>* constraints, bool stop,
+         bool float32) {
         return float32 ? run_mimo<float>(model, tuning, task, settings, initial_reference, iterations, keep, plant,
-                                         disturbance, noise, u0, y0, lambda0s, stop)
+                                         disturbance, noise, u0, y0, lambda0s, constraints, stop)
                        : run_mimo<double>(model, tuning, task, settings, initial_reference, iterations, keep, plant,
-                                          disturbance, noise, u0, y0, lambda0s, stop);
+                                          disturbance, noise, u0, y0, lambda0s, constraints, stop);
       },
       py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
       py::arg("initial_reference"), py::arg("iterations"), py::arg("keep"), py::arg("plant"),
       py::arg("disturbance") = py::none(), py::arg("noise") = py::none(), py::arg("u0") = py::none(),
-      py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("stop") = false, py::arg("float32") = false,
+      py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("constraints") = py::none(),
+      py::arg("stop") = false, py::arg("float32") = false,
       "Run `iterations` batches of multivariable IPILC against a CARIMA plant; arrays flat and time-major in, "
       "(K, T+1, ny) and (K, T, nu) out.");
   py::class_<OnlineMimo>(m, "OnlineMimo")
       .def(py::init<const MimoModel&, const ipilc::Tuning<double>&, const TaskData<double>&,
                     const ipilc::Settings<double>&, const py::object&, const py::object&, const py::object&,
-                    const py::object&>(),
+                    const py::object&, const ConstraintsData<double>*>(),
            py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
            py::arg("initial_reference"), py::arg("u0") = py::none(), py::arg("y0") = py::none(),
-           py::arg("lambda0s") = py::none())
+           py::arg("lambda0s") = py::none(), py::arg("constraints") = py::none())
       .def("begin_batch", &OnlineMimo::begin_batch)
       .def("step", &OnlineMimo::step, py::arg("y"))
       .def("end_batch", &OnlineMimo::end_batch, py::arg("y"))
@@ -315,6 +332,7 @@ inline void expose_mimo(py::module_& m) {
       .def("between", &OnlineMimo::between, py::arg("what"))
       .def_property_readonly("open", &OnlineMimo::open)
       .def_property_readonly("faults", &OnlineMimo::faults)
+      .def_property_readonly("relaxed", &OnlineMimo::relaxed)
       .def_property_readonly("verdict", &OnlineMimo::verdict)
       .def_property_readonly("level", &OnlineMimo::level)
       .def_property_readonly("time", &OnlineMimo::time)

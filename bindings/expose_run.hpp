@@ -86,11 +86,11 @@ void run_sized(const RunSetup<Scalar>& in, const ipilc::Carima<Scalar>& plant_mo
 // The instantiations a run may use: the paper's sizes <2,2,4,3> with a <2,2> plant, or Dynamic;
 // with ipilc::QpLimiter only when some constraints are given, so the unconstrained controller
 // stays the lean one. f(Instance<...>{}) is called with the one that fits.
-template <int n_, int m_, int N_, int M_, template <class, int, int, int, int> class Limiter_>
+template <int n_, int m_, int N_, int M_, template <class, int, int, int, int, int, int> class Limiter_>
 struct Instance {
   static constexpr int n = n_, m = m_, N = N_, M = M_;
-  template <class S, int a, int b, int c, int d>
-  using Limiter = Limiter_<S, a, b, c, d>;
+  template <class S, int a, int b, int c, int d, int e, int f>
+  using Limiter = Limiter_<S, a, b, c, d, e, f>;
 };
 
 template <class F>

@@ -71,12 +71,14 @@ inline void expose_types(py::module_& m) {
 
   using Constraints = ConstraintsData<double>;
   py::class_<Constraints>(m, "Constraints",
-                          "ipilc::Constraints with its storage: u_min, u_max, du_max, v_max, each None, 1 or T values.")
+                          "ipilc::Constraints with its storage: u_min, u_max, du_max, v_max, each None, 1, nu or T nu "
+                          "values (time-major).")
       .def(py::init<const py::object&, const py::object&, const py::object&, const py::object&>(), py::kw_only(),
            py::arg("u_min") = py::none(), py::arg("u_max") = py::none(), py::arg("du_max") = py::none(),
            py::arg("v_max") = py::none())
       .def(
-          "check", [](const Constraints& c, Index T) { return c.constraints().check(T); }, py::arg("T"));
+          "check", [](const Constraints& c, Index T, Index nu) { return c.constraints().check(T, nu); }, py::arg("T"),
+          py::arg("nu") = 1);
 
   using Actuator = ipilc::Actuator<double>;
   py::class_<Actuator>(m, "Actuator", "ipilc::Actuator: a saturating, rate-limited actuator of a simulation.")

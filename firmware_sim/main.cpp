@@ -138,7 +138,7 @@ bool parse_points(const char* s, std::vector<int>& times, std::vector<double>& v
   });
 }
 
-template <class Scalar, int n, int m, int N, int M, template <class, int, int, int, int> class Limiter>
+template <class Scalar, int n, int m, int N, int M, template <class, int, int, int, int, int, int> class Limiter>
 int execute(const Spec& spec, const char* csv_path) {
   const bool csv = csv_path != nullptr;
   fwsim::Simulation<Scalar, n, m, N, M, Limiter> sim(spec, csv);
@@ -397,7 +397,7 @@ int execute_wood_berry(const Options& o) {
   return 0;
 }
 
-template <template <class, int, int, int, int> class Limiter>
+template <template <class, int, int, int, int, int, int> class Limiter>
 int dispatch(const Options& o) {
   constexpr int D = ipilc::Dynamic;
   if (o.name)

@@ -124,7 +124,7 @@ class FaultySensor {
 // and allocates; run() allocates nothing. Limiter: ipilc::QpLimiter for the Spec's actuator
 // limits (with ipilc::NoLimiter, a Spec with limits is the core's Status::unbounded).
 template <class Scalar, int n, int m, int N, int M,
-          template <class, int, int, int, int> class Limiter = ipilc::NoLimiter>
+          template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
 class Simulation {
  public:
   using Model = ipilc::Carima<Scalar, n, m>;

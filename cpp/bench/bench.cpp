@@ -100,7 +100,7 @@ struct Recording {
 // The library's controller on one paper case, for one instantiation (Limiter: QpLimiter for the
 // actuator limits `limits`, which setup() passes when set).
 template <class Scalar, int n, int m, int N, int M,
-          template <class, int, int, int, int> class Limiter = ipilc::NoLimiter>
+          template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
 struct Library {
   using ScalarT = Scalar;
   static constexpr int nn = n, mm = m;

@@ -13,13 +13,22 @@ BOUNDS = ("u_min", "u_max", "du_max", "v_max")
 
 
 def _bound(name: str, x) -> np.ndarray | None:
-    """None, or the bound as a 1-D float array: 1 value (every sample) or one per sample."""
+    """None, or the bound as a float array: 1 value, a 1-D array (one per sample, or for several
+    inputs one per input) or a 2-D (nu, T) array (one per input and sample)."""
     if x is None:
         return None
     v = real_array(name, x, "a real number or a sequence of them")
-    if v.ndim > 1 or v.size == 0:
-        raise ValueError(f"{name} must be a scalar or a 1-D array of one value per sample, got shape {v.shape}")
-    return np.ascontiguousarray(v.reshape(-1))
+    if v.ndim > 2 or v.size == 0:
+        raise ValueError(
+            f"{name} must be a scalar, a 1-D array (one value per sample; with several inputs, one per input) "
+            f"or a 2-D array (nu, T), got shape {v.shape}"
+        )
+    return np.ascontiguousarray(v.reshape(-1) if v.ndim < 2 else v)
+
+
+def _flat(a: np.ndarray | None) -> np.ndarray | None:
+    """A bound as the core reads it: a (nu, T) array time-major (entry t nu + i), others as they are."""
+    return a if a is None or a.ndim < 2 else np.ascontiguousarray(a.T).reshape(-1)
 
 
 @dataclass(frozen=True, eq=False)  # arrays: compared (and hashed) by identity, as NumPy arrays are
@@ -35,6 +44,11 @@ class Constraints:
     is no bound at that sample. Every sample's predictive law (eqs. 21-22) becomes a QP over its
     ``M_t`` moves with these bounds on ``t..t+M_t-1``; when they admit no solution, ``v_max`` is
     relaxed first, then ``du_max`` (counted in ``Result.relaxed``). docs/conventions.md §10.
+
+    With several inputs (a multivariable model), every input i has these bounds on its own
+    ``u_i``: a scalar bounds every input alike, a 1-D array holds one value per input (nu values),
+    a 2-D array one per input and sample (shape (nu, T)). The sample's QP is over all ``M_t nu``
+    moves, and an input whose own bounds admit no solution is relaxed alone.
 
     Parameters
     ----------
@@ -71,9 +85,10 @@ class Constraints:
     def __post_init__(self) -> None:
         arrays = tuple(_bound(name, getattr(self, name)) for name in BOUNDS)
         object.__setattr__(self, "_arrays", arrays)
-        sizes = {a.size for a in arrays if a is not None and a.size > 1}
-        if len(sizes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
-            self._check(sizes.pop() if sizes else 1)
+        shapes = {a.shape for a in arrays if a is not None and a.size > 1}
+        if len(shapes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
+            shape = shapes.pop() if shapes else (1,)
+            self._check(*((shape[1], shape[0]) if len(shape) == 2 else (shape[0], 1)))
 
     def __repr__(self) -> str:
         given = [f"{n}={_show(a)}" for n, a in zip(BOUNDS, self._arrays) if a is not None]
@@ -83,13 +98,16 @@ class Constraints:
         """Whether any bound is given."""
         return any(a is not None for a in self._arrays)
 
-    def for_task(self, T: int) -> tuple:
-        """The four bounds for a batch of T samples (None, 1 or T values), checked by the core.
+    def for_task(self, T: int, nu: int = 1) -> tuple:
+        """The four bounds for a batch of T samples of nu inputs, as the core reads them (None, 1,
+        nu or T nu values, time-major), checked by the core.
 
         Parameters
         ----------
         T : int
             The batch length.
+        nu : int, optional
+            The inputs (1: SISO).
 
         Returns
         -------
@@ -99,62 +117,116 @@ class Constraints:
         Raises
         ------
         ValueError
-            If an array bound does not have T values (naming it), or the core's rules fail.
+            If an array bound does not have the shape the inputs and T ask for (naming it), or the
+            core's rules fail.
         """
         for name, a in zip(BOUNDS, self._arrays):
-            if a is not None and a.size not in (1, T):
+            if a is None or a.size == 1:
+                continue
+            if nu == 1 and a.shape not in ((T,), (1, T)):
                 raise ValueError(
-                    f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got {a.size}"
+                    f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got shape {a.shape}"
                 )
-        self._check(T)
-        return self._arrays
+            if nu > 1 and a.shape not in ((nu,), (nu, T)):
+                raise ValueError(
+                    f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
+                    f"(shape ({nu}, {T})) for a model of {nu} inputs, got shape {a.shape}"
+                )
+        self._check(T, nu)
+        return tuple(_flat(a) for a in self._arrays)
 
-    def _as_core(self, samples: int | None = None) -> _core.Constraints:
+    def for_inputs(self, nu: int) -> None:
+        """Whether the bounds' shapes fit a model of nu inputs, before a task gives T.
+
+        Raises
+        ------
+        ValueError
+            Naming the bound whose shape fits no batch of nu inputs.
+        """
+        for name, a in zip(BOUNDS, self._arrays):
+            if a is None or a.size == 1:
+                continue
+            fits = a.shape[0] == nu if a.ndim == 2 else nu == 1 or a.size == nu
+            if not fits:
+                raise ValueError(
+                    f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
+                    f"(shape ({nu}, T)) for a model of {nu} inputs, got shape {a.shape}"
+                    if nu > 1
+                    else f"{name} must be a scalar or have one value per sample (T values), got shape {a.shape}"
+                )
+
+    def _as_core(self, samples: int | None = None, nu: int = 1) -> _core.Constraints:
         """The core's bounds; with `samples`, those of the first samples only (scalars kept)."""
-        arrays = self._arrays if samples is None else tuple(_first(a, samples) for a in self._arrays)
-        return _core.Constraints(**dict(zip(BOUNDS, arrays)))
+        arrays = self._arrays if samples is None else tuple(_first(a, samples, nu) for a in self._arrays)
+        return _core.Constraints(**dict(zip(BOUNDS, (_flat(a) for a in arrays))))
 
-    def _check(self, T: int) -> None:
-        """The core's rules on the bounds over T samples; a broken one names the first sample and its values."""
-        status = self._as_core().check(T)
+    def _check(self, T: int, nu: int = 1) -> None:
+        """The core's rules on the bounds over T samples of nu inputs; a broken one names the first
+        sample and its values."""
+        status = self._as_core().check(T, nu)
         if status == _core.Status.ok:
             return
         detail = ""
         if status != _core.Status.bound_length:
-            t = first_failing(lambda p: self._as_core(p).check(p) != _core.Status.ok, T) if T > 1 else 0
-            values = ", ".join(
-                f"{n} = {float(a[min(t, a.size - 1)])!r}" for n, a in zip(BOUNDS, self._arrays) if a is not None
-            )
+            t = first_failing(lambda p: self._as_core(p, nu).check(p, nu) != _core.Status.ok, T) if T > 1 else 0
+            values = ", ".join(f"{n} = {_at(a, t, nu)}" for n, a in zip(BOUNDS, self._arrays) if a is not None)
             detail = f"first at sample t = {t}: {values}"
         core(status, detail)
 
-    def arrays(self, T: int) -> dict:
+    def arrays(self, T: int, nu: int = 1) -> dict:
         """Every bound over t = 0..T-1 (absent ones as -inf or inf), for Python-side references.
 
         Parameters
         ----------
         T : int
             The batch length.
+        nu : int, optional
+            The inputs (1: SISO).
 
         Returns
         -------
         dict
-            ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values.
+            ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values (SISO), or (T, nu)
+            arrays (sample t, input i) for several inputs.
         """
         fill = {"u_min": -np.inf, "u_max": np.inf, "du_max": np.inf, "v_max": np.inf}
         out = {}
-        for name, a in zip(BOUNDS, self.for_task(T)):
-            out[name] = np.full(T, fill[name]) if a is None else np.broadcast_to(a, (T,)).astype(float)
+        for name, a in zip(BOUNDS, self.for_task(T, nu)):
+            if a is None:
+                full = np.full(T * nu, fill[name])
+            elif a.size == 1:
+                full = np.full(T * nu, float(a[0]))
+            elif a.size == nu and nu > 1:
+                full = np.tile(a.astype(float), T)
+            else:
+                full = a.astype(float)
+            out[name] = full if nu == 1 else full.reshape(T, nu)
         return out
 
 
-def _first(a: np.ndarray | None, samples: int) -> np.ndarray | None:
-    """A bound over the first samples: a scalar as it is, an array cut to them."""
-    return a if a is None or a.size == 1 else a[:samples]
+def _first(a: np.ndarray | None, samples: int, nu: int) -> np.ndarray | None:
+    """A bound over the first samples: a scalar, or one value per input (nu > 1), as it is; one per
+    sample cut to them."""
+    if a is None or a.size == 1 or (a.ndim == 1 and nu > 1):
+        return a
+    return a[:, :samples] if a.ndim == 2 else a[:samples]
+
+
+def _at(a: np.ndarray, t: int, nu: int) -> str:
+    """The bound's value(s) at sample t, as a message shows them."""
+    if a.size == 1:
+        return repr(float(a.reshape(-1)[0]))
+    if a.ndim == 2:
+        return repr([float(x) for x in a[:, min(t, a.shape[1] - 1)]])
+    if nu > 1:  # one value per input
+        return repr([float(x) for x in a])
+    return repr(float(a[min(t, a.size - 1)]))
 
 
 def _show(a: np.ndarray) -> str:
-    return f"{a[0]:g}" if a.size == 1 else f"<{a.size} values>"
+    if a.size == 1:
+        return f"{a.reshape(-1)[0]:g}"
+    return f"<{a.size} values>" if a.ndim == 1 else f"<{a.shape[0]} x {a.shape[1]} values>"
 
 
 @dataclass(frozen=True)

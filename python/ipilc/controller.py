@@ -240,8 +240,8 @@ class IPILC:
     ):
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
         self.constraints = check_constraints(constraints)
-        if self.constraints is not None and not self.model.is_siso:
-            raise ValueError("constraints are not available for a multivariable model yet (SISO only)")
+        if self.constraints is not None:  # the shapes a model of nu inputs asks for, before any task
+            self.constraints.for_inputs(self.model.nu)
 
     def __repr__(self) -> str:
         g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
@@ -249,10 +249,10 @@ class IPILC:
         return f"IPILC({self.model!r}, N={self.N}, M={self.M}, Q={weight_repr(self.Q)}, S={weight_repr(self.S)}{g}{c})"
 
     def _bounds(self, task: PointToPoint) -> _core.Constraints | None:
-        """The core's Constraints for this task (checked against its T), or None."""
+        """The core's Constraints for this task (checked against its T and the model's inputs), or None."""
         if self.constraints is None:
             return None
-        self.constraints.for_task(task.T)
+        self.constraints.for_task(task.T, self.model.nu)
         return self.constraints._as_core()
 
     def _tuning(self) -> _core.Tuning:
@@ -485,6 +485,7 @@ class IPILC:
                 u0=None if start.u0 is None else np.ravel(start.u0),
                 y0=None if start.y0 is None else np.ravel(start.y0),
                 lambda0s=None if scalar else np.asarray(lam, dtype=float),
+                constraints=self._bounds(task),
                 **common,
             )
         diverged = int(out["diverged_at"]) or None
@@ -711,6 +712,7 @@ class Online:
                 u0=None if start.u0 is None else np.ravel(start.u0),
                 y0=None if start.y0 is None else np.ravel(start.y0),
                 lambda0s=None if scalar else np.asarray(lambda0, dtype=float),
+                constraints=ctl._bounds(task),
             )
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at, self.stalled_at = diverged_at, stalled_at

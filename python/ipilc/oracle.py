@@ -174,7 +174,7 @@ class IPILC:
         constraints, each sample's QP by a general solver (sample_qp); with `actuator`, its own
         saturation and rate limit."""
         if not self.model.is_siso:  # the block formulation (run_blocks), what it covers
-            given = dict(noise=noise, state=state, adapt=adapt, actuator=actuator, constraints=self.constraints)
+            given = dict(noise=noise, state=state, adapt=adapt, actuator=actuator)
             for name, value in given.items():
                 if value is not None:
                     raise ValueError(f"the oracle's {name}= is SISO only so far")
@@ -186,12 +186,13 @@ class IPILC:
                 iterations=iterations, gamma=self.gamma, lambda0=lambda0, reference=reference,
                 initial_reference=initial_reference, plant=(plant.a_blocks, plant.b_blocks),
                 disturbance=disturbance, initial_batch=initial_batch,
+                bounds=None if self.constraints is None else self.constraints.arrays(task.T, self.model.nu),
             )  # fmt: skip
             K = len(out["errors"])
             return Result(
                 errors=out["errors"], y=out["y"], u=out["u"], k=np.arange(1, K + 1), task=timed(self.model, task),
                 reference=out["r"], faults=np.zeros(K, dtype=np.int64), y_measured=out["y"], state=None,
-                relaxed=np.zeros(K, dtype=np.int64),
+                relaxed=out["relaxed"],
             )  # fmt: skip
         iterations, lam, _, plant, w = check_run(
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
@@ -291,18 +292,23 @@ def sample_qp(
     W: np.ndarray,
     vstar: np.ndarray,
     up: np.ndarray,
-    u_last: float,
+    u_last,
     u_min,
     u_max,
     du_max,
     v_max,
     solver: str = "clarabel",
+    inputs: int = 1,
 ):
     """One sample's QP (conventions §10) by a general solver: minimise ``(V - V*)' W (V - V*)`` over
     the moves V subject to, with ``u_j = up_j + V_j`` and ``u_{-1} = u_last``,
     ``u_min_j <= u_j <= u_max_j``, ``|u_j - u_{j-1}| <= du_max_j``, ``|V_j| <= v_max_j``; when that
     admits no solution (a linear program decides), without the increment bounds, then without the
-    rate bounds too. Returns (V, kept) with kept in {'all', 'no_increment', 'amplitude'}."""
+    rate bounds too. Returns (V, kept) with kept in {'all', 'no_increment', 'amplitude'}.
+
+    With several inputs, V holds ``M_t inputs`` moves time-major (entry ``j inputs + i``), up too;
+    u_last has one value per input and each bound broadcasts to (M_t, inputs). Each input's bounds
+    are on its own moves, and each input is relaxed alone; kept is the most relaxed input's."""
     try:
         import qpsolvers
     except ImportError:
@@ -311,32 +317,49 @@ def sample_qp(
         ) from None
     from scipy.optimize import linprog
 
-    Mt = W.shape[0]
-    lo, hi = np.asarray(u_min, float) - up, np.asarray(u_max, float) - up
-    eye = np.eye(Mt)
-    diff = eye - np.eye(Mt, k=-1)  # (u_j - u_{j-1}) = diff @ V + (up_j - up_{j-1}), up_{-1} + V_{-1} = u_last
-    step = up - np.r_[u_last, up[:-1]]
-    kinds = {
-        "amplitude": (np.r_[eye, -eye], np.r_[hi, -lo]),
-        "rate": (np.r_[diff, -diff], np.r_[du_max - step, du_max + step]),
-        "increment": (np.r_[eye, -eye], np.r_[v_max, v_max]),
+    nv = W.shape[0]
+    Mt = nv // inputs
+    order = ("all", "no_increment", "amplitude")
+    last = np.broadcast_to(np.asarray(u_last, float), (inputs,))
+    window = {
+        name: np.broadcast_to(np.asarray(b, float).reshape(-1, inputs) if np.size(b) > 1 else b, (Mt, inputs))
+        for name, b in (("u_min", u_min), ("u_max", u_max), ("du_max", du_max), ("v_max", v_max))
     }
-    for kept, names in (
-        ("all", ("amplitude", "rate", "increment")),
-        ("no_increment", ("amplitude", "rate")),
-        ("amplitude", ("amplitude",)),
-    ):
-        G = np.vstack([kinds[n][0] for n in names])
-        h = np.concatenate([kinds[n][1] for n in names])
-        finite = np.isfinite(h)
-        G, h = G[finite], h[finite]
-        if G.shape[0] == 0:
-            return vstar.copy(), kept
-        if (
-            kept == "amplitude"
-            or linprog(np.zeros(Mt), A_ub=G, b_ub=h, bounds=(None, None), method="highs").status != 2
-        ):
-            break
+    ups = np.asarray(up, float).reshape(Mt, inputs)
+    rows, most = [], "all"
+    for i in range(inputs):
+        pick = np.zeros((Mt, nv))  # input i's moves among all of V
+        pick[np.arange(Mt), np.arange(Mt) * inputs + i] = 1.0
+        upi = ups[:, i]
+        lo, hi = window["u_min"][:, i] - upi, window["u_max"][:, i] - upi
+        eye = np.eye(Mt)
+        diff = eye - np.eye(Mt, k=-1)  # (u_j - u_{j-1}) = diff @ V + (up_j - up_{j-1}), up_{-1} + V_{-1} = u_last
+        step = upi - np.r_[last[i], upi[:-1]]
+        du, vm = window["du_max"][:, i], window["v_max"][:, i]
+        kinds = {
+            "amplitude": (np.r_[eye, -eye], np.r_[hi, -lo]),
+            "rate": (np.r_[diff, -diff], np.r_[du - step, du + step]),
+            "increment": (np.r_[eye, -eye], np.r_[vm, vm]),
+        }
+        for kept, names in zip(order, (("amplitude", "rate", "increment"), ("amplitude", "rate"), ("amplitude",))):
+            Gi = np.vstack([kinds[n][0] for n in names])
+            hi_ = np.concatenate([kinds[n][1] for n in names])
+            finite = np.isfinite(hi_)
+            Gi, hi_ = Gi[finite], hi_[finite]
+            if Gi.shape[0] == 0:
+                break
+            if (
+                kept == "amplitude"
+                or linprog(np.zeros(Mt), A_ub=Gi, b_ub=hi_, bounds=(None, None), method="highs").status != 2
+            ):
+                break
+        rows.append((Gi @ pick, hi_))
+        most = max(most, kept, key=order.index)
+    kept = most
+    G = np.vstack([g for g, _ in rows]) if rows else np.zeros((0, nv))
+    h = np.concatenate([b for _, b in rows]) if rows else np.zeros(0)
+    if G.shape[0] == 0:
+        return vstar.copy(), kept
     if np.all(G @ vstar <= h):
         return vstar.copy(), kept
     # The solver on a scaled problem (V = c x, W / |W|): the minimiser is the same, the numbers O(1).
@@ -570,6 +593,7 @@ def run_blocks(
     plant=None,
     disturbance=None,
     initial_batch=None,
+    bounds: dict | None = None,
 ) -> dict:
     """IPILC with ny outputs and nu inputs, from the block matrices of eqs. (9)-(23), one sample at a time.
 
@@ -579,10 +603,13 @@ def run_blocks(
     reference='updating'; 'fixed' keeps r(.,1). initial_reference: None (the smooth rule from y0(0)),
     'smooth', 'linear', 'zero' or a (T+1, ny) array (targets pinned). plant: (a, b) of the plant (default
     the model). disturbance: (iterations, T+1, ny), the equation error w added to the plant's y(t).
-    initial_batch: (u0 (T, nu), y0 (T+1, ny)), iteration 0 (default u = y = 0).
+    initial_batch: (u0 (T, nu), y0 (T+1, ny)), iteration 0 (default u = y = 0). bounds: the input
+    bounds (Constraints.arrays(T, nu): u_min, u_max, du_max, v_max, each (T, nu)); each sample's
+    moves then come from its QP (sample_qp, a general solver) from gamma V*.
 
     Returns a dict: y (K, T+1, ny), u (K, T, nu), r (K, T+1, ny) (the reference each batch used),
-    errors (K,) E_p of eq. (25) summed over the outputs, next_reference (T+1, ny)."""
+    errors (K,) E_p of eq. (25) summed over the outputs, next_reference (T+1, ny), relaxed (K,)
+    the samples whose bounds were relaxed."""
     a, b = _model_blocks(a, b)
     n, ny, _ = a.shape
     m, _, nu = b.shape
@@ -618,6 +645,7 @@ def run_blocks(
     r = reference_blocks(points, T, ny, "smooth" if initial_reference is None else initial_reference, y_prev[0])
     pad = max(n, m)
     Y, U, R = np.zeros((K, T + 1, ny)), np.zeros((K, T, nu)), np.zeros((K, T + 1, ny))
+    relaxed = np.zeros(K, dtype=np.int64)
     for k in range(K):
         wk = np.zeros((T + 1, ny)) if w is None else w[k]
         y, u = np.zeros((T + 1, ny)), np.zeros((T, nu))
@@ -644,7 +672,17 @@ def run_blocks(
             Qt, St = Q[: Nt * ny, : Nt * ny], S[: Mt * nu, : Mt * nu]
             Kt = np.linalg.inv(G.T @ Qt @ G + St) @ G.T @ Qt  # eq. (22)
             V = Kt @ (r[t + 1 : t + Nt + 1].reshape(-1) - F - H)  # eq. (23), all Mt moves
-            v[pad + t] = gamma * V[:nu]  # the applied increment
+            if bounds is None:
+                v[pad + t] = gamma * V[:nu]  # the applied increment
+            else:  # the QP of sample t over its Mt nu moves (conventions §10)
+                Wt = G.T @ Qt @ G + St
+                window = {name: x[t : t + Mt] for name, x in bounds.items()}
+                Vq, kept = sample_qp(
+                    Wt, gamma * V, u_prev[t : t + Mt].reshape(-1), u[t - 1] if t else np.zeros(nu),
+                    **window, inputs=nu,
+                )  # fmt: skip
+                v[pad + t] = Vq[:nu]
+                relaxed[k] += kept != "all"
             u[t] = u_prev[t] + v[pad + t]  # eq. (9)
         Y[k], U[k], R[k] = y, u, r
         r = r + lam_t * (r - y)  # eq. (7), per output
@@ -653,4 +691,4 @@ def run_blocks(
     errors = np.zeros(K)
     for j, (times, values) in enumerate(task):  # eq. (25), summed over the outputs
         errors = errors + np.sum((values - Y[:, times, j]) ** 2, axis=-1)
-    return dict(y=Y, u=U, r=R, errors=errors, next_reference=r)
+    return dict(y=Y, u=U, r=R, errors=errors, next_reference=r, relaxed=relaxed)

@@ -1,11 +1,15 @@
 // The multivariable controller (docs/mimo.md): a decoupled 2x2 is two SISO controllers (to 1e-12),
 // the fixed-size Wood-Berry instantiation equals the dynamic one and converges, the step allocates
 // nothing (EIGEN_RUNTIME_NO_MALLOC), ipilc::WoodBerryLoop's batch is ipilc::run's, and the channel
-// rules refuse what does not fit.
+// rules refuse what does not fit. Input bounds (QpLimiter): bounds that never bind change nothing,
+// bit for bit; the bounds hold; a decoupled 2x2 is two SISO constrained controllers; fixed sizes
+// equal dynamic ones and allocate nothing.
 #include "no_malloc.hpp"  // first: before Eigen
 
 #include <cmath>
+#include <algorithm>
 #include <limits>
+#include <random>
 #include <vector>
 
 #include "check.hpp"
@@ -16,8 +20,11 @@
 using ipilc::Index;
 constexpr int D = ipilc::Dynamic;
 
-// E_p of K batches of one SISO paper case, with the fixed reference.
-std::vector<double> siso_errors(const ipilc::PaperCase& pc, Index K, std::vector<double>& y_last) {
+// E_p of K batches of one SISO paper case, with the fixed reference; with bounds, the constrained
+// controller (its inputs of every batch into u_all).
+std::vector<double> siso_errors(const ipilc::PaperCase& pc, Index K, std::vector<double>& y_last,
+                                const ipilc::Constraints<double>* bounds = nullptr,
+                                std::vector<double>* u_all = nullptr) {
   const auto model = ipilc::model_of<double>(pc);
   double values[4];
   const auto task = ipilc::task_of(pc, values);
@@ -25,32 +32,39 @@ std::vector<double> siso_errors(const ipilc::PaperCase& pc, Index K, std::vector
   std::vector<double> y(T + 1), u(T), r(T + 1), e(K);
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T);
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
-  ipilc::Controller<double> ctl;
-  CHECK(ctl.setup(model, ipilc::tuning_of<double>(pc), task, batch) == ipilc::Status::ok);
+  ipilc::Controller<double, D, D, D, D, ipilc::QpLimiter> ctl;
+  CHECK(ctl.setup(model, ipilc::tuning_of<double>(pc), task, batch, {}, bounds) == ipilc::Status::ok);
   ipilc::CarimaPlant<double> plant(model);
   for (Index k = 0; k < K; ++k) {
     ctl.begin_batch();
     plant.reset();
     for (Index t = 0; t < T; ++t) plant.input(ctl.step(plant.output(0)));
     e[k] = ctl.end_batch(plant.output(0));
+    if (u_all) u_all->insert(u_all->end(), u.begin(), u.end());
   }
   y_last = y;
   return e;
 }
 
-// Both paper cases side by side as one decoupled 2x2 (A, B, Q, S block diagonal): the same E_p sum
-// and the same outputs as the two SISO runs.
-void decoupled_is_two_siso() {
+// Two paper cases side by side as one decoupled 2x2 (A, B, Q, S block diagonal): the same E_p sum
+// and the same outputs as the two SISO runs. With bounds (input i's are channel i's, given per
+// input to the 2x2), the sample's QP separates into the two SISO ones: the same optimum, to
+// rounding, and the same inputs.
+void decoupled_is_two_siso(int case0 = 0, int case1 = 1, const ipilc::Constraints<double>* bounds0 = nullptr,
+                           const ipilc::Constraints<double>* bounds1 = nullptr,
+                           const ipilc::Constraints<double>* bounds = nullptr, double tol = 1e-12) {
   const Index K = 8, T = 100, N = 4, M = 3;
-  std::vector<double> y1, y2;
-  const auto e1 = siso_errors(ipilc::paper_cases[0], K, y1), e2 = siso_errors(ipilc::paper_cases[1], K, y2);
+  const ipilc::PaperCase* pcs[2] = {&ipilc::paper_cases[case0], &ipilc::paper_cases[case1]};
+  std::vector<double> y1, y2, u1, u2;
+  const auto e1 = siso_errors(*pcs[0], K, y1, bounds0, &u1);
+  const auto e2 = siso_errors(*pcs[1], K, y2, bounds1, &u2);
   ipilc::Carima<double, D, D, D, D> model;
   model.a.setZero(4, 2);
   model.b.setZero(4, 2);
   for (int j = 0; j < 2; ++j)
     for (int i = 0; i < 2; ++i) {
-      model.a(i * 2 + j, j) = ipilc::paper_cases[j].a[i];
-      model.b(i * 2 + j, j) = ipilc::paper_cases[j].b[i];
+      model.a(i * 2 + j, j) = pcs[j]->a[i];
+      model.b(i * 2 + j, j) = pcs[j]->b[i];
     }
   ipilc::Tuning<double, D, D, D, D> tuning{5.0 * Eigen::MatrixXd::Identity(N * 2, N * 2),
                                            Eigen::MatrixXd::Identity(M * 2, M * 2)};
@@ -60,20 +74,21 @@ void decoupled_is_two_siso() {
   for (int t = 1; t <= T; ++t)
     for (int j = 0; j < 2; ++j)
       for (int i = 0; i < 4; ++i)
-        if (ipilc::paper_cases[j].times[i] == t) {
+        if (pcs[j]->times[i] == t) {
           times.push_back(t);
           outputs.push_back(j);
-          values.push_back(ipilc::paper_cases[j].values[i]);
+          values.push_back(pcs[j]->values[i]);
         }
   const ipilc::Task<double> task{times.data(), values.data(), Index(times.size()), T, outputs.data(), 2};
   std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
   ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
   ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
-  ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D> ctl;
-  CHECK(ctl.setup(model, tuning, task, batch) == ipilc::Status::ok);
+  ipilc::Controller<double, D, D, D, D, ipilc::QpLimiter, D, D> ctl;
+  CHECK(ctl.setup(model, tuning, task, batch, {}, bounds) == ipilc::Status::ok);
   CHECK(ctl.gains().full_rank);
   ipilc::CarimaPlant<double, D, D, D, D> plant(model);
-  double yt[2], ut[2];
+  double yt[2], ut[2], worst_u = 0;
+  Index relaxed = 0;
   for (Index k = 0; k < K; ++k) {
     ctl.begin_batch();
     plant.reset();
@@ -81,16 +96,30 @@ void decoupled_is_two_siso() {
       plant.output(nullptr, yt);
       ctl.step(yt, ut);
       plant.input(ut);
+      const double a = u1[size_t(k * T + t)], b = u2[size_t(k * T + t)];
+      const double d = std::fmax(std::fabs(ut[0] - a) / (1 + std::fabs(a)), std::fabs(ut[1] - b) / (1 + std::fabs(b)));
+      worst_u = std::fmax(worst_u, d);
     }
     plant.output(nullptr, yt);
     const double ep = ctl.end_batch(yt);
-    CHECK(close(ep, e1[k] + e2[k], 1e-12));
+    relaxed += ctl.relaxed();
+    CHECK(close(ep, e1[k] + e2[k], tol));
   }
+  if (!(worst_u <= tol))
+    std::printf("decoupled: worst input difference %.3g (bounds %d)\n", worst_u, bounds != nullptr);
+  CHECK(worst_u <= tol);
   double worst = 0;
   for (Index t = 0; t <= T; ++t)
     worst = std::fmax(worst, std::fmax(std::fabs(y[2 * t] - y1[t]) / (1 + std::fabs(y1[t])),
                                        std::fabs(y[2 * t + 1] - y2[t]) / (1 + std::fabs(y2[t]))));
-  CHECK(worst <= 1e-12);
+  CHECK(worst <= tol);
+  if (bounds) {  // the bounds bind: each input sits on them somewhere
+    for (int i = 0; i < 2; ++i) {
+      const std::vector<double>& ui = i == 0 ? u1 : u2;
+      const double hi = (i == 0 ? bounds0 : bounds1)->u_max.values[0];
+      CHECK(*std::max_element(ui.begin(), ui.end()) == hi);
+    }
+  }
 }
 
 // Wood-Berry: K batches with the instantiation Ctl, then an aborted one; E_p of each. no_malloc: the
@@ -299,8 +328,188 @@ void fixed_sizes_dynamic_channels() {
   CHECK(long_b.check() == ipilc::Status::bad_size);
 }
 
+// Wood-Berry with input bounds: K batches of the controller's model against the column
+// (WoodBerryLoop's case) with the controller type Ctl; E_p of each, every input into u_all, the
+// samples relaxed. no_malloc: the steps and end_batch with Eigen's heap closed.
+template <class Ctl>
+std::vector<double> wood_berry_bounded(Index K, const ipilc::Constraints<double>* bounds, std::vector<double>& u_all,
+                                       Index& relaxed, bool no_malloc = false) {
+  using WB = ipilc::WoodBerry;
+  constexpr int T = WB::T;
+  const auto model = ipilc::wood_berry_first_order<double>();
+  const auto column = ipilc::wood_berry_model<double>();
+  double values[WB::s];
+  const auto task = ipilc::wood_berry_task<double>(values);
+  typename Ctl::Model m{model.a, model.b};
+  typename Ctl::TuningT tuning{WB::Q * Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
+                               WB::S * Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
+  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1)), e(K);
+  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
+  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  static Ctl ctl;  // (static: the fixed sizes' gains are large for the stack)
+  CHECK(ctl.setup(m, tuning, task, batch, {}, bounds) == ipilc::Status::ok);
+  ipilc::CarimaPlant<double, D, D, D, D> plant(column);
+  double yt[2], ut[2];
+  relaxed = 0;
+  u_all.clear();
+  const int failures = eigen_assert_failures;
+  for (Index k = 0; k < K; ++k) {
+    ctl.begin_batch();
+    plant.reset();
+    for (Index t = 0; t < T; ++t) {
+      plant.output(nullptr, yt);
+      if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
+      ctl.step(yt, ut);
+      if (no_malloc) Eigen::internal::set_is_malloc_allowed(true);
+      plant.input(ut);
+    }
+    plant.output(nullptr, yt);
+    e[size_t(k)] = ctl.end_batch(yt);
+    relaxed += ctl.relaxed();
+    u_all.insert(u_all.end(), u.begin(), u.end());
+  }
+  CHECK(eigen_assert_failures == failures);
+  return e;
+}
+
+void wood_berry_input_bounds() {
+  using WB = ipilc::WoodBerry;
+  using Fixed = ipilc::Controller<double, WB::n1, WB::m1, WB::N, WB::M, ipilc::QpLimiter, 2, 2>;
+  using Dyn = ipilc::Controller<double, D, D, D, D, ipilc::QpLimiter, D, D>;
+  const Index K = 15, T = WB::T;
+  std::vector<double> u_free, u_loose, u_fixed, u_dyn;
+  Index relaxed = 0;
+  // Bounds that never bind (the unconstrained inputs peak at 0.48): bit for bit the unconstrained
+  // controller, at fixed and at dynamic sizes.
+  const double wide_lo[2] = {-10, -10}, wide_hi[2] = {10, 10}, wide_du[1] = {5};
+  const ipilc::Constraints<double> wide{{wide_lo, 2}, {wide_hi, 2}, {wide_du, 1}, {}};
+  const auto free = wood_berry_bounded<ipilc::Controller<double, WB::n1, WB::m1, WB::N, WB::M, ipilc::NoLimiter, 2, 2>>(
+      K, nullptr, u_free, relaxed);
+  CHECK(wood_berry_bounded<Fixed>(K, &wide, u_loose, relaxed) == free && u_loose == u_free && relaxed == 0);
+  const auto free_dyn =
+      wood_berry_bounded<ipilc::Controller<double, D, D, D, D, ipilc::NoLimiter, D, D>>(K, nullptr, u_free, relaxed);
+  CHECK(wood_berry_bounded<Dyn>(K, &wide, u_loose, relaxed) == free_dyn && u_loose == u_free && relaxed == 0);
+  // The research code's box (each input within 5 % of its steady value): never left, at fixed and
+  // dynamic sizes alike (to 1e-12), with no heap at fixed sizes; E_p falls, to the floor the box allows.
+  double lo[2], hi[2];
+  ipilc::wood_berry_box(lo, hi);
+  const ipilc::Constraints<double> box{{lo, 2}, {hi, 2}, {}, {}};
+  const auto ef = wood_berry_bounded<Fixed>(K, &box, u_fixed, relaxed, true);
+  CHECK(relaxed == 0);  // amplitude bounds alone always admit a solution
+  const auto ed = wood_berry_bounded<Dyn>(K, &box, u_dyn, relaxed, true);
+  bool inside = true, on_bound = false;
+  double worst = 0;
+  for (size_t j = 0; j < u_fixed.size(); ++j) {
+    const int i = int(j % 2);
+    inside = inside && u_fixed[j] >= lo[i] && u_fixed[j] <= hi[i] && u_dyn[j] >= lo[i] && u_dyn[j] <= hi[i];
+    on_bound = on_bound || u_fixed[j] == lo[i] || u_fixed[j] == hi[i];
+    worst = std::fmax(worst, std::fabs(u_fixed[j] - u_dyn[j]));
+  }
+  CHECK(inside && on_bound && worst <= 1e-12);
+  for (Index k = 0; k < K; ++k) CHECK(close(ef[size_t(k)], ed[size_t(k)], 1e-10));
+  CHECK(ef[K - 1] < 0.5 * ef[0] && ef[K - 1] > 1e3 * free[K - 1]);  // the box keeps the points at t = 20 out of reach
+  // Rate and increment bounds beside the box (per input: u2's rate tighter), loose enough to admit
+  // a solution at every sample (nothing relaxed): each holds to rounding.
+  const double du[2] = {0.02, 0.01}, vm[1] = {0.05};
+  const ipilc::Constraints<double> all{{lo, 2}, {hi, 2}, {du, 2}, {vm, 1}};
+  const auto ea = wood_berry_bounded<Fixed>(K, &all, u_fixed, relaxed, true);
+  const double eps = 1e-12;
+  bool held = true;
+  for (Index k = 0; k < K; ++k)
+    for (Index t = 0; t < T; ++t)
+      for (int i = 0; i < 2; ++i) {
+        const double x = u_fixed[size_t((k * T + t) * 2 + i)];
+        const double before = t > 0 ? u_fixed[size_t((k * T + t - 1) * 2 + i)] : 0.0;
+        const double last = k > 0 ? u_fixed[size_t(((k - 1) * T + t) * 2 + i)] : 0.0;
+        held = held && x >= lo[i] && x <= hi[i];
+        if (t > 0) held = held && std::fabs(x - before) <= du[i] + eps;
+        if (k > 0) held = held && std::fabs(x - last) <= vm[0] + eps;
+      }
+  CHECK(std::isfinite(ea[K - 1]));
+  std::printf("wood-berry bounded: E_p %.4g -> %.4g (box), %.4g -> %.4g (box, rate, increment), relaxed %ld\n", ef[0],
+              ef[K - 1], ea[0], ea[K - 1], long(relaxed));
+  // Relaxed: every sample of batch 1 (u(.,0) = 0 lies 0.29 from the box: v_max cannot hold) and
+  // t = 0 of the others (the rate from rest, u(-1,k) = 0, cannot reach the box); nothing else.
+  CHECK(held && relaxed == T + K - 1);
+}
+
+// The sample QP of two inputs whose metric does not couple them (W block diagonal in the
+// time-major order) is the two SISO QPs: on random problems (1-3 moves, every kind of bound, some
+// relaxed), the same V to rounding, each input's kept kinds, the most relaxed reported.
+void separable_qp() {
+  std::mt19937 rng(20261224);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  int ran = 0, relaxed = 0;
+  double worst = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Index Mt = 1 + trial % 3, nv = 2 * Mt;
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(nv, nv), Ws[2];
+    double up[2][3], umin[2][3], umax[2][3], du[2][3], vm[2][3], last[2];
+    Eigen::VectorXd xs[2], x(nv);
+    for (int i = 0; i < 2; ++i) {
+      const Eigen::MatrixXd A = Eigen::MatrixXd::NullaryExpr(Mt, Mt, [&] { return uni(rng); });
+      Ws[i] = A * A.transpose() + 0.05 * Eigen::MatrixXd::Identity(Mt, Mt);
+      xs[i].resize(Mt);
+      for (Index j = 0; j < Mt; ++j) {
+        up[i][j] = uni(rng);
+        umin[i][j] = -0.2 - 0.8 * std::fabs(uni(rng));
+        umax[i][j] = 0.2 + 0.8 * std::fabs(uni(rng));
+        du[i][j] = 0.5 * std::fabs(uni(rng));
+        vm[i][j] = trial % 5 == i ? 0.01 : 2.0 * std::fabs(uni(rng));  // sometimes infeasible: relaxed
+        xs[i][j] = 3.0 * uni(rng);
+      }
+      last[i] = uni(rng);
+    }
+    for (Index j = 0; j < Mt; ++j)
+      for (Index l = 0; l < Mt; ++l)
+        for (int i = 0; i < 2; ++i) W(j * 2 + i, l * 2 + i) = Ws[i](j, l);
+    // Time-major: entry j 2 + i of every array.
+    double tu[6], tlo[6], thi[6], tdu[6], tvm[6];
+    for (Index j = 0; j < Mt; ++j)
+      for (int i = 0; i < 2; ++i) {
+        tu[j * 2 + i] = up[i][j], tlo[j * 2 + i] = umin[i][j], thi[j * 2 + i] = umax[i][j];
+        tdu[j * 2 + i] = du[i][j], tvm[j * 2 + i] = vm[i][j], x[j * 2 + i] = xs[i][j];
+      }
+    const auto J_of = [](const Eigen::MatrixXd& w) {
+      Eigen::MatrixXd J(w.rows(), w.rows());
+      ipilc::inverse_factor(Eigen::LLT<Eigen::MatrixXd>(w), J);
+      return J;
+    };
+    const ipilc::Constraints<double> both{{tlo, nv}, {thi, nv}, {tdu, nv}, {tvm, nv}};
+    ipilc::SampleQp<double, D, D> qp;
+    qp.reserve(Mt, 2);
+    const ipilc::QpOutcome o = qp.solve(ipilc::Limits<double>(both, 2), 0, Mt, tu, last, J_of(W), x);
+    CHECK(o.solved);
+    ran += o.iterations > 0;
+    int most = 0;
+    for (int i = 0; i < 2; ++i) {
+      const ipilc::Constraints<double> one{{umin[i], Mt}, {umax[i], Mt}, {du[i], Mt}, {vm[i], Mt}};
+      ipilc::SampleQp<double> siso;
+      siso.reserve(Mt);
+      const ipilc::QpOutcome oi = siso.solve(ipilc::Limits<double>(one), 0, Mt, up[i], last[i], J_of(Ws[i]), xs[i]);
+      CHECK(oi.solved);
+      most = std::max(most, int(oi.kept));
+      for (Index j = 0; j < Mt; ++j)
+        worst = std::fmax(worst, std::fabs(x[j * 2 + i] - xs[i][j]) / (1 + std::fabs(xs[i][j])));
+    }
+    CHECK(int(o.kept) == most);
+    relaxed += most > 0;
+  }
+  std::printf("separable QPs: %d ran, %d relaxed, worst difference %.3g\n", ran, relaxed, worst);
+  CHECK(worst <= 1e-10 && ran > 1000 && relaxed > 100);
+}
+
 int main() {
+  separable_qp();
   decoupled_is_two_siso();
+  {  // the stable case twice, each input bounded below its peak (1.24) by its own bounds (an
+     // unstable plant's saturated loop diverges, and its runs part by their rounding)
+    const double lo[2] = {-0.8, -0.9}, hi[2] = {0.8, 0.9}, du[2] = {0.5, 0.4};
+    const ipilc::Constraints<double> b0{{lo, 1}, {hi, 1}, {du, 1}, {}}, b1{{lo + 1, 1}, {hi + 1, 1}, {du + 1, 1}, {}};
+    const ipilc::Constraints<double> both{{lo, 2}, {hi, 2}, {du, 2}, {}};
+    decoupled_is_two_siso(1, 1, &b0, &b1, &both, 1e-10);
+  }
+  wood_berry_input_bounds();
   wood_berry_fixed_equals_dynamic();
   wood_berry_loop();
   channel_rules();

@@ -124,7 +124,7 @@ class Rls {
 // (setup, begin_batch, step, end_batch, abort_batch), plus the model in use and two counts. Given
 // no RlsSettings it adapts nothing and is the Controller, to the bit.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
-          template <class, int, int, int, int> class Limiter = NoLimiter>
+          template <class, int, int, int, int, int, int> class Limiter = NoLimiter>
 class Adaptive {
  public:
   using Ctl = Controller<Scalar, n, m, N, M, Limiter>;

@@ -9,16 +9,22 @@
 
 namespace ipilc {
 
-// One bound over the batch: absent (size 0), one value for every sample (size 1), or one value per
-// sample t = 0..T-1 (size T).
+// One bound over the batch, for nu inputs: absent (size 0), one value for every sample and input
+// (size 1), one value per input for every sample (size nu), or one value per sample and input, time-major
+// (size T nu: entry t nu + i; SISO: one per sample t = 0..T-1).
 template <class Scalar>
 struct Bound {
   const Scalar* values = nullptr;
   Index size = 0;
 
   bool given() const { return size > 0; }
-  // The bound at sample t; `none` when absent.
-  Scalar at(Index t, Scalar none) const { return size == 0 ? none : values[size == 1 ? 0 : t]; }
+  // The bound at sample t on input i of nu; `none` when absent.
+  Scalar at(Index t, Scalar none, Index i = 0, Index nu = 1) const {
+    return size == 0 ? none : values[size == 1 ? 0 : (size == nu ? i : t * nu + i)];
+  }
+  // Its layout (Limits): the strides of a sample and of an input.
+  Index sample_stride(Index nu) const { return size <= 1 || size == nu ? 0 : nu; }
+  Index input_stride() const { return size > 1 ? 1 : 0; }
 };
 
 // Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max, as Limits::from) given in From, in the
@@ -32,29 +38,30 @@ To bound_in(From v, int kind) {
   return r;
 }
 
-// The bounds of the constrained step (conventions §10), each optional:
-//   amplitude  u_min(t) <= u(t,k) <= u_max(t)              (hard: never relaxed)
-//   rate       |u(t,k) - u(t-1,k)| <= du_max(t)            (u(-1,k) = 0: every batch starts at rest)
-//   increment  |u(t,k) - u(t,k-1)| <= v_max(t)
-// An infinite value is no bound at that sample.
+// The bounds of the constrained step (conventions §10), each optional, on every input i:
+//   amplitude  u_min(t) <= u_i(t,k) <= u_max(t)              (hard: never relaxed)
+//   rate       |u_i(t,k) - u_i(t-1,k)| <= du_max(t)          (u(-1,k) = 0: every batch starts at rest)
+//   increment  |u_i(t,k) - u_i(t,k-1)| <= v_max(t)
+// An infinite value is no bound at that sample. Each input's bounds couple its own moves only.
 template <class Scalar>
 struct Constraints {
   Bound<Scalar> u_min, u_max, du_max, v_max;
 
   bool any() const { return u_min.given() || u_max.given() || du_max.given() || v_max.given(); }
 
-  // Sizes 0, 1 or T; u_min < inf, u_max > -inf and u_min <= u_max at every t; du_max, v_max >= 0
-  // (inf allowed); no NaN anywhere.
-  Status check(Index T) const {
+  // Sizes 0, 1, nu or T nu (Bound); u_min < inf, u_max > -inf and u_min <= u_max at every t and
+  // input; du_max, v_max >= 0 (inf allowed); no NaN anywhere.
+  Status check(Index T, Index nu = 1) const {
     for (const Bound<Scalar>* b : {&u_min, &u_max, &du_max, &v_max})
-      if (b->size < 0 || (b->size > 1 && b->size != T) || (b->size > 0 && b->values == nullptr))
+      if (b->size < 0 || (b->size > 1 && b->size != nu && b->size != T * nu) || (b->size > 0 && b->values == nullptr))
         return Status::bound_length;
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    const Index count = u_min.size > 1 || u_max.size > 1 ? T : 1;
-    for (Index t = 0; t < count; ++t) {
-      const Scalar lo = u_min.at(t, -inf), hi = u_max.at(t, inf);
-      if (!(lo <= hi) || lo == inf || hi == -inf) return Status::amplitude_bounds;  // NaN too
-    }
+    const Index count = u_min.size > nu || u_max.size > nu ? T : 1;
+    for (Index t = 0; t < count; ++t)
+      for (Index i = 0; i < nu; ++i) {
+        const Scalar lo = u_min.at(t, -inf, i, nu), hi = u_max.at(t, inf, i, nu);
+        if (!(lo <= hi) || lo == inf || hi == -inf) return Status::amplitude_bounds;  // NaN too
+      }
     for (Index t = 0; t < du_max.size; ++t)
       if (!(du_max.values[t] >= Scalar(0))) return Status::rate_bound;
     for (Index t = 0; t < v_max.size; ++t)
@@ -63,41 +70,46 @@ struct Constraints {
   }
 };
 
-// The bounds as the step reads them: each a pointer and a stride (0: one value for every sample,
-// 1: one per sample), an absent one the infinite value, so that a read has no branch.
+// The bounds as the step reads them: each a pointer and two strides, a sample's (0: the same
+// values at every sample) and an input's (0: the same value for every input), an absent one the
+// infinite value, so that a read has no branch.
 template <class Scalar>
 class Limits {
  public:
   Limits() : Limits(Constraints<Scalar>{}) {}
-  explicit Limits(const Constraints<Scalar>& c) {
-    set(0, c.u_min, &none_[0]);
-    set(1, c.u_max, &none_[1]);
-    set(2, c.du_max, &none_[1]);
-    set(3, c.v_max, &none_[1]);
+  explicit Limits(const Constraints<Scalar>& c, Index nu = 1) {
+    set(0, c.u_min, &none_[0], nu);
+    set(1, c.u_max, &none_[1], nu);
+    set(2, c.du_max, &none_[1], nu);
+    set(3, c.v_max, &none_[1], nu);
     rate_ = c.du_max.given();
     increment_ = c.v_max.given();
     scalar_ = stride_[0] == 0 && stride_[1] == 0 && stride_[2] == 0 && stride_[3] == 0;
+    inputs_ = nu;
   }
-  Scalar u_min(Index t) const { return p_[0][t * stride_[0]]; }
-  Scalar u_max(Index t) const { return p_[1][t * stride_[1]]; }
-  Scalar du_max(Index t) const { return p_[2][t * stride_[2]]; }
-  Scalar v_max(Index t) const { return p_[3][t * stride_[3]]; }
-  // Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max) from sample t on: entry j * stride(kind).
-  const Scalar* from(int kind, Index t) const { return p_[kind] + t * stride_[kind]; }
+  Index inputs() const { return inputs_; }  // nu: the layout the bounds were read in
+  Scalar u_min(Index t, Index i = 0) const { return p_[0][t * stride_[0] + i * istride_[0]]; }
+  Scalar u_max(Index t, Index i = 0) const { return p_[1][t * stride_[1] + i * istride_[1]]; }
+  Scalar du_max(Index t, Index i = 0) const { return p_[2][t * stride_[2] + i * istride_[2]]; }
+  Scalar v_max(Index t, Index i = 0) const { return p_[3][t * stride_[3] + i * istride_[3]]; }
+  // Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max) from sample t on, input i: entry j * stride(kind)
+  // for sample t+j.
+  const Scalar* from(int kind, Index t, Index i = 0) const { return p_[kind] + t * stride_[kind] + i * istride_[kind]; }
   Index stride(int kind) const { return stride_[kind]; }
   bool rate() const { return rate_; }            // du_max given
   bool increment() const { return increment_; }  // v_max given
-  bool scalar() const { return scalar_; }        // every bound one value (or absent): all strides 0
+  bool scalar() const { return scalar_; }        // every bound the same at every sample: all sample strides 0
 
  private:
-  void set(int i, const Bound<Scalar>& b, const Scalar* none) {
+  void set(int i, const Bound<Scalar>& b, const Scalar* none, Index nu) {
     p_[i] = b.given() ? b.values : none;
-    stride_[i] = b.size > 1 ? 1 : 0;
+    stride_[i] = b.sample_stride(nu);
+    istride_[i] = b.input_stride();
   }
   static constexpr Scalar none_[2] = {-std::numeric_limits<Scalar>::infinity(),
                                       std::numeric_limits<Scalar>::infinity()};
   const Scalar* p_[4];
-  Index stride_[4];
+  Index stride_[4], istride_[4], inputs_;
   bool rate_, increment_, scalar_;
 };
 

@@ -28,17 +28,16 @@ namespace ipilc {
 // whose step(y) returns u. With more, step(y, u) reads ny measurements and writes nu inputs, and
 // the batch memory, the task and the tuning are the multivariable ones (time-major).
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
-          template <class, int, int, int, int> class Limiter = NoLimiter, int ny = 1, int nu = 1>
+          template <class, int, int, int, int, int, int> class Limiter = NoLimiter, int ny = 1, int nu = 1>
 class Controller {
  public:
   using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
-  using LimiterT = Limiter<Scalar, n, m, N, M>;
+  using LimiterT = Limiter<Scalar, n, m, N, M, ny, nu>;
   using StateT = StepState<Scalar, n, m, N, M, LimiterT::full_gains, ny, nu>;
   using GainsT = typename StateT::GainsT;
   using Model = Carima<Scalar, n, m, ny, nu>;
   using TuningT = Tuning<Scalar, N, M, ny, nu>;
   static constexpr bool siso = ny == 1 && nu == 1;
-  static_assert(siso || !LimiterT::full_gains, "input bounds (QpLimiter) are SISO");
 
   // The one setup: the model and tuning (Gains::check), the task (Task::check), the batch memory
   // against the task (Batch::check, and Batch::check_memory when settings.start is Start::memory),
@@ -239,7 +238,7 @@ class Controller {
     for (Index i = 0; i < task.s; ++i) level += task.values[i] * task.values[i];
     if (!(settings.tolerance * level < std::numeric_limits<Scalar>::infinity()))
       return Status::supervision;  // the supervisor's floor overflows in this precision
-    const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows());
+    const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows() / model.inputs(), model.inputs());
     if (cs != Status::ok) return cs;
     const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;
@@ -298,6 +297,7 @@ class Controller {
     const Index h = NN < b.T - t ? NN : b.T - t;  // N_t = min(N, T - t)
     typename Sz::VecU own;                        // v(t,k), pushed once every input has it
     typename Sz::VecU& moves = moves_(own);       // (a dynamic nu: the room setup sized)
+    bool finite_all = true;
     for (Index i = 0; i < q; ++i) {
       const Index col = (h - 1) * q + i;
       Scalar v = 0;
@@ -318,14 +318,20 @@ class Controller {
         }
         v = 0;
         u = up;
+        finite_all = false;
       }
-      u = limiter_.limit(s_, t, h, measured && finite, u, v);
-      move_ += std::abs(v);  // the supervisor's still batch (batch_status)
-      b.u[t * q + i] = u;
       moves[i] = v;
-      u_last_[i] = u;
-      up_last_[i] = up;
       u_out[i] = u;
+    }
+    // The limiter on every input at once (the sample's QP couples them): u_out becomes u(t,k),
+    // moves the increments applied.
+    limiter_.limit(s_, t, h, measured && finite_all, u_out, moves.data());
+    for (Index i = 0; i < q; ++i) {
+      const Scalar u = u_out[i];
+      move_ += std::abs(moves[i]);  // the supervisor's still batch (batch_status)
+      up_last_[i] = b.u[t * q + i];
+      b.u[t * q + i] = u;
+      u_last_[i] = u;
     }
     push_front(s_.v, moves, q);
     t_ = t + 1;

@@ -45,19 +45,20 @@ void inverse_factor(const Llt& llt, Out&& J) {
 }
 
 // What the constrained step needs beyond the first row (QpLimiter, conventions §10):
-// for N_t = h, block h-1 holds every row of K_t (stored transposed: column j of the block is row j,
-// h entries), the free response folded into each row (n and m-1 entries a column), and J = L^-T for
-// G_t'Q_tG_t + S_t = L L' (M_t x M_t, eq. 22), so that
+// for N_t = h, block h-1 (its columns from (h-1) M nu) holds every row of K_t (stored transposed:
+// column j of the block is row j, move j of V, time-major: h ny entries), the free response folded
+// into each row (n ny and (m-1) nu entries a column), and J = L^-T for G_t'Q_tG_t + S_t = L L'
+// (M_t nu square, eq. 22), so that
 //   V*_j = k_j . (r - H) - cy_j . dy_past - cv_j . v_past
-// is the unconstrained optimum of all M_t moves and the QP (detail/qp.hpp) starts from it.
-template <class Scalar, int n, int m, int N, int M>
+// is the unconstrained optimum of all M_t nu moves and the QP (detail/qp.hpp) starts from it.
+template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
 struct FullGains {
-  using Sz = Sizes<Scalar, n, m, N, M>;
+  using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
   typename Sz::StackK k;
   typename Sz::StackY cy;
   typename Sz::StackV cv;
   typename Sz::StackJ J;
-  Index M_ = 0;  // the control horizon: block h-1 starts at row (h-1) M_
+  Index M_ = 0;  // the control horizon: block h-1 starts at row (h-1) M_ nu
 };
 struct NoFullGains {};
 
@@ -68,19 +69,18 @@ struct NoFullGains {};
 // free response F = Fy dy_past + Fv v_past (eq. 19: F = A1^-1 (B0 v_past - A0 dy_past)) is folded
 // in: cy_h,i = Fy' k_h,i, cv_h,i = Fv' k_h,i. dy_past = [dy(t), .., dy(t-n+1)], v_past = [v(t-1),
 // .., v(t-m+1)], stacked time-major (ny and nu values a sample).
-// Full: room for the constrained step's gains (full, SISO), computed when compute() is asked for them.
+// Full: room for the constrained step's gains (full), computed when compute() is asked for them.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic, bool Full = false,
           int ny = 1, int nu = 1>
 struct Gains {
   using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
   using Model = Carima<Scalar, n, m, ny, nu>;
   using TuningT = Tuning<Scalar, N, M, ny, nu>;
-  static_assert(!Full || (ny == 1 && nu == 1), "the constrained step's gains (QpLimiter) are SISO");
   typename Sz::VecN g;    // Markov blocks g_1..g_N, eq. (18), stacked (N ny x nu)
   typename Sz::GainK k;   // column (h-1) nu + i: row i of K_t for N_t = h, zero below row h ny
   typename Sz::GainY cy;  // column (h-1) nu + i: weights of dy_past
   typename Sz::GainV cv;  // column (h-1) nu + i: weights of v_past
-  std::conditional_t<Full, FullGains<Scalar, n, m, N, M>, NoFullGains> full;
+  std::conditional_t<Full, FullGains<Scalar, n, m, N, M, ny, nu>, NoFullGains> full;
   // Whether G over the M moves has full column rank by the model's structure: every move of every
   // input reaches an output within N samples, N >= M + the largest input delay (docs/mimo.md).
   bool full_rank = false;
@@ -126,12 +126,12 @@ struct Gains {
     cv.setZero((mm - 1) * q, rows * q);
     model.markov(g);
     if constexpr (Full) {
-      const Index stack = with_full ? rows * MM : 0;  // empty unless asked for (dynamic sizes allocate nothing)
+      const Index stack = with_full ? rows * MM * q : 0;  // empty unless asked for (dynamic sizes allocate nothing)
       full.M_ = MM;
-      full.k.setZero(rows, stack);
-      full.cy.setZero(nn, stack);
-      full.cv.setZero(mm - 1, stack);
-      full.J.setZero(stack, MM);
+      full.k.setZero(rows * p, stack);
+      full.cy.setZero(nn * p, stack);
+      full.cv.setZero((mm - 1) * q, stack);
+      full.J.setZero(stack, MM * q);
     }
 
     // Free-response maps of eq. (19): column c of fy is f_1..f_rows for dy_past = e_c and
@@ -172,15 +172,15 @@ struct Gains {
       }
       if constexpr (Full) {
         if (with_full) {
-          const Index at = (h - 1) * MM;
+          const Index at = (h - 1) * MM * q;
           // K_t = W^-1 G'Q (every row), its rows folded with the free response, and J = L^-T.
           typename Sz::ScratchNM Kt = QG;  // K_t' = Q G W^-1
           llt.solveInPlace(Kt.transpose());
-          full.k.block(0, at, h, Mh) = Kt;
-          full.cy.block(0, at, nn, Mh).transpose().noalias() = Kt.transpose() * fy.topRows(h);
-          if constexpr (Sz::mv != 0)
-            full.cv.block(0, at, mm - 1, Mh).transpose().noalias() = Kt.transpose() * fv.topRows(h);
-          inverse_factor(llt, full.J.block(at, 0, Mh, Mh));
+          full.k.block(0, at, h * p, Mh * q) = Kt;
+          full.cy.block(0, at, nn * p, Mh * q).transpose().noalias() = Kt.transpose() * fy.topRows(h * p);
+          if constexpr (Sz::pv != 0)
+            full.cv.block(0, at, (mm - 1) * q, Mh * q).transpose().noalias() = Kt.transpose() * fv.topRows(h * p);
+          inverse_factor(llt, full.J.block(at, 0, Mh * q, Mh * q));
         }
       }
     }

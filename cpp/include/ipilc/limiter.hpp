@@ -4,14 +4,15 @@
 //   QpLimiter: actuator limits (conventions §10); the sample's QP (detail/qp.hpp) whenever V*, the
 //              unconstrained optimum of the horizon's moves, breaks a bound.
 // For example ipilc::Controller<float, 2, 2, 4, 3, ipilc::QpLimiter>. A limiter is a class template
-// of the controller's sizes with
+// of the controller's sizes (n, m, N, M, ny, nu) with
 //   static constexpr bool full_gains;       // it needs Gains::full (every row of K_t, and J)
 //   static Status admits(const Constraints<Scalar>*);                 // before any other rule
-//   Status setup(const Constraints<Scalar>*, Index T, Index Mmax);   // after the others, once
+//   Status setup(const Constraints<Scalar>*, Index T, Index Mmax, Index nu);  // after the others, once
 //   bool active() const;                     // bounds were given
 //   void begin_batch();
-//   Scalar limit(StepState&, t, N_t, solve, u, v);
-// limit() gets u = u(t,k-1) + v and returns u(t,k), with v made the increment applied.
+//   void limit(StepState&, t, N_t, solve, Scalar* u, Scalar* v);
+// limit() gets the nu inputs u = u(t,k-1) + v of the unconstrained law and makes them u(t,k), with v
+// made the increments applied.
 #pragma once
 
 #include <cmath>
@@ -42,40 +43,41 @@ struct StepState {
   StepCounts counts;
 };
 
-template <class Scalar, int n, int m, int N, int M>
+template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
 class NoLimiter {
  public:
   static constexpr bool full_gains = false;
   static Status admits(const Constraints<Scalar>* c) { return c && c->any() ? Status::unbounded : Status::ok; }
-  Status setup(const Constraints<Scalar>*, Index, Index) { return Status::ok; }
+  Status setup(const Constraints<Scalar>*, Index, Index, Index) { return Status::ok; }
   bool active() const { return false; }
   void begin_batch() {}
   template <class State>
-  Scalar limit(State&, Index, Index, bool, Scalar u, Scalar&) const {
-    return u;
-  }
+  void limit(State&, Index, Index, bool, Scalar*, Scalar*) const {}
 };
 
-template <class Scalar, int n, int m, int N, int M>
+template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
 class QpLimiter {
  public:
-  using Sz = Sizes<Scalar, n, m, N, M>;
-  using State = StepState<Scalar, n, m, N, M, true>;
+  using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
+  using State = StepState<Scalar, n, m, N, M, true, ny, nu>;
+  using Qp = SampleQp<Scalar, M, nu>;
   static constexpr bool full_gains = true;
 
   static Status admits(const Constraints<Scalar>*) { return Status::ok; }
 
   // constraints (viewed, not copied: its values must outlive the controller): Constraints::check
-  // against T, then workspace for Mmax moves. Null or none given: the unconstrained step.
-  Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax) {
+  // against T and the inputs, then workspace for Mmax moves of each. Null or none given: the
+  // unconstrained step.
+  Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax, Index inputs) {
     on_ = false;
     if (!constraints || !constraints->any()) return Status::ok;
-    const Status cs = constraints->check(T);
+    const Status cs = constraints->check(T, inputs);
     if (cs != Status::ok) return cs;
-    limits_ = Limits<Scalar>(*constraints);
-    qp_.reserve(Mmax);
-    hint_.reserve(Mmax);
-    x_.setZero(Mmax);
+    limits_ = Limits<Scalar>(*constraints, inputs);
+    qp_.reserve(Mmax, inputs);
+    hint_.reserve(Mmax * inputs);
+    x_.setZero(Mmax * inputs);
+    rest_.setZero(inputs);
     on_ = true;
     return Status::ok;
   }
@@ -88,83 +90,96 @@ class QpLimiter {
 
   // The common case first: the whole horizon at fixed sizes, V* inside every bound (else
   // inside_fixed leaves V* in x_ for the QP: formed). solve: a measured sample whose u did not
-  // overflow.
-  Scalar limit(State& s, Index t, Index h, bool solve, Scalar u, Scalar& v) {
-    if (!on_) return u;
+  // overflow, on any input.
+  void limit(State& s, Index t, Index h, bool solve, Scalar* u, Scalar* v) {
+    if (!on_) return;
     bool formed = false;
-    if constexpr (n != Dynamic && Sz::mv != Dynamic && N != Dynamic && M != Dynamic)
+    if constexpr (n != Dynamic && Sz::pv != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic)
       if (solve && h == N) {
         if (limits_.scalar() ? inside_fixed<true>(s, t, v) : inside_fixed<false>(s, t, v)) {
           qp_.forget();  // u(t,k) is V*'s, no clamp's
-          return u;
+          return;
         }
         formed = true;
       }
-    return bound(s, t, h, solve, formed, v);
+    bound(s, t, h, solve, formed, u, v);
   }
 
  private:
+  // u(t-1,k), as applied (0 at t = 0: every batch starts at rest): one value (SISO) or nu.
+  auto last_inputs(const Batch<Scalar>& b, Index t) const {
+    if constexpr (nu == 1)
+      return t > 0 ? b.u[t - 1] : Scalar(0);
+    else
+      return t > 0 ? b.u.data() + (t - 1) * (nu != Dynamic ? Index(nu) : b.nu) : rest_.data();
+  }
+
   // V* of the full horizon (N_t = N, M_t = M) breaks no bound: the test of SampleQp::inside with
   // every size known at compile time (V* in a local vector, copied into x_ for bound() when the
-  // test fails). Scalars: every bound one value (Limits::scalar), decided by limit(), so that each
-  // copy holds only its own registers.
+  // test fails). Scalars: every bound one value at every sample (Limits::scalar), decided by
+  // limit(), so that each copy holds only its own registers. V* is time-major (move j nu + i), its
+  // first nu moves v.
   template <bool Scalars>
-  EIGEN_DONT_INLINE bool inside_fixed(const State& s, Index t, Scalar v) {
+  EIGEN_DONT_INLINE bool inside_fixed(const State& s, Index t, const Scalar* v) {
     const Batch<Scalar>& b = *s.batch;
     const auto &full = s.gains.full, &dy = s.dy, &vp = s.v;
-    const Scalar u_last = t > 0 ? b.u[t - 1] : Scalar(0);
-    constexpr Index at = (N - 1) * M;
-    const Eigen::Matrix<Scalar, N, 1> e = b.r.template segment<N>(t + 1) - b.y.template segment<N>(t + 1);
-    Eigen::Matrix<Scalar, M, 1> x;  // local: no store the bounds' loads must wait for
-    x[0] = v;
-    for (Index j = 1; j < M; ++j) {
-      Scalar xj = full.k.template block<N, 1>(0, at + j).dot(e) - full.cy.template block<n, 1>(0, at + j).dot(dy);
-      if constexpr (Sz::mv != 0) xj -= full.cv.template block<Sz::mv, 1>(0, at + j).dot(vp);
+    constexpr Index at = (N - 1) * Sz::Mu;
+    const Eigen::Matrix<Scalar, Sz::Ny, 1> e =
+        b.r.template segment<Sz::Ny>((t + 1) * ny) - b.y.template segment<Sz::Ny>((t + 1) * ny);
+    Eigen::Matrix<Scalar, Sz::Mu, 1> x;  // local: no store the bounds' loads must wait for
+    for (Index i = 0; i < nu; ++i) x[i] = v[i];
+    for (Index j = nu; j < Sz::Mu; ++j) {
+      Scalar xj =
+          full.k.template block<Sz::Ny, 1>(0, at + j).dot(e) - full.cy.template block<Sz::na, 1>(0, at + j).dot(dy);
+      if constexpr (Sz::pv != 0) xj -= full.cv.template block<Sz::pv, 1>(0, at + j).dot(vp);
       x[j] = xj;
     }
-    if (SampleQp<Scalar, M>::template inside_strided<Scalars>(limits_, t, M, b.u.data() + t, u_last, x)) return true;
-    for (Index j = 0; j < M; ++j) x_[j] = x[j];  // (not x_ = x: GCC's -Warray-bounds misreads the packet copy)
+    if (Qp::template inside_strided<Scalars>(limits_, t, M, b.u.data() + t * nu, last_inputs(b, t), x)) return true;
+    for (Index j = 0; j < Sz::Mu; ++j) x_[j] = x[j];  // (not x_ = x: GCC's -Warray-bounds misreads the packet copy)
     return false;
   }
 
   // The constrained step (conventions §10), after the unconstrained one: solve: the QP from V* (its
-  // first move is v; formed: inside_fixed left V* in x_ and found that it breaks a bound); else the
-  // fallback, u(t,k-1) moved into the bounds of sample t. Returns u(t,k) inside the kept bounds and
-  // makes v the applied increment; when V* breaks no bound, u = u(t,k-1) + v and v as it came: bit
-  // for bit.
-  EIGEN_DONT_INLINE Scalar bound(State& s, Index t, Index h, bool solve, bool formed, Scalar& v) {
+  // first nu moves are v; formed: inside_fixed left V* in x_ and found that it breaks a bound); else
+  // the fallback, u(t,k-1) moved into the bounds of sample t. Makes u(t,k) inside the kept bounds
+  // and v the applied increments; when V* breaks no bound, u = u(t,k-1) + v and v as they came:
+  // bit for bit.
+  EIGEN_DONT_INLINE void bound(State& s, Index t, Index h, bool solve, bool formed, Scalar* u, Scalar* v) {
     const Batch<Scalar>& b = *s.batch;
     const auto &full = s.gains.full, &dy = s.dy, &vp = s.v;
     StepCounts& counts = s.counts;
-    const Scalar up = b.u[t];
-    const Scalar u_last = t > 0 ? b.u[t - 1] : Scalar(0);  // u(t-1,k), as applied
+    const Index p = ny != Dynamic ? Index(ny) : b.ny, q = nu != Dynamic ? Index(nu) : b.nu;
+    const Scalar* up = b.u.data() + t * q;  // u(t,k-1) of every input
+    const auto u_last = last_inputs(b, t);
     bool relaxed = false;
     if (solve) {
-      const Index MM = full.M_, Mt = h < MM ? h : MM, at = (h - 1) * MM;
+      const Index MM = full.M_, Mt = h < MM ? h : MM, nv = Mt * q, at = (h - 1) * MM * q;
       if (!formed) {
-        const auto e = b.r.segment(t + 1, h) - b.y.segment(t + 1, h);  // r - H, eq. (20)
-        x_[0] = v;
-        for (Index j = 1; j < Mt; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
-          Scalar x = full.k.col(at + j).head(h).dot(e) - full.cy.col(at + j).dot(dy);
-          if constexpr (Sz::mv != 0) x -= full.cv.col(at + j).dot(vp);
+        const auto e = b.r.segment((t + 1) * p, h * p) - b.y.segment((t + 1) * p, h * p);  // r - H, eq. (20)
+        for (Index i = 0; i < q; ++i) x_[i] = v[i];
+        for (Index j = q; j < nv; ++j) {  // V*_j: row j of K_t, eq. (22), with F folded in
+          Scalar x = full.k.col(at + j).head(h * p).dot(e) - full.cy.col(at + j).dot(dy);
+          if constexpr (Sz::pv != 0) x -= full.cv.col(at + j).dot(vp);
           x_[j] = x;
         }
       }
-      if (x_.head(Mt).allFinite()) {
-        const auto J = full.J.block(at, 0, Mt, Mt);
-        const Scalar* up_t = b.u.data() + t;
-        const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up_t, u_last, J, x_, hint_)
-                                   : qp_.solve(limits_, t, Mt, up_t, u_last, J, x_, hint_);
+      if (x_.head(nv).allFinite()) {
+        const auto J = full.J.block(at, 0, nv, nv);
+        const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up, u_last, J, x_, hint_)
+                                   : qp_.solve(limits_, t, Mt, up, u_last, J, x_, hint_);
         if (o.untouched) {  // V* breaks no bound (SampleQp::inside): bit for bit
           qp_.forget();
-          return up + v;
+          return;
         }
         relaxed = o.kept != Kept::all;
-        if (o.solved && std::isfinite(x_[0])) {
-          const Scalar u = qp_.clamp(up + x_[0]);
-          if (u != up + v) v = u - up;
+        if (o.solved && x_.head(q).allFinite()) {
+          for (Index i = 0; i < q; ++i) {
+            const Scalar ui = qp_.clamp(up[i] + x_[i], i);
+            if (ui != up[i] + v[i]) v[i] = ui - up[i];
+            u[i] = ui;
+          }
           counts.relaxed += relaxed;
-          return u;
+          return;
         }
       } else {
         ++counts.overflows;  // a later move overflowed: as an overflow of the step's own
@@ -173,16 +188,18 @@ class QpLimiter {
     }
     relaxed = qp_.fallback(limits_, t, up, u_last) != Kept::all || relaxed;
     counts.relaxed += relaxed;
-    const Scalar u = qp_.clamp(up);
-    v = u - up;
-    return u;
+    for (Index i = 0; i < q; ++i) {
+      u[i] = qp_.clamp(up[i], i);
+      v[i] = u[i] - up[i];
+    }
   }
 
   Limits<Scalar> limits_{};  // views the caller's Constraints values
-  SampleQp<Scalar, M> qp_{};
-  typename Sz::ScratchM x_{};                  // V* in, V out
-  typename SampleQp<Scalar, M>::Hint hint_{};  // per batch: the warm start
-  bool on_ = false;                            // constraints given
+  Qp qp_{};
+  typename Sz::ScratchM x_{};  // V* in, V out
+  typename Qp::Hint hint_{};   // per batch: the warm start
+  typename Sz::VecU rest_{};   // zeros: u(-1,k) of every input (its size: nu)
+  bool on_ = false;            // constraints given
 };
 
 }  // namespace ipilc

@@ -57,12 +57,12 @@ struct Sizes {
   using ScratchMM = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, Mu, Mu>;
   using ScratchM = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Mu, 1>;
   using ScratchN = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Ny, 1>;
-  // The constrained step's gains (Gains::full, SISO), block h-1 for N_t = h: the columns (h-1)M ..
-  // (h-1)M + M_t - 1 of the transposed gains (each row of K_t contiguous), the rows of J.
-  using StackK = Eigen::Matrix<Scalar, N, times(N, M)>;
-  using StackY = Eigen::Matrix<Scalar, n, times(N, M)>;
-  using StackV = Eigen::Matrix<Scalar, mv, times(N, M)>;
-  using StackJ = Eigen::Matrix<Scalar, times(N, M), M>;
+  // The constrained step's gains (Gains::full), block h-1 for N_t = h: the columns (h-1)M nu ..
+  // (h-1)M nu + M_t nu - 1 of the transposed gains (each row of K_t contiguous), the rows of J.
+  using StackK = Eigen::Matrix<Scalar, Ny, times(N, Mu)>;
+  using StackY = Eigen::Matrix<Scalar, na, times(N, Mu)>;
+  using StackV = Eigen::Matrix<Scalar, pv, times(N, Mu)>;
+  using StackJ = Eigen::Matrix<Scalar, times(N, Mu), Mu>;
 };
 
 // How many outputs and inputs a task, a batch memory or a model has (SISO: one each).

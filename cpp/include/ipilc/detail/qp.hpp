@@ -1,12 +1,14 @@
 // The QP of one constrained sample (conventions §10): minimise (V - V*)' W (V - V*) over the M_t moves
 // V, W = G_t'Q_tG_t + S_t of eq. (22) and V* its unconstrained optimum, subject to the bounds at
-// t..t+M_t-1. Solved by the dual active-set method of Goldfarb and Idnani (1983), started from V*
-// with the Cholesky factor of W computed once per horizon length (Gains::full), in fixed-size
-// workspace; bounded iterations, no heap, no exceptions.
+// t..t+M_t-1. With P inputs V holds M_t P moves, time-major (entry j P + i: input i at t+j), and
+// each input's bounds form a chain of their own (form()); W couples them. Solved by the dual active-set method of
+// Goldfarb and Idnani (1983), started from V* with the Cholesky factor of W computed once per horizon length
+// (Gains::full), in fixed-size workspace; bounded iterations, no heap, no exceptions.
 #pragma once
 
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "ipilc/constraints.hpp"
 
@@ -27,14 +29,17 @@ struct QpOutcome {
   bool untouched = false;  // V* broke no bound: V is V* as given, u(t,k) = u(t,k-1) + V*_0 needs no clamp
 };
 
-template <class Scalar, int M = Dynamic>
+// M: the control horizon, P: the inputs (either may be Dynamic). u_last, the inputs applied at the
+// previous sample, is one value (SISO) or a pointer to P values, as is up0 of fallback().
+template <class Scalar, int M = Dynamic, int P = 1>
 class SampleQp {
  public:
-  static constexpr int M2 = M == Dynamic ? Dynamic : 2 * M;
-  using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, M, 1>;
-  using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, M, M>;
-  using Flags = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, M2, 1>;
-  using Sides = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, M, 1>;
+  static constexpr int Width = times(M, P), Width2 = times(Width, 2);  // variables, constraint sides
+  using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Width, 1>;
+  using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, Width, Width>;
+  using Flags = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, Width2, 1>;
+  using Sides = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, Width, 1>;
+  using Chains = Eigen::Matrix<Scalar, P, 1>;  // one value per input
 
   // The warm start (conventions §10): the constraints active at the end of sample t-1's QP, as
   // sample t sees them (its moves shifted by one: the bound on u(t+j) that held then). solve() adds
@@ -42,37 +47,42 @@ class SampleQp {
   // Only the order of the method's steps: the optimum is unique, so V is the same to rounding with
   // any hint or none, and the iterations are fewer. Per batch (Controller::begin_batch forgets it).
   struct Hint {
-    Sides box, rate;  // box[j]: side of the bound on u(t+j) alone, rate[j]: of u(t+j) - u(t+j-1); -1 none
-    Index t = -1;     // the sample they are for; any other sample ignores them
-    void reserve(Index Mmax) {
-      box.setConstant(Mmax, -1);
-      rate.setConstant(Mmax, -1);
+    // box[v]: side of the bound on move v alone, rate[v]: of u(t+j) - u(t+j-1) of its input; -1 none
+    Sides box, rate;
+    Index t = -1;  // the sample they are for; any other sample ignores them
+    void reserve(Index moves) {
+      box.setConstant(moves, -1);
+      rate.setConstant(moves, -1);
       t = -1;
     }
   };
 
-  // The iteration bound for M_t moves (Tolerances::qp_iterations).
-  static int max_iterations(Index Mt) { return int(Tolerances::qp_iterations * (Mt + 1)); }
+  // The iteration bound for nv = M_t P moves (Tolerances::qp_iterations).
+  static int max_iterations(Index nv) { return int(Tolerances::qp_iterations * (nv + 1)); }
 
-  // Workspace for control horizons up to Mmax (allocates only when M is Dynamic: construction time).
-  void reserve(Index Mmax) {
-    J_.setZero(Mmax, Mmax);
-    R_.setZero(Mmax, Mmax);
+  // Workspace for control horizons up to Mmax and `inputs` inputs (P unless Dynamic; allocates only
+  // when a size is Dynamic: construction time).
+  void reserve(Index Mmax, Index inputs = P == Dynamic ? 1 : P) {
+    np_ = inputs;
+    const Index w = Mmax * inputs;
+    J_.setZero(w, w);
+    R_.setZero(w, w);
     for (Vec* v : {&lo_,   &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &blo_,  &bhi_, &amin_,
                    &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_})
-      v->setZero(Mmax);
-    active_.setZero(Mmax);
-    state_.setZero(2 * Mmax);
-    no_hint_.reserve(Mmax);
+      v->setZero(w);
+    for (Chains* v : {&u_last_, &placed_, &placed_u_, &carried_}) v->setZero(inputs);
+    active_.setZero(w);
+    state_.setZero(2 * w);
+    no_hint_.reserve(w);
   }
 
   // Minimises (V - V*)' W (V - V*) for the sample t: x holds V* on entry (its first M_t entries) and
   // V on return; J0 is L^-T for W = L L' (upper triangular, M_t x M_t); up[j] = u(t+j,k-1); u_last
   // = u(t-1,k), the input applied at the previous sample (0 at t = 0).
   // hint: the warm start (Hint), read for sample t and rewritten for t+1.
-  template <class JMat, class XVec>
-  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0, XVec& x,
-                  Hint& hint) {
+  template <class Last, class JMat, class XVec>
+  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const JMat& J0,
+                  XVec& x, Hint& hint) {
     if (inside(c, t, Mt, up, u_last, x)) {  // the common case
       hint.t = -1;
       return QpOutcome{Kept::all, 0, true, true};
@@ -81,9 +91,9 @@ class SampleQp {
   }
 
   // solve() for a V* that inside() has already found to break a bound (QpLimiter::inside_fixed).
-  template <class JMat, class XVec>
-  QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
-                          XVec& x, Hint& hint) {
+  template <class Last, class JMat, class XVec>
+  QpOutcome solve_outside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last,
+                          const JMat& J0, XVec& x, Hint& hint) {
     const bool warm = hint.t == t;
     hint.t = -1;
     gather(c, t, Mt, up, u_last);
@@ -95,11 +105,11 @@ class SampleQp {
       if (satisfied(x)) return QpOutcome{};
       kept = relax();
     }
-    for (Index j = 0; j < Mt; ++j) xs_[j] = x[j];
+    for (Index j = 0; j < nv_; ++j) xs_[j] = x[j];
     int iterations = 0, before = 0;
     Run run = run_method(J0, x, iterations, warm ? &hint : nullptr, true);
     if (run == Run::retry) {  // the order of choice met a dependent constraint: again, most violated first
-      for (Index j = 0; j < Mt; ++j) x[j] = xs_[j];
+      for (Index j = 0; j < nv_; ++j) x[j] = xs_[j];
       before = iterations;
       iterations = 0;
       run = run_method(J0, x, iterations, nullptr, false);
@@ -110,8 +120,8 @@ class SampleQp {
   }
 
   // solve() without a warm start.
-  template <class JMat, class XVec>
-  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const JMat& J0,
+  template <class Last, class JMat, class XVec>
+  QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const JMat& J0,
                   XVec& x) {
     no_hint_.t = -1;
     return solve(c, t, Mt, up, u_last, J0, x, no_hint_);
@@ -120,37 +130,40 @@ class SampleQp {
   // V* (x) keeps every bound of the sample exactly, each compared as clamp() would form it (so that
   // u(t,k-1) + V*_0 is inside sample t's interval as it stands): no branch per bound, no rows
   // formed; false for a non-finite V* that a bound could see.
-  template <class XVec>
-  static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last, const XVec& x) {
+  template <class Last, class XVec>
+  static bool inside(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const XVec& x) {
     if (c.scalar()) return inside_strided<true>(c, t, Mt, up, u_last, x);  // one value per kind: no index
     return inside_strided<false>(c, t, Mt, up, u_last, x);
   }
 
   // inside() where the caller knows c.scalar() (Scalars): each kind's values read at j * stride,
-  // every stride 0 when Scalars.
-  template <bool Scalars, class XVec>
-  static bool inside_strided(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last,
+  // every stride 0 when Scalars. Input by input, each its own chain (move j P + i).
+  template <bool Scalars, class Last, class XVec>
+  static bool inside_strided(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last,
                              const XVec& x) {
     bool ok = true;
-    Scalar prev = u_last;
     const bool rate = c.rate(), increment = c.increment();
-    const Index at = Scalars ? 0 : t;
-    const Scalar *a = c.from(0, at), *b = c.from(1, at), *du = c.from(2, at), *vm = c.from(3, at);
+    const Index at = Scalars ? 0 : t, np = P == Dynamic ? c.inputs() : P;
     const Index sa = Scalars ? 0 : c.stride(0), sb = Scalars ? 0 : c.stride(1), sd = Scalars ? 0 : c.stride(2),
                 sv = Scalars ? 0 : c.stride(3);
-    for (Index j = 0; j < Mt; ++j) {
-      const Scalar u = up[j] + x[j];
-      Scalar lo = a[j * sa], hi = b[j * sb];  // the interval of form(), max and min exact
-      if (rate) {
-        lo = larger(lo, prev - du[j * sd]);
-        hi = smaller(hi, prev + du[j * sd]);
+    for (Index i = 0; i < np; ++i) {
+      Scalar prev = last_of(u_last, i);
+      const Scalar *a = c.from(0, at, i), *b = c.from(1, at, i), *du = c.from(2, at, i), *vm = c.from(3, at, i);
+      for (Index j = 0; j < Mt; ++j) {
+        const Index v = j * np + i;
+        const Scalar u = up[v] + x[v];
+        Scalar lo = a[j * sa], hi = b[j * sb];  // the interval of form(), max and min exact
+        if (rate) {
+          lo = larger(lo, prev - du[j * sd]);
+          hi = smaller(hi, prev + du[j * sd]);
+        }
+        if (increment) {
+          lo = larger(lo, up[v] - vm[j * sv]);
+          hi = smaller(hi, up[v] + vm[j * sv]);
+        }
+        ok = ok & (u >= lo) & (u <= hi);
+        prev = u;
       }
-      if (increment) {
-        lo = larger(lo, up[j] - vm[j * sv]);
-        hi = smaller(hi, up[j] + vm[j * sv]);
-      }
-      ok = ok & (u >= lo) & (u <= hi);
-      prev = u;
     }
     return ok;
   }
@@ -163,12 +176,13 @@ class SampleQp {
   // even where a link is empty by rounding (feasible()). Where the first link and B_0 cross by
   // rounding, u ends past B_0's edge; by how much is kept for sample t+1, whose chain starts from
   // this u (form()).
-  Scalar clamp(Scalar u) {
-    u = u < blo_[0] ? blo_[0] : (u > bhi_[0] ? bhi_[0] : u);
-    u = u < ulo_[0] ? ulo_[0] : (u > uhi_[0] ? uhi_[0] : u);
-    u = u < amin_[0] ? amin_[0] : (u > amax_[0] ? amax_[0] : u);
-    placed_ = larger(Scalar(0), larger(u - bhi_[0], blo_[0] - u));
-    placed_u_ = u;
+  // Input i (0..P-1) of sample t.
+  Scalar clamp(Scalar u, Index i = 0) {
+    u = u < blo_[i] ? blo_[i] : (u > bhi_[i] ? bhi_[i] : u);
+    u = u < ulo_[i] ? ulo_[i] : (u > uhi_[i] ? uhi_[i] : u);
+    u = u < amin_[i] ? amin_[i] : (u > amax_[i] ? amax_[i] : u);
+    placed_[i] = larger(Scalar(0), larger(u - bhi_[i], blo_[i] - u));
+    placed_u_[i] = u;
     placed_t_ = t_;
     return u;
   }
@@ -177,9 +191,14 @@ class SampleQp {
   void forget() { placed_t_ = -2; }
 
   // The fallback of sample t (a lost measurement, an overflow, an unfinished QP): u(t,k-1) moved
-  // into the bounds of sample t alone, relaxed as solve() relaxes them.
-  Kept fallback(const Limits<Scalar>& c, Index t, Scalar up0, Scalar u_last) {
-    gather(c, t, 1, &up0, u_last);
+  // into the bounds of sample t alone, relaxed as solve() relaxes them (the most relaxed input's).
+  // up0: u(t,k-1), one value or a pointer to P.
+  template <class Up, class Last>
+  Kept fallback(const Limits<Scalar>& c, Index t, const Up& up0, const Last& u_last) {
+    if constexpr (std::is_pointer_v<Up> || std::is_array_v<Up>)
+      gather(c, t, 1, up0, u_last);
+    else
+      gather(c, t, 1, &up0, u_last);
     form(Kept::all);
     return relax();
   }
@@ -192,18 +211,27 @@ class SampleQp {
   // The full horizon with every loop's length known at compile time, else the general method.
   template <class JMat, class XVec>
   Run run_method(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
-    if constexpr (M != Dynamic)
-      if (mt_ == M) return dual_active_set<M>(J0, x, iterations, hint, tiered);
+    if constexpr (Width != Dynamic)
+      if (mt_ == M) return dual_active_set<Width>(J0, x, iterations, hint, tiered);
     return dual_active_set<Dynamic>(J0, x, iterations, hint, tiered);
   }
 
-  // The number of moves: W at compile time, or mt_ (W = Dynamic).
+  // The number of moves: W at compile time, or nv_ = M_t P (W = Dynamic).
   template <int W>
   Index width() const {
     if constexpr (W == Dynamic)
-      return mt_;
+      return nv_;
     else
       return W;
+  }
+  Index inputs() const { return P == Dynamic ? np_ : Index(P); }
+  // Input i's value of u_last (one value, or a pointer to P).
+  template <class Last>
+  static Scalar last_of(const Last& u_last, Index i) {
+    if constexpr (std::is_pointer_v<Last> || std::is_array_v<Last>)
+      return u_last[i];
+    else
+      return (void)i, u_last;
   }
   // std::fmax and std::fmin as comparisons (inside(); the libm calls cost more than its whole
   // test); a is never NaN here (a bound, or a bound already combined), and a NaN b gives a, as
@@ -223,21 +251,29 @@ class SampleQp {
     return h;
   }
 
-  // The raw bounds of the rows j = 0..Mt-1 (samples t+j), and the previous batch's inputs there.
-  void gather(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, Scalar u_last) {
+  // The raw bounds of the rows j = 0..Mt-1 (samples t+j) of every input, and the previous batch's
+  // inputs there.
+  template <class Last>
+  void gather(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last) {
+    const Index np = inputs();
     mt_ = Mt;
-    u_last_ = u_last;
-    // u(t-1,k) as the clamp of sample t-1 left it (not an input applied instead): its distance past
-    // that sample's B_0 is part of this chain's rounding (form()).
-    carried_ = t == placed_t_ + 1 && u_last == placed_u_ ? placed_ : Scalar(0);
-    t_ = t;
-    for (Index j = 0; j < Mt; ++j) {
-      amin_[j] = c.u_min(t + j);
-      amax_[j] = c.u_max(t + j);
-      du_[j] = c.du_max(t + j);
-      vm_[j] = c.v_max(t + j);
-      up_[j] = up[j];
+    nv_ = Mt * np;
+    for (Index i = 0; i < np; ++i) {
+      u_last_[i] = last_of(u_last, i);
+      // u(t-1,k) as the clamp of sample t-1 left it (not an input applied instead): its distance past
+      // that sample's B_0 is part of this chain's rounding (form()).
+      carried_[i] = t == placed_t_ + 1 && u_last_[i] == placed_u_[i] ? placed_[i] : Scalar(0);
     }
+    t_ = t;
+    for (Index j = 0; j < Mt; ++j)
+      for (Index i = 0; i < np; ++i) {
+        const Index v = j * np + i;
+        amin_[v] = c.u_min(t + j, i);
+        amax_[v] = c.u_max(t + j, i);
+        du_[v] = c.du_max(t + j, i);
+        vm_[v] = c.v_max(t + j, i);
+        up_[v] = up[v];
+      }
   }
 
   // The rows of the kept kinds in the moves V: a box lo_j <= V_j <= hi_j (amplitude, increment, and
@@ -252,13 +288,22 @@ class SampleQp {
   // which the previous sample's clamp() put inside this sample's reach (its B_0) only to within the
   // rounding of that interval's ends, one more eps (|u(t-1,k)| + du_max), and the distance by which
   // that clamp left it past B_0 where its own first link crossed B_0 by rounding (carried_).
+  // Input by input (form_chain): each input's bounds couple its own moves only.
   void form(Kept kept) {
+    for (Index i = 0; i < inputs(); ++i) form_chain(i, kept);
+  }
+
+  // The rows and the chain of input i (moves v = j P + i; its previous move v - P).
+  void form_chain(Index i, Kept kept) {
     const bool rate = kept != Kept::amplitude, increment = kept == Kept::all;
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+    const Index np = inputs();
+    const Scalar u_last = u_last_[i];
     for (Index j = 0; j < mt_; ++j) {
-      Scalar a = amin_[j], b = amax_[j], ea = 0, eb = 0;
+      const Index v = j * np + i, w = v - np;  // w: the previous move of input i (j >= 1)
+      Scalar a = amin_[v], b = amax_[v], ea = 0, eb = 0;
       if (increment) {
-        const Scalar lo = up_[j] - vm_[j], hi = up_[j] + vm_[j], e = eps * (std::abs(up_[j]) + vm_[j]);
+        const Scalar lo = up_[v] - vm_[v], hi = up_[v] + vm_[v], e = eps * (std::abs(up_[v]) + vm_[v]);
         if (lo > a) {  // larger(a, lo), and its error
           a = lo;
           ea = e;
@@ -270,47 +315,53 @@ class SampleQp {
       }
       Scalar ca = a, cb = b, eca = ea, ecb = eb;  // the chain's link
       if (rate) {
-        const Scalar from_lo = j == 0 ? u_last_ : ulo_[j - 1], from_hi = j == 0 ? u_last_ : uhi_[j - 1];
-        const Scalar lo = from_lo - du_[j], hi = from_hi + du_[j];
-        const Scalar last = eps * (std::abs(u_last_) + du_[j]) + carried_;  // j = 0
+        const Scalar from_lo = j == 0 ? u_last : ulo_[w], from_hi = j == 0 ? u_last : uhi_[w];
+        const Scalar lo = from_lo - du_[v], hi = from_hi + du_[v];
+        const Scalar last = eps * (std::abs(u_last) + du_[v]) + carried_[i];  // j = 0
         if (lo > a) {
           ca = lo;
-          eca = (j == 0 ? last : elo_[j - 1]) + eps * (std::abs(from_lo) + du_[j]);
+          eca = (j == 0 ? last : elo_[w]) + eps * (std::abs(from_lo) + du_[v]);
         }
         if (hi < b) {
           cb = hi;
-          ecb = (j == 0 ? last : ehi_[j - 1]) + eps * (std::abs(from_hi) + du_[j]);
+          ecb = (j == 0 ? last : ehi_[w]) + eps * (std::abs(from_hi) + du_[v]);
         }
       }
-      ulo_[j] = ca;
-      uhi_[j] = cb;
-      elo_[j] = eca;
-      ehi_[j] = ecb;
-      blo_[j] = a;  // A_j, made B_j below
-      bhi_[j] = b;
-      lo_[j] = (j == 0 ? ca : a) - up_[j];
-      hi_[j] = (j == 0 ? cb : b) - up_[j];
+      ulo_[v] = ca;
+      uhi_[v] = cb;
+      elo_[v] = eca;
+      ehi_[v] = ecb;
+      blo_[v] = a;  // A_j, made B_j below
+      bhi_[v] = b;
+      lo_[v] = (j == 0 ? ca : a) - up_[v];
+      hi_[v] = (j == 0 ? cb : b) - up_[v];
       if (j > 0) {
-        const Scalar step = up_[j] - up_[j - 1];
-        dlo_[j] = rate ? -du_[j] - step : -inf();
-        dhi_[j] = rate ? du_[j] - step : inf();
+        const Scalar step = up_[v] - up_[w];
+        dlo_[v] = rate ? -du_[v] - step : -inf();
+        dhi_[v] = rate ? du_[v] - step : inf();
       }
     }
     // The chain backwards: B_{Mt-1} = A_{Mt-1}, B_j = A_j & (B_{j+1} -+ du_{j+1}), the u(t+j,k) from
     // which the kept bounds of samples t+j+1.. of the horizon can still be met (clamp()).
     if (rate)
       for (Index j = mt_ - 2; j >= 0; --j) {
-        blo_[j] = larger(blo_[j], blo_[j + 1] - du_[j + 1]);
-        bhi_[j] = smaller(bhi_[j], bhi_[j + 1] + du_[j + 1]);
+        const Index v = j * np + i, w = v + np;
+        blo_[v] = larger(blo_[v], blo_[w] - du_[w]);
+        bhi_[v] = smaller(bhi_[v], bhi_[w] + du_[w]);
       }
   }
 
   // The rows formed with every kind kept (form(Kept::all)), relaxed in the order of Kept until the
-  // chain admits a solution: v_max first, then du_max; the amplitude bounds alone always do.
+  // chain admits a solution: v_max first, then du_max; the amplitude bounds alone always do. Input
+  // by input: only an input whose own chain admits none is relaxed. Returns the most relaxed kind.
   Kept relax() {
-    Kept kept = Kept::all;
-    while (!feasible() && kept != Kept::amplitude) form(kept = Kept(int(kept) + 1));
-    return kept;
+    Kept most = Kept::all;
+    for (Index i = 0; i < inputs(); ++i) {
+      Kept kept = Kept::all;
+      while (!feasible_chain(i) && kept != Kept::amplitude) form_chain(i, kept = Kept(int(kept) + 1));
+      if (int(kept) > int(most)) most = kept;
+    }
+    return most;
   }
 
   // No link of the chain is empty beyond rounding. A link of zero width (a rate bound meeting an
@@ -320,10 +371,17 @@ class SampleQp {
   // allowance (satisfied) then ignores a violation of that size, and clamp() puts u(t,k) at an end,
   // inside the amplitude range. Ends made of amplitude bounds alone have no error: compared exactly.
   bool feasible() const {
-    for (Index j = 0; j < mt_; ++j)
-      if (!(ulo_[j] <= uhi_[j]) && !(ulo_[j] - uhi_[j] <= Scalar(Tolerances::qp_crossing) * (elo_[j] + ehi_[j])))
-        return false;  // NaN too
+    for (Index v = 0; v < nv_; ++v)
+      if (!link(v)) return false;
     return true;
+  }
+  bool feasible_chain(Index i) const {
+    for (Index j = 0; j < mt_; ++j)
+      if (!link(j * inputs() + i)) return false;
+    return true;
+  }
+  bool link(Index v) const {  // NaN: false
+    return ulo_[v] <= uhi_[v] || ulo_[v] - uhi_[v] <= Scalar(Tolerances::qp_crossing) * (elo_[v] + ehi_[v]);
   }
 
   // V breaks no kept bound beyond rounding: a violation below allowance() is the rounding of
@@ -331,7 +389,7 @@ class SampleQp {
   // removes; the QP would only move V by as much.
   template <class XVec>
   bool satisfied(const XVec& x) const {
-    for (Index i = 0; i < 2 * mt_ - 1; ++i)
+    for (Index i = 0; i < 2 * nv_ - inputs(); ++i)
       for (int side = 0; side < 2; ++side) {
         const Scalar s = slack(i, side, x);
         if (s < Scalar(0) && s < -allowance(i, side, x)) return false;
@@ -339,15 +397,16 @@ class SampleQp {
     return true;
   }
 
-  // Constraint (row i, side): rows 0..Mt-1 the box on V_i, rows Mt..2Mt-2 the difference
-  // V_j - V_{j-1}, j = i - Mt + 1; side 0 the lower bound (n'V >= b), side 1 the upper (-n'V >= -b).
+  // Constraint (row i, side): rows 0..nv-1 the box on V_i, rows nv..2nv-P-1 the difference
+  // V_k - V_{k-P} of one input's neighbouring moves, k = i - nv + P; side 0 the lower bound
+  // (n'V >= b), side 1 the upper (-n'V >= -b).
   template <int W = Dynamic, class XVec>
   Scalar slack(Index i, int side, const XVec& x) const {
-    const Index nv = width<W>();
+    const Index nv = width<W>(), np = inputs();
     if (i < nv) return side == 0 ? x[i] - lo_[i] : hi_[i] - x[i];
-    const Index j = i - nv + 1;
-    const Scalar diff = x[j] - x[j - 1];
-    return side == 0 ? diff - dlo_[j] : dhi_[j] - diff;
+    const Index k = i - nv + np;
+    const Scalar diff = x[k] - x[k - np];
+    return side == 0 ? diff - dlo_[k] : dhi_[k] - diff;
   }
 
   // The rounding allowance of a slack: a few ulps of the inputs it is made of, u(t+j,k-1) + V_j
@@ -355,40 +414,42 @@ class SampleQp {
   template <int W = Dynamic, class XVec>
   Scalar allowance(Index i, int side, const XVec& x) const {
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-    const Index nv = width<W>();
+    const Index nv = width<W>(), np = inputs();
     if (i < nv)
       return Scalar(Tolerances::qp_slack) * eps *
              (std::abs(x[i]) + std::abs(up_[i]) + std::abs(side == 0 ? lo_[i] : hi_[i]));
-    const Index j = i - nv + 1;
+    const Index k = i - nv + np;
     return Scalar(Tolerances::qp_slack) * eps *
-           (std::abs(x[j]) + std::abs(x[j - 1]) + std::abs(up_[j]) + std::abs(up_[j - 1]) +
-            std::abs(side == 0 ? dlo_[j] : dhi_[j]));
+           (std::abs(x[k]) + std::abs(x[k - np]) + std::abs(up_[k]) + std::abs(up_[k - np]) +
+            std::abs(side == 0 ? dlo_[k] : dhi_[k]));
   }
 
   // The active set at the end, as sample t+1 sees it: the bound on u(t+j) is its row j-1; the rate
-  // bound between u(t) and u(t+1) becomes its bound against u_last, part of its box row 0.
+  // bound between u(t) and u(t+1) becomes its bound against u_last, part of its box row 0. (Move v
+  // then is move v + P now.)
   void remember(Hint& hint, Index next) const {
-    const Index nv = mt_;
-    for (Index j = 0; j + 1 < nv; ++j) {
-      hint.box[j] = state_[j + 1];
-      hint.rate[j] = j == 0 ? -1 : state_[nv + j];  // row nv + j: u(t+j+1) - u(t+j)
+    const Index nv = nv_, np = inputs();
+    for (Index v = 0; v + np < nv; ++v) {
+      hint.box[v] = state_[v + np];
+      hint.rate[v] = v < np ? -1 : state_[nv + v];  // row nv + v: u(t+j+1) - u(t+j) of its input
     }
-    if (hint.box[0] < 0 && nv > 1) hint.box[0] = state_[nv];
-    hint.box[nv - 1] = hint.rate[nv - 1] = -1;
+    for (Index i = 0; i < np && np < nv; ++i)
+      if (hint.box[i] < 0) hint.box[i] = state_[nv + i];
+    for (Index v = nv - np; v < nv; ++v) hint.box[v] = hint.rate[v] = -1;
     hint.t = next;
   }
 
-  // d = J'n for the normal n of constraint (i, side): +-e_i (box) or +-(e_j - e_{j-1}) (difference),
-  // so each entry is one or two entries of J (O(M_t), not a product).
+  // d = J'n for the normal n of constraint (i, side): +-e_i (box) or +-(e_k - e_{k-P}) (difference),
+  // so each entry is one or two entries of J (O(nv), not a product).
   template <int W>
   void project(Index i, int side) {
-    const Index nv = width<W>();
+    const Index nv = width<W>(), np = inputs();
     const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
     if (i < nv) {
       for (Index c = 0; c < nv; ++c) d_[c] = sign * J_(i, c);
     } else {
-      const Index j = i - nv + 1;
-      for (Index c = 0; c < nv; ++c) d_[c] = sign * (J_(j, c) - J_(j - 1, c));
+      const Index k = i - nv + np;
+      for (Index c = 0; c < nv; ++c) d_[c] = sign * (J_(k, c) - J_(k - np, c));
     }
   }
 
@@ -399,10 +460,10 @@ class SampleQp {
   // tiered: the order of choice below; else the most violated first (the plain rule).
   template <int W, class JMat, class XVec>
   Run dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
-    const Index nv = width<W>();
+    const Index nv = width<W>(), np = inputs(), rows = 2 * nv - np;
     J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
     Index q = 0;
-    for (Index i = 0; i < 2 * nv - 1; ++i) state_[i] = -1;  // -1 inactive, else the active side
+    for (Index i = 0; i < rows; ++i) state_[i] = -1;  // -1 inactive, else the active side
     const int limit = max_iterations(nv);
     for (;;) {
       // The constraint to add: any violated one is a valid choice of the method. Taken in tiers,
@@ -413,9 +474,9 @@ class SampleQp {
       Index p = -1, pa = -1;
       int ps = 0, pas = 0, tier = 3;
       Scalar worst = 0, worst_all = 0;
-      for (Index i = 0; i < 2 * nv - 1; ++i) {
+      for (Index i = 0; i < rows; ++i) {
         if (state_[i] >= 0) continue;
-        const int hs = hint ? (i < nv ? hint->box[i] : hint->rate[i - nv + 1]) : -1;
+        const int hs = hint ? (i < nv ? hint->box[i] : hint->rate[i - nv + np]) : -1;
         for (int side = 0; side < 2; ++side) {
           const Scalar s = slack<W>(i, side, x);
           if (!(s < Scalar(0)) || !(s < -allowance<W>(i, side, x))) continue;
@@ -560,10 +621,11 @@ class SampleQp {
   Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
   Flags active_, state_;                             // active_: 2 row + side of each active constraint
-  Index mt_ = 0, t_ = 0, placed_t_ = -2;             // this sample, and the one whose clamp placed_ describes
-  Scalar u_last_ = 0;
-  // The last clamp: how far past its B_0 it left u (placed_u_), and what this sample's chain carries of it.
-  Scalar placed_ = 0, placed_u_ = 0, carried_ = 0;
+  // Moves per input, moves, inputs (P unless Dynamic); this sample, and the one whose clamp placed_ describes.
+  Index mt_ = 0, nv_ = 0, np_ = P == Dynamic ? 1 : P, t_ = 0, placed_t_ = -2;
+  // Per input: u(t-1,k); the last clamp: how far past its B_0 it left u (placed_u_), and what this
+  // sample's chain carries of it.
+  Chains u_last_ = Chains::Zero(P == Dynamic ? 1 : P), placed_ = u_last_, placed_u_ = u_last_, carried_ = u_last_;
   Hint no_hint_;  // solve() without one
 };
 

@@ -42,7 +42,31 @@ struct WoodBerry {
   // The controller's model (docs/mimo.md): one time constant per output row, that of its diagonal
   // channel (16.7 and 14.4 min), every channel's gain and dead time kept; n = 1, m = 8.
   static constexpr int n1 = 1, m1 = 8;
+  // The input bounds of the research code: each input within 5 % of its steady value for the set
+  // point (wood_berry_box).
+  static constexpr double box = 0.05;
 };
+
+// The steady inputs u_ss of the set point (values[0], values[1]) = (1, -1): G(0) u_ss = y_ss, G(0)
+// the channels' gains (Cramer's rule): u_ss = (0.3099, 0.1570).
+inline void wood_berry_steady(double u_ss[2]) {
+  const auto& g = WoodBerry::gain;
+  const double y0 = WoodBerry::values[0], y1 = WoodBerry::values[1], det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+  u_ss[0] = (g[1][1] * y0 - g[0][1] * y1) / det;
+  u_ss[1] = (g[0][0] * y1 - g[1][0] * y0) / det;
+}
+
+// The research code's box, u_ss,i -+ WoodBerry::box |u_ss,i| for every input i at every sample: u1 in
+// [0.2944, 0.3254], u2 in [0.1491, 0.1648].
+template <class Scalar>
+void wood_berry_box(Scalar lo[2], Scalar hi[2]) {
+  double u_ss[2];
+  wood_berry_steady(u_ss);
+  for (int i = 0; i < 2; ++i) {
+    lo[i] = Scalar(u_ss[i] - WoodBerry::box * std::fabs(u_ss[i]));
+    hi[i] = Scalar(u_ss[i] + WoodBerry::box * std::fabs(u_ss[i]));
+  }
+}
 
 // The pole of channel (j, i) at dt.
 inline double wood_berry_pole(int j, int i) { return std::exp(-WoodBerry::dt / WoodBerry::tau[j][i]); }
@@ -106,13 +130,14 @@ Task<Scalar> wood_berry_task(Scalar* values) {
 // row, n1 = 1, m1 = 8) against the exact column as the plant (n = 2, m = 9), Q = WB::Q I, S = WB::S I,
 // r(.,1) the smooth initial reference; the batch memory and the targets are members. No heap, no
 // exceptions, no iostream: firmware_sim, the Cortex-M4 image and ipilc_bench use it. The controller
-// views this object's memory, so it is neither copied nor moved.
-template <class Scalar>
+// views this object's memory, so it is neither copied nor moved. Limiter: QpLimiter for input
+// bounds (box(): the research code's).
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = NoLimiter>
 class WoodBerryLoop {
  public:
   using WB = WoodBerry;
   static constexpr int ny = 2, nu = 2, T = WB::T;
-  using Ctl = Controller<Scalar, WB::n1, WB::m1, WB::N, WB::M, NoLimiter, ny, nu>;
+  using Ctl = Controller<Scalar, WB::n1, WB::m1, WB::N, WB::M, Limiter, ny, nu>;
   using Plant = CarimaPlant<Scalar, WB::n, WB::m, ny, nu>;
 
   Ctl ctl;      // not ready until setup() returns ok
@@ -136,13 +161,24 @@ class WoodBerryLoop {
   // This object's batch memory: y(0..T), u(0..T-1), r(0..T), two values each, time-major.
   Batch<Scalar> batch_memory() { return Batch<Scalar>(y_, u_, r_, T, Channels{ny, nu}); }
 
+  // The research code's bounds (wood_berry_box), one value per input, viewing this object's memory.
+  const Constraints<Scalar>* box() {
+    wood_berry_box(lo_, hi_);
+    box_ = Constraints<Scalar>{{lo_, nu}, {hi_, nu}, {}, {}};
+    return &box_;
+  }
+
   // r(.,1) into batch.r, then Controller::setup (which zeros y and u: iteration 0 at rest) on that
-  // memory (T samples, 2 outputs, 2 inputs; by default this object's own).
-  Status setup(const Settings<Scalar>& settings = {}) { return setup(batch_memory(), settings); }
-  Status setup(Batch<Scalar> batch, const Settings<Scalar>& settings = {}) {
+  // memory (T samples, 2 outputs, 2 inputs; by default this object's own), with the input bounds
+  // (viewed: they must outlive the controller; null: none).
+  Status setup(const Settings<Scalar>& settings = {}, const Constraints<Scalar>* bounds = nullptr) {
+    return setup(batch_memory(), settings, bounds);
+  }
+  Status setup(Batch<Scalar> batch, const Settings<Scalar>& settings = {},
+               const Constraints<Scalar>* bounds = nullptr) {
     const Task<Scalar> task = wood_berry_task<Scalar>(values_);  // viewed by the controller
     initial_reference(InitialReference::smooth, task, batch.r);
-    return ctl.setup(model(), tuning(), task, batch, settings);
+    return ctl.setup(model(), tuning(), task, batch, settings, bounds);
   }
 
   // Batches k = 1..iterations against the plant, recorded: ipilc::run.
@@ -170,6 +206,8 @@ class WoodBerryLoop {
   WoodBerryLoop& operator=(const WoodBerryLoop&);
   Scalar values_[WB::s];
   Scalar y_[(T + 1) * ny] = {}, u_[T * nu] = {}, r_[(T + 1) * ny] = {};
+  Scalar lo_[nu] = {}, hi_[nu] = {};  // box()
+  Constraints<Scalar> box_{};
 };
 
 }  // namespace ipilc
