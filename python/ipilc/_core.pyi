@@ -186,7 +186,7 @@ class Constraints:
         du_max: npt.ArrayLike | None = ...,
         v_max: npt.ArrayLike | None = ...,
     ) -> None: ...
-    def check(self, T: int) -> Status: ...
+    def check(self, T: int, nu: int = ...) -> Status: ...
 
 class Actuator:
     def __init__(self, u_min: float, u_max: float, du_max: float, feedback: bool) -> None: ...
@@ -256,9 +256,10 @@ def run_mimo(
     u0: npt.ArrayLike | None = ...,
     y0: npt.ArrayLike | None = ...,
     lambda0s: npt.ArrayLike | None = ...,
+    constraints: Constraints | None = ...,
     stop: bool = ...,
     float32: bool = ...,
-) -> _RunOutput: ...  # the keys without bounds, actuator or adaptation
+) -> _RunOutput: ...  # the keys without actuator or adaptation
 def wood_berry(gains: npt.ArrayLike | None = ..., delays: npt.ArrayLike | None = ...) -> dict[str, Any]: ...
 def initial_reference_mimo(mode: str, task: Task, start: npt.ArrayLike | None = ...) -> npt.NDArray[np.float64]: ...
 def initial_reference(
@@ -285,8 +286,13 @@ def run(
     float32: bool = ...,
 ) -> _RunOutput: ...
 def sample_qp(
-    W: npt.ArrayLike, vstar: npt.ArrayLike, up: npt.ArrayLike, u_last: float, constraints: Constraints
-) -> tuple[npt.NDArray[np.float64], int, int, bool, float]: ...
+    W: npt.ArrayLike,
+    vstar: npt.ArrayLike,
+    up: npt.ArrayLike,
+    u_last: float | npt.ArrayLike,
+    constraints: Constraints,
+    nu: int = ...,
+) -> tuple[npt.NDArray[np.float64], int, int, bool, Any]: ...  # u0: a float (nu = 1) or nu values
 
 class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]
@@ -323,6 +329,7 @@ class OnlineMimo:
         u0: npt.ArrayLike | None = ...,
         y0: npt.ArrayLike | None = ...,
         lambda0s: npt.ArrayLike | None = ...,
+        constraints: Constraints | None = ...,
     ) -> None: ...
     def begin_batch(self) -> None: ...
     def step(self, y: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
@@ -334,6 +341,8 @@ class OnlineMimo:
     def open(self) -> bool: ...
     @property
     def faults(self) -> int: ...
+    @property
+    def relaxed(self) -> int: ...
     @property
     def verdict(self) -> Status: ...
     @property

@@ -138,6 +138,11 @@ class Constraints:
     def for_inputs(self, nu: int) -> None:
         """Whether the bounds' shapes fit a model of nu inputs, before a task gives T.
 
+        Parameters
+        ----------
+        nu : int
+            The model's inputs.
+
         Raises
         ------
         ValueError

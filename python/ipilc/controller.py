@@ -946,7 +946,7 @@ class Online:
     @property
     def relaxed(self) -> int:
         """Samples of the current (or last ended) batch whose bounds were relaxed (see :class:`Constraints`)."""
-        return self._c.relaxed if isinstance(self._c, _core.Online) else 0  # (no bounds with ny, nu > 1 yet)
+        return self._c.relaxed
 
     @property
     def model(self) -> Carima:

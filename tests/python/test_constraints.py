@@ -413,7 +413,7 @@ def test_applied_is_checked():
         (dict(du_max=math.nan), "du_max"),
         (dict(v_max=np.r_[1.0, -0.1]), "v_max"),
         (dict(v_max=math.nan), "v_max"),
-        (dict(u_max=[[1.0]]), "u_max"),
+        (dict(u_max=[[[1.0]]]), "u_max"),
     ],
 )
 def test_bad_bounds_raise_naming_the_bound(given, name):

@@ -164,8 +164,8 @@ def test_channel_rules():
     siso_task = ipilc.PointToPoint([20], [1.0], task.T)
     with pytest.raises(ValueError, match="output"):
         ctl.run(siso_task, iterations=2)
-    with pytest.raises(ValueError, match="SISO only"):
-        ipilc.IPILC(model, N=wb["N"], M=wb["M"], constraints=ipilc.Constraints(u_min=-1, u_max=1))
+    with pytest.raises(ValueError, match=r"u_min must be a scalar, one value per input \(shape \(2,\)\)"):
+        ipilc.IPILC(model, N=wb["N"], M=wb["M"], constraints=ipilc.Constraints(u_min=[-1, -1, -1], u_max=1))
 
 
 def test_per_output_weights_and_rates():
