@@ -23,7 +23,8 @@ LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc
            -Wl,-Map=$@.map $(addprefix -Wl$(comma)--wrap=,$(WRAP))
 
 .PHONY: all
-all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf
+all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf \
+     $(BUILD)/wood-berry-box.elf
 
 $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/main.o $(BUILD)/startup.o
@@ -53,11 +54,20 @@ $(BUILD)/wood-berry.elf: $(BUILD)/wood-berry.o $(BUILD)/startup.o $(HERE)/link.l
 $(BUILD)/wood-berry.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_WOOD_BERRY -c -o $@ $<
 
+# The column with the research code's input box (main.cpp, IPILC_M4_WOOD_BERRY and IPILC_M4_BOX):
+# what the multivariable sample QP adds.
+$(BUILD)/wood-berry-box.elf: $(BUILD)/wood-berry-box.o $(BUILD)/startup.o $(HERE)/link.ld
+	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/wood-berry-box.o $(BUILD)/startup.o
+
+$(BUILD)/wood-berry-box.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DIPILC_M4_WOOD_BERRY -DIPILC_M4_BOX -c -o $@ $<
+
 $(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
-size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf
+size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf \
+      $(BUILD)/wood-berry-box.elf
 	$(SIZE) $^
 
 $(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)

@@ -2,7 +2,8 @@
 // reference, 30 iterations, in single precision, batch storage in static arrays, no heap (and, with
 // IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant; with IPILC_M4_CONSTRAINED, the same case
 // with actuator limits that bind, solved by the core's sample QP; with IPILC_M4_WOOD_BERRY, the
-// multivariable Wood-Berry column, 2 outputs and 2 inputs).
+// multivariable Wood-Berry column, 2 outputs and 2 inputs; with IPILC_M4_WOOD_BERRY and
+// IPILC_M4_BOX, the column with the research code's input box, solved by the sample QP of 6 moves).
 // Prints `k E_p` lines like the host `firmware_sim --case stable --float` (`--case wood-berry
 // --float`), then `# ` lines with the heap count, the stack high-water mark and SysTick counts
 // (instructions under `qemu -icount`).
@@ -51,6 +52,14 @@ constexpr bool constrained = false;
 constexpr bool wood_berry = true;
 #else
 constexpr bool wood_berry = false;
+#endif
+// -DIPILC_M4_BOX (with IPILC_M4_WOOD_BERRY): each input within 5 % of its steady value
+// (ipilc::wood_berry_box), ipilc::WoodBerryLoop<float, ipilc::QpLimiter>.
+#ifdef IPILC_M4_BOX
+constexpr bool box = true;
+static_assert(wood_berry, "IPILC_M4_BOX bounds the Wood-Berry image");
+#else
+constexpr bool box = false;
 #endif
 static_assert(int(baseline) + int(adaptive) + int(constrained) + int(wood_berry) <= 1, "one image at a time");
 
@@ -236,7 +245,7 @@ __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
 }
 #else
 // ---- The Wood-Berry column: controller, plant, batch memory and targets in one static object ----
-using Loop = ipilc::WoodBerryLoop<float>;
+using Loop = std::conditional_t<box, ipilc::WoodBerryLoop<float, ipilc::QpLimiter>, ipilc::WoodBerryLoop<float>>;
 constexpr int T = Loop::T, K = 30;
 float errors[K];
 std::optional<Loop> loop;  // constructed in place: no heap
@@ -245,10 +254,11 @@ std::optional<Loop> loop;  // constructed in place: no heap
 // (Loop::batch makes begin_batch and end_batch).
 __attribute__((noinline)) void ctl_step(const float* y, float* u) { loop->ctl.step(y, u); }
 
-// The one setup (the plant's model, checks, gains) once, at start-up; the named case's settings.
+// The one setup (the plant's model, checks, gains) once, at start-up; the named case's settings
+// (and the box, which the loop holds).
 __attribute__((noinline)) ipilc::Status setup() {
   loop.emplace();
-  return loop->setup(Loop::settings());
+  return loop->setup(Loop::settings(), box ? loop->box() : nullptr);
 }
 #endif
 
@@ -312,7 +322,8 @@ int main() {
   float u_min_seen = 0.0f, u_max_seen = 0.0f, rate_max_seen = 0.0f;
   const std::uint32_t heap_batches0 = heap_calls;
 #ifdef IPILC_M4_WOOD_BERRY
-  // The inputs' range over both channels, the largest rate of either.
+  // The inputs' range over both channels, the largest rate of either; each input's own range.
+  float seen_lo[Loop::nu] = {1e30f, 1e30f}, seen_hi[Loop::nu] = {-1e30f, -1e30f};
   for (int k = 0; k < K; ++k) {
     std::uint32_t batch_ticks = 0;
     float u_last[Loop::nu] = {};
@@ -335,6 +346,8 @@ int main() {
         const float rate = u[i] > u_last[i] ? u[i] - u_last[i] : u_last[i] - u[i];
         rate_max_seen = rate > rate_max_seen ? rate : rate_max_seen;
         u_last[i] = u[i];
+        seen_lo[i] = u[i] < seen_lo[i] ? u[i] : seen_lo[i];
+        seen_hi[i] = u[i] > seen_hi[i] ? u[i] : seen_hi[i];
       }
     });
     faults += static_cast<std::uint32_t>(loop->ctl.faults());
@@ -416,6 +429,16 @@ int main() {
 #ifndef IPILC_M4_WOOD_BERRY
   if constexpr (constrained)
     within = u_min_seen >= u_lo && u_max_seen <= u_hi && rate_max_seen <= du_hi * (1.0f + 64.0f * __FLT_EPSILON__);
+#else
+  if constexpr (box) {  // each input inside its own box, exactly
+    float lo[Loop::nu], hi[Loop::nu];
+    ipilc::wood_berry_box(lo, hi);
+    for (int i = 0; i < Loop::nu; ++i) {
+      within = within && seen_lo[i] >= lo[i] && seen_hi[i] <= hi[i];
+      std::printf("# input %d: min %.9g, max %.9g, box [%.9g, %.9g]\n", i + 1, double(seen_lo[i]), double(seen_hi[i]),
+                  double(lo[i]), double(hi[i]));
+    }
+  }
 #endif
   const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0 && within;
   std::printf("# %s\n", ok ? "ok" : "FAILED");

@@ -8,7 +8,8 @@
 # IPILC_PYTHON (the Python whose site-packages may hold cmeel-eigen), IPILC_M4_IMAGE (ipilc-m4,
 # the default, baseline, adaptive, constrained: case 2 with actuator limits, the sample QP, or
 # wood-berry: the multivariable Wood-Berry column, 2 outputs and 2 inputs, like `firmware_sim
-# --case wood-berry --float`).
+# --case wood-berry --float`; wood-berry-box: the column with each input within 5 % of its steady
+# value, like `firmware_sim --case wood-berry --box --float`).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"

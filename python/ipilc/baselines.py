@@ -28,7 +28,7 @@ Multivariable models (ny outputs, nu inputs; docs/mimo.md): the signals are stac
 pairs in the order of ``task.flat()``, one row of G and one entry of e each; the laws above are then
 the same on these stacked vectors, and E_p sums over outputs and points. A run's y is
 (iterations, T+1, ny) and u (iterations, T, nu). SISO is the case ny = nu = 1 with its own shapes
-((T, T), y (iterations, T+1), u (iterations, T)). ConstrainedNormOptimalP2P is SISO only so far.
+((T, T), y (iterations, T+1), u (iterations, T)). ConstrainedNormOptimalP2P bounds each input on its own.
 """
 
 from __future__ import annotations
@@ -534,16 +534,17 @@ _ILL = (
 class _BatchQP:
     """One iteration's QP of ConstrainedNormOptimalP2P, its structure built once per run.
 
-    Variables ``x = [d; z]``, ``d = u - u_{k-1}`` (T), ``z = G_p d`` (s): minimise
+    Variables ``x = [d; z]``, ``d = u - u_{k-1}`` (T nu, time-major), ``z = G_p d`` (s): minimise
     ``1/2 (r d'd + z'Qz) - e'Qz`` (half the cost, less a constant) subject to ``G_p d - z = 0`` and
     the finite bounds as one-sided rows ``G x <= h``: amplitude and increment merged per sample
     (``max(u_min - u_{k-1}, -v_max) <= d <= min(u_max - u_{k-1}, v_max)``), then the rate
-    ``|D (u_{k-1} + d)| <= du_max`` with D the first difference and ``u(-1) = 0``.
+    ``|D (u_{k-1} + d)| <= du_max`` with D the first difference of each input and ``u(-1) = 0``.
+    bounds: T nu values each, time-major.
     """
 
-    def __init__(self, Gp: np.ndarray, Q: np.ndarray, r: float, bounds: dict, solver: str, qpsolvers):
-        s, T = Gp.shape
-        self.T, self.Q, self.solver, self.qpsolvers = T, Q, solver, qpsolvers
+    def __init__(self, Gp: np.ndarray, Q: np.ndarray, r: float, bounds: dict, solver: str, qpsolvers, nu: int = 1):
+        s, T = Gp.shape  # T: the inputs' T nu values
+        self.T, self.nu, self.Q, self.solver, self.qpsolvers = T, nu, Q, solver, qpsolvers
         self.settings = _solver_settings(qpsolvers, solver)
         self.P = sp.block_diag((r * sp.identity(T, format="csc"), sp.csc_matrix(Q)), format="csc")
         self.A = sp.hstack((sp.csc_matrix(Gp), -sp.identity(s, format="csc")), format="csc")
@@ -553,7 +554,7 @@ class _BatchQP:
         self.lo = np.isfinite(bounds["u_min"]) | np.isfinite(bounds["v_max"])  # rows -e_t' d <= -lo_t
         self.rate = np.isfinite(bounds["du_max"])  # rows +-(d_t - d_{t-1}) <= ...
         eye = sp.identity(T, format="csr")
-        D = (eye - sp.eye(T, k=-1, format="csr")).tocsr()
+        D = (eye - sp.eye(T, k=-nu, format="csr")).tocsr()  # u_i(t) - u_i(t-1)
         rows = [eye[self.hi], -eye[self.lo], D[self.rate], -D[self.rate]]
         C = sp.vstack(rows, format="csr")
         self.G = sp.hstack((C, sp.csr_matrix((C.shape[0], s))), format="csc") if C.shape[0] else None
@@ -564,7 +565,7 @@ class _BatchQP:
         if self.G is None:
             return None
         b = self.bounds
-        du = np.diff(u, prepend=0.0)  # u(t) - u(t-1), u(-1) = 0
+        du = u - np.r_[np.zeros(self.nu), u[: -self.nu]]  # u_i(t) - u_i(t-1), u(-1) = 0
         hi = np.minimum(b["u_max"] - u, b["v_max"])
         lo = np.maximum(b["u_min"] - u, -b["v_max"])
         rate = b["du_max"][self.rate]
@@ -607,7 +608,8 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
 
     subject to, for t = 0..T-1, ``u_min(t) <= u(t) <= u_max(t)``, ``|u(t) - u(t-1)| <= du_max(t)``
     with ``u(-1) = 0``, and ``|u(t) - u_{k-1}(t)| <= v_max(t)``; ``e_{k-1} = y_r - Phi y_{k-1}`` is
-    the measured point error of the previous batch and ``u_0 = 0``. Without bounds (or where none
+    the measured point error of the previous batch and ``u_0 = 0``. With several inputs, u is
+    stacked time-major (T nu) and each input has the bounds on its own u_i (:class:`ipilc.Constraints`). Without bounds (or where none
     binds) this is :class:`NormOptimalP2P`'s update. The QP is solved by OSQP through qpsolvers, in
     a sparse form (module docstring) with tolerances ``eps_abs = eps_rel = 1e-9`` and polishing
     (``QP_SETTINGS``): bounds hold to about 1e-9. Unlike IPILC's constrained step (one small QP per
@@ -639,7 +641,8 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
     TypeError
         If constraints is not an :class:`ipilc.Constraints`, or model not a Carima.
     ValueError
-        If q, r or lifted is invalid, or solver is not a string; for a MIMO model (SISO only so far).
+        If q, r or lifted is invalid, or solver is not a string, or a bound's shape fits no input
+        layout of the model (:meth:`ipilc.Constraints.for_inputs`).
 
     Examples
     --------
@@ -662,13 +665,9 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
         solver: str = "osqp",
     ):
         super().__init__(model, lifted, max_bytes)
-        if not model.is_siso:
-            raise ValueError(
-                f"ConstrainedNormOptimalP2P is SISO only so far; this model has {model.ny} outputs x "
-                f"{model.nu} inputs (NormOptimalP2P and GradientP2P take a MIMO model)"
-            )
         if not isinstance(constraints, Constraints):
             raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
+        constraints.for_inputs(model.nu)
         if not isinstance(solver, str):
             raise ValueError(f"solver must be the name of a qpsolvers solver, got {solver!r:.40}")
         self.constraints = constraints
@@ -707,11 +706,12 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
             raise ValueError(
                 f"solver {self.solver!r} is not one of qpsolvers' available solvers {qpsolvers.available_solvers}"
             )
-        bounds = self.constraints.arrays(task.T)  # ValueError naming a bound of the wrong length
+        nu = self.model.nu  # ValueError naming a bound of the wrong length; time-major with nu inputs
+        bounds = {k: np.ravel(v) for k, v in self.constraints.arrays(task.T, nu).items()}
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
         Q = positive_definite("q", weight("q", self.q, task.s))
         _gram(Gp)  # the same overflow check as NormOptimalP2P: rows too large to square
-        return _BatchQP(Gp, Q, self.r, bounds, self.solver, qpsolvers)
+        return _BatchQP(Gp, Q, self.r, bounds, self.solver, qpsolvers, nu)
 
     def _result(self, step, **fields) -> ConstrainedLiftedResult:
         return ConstrainedLiftedResult(**fields, solve_time=np.array(step.times), status=tuple(step.status))

@@ -416,3 +416,56 @@ def test_flash_and_ram_of_the_wood_berry_image(firmware, wood_berry):
     assert batch_memory <= ram - ram0 <= 12 * 1024
     assert 0 < flash - flash0 <= 48 * 1024
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407
+
+
+@pytest.fixture(scope="module")
+def wood_berry_box(firmware):
+    """The Wood-Berry image with the research code's input box (built with the others by run.sh)."""
+    _, build = firmware
+    text = run_image(build, "wood-berry-box")
+    return parse(text), text
+
+
+def test_wood_berry_box_image_keeps_the_box_without_heap(wood_berry_box):
+    """The column with each input within 5 % of its steady value (ipilc::wood_berry_box), the
+    sample QP over 6 moves: every input inside its own box (the image checks it and prints both),
+    nothing relaxed, no fault, no heap; E_p falls to the floor the box leaves (0.0299)."""
+    out, text = wood_berry_box
+    assert out["last"] == "# ok" and out["faults"] == 0
+    probe, setup, batches = out["heap"]
+    assert probe >= 1 and setup == 0 and batches == 0
+    assert re.search(r"; relaxed 0$", text, re.M)
+    ranges = re.findall(r"# input (\d): min (\S+), max (\S+), box \[(\S+), (\S+)\]", text)
+    assert len(ranges) == 2
+    for _, lo_seen, hi_seen, lo, hi in ranges:
+        assert float(lo) <= float(lo_seen) and float(hi_seen) <= float(hi)
+    assert 0.1 < out["errors"][0] < 0.11 and 0.0295 < out["errors"][-1] < 0.0305
+
+
+def test_wood_berry_box_image_matches_python(wood_berry_box):
+    """E_p against ipilc.IPILC with the same box in float32 (dynamic sizes: WB_TOL between float
+    builds) and double (measured: 18.9 and 12.8 float eps of sqrt(E_p), within WB_TOL and 32 eps)."""
+    out, _ = wood_berry_box
+    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
+    box = ipilc.Constraints(u_min=uss - 0.05 * np.abs(uss), u_max=uss + 0.05 * np.abs(uss))
+    ctl = ipilc.IPILC(WB.model, **WB.tuning, constraints=box)
+    for dtype in (np.float32, np.float64):
+        res = ctl.run(WB.task, K, plant=WB.plant, lambda0=WB.lambda0, initial_reference="smooth", dtype=dtype)
+        assert_errors_close(out["errors"], res.errors, f"boxed Wood-Berry M4 vs ipilc.IPILC {dtype.__name__}", WB_TOL)
+
+
+def test_wood_berry_box_image_instructions_stack_and_memory(firmware, wood_berry_box):
+    """The boxed step: measured mean 7 737 instructions, 1 022 to 16 953 (the QP runs at most
+    samples, the inputs on their box); stack 928 bytes in the batches, 22 844 at setup; against
+    the baseline image +57 808 bytes of flash and +28 136 of RAM (the full gains, 90 x 52 floats)."""
+    out, _ = wood_berry_box
+    _, build = firmware
+    stack_setup, stack_batches = out["stack"]
+    assert 0 < stack_batches <= 2048 and 0 < stack_setup <= 32 * 1024
+    total, steps, _, peak = out["step"]
+    assert steps == K * WB.task.T
+    assert 1000 < total / steps / 25.6 < 20000 and peak / 25.6 < 40000
+    flash, ram = section_sizes(build / "wood-berry-box.elf")
+    flash0, ram0 = section_sizes(build / "baseline.elf")
+    assert 4 * 90 * 52 <= ram - ram0 <= 48 * 1024 and 0 < flash - flash0 <= 80 * 1024
+    assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407

@@ -226,8 +226,8 @@ def test_other_mimo_errors():
     ctl = baselines.NormOptimalP2P(RNG_MODEL)
     with pytest.raises(ValueError, match=r"disturbance must have shape \(2, 31, 2\)"):
         ctl.run(RNG_TASK, 2, disturbance=np.zeros((2, 31)))
-    with pytest.raises(ValueError, match="SISO only so far"):
-        baselines.ConstrainedNormOptimalP2P(RNG_MODEL, ipilc.Constraints(u_max=1.0))
+    with pytest.raises(ValueError, match=r"u_max must be a scalar, one value per input"):
+        baselines.ConstrainedNormOptimalP2P(RNG_MODEL, ipilc.Constraints(u_max=[1.0, 1.0, 1.0]))
     for q in ([1.0], [1.0, -1.0], [1.0, np.nan]):
         with pytest.raises(ValueError, match="ny = 2 positive finite values"):
             baselines.NormOptimalP2P(RNG_MODEL, q=q)

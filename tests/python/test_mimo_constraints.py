@@ -247,3 +247,35 @@ def test_the_box_is_the_cores():
     """The box the tests use is the one the C++ side defines (detail/wood_berry.hpp, wood_berry_box)."""
     lo, hi = box()
     assert math.isclose(lo[0], 0.2944, abs_tol=5e-5) and math.isclose(hi[1], 0.1648, abs_tol=5e-5)
+
+
+# ---------------------------------------------------------------- the constrained lifted baseline
+
+
+def test_wood_berry_box_against_the_constrained_lifted_baseline():
+    """The research code's comparison: on Wood-Berry with the box, ConstrainedNormOptimalP2P (one
+    OSQP QP over the batch per iteration) reaches the least E_p the box allows on the column (a
+    QP over the whole batch by Clarabel, written here) within 10 batches and keeps the box to
+    OSQP's tolerance; IPILC keeps it exactly and ends 1.40 times above that floor (its sample QP
+    looks N = 15 samples ahead and tracks the whole updating reference, not the points alone)."""
+    from scipy.sparse import csc_matrix
+
+    from ipilc import baselines
+
+    lo, hi = box()
+    c = ipilc.Constraints(u_min=lo, u_max=hi)
+    T = WB.task.T
+    times, outputs, values = WB.task.flat()
+    Gp = baselines.point_rows(WB.plant, WB.task)  # the column's own rows: y_j(t_i) = G_p[i] . u
+    x = qpsolvers.solve_qp(
+        csc_matrix(Gp.T @ Gp + 1e-12 * np.eye(T * 2)), -Gp.T @ values, lb=np.tile(lo, T), ub=np.tile(hi, T),
+        solver="clarabel", tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12,
+    )  # fmt: skip
+    floor = float(np.sum((values - Gp @ x) ** 2))  # 0.021368
+    lifted = baselines.ConstrainedNormOptimalP2P(WB.model, c).run(WB.task, 30, plant=WB.plant)
+    res = wood_berry(c).run(WB.task, 30, plant=WB.plant, lambda0=WB.lambda0)
+    assert np.all(lifted.u >= lo - 1e-7) and np.all(lifted.u <= hi + 1e-7)
+    assert np.all(lifted.errors >= floor * (1 - 1e-9))
+    assert abs(lifted.errors[9] - floor) <= 1e-6 * floor and abs(lifted.errors[-1] - floor) <= 1e-9
+    assert np.all(res.u >= lo) and np.all(res.u <= hi)
+    assert 1.35 * floor < res.errors[-1] < 1.45 * floor

@@ -322,6 +322,7 @@ class Controller {
       }
       moves[i] = v;
       u_out[i] = u;
+      up_last_[i] = up;
     }
     // The limiter on every input at once (the sample's QP couples them): u_out becomes u(t,k),
     // moves the increments applied.
@@ -329,7 +330,6 @@ class Controller {
     for (Index i = 0; i < q; ++i) {
       const Scalar u = u_out[i];
       move_ += std::abs(moves[i]);  // the supervisor's still batch (batch_status)
-      up_last_[i] = b.u[t * q + i];
       b.u[t * q + i] = u;
       u_last_[i] = u;
     }

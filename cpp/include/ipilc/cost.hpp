@@ -31,7 +31,8 @@ inline Cost setup_cost(Index n, Index m, Index N, Index M, Index T, bool full, I
   Cost c;
   c.values =
       ny == 1 && nu == 1 ? rows + rows * rows + folds * rows : rows * p * q + rows * p * rows * q + folds * rows * q;
-  if (full) c.values += rows * rows * MM + folds * rows * MM + rows * MM * MM;  // (bounds: SISO)
+  // with full, K_t's every row (rows p x rows M q), their folds and J (rows M q x M q)
+  if (full) c.values += rows * p * rows * MM * q + folds * rows * MM * q + rows * MM * q * MM * q;
   for (Index h = 1; h <= H; ++h) {
     const double hh = double(h) * p, Mh = double(h < M ? h : M) * q;
     c.work += hh * hh * Mh + hh * Mh * Mh + Mh * Mh * Mh / 3 + folds * hh * q + (q - 1) * Mh * Mh;
@@ -41,15 +42,15 @@ inline Cost setup_cost(Index n, Index m, Index N, Index M, Index T, bool full, I
 }
 
 // One step at most (N_t = N): eq. (23)'s dot products (N + n + m - 1; with ny outputs and nu inputs
-// nu of them, N ny + n ny + (m - 1) nu each); with bounds (QpLimiter, SISO), V* of all M moves (M
-// times that) and the sample QP at its iteration bound (Tolerances::qp_iterations (M + 1)), each
-// iteration about 4 M^2 (its search, the step z = J d and the factor's update), run twice at most
-// (with the relaxation tiers, then without).
+// nu of them, N ny + n ny + (m - 1) nu each); with bounds (QpLimiter), V* of all M nu moves (M
+// times that) and the sample QP at its iteration bound (Tolerances::qp_iterations (M nu + 1)), each
+// iteration about 4 (M nu)^2 (its search, the step z = J d and the factor's update), run twice at
+// most (with the relaxation tiers, then without).
 inline double step_cost(Index n, Index m, Index N, Index M, bool bounded, Index ny = 1, Index nu = 1) {
   const double row = ny == 1 && nu == 1 ? double(N + n + m - 1) : double(nu * (N * ny + n * ny + (m - 1) * nu));
   if (!bounded) return row;
-  const double MM = double(M);
-  return MM * row + 2.0 * Tolerances::qp_iterations * (MM + 1) * 4 * MM * MM;
+  const double MM = double(M), nv = double(M * nu);
+  return MM * row + 2.0 * Tolerances::qp_iterations * (nv + 1) * 4 * nv * nv;
 }
 
 }  // namespace ipilc

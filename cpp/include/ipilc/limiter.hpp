@@ -172,7 +172,9 @@ class QpLimiter {
           return;
         }
         relaxed = o.kept != Kept::all;
-        if (o.solved && x_.head(q).allFinite()) {
+        bool finite = true;
+        for (Index i = 0; i < q; ++i) finite = finite && std::isfinite(x_[i]);
+        if (o.solved && finite) {
           for (Index i = 0; i < q; ++i) {
             const Scalar ui = qp_.clamp(up[i] + x_[i], i);
             if (ui != up[i] + v[i]) v[i] = ui - up[i];
