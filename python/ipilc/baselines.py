@@ -609,9 +609,10 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
     subject to, for t = 0..T-1, ``u_min(t) <= u(t) <= u_max(t)``, ``|u(t) - u(t-1)| <= du_max(t)``
     with ``u(-1) = 0``, and ``|u(t) - u_{k-1}(t)| <= v_max(t)``; ``e_{k-1} = y_r - Phi y_{k-1}`` is
     the measured point error of the previous batch and ``u_0 = 0``. With several inputs, u is
-    stacked time-major (T nu) and each input has the bounds on its own u_i (:class:`ipilc.Constraints`).
-    Without bounds (or where none binds) this is :class:`NormOptimalP2P`'s update. The QP is solved
-    by OSQP through qpsolvers, in a sparse form (module docstring) with tolerances ``eps_abs = eps_rel = 1e-9`` and polishing
+    stacked time-major (T nu) and each input has the bounds on its own u_i
+    (:class:`ipilc.Constraints`). Without bounds (or where none binds) this is
+    :class:`NormOptimalP2P`'s update. The QP is solved by OSQP through qpsolvers, in a sparse form
+    (module docstring) with tolerances ``eps_abs = eps_rel = 1e-9`` and polishing
     (``QP_SETTINGS``): bounds hold to about 1e-9. Unlike IPILC's constrained step (one small QP per
     sample), the QP has T + s variables and its constraint matrix s dense rows of length T; memory
     grows like s T, time like T (about 1 s per iteration at T = 10^4 on the stable paper case). On an
