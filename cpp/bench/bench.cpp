@@ -1007,8 +1007,8 @@ void print_constrained(const ConstrainedResult& c) {
   std::printf("  },\n");
 }
 
-// The "qp_vs_daqp" object of the JSON: the SISO sample QP of the binding run, core against DAQP; the
-// Wood-Berry sample QPs, DAQP alone (the core has no multivariable QP yet).
+// The "qp_vs_daqp" object of the JSON: the SISO sample QP of the binding run, and the Wood-Berry
+// sample QPs (6 moves, the box), core against DAQP.
 void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
   std::printf("  \"qp_vs_daqp\": {\n");
 #ifdef IPILC_BENCH_DAQP_VERSION
@@ -1045,8 +1045,10 @@ void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
     std::printf("    \"wood_berry\": {\"error\": \"%s\"}\n  },\n", w.error.c_str());
     return;
   }
-  std::printf("    \"wood_berry\": {\"variables\": 6, \"core\": null, \"count\": %d, \"batches\": %d,\n", w.count,
-              w.batches);
+  std::printf("    \"wood_berry\": {\"variables\": 6, \"count\": %d, \"batches\": %d, \"relaxed\": %d,\n", w.count,
+              w.batches, w.relaxed);
+  std::printf("      \"core_ns\": %.4g, \"ratio_daqp_vs_core\": %.4g, \"ratio_daqp_default_vs_core\": %.4g,\n",
+              w.core_ns, w.ratio, w.ratio_default);
   std::printf(
       "      \"box\": {\"u_ss\": [%.6g, %.6g], \"u_min\": [%.6g, %.6g], \"u_max\": [%.6g, %.6g], \"fraction\": "
       "0.05},\n",
@@ -1055,12 +1057,16 @@ void print_qp_vs_daqp(const QpVsDaqp& s, const QpVsDaqp& w) {
       "      \"daqp_ns\": %.4g, \"daqp_quadprog_ns\": %.4g, \"daqp_default_ns\": %.4g, \"ratio_quadprog_vs_warm\": "
       "%.4g,\n",
       w.daqp_ns, w.quadprog_ns, w.daqp_default_ns, w.ratio_quadprog);
-  std::printf("      \"iterations\": {\"daqp_mean\": %.4g, \"daqp_max\": %d},\n", w.daqp_iter_mean, w.daqp_iter_max);
+  std::printf("      \"iterations\": {\"core_mean\": %.4g, \"daqp_mean\": %.4g, \"daqp_max\": %d},\n", w.core_iter_mean,
+              w.daqp_iter_mean, w.daqp_iter_max);
   std::printf("      \"active\": {\"box\": %lld, \"max_per_qp\": %d},\n", w.box_active, w.active_max);
   std::printf(
-      "      \"checks\": {\"max_dx_warm_vs_quadprog\": %.3g, \"max_dx_warm_vs_default\": %.3g, \"kkt_max\": %.3g, "
-      "\"daqp_not_optimal\": %d, \"daqp_quadprog_not_optimal\": %d, \"daqp_default_not_optimal\": %d}}\n",
-      w.max_dx_quadprog, w.max_dx_default, w.kkt, w.not_optimal, w.not_optimal_quadprog, w.not_optimal_default);
+      "      \"checks\": {\"max_dx_core_vs_daqp\": %.3g, \"max_dx_warm_vs_quadprog\": %.3g, "
+      "\"max_dx_warm_vs_default\": "
+      "%.3g, \"kkt_max\": %.3g, \"daqp_not_optimal\": %d, \"daqp_quadprog_not_optimal\": %d, "
+      "\"daqp_default_not_optimal\": %d}}\n",
+      w.max_dx, w.max_dx_quadprog, w.max_dx_default, w.kkt, w.not_optimal, w.not_optimal_quadprog,
+      w.not_optimal_default);
   std::printf("  },\n");
 }
 

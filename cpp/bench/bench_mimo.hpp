@@ -306,16 +306,19 @@ double scaling_step(Index K, int reps, double min_s) {
       .median_ns;
 }
 
-// The Wood-Berry sample QPs, DAQP alone (the core's QP is SISO today: this is the figure its
-// multivariable QP must meet). The QP is the core's, in the M nu = 6 moves of a sample: minimise
+// The Wood-Berry sample QPs, the core's multivariable QP (SampleQp<double, M, nu>) against DAQP. The
+// QP is the core's, in the M nu = 6 moves of a sample: minimise
 // (V - V*)' W (V - V*), W = G_t'Q_tG_t + S_t of the controller's model (horizon_metric), subject to
 // each input inside its box at t..t+M_t-1: u_ss,i -+ 5 % of |u_ss,i|, u_ss the steady inputs of the
-// set point (1, -1) (the research code's bounds). No constrained multivariable loop exists yet, so
-// the QPs are formed from the recorded unconstrained closed loop: at sample t of batch k >= 1,
-// u(t+j,k-1) is the previous batch's input moved into the box (as a constrained loop would have
-// applied it) and V*_j = u(t+j,k) - u(t+j,k-1), the unconstrained law's learning move; those where
-// u(t+j,k-1) + V*_j leaves the box are kept. DAQP as in compare_with_daqp (QpVsDaqp). Checked:
-// DAQP's x against its own one-shot solve, and the box QP's optimality conditions (inside the box;
+// set point (1, -1) (the research code's bounds, ipilc::wood_berry_box). The QPs are formed from the
+// recorded unconstrained closed loop, a set of binding QPs of this size, metric and bound
+// structure: at sample t of batch k >= 1, u(t+j,k-1) is the previous batch's input moved into the
+// box (as a constrained loop would have applied it) and V*_j = u(t+j,k) - u(t+j,k-1), the
+// unconstrained law's learning move; those where u(t+j,k-1) + V*_j leaves the box are kept. They
+// are not the sequence a constrained controller meets, so the core solves each without a warm
+// start (its hint is the previous sample's active set), DAQP with its working set carried over
+// from the previous QP, as in compare_with_daqp (QpVsDaqp). Checked: the core's x against DAQP's,
+// DAQP's against its own one-shot solve, and the box QP's optimality conditions (inside the box;
 // the gradient Hx + f zero on the free moves, of the right sign at a bound).
 QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
   QpVsDaqp out;
@@ -337,22 +340,23 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
   Eigen::Matrix2d G0;
   G0 << WB::gain[0][0], WB::gain[0][1], WB::gain[1][0], WB::gain[1][1];
   const Eigen::Vector2d uss = G0.partialPivLu().solve(Eigen::Vector2d(WB::values[0], WB::values[1]));
-  for (int i = 0; i < 2; ++i) {
-    out.u_ss[i] = uss[i];
-    out.u_lo[i] = uss[i] - 0.05 * std::fabs(uss[i]);
-    out.u_hi[i] = uss[i] + 0.05 * std::fabs(uss[i]);
-  }
+  ipilc::wood_berry_box(out.u_lo, out.u_hi);
+  for (int i = 0; i < 2; ++i) out.u_ss[i] = uss[i];
   const auto model = ipilc::wood_berry_first_order<double>();
   const Eigen::MatrixXd Q = WB::Q * Eigen::MatrixXd::Identity(N * ny, N * ny);
   const Eigen::MatrixXd S = WB::S * Eigen::MatrixXd::Identity(M * nu, M * nu);
   std::vector<daqp_bench::Shape> shapes(static_cast<size_t>(N));
+  std::vector<Eigen::MatrixXd> factors(static_cast<size_t>(N));  // the core's J = L^-T per horizon
   for (Index h = 1; h <= N; ++h) {
     const Index Mh = std::min<Index>(h, M);
     const Eigen::MatrixXd W = horizon_metric(model, Q, S, h, Mh);
     shapes[size_t(h - 1)].n = int(Mh * nu);
     shapes[size_t(h - 1)].H.assign(W.data(), W.data() + W.size());
+    factors[size_t(h - 1)].resize(Mh * nu, Mh * nu);
+    ipilc::inverse_factor(Eigen::LLT<Eigen::MatrixXd>(W), factors[size_t(h - 1)]);
   }
   std::vector<daqp_bench::Problem> dense;
+  std::vector<Eigen::VectorXd> xstars, ups;  // the core's V* and u(t+j,k-1) of each
   std::vector<Index> batches;
   const auto u_of = [&](Index k, Index t, Index i) { return double(loop.us[size_t((k * T + t) * nu + i)]); };
   for (Index k = 1; k < K; ++k)
@@ -381,6 +385,8 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
           d.upper.push_back(out.u_hi[i] - up[j * nu + i]);
         }
       dense.push_back(std::move(d));
+      xstars.push_back(xs);
+      ups.push_back(up);
       if (batches.empty() || batches.back() != k) batches.push_back(k);
     }
   out.count = int(dense.size());
@@ -389,6 +395,29 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
     out.error = "no Wood-Berry sample QP with a binding bound";
     return out;
   }
+  // The core: the box per input (1 value each at every sample), the sample QP of 2 inputs.
+  const ipilc::Constraints<double> box{{out.u_lo, nu}, {out.u_hi, nu}, {}, {}};
+  const ipilc::Limits<double> lim(box, nu);
+  ipilc::SampleQp<double, M, nu> qp;
+  qp.reserve(M, nu);
+  Eigen::Matrix<double, M * nu, 1> x;
+  const double rest[nu] = {0.0, 0.0};  // u(t-1,k): no rate bound here, so never read
+  std::vector<Eigen::VectorXd> core_x(dense.size());
+  long long core_iters = 0;
+  const auto core = [&](size_t q) {
+    const Index n = xstars[q].size();
+    for (Index j = 0; j < n; ++j) x[j] = xstars[q][j];
+    clobber();
+    return qp.solve(lim, 0, n / nu, ups[q].data(), rest, factors[size_t(dense[q].shape)], x);
+  };
+  for (size_t q = 0; q < dense.size(); ++q) {
+    const ipilc::QpOutcome o = core(q);
+    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed;
+    core_iters += o.iterations;
+    core_x[q] = x.head(xstars[q].size());
+  }
+  out.core_iter_mean = double(core_iters) / double(dense.size());
+
   daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
   daqp.solve_warm();
   daqp.solve_quadprog();
@@ -407,6 +436,7 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
     const double tol = 1e-9;
     for (int i = 0; i < s.n; ++i) {
       const size_t u = size_t(i);
+      out.max_dx = std::max(out.max_dx, std::fabs(core_x[q][i] - xw[u]));
       out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(xw[u] - daqp.x_quadprog(q)[u]));
       out.max_dx_default = std::max(out.max_dx_default, std::fabs(xw[u] - dflt.x_warm(q)[u]));
       const bool at_lo = xw[u] <= dense[q].lower[u] + tol, at_hi = xw[u] >= dense[q].upper[u] - tol;
@@ -417,6 +447,10 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
     count_active(s, dense[q], xw, tol, out);
   }
   const Interleaved t = time_interleaved({[&] {
+                                            for (size_t q = 0; q < dense.size(); ++q) core(q);
+                                            sink = x[0];
+                                          },
+                                          [&] {
                                             daqp.solve_warm();
                                             sink = daqp.x_warm(0)[0];
                                           },
@@ -429,10 +463,13 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
                                             sink = dflt.x_warm(0)[0];
                                           }},
                                          (long long)dense.size(), reps, min_s);
-  out.daqp_ns = t.t[0].median_ns;
-  out.quadprog_ns = t.t[1].median_ns;
-  out.daqp_default_ns = t.t[2].median_ns;
-  out.ratio_quadprog = t.ratio[1];
+  out.core_ns = t.t[0].median_ns;
+  out.daqp_ns = t.t[1].median_ns;
+  out.quadprog_ns = t.t[2].median_ns;
+  out.daqp_default_ns = t.t[3].median_ns;
+  out.ratio = t.ratio[1];
+  out.ratio_quadprog = t.ratio[2];
+  out.ratio_default = t.ratio[3];
 #endif
   return out;
 }

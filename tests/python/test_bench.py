@@ -99,8 +99,8 @@ def test_bench_quick_json_keys(tmp_path, monkeypatch):
 
 def test_sample_qp_against_daqp():
     """ipilc_bench's qp_vs_daqp: the core's sample QP and DAQP's C library, both called from C++, on
-    the same QPs (bounds binding in each) give the same solutions; Wood-Berry by DAQP alone (the core
-    has no MIMO QP yet). No timed assertion."""
+    the same QPs (bounds binding in each) give the same solutions, SISO and Wood-Berry (6 moves, the
+    box). No timed assertion."""
     require_binary()
     out = subprocess.run([str(bench.find_binary()), "--quick"], capture_output=True, text=True, check=True).stdout
     d = json.loads(out)["qp_vs_daqp"]
@@ -117,10 +117,11 @@ def test_sample_qp_against_daqp():
     timed = ("core_ns", "core_no_hint_ns", "daqp_ns", "daqp_quadprog_ns", "daqp_default_ns", "ratio_daqp_vs_core")
     assert all(np.isfinite(s[key]) and s[key] > 0 for key in timed)
     w = d["wood_berry"]
-    assert w["variables"] == 6 and w["core"] is None and w["count"] > 0 and w["active"]["box"] > 0
+    assert w["variables"] == 6 and w["count"] > 0 and w["relaxed"] == 0 and w["active"]["box"] > 0
     assert w["checks"]["kkt_max"] < 1e-9 and w["checks"]["max_dx_warm_vs_quadprog"] < 1e-9
+    assert w["checks"]["max_dx_core_vs_daqp"] < 1e-9
     assert w["checks"]["daqp_not_optimal"] == w["checks"]["daqp_quadprog_not_optimal"] == 0
-    assert np.isfinite(w["daqp_ns"]) and w["daqp_ns"] > 0 and w["daqp_quadprog_ns"] > 0
+    assert all(np.isfinite(w[key]) and w[key] > 0 for key in ("core_ns", "daqp_ns", "daqp_quadprog_ns"))
 
 
 def test_full_lifted_matrix_refused_above_cap():

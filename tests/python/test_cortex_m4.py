@@ -392,8 +392,8 @@ def test_wood_berry_image_matches_host_float_and_double(wood_berry, fwsim):
 
 
 def test_wood_berry_image_stack_and_instructions(wood_berry):
-    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 053.0
-    instructions, 661 to 1 127; stack 172 bytes in the batches, 12 908 in the set-up (the 30 x 30 Q
+    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 066.0
+    instructions, 674 to 1 140; stack 188 bytes in the batches, 12 868 in the set-up (the 30 x 30 Q
     and its check, Gains::compute)."""
     out, _ = wood_berry
     stack_setup, stack_batches = out["stack"]
@@ -406,8 +406,8 @@ def test_wood_berry_image_stack_and_instructions(wood_berry):
 
 
 def test_flash_and_ram_of_the_wood_berry_image(firmware, wood_berry):
-    """Against the baseline image: measured +38 272 bytes of flash (.text + .rodata) and +8 088
-    bytes of RAM (.data + .bss: ipilc::WoodBerryLoop<float> is 7 960 bytes, its batch memory 1 456)."""
+    """Against the baseline image: measured +38 400 bytes of flash (.text + .rodata) and +8 136
+    bytes of RAM (.data + .bss: ipilc::WoodBerryLoop<float>, its batch memory 1 456 of it)."""
     _, build = firmware
     flash, ram = section_sizes(build / "wood-berry.elf")
     flash0, ram0 = section_sizes(build / "baseline.elf")
@@ -455,8 +455,8 @@ def test_wood_berry_box_image_matches_python(wood_berry_box):
 
 
 def test_wood_berry_box_image_instructions_stack_and_memory(firmware, wood_berry_box):
-    """The boxed step: measured mean 7 737 instructions, 1 022 to 16 953 (the QP runs at most
-    samples, the inputs on their box); stack 928 bytes in the batches, 22 844 at setup; against
+    """The boxed step: measured mean 7 686 instructions, 1 024 to 16 887 (the QP runs at most
+    samples, the inputs on their box); stack 912 bytes in the batches, 22 844 at setup; against
     the baseline image +57 808 bytes of flash and +28 136 of RAM (the full gains, 90 x 52 floats)."""
     out, _ = wood_berry_box
     _, build = firmware

@@ -96,7 +96,14 @@ class QpLimiter {
     bool formed = false;
     if constexpr (n != Dynamic && Sz::pv != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic)
       if (solve && h == N) {
-        if (limits_.scalar() ? inside_fixed<true>(s, t, v) : inside_fixed<false>(s, t, v)) {
+        // (one input: v(t,k) by value, in a register)
+        const auto first = [&] {
+          if constexpr (nu == 1)
+            return v[0];
+          else
+            return static_cast<const Scalar*>(v);
+        }();
+        if (limits_.scalar() ? inside_fixed<true>(s, t, first) : inside_fixed<false>(s, t, first)) {
           qp_.forget();  // u(t,k) is V*'s, no clamp's
           return;
         }
@@ -119,15 +126,15 @@ class QpLimiter {
   // test fails). Scalars: every bound one value at every sample (Limits::scalar), decided by
   // limit(), so that each copy holds only its own registers. V* is time-major (move j nu + i), its
   // first nu moves v.
-  template <bool Scalars>
-  EIGEN_DONT_INLINE bool inside_fixed(const State& s, Index t, const Scalar* v) {
+  template <bool Scalars, class First>
+  EIGEN_DONT_INLINE bool inside_fixed(const State& s, Index t, First v) {
     const Batch<Scalar>& b = *s.batch;
     const auto &full = s.gains.full, &dy = s.dy, &vp = s.v;
     constexpr Index at = (N - 1) * Sz::Mu;
     const Eigen::Matrix<Scalar, Sz::Ny, 1> e =
         b.r.template segment<Sz::Ny>((t + 1) * ny) - b.y.template segment<Sz::Ny>((t + 1) * ny);
     Eigen::Matrix<Scalar, Sz::Mu, 1> x;  // local: no store the bounds' loads must wait for
-    for (Index i = 0; i < nu; ++i) x[i] = v[i];
+    for (Index i = 0; i < nu; ++i) x[i] = Qp::last_of(v, i);
     for (Index j = nu; j < Sz::Mu; ++j) {
       Scalar xj =
           full.k.template block<Sz::Ny, 1>(0, at + j).dot(e) - full.cy.template block<Sz::na, 1>(0, at + j).dot(dy);

@@ -225,7 +225,9 @@ class SampleQp {
       return W;
   }
   Index inputs() const { return P == Dynamic ? np_ : Index(P); }
-  // Input i's value of u_last (one value, or a pointer to P).
+
+ public:
+  // Input i's value of u_last, or of any per-input argument: one value (SISO), or a pointer to P.
   template <class Last>
   static Scalar last_of(const Last& u_last, Index i) {
     if constexpr (std::is_pointer_v<Last> || std::is_array_v<Last>)
@@ -233,6 +235,8 @@ class SampleQp {
     else
       return (void)i, u_last;
   }
+
+ private:
   // std::fmax and std::fmin as comparisons (inside(); the libm calls cost more than its whole
   // test); a is never NaN here (a bound, or a bound already combined), and a NaN b gives a, as
   // fmax(a, NaN) does. form() compares the same way, keeping each end's rounding error beside it.
