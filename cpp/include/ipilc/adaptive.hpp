@@ -23,24 +23,42 @@ struct RlsSettings {
   }
 };
 
-// Recursive least squares for theta = [a1..an, b1..bm] of dy(t) = phi(t)' theta + e(t), with
-// phi(t) = [-dy(t-1), .., -dy(t-n), v(t-1), .., v(t-m)] (zero before t = 0: every batch from rest):
-//   K = P phi / (1 + phi' P phi),  theta += K (dy(t) - phi' theta),  P -= K phi' P.
+// Recursive least squares for the model's rows, on eq. (11) in increments, A dy(t) = B v(t):
+// dy_j(t) = phi(t)' theta_j + e_j(t) for each output j, theta_j = row j of [A_1..A_n, B_1..B_m]
+// (n ny + m nu values: A_i a full ny x ny block, as Carima allows), with the regressor
+// phi(t) = [-dy(t-1), .., -dy(t-n), v(t-1), .., v(t-m)] (ny and nu values a sample, time-major;
+// zero before t = 0: every batch from rest). SISO: theta = [a1..an, b1..bm].
+//   K = P phi / (1 + phi' P phi),  theta_j += K (dy_j(t) - phi' theta_j),  P -= K phi' P.
+// One P for all outputs: P's recursion reads phi alone, the same for every output, so ny MISO
+// estimators started from the same P(0) and fed the same samples keep equal P_j; the shared P and
+// theta (p x ny) are those ny estimators exactly, at the cost of one. A sample with an output lost
+// would part them, and is learnt from by none: the controller counts it a fault for the whole
+// sample (conventions §8) and Adaptive undoes that batch and the next (end_batch).
 // A batch is staged: end() keeps it (then P /= forgetting) or, when it carried no information
-// (sum of phi' P phi below min_information), undoes it. No heap after reset(); bounded work.
-template <class Scalar, int n = Dynamic, int m = Dynamic>
+// (sum of phi' P phi below min_information), undoes it. No heap after reset(); bounded work:
+// a sample costs about p^2 + (ny + 1) p multiply-adds, p = n ny + m nu.
+template <class Scalar, int n = Dynamic, int m = Dynamic, int ny = 1, int nu = 1>
 class Rls {
  public:
-  static constexpr int p = n == Dynamic || m == Dynamic ? Dynamic : n + m;
+  static constexpr bool siso = ny == 1 && nu == 1;
+  static constexpr int p = times(n, ny) == Dynamic || times(m, nu) == Dynamic ? Dynamic : n * ny + m * nu;
   using Vec = Eigen::Matrix<Scalar, p, 1>;
+  using Theta = Eigen::Matrix<Scalar, p, ny>;  // column j: theta_j (SISO: Vec)
   using Mat = Eigen::Matrix<Scalar, p, p>;
-  using Model = Carima<Scalar, n, m>;
+  using Model = Carima<Scalar, n, m, ny, nu>;
 
   void reset(const Model& model, Scalar initial_covariance) {
-    na_ = model.order_a();
-    const Index pp = na_ + model.order_b();
-    theta_.resize(pp);
-    theta_ << model.a, model.b;
+    ny_ = model.outputs();
+    nu_ = model.inputs();
+    na_ = model.order_a() * ny_;
+    const Index pp = na_ + model.order_b() * nu_;
+    theta_.resize(pp, ny_);
+    for (Index j = 0; j < ny_; ++j) {  // row j of A_i and B_l (SISO: theta = [a, b])
+      for (Index i = 0; i < model.order_a(); ++i)
+        for (Index c = 0; c < ny_; ++c) theta_(i * ny_ + c, j) = model.a(i * ny_ + j, c);
+      for (Index l = 0; l < model.order_b(); ++l)
+        for (Index c = 0; c < nu_; ++c) theta_(na_ + l * nu_ + c, j) = model.b(l * ny_ + j, c);
+    }
     P_.setIdentity(pp, pp);
     P_ *= initial_covariance;
     phi_.setZero(pp);
@@ -59,30 +77,52 @@ class Rls {
     information_ = 0;
   }
 
-  // The measured increment dy(t): one equation.
-  void sample(Scalar dy) {
+  // The measured increments dy(t) (ny values): one equation per output, one shared update of P.
+  void sample(const Scalar* dy) {
     Pphi_.noalias() = P_ * phi_;
     const Scalar q = phi_.dot(Pphi_);
     information_ += q;
     gain_ = Pphi_ / (Scalar(1) + q);
-    theta_ += gain_ * (dy - phi_.dot(theta_));
+    if constexpr (siso) {
+      theta_ += gain_ * (dy[0] - phi_.dot(theta_));
+    } else {
+      for (Index j = 0; j < ny_; ++j) {
+        const Scalar e = dy[j] - phi_.dot(theta_.col(j));  // the prediction error of output j
+        theta_.col(j) += gain_ * e;
+      }
+    }
     // P -= K phi' P = gain Pphi': symmetric, so one triangle is computed and mirrored (exactly
     // symmetric whatever the rounding).
     for (Index j = 0; j < P_.cols(); ++j)
       for (Index i = 0; i <= j; ++i) P_(j, i) = P_(i, j) -= gain_[i] * Pphi_[j];
-    push_dy(-dy);
+    push_dy(dy);
+  }
+  void sample(Scalar dy) {
+    static_assert(siso, "sample(dy) is SISO: sample(dy) with ny values");
+    sample(&dy);
   }
 
-  // The applied v(t-1) in place of the one input() was given (an applied input reported after the step).
-  void replace_input(Scalar v) { phi_[na_] = v; }
+  // The applied v_i(t-1) in place of the one input() was given (an applied input reported after the step).
+  void replace_input(Index i, Scalar v) { phi_[na_ + i] = v; }
+  void replace_input(Scalar v) { replace_input(0, v); }
 
-  // A lost measurement: no equation; dy(t) = 0 in the history, as the controller takes it.
-  void skip() { push_dy(Scalar(0)); }
+  // A sample with a lost measurement: no equation; dy(t) as the controller takes it (0 where lost)
+  // in the history.
+  void skip(const Scalar* dy) { push_dy(dy); }
+  void skip() {
+    static_assert(siso, "skip() is SISO: skip(dy) with ny values");
+    const Scalar zero = 0;
+    push_dy(&zero);
+  }
 
-  // The applied increment v(t) = u(t,k) - u(t,k-1).
-  void input(Scalar v) {
+  // The applied increments v(t) = u(t,k) - u(t,k-1) (nu values).
+  void input(const Scalar* v) {
     auto past_v = phi_.tail(phi_.size() - na_);  // v(t-1), .., v(t-m)
-    push_front(past_v, v);
+    push_front(past_v, v, nu_);
+  }
+  void input(Scalar v) {
+    static_assert(siso, "input(v) is SISO: input(v) with nu values");
+    input(&v);
   }
 
   // End of a batch: true if it was kept (learnt from), false if undone for want of information.
@@ -104,32 +144,52 @@ class Rls {
     begin();
   }
 
-  Model model() const { return Model{theta_.head(na_), theta_.tail(theta_.size() - na_)}; }
-  const Vec& theta() const { return theta_; }
-  const Mat& covariance() const { return P_; }
+  // The estimate as a model: A_i and B_l rebuilt from the rows theta_j.
+  Model model() const {
+    Model out;
+    const Index nn = na_ / ny_, mm = (theta_.rows() - na_) / nu_;
+    out.a.resize(nn * ny_, ny_);
+    out.b.resize(mm * ny_, nu_);
+    for (Index j = 0; j < ny_; ++j) {
+      for (Index i = 0; i < nn; ++i)
+        for (Index c = 0; c < ny_; ++c) out.a(i * ny_ + j, c) = theta_(i * ny_ + c, j);
+      for (Index l = 0; l < mm; ++l)
+        for (Index c = 0; c < nu_; ++c) out.b(l * ny_ + j, c) = theta_(na_ + l * nu_ + c, j);
+    }
+    return out;
+  }
+  const Theta& theta() const { return theta_; }
+  const Mat& covariance() const { return P_; }  // the one P of every output (see above)
 
  private:
-  void push_dy(Scalar x) {  // -dy(t-1), .., -dy(t-n)
+  void push_dy(const Scalar* dy) {  // -dy(t-1), .., -dy(t-n), ny values each
     auto past_dy = phi_.head(na_);
-    push_front(past_dy, x);
+    shift(past_dy, ny_);
+    for (Index j = 0; j < ny_ && j < na_; ++j) past_dy[j] = -dy[j];
   }
 
-  Index na_ = 0;
-  Vec theta_, phi_, saved_theta_, Pphi_, gain_;  // Pphi_, gain_: scratch of sample()
+  Index na_ = 0, ny_ = ny == Dynamic ? 1 : ny, nu_ = nu == Dynamic ? 1 : nu;  // na_: n ny
+  Theta theta_, saved_theta_;
+  Vec phi_, Pphi_, gain_;  // Pphi_, gain_: scratch of sample()
   Mat P_, saved_P_;
   Scalar information_ = 0;
 };
 
 // The controller with its model estimated between batches: the same interface as Controller
-// (setup, begin_batch, step, end_batch, abort_batch), plus the model in use and two counts. Given
-// no RlsSettings it adapts nothing and is the Controller, to the bit.
+// (setup, begin_batch, step, applied, end_batch, abort_batch), plus the model in use and three
+// counts. Given no RlsSettings it adapts nothing and is the Controller, to the bit. ny, nu: as
+// Controller (docs/mimo.md); the estimator is Rls<Scalar, n, m, ny, nu>, every row of the model
+// learnt, and the gains recomputed between batches by Controller::update_model (eqs. 18-22).
 template <class Scalar, int n = Dynamic, int m = Dynamic, int N = Dynamic, int M = Dynamic,
-          template <class, int, int, int, int> class Limiter = NoLimiter>
+          template <class, int, int, int, int> class Limiter = NoLimiter, int ny = 1, int nu = 1>
 class Adaptive {
  public:
-  using Ctl = Controller<Scalar, n, m, N, M, Limiter>;
-  using Model = Carima<Scalar, n, m>;
-  using TuningT = Tuning<Scalar, N, M>;
+  using Ctl = Controller<Scalar, n, m, N, M, Limiter, ny, nu>;
+  using Model = Carima<Scalar, n, m, ny, nu>;
+  using TuningT = Tuning<Scalar, N, M, ny, nu>;
+  using Estimator = Rls<Scalar, n, m, ny, nu>;
+  using Sz = typename Ctl::Sz;
+  static constexpr bool siso = ny == 1 && nu == 1;
 
   // Controller::setup, then the estimator from the model (rls = nullptr: no adaptation).
   Status setup(const Model& model, const TuningT& tuning, const Task<Scalar>& task, const Batch<Scalar>& batch,
@@ -146,6 +206,12 @@ class Adaptive {
       rls_.reset(model, rls->initial_covariance);
       adapt_ = true;
     }
+    y_prev_.setZero(model.outputs());  // (fixed sizes: no heap)
+    dy_.setZero(model.outputs());
+    u_prev_.setZero(model.inputs());
+    v_.setZero(model.inputs());
+    u_last_.setZero(model.inputs());
+    up_last_.setZero(model.inputs());
     unexcited_ = rejected_ = faulty_ = 0;
     tainted_ = false;
     return status_;
@@ -161,31 +227,50 @@ class Adaptive {
     if (adapt_) rls_.begin();
   }
 
-  Scalar step(Scalar y) {
-    if (status_ != Status::ok) return Scalar(0);  // a failed setup: not even the previous one acts
-    if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
+  // y: the ny outputs y(t,k); writes the nu inputs u(t,k) (Controller::step), and learns from the
+  // sample: eq. (11)'s increments dy(t) and v(t).
+  void step(const Scalar* y, Scalar* u) {
+    const Index p = ctl_.outputs(), q = ctl_.inputs();
+    if (status_ != Status::ok) {  // a failed setup: not even the previous one acts
+      for (Index i = 0; i < q; ++i) u[i] = Scalar(0);
+      return;
+    }
+    if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y, u);
     const Index t = ctl_.time();
     const Batch<Scalar>& b = ctl_.batch();
-    if (t > 0 && b.u[t - 1] != u_last_ && std::isfinite(b.u[t - 1]))  // an applied input reported (a
-      rls_.replace_input(b.u[t - 1] - up_last_);                      // non-finite one: the step's fault)
-    const Scalar y_prev = b.y[t], u_prev = b.u[t];
-    const Scalar u = ctl_.step(y);
-    learn(b.y[t] == y, y - y_prev);  // the controller keeps exactly y unless it lost the measurement
-    rls_.input(u - u_prev);
-    u_last_ = u;
-    up_last_ = u_prev;
+    for (Index i = 0; t > 0 && i < q; ++i) {
+      const Scalar applied = b.u[(t - 1) * q + i];
+      if (applied != u_last_[i] && std::isfinite(applied))  // an applied input reported (a non-finite
+        rls_.replace_input(i, applied - up_last_[i]);       // one: the step's fault)
+    }
+    for (Index j = 0; j < p; ++j) y_prev_[j] = b.y[t * p + j];
+    for (Index i = 0; i < q; ++i) u_prev_[i] = b.u[t * q + i];
+    ctl_.step(y, u);
+    learn(t, y);
+    for (Index i = 0; i < q; ++i) {
+      v_[i] = u[i] - u_prev_[i];
+      u_last_[i] = u[i];
+      up_last_[i] = u_prev_[i];
+    }
+    rls_.input(v_.data());
+  }
+  Scalar step(Scalar y) {
+    static_assert(siso, "step(y) is SISO: step(y, u) reads ny outputs and writes nu inputs");
+    if (status_ == Status::ok && (!adapt_ || ctl_.time() >= ctl_.batch().T)) return ctl_.step(y);  // the Controller's
+    Scalar u;
+    step(&y, &u);
     return u;
   }
 
   // E_p of the batch, as Controller::end_batch; then the estimate: kept or undone, and used for the
   // next batch's gains unless they cannot be formed.
-  Scalar end_batch(Scalar y) {
+  Scalar end_batch(const Scalar* y) {
     if (status_ != Status::ok) return std::numeric_limits<Scalar>::quiet_NaN();
     if (!adapt_ || ctl_.time() != ctl_.batch().T) return ctl_.end_batch(y);
-    const Index T = ctl_.batch().T;
-    const Scalar y_prev = ctl_.batch().y[T];
+    const Index T = ctl_.batch().T, p = ctl_.outputs();
+    for (Index j = 0; j < p; ++j) y_prev_[j] = ctl_.batch().y[T * p + j];
     const Scalar ep = ctl_.end_batch(y);
-    learn(ctl_.batch().y[T] == y, y - y_prev);
+    learn(T, y);
     // A lost measurement (a fault) keeps y(t,k-1): this batch's and the next one's increments at t
     // are then not those of eq. (11) (dy spans two batches, v one). Neither is learnt from.
     const bool faulty = ctl_.faults() > 0 || tainted_;
@@ -206,6 +291,10 @@ class Adaptive {
       ++rejected_;
     return ep;
   }
+  Scalar end_batch(Scalar y) {
+    static_assert(siso, "end_batch(y) is SISO: end_batch(y) with ny values");
+    return end_batch(&y);
+  }
 
   // Controller::abort_batch; the estimator forgets the aborted samples too. Between batches there
   // is nothing to undo, for either.
@@ -219,34 +308,55 @@ class Adaptive {
 
   Index faults() const { return ctl_.faults(); }
   Index relaxed() const { return ctl_.relaxed(); }
-  Status applied(Scalar u) { return status_ == Status::ok ? ctl_.applied(u) : Status::not_ready; }
+  Status applied(const Scalar* u) { return status_ == Status::ok ? ctl_.applied(u) : Status::not_ready; }
+  Status applied(Scalar u) {
+    static_assert(siso, "applied(u) is SISO: applied(u) with nu values");
+    return applied(&u);
+  }
   Status batch_status() const { return ctl_.batch_status(); }  // Controller::batch_status
   Scalar level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
+  Index outputs() const { return ctl_.outputs(); }
+  Index inputs() const { return ctl_.inputs(); }
   const Batch<Scalar>& batch() const { return ctl_.batch(); }  // once setup() returned ok
-  const Model& model() const { return model_; }                // the model of the current (next) batch
-  const Rls<Scalar, n, m>& estimator() const { return rls_; }
+  const Ctl& controller() const { return ctl_; }
+  const Model& model() const { return model_; }  // the model of the current (next) batch
+  const Estimator& estimator() const { return rls_; }
   Index unexcited() const { return unexcited_; }  // batches not learnt from: no excitation
   Index faulty() const { return faulty_; }        // batches not learnt from: a lost measurement in it or the one before
   Index rejected() const { return rejected_; }    // estimates whose gains could not be formed
 
  private:
-  void learn(bool measured, Scalar dy) {
+  // After the step (or end_batch) at t: dy(t) as the controller recorded it, y(t,k) - y(t,k-1), 0
+  // where it lost the measurement (it keeps exactly y unless it lost it); one equation per output
+  // if every output was measured, else none (conventions §8).
+  void learn(Index t, const Scalar* y) {
+    const Index p = ctl_.outputs();
+    const Scalar* kept = ctl_.batch().y.data() + t * p;
+    bool measured = true;
+    for (Index j = 0; j < p; ++j) {
+      const bool own = kept[j] == y[j];
+      measured = measured && own;
+      dy_[j] = own ? y[j] - y_prev_[j] : Scalar(0);
+    }
     if (measured)
-      rls_.sample(dy);
+      rls_.sample(dy_.data());
     else
-      rls_.skip();
+      rls_.skip(dy_.data());
   }
 
   Ctl ctl_;
-  Rls<Scalar, n, m> rls_;
+  Estimator rls_;
   RlsSettings<Scalar> settings_{};
   Model model_{};
   TuningT tuning_{};
   Status status_ = Status::not_ready;
   typename Ctl::GainsT scratch_;          // the next gains, computed here before they replace the controller's
   bool adapt_ = false, tainted_ = false;  // tainted_: the last batch had a fault
-  Scalar u_last_ = 0, up_last_ = 0;       // the last step's u(t,k) and u(t,k-1), as Controller keeps them
+  // One sample's y(t,k-1) and dy(t), u(t,k-1) and v(t); the last step's u(t,k) and u(t,k-1), as
+  // Controller keeps them (an applied input differs). Sized at setup (fixed sizes: in place).
+  typename Sz::VecY y_prev_{}, dy_{};
+  typename Sz::VecU u_prev_{}, v_{}, u_last_{}, up_last_{};
   Index unexcited_ = 0, rejected_ = 0, faulty_ = 0;
 };
 
