@@ -95,7 +95,7 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
       typename Plant::Sz::VecU u(q);
       for (Index t = 0; t <= T; ++t) {
         plant.output(wk ? wk + t * p : nullptr, y.data());
-        if (yp) VectorMap<Scalar>(yp + t * p, p) = y;
+        for (Index j = 0; yp && j < p; ++j) yp[t * p + j] = y[j];  // (a loop: GCC 12 warns of Eigen's packet path here)
         measured = y;
         if (nk) measured += Eigen::Map<const Vector<Scalar>>(nk + t * p, p);
         if (t == T) {
