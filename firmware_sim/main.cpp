@@ -27,7 +27,8 @@ const char* const usage_text =
     "  --N N [4]  --M M [3]  --Q Q [5]  --S S [1] (multiples of the identity)  --gamma G [1]\n"
     "  --lambda0 L [-0.8]  --reference updating|fixed [updating]  --disturbance none|eq27 [none]\n"
     "  --plant-a A1,..,An --plant-b B1,..,Bm (the simulated plant, if not the model)\n"
-    "  --adapt none|rls [none] --forgetting F [1] --initial-covariance C [1e4] (adaptive IPILC)\n"
+    "  --adapt none|rls [none] --forgetting F [1] --initial-covariance C [1e4] (adaptive IPILC; with\n"
+    "  --case wood-berry too, every row of its model learnt)\n"
     "options:\n"
     "  --iterations K [30]  --float  --csv FILE  --initial-reference smooth|linear|zero [smooth]\n"
     "  --seed S [1] (eq. 27's generator)  --divergence F [1000] (the divergence guard's factor, > 1; inf: off)\n"
@@ -38,6 +39,8 @@ const char* const usage_text =
     "  --u-min X --u-max X (u_min <= u <= u_max)  --du-max X (|u(t,k) - u(t-1,k)| <= du_max, u(-1,k) = 0)\n"
     "  --v-max X (|u(t,k) - u(t,k-1)| <= v_max): actuator limits, each optional, for every sample; the\n"
     "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all\n"
+    "  --plant-gain G11,G12,G21,G22 (--case wood-berry: the simulated column's channel gains K_ji times\n"
+    "  G_ji, the controller's model left nominal) [1,1,1,1]\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
     "line on stderr, one for each iteration with relaxed bounds, one for the first iteration the\n"
@@ -209,6 +212,8 @@ struct Options {
   const char* csv = nullptr;
   bool use_float = false, fixed = false, have_fault_samples = false, have_fault_iteration = false;
   bool have_lambda0 = false;
+  bool adapt_flags = false, have_plant_gain = false;  // --adapt --forgetting --initial-covariance; --plant-gain
+  double plant_gain[4] = {1.0, 1.0, 1.0, 1.0};        // row-major: (y1, u1), (y1, u2), (y2, u1), (y2, u2)
 };
 
 // One flag: its parser (false: the value is not what `expects` says), and whether it describes the
@@ -216,7 +221,8 @@ struct Options {
 struct Flag {
   const char* name;
   const char* expects;  // nullptr: the flag takes no value
-  enum Kind { option, case_flag, required } kind;
+  // adaptation: a case flag that --case wood-berry takes too (the multivariable adaptive model)
+  enum Kind { option, case_flag, required, adaptation } kind;
   bool (*parse)(const char* v, Options& o);
 };
 
@@ -258,15 +264,22 @@ const Flag flags[] = {
      [](const char* v, Options& o) { return parse_doubles(v, o.spec.plant_a); }},
     {"--plant-b", "numbers b1,..,bm", Flag::case_flag,
      [](const char* v, Options& o) { return parse_doubles(v, o.spec.plant_b); }},
-    {"--adapt", "none or rls", Flag::case_flag,
+    {"--adapt", "none or rls", Flag::adaptation,
      [](const char* v, Options& o) {
        o.spec.adapt = !std::strcmp(v, "rls");
        return o.spec.adapt || !std::strcmp(v, "none");
      }},
-    {"--forgetting", "a number", Flag::case_flag,
+    {"--forgetting", "a number", Flag::adaptation,
      [](const char* v, Options& o) { return parse_double(v, o.spec.forgetting); }},
-    {"--initial-covariance", "a number", Flag::case_flag,
+    {"--initial-covariance", "a number", Flag::adaptation,
      [](const char* v, Options& o) { return parse_double(v, o.spec.initial_covariance); }},
+    {"--plant-gain", "four numbers G11,G12,G21,G22", Flag::option,
+     [](const char* v, Options& o) {
+       std::vector<double> g;
+       if (!parse_doubles(v, g) || g.size() != 4) return false;
+       for (int i = 0; i < 4; ++i) o.plant_gain[i] = g[size_t(i)];
+       return o.have_plant_gain = true;
+     }},
     {"--divergence", "a number", Flag::option,
      [](const char* v, Options& o) { return parse_double(v, o.spec.settings.divergence); }},
     {"--window", "an integer in 0..1000000", Flag::option,
@@ -359,7 +372,13 @@ int execute_wood_berry(const Options& o) {
   settings.window = o.spec.settings.window;
   settings.tolerance = Scalar(o.spec.settings.tolerance);
   settings.growth = Scalar(o.spec.settings.growth);
-  fwsim::WoodBerryRun<Scalar> sim(o.spec.iterations, settings);
+  fwsim::WoodBerrySpec spec;
+  spec.iterations = o.spec.iterations;
+  for (int i = 0; i < 4; ++i) spec.plant_gain[i / 2][i % 2] = o.plant_gain[i];
+  spec.adapt = o.spec.adapt;
+  spec.forgetting = o.spec.forgetting;
+  spec.initial_covariance = o.spec.initial_covariance;
+  fwsim::WoodBerryRun<Scalar> sim(spec, settings);
   if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));
   std::FILE* f = nullptr;
   if (o.csv) {
@@ -368,6 +387,18 @@ int execute_wood_berry(const Options& o) {
   }
   const ipilc::Status status = sim.run();
   if (status != ipilc::Status::ok) return bad(ipilc::message(status));
+  if (spec.adapt) {  // the model the next batch would use (A_1, then B_1..B_8, row by row), and the counts
+    const auto& ctl = sim.controller();
+    const auto& model = ctl.model();
+    std::fprintf(stderr, "firmware_sim: adapted model a =");
+    for (Index r = 0; r < model.a.rows(); ++r)
+      for (Index c = 0; c < model.a.cols(); ++c) std::fprintf(stderr, " %.17g", double(model.a(r, c)));
+    std::fprintf(stderr, ", b =");
+    for (Index r = 0; r < model.b.rows(); ++r)
+      for (Index c = 0; c < model.b.cols(); ++c) std::fprintf(stderr, " %.17g", double(model.b(r, c)));
+    std::fprintf(stderr, " (stacked blocks, row by row); %d batch(es) without excitation, %d estimate(s) rejected\n",
+                 int(ctl.unexcited()), int(ctl.rejected()));
+  }
   bool grew = false, stalled = false;
   for (Index k = 0; k < sim.iterations(); ++k) {
     std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
@@ -433,7 +464,8 @@ int main(int argc, char** argv) {
       v = argv[++i];
     }
     if (!flag.parse(v, o)) return bad_value(flag.name, flag.expects, v);
-    case_flags = case_flags || flag.kind != Flag::option;
+    case_flags = case_flags || flag.kind == Flag::case_flag || flag.kind == Flag::required;
+    o.adapt_flags = o.adapt_flags || flag.kind == Flag::adaptation;
     if (flag.kind == Flag::required) ++required;
   }
 
@@ -446,8 +478,10 @@ int main(int argc, char** argv) {
   if (o.fixed) spec.settings.reference = ipilc::ReferenceMode::fixed;
   if (spec.abort_iteration > spec.iterations) return bad("--abort-at: the iteration must lie in 1..iterations");
 
+  if (o.have_plant_gain && !(o.name && !std::strcmp(o.name, "wood-berry")))
+    return bad("--plant-gain is for --case wood-berry (SISO: --plant-a, --plant-b)");
   if (o.name) {
-    if (case_flags)
+    if (case_flags || (o.adapt_flags && std::strcmp(o.name, "wood-berry") != 0))
       return bad(
           "--case takes no case flags (--a --b --points --T --N --M --Q --S --gamma "
           "--lambda0 --reference --disturbance --plant-a --plant-b --adapt --forgetting "
@@ -456,8 +490,9 @@ int main(int argc, char** argv) {
     if (c == "wood-berry") {  // the multivariable case: its own run (firmware_sim/mimo.hpp)
       if (spec.bounded() || spec.abort_iteration || o.have_fault_iteration || o.fixed)
         return bad(
-            "--case wood-berry takes --iterations, --float, --csv and the supervisor's flags only (bounds, "
-            "faults, abort and the fixed reference are SISO only so far)");
+            "--case wood-berry takes --iterations, --float, --csv, --plant-gain, --adapt, --forgetting, "
+            "--initial-covariance and the supervisor's flags only (bounds, faults, abort and the fixed reference "
+            "are SISO only so far)");
       if (double(spec.iterations) * double(ipilc::WoodBerry::T + 1) > max_stored_samples)
         return bad("--case wood-berry keeps every batch: --iterations x 61 must not exceed 2e8 samples");
       return o.use_float ? execute_wood_berry<float>(o) : execute_wood_berry<double>(o);
