@@ -18,3 +18,10 @@ target_link_libraries(test_retained PRIVATE ipilc)
 target_include_directories(test_retained PRIVATE ${PROJECT_SOURCE_DIR}/firmware_sim)
 target_compile_options(test_retained PRIVATE -UNDEBUG)
 add_test(NAME test_retained COMMAND test_retained)
+# test_adaptive_mimo: the multivariable adaptive model (adaptive.hpp), against batch least squares,
+# the SISO Adaptive and the Controller; firmware_sim's Wood-Berry run (firmware_sim/mimo.hpp).
+add_executable(test_adaptive_mimo test_adaptive_mimo.cpp)
+target_link_libraries(test_adaptive_mimo PRIVATE ipilc)
+target_include_directories(test_adaptive_mimo PRIVATE ${PROJECT_SOURCE_DIR}/firmware_sim)
+target_compile_options(test_adaptive_mimo PRIVATE -UNDEBUG)
+add_test(NAME test_adaptive_mimo COMMAND test_adaptive_mimo)
