@@ -622,3 +622,66 @@ def test_a_lambda0_the_fixed_reference_would_ignore_is_refused(fwsim):
     assert p.stderr.startswith("firmware_sim: --lambda0 has no effect with --reference fixed")
     default = [*FLAG_ARGS[:-1], "-0.8", "--reference", "fixed", "--iterations", "2"]
     assert subprocess.run([fwsim, *default], capture_output=True, text=True, timeout=60).returncode == 0
+
+
+# --case wood-berry with every channel's gain 20 % off: the model's gains 1.2 times the plant's on the
+# diagonal and 0.8 times off it (the plant's K_jj / 1.2, K_ji / 0.8), docs/mimo.md#the-adaptive-model.
+WB_SKEW = ["--plant-gain", "0.8333333333333334,1.25,1.25,0.8333333333333334"]
+
+
+def wood_berry_errors(fwsim: str, *args: str) -> tuple[np.ndarray, str]:
+    p = subprocess.run([fwsim, "--case", "wood-berry", *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert [int(line.split()[0]) for line in lines] == list(range(1, len(lines) + 1))
+    return np.array([float(line.split()[1]) for line in lines]), p.stderr
+
+
+def test_wood_berry_adapts_with_a_gain_error(fwsim, tmp_path):
+    """--adapt rls: the adapted model's E_p is below the fixed model's from batch 2 on, and less than
+    half of it at batch 40; without --adapt, --plant-gain 1,1,1,1 is the plain named case byte for byte."""
+    fixed, _ = wood_berry_errors(fwsim, "--iterations", "40", *WB_SKEW)
+    adapted, err = wood_berry_errors(fwsim, "--iterations", "40", *WB_SKEW, "--adapt", "rls")
+    assert fixed[0] == adapted[0] and fixed[0] > 1.0  # batch 1 on the nominal model; the skew hurts it
+    assert np.all(adapted[1:] < fixed[1:])
+    assert adapted[-1] < 0.5 * fixed[-1] and adapted[-1] < 1e-8 * adapted[0]
+    assert "firmware_sim: adapted model a = " in err and "0 batch(es) without excitation, 0 estimate(s) rejected" in err
+    model = err.split("a = ")[1].split(" (stacked")[0]
+    a, b = model.split(", b = ")
+    assert len(a.split()) == 4 and len(b.split()) == 32  # A_1 (2 x 2), B_1..B_8 (16 x 2), row by row
+    # The same with the forgetting and the initial covariance given, and a CSV of every batch.
+    csv = tmp_path / "wb.csv"
+    again, _ = wood_berry_errors(
+        fwsim, "--iterations", "40", *WB_SKEW, "--adapt", "rls", "--forgetting", "1", "--initial-covariance", "1e4",
+        "--csv", str(csv),
+    )  # fmt: skip
+    assert np.array_equal(again, adapted)
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert rows.shape == (40 * 61, 8)
+    forgetful, _ = wood_berry_errors(fwsim, "--iterations", "40", *WB_SKEW, "--adapt", "rls", "--forgetting", "0.9")
+    assert np.all(forgetful[1:] < fixed[1:])
+    # Adaptive without RLS settings is the Controller: the nominal gains are the named case itself.
+    plain = subprocess.run([fwsim, "--case", "wood-berry", "--iterations", "20"], capture_output=True, text=True)
+    same = subprocess.run(
+        [fwsim, "--case", "wood-berry", "--iterations", "20", "--plant-gain", "1,1,1,1", "--adapt", "none"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert plain.returncode == 0 and same.stdout == plain.stdout
+    # float: the same run converges too.
+    single, _ = wood_berry_errors(fwsim, "--iterations", "40", *WB_SKEW, "--adapt", "rls", "--float")
+    assert np.max(np.abs(single[:10] - adapted[:10])) <= 1e-4 * adapted[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--case", "stable", "--plant-gain", "1,1,1,1"], "--plant-gain is for --case wood-berry"),
+        (["--case", "wood-berry", "--plant-gain", "1,1,1"], "--plant-gain: expected four numbers"),
+        (["--case", "stable", "--adapt", "rls"], "--case takes no case flags"),
+        (["--case", "wood-berry", "--adapt", "rls", "--forgetting", "2"], "RLS"),
+    ],
+)
+def test_wood_berry_adaptation_flags_are_checked(fwsim, args, message):
+    p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert message in p.stderr.split("\n", 1)[0]
