@@ -42,6 +42,39 @@ IPILC_INSTANTIATE(double, Dynamic, Dynamic, Dynamic, Dynamic)
 IPILC_INSTANTIATE(float, 1, 1, 4, 3)
 #undef IPILC_INSTANTIATE
 
+// The multivariable adaptive model: the Wood-Berry column's sizes (the first-order model, n = 1,
+// m = 8, N = 15, M = 3, 2 x 2), a 3 x 2 at fixed orders, and dynamic channels. Member by member: a
+// whole-class instantiation would also instantiate the SISO forms (step(y) ...), which refuse
+// ny, nu > 1 by a static_assert.
+#define IPILC_INSTANTIATE_MIMO(S, n, m, N, M, ny, nu)                                                      \
+  template void Rls<S, n, m, ny, nu>::reset(const Carima<S, n, m, ny, nu>&, S);                            \
+  template void Rls<S, n, m, ny, nu>::begin();                                                             \
+  template void Rls<S, n, m, ny, nu>::sample(const S*);                                                    \
+  template void Rls<S, n, m, ny, nu>::skip(const S*);                                                      \
+  template void Rls<S, n, m, ny, nu>::input(const S*);                                                     \
+  template void Rls<S, n, m, ny, nu>::replace_input(Index, S);                                             \
+  template bool Rls<S, n, m, ny, nu>::end(const RlsSettings<S>&);                                          \
+  template void Rls<S, n, m, ny, nu>::abort();                                                             \
+  template Carima<S, n, m, ny, nu> Rls<S, n, m, ny, nu>::model() const;                                    \
+  template Status Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::setup(                                       \
+      const Carima<S, n, m, ny, nu>&, const Tuning<S, N, M, ny, nu>&, const Task<S>&, const Batch<S>&,     \
+      const Settings<S>&, const Constraints<S>*, const RlsSettings<S>*);                                   \
+  template void Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::begin_batch();                                 \
+  template void Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::step(const S*, S*);                            \
+  template S Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::end_batch(const S*);                              \
+  template Status Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::applied(const S*);                           \
+  template Status Adaptive<S, n, m, N, M, NoLimiter, ny, nu>::abort_batch();                               \
+  template Status run<Adaptive<S, n, m, N, M, NoLimiter, ny, nu>, CarimaPlant<S, n, m, ny, nu>, S>(        \
+      Adaptive<S, n, m, N, M, NoLimiter, ny, nu>&, CarimaPlant<S, n, m, ny, nu>&, Index, const Record<S>&, \
+      const RunOptions<S>&, NoObserver);
+
+IPILC_INSTANTIATE_MIMO(float, 1, 8, 15, 3, 2, 2)
+IPILC_INSTANTIATE_MIMO(double, 1, 8, 15, 3, 2, 2)
+IPILC_INSTANTIATE_MIMO(double, 2, 2, 4, 3, 3, 2)
+IPILC_INSTANTIATE_MIMO(float, Dynamic, Dynamic, Dynamic, Dynamic, Dynamic, Dynamic)
+IPILC_INSTANTIATE_MIMO(double, Dynamic, Dynamic, Dynamic, Dynamic, Dynamic, Dynamic)
+#undef IPILC_INSTANTIATE_MIMO
+
 template class SampleQp<float, 3>;
 template class SampleQp<double, 3>;
 template class SampleQp<float, Dynamic>;
