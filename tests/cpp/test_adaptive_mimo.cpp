@@ -193,7 +193,7 @@ struct WbResult {
 
 template <class Ctl>
 WbResult wood_berry(Ctl& ctl, const double (*gains)[2], const ipilc::RlsSettings<double>* rls, Index K,
-                    bool no_heap = false) {
+                    bool no_heap = false, const typename Ctl::Model* model = nullptr) {
   using WB = ipilc::WoodBerry;
   using Loop = ipilc::WoodBerryLoop<double>;
   constexpr int T = WB::T;
@@ -206,7 +206,7 @@ WbResult wood_berry(Ctl& ctl, const double (*gains)[2], const ipilc::RlsSettings
   if constexpr (std::is_same_v<Ctl, Loop::Ctl>)
     s = ctl.setup(Loop::model(), Loop::tuning(), task, batch, Loop::settings());
   else
-    s = ctl.setup(Loop::model(), Loop::tuning(), task, batch, Loop::settings(), nullptr, rls);
+    s = ctl.setup(model ? *model : Loop::model(), Loop::tuning(), task, batch, Loop::settings(), nullptr, rls);
   CHECK(s == ipilc::Status::ok);
   Loop::Plant plant(ipilc::wood_berry_model<double, WB::n, WB::m, 2, 2>(gains));
   WbResult out;
@@ -308,6 +308,15 @@ void wood_berry_gain_error() {
   CHECK(below);
   CHECK(a.errors[size_t(K - 1)] < 0.5 * f.errors[size_t(K - 1)]);
   CHECK(a.unexcited == 0 && a.rejected == 0 && a.faulty == 0);
+  // As well as the first-order model would do with the plant's own gains (1.56e-9 at batch 40).
+  static WbAdaptive told;
+  WbAdaptive::Model right = ipilc::WoodBerryLoop<double>::model();
+  for (Index l = 0; l < ipilc::WoodBerry::m1; ++l)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 2; ++i) right.b(l * 2 + j, i) *= skew[j][i];
+  const WbResult o = wood_berry(told, skew, nullptr, K, false, &right);
+  std::printf("  the model with the plant's gains: E_p(%d) %.3g\n", int(K), o.errors[size_t(K - 1)]);
+  CHECK(a.errors[size_t(K - 1)] < 1.1 * o.errors[size_t(K - 1)]);
   // firmware_sim's run of the same case: the same E_p and model, bit for bit.
   fwsim::WoodBerrySpec spec;
   spec.iterations = K;
@@ -336,14 +345,15 @@ void wood_berry_gain_error_exact_orders() {
   const auto tuning = ipilc::WoodBerryLoop<double>::tuning();
   const typename A::TuningT tun{tuning.Q, tuning.S};
   const ipilc::RlsSettings<double> rls{};
-  static A ctl[2];
-  std::vector<double> e[2];
-  for (int c = 0; c < 2; ++c) {
+  static A ctl[3];  // fixed, adapted, and the model with the plant's own gains (the nominal column)
+  std::vector<double> e[3];
+  for (int c = 0; c < 3; ++c) {
     std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1));
     ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
     ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
-    CHECK(ctl[c].setup(model, tun, task, batch, ipilc::WoodBerryLoop<double>::settings(), nullptr,
-                       c ? &rls : nullptr) == ipilc::Status::ok);
+    const auto right = ipilc::wood_berry_model<double, WB::n, WB::m, 2, 2>();
+    CHECK(ctl[c].setup(c == 2 ? right : model, tun, task, batch, ipilc::WoodBerryLoop<double>::settings(), nullptr,
+                       c == 1 ? &rls : nullptr) == ipilc::Status::ok);
     ipilc::CarimaPlant<double, WB::n, WB::m, 2, 2> plant(ipilc::wood_berry_model<double, WB::n, WB::m, 2, 2>());
     e[c].resize(size_t(K));
     std::vector<Index> faults{std::vector<Index>(size_t(K))};
@@ -358,6 +368,9 @@ void wood_berry_gain_error_exact_orders() {
   for (Index k = 1; k < K; ++k) below = below && e[1][size_t(k)] < e[0][size_t(k)];
   CHECK(below && e[1][0] == e[0][0]);
   CHECK(e[1][size_t(K - 1)] < 0.1 * e[0][size_t(K - 1)]);
+  // but far from the model that is right to begin with (2.1e-14 at batch 40)
+  std::printf("  the model with the plant's gains: E_p(%d) %.3g\n", int(K), e[2][size_t(K - 1)]);
+  CHECK(e[2][size_t(K - 1)] < 1e-2 * e[1][size_t(K - 1)]);
   std::printf("  %d batch(es) without excitation, %d estimate(s) rejected\n", int(ctl[1].unexcited()),
               int(ctl[1].rejected()));
   CHECK(ctl[1].rejected() == 0 && ctl[1].faulty() == 0);
