@@ -36,7 +36,7 @@ struct RlsSettings {
 // sample (conventions §8) and Adaptive undoes that batch and the next (end_batch).
 // A batch is staged: end() keeps it (then P /= forgetting) or, when it carried no information
 // (sum of phi' P phi below min_information), undoes it. No heap after reset(); bounded work:
-// a sample costs about p^2 + (ny + 1) p multiply-adds, p = n ny + m nu.
+// a sample costs about 1.5 p^2 + (2 ny + 3) p multiply-adds (P phi, the triangle of P, theta), p = n ny + m nu.
 template <class Scalar, int n = Dynamic, int m = Dynamic, int ny = 1, int nu = 1>
 class Rls {
  public:
@@ -79,27 +79,35 @@ class Rls {
 
   // The measured increments dy(t) (ny values): one equation per output, one shared update of P.
   void sample(const Scalar* dy) {
+    if constexpr (siso) {
+      sample(dy[0]);
+    } else {
+      Pphi_.noalias() = P_ * phi_;
+      const Scalar q = phi_.dot(Pphi_);
+      information_ += q;
+      gain_ = Pphi_ / (Scalar(1) + q);
+      for (Index j = 0; j < outs(); ++j) {
+        const Scalar e = dy[j] - phi_.dot(theta_.col(j));  // the prediction error of output j
+        theta_.col(j) += gain_ * e;
+      }
+      for (Index j = 0; j < P_.cols(); ++j)  // as sample(dy)
+        for (Index i = 0; i <= j; ++i) P_(j, i) = P_(i, j) -= gain_[i] * Pphi_[j];
+      push_dy(dy);
+    }
+  }
+  void sample(Scalar dy) {
+    static_assert(siso, "sample(dy) is SISO: sample(dy) with ny values");
     Pphi_.noalias() = P_ * phi_;
     const Scalar q = phi_.dot(Pphi_);
     information_ += q;
     gain_ = Pphi_ / (Scalar(1) + q);
-    if constexpr (siso) {
-      theta_ += gain_ * (dy[0] - phi_.dot(theta_));
-    } else {
-      for (Index j = 0; j < ny_; ++j) {
-        const Scalar e = dy[j] - phi_.dot(theta_.col(j));  // the prediction error of output j
-        theta_.col(j) += gain_ * e;
-      }
-    }
+    theta_ += gain_ * (dy - phi_.dot(theta_));
     // P -= K phi' P = gain Pphi': symmetric, so one triangle is computed and mirrored (exactly
     // symmetric whatever the rounding).
     for (Index j = 0; j < P_.cols(); ++j)
       for (Index i = 0; i <= j; ++i) P_(j, i) = P_(i, j) -= gain_[i] * Pphi_[j];
-    push_dy(dy);
-  }
-  void sample(Scalar dy) {
-    static_assert(siso, "sample(dy) is SISO: sample(dy) with ny values");
-    sample(&dy);
+    auto past_dy = phi_.head(na_);
+    push_front(past_dy, -dy);
   }
 
   // The applied v_i(t-1) in place of the one input() was given (an applied input reported after the step).
@@ -111,18 +119,22 @@ class Rls {
   void skip(const Scalar* dy) { push_dy(dy); }
   void skip() {
     static_assert(siso, "skip() is SISO: skip(dy) with ny values");
-    const Scalar zero = 0;
-    push_dy(&zero);
+    auto past_dy = phi_.head(na_);
+    push_front(past_dy, Scalar(0));
   }
 
   // The applied increments v(t) = u(t,k) - u(t,k-1) (nu values).
   void input(const Scalar* v) {
     auto past_v = phi_.tail(phi_.size() - na_);  // v(t-1), .., v(t-m)
-    push_front(past_v, v, nu_);
+    if constexpr (siso)
+      push_front(past_v, v[0]);
+    else
+      push_front(past_v, v, ins());
   }
   void input(Scalar v) {
     static_assert(siso, "input(v) is SISO: input(v) with nu values");
-    input(&v);
+    auto past_v = phi_.tail(phi_.size() - na_);
+    push_front(past_v, v);
   }
 
   // End of a batch: true if it was kept (learnt from), false if undone for want of information.
@@ -146,6 +158,7 @@ class Rls {
 
   // The estimate as a model: A_i and B_l rebuilt from the rows theta_j.
   Model model() const {
+    if constexpr (siso) return Model{theta_.head(na_), theta_.tail(theta_.size() - na_)};
     Model out;
     const Index nn = na_ / ny_, mm = (theta_.rows() - na_) / nu_;
     out.a.resize(nn * ny_, ny_);
@@ -164,9 +177,16 @@ class Rls {
  private:
   void push_dy(const Scalar* dy) {  // -dy(t-1), .., -dy(t-n), ny values each
     auto past_dy = phi_.head(na_);
-    shift(past_dy, ny_);
-    for (Index j = 0; j < ny_ && j < na_; ++j) past_dy[j] = -dy[j];
+    if constexpr (siso) {
+      push_front(past_dy, -dy[0]);
+    } else {
+      shift(past_dy, outs());
+      for (Index j = 0; j < outs() && j < na_; ++j) past_dy[j] = -dy[j];
+    }
   }
+  // The outputs and inputs, known at compile time unless Dynamic.
+  Index outs() const { return ny != Dynamic ? Index(ny) : ny_; }
+  Index ins() const { return nu != Dynamic ? Index(nu) : nu_; }
 
   Index na_ = 0, ny_ = ny == Dynamic ? 1 : ny, nu_ = nu == Dynamic ? 1 : nu;  // na_: n ny
   Theta theta_, saved_theta_;
@@ -230,7 +250,11 @@ class Adaptive {
   // y: the ny outputs y(t,k); writes the nu inputs u(t,k) (Controller::step), and learns from the
   // sample: eq. (11)'s increments dy(t) and v(t).
   void step(const Scalar* y, Scalar* u) {
-    const Index p = ctl_.outputs(), q = ctl_.inputs();
+    if constexpr (siso) {
+      u[0] = step(y[0]);
+      return;
+    }
+    const Index p = outs(), q = ins();
     if (status_ != Status::ok) {  // a failed setup: not even the previous one acts
       for (Index i = 0; i < q; ++i) u[i] = Scalar(0);
       return;
@@ -256,9 +280,18 @@ class Adaptive {
   }
   Scalar step(Scalar y) {
     static_assert(siso, "step(y) is SISO: step(y, u) reads ny outputs and writes nu inputs");
-    if (status_ == Status::ok && (!adapt_ || ctl_.time() >= ctl_.batch().T)) return ctl_.step(y);  // the Controller's
-    Scalar u;
-    step(&y, &u);
+    // The same as step(y, u) at ny = nu = 1, its values in registers.
+    if (status_ != Status::ok) return Scalar(0);
+    if (!adapt_ || ctl_.time() >= ctl_.batch().T) return ctl_.step(y);
+    const Index t = ctl_.time();
+    const Batch<Scalar>& b = ctl_.batch();
+    if (t > 0 && b.u[t - 1] != u_last_[0] && std::isfinite(b.u[t - 1])) rls_.replace_input(b.u[t - 1] - up_last_[0]);
+    const Scalar y_prev = b.y[t], u_prev = b.u[t];
+    const Scalar u = ctl_.step(y);
+    learn(b.y[t] == y, y - y_prev);
+    rls_.input(u - u_prev);
+    u_last_[0] = u;
+    up_last_[0] = u_prev;
     return u;
   }
 
@@ -267,10 +300,17 @@ class Adaptive {
   Scalar end_batch(const Scalar* y) {
     if (status_ != Status::ok) return std::numeric_limits<Scalar>::quiet_NaN();
     if (!adapt_ || ctl_.time() != ctl_.batch().T) return ctl_.end_batch(y);
-    const Index T = ctl_.batch().T, p = ctl_.outputs();
-    for (Index j = 0; j < p; ++j) y_prev_[j] = ctl_.batch().y[T * p + j];
-    const Scalar ep = ctl_.end_batch(y);
-    learn(T, y);
+    const Index T = ctl_.batch().T, p = outs();
+    Scalar ep;
+    if constexpr (siso) {  // (as step(y))
+      const Scalar y_prev = ctl_.batch().y[T];
+      ep = ctl_.end_batch(y);
+      learn(ctl_.batch().y[T] == y[0], y[0] - y_prev);
+    } else {
+      for (Index j = 0; j < p; ++j) y_prev_[j] = ctl_.batch().y[T * p + j];
+      ep = ctl_.end_batch(y);
+      learn(T, y);
+    }
     // A lost measurement (a fault) keeps y(t,k-1): this batch's and the next one's increments at t
     // are then not those of eq. (11) (dy spans two batches, v one). Neither is learnt from.
     const bool faulty = ctl_.faults() > 0 || tainted_;
@@ -331,7 +371,7 @@ class Adaptive {
   // where it lost the measurement (it keeps exactly y unless it lost it); one equation per output
   // if every output was measured, else none (conventions §8).
   void learn(Index t, const Scalar* y) {
-    const Index p = ctl_.outputs();
+    const Index p = outs();
     const Scalar* kept = ctl_.batch().y.data() + t * p;
     bool measured = true;
     for (Index j = 0; j < p; ++j) {
@@ -344,6 +384,18 @@ class Adaptive {
     else
       rls_.skip(dy_.data());
   }
+
+  // SISO: the measured dy(t) is one equation; a lost one, none (dy = 0 in the history).
+  void learn(bool measured, Scalar dy) {
+    if (measured)
+      rls_.sample(dy);
+    else
+      rls_.skip();
+  }
+
+  // The outputs and inputs, known at compile time unless Dynamic.
+  Index outs() const { return ny != Dynamic ? Index(ny) : ctl_.outputs(); }
+  Index ins() const { return nu != Dynamic ? Index(nu) : ctl_.inputs(); }
 
   Ctl ctl_;
   Estimator rls_;
