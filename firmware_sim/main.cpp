@@ -38,7 +38,9 @@ const char* const usage_text =
     "  --abort-at K:T (batch K stops after T steps, is undone by abort_batch() and runs again)\n"
     "  --u-min X --u-max X (u_min <= u <= u_max)  --du-max X (|u(t,k) - u(t-1,k)| <= du_max, u(-1,k) = 0)\n"
     "  --v-max X (|u(t,k) - u(t,k-1)| <= v_max): actuator limits, each optional, for every sample; the\n"
-    "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all\n"
+    "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all;\n"
+    "  --case wood-berry: one value for both inputs or one per input (X1,X2), or --box (each input within\n"
+    "  5 % of its steady value: the research code's bounds)\n"
     "  --plant-gain G11,G12,G21,G22 (--case wood-berry: the simulated column's channel gains K_ji times\n"
     "  G_ji, the controller's model left nominal) [1,1,1,1]\n"
     "  -h, --help\n"
@@ -214,7 +216,23 @@ struct Options {
   bool have_lambda0 = false;
   bool adapt_flags = false, have_plant_gain = false;  // --adapt --forgetting --initial-covariance; --plant-gain
   double plant_gain[4] = {1.0, 1.0, 1.0, 1.0};        // row-major: (y1, u1), (y1, u2), (y2, u1), (y2, u2)
+  // The bounds per input of --case wood-berry (kind u_min, u_max, du_max, v_max, then input): a
+  // bound flag with one value gives both inputs that value (and the SISO spec its own), with two
+  // (X1,X2) one per input; --box: the research code's box (ipilc::wood_berry_box) as u_min, u_max.
+  bool mimo_given[4] = {false, false, false, false}, per_input = false, box = false;
+  double mimo_bound[4][2] = {};
 };
+
+// A bound flag's value: one number (every input), or one per input of --case wood-berry (X1,X2).
+bool parse_bound(const char* v, Options& o, int kind, std::optional<double>& siso) {
+  std::vector<double> x;
+  if (!parse_doubles(v, x) || x.size() < 1 || x.size() > 2) return false;
+  if (x.size() == 1) siso = x[0];
+  o.per_input = o.per_input || x.size() == 2;
+  o.mimo_given[kind] = true;
+  for (int i = 0; i < 2; ++i) o.mimo_bound[kind][i] = x[x.size() == 1 ? 0 : size_t(i)];
+  return true;
+}
 
 // One flag: its parser (false: the value is not what `expects` says), and whether it describes the
 // case (refused beside --case; --a --b --points --T are required without it).
@@ -333,14 +351,15 @@ const Flag flags[] = {
      }},
     // The actuator limits: numbers (nan and inf included); what they may be is the core's rule
     // (Constraints::check), reported with its message.
-    {"--u-min", "a number", Flag::option,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.u_min.emplace()); }},
-    {"--u-max", "a number", Flag::option,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.u_max.emplace()); }},
-    {"--du-max", "a number", Flag::option,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.du_max.emplace()); }},
-    {"--v-max", "a number", Flag::option,
-     [](const char* v, Options& o) { return parse_double(v, o.spec.v_max.emplace()); }},
+    {"--u-min", "a number (--case wood-berry: or one per input, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 0, o.spec.u_min); }},
+    {"--u-max", "a number (--case wood-berry: or one per input, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 1, o.spec.u_max); }},
+    {"--du-max", "a number (--case wood-berry: or one per input, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 2, o.spec.du_max); }},
+    {"--v-max", "a number (--case wood-berry: or one per input, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 3, o.spec.v_max); }},
+    {"--box", nullptr, Flag::option, [](const char*, Options& o) { return o.box = true; }},
     {"--fault-value", "nan, inf or -inf", Flag::option,
      [](const char* v, Options& o) {
        double& x = o.spec.fault_value;
@@ -378,6 +397,14 @@ int execute_wood_berry(const Options& o) {
   spec.adapt = o.spec.adapt;
   spec.forgetting = o.spec.forgetting;
   spec.initial_covariance = o.spec.initial_covariance;
+  for (int k = 0; k < 4; ++k) {
+    spec.given[k] = o.mimo_given[k];
+    for (int i = 0; i < 2; ++i) spec.bound[k][i] = o.mimo_bound[k][i];
+  }
+  if (o.box) {  // the research code's box: u_min and u_max of both inputs
+    ipilc::wood_berry_box(spec.bound[0], spec.bound[1]);
+    spec.given[0] = spec.given[1] = true;
+  }
   fwsim::WoodBerryRun<Scalar> sim(spec, settings);
   if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));
   std::FILE* f = nullptr;
@@ -405,6 +432,11 @@ int execute_wood_berry(const Options& o) {
     if (sim.faults()[size_t(k)] > 0)
       std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
                    int(k + 1), int(sim.faults()[size_t(k)]));
+    if (sim.relaxed()[size_t(k)] > 0)  // as the SISO run says it
+      std::fprintf(stderr,
+                   "firmware_sim: iteration %d: %d sample(s) with relaxed bounds: no input met them all "
+                   "(v_max relaxed first, then du_max)\n",
+                   int(k + 1), int(sim.relaxed()[size_t(k)]));
     const ipilc::Status v = sim.verdicts()[size_t(k)];
     bool& seen = v == ipilc::Status::stalled ? stalled : grew;
     if (v != ipilc::Status::ok && !seen) {
@@ -480,6 +512,8 @@ int main(int argc, char** argv) {
 
   if (o.have_plant_gain && !(o.name && !std::strcmp(o.name, "wood-berry")))
     return bad("--plant-gain is for --case wood-berry (SISO: --plant-a, --plant-b)");
+  if ((o.per_input || o.box) && !(o.name && !std::strcmp(o.name, "wood-berry")))
+    return bad("a bound of one value per input (X1,X2) and --box are for --case wood-berry (one input: one value)");
   if (o.name) {
     if (case_flags || (o.adapt_flags && std::strcmp(o.name, "wood-berry") != 0))
       return bad(
@@ -488,11 +522,13 @@ int main(int argc, char** argv) {
           "--initial-covariance)");
     const std::string c = o.name;
     if (c == "wood-berry") {  // the multivariable case: its own run (firmware_sim/mimo.hpp)
-      if (spec.bounded() || spec.abort_iteration || o.have_fault_iteration || o.fixed)
+      if (spec.abort_iteration || o.have_fault_iteration || o.fixed)
         return bad(
             "--case wood-berry takes --iterations, --float, --csv, --plant-gain, --adapt, --forgetting, "
-            "--initial-covariance and the supervisor's flags only (bounds, faults, abort and the fixed reference "
-            "are SISO only so far)");
+            "--initial-covariance, the bounds (--u-min --u-max --du-max --v-max, --box) and the supervisor's flags "
+            "only (faults, abort and the fixed reference are SISO only so far)");
+      if (o.box && (o.mimo_given[0] || o.mimo_given[1]))
+        return bad("--box is u_min and u_max of both inputs: not with --u-min or --u-max");
       if (double(spec.iterations) * double(ipilc::WoodBerry::T + 1) > max_stored_samples)
         return bad("--case wood-berry keeps every batch: --iterations x 61 must not exceed 2e8 samples");
       return o.use_float ? execute_wood_berry<float>(o) : execute_wood_berry<double>(o);

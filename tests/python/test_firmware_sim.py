@@ -602,11 +602,21 @@ def test_bad_bound_exits_2_with_the_core_message(fwsim, flags, bounds, where):
 
 
 @pytest.mark.parametrize("flag", ["--u-min", "--u-max", "--du-max", "--v-max"])
-@pytest.mark.parametrize("value", ["x", "", "0.5,1", "1e"])
+@pytest.mark.parametrize("value", ["x", "", "0.5,1,2", "1e", "0.5,"])
 def test_bound_that_is_not_a_number_exits_2(fwsim, flag, value):
     p = subprocess.run([fwsim, "--case", "stable", flag, value], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
-    assert p.stderr.split("\n", 1)[0] == f"firmware_sim: {flag}: expected a number, got '{value}'"
+    expects = "a number (--case wood-berry: or one per input, X1,X2)"
+    assert p.stderr.split("\n", 1)[0] == f"firmware_sim: {flag}: expected {expects}, got '{value}'"
+
+
+@pytest.mark.parametrize("args", [["--case", "stable", "--u-max", "0.5,1"], ["--case", "stable", "--box"]])
+def test_bounds_per_input_are_for_the_multivariable_case(fwsim, args):
+    p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.split("\n", 1)[0] == (
+        "firmware_sim: a bound of one value per input (X1,X2) and --box are for --case wood-berry (one input: one value)"
+    )
 
 
 def test_usage_names_the_bound_flags(fwsim):
@@ -685,3 +695,63 @@ def test_wood_berry_adaptation_flags_are_checked(fwsim, args, message):
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
     assert message in p.stderr.split("\n", 1)[0]
+
+
+# --case wood-berry with input bounds (conventions §10, docs/constraints.md#several-inputs).
+WB = ipilc.wood_berry()
+
+
+def wood_berry_box():
+    """The research code's box: each input within 5 % of its steady value for the set point (1, -1)."""
+    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
+    return uss - 0.05 * np.abs(uss), uss + 0.05 * np.abs(uss)
+
+
+def test_wood_berry_box_agrees_with_python(fwsim, tmp_path):
+    """--box: the core's fixed-size constrained Wood-Berry run is Python's (dynamic sizes) to 1e-12
+    in double and within float rounding with --float; its CSV's inputs never leave the box; the box
+    given as per-input flags (X1,X2) is the same run bit for bit."""
+    lo, hi = wood_berry_box()
+    csv = tmp_path / "box.csv"  # (the CSV's inputs are printed %.17g: exact)
+    errors, err = wood_berry_errors(fwsim, "--iterations", "30", "--box", "--csv", str(csv))
+    assert err == ""  # nothing relaxed (amplitude bounds alone), no fault
+    res = ipilc.IPILC(WB.model, **WB.tuning, constraints=ipilc.Constraints(u_min=lo, u_max=hi)).run(
+        WB.task, 30, plant=WB.plant, lambda0=WB.lambda0
+    )
+    assert_close(errors, res.errors, 1e-12)
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    u = rows[~np.isnan(rows[:, 4])][:, 4:6]
+    ulp = 4 * np.finfo(float).eps * hi  # (C++'s box is formed by Cramer's rule, this one by LAPACK)
+    assert np.all(u >= lo - ulp) and np.all(u <= hi + ulp) and np.any(np.abs(u - lo) <= ulp)
+    given = [f"{float(lo[0])!r},{float(lo[1])!r}", f"{float(hi[0])!r},{float(hi[1])!r}"]
+    explicit, _ = wood_berry_errors(fwsim, "--iterations", "30", "--u-min", given[0], "--u-max", given[1])
+    single, _ = wood_berry_errors(fwsim, "--iterations", "30", "--box", "--float")
+    assert np.max(np.abs(np.sqrt(single) - np.sqrt(errors))) <= 32 * np.finfo(np.float32).eps
+    # (the flags give the box in double; --box rounds wood_berry_box's own double values)
+    assert np.max(np.abs(explicit - errors)) <= 1e-12 * errors[0]
+
+
+def test_wood_berry_rate_bounds_per_input_are_reported(fwsim, tmp_path):
+    """A rate bound per input beside the box: from rest (u(-1,k) = 0) no input reaches the box at t = 0
+    within it, so that one sample of each batch is relaxed and reported; every other rate step holds."""
+    du = (0.02, 0.01)
+    csv = tmp_path / "rate.csv"
+    errors, err = wood_berry_errors(
+        fwsim, "--iterations", "5", "--box", "--du-max", f"{du[0]},{du[1]}", "--csv", str(csv)
+    )  # fmt: skip
+    assert relaxed_of(err, 5).tolist() == [1] * 5
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1).reshape(5, 61, 8)
+    steps = np.abs(np.diff(rows[:, :60, 4:6], axis=1))  # |u(t) - u(t-1)|, t = 1..59
+    assert np.all(steps <= np.array(du) * (1 + 1e-12))
+    res = ipilc.IPILC(
+        WB.model,
+        **WB.tuning,
+        constraints=ipilc.Constraints(u_min=wood_berry_box()[0], u_max=wood_berry_box()[1], du_max=du),
+    ).run(WB.task, 5, plant=WB.plant, lambda0=WB.lambda0)
+    assert_close(errors, res.errors, 1e-12)
+    assert res.relaxed.tolist() == [1] * 5
+
+
+def test_wood_berry_box_with_u_bounds_is_refused(fwsim):
+    p = subprocess.run([fwsim, "--case", "wood-berry", "--box", "--u-max", "1"], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.startswith("firmware_sim: --box is u_min and u_max of both inputs")
