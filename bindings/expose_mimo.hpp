@@ -11,6 +11,9 @@ constexpr int D = ipilc::Dynamic;
 using MimoModel = ipilc::Carima<double, D, D, D, D>;
 template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
 using MimoController = ipilc::Controller<Scalar, D, D, D, D, Limiter, D, D>;
+// With an estimator between batches (ipilc::Adaptive; without RlsSettings the Controller to the bit).
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
+using MimoAdaptive = ipilc::Adaptive<Scalar, D, D, D, D, Limiter, D, D>;
 
 // An array of the given shape, or ValueError naming it and the shape it needs (never broadcast).
 template <class Scalar>
@@ -20,15 +23,17 @@ Array<Scalar> shaped(const py::object& x, std::initializer_list<Index> shape, co
   return *a;
 }
 
-// _core.run_mimo in one precision: as _core.run without actuator or adaptation; the arrays
-// time-major, y (keep, T+1, ny), u (keep, T, nu), reference (keep, T+1, ny). constraints: the input
-// bounds, each 1, nu or T nu values (time-major), with ipilc::QpLimiter; none: the lean controller.
+// _core.run_mimo in one precision: as _core.run without an actuator; the arrays time-major, y
+// (keep, T+1, ny), u (keep, T, nu), reference (keep, T+1, ny). constraints: the input bounds, each
+// 1, nu or T nu values (time-major), with ipilc::QpLimiter; none: the lean controller. adapt: the
+// model estimated between batches (ipilc::Adaptive), each batch's model in models_a (K, n ny, ny)
+// and models_b (K, m ny, nu), stacked blocks as CarimaMimo's.
 template <class Scalar>
 py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_d, const TaskData<double>& task_d,
                   const ipilc::Settings<double>& settings_d, const py::object& initial_reference, Index iterations,
                   Index keep, const MimoModel& plant_d, const py::object& disturbance, const py::object& noise,
                   const py::object& u0_in, const py::object& y0_in, const py::object& lambda0s_in,
-                  const ConstraintsData<double>* constraints, bool stop) {
+                  const ConstraintsData<double>* constraints, const ipilc::RlsSettings<double>* adapt, bool stop) {
   using Model = ipilc::Carima<Scalar, D, D, D, D>;
   const Model model{model_d.a.cast<Scalar>(), model_d.b.cast<Scalar>()};
   const Model plant_model{plant_d.a.cast<Scalar>(), plant_d.b.cast<Scalar>()};
@@ -62,6 +67,11 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   settings.start = u0 ? ipilc::Start::memory : ipilc::Start::rest;
   const ConstraintsData<Scalar> bounds = constraints ? constraints->template as<Scalar>() : ConstraintsData<Scalar>{};
   const ipilc::Constraints<Scalar> limits = bounds.constraints();
+  std::optional<ipilc::RlsSettings<Scalar>> rls;
+  if (adapt) rls = as<Scalar>(*adapt);
+  const Index na = model.order_a() * p, nb = model.order_b() * p, K_models = rls ? iterations : 0;
+  Array<Scalar> models_a({K_models, na, p}), models_b({K_models, nb, q});
+  Index unexcited = 0, rejected = 0, faulty = 0;
 
   Array<Scalar> errors(iterations), y({keep, T + 1, p}), u({keep, T, q}), r({keep, T + 1, p});
   std::optional<Array<Scalar>> y_plant;
@@ -102,15 +112,27 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
   const auto go = [&](auto& ctl) {
     py::gil_scoped_release release;
     ipilc::CarimaPlant<Scalar, D, D, D, D> plant(plant_model);
-    status = ctl.setup(model, tuning, task.task(), batch, settings, limits.any() ? &limits : nullptr);
-    if (status == ipilc::Status::ok) status = ipilc::run(ctl, plant, iterations, rec, options);
+    status =
+        ctl.setup(model, tuning, task.task(), batch, settings, limits.any() ? &limits : nullptr, rls ? &*rls : nullptr);
+    Scalar *ma = models_a.mutable_data(), *mb = models_b.mutable_data();
+    if (status == ipilc::Status::ok)
+      status = ipilc::run(ctl, plant, iterations, rec, options, [&](Index k, const auto& c) {
+        if (!rls) return;  // the model batch k+1 uses, row-major as the arrays are
+        for (Index i = 0; i < na; ++i)
+          for (Index j = 0; j < p; ++j) ma[(k * na + i) * p + j] = c.model().a(i, j);
+        for (Index i = 0; i < nb; ++i)
+          for (Index j = 0; j < q; ++j) mb[(k * nb + i) * q + j] = c.model().b(i, j);
+      });
     level = ctl.level();
+    unexcited = ctl.unexcited();
+    rejected = ctl.rejected();
+    faulty = ctl.faulty();
   };
   if (limits.any()) {  // the QpLimiter's workspace only where bounds are given
-    MimoController<Scalar, ipilc::QpLimiter> ctl;
+    MimoAdaptive<Scalar, ipilc::QpLimiter> ctl;
     go(ctl);
   } else {
-    MimoController<Scalar> ctl;
+    MimoAdaptive<Scalar> ctl;
     go(ctl);
   }
   raise_if(status);
@@ -135,10 +157,17 @@ py::dict run_mimo(const MimoModel& model_d, const ipilc::Tuning<double>& tuning_
     out["memory_u"] = std::move(us);
   }
   out["next_reference"] = std::move(rs);
+  if (rls) {
+    out["models_a"] = batches(models_a);
+    out["models_b"] = batches(models_b);
+    out["unexcited"] = unexcited;
+    out["rejected"] = rejected;
+    out["faulty"] = faulty;
+  }
   return out;
 }
 
-// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (input bounds; no adaptation yet; Python's
+// _core.OnlineMimo: _core.Online for ny outputs and nu inputs (input bounds, adaptation; Python's
 // Online keeps its state from y, u and the reference): step(y) reads ny values and returns nu.
 // Owns the batch memory, its undo storage and the task that its controller views; not copyable,
 // so the views stay valid. u0, y0: iteration 0 as recorded (None: from rest), flat, time-major.
@@ -146,7 +175,8 @@ class OnlineMimo {
  public:
   OnlineMimo(const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
              const ipilc::Settings<double>& settings, const py::object& r0, const py::object& u0_in,
-             const py::object& y0_in, const py::object& lambda0s_in, const ConstraintsData<double>* constraints)
+             const py::object& y0_in, const py::object& lambda0s_in, const ConstraintsData<double>* constraints,
+             const ipilc::RlsSettings<double>* adapt)
       : task_(task), bounds_(constraints ? *constraints : ConstraintsData<double>{}), limits_(bounds_.constraints()) {
     check_length(task_.T);
     raise_if(model.check());
@@ -168,7 +198,7 @@ class OnlineMimo {
     {
       py::gil_scoped_release release;  // the gains of a long horizon take a while
       status = ctl_.setup(model, {tuning.Q, tuning.S, tuning.gamma}, task_.task(), batch, s,
-                          limits_.any() ? &limits_ : nullptr);
+                          limits_.any() ? &limits_ : nullptr, adapt);
     }
     raise_if(status);
   }
@@ -202,6 +232,11 @@ class OnlineMimo {
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
   Index relaxed() const { return ctl_.relaxed(); }
+  // With adapt: the model in use (stacked a, b as CarimaMimo's) and the estimator's counts.
+  py::tuple model() const { return py::make_tuple(MatrixX<double>(ctl_.model().a), MatrixX<double>(ctl_.model().b)); }
+  Index unexcited() const { return ctl_.unexcited(); }
+  Index rejected() const { return ctl_.rejected(); }
+  Index faulty() const { return ctl_.faulty(); }
   ipilc::Status verdict() const { return ctl_.batch_status(); }  // of the last ended batch
   double level() const { return ctl_.level(); }
   Index time() const { return ctl_.time(); }
@@ -221,7 +256,8 @@ class OnlineMimo {
   ConstraintsData<double> bounds_;  // the bounds' storage, viewed by limits_ and the controller
   ipilc::Constraints<double> limits_;
   ipilc::Vector<double> y_, u_, r_, undo_;
-  MimoController<double, ipilc::QpLimiter> ctl_;  // without bounds, the unconstrained step to the bit
+  // Without bounds the unconstrained step, without adapt the Controller, both to the bit.
+  MimoAdaptive<double, ipilc::QpLimiter> ctl_;
 };
 
 // The named case's model (gains and dead-time changes of a robustness plant) and its task.
@@ -303,27 +339,27 @@ inline void expose_mimo(py::module_& m) {
       [](const MimoModel& model, const ipilc::Tuning<double>& tuning, const TaskData<double>& task,
          const ipilc::Settings<double>& settings, const py::object& initial_reference, Index iterations, Index keep,
          const MimoModel& plant, const py::object& disturbance, const py::object& noise, const py::object& u0,
-         const py::object& y0, const py::object& lambda0s, const ConstraintsData<double>* constraints, bool stop,
-         bool float32) {
+         const py::object& y0, const py::object& lambda0s, const ConstraintsData<double>* constraints,
+         const ipilc::RlsSettings<double>* adapt, bool stop, bool float32) {
         return float32 ? run_mimo<float>(model, tuning, task, settings, initial_reference, iterations, keep, plant,
-                                         disturbance, noise, u0, y0, lambda0s, constraints, stop)
+                                         disturbance, noise, u0, y0, lambda0s, constraints, adapt, stop)
                        : run_mimo<double>(model, tuning, task, settings, initial_reference, iterations, keep, plant,
-                                          disturbance, noise, u0, y0, lambda0s, constraints, stop);
+                                          disturbance, noise, u0, y0, lambda0s, constraints, adapt, stop);
       },
       py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
       py::arg("initial_reference"), py::arg("iterations"), py::arg("keep"), py::arg("plant"),
       py::arg("disturbance") = py::none(), py::arg("noise") = py::none(), py::arg("u0") = py::none(),
       py::arg("y0") = py::none(), py::arg("lambda0s") = py::none(), py::arg("constraints") = py::none(),
-      py::arg("stop") = false, py::arg("float32") = false,
+      py::arg("adapt") = py::none(), py::arg("stop") = false, py::arg("float32") = false,
       "Run `iterations` batches of multivariable IPILC against a CARIMA plant; arrays flat and time-major in, "
       "(K, T+1, ny) and (K, T, nu) out.");
   py::class_<OnlineMimo>(m, "OnlineMimo")
       .def(py::init<const MimoModel&, const ipilc::Tuning<double>&, const TaskData<double>&,
                     const ipilc::Settings<double>&, const py::object&, const py::object&, const py::object&,
-                    const py::object&, const ConstraintsData<double>*>(),
+                    const py::object&, const ConstraintsData<double>*, const ipilc::RlsSettings<double>*>(),
            py::arg("model"), py::arg("tuning"), py::arg("task"), py::arg("settings"), py::kw_only(),
            py::arg("initial_reference"), py::arg("u0") = py::none(), py::arg("y0") = py::none(),
-           py::arg("lambda0s") = py::none(), py::arg("constraints") = py::none())
+           py::arg("lambda0s") = py::none(), py::arg("constraints") = py::none(), py::arg("adapt") = py::none())
       .def("begin_batch", &OnlineMimo::begin_batch)
       .def("step", &OnlineMimo::step, py::arg("y"))
       .def("end_batch", &OnlineMimo::end_batch, py::arg("y"))
@@ -333,6 +369,10 @@ inline void expose_mimo(py::module_& m) {
       .def_property_readonly("open", &OnlineMimo::open)
       .def_property_readonly("faults", &OnlineMimo::faults)
       .def_property_readonly("relaxed", &OnlineMimo::relaxed)
+      .def_property_readonly("model", &OnlineMimo::model)
+      .def_property_readonly("unexcited", &OnlineMimo::unexcited)
+      .def_property_readonly("rejected", &OnlineMimo::rejected)
+      .def_property_readonly("faulty", &OnlineMimo::faulty)
       .def_property_readonly("verdict", &OnlineMimo::verdict)
       .def_property_readonly("level", &OnlineMimo::level)
       .def_property_readonly("time", &OnlineMimo::time)

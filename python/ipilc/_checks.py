@@ -330,15 +330,6 @@ def check_initial_reference(initial_reference, task: PointToPoint, model: Carima
     return r
 
 
-def require_siso(model: Carima, what: str) -> None:
-    """ValueError for a multivariable model where only SISO is available so far (docs/mimo.md)."""
-    if not model.is_siso:
-        raise ValueError(
-            f"{what} is not available for a multivariable model yet (SISO only); a model with "
-            f"{model.ny} outputs and {model.nu} inputs runs with IPILC.run and IPILC.online (docs/mimo.md)"
-        )
-
-
 def samples_shape(model: Carima, task: PointToPoint) -> tuple:
     """The shape of one batch of outputs or references: (T+1,) for a SISO model, (T+1, ny) for a
     multivariable one (one output too: a 1 x nu model's are (T+1, 1))."""

@@ -89,6 +89,8 @@ class _RunOutput(TypedDict, total=False):
     memory_u: npt.NDArray[np.floating[Any]]
     next_reference: npt.NDArray[np.floating[Any]]
     models: npt.NDArray[np.floating[Any]]  # only with adapt: (iterations, n + m)
+    models_a: npt.NDArray[np.floating[Any]]  # run_mimo with adapt: (iterations, n ny, ny)
+    models_b: npt.NDArray[np.floating[Any]]  # and (iterations, m ny, nu)
     unexcited: int
     rejected: int
     faulty: int
@@ -257,9 +259,10 @@ def run_mimo(
     y0: npt.ArrayLike | None = ...,
     lambda0s: npt.ArrayLike | None = ...,
     constraints: Constraints | None = ...,
+    adapt: RlsSettings | None = ...,
     stop: bool = ...,
     float32: bool = ...,
-) -> _RunOutput: ...  # the keys without actuator or adaptation
+) -> _RunOutput: ...  # the keys without an actuator
 def wood_berry(gains: npt.ArrayLike | None = ..., delays: npt.ArrayLike | None = ...) -> dict[str, Any]: ...
 def initial_reference_mimo(mode: str, task: Task, start: npt.ArrayLike | None = ...) -> npt.NDArray[np.float64]: ...
 def initial_reference(
@@ -330,6 +333,7 @@ class OnlineMimo:
         y0: npt.ArrayLike | None = ...,
         lambda0s: npt.ArrayLike | None = ...,
         constraints: Constraints | None = ...,
+        adapt: RlsSettings | None = ...,
     ) -> None: ...
     def begin_batch(self) -> None: ...
     def step(self, y: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
@@ -343,6 +347,14 @@ class OnlineMimo:
     def faults(self) -> int: ...
     @property
     def relaxed(self) -> int: ...
+    @property
+    def model(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    @property
+    def unexcited(self) -> int: ...
+    @property
+    def rejected(self) -> int: ...
+    @property
+    def faulty(self) -> int: ...
     @property
     def verdict(self) -> Status: ...
     @property

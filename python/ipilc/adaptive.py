@@ -66,7 +66,12 @@ class RLS:
             object.__setattr__(self, name, v)
 
 
-def estimated_model(design: Carima, theta: np.ndarray) -> Carima:
-    """The Carima of an estimate theta = [a1..an, b1..bm] (of the design's orders)."""
+def estimated_model(design: Carima, theta) -> Carima:
+    """The Carima of an estimate of the design's orders: theta = [a1..an, b1..bm] (SISO), or the
+    stacked blocks (a (n ny, ny), b (m ny, nu)) as the core keeps a multivariable model."""
+    if not design.is_siso:
+        a, b = (np.asarray(x, dtype=float) for x in theta)
+        ny, nu = design.ny, design.nu
+        return Carima(a.reshape(-1, ny, ny), b.reshape(-1, ny, nu), dt=design.dt)
     n = design.n
     return Carima.from_polynomials(np.r_[1.0, theta[:n]], np.r_[0.0, theta[n:]], dt=design.dt)

@@ -29,7 +29,6 @@ from ._checks import (
     kept_iterations,
     number,
     real_array,
-    require_siso,
     settings,
     timed,
     weight_repr,
@@ -431,10 +430,8 @@ class IPILC:
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
         )
         siso = self.model.is_siso
-        if not siso:  # (docs/mimo.md: what is SISO only so far)
-            for name, given in (("adapt", adapt), ("actuator", actuator)):
-                if given is not None:
-                    raise ValueError(f"{name}= is not available for a multivariable model yet (SISO only)")
+        if not siso and actuator is not None:  # (docs/mimo.md: what is SISO only so far)
+            raise ValueError("actuator= is not available for a multivariable model yet (SISO only)")
         samples = (iterations, task.T + 1) if siso else (iterations, task.T + 1, self.model.ny)
         noise = check_signal("noise", noise, samples, _core.Status.noise, task.s)
         start = check_start(self, task, reference, lam, initial_reference, initial_batch, state)
@@ -486,6 +483,7 @@ class IPILC:
                 y0=None if start.y0 is None else np.ravel(start.y0),
                 lambda0s=None if scalar else np.asarray(lam, dtype=float),
                 constraints=self._bounds(task),
+                adapt=None if adapt is None else adapt._as_core(),
                 **common,
             )
         diverged = int(out["diverged_at"]) or None
@@ -511,7 +509,12 @@ class IPILC:
                 start.iteration + iterations,
             )
         )
-        models = None if adapt is None else [_model(self.model, row) for row in out["models"]]
+        if adapt is None:
+            models = None
+        elif siso:
+            models = [_model(self.model, row) for row in out["models"]]
+        else:
+            models = [_model(self.model, ab) for ab in zip(out["models_a"], out["models_b"])]
         adaptation = (
             None
             if adapt is None
@@ -592,8 +595,6 @@ class IPILC:
         """
         _, lam, _, _, _ = check_run(self.model, task, 1, reference, lambda0, initial_reference, None, None)
         check_adapt(adapt)
-        if adapt is not None:
-            require_siso(self.model, "adapt=")
         check_divergence(divergence, on_divergence)
         check_memory(task, 0, 0, np.dtype(np.float64).itemsize, self)  # the batch memory and the gains
         return Online(
@@ -713,6 +714,7 @@ class Online:
                 y0=None if start.y0 is None else np.ravel(start.y0),
                 lambda0s=None if scalar else np.asarray(lambda0, dtype=float),
                 constraints=ctl._bounds(task),
+                adapt=None if adapt is None else adapt._as_core(),
             )
         self.iteration = start.iteration  # batches ended so far
         self.diverged_at, self.stalled_at = diverged_at, stalled_at
@@ -953,13 +955,13 @@ class Online:
         """The model the controller predicts with now: the design's, or with ``adapt=`` the estimate
         in use for the next batch."""
         c = self._c
-        return _model(self._ctl.model, c.model) if isinstance(c, _core.Online) and self._adapt else self._ctl.model
+        return _model(self._ctl.model, c.model) if self._adapt else self._ctl.model
 
     @property
     def adaptation(self) -> dict | None:
         """With ``adapt=``: ``unexcited``, ``faulty`` and ``rejected`` batches so far (see :class:`RLS`); else None."""
         c = self._c
-        if self._adapt is None or not isinstance(c, _core.Online):  # (SISO only yet)
+        if self._adapt is None:
             return None
         return dict(unexcited=c.unexcited, rejected=c.rejected, faulty=c.faulty)
 

@@ -128,7 +128,7 @@ def test_wood_berry_firmware_sim_is_python(fwsim, tmp_path):
     # float: firmware_sim's fixed sizes and Python's dynamic ones round differently (E_p to 1e-4 of E_p(1))
     assert np.max(np.abs(ep32 - f32.errors)) <= 1e-4 * f32.errors[0]
     assert np.max(np.abs(ep32 - ep)) <= 1e-4 * ep[0]
-    bad = subprocess.run([fwsim, "--case", "wood-berry", "--u-max", "1"], capture_output=True, text=True)
+    bad = subprocess.run([fwsim, "--case", "wood-berry", "--abort-at", "2:5"], capture_output=True, text=True)
     assert bad.returncode == 2 and "SISO only" in bad.stderr
 
 
@@ -204,11 +204,8 @@ def test_oracle_class_runs_the_block_formulation():
 
 
 def test_siso_only_features_say_so():
+    """A simulated actuator has one input's limits (ipilc.Actuator): refused for a multivariable model."""
     model, plant, task, wb = wood_berry()
     ctl = ipilc.IPILC(model, N=wb["N"], M=wb["M"])
-    for call in (
-        lambda: ctl.online(task, adapt=ipilc.RLS()),
-        lambda: ctl.run(task, iterations=2, adapt=ipilc.RLS()),
-    ):
-        with pytest.raises(ValueError, match="SISO only"):
-            call()
+    with pytest.raises(ValueError, match=r"actuator= is not available for a multivariable model yet \(SISO only\)"):
+        ctl.run(task, iterations=2, actuator=ipilc.Actuator(u_min=-1.0, u_max=1.0))

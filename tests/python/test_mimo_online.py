@@ -134,8 +134,6 @@ def test_online_refuses_by_name():
     with pytest.raises(RuntimeError, match="end_batch"):
         online.end_batch([0.0, 0.0])
     online.abort_batch()
-    with pytest.raises(ValueError, match="SISO only"):
-        ctl.online(WB.task, adapt=ipilc.RLS())
     siso = ipilc.IPILC(ipilc.Carima([-0.5], [1.0]), N=2, M=1).online(ipilc.PointToPoint([3], [1.0], T=5))
     siso.begin_batch()
     with pytest.raises(TypeError, match="real number"):
