@@ -615,7 +615,8 @@ def test_bounds_per_input_are_for_the_multivariable_case(fwsim, args):
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.split("\n", 1)[0] == (
-        "firmware_sim: a bound of one value per input (X1,X2) and --box are for --case wood-berry (one input: one value)"
+        "firmware_sim: a bound of one value per input (X1,X2) and --box are for --case wood-berry "
+        "(one input: one value)"
     )
 
 

@@ -28,7 +28,7 @@ def rls_models(model, y, u, settings: ipilc.RLS):
     stays within p initial_covariance."""
     n, m, ny, nu = model.n, model.m, model.ny, model.nu
     A, B = model.a_blocks, model.b_blocks
-    theta = np.vstack([*(A[i].T for i in range(n)), *(B[l].T for l in range(m))])  # (p, ny)
+    theta = np.vstack([*(A[i].T for i in range(n)), *(B[j].T for j in range(m))])  # (p, ny)
     p = theta.shape[0]
     P = settings.initial_covariance * np.eye(p)
     K, T1 = y.shape[0], y.shape[1]
@@ -41,7 +41,7 @@ def rls_models(model, y, u, settings: ipilc.RLS):
         information = 0.0
         for t in range(T1):
             past_dy = [-dy[t - i] if t - i >= 0 else np.zeros(ny) for i in range(1, n + 1)]
-            past_v = [v[t - l] if t - l >= 0 else np.zeros(nu) for l in range(1, m + 1)]
+            past_v = [v[t - j] if t - j >= 0 else np.zeros(nu) for j in range(1, m + 1)]
             phi = np.concatenate(past_dy + past_v)
             Pphi = P @ phi
             q = phi @ Pphi
@@ -58,7 +58,7 @@ def rls_models(model, y, u, settings: ipilc.RLS):
 
 
 def theta_of(model):
-    return np.vstack([*(model.a_blocks[i].T for i in range(model.n)), *(model.b_blocks[l].T for l in range(model.m))])
+    return np.vstack([*(model.a_blocks[i].T for i in range(model.n)), *(model.b_blocks[j].T for j in range(model.m))])
 
 
 @pytest.mark.parametrize("forgetting", [1.0, 0.9])
