@@ -279,3 +279,19 @@ def test_wood_berry_box_against_the_constrained_lifted_baseline():
     assert abs(lifted.errors[9] - floor) <= 1e-6 * floor and abs(lifted.errors[-1] - floor) <= 1e-9
     assert np.all(res.u >= lo) and np.all(res.u <= hi)
     assert 1.35 * floor < res.errors[-1] < 1.45 * floor
+
+
+def test_a_bounded_run_restarts_from_its_state(tmp_path):
+    """Result.state of a run with bounds per input, saved and loaded, continues it bit for bit; a
+    design with other bounds refuses it (the limits belong to the state's identity)."""
+    lo, hi = box()
+    c = ipilc.Constraints(u_min=lo, u_max=hi, du_max=[0.05, 0.03])
+    whole = wood_berry(c).run(WB.task, 8, plant=WB.plant, lambda0=WB.lambda0)
+    first = wood_berry(c).run(WB.task, 5, plant=WB.plant, lambda0=WB.lambda0)
+    first.state.save(tmp_path / "state.npz")
+    state = ipilc.State.load(tmp_path / "state.npz")
+    rest = wood_berry(c).run(WB.task, 3, plant=WB.plant, lambda0=WB.lambda0, state=state)
+    assert np.array_equal(rest.u, whole.u[5:]) and np.array_equal(rest.errors, whole.errors[5:])
+    other = wood_berry(ipilc.Constraints(u_min=lo, u_max=hi))
+    with pytest.raises(ValueError, match="limits differ"):
+        other.run(WB.task, 1, plant=WB.plant, lambda0=WB.lambda0, state=state)
