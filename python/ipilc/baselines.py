@@ -708,7 +708,7 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
                 f"solver {self.solver!r} is not one of qpsolvers' available solvers {qpsolvers.available_solvers}"
             )
         nu = self.model.nu  # ValueError naming a bound of the wrong length; time-major with nu inputs
-        bounds = {k: np.ravel(v) for k, v in self.constraints.arrays(task.T, nu).items()}
+        bounds = {k: np.ravel(np.transpose(v)) for k, v in self.constraints.arrays(task.T, nu).items()}
         Gp = point_rows(self.model, task, self.lifted, self.max_bytes)
         Q = positive_definite("q", weight("q", self.q, task.s))
         _gram(Gp)  # the same overflow check as NormOptimalP2P: rows too large to square

@@ -191,8 +191,8 @@ class Constraints:
         Returns
         -------
         dict
-            ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values (SISO), or (T, nu)
-            arrays (sample t, input i) for several inputs.
+            ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values (SISO), or (nu, T)
+            arrays (input i, sample t: the constructor's layout) for several inputs.
         """
         fill = {"u_min": -np.inf, "u_max": np.inf, "du_max": np.inf, "v_max": np.inf}
         out = {}
@@ -205,7 +205,7 @@ class Constraints:
                 full = np.tile(a.astype(float), T)
             else:
                 full = a.astype(float)
-            out[name] = full if nu == 1 else full.reshape(T, nu)
+            out[name] = full if nu == 1 else full.reshape(T, nu).T.copy()
         return out
 
 

@@ -604,7 +604,7 @@ def run_blocks(
     'smooth', 'linear', 'zero' or a (T+1, ny) array (targets pinned). plant: (a, b) of the plant (default
     the model). disturbance: (iterations, T+1, ny), the equation error w added to the plant's y(t).
     initial_batch: (u0 (T, nu), y0 (T+1, ny)), iteration 0 (default u = y = 0). bounds: the input
-    bounds (Constraints.arrays(T, nu): u_min, u_max, du_max, v_max, each (T, nu)); each sample's
+    bounds (Constraints.arrays(T, nu): u_min, u_max, du_max, v_max, each (nu, T)); each sample's
     moves then come from its QP (sample_qp, a general solver) from gamma V*.
 
     Returns a dict: y (K, T+1, ny), u (K, T, nu), r (K, T+1, ny) (the reference each batch used),
@@ -676,7 +676,7 @@ def run_blocks(
                 v[pad + t] = gamma * V[:nu]  # the applied increment
             else:  # the QP of sample t over its Mt nu moves (conventions §10)
                 Wt = G.T @ Qt @ G + St
-                window = {name: x[t : t + Mt] for name, x in bounds.items()}
+                window = {name: x[:, t : t + Mt].T for name, x in bounds.items()}  # (Mt, nu)
                 Vq, kept = sample_qp(
                     Wt, gamma * V, u_prev[t : t + Mt].reshape(-1), u[t - 1] if t else np.zeros(nu),
                     **window, inputs=nu,

@@ -502,7 +502,7 @@ def _limits(constraints, T: int, nu: int = 1) -> np.ndarray:
     inputs (4, T nu), absent ones -inf or inf."""
     if constraints is None:  # a read-only view of one column: a run's memory stays 32 bytes a sample
         return np.broadcast_to(np.array([[-np.inf], [np.inf], [np.inf], [np.inf]]), (4, T * nu))
-    return np.array([np.reshape(a, T * nu) for a in constraints.arrays(T, nu).values()], dtype=np.float64)
+    return np.array([np.ravel(np.transpose(a)) for a in constraints.arrays(T, nu).values()], dtype=np.float64)
 
 
 def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0, limits) -> dict:

@@ -119,7 +119,7 @@ def test_sample_qp_against_daqp():
     w = d["wood_berry"]
     assert w["variables"] == 6 and w["count"] > 0 and w["relaxed"] == 0 and w["active"]["box"] > 0
     assert w["checks"]["kkt_max"] < 1e-9 and w["checks"]["max_dx_warm_vs_quadprog"] < 1e-9
-    assert w["checks"]["max_dx_core_vs_daqp"] < 1e-9
+    assert w["checks"]["max_dx_core_vs_daqp"] < 1e-11  # both exact to rounding (primal_tol 1e-12)
     assert w["checks"]["daqp_not_optimal"] == w["checks"]["daqp_quadprog_not_optimal"] == 0
     assert all(np.isfinite(w[key]) and w[key] > 0 for key in ("core_ns", "daqp_ns", "daqp_quadprog_ns"))
 

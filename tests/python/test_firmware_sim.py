@@ -711,7 +711,8 @@ def wood_berry_box():
 def test_wood_berry_box_agrees_with_python(fwsim, tmp_path):
     """--box: the core's fixed-size constrained Wood-Berry run is Python's (dynamic sizes) to 1e-12
     in double and within float rounding with --float; its CSV's inputs never leave the box; the box
-    given as per-input flags (X1,X2) is the same run bit for bit."""
+    given as per-input flags (X1,X2, formed here by LAPACK, an ulp from C++'s) gives the same run to
+    1e-12."""
     lo, hi = wood_berry_box()
     csv = tmp_path / "box.csv"  # (the CSV's inputs are printed %.17g: exact)
     errors, err = wood_berry_errors(fwsim, "--iterations", "30", "--box", "--csv", str(csv))

@@ -181,9 +181,11 @@ def test_random_mimo_runs_are_the_oracles(seed):
     bound = u_max.T  # (T, nu)
     assert np.all(np.abs(res.u) <= bound)
     assert np.any(np.abs(res.u) == bound)  # they bind
+    assert not res.relaxed.any()  # so every kept bound is every bound
     step = np.abs(np.diff(res.u, axis=1, prepend=0.0))
-    if not res.relaxed.any():
-        assert np.all(step <= 0.5 * peak * (1 + 1e-12))
+    assert np.all(step <= 0.5 * peak * (1 + 1e-12))
+    learnt = np.abs(np.diff(res.u, axis=0, prepend=0.0))  # |u(t,k) - u(t,k-1)|, u(.,0) = 0
+    assert np.all(learnt <= 2.0 * peak * (1 + 1e-12))
 
 
 def test_online_is_run_with_bounds():
@@ -295,3 +297,34 @@ def test_a_bounded_run_restarts_from_its_state(tmp_path):
     other = wood_berry(ipilc.Constraints(u_min=lo, u_max=hi))
     with pytest.raises(ValueError, match="limits differ"):
         other.run(WB.task, 1, plant=WB.plant, lambda0=WB.lambda0, state=state)
+
+
+def test_one_overflowing_input_makes_the_sample_fall_back():
+    """An input whose step overflows makes the whole sample fall back, as a lost output does: every
+    input keeps u(t,k-1), one fault, with bounds (that never bind) or without, the same inputs."""
+    a = np.zeros((1, 2, 2))
+    a[0, 0, 0] = a[0, 1, 1] = -0.5
+    b = np.zeros((1, 2, 2))
+    b[0, 0, 0], b[0, 1, 1] = 1e-3, 1.0  # input 0's gain small: its move overflows first
+    model = ipilc.Carima(a=a, b=b)
+    task = ipilc.PointToPoint([[3], [3]], [[1.0], [1.0]], 6)
+    runs = []
+    for c in (None, ipilc.Constraints(u_min=-1e300, u_max=1e300)):
+        on = ipilc.IPILC(model, N=2, M=1, S=1e-6, constraints=c).online(task, reference="fixed")
+        on.begin_batch()
+        us = [on.step(np.array([4e152 if t == 1 else 0.0, 0.0])) for t in range(6)]
+        runs.append((np.array(us), on.faults))
+    (free, faults_free), (bounded, faults_bounded) = runs
+    assert np.array_equal(free, bounded) and faults_free == faults_bounded == 1
+    assert np.array_equal(free[1], [0.0, 0.0])  # both inputs: u(1,0) = 0, though input 1's move was finite
+
+
+def test_arrays_has_the_constructors_layout():
+    """Constraints.arrays(T, nu) gives (nu, T) arrays, as the constructor takes them: a round trip
+    is the identity, also where T == nu."""
+    u_min = np.array([[0.0, 0.2], [0.1, 0.3]])  # (nu, T) = (2, 2)
+    c = ipilc.Constraints(u_min=u_min, u_max=1.0)
+    got = c.arrays(2, 2)
+    assert np.array_equal(got["u_min"], u_min) and np.array_equal(got["u_max"], np.ones((2, 2)))
+    again = ipilc.Constraints(u_min=got["u_min"], u_max=got["u_max"]).arrays(2, 2)
+    assert np.array_equal(again["u_min"], u_min)

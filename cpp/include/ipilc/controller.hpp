@@ -311,8 +311,8 @@ class Controller {
       const Scalar up = b.u[t * q + i];           // u_i(t,k-1)
       Scalar u = up + v;                          // eq. (9)
       const bool finite = std::abs(u) <= limit_;  // NaN compares false
-      if (!finite) {     // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
-        if (measured) {  // one fault per input that overflowed
+      if (!finite) {                    // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
+        if (measured && finite_all) {  // one fault per sample, however many of its inputs overflowed
           ++s_.counts.faults;
           ++s_.counts.overflows;
         }
@@ -324,6 +324,14 @@ class Controller {
       u_out[i] = u;
       up_last_[i] = up;
     }
+    // An input that overflowed makes the whole sample fall back, as a lost output does (conventions
+    // §8): every input keeps u(t,k-1), the sample's QP being unsolvable without that input's move.
+    if constexpr (nu != 1)
+      if (!finite_all)
+        for (Index i = 0; i < q; ++i) {
+          moves[i] = 0;
+          u_out[i] = up_last_[i];
+        }
     // The limiter on every input at once (the sample's QP couples them): u_out becomes u(t,k),
     // moves the increments applied.
     limiter_.limit(s_, t, h, measured && finite_all, u_out, moves.data());
