@@ -78,9 +78,8 @@ class WoodBerryRun {
 
   ipilc::Status status() const { return status_; }
   ipilc::Status run() {
-    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), ys_.data(), us_.data(),
-                                    rs_.data(),     K_,             nullptr,    nullptr,
-                                    nullptr,        relaxed_.data(), verdicts_.data()};
+    const ipilc::Record<Scalar> rec{errors_.data(), faults_.data(), ys_.data(), us_.data(),      rs_.data(),      K_,
+                                    nullptr,        nullptr,        nullptr,    relaxed_.data(), verdicts_.data()};
     Scalar* models = models_.empty() ? nullptr : models_.data();
     return ipilc::run(ctl_, plant_, K_, rec, {}, [models](Index k, const Ctl& c) {
       if (!models) return;

@@ -311,7 +311,7 @@ class Controller {
       const Scalar up = b.u[t * q + i];           // u_i(t,k-1)
       Scalar u = up + v;                          // eq. (9)
       const bool finite = std::abs(u) <= limit_;  // NaN compares false
-      if (!finite) {                    // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
+      if (!finite) {                   // overflow, or beyond signal_limit as an input may not be: fall back to u(t,k-1)
         if (measured && finite_all) {  // one fault per sample, however many of its inputs overflowed
           ++s_.counts.faults;
           ++s_.counts.overflows;
