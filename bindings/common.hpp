@@ -27,6 +27,14 @@ using ipilc::Index;
 template <class Scalar>
 using Array = py::array_t<Scalar, py::array::c_style | py::array::forcecast>;
 
+// For a type that holds Python objects (pybind11's own are hidden in the module; GCC warns
+// otherwise).
+#if defined(__GNUC__)
+#define IPILC_PY_HIDDEN __attribute__((visibility("hidden")))
+#else
+#define IPILC_PY_HIDDEN
+#endif
+
 // A core Status other than ok as a ValueError with the core's own message: the rules and their
 // words live in the core (ipilc::message), the bindings only carry them.
 inline void raise_if(ipilc::Status s) {
@@ -217,6 +225,23 @@ ipilc::RlsSettings<To> as(const ipilc::RlsSettings<double>& r) {
 template <class To>
 ipilc::Actuator<To> as(const ipilc::Actuator<double>& a) {
   return {To(a.u_min), To(a.u_max), To(a.du_max), a.feedback};
+}
+
+// The multivariable instantiations (docs/mimo.md): every size Dynamic, ny and nu too.
+constexpr int D = ipilc::Dynamic;
+using MimoModel = ipilc::Carima<double, D, D, D, D>;
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
+using MimoController = ipilc::Controller<Scalar, D, D, D, D, Limiter, D, D>;
+// With an estimator between batches (ipilc::Adaptive; without RlsSettings the Controller to the bit).
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter = ipilc::NoLimiter>
+using MimoAdaptive = ipilc::Adaptive<Scalar, D, D, D, D, Limiter, D, D>;
+
+// An array of the given shape, or ValueError naming it and the shape it needs (never broadcast).
+template <class Scalar>
+Array<Scalar> shaped(const py::object& x, std::initializer_list<Index> shape, const char* name) {
+  std::optional<Array<Scalar>> a = in_precision<Scalar>(x, shape, name);
+  if (!a) throw py::value_error(std::string(name) + " is required");
+  return *a;
 }
 
 // T before anything is sized from it (the core's rule, checked again by Task::check).

@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "common.hpp"
+#include "run_arrays.hpp"
 
 namespace ipilc_py {
 
@@ -125,13 +126,7 @@ py::dict run(const RunArgs& in) {
   raise_if(task.task().check());  // before anything is sized from T
   const auto r0 = in_precision<Scalar>(in.initial_reference, {T + 1}, "initial_reference");
   if (!r0) throw py::value_error("initial_reference must be an array of T+1 values");
-  if (iterations < 1) throw py::value_error("iterations must be >= 1");
-  if (keep < 0 || keep > iterations) throw py::value_error("keep must lie in 0..iterations");
-  const Index s = task.task().s;
-  const auto w = in_precision<Scalar>(in.disturbance, {iterations, T + 1}, "disturbance");
-  if (w) raise_if(ipilc::check_range(ipilc::Status::disturbance, w->data(), w->size(), s));
-  const auto noise = in_precision<Scalar>(in.noise, {iterations, T + 1}, "noise");
-  if (noise) raise_if(ipilc::check_range(ipilc::Status::noise, noise->data(), noise->size(), s));
+  const RunFeed<Scalar> feed(iterations, keep, T, 1, task.task().s, in.disturbance, in.noise);
   const InitialBatch<Scalar> first(in.u0, in.y0, T);
   ipilc::Settings<Scalar> settings = as<Scalar>(in.settings);
   settings.start = first.start();
@@ -146,49 +141,16 @@ py::dict run(const RunArgs& in) {
   std::optional<ipilc::RlsSettings<Scalar>> rls;
   if (in.adapt) rls = as<Scalar>(*in.adapt);
 
-  Array<Scalar> errors(iterations), y({keep, T + 1}), u({keep, T}), r({keep, T + 1});
-  std::optional<Array<Scalar>> y_plant;
-  if (noise) y_plant.emplace(std::vector<py::ssize_t>{keep, T + 1});
-  std::optional<Array<Scalar>> u_plant;
-  if (actuator) u_plant.emplace(std::vector<py::ssize_t>{keep, T});
-  py::array_t<Index> faults(iterations), relaxed(iterations);
-  Index diverged_at = 0;
-  std::vector<ipilc::Status> verdicts(static_cast<size_t>(iterations), ipilc::Status::ok);
   Scalar level = 0;
-  // The batch memory: y and u live in the last kept row of the outputs (where run() leaves the last
-  // iteration anyway), so a long batch touches no extra buffer; r needs its own (updated in place).
-  ipilc::Vector<Scalar> ys, us;
-  if (keep == 0) {
-    ys.resize(T + 1);
-    us.resize(T);
-  }
-  Scalar* yb = keep ? y.mutable_data() + (keep - 1) * (T + 1) : ys.data();
-  Scalar* ub = keep ? u.mutable_data() + (keep - 1) * T : us.data();
-  if (first.u0) {  // iteration 0 as the plant ran it; Controller::setup checks it (Start::memory)
-    std::copy(first.y0->data(), first.y0->data() + T + 1, yb);
-    std::copy(first.u0->data(), first.u0->data() + T, ub);
-  }
-  ipilc::Vector<Scalar> rs = Eigen::Map<const ipilc::Vector<Scalar>>(r0->data(), T + 1);
-  ipilc::Batch<Scalar> batch(yb, ub, rs.data(), T);
-  const ipilc::Record<Scalar> rec{errors.mutable_data(),
-                                  faults.mutable_data(),
-                                  y.mutable_data(),
-                                  u.mutable_data(),
-                                  r.mutable_data(),
-                                  keep,
-                                  y_plant ? y_plant->mutable_data() : nullptr,
-                                  &diverged_at,
-                                  u_plant ? u_plant->mutable_data() : nullptr,
-                                  relaxed.mutable_data(),
-                                  verdicts.data()};
+  RunArrays<Scalar> arrays(iterations, keep, T, {1, 1}, true, bool(feed.noise), bool(actuator),
+                           first.u0 ? first.u0->data() : nullptr, first.y0 ? first.y0->data() : nullptr, r0->data());
+  const ipilc::Batch<Scalar> batch = arrays.batch();
+  const ipilc::Record<Scalar> rec = arrays.record();
   std::optional<Adaptation<Scalar>> adapt;
   Array<Scalar> models({rls ? iterations : Index(0), model.order_a() + model.order_b()});
   if (rls) adapt.emplace(Adaptation<Scalar>{*rls, models.mutable_data()});
-  ipilc::RunOptions<Scalar> options;
-  options.disturbance = w ? w->data() : nullptr;
-  options.noise = noise ? noise->data() : nullptr;
+  ipilc::RunOptions<Scalar> options = feed.options(stop);
   options.actuator = actuator ? &*actuator : nullptr;
-  options.stop = stop;
   const bool paper_sizes = model.order_a() == 2 && model.order_b() == 2 && tuning.Q.rows() == 4 &&
                            tuning.Q.cols() == 4 && tuning.S.cols() == 3 && tuning.S.rows() == 3 &&
                            plant_model.order_a() == 2 && plant_model.order_b() == 2;
@@ -198,31 +160,9 @@ py::dict run(const RunArgs& in) {
   dispatch(paper_sizes, bounded, [&](auto instance) {
     run_sized<Scalar, decltype(instance)>(setup, plant_model, iterations, rec, options, level);
   });
-  // With stop, the batches after the diverging one were not run: their rows are left out.
-  const Index ran = stop && diverged_at != 0 ? diverged_at : iterations;
-  const auto batches = [&](const py::array& x) -> py::object { return x[py::slice(0, ran, 1)]; };
-  const auto rows = [&](const py::array& x) -> py::object { return keep == iterations ? batches(x) : py::object(x); };
-  py::dict out;
-  out["errors"] = batches(errors);
-  out["faults"] = batches(faults);
-  out["relaxed"] = batches(relaxed);
-  if (u_plant) out["u_plant"] = rows(*u_plant);  // the input the actuator applied (u: the batch memory)
-  out["diverged_at"] = diverged_at;
-  py::array_t<int> verdict(ran);  // batch_status() after each batch run, as ints of _core.Status
-  for (Index k = 0; k < ran; ++k) verdict.mutable_at(k) = static_cast<int>(verdicts[static_cast<size_t>(k)]);
-  out["verdicts"] = verdict;
-  out["level"] = level;
-  out["y"] = rows(y);
-  out["u"] = rows(u);
-  out["reference"] = rows(r);
-  if (y_plant) out["y_plant"] = rows(*y_plant);
-  if (keep == 0) {  // else the memory is the last kept row of y and u
-    out["memory_y"] = std::move(ys);
-    out["memory_u"] = std::move(us);
-  }
-  out["next_reference"] = std::move(rs);  // moved into NumPy's ownership, not copied
+  py::dict out = arrays.results(stop, level);
   if (adapt) {
-    out["models"] = batches(models);
+    out["models"] = arrays.batches(models, stop);
     out["unexcited"] = adapt->unexcited;
     out["rejected"] = adapt->rejected;
     out["faulty"] = adapt->faulty;

@@ -20,9 +20,9 @@ PYBIND11_MODULE(_core, m) {
   ipilc_py::bind_checks(m);  // Status first: the classes' check() return it
   ipilc_py::bind_types(m);
   ipilc_py::bind_run(m);
-  ipilc_py::bind_online(m);
   ipilc_py::bind_reference(m);
   ipilc_py::bind_gains(m);
-  ipilc_py::bind_mimo(m);  // CarimaMimo before batch_map_mimo names it in its signature
+  ipilc_py::bind_mimo(m);  // CarimaMimo before OnlineMimo and batch_map_mimo name it in their signatures
+  ipilc_py::bind_online(m);
   ipilc_py::bind_analysis(m);
 }

@@ -160,6 +160,10 @@ class WoodBerryCase(NamedTuple):
         N, M, Q, S, for ``IPILC(model, **tuning)``.
     lambda0 : float
         For ``run(task, lambda0=lambda0)``.
+    box : Constraints
+        The input bounds of the research code (``ipilc::wood_berry_box``): each input within 5 % of
+        its steady value for the set point (1, -1), u1 in [0.2944, 0.3254], u2 in [0.1491, 0.1648];
+        for ``IPILC(model, constraints=box, **tuning)`` (docs/constraints.md).
     """
 
     model: Carima
@@ -167,6 +171,7 @@ class WoodBerryCase(NamedTuple):
     task: PointToPoint
     tuning: dict  # N, M, Q, S
     lambda0: float
+    box: Constraints
 
 
 def wood_berry(gains=None, delays=None) -> WoodBerryCase:
@@ -203,4 +208,5 @@ def wood_berry(gains=None, delays=None) -> WoodBerryCase:
         task,
         {k: c[k] for k in ("N", "M", "Q", "S")},
         float(c["lambda0"]),
+        Constraints(u_min=c["box"][0], u_max=c["box"][1]),
     )

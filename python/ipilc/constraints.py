@@ -26,6 +26,39 @@ def _bound(name: str, x) -> np.ndarray | None:
     return np.ascontiguousarray(v.reshape(-1) if v.ndim < 2 else v)
 
 
+def _layout(a: np.ndarray, nu: int) -> str:
+    """How a given bound (as _bound makes it) spreads over nu inputs and the samples, the one rule
+    of the Python side (the core's is Bound::sample_stride, input_stride): 'all' (one value),
+    'input' (a 1-D array with several inputs: one per input), 'sample' (a 1-D array, SISO: one per
+    sample) or 'both' (a (nu, T) array)."""
+    if a.size == 1:
+        return "all"
+    if a.ndim == 2:
+        return "both"
+    return "input" if nu > 1 else "sample"
+
+
+def _shape(a: np.ndarray, nu: int, T: int | None = None) -> tuple:
+    """The shape a bound of its layout must have for nu inputs over T samples (None: any T)."""
+    kind = _layout(a, nu)
+    if kind in ("all", "input"):
+        return a.shape if kind == "all" else (nu,)
+    samples = a.shape[-1] if T is None else T
+    return (samples,) if kind == "sample" else (nu, samples)
+
+
+def _full(a: np.ndarray | None, T: int, nu: int, none: float) -> np.ndarray:
+    """The bound at every input and sample, shape (nu, T) (absent: `none`)."""
+    if a is None:
+        return np.full((nu, T), none)
+    kind = _layout(a, nu)
+    if kind == "all":
+        return np.full((nu, T), float(a.reshape(-1)[0]))
+    if kind == "input":
+        return np.repeat(a.astype(float)[:, None], T, axis=1)
+    return a.astype(float).reshape(nu, T)
+
+
 def _flat(a: np.ndarray | None) -> np.ndarray | None:
     """A bound as the core reads it: a (nu, T) array time-major (entry t nu + i), others as they are."""
     return a if a is None or a.ndim < 2 else np.ascontiguousarray(a.T).reshape(-1)
@@ -121,17 +154,14 @@ class Constraints:
             core's rules fail.
         """
         for name, a in zip(BOUNDS, self._arrays):
-            if a is None or a.size == 1:
+            if a is None or a.shape == _shape(a, nu, T):
                 continue
-            if nu == 1 and a.shape not in ((T,), (1, T)):
-                raise ValueError(
-                    f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got shape {a.shape}"
-                )
-            if nu > 1 and a.shape not in ((nu,), (nu, T)):
-                raise ValueError(
-                    f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
-                    f"(shape ({nu}, {T})) for a model of {nu} inputs, got shape {a.shape}"
-                )
+            raise ValueError(
+                f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
+                f"(shape ({nu}, {T})) for a model of {nu} inputs, got shape {a.shape}"
+                if nu > 1
+                else f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got shape {a.shape}"
+            )
         self._check(T, nu)
         return tuple(_flat(a) for a in self._arrays)
 
@@ -149,16 +179,14 @@ class Constraints:
             Naming the bound whose shape fits no batch of nu inputs.
         """
         for name, a in zip(BOUNDS, self._arrays):
-            if a is None or a.size == 1:
+            if a is None or a.shape == _shape(a, nu):
                 continue
-            fits = a.shape[0] == nu if a.ndim == 2 else nu == 1 or a.size == nu
-            if not fits:
-                raise ValueError(
-                    f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
-                    f"(shape ({nu}, T)) for a model of {nu} inputs, got shape {a.shape}"
-                    if nu > 1
-                    else f"{name} must be a scalar or have one value per sample (T values), got shape {a.shape}"
-                )
+            raise ValueError(
+                f"{name} must be a scalar, one value per input (shape ({nu},)) or one per input and sample "
+                f"(shape ({nu}, T)) for a model of {nu} inputs, got shape {a.shape}"
+                if nu > 1
+                else f"{name} must be a scalar or have one value per sample (T values), got shape {a.shape}"
+            )
 
     def _as_core(self, samples: int | None = None, nu: int = 1) -> _core.Constraints:
         """The core's bounds; with `samples`, those of the first samples only (scalars kept)."""
@@ -194,38 +222,24 @@ class Constraints:
             ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values (SISO), or (nu, T)
             arrays (input i, sample t: the constructor's layout) for several inputs.
         """
-        fill = {"u_min": -np.inf, "u_max": np.inf, "du_max": np.inf, "v_max": np.inf}
+        self.for_task(T, nu)
         out = {}
-        for name, a in zip(BOUNDS, self.for_task(T, nu)):
-            if a is None:
-                full = np.full(T * nu, fill[name])
-            elif a.size == 1:
-                full = np.full(T * nu, float(a[0]))
-            elif a.size == nu and nu > 1:
-                full = np.tile(a.astype(float), T)
-            else:
-                full = a.astype(float)
-            out[name] = full if nu == 1 else full.reshape(T, nu).T.copy()
+        for name, a in zip(BOUNDS, self._arrays):
+            full = _full(a, T, nu, -np.inf if name == "u_min" else np.inf)
+            out[name] = full[0] if nu == 1 else full
         return out
 
 
 def _first(a: np.ndarray | None, samples: int, nu: int) -> np.ndarray | None:
-    """A bound over the first samples: a scalar, or one value per input (nu > 1), as it is; one per
-    sample cut to them."""
-    if a is None or a.size == 1 or (a.ndim == 1 and nu > 1):
-        return a
-    return a[:, :samples] if a.ndim == 2 else a[:samples]
+    """A bound over the first samples: one value, or one per input, as it is; one per sample cut to them."""
+    return a if a is None or _layout(a, nu) in ("all", "input") else a[..., :samples]
 
 
 def _at(a: np.ndarray, t: int, nu: int) -> str:
-    """The bound's value(s) at sample t, as a message shows them."""
-    if a.size == 1:
-        return repr(float(a.reshape(-1)[0]))
-    if a.ndim == 2:
-        return repr([float(x) for x in a[:, min(t, a.shape[1] - 1)]])
-    if nu > 1:  # one value per input
-        return repr([float(x) for x in a])
-    return repr(float(a[min(t, a.size - 1)]))
+    """The bound's value(s) at sample t, as a message shows them: one value (SISO), or one per input."""
+    samples = t + 1 if _layout(a, nu) in ("all", "input") else a.shape[-1]
+    at = _full(a, samples, nu, np.nan)[:, min(t, samples - 1)]
+    return repr(float(at[0])) if nu == 1 else repr([float(x) for x in at])
 
 
 def _show(a: np.ndarray) -> str:

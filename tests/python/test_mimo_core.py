@@ -100,6 +100,18 @@ def test_wood_berry_converges_and_matches_the_oracle():
     assert np.max(np.abs(res.errors - ref["errors"])) <= 1e-9 * res.errors[0]
 
 
+def test_the_wood_berry_box_is_the_research_codes():
+    """ipilc.wood_berry().box (the core's ipilc::wood_berry_box, by Cramer's rule) against the box
+    formed here: u_ss from the column's steady gains (Wood & Berry 1973) and the set point (1, -1)
+    by LAPACK, each input within 5 % of |u_ss| (an ulp apart at most: two ways of solving)."""
+    u_ss = np.linalg.solve([[12.8, -18.9], [6.6, -19.4]], [1.0, -1.0])
+    box = ipilc.wood_berry().box
+    assert np.allclose(box.u_min, u_ss - 0.05 * np.abs(u_ss), rtol=2**-51, atol=0)
+    assert np.allclose(box.u_max, u_ss + 0.05 * np.abs(u_ss), rtol=2**-51, atol=0)
+    assert box.du_max is None and box.v_max is None
+    assert np.all(np.round(box.u_min, 4) == [0.2944, 0.1491]) and np.all(np.round(box.u_max, 4) == [0.3254, 0.1648])
+
+
 def test_wood_berry_firmware_sim_is_python(fwsim, tmp_path):
     """firmware_sim --case wood-berry: the same E_p as IPILC.run to 1e-9 (relative), its CSV the same y and u."""
     import subprocess

@@ -35,6 +35,16 @@ def test_the_stub_names_what_core_defines():
     assert stub == core
 
 
+def members(stub, cls):
+    """A stub class's members with those of its stub-only bases (_Online: Online and OnlineMimo)."""
+    node, out = stub[cls], {}
+    for base in node.bases:
+        if isinstance(base, ast.Name) and base.id in stub:
+            out.update(members(stub, base.id))
+    out.update(stub_names(node.body))
+    return out
+
+
 def pybind_parameters(func):
     """Parameter names from pybind11's signature line, e.g. 'run(a: ..., b: ...) -> dict'."""
     first = func.__doc__.splitlines()[0]
@@ -54,19 +64,20 @@ def test_the_stub_has_the_parameters_of_core():
     for name, node in stub.items():
         if isinstance(node, ast.FunctionDef):
             assert stub_parameters(node) == pybind_parameters(getattr(_core, name)), name
-    for cls in ("Online", "Settings", "Carima", "Tuning", "Task", "Constraints", "Actuator", "RlsSettings"):
-        members = stub_names(stub[cls].body)
-        for name, node in members.items():
+    classes = ("Online", "OnlineMimo", "Settings", "Carima", "Tuning", "Task", "Constraints", "Actuator", "RlsSettings")
+    for cls in classes:
+        for name, node in members(stub, cls).items():
             if isinstance(node, ast.FunctionDef) and not node.decorator_list:
                 assert stub_parameters(node, method=True) == pybind_parameters(getattr(getattr(_core, cls), name)), (
                     cls,
                     name,
                 )
-    online = stub_names(stub["Online"].body)
-    members = {t.target.id for t in stub["Status"].body if isinstance(t, ast.AnnAssign)} - {"__members__"}
-    assert members == set(_core.Status.__members__)
-    properties = {n for n, node in online.items() if isinstance(node, ast.FunctionDef) and node.decorator_list}
-    assert properties == {n for n, v in vars(_core.Online).items() if isinstance(v, property)}
+    status = {t.target.id for t in stub["Status"].body if isinstance(t, ast.AnnAssign)} - {"__members__"}
+    assert status == set(_core.Status.__members__)
+    for cls in ("Online", "OnlineMimo"):
+        stubbed = members(stub, cls)
+        properties = {n for n, node in stubbed.items() if isinstance(node, ast.FunctionDef) and node.decorator_list}
+        assert properties == {n for n, v in vars(getattr(_core, cls)).items() if isinstance(v, property)}, cls
 
 
 def test_public_api_is_annotated():

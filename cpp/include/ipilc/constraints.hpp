@@ -18,13 +18,13 @@ struct Bound {
   Index size = 0;
 
   bool given() const { return size > 0; }
-  // The bound at sample t on input i of nu; `none` when absent.
-  Scalar at(Index t, Scalar none, Index i = 0, Index nu = 1) const {
-    return size == 0 ? none : values[size == 1 ? 0 : (size == nu ? i : t * nu + i)];
-  }
-  // Its layout (Limits): the strides of a sample and of an input.
+  // Its layout, the one rule for all readers (at(), Limits): the strides of a sample and of an input.
   Index sample_stride(Index nu) const { return size <= 1 || size == nu ? 0 : nu; }
   Index input_stride() const { return size > 1 ? 1 : 0; }
+  // The bound at sample t on input i of nu; `none` when absent.
+  Scalar at(Index t, Scalar none, Index i = 0, Index nu = 1) const {
+    return size == 0 ? none : values[t * sample_stride(nu) + i * input_stride()];
+  }
 };
 
 // Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max, as Limits::from) given in From, in the
