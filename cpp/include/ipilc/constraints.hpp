@@ -43,18 +43,36 @@ To bound_in(From v, int kind) {
 //   rate       |u_i(t,k) - u_i(t-1,k)| <= du_max(t)          (u(-1,k) = 0: every batch starts at rest)
 //   increment  |u_i(t,k) - u_i(t,k-1)| <= v_max(t)
 // An infinite value is no bound at that sample. Each input's bounds couple its own moves only.
+// Output limits, soft (detail/qp.hpp, SampleQp::solve_outputs): y_min(t) <= y_o(t,k) <= y_max(t) for
+// every output o at t = 1..T, on the predicted outputs of each sample's horizon; held wherever the
+// input bounds allow, else broken as little as the exact penalty weighs. Their layout is the input
+// bounds' with outputs for inputs: 1, ny or T ny values (entry (t-1) ny + o for sample t).
 template <class Scalar>
 struct Constraints {
   Bound<Scalar> u_min, u_max, du_max, v_max;
+  Bound<Scalar> y_min{}, y_max{};
 
-  bool any() const { return u_min.given() || u_max.given() || du_max.given() || v_max.given(); }
+  bool any() const { return u_min.given() || u_max.given() || du_max.given() || v_max.given() || outputs(); }
+  bool outputs() const { return y_min.given() || y_max.given(); }
 
   // Sizes 0, 1, nu or T nu (Bound); u_min < inf, u_max > -inf and u_min <= u_max at every t and
   // input; du_max, v_max >= 0 (inf allowed); no NaN anywhere.
-  Status check(Index T, Index nu = 1) const {
+  Status check(Index T, Index nu = 1, Index ny = 1) const {
     for (const Bound<Scalar>* b : {&u_min, &u_max, &du_max, &v_max})
       if (b->size < 0 || (b->size > 1 && b->size != nu && b->size != T * nu) || (b->size > 0 && b->values == nullptr))
         return Status::bound_length;
+    for (const Bound<Scalar>* b : {&y_min, &y_max})
+      if (b->size < 0 || (b->size > 1 && b->size != ny && b->size != T * ny) || (b->size > 0 && b->values == nullptr))
+        return Status::bound_length;
+    {
+      const Scalar inf = std::numeric_limits<Scalar>::infinity();
+      const Index count = y_min.size > ny || y_max.size > ny ? T : 1;
+      for (Index t = 0; t < count; ++t)
+        for (Index o = 0; o < ny; ++o) {
+          const Scalar lo = y_min.at(t, -inf, o, ny), hi = y_max.at(t, inf, o, ny);
+          if (!(lo <= hi) || lo == inf || hi == -inf) return Status::output_bounds;  // NaN too
+        }
+    }
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     const Index count = u_min.size > nu || u_max.size > nu ? T : 1;
     for (Index t = 0; t < count; ++t)

@@ -205,6 +205,8 @@ class Controller {
 
   Index faults() const { return s_.counts.faults; }    // samples of this batch whose fallback was used
   Index relaxed() const { return s_.counts.relaxed; }  // samples of this batch whose bounds were relaxed (§10)
+  // Samples of this batch whose output limits admitted no solution with the input bounds (the soft problem).
+  Index predicted() const { return s_.counts.predicted; }
   Index time() const { return t_; }
   Index outputs() const { return outputs_; }
   Index inputs() const { return inputs_; }
@@ -238,7 +240,8 @@ class Controller {
     for (Index i = 0; i < task.s; ++i) level += task.values[i] * task.values[i];
     if (!(settings.tolerance * level < std::numeric_limits<Scalar>::infinity()))
       return Status::supervision;  // the supervisor's floor overflows in this precision
-    const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows() / model.inputs(), model.inputs());
+    const Status cs = limiter_.setup(constraints, task.T, tuning.S.rows() / model.inputs(), model.inputs(),
+                                     model.outputs(), tuning.Q.rows() / model.outputs());
     if (cs != Status::ok) return cs;
     const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
     if (gs != Status::ok) return gs;

@@ -27,8 +27,9 @@ namespace ipilc {
 
 // What a batch's steps count: samples whose fallback was used (faults), the step's own overflows
 // among them (the divergence guard's), samples whose bounds were relaxed (§10).
+// predicted: samples whose output limits admitted no solution with the input bounds (the soft problem).
 struct StepCounts {
-  Index faults = 0, overflows = 0, relaxed = 0;
+  Index faults = 0, overflows = 0, relaxed = 0, predicted = 0;
 };
 
 // What the controller's step keeps from sample to sample, which its limiter reads (and counts into).
@@ -48,7 +49,7 @@ class NoLimiter {
  public:
   static constexpr bool full_gains = false;
   static Status admits(const Constraints<Scalar>* c) { return c && c->any() ? Status::unbounded : Status::ok; }
-  Status setup(const Constraints<Scalar>*, Index, Index, Index) { return Status::ok; }
+  Status setup(const Constraints<Scalar>*, Index, Index, Index, Index = 1, Index = 0) { return Status::ok; }
   bool active() const { return false; }
   void begin_batch() {}
   template <class State>
@@ -60,7 +61,7 @@ class QpLimiter {
  public:
   using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
   using State = StepState<Scalar, n, m, N, M, true, ny, nu>;
-  using Qp = SampleQp<Scalar, M, nu>;
+  using Qp = SampleQp<Scalar, M, nu, times(N, ny)>;
   static constexpr bool full_gains = true;
 
   static Status admits(const Constraints<Scalar>*) { return Status::ok; }
@@ -68,13 +69,18 @@ class QpLimiter {
   // constraints (viewed, not copied: its values must outlive the controller): Constraints::check
   // against T and the inputs, then workspace for Mmax moves of each. Null or none given: the
   // unconstrained step.
-  Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax, Index inputs) {
-    on_ = false;
+  // outputs, Nmax: the outputs and the prediction horizon (the output limits' rows).
+  Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax, Index inputs, Index outputs = 1,
+               Index Nmax = 0) {
+    on_ = outputs_on_ = false;
     if (!constraints || !constraints->any()) return Status::ok;
-    const Status cs = constraints->check(T, inputs);
+    const Status cs = constraints->check(T, inputs, outputs);
     if (cs != Status::ok) return cs;
     limits_ = Limits<Scalar>(*constraints, inputs);
-    qp_.reserve(Mmax, inputs);
+    outputs_on_ = constraints->outputs();
+    y_min_ = constraints->y_min;
+    y_max_ = constraints->y_max;
+    qp_.reserve(Mmax, inputs, outputs_on_ ? Nmax * outputs : 0);
     hint_.reserve(Mmax * inputs);
     x_.setZero(Mmax * inputs);
     rest_.setZero(inputs);
@@ -94,21 +100,22 @@ class QpLimiter {
   void limit(State& s, Index t, Index h, bool solve, Scalar* u, Scalar* v) {
     if (!on_) return;
     bool formed = false;
-    if constexpr (n != Dynamic && Sz::pv != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic)
-      if (solve && h == N) {
-        // (one input: v(t,k) by value, in a register)
-        const auto first = [&] {
-          if constexpr (nu == 1)
-            return v[0];
-          else
-            return static_cast<const Scalar*>(v);
-        }();
-        if (limits_.scalar() ? inside_fixed<true>(s, t, first) : inside_fixed<false>(s, t, first)) {
-          qp_.forget();  // u(t,k) is V*'s, no clamp's
-          return;
+    if (!outputs_on_)
+      if constexpr (n != Dynamic && Sz::pv != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic)
+        if (solve && h == N) {
+          // (one input: v(t,k) by value, in a register)
+          const auto first = [&] {
+            if constexpr (nu == 1)
+              return v[0];
+            else
+              return static_cast<const Scalar*>(v);
+          }();
+          if (limits_.scalar() ? inside_fixed<true>(s, t, first) : inside_fixed<false>(s, t, first)) {
+            qp_.forget();  // u(t,k) is V*'s, no clamp's
+            return;
+          }
+          formed = true;
         }
-        formed = true;
-      }
     bound(s, t, h, solve, formed, u, v);
   }
 
@@ -172,6 +179,7 @@ class QpLimiter {
       }
       if (x_.head(nv).allFinite()) {
         const auto J = full.J.block(at, 0, nv, nv);
+        if (outputs_on_) output_rows(s, t, h, Mt);
         const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up, u_last, J, x_, hint_)
                                    : qp_.solve(limits_, t, Mt, up, u_last, J, x_, hint_);
         if (o.untouched) {  // V* breaks no bound (SampleQp::inside): bit for bit
@@ -179,6 +187,7 @@ class QpLimiter {
           return;
         }
         relaxed = o.kept != Kept::all;
+        counts.predicted += o.soft;
         bool finite = true;
         for (Index i = 0; i < q; ++i) finite = finite && std::isfinite(x_[i]);
         if (o.solved && finite) {
@@ -203,7 +212,44 @@ class QpLimiter {
     }
   }
 
-  Limits<Scalar> limits_{};  // views the caller's Constraints values
+  // The output rows of sample t for the QP (SampleQp::OutputRows): for j = 1..h and output o,
+  //   y_hat(t+j) = y(t+j,k-1) + F + G V      (eqs. 17-20)
+  // with F from the free-response maps (FullGains::fy, fv) and G from the Markov blocks g (eq. 18),
+  // over the M_t moves. A row with no finite bound is left out, and so is one that no move reaches
+  // (G's row zero: within a dead time, the prediction is the same whatever the moves).
+  void output_rows(const State& s, Index t, Index h, Index Mt) {
+    const Batch<Scalar>& b = *s.batch;
+    const auto &g = s.gains.g, &fy = s.gains.full.fy, &fv = s.gains.full.fv;
+    const Index p = ny != Dynamic ? Index(ny) : b.ny, q = nu != Dynamic ? Index(nu) : b.nu;
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    auto& out = qp_.outputs();
+    Index rows = 0;
+    for (Index j = 1; j <= h; ++j)
+      for (Index o = 0; o < p; ++o) {
+        const Scalar lo = y_min_.at(t + j - 1, -inf, o, p), hi = y_max_.at(t + j - 1, inf, o, p);
+        if (lo == -inf && hi == inf) continue;
+        bool reached = false;
+        for (Index i = 0; i < Mt; ++i)
+          for (Index c = 0; c < q; ++c) {
+            const Scalar gv = i < j ? g((j - 1 - i) * p + o, c) : Scalar(0);
+            out.g(rows, i * q + c) = gv;
+            reached = reached || gv != Scalar(0);
+          }
+        if (!reached) continue;
+        const Index r = (j - 1) * p + o;
+        Scalar f = b.y[(t + j) * p + o] + fy.row(r).dot(s.dy);
+        if constexpr (Sz::pv != 0) f += fv.row(r).dot(s.v);
+        out.f[rows] = f;
+        out.lo[rows] = lo;
+        out.hi[rows] = hi;
+        ++rows;
+      }
+    out.rows = rows;
+  }
+
+  Limits<Scalar> limits_{};          // views the caller's Constraints values
+  Bound<Scalar> y_min_{}, y_max_{};  // the output limits (views)
+  bool outputs_on_ = false;          // output limits given
   Qp qp_{};
   typename Sz::ScratchM x_{};  // V* in, V out
   typename Qp::Hint hint_{};   // per batch: the warm start

@@ -175,6 +175,8 @@ enum class Status : int {
   channels,     // the model's, the task's, the batch memory's, Q's or S's outputs and inputs disagree
   unreachable,  // a column of B all zero: that input never reaches any output
   points,       // critical points not ordered by time then output, or an output outside 0..ny-1
+  // Output limits (Constraints::y_min, y_max):
+  output_bounds,  // y_min > y_max somewhere, a NaN, y_min = inf or y_max = -inf
 };
 
 // The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
@@ -287,6 +289,9 @@ inline const char* message(Status s) {
     case Status::points:
       return "the critical points must be ordered by time, then by output, each (time, output) once, every output "
              "inside 0..ny-1";
+    case Status::output_bounds:
+      return "y_min and y_max must not be NaN, with y_min <= y_max at every sample and output, y_min < inf and "
+             "y_max > -inf";
     case Status::supervision:
       return "the supervisor needs window >= 0 (0: off), a finite tolerance >= 0 (with tolerance * sum y_r^2 finite) "
              "and a growth factor > 1";

@@ -27,17 +27,38 @@ struct QpOutcome {
   int iterations = 0;
   bool solved = true;
   bool untouched = false;  // V* broke no bound: V is V* as given, u(t,k) = u(t,k-1) + V*_0 needs no clamp
+  bool soft = false;       // the output limits admitted no solution: the soft problem (OutputRows) was solved
+};
+
+// The output limits of one sample (conventions §10, output limits): the predicted outputs of the
+// horizon, y_hat = f + G V (eq. 17: H + F of eqs. 19-20 and the Markov blocks G of eq. 18), rows r
+// = 0..rows-1 each with its bounds lo_r <= y_hat_r <= hi_r (one may be infinite); only rows with a
+// finite bound are given. g: row r of G over the moves V (time-major, as V). R: the most rows.
+template <class Scalar, int R, int Width>
+struct OutputRows {
+  static constexpr int Cap = R == 0 ? 1 : R;  // (no rows at all: one unused)
+  Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::RowMajor, Cap, Width == Dynamic ? Dynamic : Width> g;
+  Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Cap, 1> f, lo, hi;
+  Index rows = 0;
+  // The soft problem's weights: rho per unit of violation (the exact penalty), eps its quadratic
+  // part (SampleQp::soften). 0: not yet chosen for this sample.
+  Scalar rho = 0, eps = 0;
 };
 
 // M: the control horizon, P: the inputs (either may be Dynamic). u_last, the inputs applied at the
 // previous sample, is one value (SISO) or a pointer to P values, as is up0 of fallback().
-template <class Scalar, int M = Dynamic, int P = 1>
+// R: the most output rows (N ny with output limits; 0: input bounds only, no room for them).
+template <class Scalar, int M = Dynamic, int P = 1, int R = 0>
 class SampleQp {
  public:
-  static constexpr int Width = times(M, P), Width2 = times(Width, 2);  // variables, constraint sides
-  using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Width, 1>;
-  using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, Width, Width>;
+  static constexpr int Width = times(M, P);  // moves
+  // Variables (the moves, and a slack per output row in the soft problem), constraint sides.
+  static constexpr int WidthX = R == 0 ? Width : (Width == Dynamic || R == Dynamic ? Dynamic : Width + R);
+  static constexpr int Width2 = times(WidthX, 2);
+  using Vec = Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, WidthX, 1>;
+  using Mat = Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::ColMajor, WidthX, WidthX>;
   using Flags = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, Width2, 1>;
+  using Outputs = OutputRows<Scalar, R, Width>;
   using Sides = Eigen::Matrix<int, Dynamic, 1, Eigen::ColMajor, Width, 1>;
   using Chains = Eigen::Matrix<Scalar, P, 1>;  // one value per input
 
@@ -62,18 +83,24 @@ class SampleQp {
 
   // Workspace for control horizons up to Mmax and `inputs` inputs (P unless Dynamic; allocates only
   // when a size is Dynamic: construction time).
-  void reserve(Index Mmax, Index inputs = P == Dynamic ? 1 : P) {
+  // rows: the most output rows (0: none).
+  void reserve(Index Mmax, Index inputs = P == Dynamic ? 1 : P, Index rows = 0) {
     np_ = inputs;
-    const Index w = Mmax * inputs;
+    const Index w = Mmax * inputs + rows;
+    if constexpr (R != 0) {
+      out_.g.setZero(rows, Mmax * inputs);
+      for (auto* v : {&out_.f, &out_.lo, &out_.hi}) v->setZero(rows);
+    }
+    out_.rows = 0;
     J_.setZero(w, w);
     R_.setZero(w, w);
     for (Vec* v : {&lo_,   &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &blo_,  &bhi_, &amin_,
-                   &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_})
+                   &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_,  &xo_})
       v->setZero(w);
     for (Chains* v : {&u_last_, &placed_, &placed_u_, &carried_}) v->setZero(inputs);
     active_.setZero(w);
     state_.setZero(2 * w);
-    no_hint_.reserve(w);
+    no_hint_.reserve(Mmax * inputs);
   }
 
   // Minimises (V - V*)' W (V - V*) for the sample t: x holds V* on entry (its first M_t entries) and
@@ -83,7 +110,7 @@ class SampleQp {
   template <class Last, class JMat, class XVec>
   QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const JMat& J0,
                   XVec& x, Hint& hint) {
-    if (inside(c, t, Mt, up, u_last, x)) {  // the common case
+    if (inside(c, t, Mt, up, u_last, x) && (out_.rows == 0 || outputs_satisfied(x))) {  // the common case
       hint.t = -1;
       return QpOutcome{Kept::all, 0, true, true};
     }
@@ -102,10 +129,11 @@ class SampleQp {
     // A V* that breaks no bound beyond rounding is the unconstrained step, bit for bit: where the
     // bounds admit a solution, the method's first search finds nothing to add (0 iterations).
     if (!feasible()) {
-      if (satisfied(x)) return QpOutcome{};
+      if (satisfied(x) && (out_.rows == 0 || outputs_satisfied(x))) return QpOutcome{};
       kept = relax();
     }
     for (Index j = 0; j < nv_; ++j) xs_[j] = x[j];
+    if (out_.rows > 0) return solve_outputs(J0, x, hint, kept);
     int iterations = 0, before = 0;
     Run run = run_method(J0, x, iterations, warm ? &hint : nullptr, true);
     if (run == Run::retry) {  // the order of choice met a dependent constraint: again, most violated first
@@ -117,6 +145,22 @@ class SampleQp {
     const bool solved = run == Run::solved;
     if (solved) remember(hint, t + 1);
     return QpOutcome{kept, before + iterations, solved, false};
+  }
+
+  // The output rows of the next solve() (OutputRows): the caller fills them for sample t, rows = 0
+  // for none.
+  Outputs& outputs() { return out_; }
+  const Outputs& outputs() const { return out_; }
+
+  // V* keeps every output limit of the sample (OutputRows), to the rounding of the rows.
+  template <class XVec>
+  bool outputs_satisfied(const XVec& x) const {
+    for (Index r = 0; r < out_.rows; ++r)
+      for (int side = 0; side < 2; ++side) {
+        const Scalar s = output_slack(r, side, x, false);
+        if (s < Scalar(0) && s < -output_allowance(r, side, x, false)) return false;
+      }
+    return true;
   }
 
   // solve() without a warm start.
@@ -206,14 +250,86 @@ class SampleQp {
  private:
   static constexpr Scalar inf() { return std::numeric_limits<Scalar>::infinity(); }
 
-  enum class Run { unfinished, solved, retry };
+  enum class Run { unfinished, solved, retry, infeasible };
+
+  // The sample's QP with its output rows (OutputRows), after the input bounds were formed (and
+  // relaxed where their chain admits no solution). First with the output limits hard: where the
+  // method finds them infeasible (a violated row it can neither step to nor make room for by
+  // dropping one), they admit no solution with the input bounds, and the soft problem is solved:
+  //   minimise (V - V*)' W (V - V*) + sum_r (2 rho sigma_r + eps sigma_r^2), sigma >= 0,
+  //   lo_r - sigma_r <= y_hat_r <= hi_r + sigma_r,
+  // a slack per output row (its two sides cannot both break). That is the exact penalty with the
+  // weight chosen per sample: where the limits can hold, the hard problem's solution is the soft
+  // problem's for every rho above its largest multiplier, and it is the one returned; rho (soften)
+  // only weighs the violations where they cannot. No warm start (the hint is for input rows).
+  template <class JMat, class XVec>
+  QpOutcome solve_outputs(const JMat& J0, XVec& x, Hint& hint, Kept kept) {
+    hint.t = -1;
+    ns_ = out_.rows;
+    nx_ = nv_;
+    for (Index j = 0; j < nv_; ++j) xo_[j] = x[j];
+    int iterations = 0;
+    Run run = dual_active_set<Dynamic, true>(J0, xo_, iterations, nullptr, false, false);
+    const bool soft = run == Run::infeasible;
+    if (soft) {
+      soften(J0);
+      nx_ = nv_ + ns_;
+      for (Index j = 0; j < nv_; ++j) xo_[j] = xs_[j];
+      int more = 0;
+      run = dual_active_set<Dynamic, true>(J0, xo_, more, nullptr, false, true);
+      iterations += more;
+    }
+    nx_ = nv_;
+    for (Index j = 0; j < nv_; ++j) x[j] = xo_[j];
+    return QpOutcome{kept, iterations, run == Run::solved, false, soft};
+  }
+
+  // The soft problem's weights, from the sample's own scales: w = 1 / max_j (W^-1)_jj (J0 J0' =
+  // W^-1), the largest row entry |g| of G and the largest move |V*|: rho = 1e4 w (1 + |V*|) / |g|
+  // per unit of an output's violation, against a cost of w |V|^2 for moving V, so that a violation
+  // the moves could remove costs far more than the moves; eps = 1e-6 w / |g|^2 keeps the problem
+  // strictly convex (the dual method needs it) and weighs a violation's square a millionth of the
+  // moves' metric.
+  template <class JMat>
+  void soften(const JMat& J0) {
+    Scalar winv = 0, gmax = 0, vmax = 0;
+    for (Index j = 0; j < nv_; ++j) {
+      Scalar d = 0;
+      for (Index c = 0; c < nv_; ++c) d += J0(j, c) * J0(j, c);
+      winv = larger(winv, d);
+      vmax = larger(vmax, std::abs(xs_[j]));
+    }
+    for (Index r = 0; r < ns_; ++r)
+      for (Index v = 0; v < nv_; ++v) gmax = larger(gmax, std::abs(out_.g(r, v)));
+    const Scalar w = Scalar(1) / winv;
+    out_.rho = Scalar(1e4) * w * (Scalar(1) + vmax) / gmax;
+    out_.eps = Scalar(1e-6) * w / (gmax * gmax);
+  }
+
+  // Output row r's slack as a constraint of the method: side 0 y_hat_r + sigma_r - lo_r, side 1
+  // hi_r - y_hat_r + sigma_r; sigma_r = x[nv + r] in the soft problem, else 0.
+  template <class XVec>
+  Scalar output_slack(Index r, int side, const XVec& x, bool soft) const {
+    Scalar y = out_.f[r];
+    for (Index v = 0; v < nv_; ++v) y += out_.g(r, v) * x[v];
+    const Scalar sigma = soft ? x[nv_ + r] : Scalar(0);
+    return side == 0 ? y - out_.lo[r] + sigma : out_.hi[r] - y + sigma;
+  }
+  // Its rounding allowance: a few ulps of the terms it is made of (an infinite bound: never violated).
+  template <class XVec>
+  Scalar output_allowance(Index r, int side, const XVec& x, bool soft) const {
+    Scalar m =
+        std::abs(out_.f[r]) + std::abs(side == 0 ? out_.lo[r] : out_.hi[r]) + (soft ? std::abs(x[nv_ + r]) : Scalar(0));
+    for (Index v = 0; v < nv_; ++v) m += std::abs(out_.g(r, v) * x[v]);
+    return Scalar(Tolerances::qp_slack) * std::numeric_limits<Scalar>::epsilon() * m;
+  }
 
   // The full horizon with every loop's length known at compile time, else the general method.
   template <class JMat, class XVec>
   Run run_method(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
     if constexpr (Width != Dynamic)
-      if (mt_ == M) return dual_active_set<Width>(J0, x, iterations, hint, tiered);
-    return dual_active_set<Dynamic>(J0, x, iterations, hint, tiered);
+      if (mt_ == M) return dual_active_set<Width, false>(J0, x, iterations, hint, tiered);
+    return dual_active_set<Dynamic, false>(J0, x, iterations, hint, tiered);
   }
 
   // The number of moves: W at compile time, or nv_ = M_t P (W = Dynamic).
@@ -223,6 +339,14 @@ class SampleQp {
       return nv_;
     else
       return W;
+  }
+  // The variables, J's size: the moves, or (Out) the moves and the soft problem's slacks (nx_).
+  template <int W, bool Out>
+  Index cols() const {
+    if constexpr (Out)
+      return nx_;
+    else
+      return width<W>();
   }
   Index inputs() const { return P == Dynamic ? np_ : Index(P); }
 
@@ -443,17 +567,74 @@ class SampleQp {
     hint.t = next;
   }
 
+  // The method's rows: the input rows (slack, allowance), then with Out the output rows and (soft)
+  // sigma_r >= 0 (side 1 of those: no bound).
+  template <int W, bool Out, class XVec>
+  Scalar row_slack(Index i, int side, const XVec& x, bool soft) const {
+    if constexpr (Out) {
+      const Index inner = 2 * nv_ - inputs();
+      if (i >= inner + ns_) return side == 0 ? x[nv_ + i - inner - ns_] : inf();
+      if (i >= inner) return output_slack(i - inner, side, x, soft);
+    }
+    return slack<W>(i, side, x);
+  }
+  template <int W, bool Out, class XVec>
+  Scalar row_allowance(Index i, int side, const XVec& x, bool soft) const {
+    if constexpr (Out) {
+      const Index inner = 2 * nv_ - inputs();
+      if (i >= inner + ns_)
+        return Scalar(Tolerances::qp_slack) * std::numeric_limits<Scalar>::epsilon() *
+               std::abs(x[nv_ + i - inner - ns_]);
+      if (i >= inner) return output_allowance(i - inner, side, x, soft);
+    }
+    return allowance<W>(i, side, x);
+  }
+
+  // The method stuck (no primal step, nothing to drop): see dual_active_set.
+  template <bool Out>
+  static Run stuck(bool soft, bool worst) {
+    if (Out && !soft) return Run::infeasible;
+    return worst ? Run::solved : Run::retry;
+  }
+
+  // d = J'n over the variables (cols): the input rows (project), an output row's normal (+-g_r over
+  // V, and +e_sigma_r in the soft problem), or sigma_r >= 0's e_sigma_r.
+  template <int W, bool Out>
+  void project(Index i, int side, bool soft) {
+    if constexpr (Out) {
+      const Index inner = 2 * nv_ - inputs(), nx = nx_;
+      if (i >= inner) {
+        const Index r = i - inner < ns_ ? i - inner : i - inner - ns_;
+        const bool row = i - inner < ns_;
+        const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
+        for (Index c = 0; c < nx; ++c) {
+          if (!row) {
+            d_[c] = J_(nv_ + r, c);
+            continue;
+          }
+          Scalar acc = 0;
+          for (Index v = 0; v < nv_; ++v) acc += J_(v, c) * out_.g(r, v);
+          d_[c] = sign * acc + (soft ? J_(nv_ + r, c) : Scalar(0));
+        }
+        return;
+      }
+      project_inputs<Dynamic>(i, side, nx);
+      return;
+    }
+    project_inputs<W>(i, side, width<W>());
+  }
+
   // d = J'n for the normal n of constraint (i, side): +-e_i (box) or +-(e_k - e_{k-P}) (difference),
-  // so each entry is one or two entries of J (O(nv), not a product).
+  // so each entry is one or two entries of J (O(nv), not a product); over J's first nx columns.
   template <int W>
-  void project(Index i, int side) {
+  void project_inputs(Index i, int side, Index nx) {
     const Index nv = width<W>(), np = inputs();
     const Scalar sign = side == 0 ? Scalar(1) : Scalar(-1);
     if (i < nv) {
-      for (Index c = 0; c < nv; ++c) d_[c] = sign * J_(i, c);
+      for (Index c = 0; c < nx; ++c) d_[c] = sign * J_(i, c);
     } else {
       const Index k = i - nv + np;
-      for (Index c = 0; c < nv; ++c) d_[c] = sign * (J_(k, c) - J_(k - np, c));
+      for (Index c = 0; c < nx; ++c) d_[c] = sign * (J_(k, c) - J_(k - np, c));
     }
   }
 
@@ -462,13 +643,33 @@ class SampleQp {
   // multiplier would turn negative; J'N = [R; 0] is kept by Givens rotations (N: the active
   // normals), so that G^-1 = J J' is never refactored.
   // tiered: the order of choice below; else the most violated first (the plain rule).
-  template <int W, class JMat, class XVec>
-  Run dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered) {
-    const Index nv = width<W>(), np = inputs(), rows = 2 * nv - np;
-    J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
-    Index q = 0;
+  // Out: with the output rows (solve_outputs; soft: with their slacks, the soft problem), rows
+  // 2 nv - P .. of the constraints: the output rows, then (soft) sigma_r >= 0.
+  template <int W, bool Out, class JMat, class XVec>
+  Run dual_active_set(const JMat& J0, XVec& x, int& iterations, const Hint* hint, bool tiered, bool soft = false) {
+    const Index nv = width<W>(), np = inputs(), nx = cols<W, Out>(), inner = 2 * nv - np;
+    const Index ns = Out ? ns_ : 0, rows = inner + ns + (soft ? ns : 0);
     for (Index i = 0; i < rows; ++i) state_[i] = -1;  // -1 inactive, else the active side
-    const int limit = max_iterations(nv);
+    Index q = 0;
+    if (!soft) {
+      J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
+    } else {  // at V = V*, sigma = 0, every sigma_r >= 0 active: J = [0 J0; I/sqrt(eps) 0], R = I/sqrt(eps)
+      const Scalar c = Scalar(1) / std::sqrt(out_.eps);
+      J_.topLeftCorner(nx, nx).setZero();
+      J_.block(0, ns, nv, nv) = J0.topLeftCorner(nv, nv);
+      R_.topLeftCorner(ns, ns).setZero();
+      for (Index r = 0; r < ns; ++r) {
+        J_(nv + r, r) = c;
+        R_(r, r) = c;
+        rinv_[r] = Scalar(1) / c;
+        mu_[r] = out_.rho;  // the slack's cost rho at sigma = 0 (with eps sigma^2 / 2: the objective's 1/2 scale)
+        active_[r] = int(2 * (inner + ns + r));
+        state_[inner + ns + r] = 0;
+        x[nv + r] = 0;
+      }
+      q = ns;
+    }
+    const int limit = max_iterations(nx);
     for (;;) {
       // The constraint to add: any violated one is a valid choice of the method. Taken in tiers,
       // each the most violated of its own: those the hint names (they held at the previous
@@ -480,10 +681,10 @@ class SampleQp {
       Scalar worst = 0, worst_all = 0;
       for (Index i = 0; i < rows; ++i) {
         if (state_[i] >= 0) continue;
-        const int hs = hint ? (i < nv ? hint->box[i] : hint->rate[i - nv + np]) : -1;
+        const int hs = hint && i < inner ? (i < nv ? hint->box[i] : hint->rate[i - nv + np]) : -1;
         for (int side = 0; side < 2; ++side) {
-          const Scalar s = slack<W>(i, side, x);
-          if (!(s < Scalar(0)) || !(s < -allowance<W>(i, side, x))) continue;
+          const Scalar s = row_slack<W, Out>(i, side, x, soft);
+          if (!(s < Scalar(0)) || !(s < -row_allowance<W, Out>(i, side, x, soft))) continue;
           const int ti = !tiered ? 0 : (side == hs ? 0 : (i < nv ? 1 : 2));
           if (ti < tier || (ti == tier && s < worst)) {
             tier = ti;
@@ -502,16 +703,16 @@ class SampleQp {
       Scalar added = 0;  // the multiplier of p
       for (;;) {
         if (++iterations > limit) return Run::unfinished;
-        project<W>(p, ps);
+        project<W, Out>(p, ps, soft);
         Scalar zn = 0, dn = 0;  // z'n = |d(q..)|^2 >= 0, and |d|^2
-        for (Index c = 0; c < nv; ++c) {
+        for (Index c = 0; c < nx; ++c) {
           const Scalar dc2 = d_[c] * d_[c];
           dn += dc2;
           if (c >= q) zn += dc2;
         }
-        for (Index row = 0; row < nv; ++row) {  // z = J(:, q..) d(q..): the step in the primal
+        for (Index row = 0; row < nx; ++row) {  // z = J(:, q..) d(q..): the step in the primal
           Scalar acc = 0;
-          for (Index c = q; c < nv; ++c) acc += J_(row, c) * d_[c];
+          for (Index c = q; c < nx; ++c) acc += J_(row, c) * d_[c];
           z_[row] = acc;
         }
         for (Index row = q - 1; row >= 0; --row) {  // r = R^-1 d(0..q): the step in the dual
@@ -530,46 +731,49 @@ class SampleQp {
             rb = r_[i];
           }
         const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-        const Scalar t2 = zn > Scalar(Tolerances::qp_step) * eps * eps * dn ? -slack<W>(p, ps, x) / zn : inf();
+        const Scalar t2 =
+            zn > Scalar(Tolerances::qp_step) * eps * eps * dn ? -row_slack<W, Out>(p, ps, x, soft) / zn : inf();
         // Neither the primal nor the dual can move: p depends on the active constraints. The bounds
         // admit a solution (feasible() held), so its violation is the rounding of those constraints
         // (a link of the chain of zero width, rate and increment both tight). If p is the most
         // violated of all, every bound holds to within it: x is the solution. Otherwise (the order
         // of choice picked it before a worse one) that does not follow: the caller runs the method
-        // again by the plain rule.
-        if (drop < 0 && t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
+        // again by the plain rule. With output rows hard (Out, not soft) the bounds are not known to
+        // admit a solution: this is the method's proof that they admit none (Goldfarb and Idnani,
+        // 1983), and the soft problem is solved instead.
+        if (drop < 0 && t2 == inf()) return stuck<Out>(soft, p == pa && ps == pas);
         bool full = t2 != inf() && (drop < 0 || t2 * rb <= mb);  // t2 <= t1 = mu_b / r_b: p joins the set
         Scalar step = t2;
         if (!full) {
           step = mb / rb;         // t1
           if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero
-            if (t2 == inf()) return p == pa && ps == pas ? Run::solved : Run::retry;
+            if (t2 == inf()) return stuck<Out>(soft, p == pa && ps == pas);
             full = true;
             step = t2;
           }
         }
         if (t2 != inf())
-          for (Index c = 0; c < nv; ++c) x[c] += step * z_[c];
+          for (Index c = 0; c < nx; ++c) x[c] += step * z_[c];
         for (Index i = 0; i < q; ++i) mu_[i] -= step * r_[i];
         added += step;
         if (full) {
-          add<W>(q, d_);
+          add<W, Out>(q, d_);
           active_[q] = int(2 * p + ps);
           mu_[q] = added;
           state_[p] = ps;
           ++q;
           break;
         }
-        remove<W>(q, drop);  // partial step: drop, then try p again
+        remove<W, Out>(q, drop);  // partial step: drop, then try p again
         --q;
       }
     }
   }
 
   // d = J'n of the new constraint: rotate J's columns q..nv-1 so that d(q+1..) = 0; R gets column q.
-  template <int W, class DVec>
+  template <int W, bool Out, class DVec>
   void add(Index q, DVec& d) {
-    const Index nv = width<W>();
+    const Index nv = cols<W, Out>();
     for (Index j = nv - 1; j > q; --j) {
       const Scalar a = d[j - 1], b = d[j];
       if (b == Scalar(0)) continue;
@@ -588,9 +792,9 @@ class SampleQp {
 
   // Drops active constraint l of q: R loses column l and is made triangular again by rotations of
   // its rows, applied to J's columns alike.
-  template <int W>
+  template <int W, bool Out>
   void remove(Index q, Index l) {
-    const Index nv = width<W>();
+    const Index nv = cols<W, Out>();
     const int gone = active_[l];
     state_[gone / 2] = -1;
     for (Index i = l; i + 1 < q; ++i) {
@@ -624,6 +828,9 @@ class SampleQp {
   Vec amin_, amax_, du_, vm_, up_;                   // gather(): raw bounds and u(t+j,k-1)
   Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
+  Vec xo_;                                           // V and the slacks (solve_outputs)
+  Outputs out_;                                      // the sample's output rows (outputs())
+  Index ns_ = 0, nx_ = 0;                            // output rows; the variables of the method (solve_outputs)
   Flags active_, state_;                             // active_: 2 row + side of each active constraint
   // Moves per input, moves, inputs (P unless Dynamic); this sample, and the one whose clamp placed_ describes.
   Index mt_ = 0, nv_ = 0, np_ = P == Dynamic ? 1 : P, t_ = 0, placed_t_ = -2;
