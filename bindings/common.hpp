@@ -158,31 +158,32 @@ struct TaskData {
   }
 };
 
-// The actuator limits (conventions §10): u_min, u_max, du_max, v_max, each absent, 1 value (every
-// sample) or T values, which the core's Constraints views: _core.Constraints (double), and its copy
-// in the precision of a run.
+// The limits (conventions §10): u_min, u_max, du_max, v_max, y_min, y_max, each absent, 1 value,
+// one per channel or one per channel and sample (time-major), which the core's Constraints views:
+// _core.Constraints (double), and its copy in the precision of a run.
 template <class Scalar>
 struct ConstraintsData {
-  std::optional<ipilc::Vector<Scalar>> x[4];
+  std::optional<ipilc::Vector<Scalar>> x[6];
   ConstraintsData() = default;
-  ConstraintsData(const py::object& u_min, const py::object& u_max, const py::object& du_max, const py::object& v_max) {
-    const py::object* given[4] = {&u_min, &u_max, &du_max, &v_max};
-    const char* names[4] = {"u_min", "u_max", "du_max", "v_max"};
-    for (size_t i = 0; i < 4; ++i)
+  ConstraintsData(const py::object& u_min, const py::object& u_max, const py::object& du_max, const py::object& v_max,
+                  const py::object& y_min, const py::object& y_max) {
+    const py::object* given[6] = {&u_min, &u_max, &du_max, &v_max, &y_min, &y_max};
+    const char* names[6] = {"u_min", "u_max", "du_max", "v_max", "y_min", "y_max"};
+    for (size_t i = 0; i < 6; ++i)
       if (!given[i]->is_none()) x[i] = to_vector(Array<Scalar>::ensure(*given[i]), names[i]);
   }
   ipilc::Constraints<Scalar> constraints() const {
     const auto view = [](const std::optional<ipilc::Vector<Scalar>>& a) {
       return a ? ipilc::Bound<Scalar>{a->data(), a->size()} : ipilc::Bound<Scalar>{};
     };
-    return {view(x[0]), view(x[1]), view(x[2]), view(x[3])};
+    return {view(x[0]), view(x[1]), view(x[2]), view(x[3]), view(x[4]), view(x[5])};
   }
   // In the precision of a run, each bound rounded inward (ipilc::bound_in). ValueError where u_min
   // and u_max admit no value of To at all (an input pinned at a value To cannot hold).
   template <class To>
   ConstraintsData<To> as() const {
     ConstraintsData<To> out;
-    for (size_t i = 0; i < 4; ++i) {
+    for (size_t i = 0; i < 6; ++i) {
       if (!x[i]) continue;
       out.x[i] = x[i]->unaryExpr([i](Scalar v) { return ipilc::bound_in<To>(v, int(i)); });
     }

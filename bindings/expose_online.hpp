@@ -93,6 +93,8 @@ class OnlineOf {
   void abort_batch() { raise_if(ctl_.abort_batch()); }
   Index faults() const { return ctl_.faults(); }
   Index relaxed() const { return ctl_.relaxed(); }
+  Index predicted() const { return ctl_.predicted(); }
+  Index measured() const { return ctl_.measured(); }
   // The model in use (with adapt, the estimate): a1..an, b1..bm (SISO), or the stacked a, b of
   // CarimaMimo.
   py::object model() const {
@@ -150,6 +152,8 @@ void bind_online_class(py::module_& m, const char* name, const char* doc) {
       .def_property_readonly("open", &O::open)
       .def_property_readonly("faults", &O::faults)
       .def_property_readonly("relaxed", &O::relaxed)
+      .def_property_readonly("predicted", &O::predicted)
+      .def_property_readonly("measured", &O::measured)
       .def_property_readonly("model", &O::model)
       .def_property_readonly("unexcited", &O::unexcited)
       .def_property_readonly("rejected", &O::rejected)

@@ -72,13 +72,14 @@ inline void expose_types(py::module_& m) {
   using Constraints = ConstraintsData<double>;
   py::class_<Constraints>(m, "Constraints",
                           "ipilc::Constraints with its storage: u_min, u_max, du_max, v_max, each None, 1, nu or T nu "
-                          "values (time-major).")
-      .def(py::init<const py::object&, const py::object&, const py::object&, const py::object&>(), py::kw_only(),
-           py::arg("u_min") = py::none(), py::arg("u_max") = py::none(), py::arg("du_max") = py::none(),
-           py::arg("v_max") = py::none())
+                          "values; y_min, y_max, each None, 1, ny or T ny values (time-major).")
+      .def(py::init<const py::object&, const py::object&, const py::object&, const py::object&, const py::object&,
+                    const py::object&>(),
+           py::kw_only(), py::arg("u_min") = py::none(), py::arg("u_max") = py::none(), py::arg("du_max") = py::none(),
+           py::arg("v_max") = py::none(), py::arg("y_min") = py::none(), py::arg("y_max") = py::none())
       .def(
-          "check", [](const Constraints& c, Index T, Index nu) { return c.constraints().check(T, nu); }, py::arg("T"),
-          py::arg("nu") = 1);
+          "check", [](const Constraints& c, Index T, Index nu, Index ny) { return c.constraints().check(T, nu, ny); },
+          py::arg("T"), py::arg("nu") = 1, py::arg("ny") = 1);
 
   using Actuator = ipilc::Actuator<double>;
   py::class_<Actuator>(m, "Actuator", "ipilc::Actuator: a saturating, rate-limited actuator of a simulation.")

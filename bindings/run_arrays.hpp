@@ -43,7 +43,7 @@ struct IPILC_PY_HIDDEN RunArrays {
   Index iterations, keep, T, ny, nu;
   Array<Scalar> errors, y, u, r;
   std::optional<Array<Scalar>> y_plant, u_plant;  // with noise; with an actuator (SISO)
-  py::array_t<Index> faults, relaxed;
+  py::array_t<Index> faults, relaxed, predicted, measured;
   Index diverged_at = 0;
   std::vector<ipilc::Status> verdicts;
   ipilc::Vector<Scalar> ys, us, rs;  // the memory when keep = 0; the reference
@@ -61,6 +61,8 @@ struct IPILC_PY_HIDDEN RunArrays {
         r(shape(siso, T + 1, ny)),
         faults(iterations),
         relaxed(iterations),
+        predicted(iterations),
+        measured(iterations),
         verdicts(static_cast<size_t>(iterations), ipilc::Status::ok),
         rs(Eigen::Map<const ipilc::Vector<Scalar>>(r0, (T + 1) * ny)) {
     if (noise) y_plant.emplace(shape(siso, T + 1, ny));
@@ -89,7 +91,9 @@ struct IPILC_PY_HIDDEN RunArrays {
             &diverged_at,
             u_plant ? u_plant->mutable_data() : nullptr,
             relaxed.mutable_data(),
-            verdicts.data()};
+            verdicts.data(),
+            predicted.mutable_data(),
+            measured.mutable_data()};
   }
 
   // The batches run: with stop, up to the diverging one (the rows after it were not run).
@@ -108,6 +112,8 @@ struct IPILC_PY_HIDDEN RunArrays {
     out["errors"] = batches(errors, stop);
     out["faults"] = batches(faults, stop);
     out["relaxed"] = batches(relaxed, stop);
+    out["predicted"] = batches(predicted, stop);
+    out["measured"] = batches(measured, stop);
     if (u_plant) out["u_plant"] = rows(*u_plant);  // the input the actuator applied (u: the batch memory)
     out["diverged_at"] = diverged_at;
     py::array_t<int> verdict(k_ran);

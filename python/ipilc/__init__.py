@@ -10,7 +10,7 @@ from .adaptive import RLS
 from .constraints import Actuator, Constraints
 from .controller import IPILC, DivergenceWarning, Online, StallWarning, Supervisor
 from .model import Carima, PointToPoint
-from .results import BatchResult, Result
+from .results import BatchResult, OutputViolations, Result
 from .state import State
 
 if TYPE_CHECKING:  # for type checkers; at run time these are imported on first use (__getattr__)
@@ -23,6 +23,7 @@ __all__ = [
     "PointToPoint",
     "IPILC",
     "Online",
+    "OutputViolations",
     "Result",
     "DivergenceWarning",
     "StallWarning",

@@ -10,6 +10,7 @@ from . import _core
 from ._checks import core, first_failing, number, real_array
 
 BOUNDS = ("u_min", "u_max", "du_max", "v_max")
+OUTPUT_BOUNDS = ("y_min", "y_max")
 
 
 def _bound(name: str, x) -> np.ndarray | None:
@@ -83,6 +84,15 @@ class Constraints:
     a 2-D array one per input and sample (shape (nu, T)). The sample's QP is over all ``M_t nu``
     moves, and an input whose own bounds admit no solution is relaxed alone.
 
+    Output limits ``y_min(t) <= y(t,k) <= y_max(t)`` (t = 1..T) bound the predicted outputs of
+    every sample's horizon, ``y_min <= G V + F + H <= y_max`` (eqs. 17-20), as soft constraints:
+    they hold wherever the input bounds allow (the sample's QP is solved with them hard), and where
+    they cannot, the QP with a slack per output row and an exact penalty breaks them as little as it
+    weighs (``Result.output_violations``; docs/constraints.md#output-limits). The input bounds stay
+    hard. A scalar bounds every output alike, a 1-D array holds one value per sample (SISO) or per
+    output (several outputs), a 2-D array one per output and sample (shape (ny, T), column t-1 for
+    sample t).
+
     Parameters
     ----------
     u_min, u_max : float or array_like, optional
@@ -91,6 +101,8 @@ class Constraints:
         The largest change of the input from one sample to the next, ``>= 0``.
     v_max : float or array_like, optional
         The largest change of the input from one batch to the next, ``>= 0``.
+    y_min, y_max : float or array_like, optional
+        The outputs' range, ``y_min <= y_max`` at every sample t = 1..T (soft, above).
 
     Raises
     ------
@@ -113,25 +125,36 @@ class Constraints:
     u_max: np.ndarray | float | None = None
     du_max: np.ndarray | float | None = None
     v_max: np.ndarray | float | None = None
+    y_min: np.ndarray | float | None = None
+    y_max: np.ndarray | float | None = None
     _arrays: tuple = field(init=False, repr=False, compare=False)
+    _outputs: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arrays = tuple(_bound(name, getattr(self, name)) for name in BOUNDS)
+        outputs = tuple(_bound(name, getattr(self, name)) for name in OUTPUT_BOUNDS)
         object.__setattr__(self, "_arrays", arrays)
-        shapes = {a.shape for a in arrays if a is not None and a.size > 1}
-        if len(shapes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
-            shape = shapes.pop() if shapes else (1,)
-            self._check(*((shape[1], shape[0]) if len(shape) == 2 else (shape[0], 1)))
+        object.__setattr__(self, "_outputs", outputs)
+        for group, check in ((arrays, self._check), (outputs, self._check_outputs)):
+            shapes = {a.shape for a in group if a is not None and a.size > 1}
+            if len(shapes) <= 1:  # the values' rules are the core's; a length other than T is found by for_task
+                shape = shapes.pop() if shapes else (1,)
+                check(*((shape[1], shape[0]) if len(shape) == 2 else (shape[0], 1)))
 
     def __repr__(self) -> str:
-        given = [f"{n}={_show(a)}" for n, a in zip(BOUNDS, self._arrays) if a is not None]
+        named = zip(BOUNDS + OUTPUT_BOUNDS, self._arrays + self._outputs)
+        given = [f"{n}={_show(a)}" for n, a in named if a is not None]
         return f"Constraints({', '.join(given)})"
 
     def any(self) -> bool:
-        """Whether any bound is given."""
-        return any(a is not None for a in self._arrays)
+        """Whether any bound or limit is given."""
+        return any(a is not None for a in self._arrays + self._outputs)
 
-    def for_task(self, T: int, nu: int = 1) -> tuple:
+    def outputs(self) -> bool:
+        """Whether an output limit (y_min, y_max) is given."""
+        return any(a is not None for a in self._outputs)
+
+    def for_task(self, T: int, nu: int = 1, ny: int = 1) -> tuple:
         """The four bounds for a batch of T samples of nu inputs, as the core reads them (None, 1,
         nu or T nu values, time-major), checked by the core.
 
@@ -141,6 +164,8 @@ class Constraints:
             The batch length.
         nu : int, optional
             The inputs (1: SISO).
+        ny : int, optional
+            The outputs (the output limits' layout).
 
         Returns
         -------
@@ -162,16 +187,20 @@ class Constraints:
                 if nu > 1
                 else f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got shape {a.shape}"
             )
+        self._fit_outputs(ny, T)
         self._check(T, nu)
+        self._check_outputs(T, ny)
         return tuple(_flat(a) for a in self._arrays)
 
-    def for_inputs(self, nu: int) -> None:
+    def for_inputs(self, nu: int, ny: int = 1) -> None:
         """Whether the bounds' shapes fit a model of nu inputs, before a task gives T.
 
         Parameters
         ----------
         nu : int
             The model's inputs.
+        ny : int, optional
+            The model's outputs.
 
         Raises
         ------
@@ -187,11 +216,47 @@ class Constraints:
                 if nu > 1
                 else f"{name} must be a scalar or have one value per sample (T values), got shape {a.shape}"
             )
+        self._fit_outputs(ny)
 
-    def _as_core(self, samples: int | None = None, nu: int = 1) -> _core.Constraints:
-        """The core's bounds; with `samples`, those of the first samples only (scalars kept)."""
+    def _fit_outputs(self, ny: int, T: int | None = None) -> None:
+        """The output limits' shapes fit ny outputs (and T samples, given T), or ValueError naming one."""
+        for name, a in zip(OUTPUT_BOUNDS, self._outputs):
+            if a is not None and a.shape != _shape(a, ny, T):
+                samples = "T" if T is None else str(T)
+                raise ValueError(
+                    f"{name} must be a scalar, one value per output (shape ({ny},)) or one per output and sample "
+                    f"(shape ({ny}, {samples})) for a model of {ny} outputs, got shape {a.shape}"
+                    if ny > 1
+                    else f"{name} must be a scalar or have {samples} values (one per sample t = 1..T), "
+                    f"got shape {a.shape}"
+                )
+
+    def _as_core(self, samples: int | None = None, nu: int = 1, ny: int = 1) -> _core.Constraints:
+        """The core's bounds and limits; with `samples`, those of the first samples only (scalars kept)."""
         arrays = self._arrays if samples is None else tuple(_first(a, samples, nu) for a in self._arrays)
-        return _core.Constraints(**dict(zip(BOUNDS, (_flat(a) for a in arrays))))
+        outputs = self._outputs if samples is None else tuple(_first(a, samples, ny) for a in self._outputs)
+        return _core.Constraints(
+            **dict(zip(BOUNDS, (_flat(a) for a in arrays))), **dict(zip(OUTPUT_BOUNDS, (_flat(a) for a in outputs)))
+        )
+
+    def _check_outputs(self, T: int, ny: int = 1) -> None:
+        """The core's rules on the output limits over T samples of ny outputs; a broken one names the
+        first sample (t = 1..T) and its values."""
+        limits = _core.Constraints(**dict(zip(OUTPUT_BOUNDS, (_flat(a) for a in self._outputs))))
+        status = limits.check(T, 1, ny)
+        if status == _core.Status.ok:
+            return
+        detail = ""
+        if status != _core.Status.bound_length:
+
+            def fails(p: int) -> bool:
+                cut = (_flat(_first(a, p, ny)) for a in self._outputs)
+                return _core.Constraints(**dict(zip(OUTPUT_BOUNDS, cut))).check(p, 1, ny) != _core.Status.ok
+
+            t = first_failing(fails, T) if T > 1 else 0
+            values = ", ".join(f"{n} = {_at(a, t, ny)}" for n, a in zip(OUTPUT_BOUNDS, self._outputs) if a is not None)
+            detail = f"first at sample t = {t + 1}: {values}"
+        core(status, detail)
 
     def _check(self, T: int, nu: int = 1) -> None:
         """The core's rules on the bounds over T samples of nu inputs; a broken one names the first
@@ -227,6 +292,30 @@ class Constraints:
         for name, a in zip(BOUNDS, self._arrays):
             full = _full(a, T, nu, -np.inf if name == "u_min" else np.inf)
             out[name] = full[0] if nu == 1 else full
+        return out
+
+    def output_arrays(self, T: int, ny: int = 1) -> dict:
+        """The output limits over t = 1..T (absent ones as -inf or inf), for Python-side references.
+
+        Parameters
+        ----------
+        T : int
+            The batch length.
+        ny : int, optional
+            The outputs (1: SISO).
+
+        Returns
+        -------
+        dict
+            ``y_min``, ``y_max``: arrays of T values (entry t-1 for sample t; SISO), or (ny, T)
+            arrays for several outputs.
+        """
+        self._fit_outputs(ny, T)
+        self._check_outputs(T, ny)
+        out = {}
+        for name, a in zip(OUTPUT_BOUNDS, self._outputs):
+            full = _full(a, T, ny, -np.inf if name == "y_min" else np.inf)
+            out[name] = full[0] if ny == 1 else full
         return out
 
 

@@ -37,7 +37,7 @@ from .adaptive import RLS
 from .adaptive import estimated_model as _model
 from .constraints import Actuator, Constraints
 from .model import Carima, PointToPoint
-from .results import Result
+from .results import OutputViolations, Result
 from .state import State
 
 
@@ -240,7 +240,7 @@ class IPILC:
         self.model, self.N, self.M, self.Q, self.S, self.gamma = check_design(model, N, M, Q, S, gamma)
         self.constraints = check_constraints(constraints)
         if self.constraints is not None:  # the shapes a model of nu inputs asks for, before any task
-            self.constraints.for_inputs(self.model.nu)
+            self.constraints.for_inputs(self.model.nu, self.model.ny)
 
     def __repr__(self) -> str:
         g = "" if self.gamma == DEFAULTS["gamma"] else f", gamma={self.gamma:g}"
@@ -251,7 +251,7 @@ class IPILC:
         """The core's Constraints for this task (checked against its T and the model's inputs), or None."""
         if self.constraints is None:
             return None
-        self.constraints.for_task(task.T, self.model.nu)
+        self.constraints.for_task(task.T, self.model.nu, self.model.ny)
         return self.constraints._as_core()
 
     def _tuning(self) -> _core.Tuning:
@@ -537,6 +537,9 @@ class IPILC:
             stalled_at=None if stalled is None else start.iteration + stalled,
             relaxed=out.get("relaxed", np.zeros(len(out["errors"]), dtype=np.int64)),
             u_commanded=commanded,
+            output_violations=OutputViolations(out["predicted"], out["measured"])
+            if self.constraints is not None and self.constraints.outputs()
+            else None,
         )
 
     def online(
@@ -949,6 +952,12 @@ class Online:
     def relaxed(self) -> int:
         """Samples of the current (or last ended) batch whose bounds were relaxed (see :class:`Constraints`)."""
         return self._c.relaxed
+
+    @property
+    def output_violations(self) -> tuple[int, int]:
+        """The current (or last ended) batch's output limits broken (see :class:`OutputViolations`):
+        samples whose predicted outputs could not keep them, and outputs measured past them."""
+        return self._c.predicted, self._c.measured
 
     @property
     def model(self) -> Carima:

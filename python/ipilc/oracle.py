@@ -33,7 +33,7 @@ from .adaptive import RLS
 from .adaptive import estimated_model as _model
 from .constraints import Actuator, Constraints
 from .model import Carima, PointToPoint
-from .results import Result
+from .results import OutputViolations, Result
 from .state import State
 
 
@@ -127,6 +127,23 @@ class IPILC:
         model: Carima | None = None,
     ):
         """K_t of eq. (22), ``r - F - H`` of eq. (23) and ``W = G'QG + S``: every move of sample t."""
+        G, F, H = self.prediction(t, T, y_prev, dy, v, model)
+        Nt, Mt = G.shape
+        Q = self.Q[:Nt, :Nt]
+        S = self.S[:Mt, :Mt]
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is found just below
+            W = G.T @ Q @ G + S
+        if not np.all(np.isfinite(W)):  # the core's rule and words, found by the oracle's own numerics
+            core(_core.Status.gains_overflow)
+        try:
+            K = np.linalg.inv(W) @ G.T @ Q  # eq. (22)
+        except np.linalg.LinAlgError:
+            core(_core.Status.gains_singular)
+        return K, r[t + 1 : t + Nt + 1] - F - H, W
+
+    def prediction(self, t: int, T: int, y_prev: np.ndarray, dy: np.ndarray, v: np.ndarray, model=None):
+        """G (eq. 18, over the M_t moves), F (eq. 19) and H (eq. 20) of sample t: the predicted outputs
+        y(t+1..t+N_t, k) = G V + F + H."""
         model = self.model if model is None else model
         a, b = model.a, model.b
         n, m = a.size, b.size
@@ -140,17 +157,7 @@ class IPILC:
         v_past = v[pad + t - m + 1 : pad + t]  # v(t-m+1..t-1)
         F = A1inv @ (B0 @ v_past) - A1inv @ (A0 @ dy_past)  # eq. (19)
         H = y_prev[t + 1 : t + Nt + 1]  # eq. (20)
-        Q = self.Q[:Nt, :Nt]
-        S = self.S[:Mt, :Mt]
-        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is found just below
-            W = G.T @ Q @ G + S
-        if not np.all(np.isfinite(W)):  # the core's rule and words, found by the oracle's own numerics
-            core(_core.Status.gains_overflow)
-        try:
-            K = np.linalg.inv(W) @ G.T @ Q  # eq. (22)
-        except np.linalg.LinAlgError:
-            core(_core.Status.gains_singular)
-        return K, r[t + 1 : t + Nt + 1] - F - H, W
+        return G, F, H
 
     def run(
         self,
@@ -216,6 +223,10 @@ class IPILC:
         pa, pb = plant.a, plant.b
         rls = _Rls(self, T, adapt) if adapt is not None else None
         bounds = None if self.constraints is None else self.constraints.arrays(T)
+        limits = (
+            None if self.constraints is None or not self.constraints.outputs() else self.constraints.output_arrays(T)
+        )
+        predicted, measured = np.zeros(iterations, dtype=np.int64), np.zeros(iterations, dtype=np.int64)
         actuator = check_actuator(actuator)
         U_plant, relaxed = np.zeros((iterations, T)), np.zeros(iterations, dtype=np.int64)
         model, models = self.model, []
@@ -245,11 +256,18 @@ class IPILC:
                         K, e, W = self.law(t, T, r, y_prev, dy, v, model)
                         Mt = W.shape[0]
                         window = {name: b[t : t + Mt] for name, b in bounds.items()}
-                        V, kept = sample_qp(
-                            W, self.gamma * (K @ e), u_prev[t : t + Mt], u[t - 1] if t else 0.0, **window
-                        )
+                        rows = None
+                        if limits is not None:  # y(t+1..t+N_t) = G V + F + H, eqs. (17)-(20)
+                            G, F, H = self.prediction(t, T, y_prev, dy, v, model)
+                            Nt = G.shape[0]
+                            rows = (G, F + H, limits["y_min"][t : t + Nt], limits["y_max"][t : t + Nt])
+                        V, kept, soft = sample_qp(
+                            W, self.gamma * (K @ e), u_prev[t : t + Mt], u[t - 1] if t else 0.0, **window,
+                            outputs=rows, soft=True,
+                        )  # fmt: skip
                         v[pad + t] = V[0]
                         relaxed[k] += kept != "all"
+                        predicted[k] += soft
                     u[t] = u_prev[t] + v[pad + t]  # eq. (9)
                     ua[t] = u[t]
                     if actuator is not None:  # rate-limited, then saturated, against the last applied input
@@ -263,6 +281,12 @@ class IPILC:
                             u[t] = ua[t]
                             v[pad + t] = ua[t] - u_prev[t]
             Y[k], Ym[k], U[k], R[k], U_plant[k] = y, ym, u, r, ua
+            if limits is not None:  # beyond 1024 ulps, as the core counts them
+                tol = 1024 * np.finfo(float).eps
+                lo, hi, yt = limits["y_min"], limits["y_max"], ym[1:]
+                measured[k] = np.sum(
+                    (yt > hi + tol * (np.abs(yt) + np.abs(hi))) | (yt < lo - tol * (np.abs(yt) + np.abs(lo)))
+                )
             r = r + lam_t * (r - ym)  # eq. (7); r(0) is not updated (eq. 7 runs over t = 1..T)
             r[0] = R[k, 0]
             y_prev, u_prev = ym, u
@@ -285,6 +309,7 @@ class IPILC:
             state=end,
             models=models if rls is not None else None,
             adaptation=None if rls is None else dict(unexcited=rls.unexcited, rejected=rls.rejected, faulty=0),
+            output_violations=None if limits is None else OutputViolations(predicted, measured),
         )
 
 
@@ -299,6 +324,8 @@ def sample_qp(
     v_max,
     solver: str = "clarabel",
     inputs: int = 1,
+    outputs=None,
+    soft: bool = False,
 ):
     """One sample's QP (conventions §10) by a general solver: minimise ``(V - V*)' W (V - V*)`` over
     the moves V subject to, with ``u_j = up_j + V_j`` and ``u_{-1} = u_last``,
@@ -308,9 +335,16 @@ def sample_qp(
 
     With several inputs, V holds ``M_t inputs`` moves time-major (entry ``j inputs + i``), up too;
     u_last has one value per input and each bound broadcasts to (M_t, inputs). Each input's bounds
-    are on its own moves, and each input is relaxed alone; kept is the most relaxed input's."""
+    are on its own moves, and each input is relaxed alone; kept is the most relaxed input's.
+
+    outputs: the output limits, (G, f, lo, hi), the predicted outputs f + G V of the horizon and
+    their bounds (rows with no finite bound, or a zero row of G, are left out, as the core leaves
+    them). They are imposed hard when an LP finds them feasible with the input bounds; else the soft
+    problem is solved, with a slack per row and the core's weights (conventions §10, output limits),
+    rho = 1e4 w (1 + |V*|) / |G| and eps = 1e-6 w / |G|^2, w = 1 / max diag(W^-1). soft=True:
+    returns (V, kept, soft) with soft whether the soft problem was solved."""
     try:
-        import qpsolvers
+        import qpsolvers  # noqa: F401 (the solvers below import it; missing, the extra is named here)
     except ImportError:
         raise ImportError(
             "the oracle's constrained step needs qpsolvers with Clarabel: pip install ipilc[qp]"
@@ -358,10 +392,32 @@ def sample_qp(
     kept = most
     G = np.vstack([g for g, _ in rows]) if rows else np.zeros((0, nv))
     h = np.concatenate([b for _, b in rows]) if rows else np.zeros(0)
+    done = (lambda V, k, soft_=False: (V, k, soft_)) if soft else (lambda V, k, soft_=False: (V, k))
+    if outputs is not None:
+        Go, fo, lo, hi = (np.asarray(x, float) for x in outputs)
+        Go = Go.reshape(len(fo), nv)
+        keep = (np.isfinite(lo) | np.isfinite(hi)) & np.any(Go != 0, axis=1)
+        Go, fo, lo, hi = Go[keep], fo[keep], lo[keep], hi[keep]
+        if Go.shape[0]:
+            Gy = np.r_[Go[np.isfinite(hi)], -Go[np.isfinite(lo)]]
+            hy = np.r_[(hi - fo)[np.isfinite(hi)], (fo - lo)[np.isfinite(lo)]]
+            Ga, ha = np.vstack([G, Gy]), np.r_[h, hy]
+            if np.all(Ga @ vstar <= ha):
+                return done(vstar.copy(), kept)
+            if linprog(np.zeros(nv), A_ub=Ga, b_ub=ha, bounds=(None, None), method="highs").status != 2:
+                return done(_solve_qp(W, vstar, Ga, ha, solver), kept)
+            return done(_soft_qp(W, vstar, G, h, Go, fo, lo, hi, solver), kept, True)
     if G.shape[0] == 0:
-        return vstar.copy(), kept
+        return done(vstar.copy(), kept)
     if np.all(G @ vstar <= h):
-        return vstar.copy(), kept
+        return done(vstar.copy(), kept)
+    return done(_solve_qp(W, vstar, G, h, solver), kept)
+
+
+def _solve_qp(W, vstar, G, h, solver):
+    """min (V - V*)' W (V - V*) subject to G V <= h, by the general solver, polished (_polish)."""
+    import qpsolvers
+
     # The solver on a scaled problem (V = c x, W / |W|): the minimiser is the same, the numbers O(1).
     c = max(1.0, np.abs(vstar).max(), np.abs(h).max())
     w = np.abs(W).max()
@@ -371,7 +427,40 @@ def sample_qp(
     x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
-    return _polish(W, vstar, G, h, c * x), kept
+    return _polish(W, vstar, G, h, c * x)
+
+
+def _soft_qp(W, vstar, G, h, Go, fo, lo, hi, solver):
+    """The soft problem of sample_qp's output rows over (V, sigma): minimise 1/2 (V - V*)' W (V - V*)
+    + rho sum sigma + eps/2 |sigma|^2 subject to the input rows G V <= h, lo - sigma <= f + Go V <=
+    hi + sigma and sigma >= 0, with the core's weights (written here from conventions §10)."""
+    import qpsolvers
+
+    nv, ns = W.shape[0], Go.shape[0]
+    w = 1.0 / np.max(np.diag(np.linalg.inv(W)))
+    gmax = np.abs(Go).max()
+    rho = 1e4 * w * (1.0 + np.abs(vstar).max()) / gmax
+    eps = 1e-6 * w / gmax**2
+    P = np.block([[W, np.zeros((nv, ns))], [np.zeros((ns, nv)), eps * np.eye(ns)]])
+    q = np.r_[-(W @ vstar), rho * np.ones(ns)]
+    fin_hi, fin_lo = np.isfinite(hi), np.isfinite(lo)
+    eye = np.eye(ns)
+    A = np.vstack(
+        [
+            np.c_[G, np.zeros((G.shape[0], ns))],
+            np.c_[Go[fin_hi], -eye[fin_hi]],
+            np.c_[-Go[fin_lo], -eye[fin_lo]],
+            np.c_[np.zeros((ns, nv)), -eye],
+        ]
+    )
+    b = np.r_[h, (hi - fo)[fin_hi], (fo - lo)[fin_lo], np.zeros(ns)]
+    tight: dict[str, Any] = (
+        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
+    )
+    x = qpsolvers.solve_qp(P, q, A, b, solver=solver, **tight)
+    if x is None:
+        raise RuntimeError(f"the reference QP solver {solver} found no solution of the soft problem")
+    return _polish(P, np.linalg.solve(P, -q), A, b, x)[:nv]
 
 
 def _polish(W, vstar, G, h, x):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -147,6 +147,22 @@ class BatchResult:
         return fig
 
 
+class OutputViolations(NamedTuple):
+    """The output limits broken in each batch (:class:`Constraints` ``y_min``, ``y_max``).
+
+    Attributes
+    ----------
+    predicted : ndarray of int, shape (iterations,)
+        Samples whose predicted outputs could not be kept within the limits with the input bounds:
+        their QP was solved soft, breaking the limits as little as its penalty weighs.
+    measured : ndarray of int, shape (iterations,)
+        Outputs y_o(t,k), t = 1..T, measured past their limits (beyond 1024 ulps of rounding).
+    """
+
+    predicted: np.ndarray
+    measured: np.ndarray
+
+
 @dataclass(frozen=True, repr=False)
 class Result(BatchResult):
     """What :meth:`IPILC.run` returns (a :class:`BatchResult`), with the reference and the faults.
@@ -183,6 +199,9 @@ class Result(BatchResult):
     u_commanded : ndarray, shape (kept, T) or None
         With an ``actuator=`` that does not report back (``feedback=False``): what the controller
         commanded and remembers; ``u`` is what the plant got. None otherwise (they are the same).
+    output_violations : OutputViolations or None
+        With output limits: per batch, the samples whose predicted outputs could not keep them and
+        the outputs measured past them; None without output limits.
     """
 
     reference: np.ndarray
@@ -195,6 +214,7 @@ class Result(BatchResult):
     stalled_at: int | None = None
     relaxed: np.ndarray | None = None
     u_commanded: np.ndarray | None = None
+    output_violations: OutputViolations | None = None
 
     def _signals(self) -> dict:
         return {"reference": self.reference}

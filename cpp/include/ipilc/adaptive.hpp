@@ -349,6 +349,7 @@ class Adaptive {
   Index faults() const { return ctl_.faults(); }
   Index relaxed() const { return ctl_.relaxed(); }
   Index predicted() const { return ctl_.predicted(); }
+  Index measured() const { return ctl_.measured(); }
   Status applied(const Scalar* u) { return status_ == Status::ok ? ctl_.applied(u) : Status::not_ready; }
   Status applied(Scalar u) {
     static_assert(siso, "applied(u) is SISO: applied(u) with nu values");

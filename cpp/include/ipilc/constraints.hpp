@@ -27,14 +27,16 @@ struct Bound {
   }
 };
 
-// Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max, as Limits::from) given in From, in the
-// precision To rounded inward: u_min up, the others down, so that an input the rounded bound admits
-// keeps the bound as given (a float run of double bounds). NaN and infinities pass as they are.
+// Bound `kind` (0 u_min, 1 u_max, 2 du_max, 3 v_max, as Limits::from; 4 y_min, 5 y_max) given in
+// From, in the precision To rounded inward: the lower bounds u_min and y_min up, the others down,
+// so that a value the rounded bound admits keeps the bound as given (a float run of double bounds).
+// NaN and infinities pass as they are.
 template <class To, class From>
 To bound_in(From v, int kind) {
   To r = To(v);
-  if (kind == 0 ? From(r) < v : From(r) > v)  // NaN compares false
-    r = std::nextafter(r, kind == 0 ? std::numeric_limits<To>::infinity() : -std::numeric_limits<To>::infinity());
+  const bool lower = kind == 0 || kind == 4;
+  if (lower ? From(r) < v : From(r) > v)  // NaN compares false
+    r = std::nextafter(r, lower ? std::numeric_limits<To>::infinity() : -std::numeric_limits<To>::infinity());
   return r;
 }
 

@@ -207,6 +207,8 @@ class Controller {
   Index relaxed() const { return s_.counts.relaxed; }  // samples of this batch whose bounds were relaxed (§10)
   // Samples of this batch whose output limits admitted no solution with the input bounds (the soft problem).
   Index predicted() const { return s_.counts.predicted; }
+  // Outputs y_o(t,k) of this batch measured past their limits (Constraints::y_min, y_max).
+  Index measured() const { return s_.counts.measured; }
   Index time() const { return t_; }
   Index outputs() const { return outputs_; }
   Index inputs() const { return inputs_; }
@@ -427,6 +429,7 @@ class Controller {
       }
       dy[j] = y[j] - b.y[t * p + j];
       b.y[t * p + j] = y[j];
+      limiter_.observe(s_, t, j, y[j]);  // an output limit broken (the limiter's count)
       if (critical) {
         const Scalar e = task_.values[next_critical_ - 1] - y[j];  // y_r(t_i) - y(t_i,k), eq. (25)
         ep_ += e * e;

@@ -27,9 +27,10 @@ namespace ipilc {
 
 // What a batch's steps count: samples whose fallback was used (faults), the step's own overflows
 // among them (the divergence guard's), samples whose bounds were relaxed (§10).
-// predicted: samples whose output limits admitted no solution with the input bounds (the soft problem).
+// predicted: samples whose output limits admitted no solution with the input bounds (the soft
+// problem); measured: outputs y_o(t,k) measured past their limits.
 struct StepCounts {
-  Index faults = 0, overflows = 0, relaxed = 0, predicted = 0;
+  Index faults = 0, overflows = 0, relaxed = 0, predicted = 0, measured = 0;
 };
 
 // What the controller's step keeps from sample to sample, which its limiter reads (and counts into).
@@ -54,6 +55,8 @@ class NoLimiter {
   void begin_batch() {}
   template <class State>
   void limit(State&, Index, Index, bool, Scalar*, Scalar*) const {}
+  template <class State>
+  void observe(State&, Index, Index, Scalar) const {}
 };
 
 template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
@@ -92,6 +95,17 @@ class QpLimiter {
   void begin_batch() {
     hint_.t = -1;
     qp_.forget();
+  }
+
+  // y_o(t,k) as measured (t = 1..T): past its output limit beyond rounding (Tolerances::output_ulps),
+  // counted in StepCounts::measured.
+  void observe(State& s, Index t, Index o, Scalar y) const {
+    if (!outputs_on_ || t < 1) return;
+    const Index p = ny != Dynamic ? Index(ny) : s.batch->ny;
+    const Scalar inf = std::numeric_limits<Scalar>::infinity(), eps = std::numeric_limits<Scalar>::epsilon();
+    const Scalar lo = y_min_.at(t - 1, -inf, o, p), hi = y_max_.at(t - 1, inf, o, p);
+    const Scalar tol = Scalar(Tolerances::output_ulps) * eps;
+    s.counts.measured += (y > hi + tol * (std::abs(y) + std::abs(hi))) || (y < lo - tol * (std::abs(y) + std::abs(lo)));
   }
 
   // The common case first: the whole horizon at fixed sizes, V* inside every bound (else

@@ -24,6 +24,8 @@ struct Record {
   Scalar* u_plant = nullptr;     // keep x T, or null: the input the actuator applied (run's actuator)
   Index* relaxed = nullptr;      // iterations, or null: samples whose bounds were relaxed (conventions §10)
   Status* verdicts = nullptr;  // iterations, or null: batch_status() after each batch (ok, diverging, rising, stalled)
+  Index* predicted = nullptr;  // iterations, or null: samples whose output limits could not hold (the soft problem)
+  Index* measured = nullptr;   // iterations, or null: outputs measured past their limits
 };
 
 // The row of a Record that batch k (0-based) of a run of `iterations` writes, or < 0 (not kept). With
@@ -129,6 +131,8 @@ Status run(Ctl& ctl, Plant& plant, Index iterations, const Record<Scalar>& out, 
     }
     out.faults[k] = ctl.faults();
     if (out.relaxed) out.relaxed[k] = ctl.relaxed();
+    if (out.predicted) out.predicted[k] = ctl.predicted();
+    if (out.measured) out.measured[k] = ctl.measured();
     if (row >= 0) {
       VectorMap<Scalar>(out.y + row * (T + 1) * p, (T + 1) * p) = b.y;
       VectorMap<Scalar>(out.u + row * T * q, T * q) = b.u;

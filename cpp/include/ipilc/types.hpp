@@ -119,6 +119,10 @@ struct Tolerances {
   // An empty link of the feasibility chain whose ends cross by at most qp_crossing times their
   // rounding errors is rounding, not a conflict of bounds.
   static constexpr int qp_crossing = 2;
+  // A measured output counts as past its limit (StepCounts::measured) only beyond output_ulps eps
+  // times its magnitude and the limit's: the rounding of the plant's own arithmetic (a simulated
+  // plant reaches the limit the QP put its prediction at), not a violation.
+  static constexpr int output_ulps = 1024;
   // A batch's inputs are still (the supervisor's stall) when they moved from the last batch's by
   // at most `still` eps of their size, sum |u(t,k) - u(t,k-1)| <= still eps sum |u(t,k)|: rounding,
   // not learning.

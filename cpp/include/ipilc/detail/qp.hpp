@@ -110,6 +110,7 @@ class SampleQp {
   template <class Last, class JMat, class XVec>
   QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const JMat& J0,
                   XVec& x, Hint& hint) {
+    nv_ = Mt * inputs();  // (the output rows' width; gather() sets it again)
     if (inside(c, t, Mt, up, u_last, x) && (out_.rows == 0 || outputs_satisfied(x))) {  // the common case
       hint.t = -1;
       return QpOutcome{Kept::all, 0, true, true};
