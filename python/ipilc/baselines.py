@@ -669,6 +669,11 @@ class ConstrainedNormOptimalP2P(_LiftedP2P):
         if not isinstance(constraints, Constraints):
             raise TypeError(f"constraints must be an ipilc.Constraints, got {type(constraints).__name__}")
         constraints.for_inputs(model.nu)
+        if constraints.outputs():
+            raise ValueError(
+                "ConstrainedNormOptimalP2P bounds the inputs only; output limits (y_min, y_max) are IPILC's "
+                "(docs/constraints.md#output-limits)"
+            )
         if not isinstance(solver, str):
             raise ValueError(f"solver must be the name of a qpsolvers solver, got {solver!r:.40}")
         self.constraints = constraints

@@ -178,6 +178,14 @@ class Constraints:
             If an array bound does not have the shape the inputs and T ask for (naming it), or the
             core's rules fail.
         """
+        self._fit_inputs(nu, T)
+        self._fit_outputs(ny, T)
+        self._check_outputs(T, ny)
+        return tuple(_flat(a) for a in self._arrays)
+
+    def _fit_inputs(self, nu: int, T: int) -> None:
+        """The input bounds' shapes fit nu inputs over T samples and the core's rules hold, or
+        ValueError naming the bound."""
         for name, a in zip(BOUNDS, self._arrays):
             if a is None or a.shape == _shape(a, nu, T):
                 continue
@@ -187,10 +195,7 @@ class Constraints:
                 if nu > 1
                 else f"{name} must be a scalar or have T = {T} values (one per sample t = 0..T-1), got shape {a.shape}"
             )
-        self._fit_outputs(ny, T)
         self._check(T, nu)
-        self._check_outputs(T, ny)
-        return tuple(_flat(a) for a in self._arrays)
 
     def for_inputs(self, nu: int, ny: int = 1) -> None:
         """Whether the bounds' shapes fit a model of nu inputs, before a task gives T.
@@ -231,44 +236,41 @@ class Constraints:
                     f"got shape {a.shape}"
                 )
 
-    def _as_core(self, samples: int | None = None, nu: int = 1, ny: int = 1) -> _core.Constraints:
-        """The core's bounds and limits; with `samples`, those of the first samples only (scalars kept)."""
-        arrays = self._arrays if samples is None else tuple(_first(a, samples, nu) for a in self._arrays)
-        outputs = self._outputs if samples is None else tuple(_first(a, samples, ny) for a in self._outputs)
-        return _core.Constraints(
-            **dict(zip(BOUNDS, (_flat(a) for a in arrays))), **dict(zip(OUTPUT_BOUNDS, (_flat(a) for a in outputs)))
-        )
-
-    def _check_outputs(self, T: int, ny: int = 1) -> None:
-        """The core's rules on the output limits over T samples of ny outputs; a broken one names the
-        first sample (t = 1..T) and its values."""
-        limits = _core.Constraints(**dict(zip(OUTPUT_BOUNDS, (_flat(a) for a in self._outputs))))
-        status = limits.check(T, 1, ny)
-        if status == _core.Status.ok:
-            return
-        detail = ""
-        if status != _core.Status.bound_length:
-
-            def fails(p: int) -> bool:
-                cut = (_flat(_first(a, p, ny)) for a in self._outputs)
-                return _core.Constraints(**dict(zip(OUTPUT_BOUNDS, cut))).check(p, 1, ny) != _core.Status.ok
-
-            t = first_failing(fails, T) if T > 1 else 0
-            values = ", ".join(f"{n} = {_at(a, t, ny)}" for n, a in zip(OUTPUT_BOUNDS, self._outputs) if a is not None)
-            detail = f"first at sample t = {t + 1}: {values}"
-        core(status, detail)
+    def _as_core(self) -> _core.Constraints:
+        """The core's bounds and limits, as for_task checked them."""
+        named = zip(BOUNDS + OUTPUT_BOUNDS, self._arrays + self._outputs)
+        return _core.Constraints(**{name: _flat(a) for name, a in named})
 
     def _check(self, T: int, nu: int = 1) -> None:
         """The core's rules on the bounds over T samples of nu inputs; a broken one names the first
         sample and its values."""
-        status = self._as_core().check(T, nu)
+        self._rules(BOUNDS, self._arrays, T, nu, first=0)
+
+    def _check_outputs(self, T: int, ny: int = 1) -> None:
+        """The core's rules on the output limits over T samples of ny outputs; a broken one names the
+        first sample (t = 1..T) and its values."""
+        self._rules(OUTPUT_BOUNDS, self._outputs, T, ny, first=1)
+
+    @staticmethod
+    def _rules(names: tuple, group: tuple, T: int, channels: int, first: int) -> None:
+        """The core's rules on one group of bounds (the inputs' or the outputs') over T samples of
+        that many channels; a broken one names the first sample (counted from `first`) and its values."""
+        outputs = names == OUTPUT_BOUNDS
+
+        def status_of(samples: int | None) -> _core.Status:
+            cut = group if samples is None else tuple(_first(a, samples, channels) for a in group)
+            given = _core.Constraints(**dict(zip(names, (_flat(a) for a in cut))))
+            p = T if samples is None else samples
+            return given.check(p, 1, channels) if outputs else given.check(p, channels)
+
+        status = status_of(None)
         if status == _core.Status.ok:
             return
         detail = ""
         if status != _core.Status.bound_length:
-            t = first_failing(lambda p: self._as_core(p, nu).check(p, nu) != _core.Status.ok, T) if T > 1 else 0
-            values = ", ".join(f"{n} = {_at(a, t, nu)}" for n, a in zip(BOUNDS, self._arrays) if a is not None)
-            detail = f"first at sample t = {t}: {values}"
+            t = first_failing(lambda p: status_of(p) != _core.Status.ok, T) if T > 1 else 0
+            values = ", ".join(f"{n} = {_at(a, t, channels)}" for n, a in zip(names, group) if a is not None)
+            detail = f"first at sample t = {t + first}: {values}"
         core(status, detail)
 
     def arrays(self, T: int, nu: int = 1) -> dict:
@@ -287,7 +289,7 @@ class Constraints:
             ``u_min``, ``u_max``, ``du_max``, ``v_max``: arrays of T values (SISO), or (nu, T)
             arrays (input i, sample t: the constructor's layout) for several inputs.
         """
-        self.for_task(T, nu)
+        self._fit_inputs(nu, T)
         out = {}
         for name, a in zip(BOUNDS, self._arrays):
             full = _full(a, T, nu, -np.inf if name == "u_min" else np.inf)

@@ -187,6 +187,8 @@ class IPILC:
                     raise ValueError(f"the oracle's {name}= is SISO only so far")
             if keep != "all":
                 raise ValueError("the oracle's multivariable run keeps every batch (keep='all')")
+            if self.constraints is not None and self.constraints.outputs():
+                raise ValueError("the oracle's output limits (y_min, y_max) are SISO only so far")
             plant = self.model if plant is None else plant
             out = run_blocks(
                 self.model.a_blocks, self.model.b_blocks, task.per_output, task.T, self.N, self.M, self.Q, self.S,
