@@ -40,6 +40,7 @@
 #include <cstring>
 #include <functional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "ipilc.hpp"
@@ -487,6 +488,87 @@ void count_active(const daqp_bench::Shape& s, const daqp_bench::Problem& p, cons
   }
   out.active_max = std::max(out.active_max, a);
 }
+
+// The figures of QpVsDaqp that compare_with_daqp and wood_berry_daqp share, on the dense QPs
+// `dense` of `shapes`. core(i) solves QP i by the core as the case times it and returns its
+// QpOutcome, leaving the solution in x[0..n); cold(i) (nullptr where the case has none) solves it
+// again without the warm start: core_cold_ns, max_dx_cold. DAQP solves every QP at primal_tol =
+// daqp_primal_tol, warm and by daqp_quadprog, and warm at its default settings. After one solve of
+// each: max_dx (the core's x against DAQP's warm one), the rows of DAQP's warm x within active_tol
+// of a bound (count_active), and check(i, x_core, x_warm, x_quadprog, x_default), the case's own
+// comparisons of QP i. Then timed: a pass over every QP in order per solver, the passes
+// interleaved (time_interleaved), each ratio against the core's pass.
+template <class Core, class Cold, class Check>
+void time_against_daqp(const std::vector<daqp_bench::Shape>& shapes, const std::vector<daqp_bench::Problem>& dense,
+                       const double* x, const Core& core, const Cold& cold, const Check& check, double active_tol,
+                       int reps, double min_s, QpVsDaqp& out) {
+  constexpr bool has_cold = !std::is_same_v<Cold, std::nullptr_t>;
+  const size_t count = dense.size();
+  std::vector<Eigen::VectorXd> core_x(count);
+  long long core_iters = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const int n = shapes[size_t(dense[i].shape)].n;
+    const ipilc::QpOutcome o = core(i);
+    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed;  // not the dense QP dense[i]
+    core_iters += o.iterations;
+    core_x[i] = Eigen::Map<const Eigen::VectorXd>(x, n);
+    if constexpr (has_cold) {
+      cold(i);
+      for (int j = 0; j < n; ++j) out.max_dx_cold = std::max(out.max_dx_cold, std::fabs(core_x[i][j] - x[j]));
+    }
+  }
+  out.core_iter_mean = double(core_iters) / double(count);
+
+  daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
+  daqp.solve_warm();
+  daqp.solve_quadprog();
+  dflt.solve_warm();
+  out.not_optimal = daqp.not_optimal_warm();
+  out.not_optimal_quadprog = daqp.not_optimal_quadprog();
+  out.not_optimal_default = dflt.not_optimal_warm();
+  out.daqp_iter_mean = daqp.iterations_mean();
+  out.daqp_iter_max = daqp.iterations_max();
+  for (size_t i = 0; i < count; ++i) {
+    const daqp_bench::Shape& s = shapes[size_t(dense[i].shape)];
+    const std::vector<double>& xw = daqp.x_warm(i);
+    for (int j = 0; j < s.n; ++j) out.max_dx = std::max(out.max_dx, std::fabs(core_x[i][j] - xw[size_t(j)]));
+    check(i, core_x[i], xw, daqp.x_quadprog(i), dflt.x_warm(i));
+    count_active(s, dense[i], xw, active_tol, out);
+  }
+
+  // The core's pass first (the ratios' base), the one without a warm start before DAQP's default.
+  std::vector<std::function<void()>> passes{[&] {
+                                              for (size_t i = 0; i < count; ++i) core(i);
+                                              sink = x[0];
+                                            },
+                                            [&] {
+                                              daqp.solve_warm();
+                                              sink = daqp.x_warm(0)[0];
+                                            },
+                                            [&] {
+                                              daqp.solve_quadprog();
+                                              sink = daqp.x_quadprog(0)[0];
+                                            }};
+  if constexpr (has_cold)
+    passes.push_back([&] {
+      for (size_t i = 0; i < count; ++i) cold(i);
+      sink = x[0];
+    });
+  passes.push_back([&] {
+    dflt.solve_warm();
+    sink = dflt.x_warm(0)[0];
+  });
+  const Interleaved t = time_interleaved(passes, (long long)count, reps, min_s);
+  const size_t last = passes.size() - 1;  // DAQP at its default settings
+  out.core_ns = t.t[0].median_ns;
+  out.daqp_ns = t.t[1].median_ns;
+  out.quadprog_ns = t.t[2].median_ns;
+  if constexpr (has_cold) out.core_cold_ns = t.t[3].median_ns;
+  out.daqp_default_ns = t.t[last].median_ns;
+  out.ratio = t.ratio[1];
+  out.ratio_quadprog = t.ratio[2];
+  out.ratio_default = t.ratio[last];
+}
 #endif
 
 // One sample's QP as the constrained step forms it (QpLimiter::bound), kept to be timed alone.
@@ -573,8 +655,6 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
   typename ipilc::SampleQp<double, M>::Hint hint;
   hint.reserve(M);
   Eigen::Matrix<double, M, 1> x;
-  std::vector<Eigen::Matrix<double, M, 1>> core_x(set.size()), cold_x(set.size());
-  long long core_iters = 0;
   const auto core = [&](size_t i, bool with_hint) {
     const SampleProblem<M>& p = *set[i];
     const Index h = std::min<Index>(N, T - p.t), at = (h - 1) * M;
@@ -588,66 +668,17 @@ QpVsDaqp compare_with_daqp(const std::vector<SampleProblem<M>>& problems, const 
     }
     return qp.solve(lim, p.t, p.Mt, p.up, p.u_last, gains.full.J.block(at, 0, p.Mt, p.Mt), x, hint);
   };
-  for (size_t i = 0; i < set.size(); ++i) {
-    const ipilc::QpOutcome o = core(i, true);
-    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed;  // not the dense QP above
-    core_iters += o.iterations;
-    core_x[i] = x;
-    core(i, false);
-    cold_x[i] = x;
-  }
-  out.core_iter_mean = double(core_iters) / double(set.size());
-
-  daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
-  daqp.solve_warm();
-  daqp.solve_quadprog();
-  dflt.solve_warm();
-  out.not_optimal = daqp.not_optimal_warm();
-  out.not_optimal_quadprog = daqp.not_optimal_quadprog();
-  out.not_optimal_default = dflt.not_optimal_warm();
-  out.daqp_iter_mean = daqp.iterations_mean();
-  out.daqp_iter_max = daqp.iterations_max();
-  for (size_t i = 0; i < set.size(); ++i) {
-    const daqp_bench::Shape& s = shapes[size_t(dense[i].shape)];
-    for (int j = 0; j < s.n; ++j) {
-      out.max_dx = std::max(out.max_dx, std::fabs(core_x[i][j] - daqp.x_warm(i)[size_t(j)]));
-      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(core_x[i][j] - daqp.x_quadprog(i)[size_t(j)]));
-      out.max_dx_default = std::max(out.max_dx_default, std::fabs(core_x[i][j] - dflt.x_warm(i)[size_t(j)]));
-      out.max_dx_cold = std::max(out.max_dx_cold, std::fabs(core_x[i][j] - cold_x[i][j]));
+  // DAQP's x against the core's, at either tolerance.
+  const auto check = [&](size_t, const Eigen::VectorXd& xc, const std::vector<double>&, const std::vector<double>& xq,
+                         const std::vector<double>& xd) {
+    for (Index j = 0; j < xc.size(); ++j) {
+      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(xc[j] - xq[size_t(j)]));
+      out.max_dx_default = std::max(out.max_dx_default, std::fabs(xc[j] - xd[size_t(j)]));
     }
-    count_active(s, dense[i], daqp.x_warm(i), 1e-9 * (1 + u_max + du), out);
-  }
-
-  // Timed: a pass over every QP in order, the five interleaved (time_interleaved).
-  const Interleaved t = time_interleaved({[&] {
-                                            for (size_t i = 0; i < set.size(); ++i) core(i, true);
-                                            sink = x[0];
-                                          },
-                                          [&] {
-                                            daqp.solve_warm();
-                                            sink = daqp.x_warm(0)[0];
-                                          },
-                                          [&] {
-                                            daqp.solve_quadprog();
-                                            sink = daqp.x_quadprog(0)[0];
-                                          },
-                                          [&] {
-                                            for (size_t i = 0; i < set.size(); ++i) core(i, false);
-                                            sink = x[0];
-                                          },
-                                          [&] {
-                                            dflt.solve_warm();
-                                            sink = dflt.x_warm(0)[0];
-                                          }},
-                                         (long long)set.size(), reps, min_s);
-  out.core_ns = t.t[0].median_ns;
-  out.daqp_ns = t.t[1].median_ns;
-  out.quadprog_ns = t.t[2].median_ns;
-  out.core_cold_ns = t.t[3].median_ns;
-  out.daqp_default_ns = t.t[4].median_ns;
-  out.ratio = t.ratio[1];
-  out.ratio_quadprog = t.ratio[2];
-  out.ratio_default = t.ratio[4];
+  };
+  time_against_daqp(
+      shapes, dense, x.data(), [&](size_t i) { return core(i, true); }, [&](size_t i) { return core(i, false); }, check,
+      1e-9 * (1 + u_max + du), reps, min_s, out);
 #endif
   return out;
 }

@@ -402,74 +402,32 @@ QpVsDaqp wood_berry_daqp(Index K, int reps, double min_s) {
   qp.reserve(M, nu);
   Eigen::Matrix<double, M * nu, 1> x;
   const double rest[nu] = {0.0, 0.0};  // u(t-1,k): no rate bound here, so never read
-  std::vector<Eigen::VectorXd> core_x(dense.size());
-  long long core_iters = 0;
   const auto core = [&](size_t q) {
     const Index n = xstars[q].size();
     for (Index j = 0; j < n; ++j) x[j] = xstars[q][j];
     clobber();
     return qp.solve(lim, 0, n / nu, ups[q].data(), rest, factors[size_t(dense[q].shape)], x);
   };
-  for (size_t q = 0; q < dense.size(); ++q) {
-    const ipilc::QpOutcome o = core(q);
-    if (o.kept != ipilc::Kept::all || !o.solved) ++out.relaxed;
-    core_iters += o.iterations;
-    core_x[q] = x.head(xstars[q].size());
-  }
-  out.core_iter_mean = double(core_iters) / double(dense.size());
-
-  daqp_bench::Solver daqp(shapes, dense, daqp_primal_tol), dflt(shapes, dense);
-  daqp.solve_warm();
-  daqp.solve_quadprog();
-  dflt.solve_warm();
-  out.not_optimal = daqp.not_optimal_warm();
-  out.not_optimal_quadprog = daqp.not_optimal_quadprog();
-  out.not_optimal_default = dflt.not_optimal_warm();
-  out.daqp_iter_mean = daqp.iterations_mean();
-  out.daqp_iter_max = daqp.iterations_max();
-  for (size_t q = 0; q < dense.size(); ++q) {
+  // DAQP's warm x against its one-shot and its default-tolerance ones, and the box QP's optimality
+  // conditions at it.
+  const double tol = 1e-9;
+  const auto check = [&](size_t q, const Eigen::VectorXd&, const std::vector<double>& xw, const std::vector<double>& xq,
+                         const std::vector<double>& xd) {
     const daqp_bench::Shape& s = shapes[size_t(dense[q].shape)];
-    const std::vector<double>& xw = daqp.x_warm(q);
     Eigen::Map<const Eigen::MatrixXd> W(s.H.data(), s.n, s.n);
     Eigen::Map<const Eigen::VectorXd> xv(xw.data(), s.n), f(dense[q].f.data(), s.n);
     const Eigen::VectorXd g = W * xv + f;
-    const double tol = 1e-9;
     for (int i = 0; i < s.n; ++i) {
       const size_t u = size_t(i);
-      out.max_dx = std::max(out.max_dx, std::fabs(core_x[q][i] - xw[u]));
-      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(xw[u] - daqp.x_quadprog(q)[u]));
-      out.max_dx_default = std::max(out.max_dx_default, std::fabs(xw[u] - dflt.x_warm(q)[u]));
+      out.max_dx_quadprog = std::max(out.max_dx_quadprog, std::fabs(xw[u] - xq[u]));
+      out.max_dx_default = std::max(out.max_dx_default, std::fabs(xw[u] - xd[u]));
       const bool at_lo = xw[u] <= dense[q].lower[u] + tol, at_hi = xw[u] >= dense[q].upper[u] - tol;
       const double stationary = at_lo ? std::max(0.0, -g[i]) : at_hi ? std::max(0.0, g[i]) : std::fabs(g[i]);
       const double feasible = std::max({0.0, dense[q].lower[u] - xw[u], xw[u] - dense[q].upper[u]});
       out.kkt = std::max({out.kkt, stationary, feasible});
     }
-    count_active(s, dense[q], xw, tol, out);
-  }
-  const Interleaved t = time_interleaved({[&] {
-                                            for (size_t q = 0; q < dense.size(); ++q) core(q);
-                                            sink = x[0];
-                                          },
-                                          [&] {
-                                            daqp.solve_warm();
-                                            sink = daqp.x_warm(0)[0];
-                                          },
-                                          [&] {
-                                            daqp.solve_quadprog();
-                                            sink = daqp.x_quadprog(0)[0];
-                                          },
-                                          [&] {
-                                            dflt.solve_warm();
-                                            sink = dflt.x_warm(0)[0];
-                                          }},
-                                         (long long)dense.size(), reps, min_s);
-  out.core_ns = t.t[0].median_ns;
-  out.daqp_ns = t.t[1].median_ns;
-  out.quadprog_ns = t.t[2].median_ns;
-  out.daqp_default_ns = t.t[3].median_ns;
-  out.ratio = t.ratio[1];
-  out.ratio_quadprog = t.ratio[2];
-  out.ratio_default = t.ratio[3];
+  };
+  time_against_daqp(shapes, dense, x.data(), core, nullptr, check, tol, reps, min_s, out);
 #endif
   return out;
 }
