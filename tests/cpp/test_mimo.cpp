@@ -122,44 +122,74 @@ void decoupled_is_two_siso(int case0 = 0, int case1 = 1, const ipilc::Constraint
   }
 }
 
-// Wood-Berry: K batches with the instantiation Ctl, then an aborted one; E_p of each. no_malloc: the
-// steps, end_batch and abort_batch with Eigen's heap closed (any size fixed or dynamic).
-template <class Ctl, class Plant>
-std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
+// The Wood-Berry loop of the tests below: the task, the batch memory (an undo buffer with it when
+// asked, for abort_batch) from the smooth initial reference, and a controller of type Ctl set up on
+// a model with the case's tuning (WB::Q, WB::S on every output and move).
+template <class Ctl>
+struct WoodBerryRun {
   using WB = ipilc::WoodBerry;
-  constexpr int T = WB::T;
-  const auto model = ipilc::wood_berry_model<double>();
+  static constexpr int T = WB::T;
   double values[WB::s];
-  const auto task = ipilc::wood_berry_task<double>(values);
-  typename Ctl::Model m{model.a, model.b};
-  typename Ctl::TuningT tuning{WB::Q * Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
-                               WB::S * Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
-  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1)), undo(2 * 2 * (T + 1) + 2 * T), e(K);
-  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2}, undo.data());
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
-  Ctl ctl;
-  CHECK(ctl.setup(m, tuning, task, batch) == ipilc::Status::ok);
-  CHECK(ctl.gains().full_rank);  // N = 12 >= M + 3
-  Plant plant(typename Plant::Model{model.a, model.b});
-  double yt[2], ut[2];
-  const int failures = eigen_assert_failures;  // Eigen's malloc guard counts here
-  if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
-  for (Index k = 0; k < K; ++k) {
+  const ipilc::Task<double> task = ipilc::wood_berry_task<double>(values);
+  const typename Ctl::TuningT tuning{WB::Q * Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
+                                     WB::S* Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
+  typename Ctl::Model m;
+  std::vector<double> y = std::vector<double>(2 * (T + 1)), u = std::vector<double>(2 * T),
+                      r = std::vector<double>(2 * (T + 1)), undo;
+  ipilc::Batch<double> batch;
+
+  explicit WoodBerryRun(bool with_undo)
+      : undo(with_undo ? 2 * 2 * (T + 1) + 2 * T : 0),
+        batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2}, with_undo ? undo.data() : nullptr) {
+    ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  }
+  WoodBerryRun(const WoodBerryRun&) = delete;  // the task and the batch view its arrays
+  WoodBerryRun& operator=(const WoodBerryRun&) = delete;
+
+  template <class Model>
+  ipilc::Status setup(Ctl& ctl, const Model& model, const ipilc::Constraints<double>* bounds = nullptr) {
+    m = typename Ctl::Model{model.a, model.b};
+    return ctl.setup(m, tuning, task, batch, {}, bounds);
+  }
+
+  // One batch of ctl against plant: its E_p. step_no_malloc: each step with Eigen's heap closed.
+  template <class Plant>
+  double run_batch(Ctl& ctl, Plant& plant, bool step_no_malloc = false) {
+    double yt[2], ut[2];
     ctl.begin_batch();
     plant.reset();
     for (Index t = 0; t < T; ++t) {
       plant.output(nullptr, yt);
+      if (step_no_malloc) Eigen::internal::set_is_malloc_allowed(false);
       ctl.step(yt, ut);
+      if (step_no_malloc) Eigen::internal::set_is_malloc_allowed(true);
       plant.input(ut);
     }
     plant.output(nullptr, yt);
-    e[k] = ctl.end_batch(yt);
+    return ctl.end_batch(yt);
   }
+};
+
+// Wood-Berry: K batches with the instantiation Ctl, then an aborted one; E_p of each. no_malloc: the
+// steps, end_batch and abort_batch with Eigen's heap closed (any size fixed or dynamic).
+template <class Ctl, class Plant>
+std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
+  const auto model = ipilc::wood_berry_model<double>();
+  WoodBerryRun<Ctl> wb(true);
+  Ctl ctl;
+  CHECK(wb.setup(ctl, model) == ipilc::Status::ok);
+  CHECK(ctl.gains().full_rank);  // N = 12 >= M + 3
+  Plant plant(typename Plant::Model{model.a, model.b});
+  std::vector<double> e(K);
+  const int failures = eigen_assert_failures;  // Eigen's malloc guard counts here
+  if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
+  for (Index k = 0; k < K; ++k) e[k] = wb.run_batch(ctl, plant);
   // An aborted batch puts the memory back: the next batch is as if it never ran.
-  const std::vector<double> y_before = y, u_before = u, r_before = r;
+  const std::vector<double> y_before = wb.y, u_before = wb.u, r_before = wb.r;
+  double yt[2], ut[2];
   ctl.begin_batch();
   plant.reset();
-  for (Index t = 0; t < T / 2; ++t) {
+  for (Index t = 0; t < wb.T / 2; ++t) {
     plant.output(nullptr, yt);
     yt[1] += 0.3;  // a disturbed batch, then aborted
     ctl.step(yt, ut);
@@ -168,7 +198,7 @@ std::vector<double> wood_berry_errors(Index K, bool no_malloc) {
   CHECK(ctl.abort_batch() == ipilc::Status::ok);
   if (no_malloc) Eigen::internal::set_is_malloc_allowed(true);
   CHECK(eigen_assert_failures == failures);
-  CHECK(y == y_before && u == u_before && r == r_before);
+  CHECK(wb.y == y_before && wb.u == u_before && wb.r == r_before);
   return e;
 }
 
@@ -334,39 +364,19 @@ void fixed_sizes_dynamic_channels() {
 template <class Ctl>
 std::vector<double> wood_berry_bounded(Index K, const ipilc::Constraints<double>* bounds, std::vector<double>& u_all,
                                        Index& relaxed, bool no_malloc = false) {
-  using WB = ipilc::WoodBerry;
-  constexpr int T = WB::T;
-  const auto model = ipilc::wood_berry_first_order<double>();
   const auto column = ipilc::wood_berry_model<double>();
-  double values[WB::s];
-  const auto task = ipilc::wood_berry_task<double>(values);
-  typename Ctl::Model m{model.a, model.b};
-  typename Ctl::TuningT tuning{WB::Q * Eigen::MatrixXd::Identity(WB::N * 2, WB::N * 2),
-                               WB::S * Eigen::MatrixXd::Identity(WB::M * 2, WB::M * 2)};
-  std::vector<double> y(2 * (T + 1)), u(2 * T), r(2 * (T + 1)), e(K);
-  ipilc::Batch<double> batch(y.data(), u.data(), r.data(), T, ipilc::Channels{2, 2});
-  ipilc::initial_reference(ipilc::InitialReference::smooth, task, batch.r);
+  WoodBerryRun<Ctl> wb(false);
   static Ctl ctl;  // (static: the fixed sizes' gains are large for the stack)
-  CHECK(ctl.setup(m, tuning, task, batch, {}, bounds) == ipilc::Status::ok);
+  CHECK(wb.setup(ctl, ipilc::wood_berry_first_order<double>(), bounds) == ipilc::Status::ok);
   ipilc::CarimaPlant<double, D, D, D, D> plant(column);
-  double yt[2], ut[2];
+  std::vector<double> e(K);
   relaxed = 0;
   u_all.clear();
   const int failures = eigen_assert_failures;
   for (Index k = 0; k < K; ++k) {
-    ctl.begin_batch();
-    plant.reset();
-    for (Index t = 0; t < T; ++t) {
-      plant.output(nullptr, yt);
-      if (no_malloc) Eigen::internal::set_is_malloc_allowed(false);
-      ctl.step(yt, ut);
-      if (no_malloc) Eigen::internal::set_is_malloc_allowed(true);
-      plant.input(ut);
-    }
-    plant.output(nullptr, yt);
-    e[size_t(k)] = ctl.end_batch(yt);
+    e[size_t(k)] = wb.run_batch(ctl, plant, no_malloc);
     relaxed += ctl.relaxed();
-    u_all.insert(u_all.end(), u.begin(), u.end());
+    u_all.insert(u_all.end(), wb.u.begin(), wb.u.end());
   }
   CHECK(eigen_assert_failures == failures);
   return e;
