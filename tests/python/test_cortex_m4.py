@@ -73,12 +73,20 @@ def firmware(tmp_path_factory):
     return parse(run_image(build)), build
 
 
-@pytest.fixture(scope="module")
-def adaptive(firmware):
-    """The adaptive image (built with the others by run.sh), run once: (parsed output, its text)."""
-    _, build = firmware
-    text = run_image(build, "adaptive")
-    return parse(text), text
+def image_run(image, what):
+    """A module fixture named after `image` (dashes as underscores) that runs that image, built with
+    the others by run.sh (the firmware fixture: skipped with it), once: (parsed output, its text)."""
+
+    def run(firmware):
+        _, build = firmware
+        text = run_image(build, image)
+        return parse(text), text
+
+    run.__doc__ = f"{what} (built with the others by run.sh), run once: (parsed output, its text)."
+    return pytest.fixture(scope="module", name=image.replace("-", "_"))(run)
+
+
+adaptive = image_run("adaptive", "The adaptive image")
 
 
 def errors_of(text):
@@ -238,12 +246,7 @@ def test_flash_and_ram_added_by_adaptation(firmware):
     assert 0 < ram_a - ram <= 1024  # the estimator: theta, P and their staged copies, the tuning
 
 
-@pytest.fixture(scope="module")
-def constrained(firmware):
-    """The constrained image (built with the others by run.sh), run once: (parsed output, its text)."""
-    _, build = firmware
-    text = run_image(build, "constrained")
-    return parse(text), text
+constrained = image_run("constrained", "The constrained image")
 
 
 def bounds_of(text):
@@ -346,12 +349,7 @@ def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     assert flash_c <= 1024 * 1024 and ram_c <= 192 * 1024
 
 
-@pytest.fixture(scope="module")
-def wood_berry(firmware):
-    """The Wood-Berry image (built with the others by run.sh), run once: (parsed output, its text)."""
-    _, build = firmware
-    text = run_image(build, "wood-berry")
-    return parse(text), text
+wood_berry = image_run("wood-berry", "The Wood-Berry image")
 
 
 def test_wood_berry_image_learns_without_heap(wood_berry):
@@ -418,12 +416,7 @@ def test_flash_and_ram_of_the_wood_berry_image(firmware, wood_berry):
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407
 
 
-@pytest.fixture(scope="module")
-def wood_berry_box(firmware):
-    """The Wood-Berry image with the research code's input box (built with the others by run.sh)."""
-    _, build = firmware
-    text = run_image(build, "wood-berry-box")
-    return parse(text), text
+wood_berry_box = image_run("wood-berry-box", "The Wood-Berry image with the research code's input box")
 
 
 def test_wood_berry_box_image_keeps_the_box_without_heap(wood_berry_box):
