@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from wood_berry_box import wood_berry_bounds
 
 import ipilc
 
@@ -439,8 +440,8 @@ def test_wood_berry_box_image_matches_python(wood_berry_box):
     """E_p against ipilc.IPILC with the same box in float32 (dynamic sizes: WB_TOL between float
     builds) and double (measured: 18.9 and 12.8 float eps of sqrt(E_p), within WB_TOL and 32 eps)."""
     out, _ = wood_berry_box
-    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
-    box = ipilc.Constraints(u_min=uss - 0.05 * np.abs(uss), u_max=uss + 0.05 * np.abs(uss))
+    lo, hi = wood_berry_bounds()
+    box = ipilc.Constraints(u_min=lo, u_max=hi)
     ctl = ipilc.IPILC(WB.model, **WB.tuning, constraints=box)
     for dtype in (np.float32, np.float64):
         res = ctl.run(WB.task, K, plant=WB.plant, lambda0=WB.lambda0, initial_reference="smooth", dtype=dtype)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from wood_berry_box import wood_berry_bounds
 
 import ipilc
 
@@ -702,18 +703,12 @@ def test_wood_berry_adaptation_flags_are_checked(fwsim, args, message):
 WB = ipilc.wood_berry()
 
 
-def wood_berry_box():
-    """The research code's box: each input within 5 % of its steady value for the set point (1, -1)."""
-    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
-    return uss - 0.05 * np.abs(uss), uss + 0.05 * np.abs(uss)
-
-
 def test_wood_berry_box_agrees_with_python(fwsim, tmp_path):
     """--box: the core's fixed-size constrained Wood-Berry run is Python's (dynamic sizes) to 1e-12
     in double and within float rounding with --float; its CSV's inputs never leave the box; the box
     given as per-input flags (X1,X2, formed here by LAPACK, an ulp from C++'s) gives the same run to
     1e-12."""
-    lo, hi = wood_berry_box()
+    lo, hi = wood_berry_bounds()
     csv = tmp_path / "box.csv"  # (the CSV's inputs are printed %.17g: exact)
     errors, err = wood_berry_errors(fwsim, "--iterations", "30", "--box", "--csv", str(csv))
     assert err == ""  # nothing relaxed (amplitude bounds alone), no fault
@@ -748,7 +743,7 @@ def test_wood_berry_rate_bounds_per_input_are_reported(fwsim, tmp_path):
     res = ipilc.IPILC(
         WB.model,
         **WB.tuning,
-        constraints=ipilc.Constraints(u_min=wood_berry_box()[0], u_max=wood_berry_box()[1], du_max=du),
+        constraints=ipilc.Constraints(u_min=wood_berry_bounds()[0], u_max=wood_berry_bounds()[1], du_max=du),
     ).run(WB.task, 5, plant=WB.plant, lambda0=WB.lambda0)
     assert_close(errors, res.errors, 1e-12)
     assert res.relaxed.tolist() == [1] * 5

@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 from agree import assert_agree
+from wood_berry_box import wood_berry_bounds
 
 import ipilc
 
@@ -91,8 +92,7 @@ def test_wood_berry_with_every_gain_20_percent_off():
 def test_adaptation_with_input_bounds():
     """adapt= beside the box: the bounds hold on every batch, and the estimate is still the RLS of
     what was applied."""
-    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
-    lo, hi = uss - 0.05 * np.abs(uss), uss + 0.05 * np.abs(uss)
+    lo, hi = wood_berry_bounds()
     rls = ipilc.RLS()
     ctl = ipilc.IPILC(WB.model, **WB.tuning, constraints=ipilc.Constraints(u_min=lo, u_max=hi))
     res = ctl.run(WB.task, 8, plant=SKEWED.plant, lambda0=WB.lambda0, adapt=rls)

@@ -13,6 +13,7 @@ from agree import assert_agree
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from test_constraints import chain
+from wood_berry_box import wood_berry_bounds
 
 import ipilc
 from ipilc import _core, oracle
@@ -28,12 +29,6 @@ def _quiet_solvers():
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Converted matrix", module="qpsolvers")
         yield
-
-
-def box():
-    """The research code's box: each input within 5 % of its steady value for the set point (1, -1)."""
-    uss = np.linalg.solve(np.array([[12.8, -18.9], [6.6, -19.4]]), [1.0, -1.0])
-    return uss - 0.05 * np.abs(uss), uss + 0.05 * np.abs(uss)
 
 
 # ---------------------------------------------------------------- one sample's QP
@@ -134,7 +129,7 @@ def test_wood_berry_box_is_the_oracles_and_holds():
     """The research code's box on Wood-Berry: the core's run is the oracle's (a general QP solver
     at every sample) to 1e-10, no input ever leaves it, and E_p falls to the floor the box leaves
     (the points at t = 20 need more input than it allows)."""
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     c = ipilc.Constraints(u_min=lo, u_max=hi)
     res = wood_berry(c).run(WB.task, 15, plant=WB.plant, lambda0=WB.lambda0)
     ref = oracle.IPILC(WB.model, **WB.tuning, constraints=c).run(WB.task, 3, plant=WB.plant, lambda0=WB.lambda0)
@@ -190,7 +185,7 @@ def test_random_mimo_runs_are_the_oracles(seed):
 
 def test_online_is_run_with_bounds():
     """online() with bounds, fed run()'s measurements, gives run()'s inputs and E_p bit for bit."""
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     c = ipilc.Constraints(u_min=lo, u_max=hi, du_max=[0.05, 0.03])
     ctl = wood_berry(c)
     res = ctl.run(WB.task, 4, plant=WB.plant, lambda0=WB.lambda0)
@@ -205,7 +200,7 @@ def test_online_is_run_with_bounds():
 
 
 def test_float32_keeps_the_bounds():
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     res = wood_berry(ipilc.Constraints(u_min=lo, u_max=hi)).run(
         WB.task, 5, plant=WB.plant, lambda0=WB.lambda0, dtype=np.float32
     )
@@ -247,7 +242,7 @@ def test_crossed_bounds_of_one_input_are_named():
 
 def test_the_box_is_the_cores():
     """The box the tests use is the one the C++ side defines (detail/wood_berry.hpp, wood_berry_box)."""
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     assert math.isclose(lo[0], 0.2944, abs_tol=5e-5) and math.isclose(hi[1], 0.1648, abs_tol=5e-5)
 
 
@@ -264,7 +259,7 @@ def test_wood_berry_box_against_the_constrained_lifted_baseline():
 
     from ipilc import baselines
 
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     c = ipilc.Constraints(u_min=lo, u_max=hi)
     T = WB.task.T
     times, outputs, values = WB.task.flat()
@@ -286,7 +281,7 @@ def test_wood_berry_box_against_the_constrained_lifted_baseline():
 def test_a_bounded_run_restarts_from_its_state(tmp_path):
     """Result.state of a run with bounds per input, saved and loaded, continues it bit for bit; a
     design with other bounds refuses it (the limits belong to the state's identity)."""
-    lo, hi = box()
+    lo, hi = wood_berry_bounds()
     c = ipilc.Constraints(u_min=lo, u_max=hi, du_max=[0.05, 0.03])
     whole = wood_berry(c).run(WB.task, 8, plant=WB.plant, lambda0=WB.lambda0)
     first = wood_berry(c).run(WB.task, 5, plant=WB.plant, lambda0=WB.lambda0)
