@@ -26,8 +26,8 @@
 //
 // The sample QP against DAQP's C library ("qp_vs_daqp"; compare_with_daqp, wood_berry_daqp in
 // bench_mimo.hpp, DAQP's side in bench_daqp.cpp): every QP of the binding run that ran, solved by
-// the core and by DAQP from C++, the solutions compared and the passes timed interleaved; and
-// DAQP alone on Wood-Berry sample QPs, which the core cannot solve yet. Built only when CMake
+// the core and by DAQP from C++, the solutions compared and the passes timed interleaved; and the
+// same on Wood-Berry's sample QPs of two inputs (time_against_daqp). Built only when CMake
 // obtained DAQP's sources (cpp/bench/CMakeLists.txt); else the object says why not.
 //
 // Usage: ipilc_bench [--quick] [--reps R] [--step-reps S] [--case stable|unstable] [--iterations K]

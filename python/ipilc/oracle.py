@@ -11,6 +11,7 @@ bounds admit a solution is asked of a linear program (SciPy's HiGHS).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, cast
 
 import numpy as np
@@ -368,7 +369,11 @@ def sample_qp(
     tight: dict[str, Any] = (
         {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
     )
-    x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
+    with warnings.catch_warnings():  # a stall at the tight tolerances is met below
+        warnings.filterwarnings("ignore", message=".*terminated with status InsufficientProgress")
+        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
+    if x is None and tight:  # Clarabel stalled short of 1e-12: its default tolerances, then the polish's KKT solve
+        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver)
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
     return _polish(W, vstar, G, h, c * x), kept

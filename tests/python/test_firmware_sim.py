@@ -743,7 +743,7 @@ def test_wood_berry_rate_bounds_per_input_are_reported(fwsim, tmp_path):
     res = ipilc.IPILC(
         WB.model,
         **WB.tuning,
-        constraints=ipilc.Constraints(u_min=wood_berry_bounds()[0], u_max=wood_berry_bounds()[1], du_max=du),
+        constraints=ipilc.Constraints(u_min=WB.box.u_min, u_max=WB.box.u_max, du_max=du),  # --box: the core's
     ).run(WB.task, 5, plant=WB.plant, lambda0=WB.lambda0)
     assert_close(errors, res.errors, 1e-12)
     assert res.relaxed.tolist() == [1] * 5
