@@ -53,7 +53,8 @@ inline void expose_checks(py::module_& m) {
       .value("channels", ipilc::Status::channels)
       .value("unreachable", ipilc::Status::unreachable)
       .value("points", ipilc::Status::points)
-      .value("output_bounds", ipilc::Status::output_bounds);
+      .value("output_bounds", ipilc::Status::output_bounds)
+      .value("output_room", ipilc::Status::output_room);
   m.def("message", &ipilc::message, py::arg("status"), "The core's text of the rule behind a Status.");
   m.def(
       "check_range",

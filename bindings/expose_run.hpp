@@ -153,7 +153,8 @@ py::dict run(const RunArgs& in) {
   options.actuator = actuator ? &*actuator : nullptr;
   const bool paper_sizes = model.order_a() == 2 && model.order_b() == 2 && tuning.Q.rows() == 4 &&
                            tuning.Q.cols() == 4 && tuning.S.cols() == 3 && tuning.S.rows() == 3 &&
-                           plant_model.order_a() == 2 && plant_model.order_b() == 2;
+                           plant_model.order_a() == 2 && plant_model.order_b() == 2 &&
+                           !limits.outputs();  // (output limits: the dynamic instantiation, QpLimiter's room)
   const bool bounded = limits.any();
   const RunSetup<Scalar> setup{
       model, tuning, task.task(), batch, settings, bounded ? &limits : nullptr, adapt ? &*adapt : nullptr};

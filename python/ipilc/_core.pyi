@@ -53,6 +53,7 @@ class Status:
     unreachable: ClassVar[Status]
     points: ClassVar[Status]
     output_bounds: ClassVar[Status]
+    output_room: ClassVar[Status]
     __members__: ClassVar[dict[str, Status]]
     def __init__(self, value: int) -> None: ...
     @property

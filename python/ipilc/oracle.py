@@ -419,30 +419,35 @@ def sample_qp(
 
 def _solve_qp(W, vstar, G, h, solver):
     """min (V - V*)' W (V - V*) subject to G V <= h, by the general solver, polished (_polish)."""
-    import qpsolvers
-
     # The solver on a scaled problem (V = c x, W / |W|): the minimiser is the same, the numbers O(1).
     c = max(1.0, np.abs(vstar).max(), np.abs(h).max())
     w = np.abs(W).max()
+    x = _general(W / w, -(W @ vstar) / (w * c), G, h / c, solver, "a feasible sample problem")
+    return _polish(W, vstar, G, h, c * x)
+
+
+def _general(P, q, G, h, solver, what):
+    """min 1/2 x'Px + q'x subject to G x <= h by qpsolvers' `solver`: Clarabel at 1e-12, and where it
+    stalls short of that, at its default tolerances (the polish's KKT solve then makes it exact)."""
+    import qpsolvers
+
     tight: dict[str, Any] = (
         {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
     )
     with warnings.catch_warnings():  # a stall at the tight tolerances is met below
         warnings.filterwarnings("ignore", message=".*terminated with status InsufficientProgress")
-        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
-    if x is None and tight:  # Clarabel stalled short of 1e-12: its default tolerances, then the polish's KKT solve
-        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver)
+        x = qpsolvers.solve_qp(P, q, G, h, solver=solver, **tight)
+    if x is None and tight:
+        x = qpsolvers.solve_qp(P, q, G, h, solver=solver)
     if x is None:
-        raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
-    return _polish(W, vstar, G, h, c * x)
+        raise RuntimeError(f"the reference QP solver {solver} found no solution of {what}")
+    return x
 
 
 def _soft_qp(W, vstar, G, h, Go, fo, lo, hi, solver):
     """The soft problem of sample_qp's output rows over (V, sigma): minimise 1/2 (V - V*)' W (V - V*)
     + rho sum sigma + eps/2 |sigma|^2 subject to the input rows G V <= h, lo - sigma <= f + Go V <=
     hi + sigma and sigma >= 0, with the core's weights (written here from conventions §10)."""
-    import qpsolvers
-
     nv, ns = W.shape[0], Go.shape[0]
     w = 1.0 / np.max(np.diag(np.linalg.inv(W)))
     gmax = np.abs(Go).max()
@@ -461,12 +466,7 @@ def _soft_qp(W, vstar, G, h, Go, fo, lo, hi, solver):
         ]
     )
     b = np.r_[h, (hi - fo)[fin_hi], (fo - lo)[fin_lo], np.zeros(ns)]
-    tight: dict[str, Any] = (
-        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
-    )
-    x = qpsolvers.solve_qp(P, q, A, b, solver=solver, **tight)
-    if x is None:
-        raise RuntimeError(f"the reference QP solver {solver} found no solution of the soft problem")
+    x = _general(P, q, A, b, solver, "the soft problem")
     return _polish(P, np.linalg.solve(P, -q), A, b, x)[:nv]
 
 

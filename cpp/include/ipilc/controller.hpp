@@ -199,7 +199,10 @@ class Controller {
         (model.order_b() - 1) * inputs_ != s_.v.size())
       return Status::bad_size;
     const Status s = make_gains(scratch, model, tuning, s_.batch->T, limiter_.active());
-    if (s == Status::ok) std::swap(s_.gains, scratch);
+    if (s == Status::ok) {
+      std::swap(s_.gains, scratch);
+      limiter_.model_changed(model);
+    }
     return s;
   }
 
@@ -246,6 +249,7 @@ class Controller {
                                      model.outputs(), tuning.Q.rows() / model.outputs());
     if (cs != Status::ok) return cs;
     const Status gs = make_gains(s_.gains, model, tuning, task.T, limiter_.active());  // eqs. (18)-(22), once
+    limiter_.model_changed(model);
     if (gs != Status::ok) return gs;
     task_ = task;
     outputs_ = model.outputs();

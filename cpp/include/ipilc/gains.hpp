@@ -58,10 +58,6 @@ struct FullGains {
   typename Sz::StackY cy;
   typename Sz::StackV cv;
   typename Sz::StackJ J;
-  // The free-response maps of eq. (19) over the longest horizon (F = fy dy_past + fv v_past, its first
-  // N_t ny rows for N_t): the predicted outputs of the output limits (QpLimiter).
-  Eigen::Matrix<Scalar, Sz::Ny, Sz::na> fy;
-  Eigen::Matrix<Scalar, Sz::Ny, Sz::pv> fv;
   Index M_ = 0;  // the control horizon: block h-1 starts at row (h-1) M_ nu
 };
 struct NoFullGains {};
@@ -151,11 +147,6 @@ struct Gains {
       for (Index c = 0; c < (mm - 1) * q; ++c)
         free_response(model, no_dy, Sz::VecPastV::Unit((mm - 1) * q, c), fv.col(c));
 
-    if constexpr (Full)
-      if (with_full) {
-        full.fy = fy;
-        full.fv = fv;
-      }
     for (Index h = 1; h <= H; ++h) {
       const Index Mh = h < MM ? h : MM;  // M_t = min(M, N_t)
       // G_t: h ny x M_t nu block lower-triangular Toeplitz of the Markov blocks, eq. (18).
@@ -213,7 +204,6 @@ struct Gains {
     }
   }
 
- private:
   // Free response f_1..f_len of the increment model A dy = B v (eq. 11 without w) from the past
   // dy_past = [dy(t), .., dy(t-n+1)] and v_past = [v(t-1), .., v(t-m+1)], every future v zero;
   // f holds len samples of ny values.

@@ -57,14 +57,24 @@ class NoLimiter {
   void limit(State&, Index, Index, bool, Scalar*, Scalar*) const {}
   template <class State>
   void observe(State&, Index, Index, Scalar) const {}
+  template <class Model>
+  void model_changed(const Model&) const {}
 };
 
-template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
-class QpLimiter {
+// Outputs: room for output limits at fixed sizes (QpOutputLimiter). With any size Dynamic the room is
+// sized at setup, and only when output limits are given; at fixed sizes QpLimiter has none (its
+// workspace stays the input bounds' alone) and refuses them (Status::output_room).
+template <class Scalar, int n, int m, int N, int M, int ny, int nu, bool Outputs>
+class QpLimiterOf {
  public:
   using Sz = Sizes<Scalar, n, m, N, M, ny, nu>;
   using State = StepState<Scalar, n, m, N, M, true, ny, nu>;
-  using Qp = SampleQp<Scalar, M, nu, times(N, ny)>;
+  static constexpr bool fixed =
+      n != Dynamic && m != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic;
+  static constexpr int Rows = Outputs ? times(N, ny) : (fixed ? 0 : Dynamic);  // the most output rows
+  using Qp = SampleQp<Scalar, M, nu, Rows>;
+  using Model = Carima<Scalar, n, m, ny, nu>;
+  using GainsT = Gains<Scalar, n, m, N, M, true, ny, nu>;
   static constexpr bool full_gains = true;
 
   static Status admits(const Constraints<Scalar>*) { return Status::ok; }
@@ -79,11 +89,14 @@ class QpLimiter {
     if (!constraints || !constraints->any()) return Status::ok;
     const Status cs = constraints->check(T, inputs, outputs);
     if (cs != Status::ok) return cs;
+    if (constraints->outputs() && Rows == 0) return Status::output_room;
     limits_ = Limits<Scalar>(*constraints, inputs);
     outputs_on_ = constraints->outputs();
     y_min_ = constraints->y_min;
     y_max_ = constraints->y_max;
     qp_.reserve(Mmax, inputs, outputs_on_ ? Nmax * outputs : 0);
+    if constexpr (Rows != 0)
+      if (outputs_on_) free_.setZero(Nmax * outputs);
     hint_.reserve(Mmax * inputs);
     x_.setZero(Mmax * inputs);
     rest_.setZero(inputs);
@@ -92,6 +105,12 @@ class QpLimiter {
   }
 
   bool active() const { return on_; }
+  // The model the gains are of (Controller::setup, update_model): with output limits, its free
+  // response gives the predicted outputs (output_rows).
+  void model_changed(const Model& model) {
+    if constexpr (Rows != 0)
+      if (outputs_on_) model_ = model;
+  }
   void begin_batch() {
     hint_.t = -1;
     qp_.forget();
@@ -232,11 +251,15 @@ class QpLimiter {
   // over the M_t moves. A row with no finite bound is left out, and so is one that no move reaches
   // (G's row zero: within a dead time, the prediction is the same whatever the moves).
   void output_rows(const State& s, Index t, Index h, Index Mt) {
+    if constexpr (Rows != 0) output_rows_(s, t, h, Mt);
+  }
+  void output_rows_(const State& s, Index t, Index h, Index Mt) {
     const Batch<Scalar>& b = *s.batch;
-    const auto &g = s.gains.g, &fy = s.gains.full.fy, &fv = s.gains.full.fv;
+    const auto& g = s.gains.g;
     const Index p = ny != Dynamic ? Index(ny) : b.ny, q = nu != Dynamic ? Index(nu) : b.nu;
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     auto& out = qp_.outputs();
+    GainsT::free_response(model_, s.dy, s.v, free_.head(h * p));  // F of eq. (19), every row
     Index rows = 0;
     for (Index j = 1; j <= h; ++j)
       for (Index o = 0; o < p; ++o) {
@@ -250,10 +273,7 @@ class QpLimiter {
             reached = reached || gv != Scalar(0);
           }
         if (!reached) continue;
-        const Index r = (j - 1) * p + o;
-        Scalar f = b.y[(t + j) * p + o] + fy.row(r).dot(s.dy);
-        if constexpr (Sz::pv != 0) f += fv.row(r).dot(s.v);
-        out.f[rows] = f;
+        out.f[rows] = b.y[(t + j) * p + o] + free_[(j - 1) * p + o];  // H + F
         out.lo[rows] = lo;
         out.hi[rows] = hi;
         ++rows;
@@ -264,11 +284,21 @@ class QpLimiter {
   Limits<Scalar> limits_{};          // views the caller's Constraints values
   Bound<Scalar> y_min_{}, y_max_{};  // the output limits (views)
   bool outputs_on_ = false;          // output limits given
+  struct NoModel {};
+  std::conditional_t<Rows != 0, Model, NoModel> model_{};                               // with room for output limits
+  Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Rows == 0 ? 1 : Rows, 1> free_{};  // F, N_t ny values
   Qp qp_{};
   typename Sz::ScratchM x_{};  // V* in, V out
   typename Qp::Hint hint_{};   // per batch: the warm start
   typename Sz::VecU rest_{};   // zeros: u(-1,k) of every input (its size: nu)
   bool on_ = false;            // constraints given
 };
+
+// The limiter of actuator limits (conventions §10): input bounds, and output limits where the sizes
+// are Dynamic. QpOutputLimiter: with room for output limits at fixed sizes too.
+template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
+using QpLimiter = QpLimiterOf<Scalar, n, m, N, M, ny, nu, false>;
+template <class Scalar, int n, int m, int N, int M, int ny = 1, int nu = 1>
+using QpOutputLimiter = QpLimiterOf<Scalar, n, m, N, M, ny, nu, true>;
 
 }  // namespace ipilc

@@ -181,6 +181,7 @@ enum class Status : int {
   points,       // critical points not ordered by time then output, or an output outside 0..ny-1
   // Output limits (Constraints::y_min, y_max):
   output_bounds,  // y_min > y_max somewhere, a NaN, y_min = inf or y_max = -inf
+  output_room,    // output limits given to a fixed-size controller without room for them (QpLimiter)
 };
 
 // The calls whose order Controller::expect rules on: begin_batch, step, applied, end_batch, and
@@ -293,6 +294,9 @@ inline const char* message(Status s) {
     case Status::points:
       return "the critical points must be ordered by time, then by output, each (time, output) once, every output "
              "inside 0..ny-1";
+    case Status::output_room:
+      return "output limits at fixed sizes need a controller with room for them: Controller<Scalar, n, m, N, M, "
+             "ipilc::QpOutputLimiter>";
     case Status::output_bounds:
       return "y_min and y_max must not be NaN, with y_min <= y_max at every sample and output, y_min < inf and "
              "y_max > -inf";

@@ -35,6 +35,12 @@ struct QpOutcome {
 // = 0..rows-1 each with its bounds lo_r <= y_hat_r <= hi_r (one may be infinite); only rows with a
 // finite bound are given. g: row r of G over the moves V (time-major, as V). R: the most rows.
 template <class Scalar, int R, int Width>
+struct OutputRows;
+template <class Scalar, int Width>
+struct OutputRows<Scalar, 0, Width> {  // no room: input bounds only
+  static constexpr Index rows = 0;
+};
+template <class Scalar, int R, int Width>
 struct OutputRows {
   static constexpr int Cap = R == 0 ? 1 : R;  // (no rows at all: one unused)
   Eigen::Matrix<Scalar, Dynamic, Dynamic, Eigen::RowMajor, Cap, Width == Dynamic ? Dynamic : Width> g;
@@ -91,7 +97,7 @@ class SampleQp {
       out_.g.setZero(rows, Mmax * inputs);
       for (auto* v : {&out_.f, &out_.lo, &out_.hi}) v->setZero(rows);
     }
-    out_.rows = 0;
+    if constexpr (R != 0) out_.rows = 0;
     J_.setZero(w, w);
     R_.setZero(w, w);
     for (Vec* v : {&lo_,   &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &blo_,  &bhi_, &amin_,
@@ -110,8 +116,8 @@ class SampleQp {
   template <class Last, class JMat, class XVec>
   QpOutcome solve(const Limits<Scalar>& c, Index t, Index Mt, const Scalar* up, const Last& u_last, const JMat& J0,
                   XVec& x, Hint& hint) {
-    nv_ = Mt * inputs();  // (the output rows' width; gather() sets it again)
-    if (inside(c, t, Mt, up, u_last, x) && (out_.rows == 0 || outputs_satisfied(x))) {  // the common case
+    if constexpr (R != 0) nv_ = Mt * inputs();               // (the output rows' width; gather() sets it again)
+    if (inside(c, t, Mt, up, u_last, x) && outputs_ok(x)) {  // the common case
       hint.t = -1;
       return QpOutcome{Kept::all, 0, true, true};
     }
@@ -130,11 +136,12 @@ class SampleQp {
     // A V* that breaks no bound beyond rounding is the unconstrained step, bit for bit: where the
     // bounds admit a solution, the method's first search finds nothing to add (0 iterations).
     if (!feasible()) {
-      if (satisfied(x) && (out_.rows == 0 || outputs_satisfied(x))) return QpOutcome{};
+      if (satisfied(x) && outputs_ok(x)) return QpOutcome{};
       kept = relax();
     }
     for (Index j = 0; j < nv_; ++j) xs_[j] = x[j];
-    if (out_.rows > 0) return solve_outputs(J0, x, hint, kept);
+    if constexpr (R != 0)
+      if (out_.rows > 0) return solve_outputs(J0, x, hint, kept);
     int iterations = 0, before = 0;
     Run run = run_method(J0, x, iterations, warm ? &hint : nullptr, true);
     if (run == Run::retry) {  // the order of choice met a dependent constraint: again, most violated first
@@ -153,7 +160,15 @@ class SampleQp {
   Outputs& outputs() { return out_; }
   const Outputs& outputs() const { return out_; }
 
-  // V* keeps every output limit of the sample (OutputRows), to the rounding of the rows.
+  // V* keeps every output limit of the sample (OutputRows), to the rounding of the rows; true
+  // without room for them.
+  template <class XVec>
+  bool outputs_ok(const XVec& x) const {
+    if constexpr (R == 0)
+      return (void)x, true;
+    else
+      return out_.rows == 0 || outputs_satisfied(x);
+  }
   template <class XVec>
   bool outputs_satisfied(const XVec& x) const {
     for (Index r = 0; r < out_.rows; ++r)
