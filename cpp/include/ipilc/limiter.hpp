@@ -85,18 +85,20 @@ class QpLimiterOf {
   // outputs, Nmax: the outputs and the prediction horizon (the output limits' rows).
   Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax, Index inputs, Index outputs = 1,
                Index Nmax = 0) {
-    on_ = outputs_on_ = false;
+    on_ = false;
+    outs_.on = false;
     if (!constraints || !constraints->any()) return Status::ok;
     const Status cs = constraints->check(T, inputs, outputs);
     if (cs != Status::ok) return cs;
     if (constraints->outputs() && Rows == 0) return Status::output_room;
     limits_ = Limits<Scalar>(*constraints, inputs);
-    outputs_on_ = constraints->outputs();
-    y_min_ = constraints->y_min;
-    y_max_ = constraints->y_max;
-    qp_.reserve(Mmax, inputs, outputs_on_ ? Nmax * outputs : 0);
-    if constexpr (Rows != 0)
-      if (outputs_on_) free_.setZero(Nmax * outputs);
+    if constexpr (Rows != 0) {
+      outs_.on = constraints->outputs();
+      outs_.y_min = constraints->y_min;
+      outs_.y_max = constraints->y_max;
+      if (outs_.on) outs_.free.setZero(Nmax * outputs);
+    }
+    qp_.reserve(Mmax, inputs, outs_.on ? Nmax * outputs : 0);
     hint_.reserve(Mmax * inputs);
     x_.setZero(Mmax * inputs);
     rest_.setZero(inputs);
@@ -109,7 +111,7 @@ class QpLimiterOf {
   // response gives the predicted outputs (output_rows).
   void model_changed(const Model& model) {
     if constexpr (Rows != 0)
-      if (outputs_on_) model_ = model;
+      if (outs_.on) outs_.model = model;
   }
   void begin_batch() {
     hint_.t = -1;
@@ -119,10 +121,13 @@ class QpLimiterOf {
   // y_o(t,k) as measured (t = 1..T): past its output limit beyond rounding (Tolerances::output_ulps),
   // counted in StepCounts::measured.
   void observe(State& s, Index t, Index o, Scalar y) const {
-    if (!outputs_on_ || t < 1) return;
+    if constexpr (Rows != 0) observe_(s, t, o, y);
+  }
+  void observe_(State& s, Index t, Index o, Scalar y) const {
+    if (!outs_.on || t < 1) return;
     const Index p = ny != Dynamic ? Index(ny) : s.batch->ny;
     const Scalar inf = std::numeric_limits<Scalar>::infinity(), eps = std::numeric_limits<Scalar>::epsilon();
-    const Scalar lo = y_min_.at(t - 1, -inf, o, p), hi = y_max_.at(t - 1, inf, o, p);
+    const Scalar lo = outs_.y_min.at(t - 1, -inf, o, p), hi = outs_.y_max.at(t - 1, inf, o, p);
     const Scalar tol = Scalar(Tolerances::output_ulps) * eps;
     s.counts.measured += (y > hi + tol * (std::abs(y) + std::abs(hi))) || (y < lo - tol * (std::abs(y) + std::abs(lo)));
   }
@@ -133,7 +138,7 @@ class QpLimiterOf {
   void limit(State& s, Index t, Index h, bool solve, Scalar* u, Scalar* v) {
     if (!on_) return;
     bool formed = false;
-    if (!outputs_on_)
+    if (!outs_.on)
       if constexpr (n != Dynamic && Sz::pv != Dynamic && N != Dynamic && M != Dynamic && ny != Dynamic && nu != Dynamic)
         if (solve && h == N) {
           // (one input: v(t,k) by value, in a register)
@@ -212,7 +217,7 @@ class QpLimiterOf {
       }
       if (x_.head(nv).allFinite()) {
         const auto J = full.J.block(at, 0, nv, nv);
-        if (outputs_on_) output_rows(s, t, h, Mt);
+        if (outs_.on) output_rows(s, t, h, Mt);
         const QpOutcome o = formed ? qp_.solve_outside(limits_, t, Mt, up, u_last, J, x_, hint_)
                                    : qp_.solve(limits_, t, Mt, up, u_last, J, x_, hint_);
         if (o.untouched) {  // V* breaks no bound (SampleQp::inside): bit for bit
@@ -259,11 +264,12 @@ class QpLimiterOf {
     const Index p = ny != Dynamic ? Index(ny) : b.ny, q = nu != Dynamic ? Index(nu) : b.nu;
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     auto& out = qp_.outputs();
-    GainsT::free_response(model_, s.dy, s.v, free_.head(h * p));  // F of eq. (19), every row
+    auto& free = outs_.free;
+    GainsT::free_response(outs_.model, s.dy, s.v, free.head(h * p));  // F of eq. (19), every row
     Index rows = 0;
     for (Index j = 1; j <= h; ++j)
       for (Index o = 0; o < p; ++o) {
-        const Scalar lo = y_min_.at(t + j - 1, -inf, o, p), hi = y_max_.at(t + j - 1, inf, o, p);
+        const Scalar lo = outs_.y_min.at(t + j - 1, -inf, o, p), hi = outs_.y_max.at(t + j - 1, inf, o, p);
         if (lo == -inf && hi == inf) continue;
         bool reached = false;
         for (Index i = 0; i < Mt; ++i)
@@ -273,7 +279,7 @@ class QpLimiterOf {
             reached = reached || gv != Scalar(0);
           }
         if (!reached) continue;
-        out.f[rows] = b.y[(t + j) * p + o] + free_[(j - 1) * p + o];  // H + F
+        out.f[rows] = b.y[(t + j) * p + o] + free[(j - 1) * p + o];  // H + F
         out.lo[rows] = lo;
         out.hi[rows] = hi;
         ++rows;
@@ -281,12 +287,19 @@ class QpLimiterOf {
     out.rows = rows;
   }
 
-  Limits<Scalar> limits_{};          // views the caller's Constraints values
-  Bound<Scalar> y_min_{}, y_max_{};  // the output limits (views)
-  bool outputs_on_ = false;          // output limits given
-  struct NoModel {};
-  std::conditional_t<Rows != 0, Model, NoModel> model_{};                               // with room for output limits
-  Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Rows == 0 ? 1 : Rows, 1> free_{};  // F, N_t ny values
+  Limits<Scalar> limits_{};  // views the caller's Constraints values
+  // The output limits (with room for them): their views, whether given, the model of the gains and
+  // the free response F of the horizon (N_t ny values).
+  struct OutputLimits {
+    Bound<Scalar> y_min{}, y_max{};
+    bool on = false;
+    Model model{};
+    Eigen::Matrix<Scalar, Dynamic, 1, Eigen::ColMajor, Rows == 0 ? 1 : Rows, 1> free{};
+  };
+  struct NoOutputLimits {
+    static constexpr bool on = false;
+  };
+  std::conditional_t<Rows != 0, OutputLimits, NoOutputLimits> outs_{};
   Qp qp_{};
   typename Sz::ScratchM x_{};  // V* in, V out
   typename Qp::Hint hint_{};   // per batch: the warm start

@@ -94,6 +94,7 @@ class SampleQp {
     np_ = inputs;
     const Index w = Mmax * inputs + rows;
     if constexpr (R != 0) {
+      xo_.setZero(w);
       out_.g.setZero(rows, Mmax * inputs);
       for (auto* v : {&out_.f, &out_.lo, &out_.hi}) v->setZero(rows);
     }
@@ -101,7 +102,7 @@ class SampleQp {
     J_.setZero(w, w);
     R_.setZero(w, w);
     for (Vec* v : {&lo_,   &hi_, &dlo_, &dhi_, &ulo_, &uhi_, &elo_, &ehi_, &blo_,  &bhi_, &amin_,
-                   &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_,  &xo_})
+                   &amax_, &du_, &vm_,  &up_,  &d_,   &z_,   &r_,   &mu_,  &rinv_, &xs_})
       v->setZero(w);
     for (Chains* v : {&u_last_, &placed_, &placed_u_, &carried_}) v->setZero(inputs);
     active_.setZero(w);
@@ -844,10 +845,11 @@ class SampleQp {
   Vec amin_, amax_, du_, vm_, up_;                   // gather(): raw bounds and u(t+j,k-1)
   Vec d_, z_, r_, mu_, rinv_;                        // the method's vectors; rinv_[i]: 1 / R(i, i), i < q
   Vec xs_;                                           // V*, kept for a second run (dual_active_set's retry)
-  Vec xo_;                                           // V and the slacks (solve_outputs)
-  Outputs out_;                                      // the sample's output rows (outputs())
-  Index ns_ = 0, nx_ = 0;                            // output rows; the variables of the method (solve_outputs)
-  Flags active_, state_;                             // active_: 2 row + side of each active constraint
+  struct NoRoom {};
+  std::conditional_t<R != 0, Vec, NoRoom> xo_;  // V and the slacks (solve_outputs)
+  Outputs out_;                                 // the sample's output rows (outputs())
+  Index ns_ = 0, nx_ = 0;                       // output rows; the variables of the method (solve_outputs)
+  Flags active_, state_;                        // active_: 2 row + side of each active constraint
   // Moves per input, moves, inputs (P unless Dynamic); this sample, and the one whose clamp placed_ describes.
   Index mt_ = 0, nv_ = 0, np_ = P == Dynamic ? 1 : P, t_ = 0, placed_t_ = -2;
   // Per input: u(t-1,k); the last clamp: how far past its B_0 it left u (placed_u_), and what this
