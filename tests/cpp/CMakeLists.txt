@@ -1,11 +1,12 @@
 # C++ tests, run by ctest. test_no_malloc needs live Eigen asserts: -UNDEBUG keeps them in any build type.
-foreach(name test_instantiations test_no_malloc test_mimo)
+foreach(name test_instantiations test_no_malloc test_mimo test_output_limits)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ipilc)
   add_test(NAME ${name} COMMAND ${name})
 endforeach()
 target_compile_options(test_no_malloc PRIVATE -UNDEBUG)
 target_compile_options(test_mimo PRIVATE -UNDEBUG)
+target_compile_options(test_output_limits PRIVATE -UNDEBUG)
 # test_embedded: firmware_sim's run (firmware_sim/sim.hpp) with the heap closed, faults, float.
 add_executable(test_embedded test_embedded.cpp)
 target_link_libraries(test_embedded PRIVATE ipilc)

@@ -86,7 +86,7 @@ class QpLimiterOf {
   Status setup(const Constraints<Scalar>* constraints, Index T, Index Mmax, Index inputs, Index outputs = 1,
                Index Nmax = 0) {
     on_ = false;
-    outs_.on = false;
+    if constexpr (Rows != 0) outs_.on = false;
     if (!constraints || !constraints->any()) return Status::ok;
     const Status cs = constraints->check(T, inputs, outputs);
     if (cs != Status::ok) return cs;
