@@ -369,11 +369,19 @@ def sample_qp(
     tight: dict[str, Any] = (
         {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
     )
-    with warnings.catch_warnings():  # a stall at the tight tolerances is met below
-        warnings.filterwarnings("ignore", message=".*terminated with status InsufficientProgress")
-        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver, **tight)
-    if x is None and tight:  # Clarabel stalled short of 1e-12: its default tolerances, then the polish's KKT solve
-        x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=solver)
+    # Clarabel at 1e-12; where it stops short (a stall or its iteration limit, on an ill-conditioned
+    # W), at its default tolerances, then OSQP; the polish's KKT solve below makes any of them exact.
+    attempts = [(solver, tight)] + (
+        [(solver, {}), ("osqp", dict(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000))] if tight else []
+    )
+    x = None
+    for name, options in attempts:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*terminated with status")
+            warnings.filterwarnings("ignore", message="The default value of raise_error")  # OSQP's notice
+            x = qpsolvers.solve_qp(W / w, -(W @ vstar) / (w * c), G, h / c, solver=name, **options)
+        if x is not None:
+            break
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of a feasible sample problem")
     return _polish(W, vstar, G, h, c * x), kept

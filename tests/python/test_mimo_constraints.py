@@ -64,7 +64,8 @@ def core_qp(W, vstar, up, u_last, bounds, nu):
 @pytest.mark.slow
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), Mt=st.integers(1, 4), nu=st.integers(2, 3))
-@example(seed=1293, Mt=4, nu=3)  # Clarabel stalls at 1e-12 on it: the oracle's retry at its defaults
+@example(seed=1293, Mt=4, nu=3)  # Clarabel stalls at 1e-12 on these two: the oracle's retry at its defaults
+@example(seed=123295, Mt=2, nu=3)
 def test_the_sample_qp_is_the_general_solvers(seed, Mt, nu):
     W, vstar, up, u_last, bounds = problem(np.random.default_rng(seed), Mt, nu)
     b = full(bounds, Mt, nu)
