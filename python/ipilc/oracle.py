@@ -427,18 +427,25 @@ def _solve_qp(W, vstar, G, h, solver):
 
 
 def _general(P, q, G, h, solver, what):
-    """min 1/2 x'Px + q'x subject to G x <= h by qpsolvers' `solver`: Clarabel at 1e-12, and where it
-    stalls short of that, at its default tolerances (the polish's KKT solve then makes it exact)."""
+    """min 1/2 x'Px + q'x subject to G x <= h by qpsolvers' `solver`: Clarabel at 1e-12; where it stops
+    short (a stall or its iteration limit, on an ill-conditioned problem), at its default tolerances,
+    then OSQP (the polish's KKT solve then makes any of them exact)."""
     import qpsolvers
 
     tight: dict[str, Any] = (
         {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12} if solver == "clarabel" else {}
     )
-    with warnings.catch_warnings():  # a stall at the tight tolerances is met below
-        warnings.filterwarnings("ignore", message=".*terminated with status InsufficientProgress")
-        x = qpsolvers.solve_qp(P, q, G, h, solver=solver, **tight)
-    if x is None and tight:
-        x = qpsolvers.solve_qp(P, q, G, h, solver=solver)
+    attempts = [(solver, tight)] + (
+        [(solver, {}), ("osqp", dict(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000))] if tight else []
+    )
+    x = None
+    for name, options in attempts:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*terminated with status")
+            warnings.filterwarnings("ignore", message="The default value of raise_error")  # OSQP's notice
+            x = qpsolvers.solve_qp(P, q, G, h, solver=name, **options)
+        if x is not None:
+            break
     if x is None:
         raise RuntimeError(f"the reference QP solver {solver} found no solution of {what}")
     return x

@@ -668,9 +668,10 @@ class SampleQp {
     const Index ns = Out ? ns_ : 0, rows = inner + ns + (soft ? ns : 0);
     for (Index i = 0; i < rows; ++i) state_[i] = -1;  // -1 inactive, else the active side
     Index q = 0;
-    if (!soft) {
+    if (!Out || !soft) {
       J_.topLeftCorner(nv, nv) = J0.topLeftCorner(nv, nv);
-    } else {  // at V = V*, sigma = 0, every sigma_r >= 0 active: J = [0 J0; I/sqrt(eps) 0], R = I/sqrt(eps)
+    } else if constexpr (Out) {  // at V = V*, sigma = 0, every sigma_r >= 0 active: J = [0 J0; I/sqrt(eps) 0], R =
+                                 // I/sqrt(eps)
       const Scalar c = Scalar(1) / std::sqrt(out_.eps);
       J_.topLeftCorner(nx, nx).setZero();
       J_.block(0, ns, nv, nv) = J0.topLeftCorner(nv, nv);
