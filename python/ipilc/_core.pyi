@@ -79,6 +79,8 @@ class _RunOutput(TypedDict, total=False):
     errors: npt.NDArray[np.floating[Any]]
     faults: npt.NDArray[np.int64]
     relaxed: npt.NDArray[np.int64]  # samples per batch whose bounds were relaxed
+    predicted: npt.NDArray[np.int64]  # samples per batch whose output limits could not hold (solved soft)
+    measured: npt.NDArray[np.int64]  # outputs per batch measured past their limits
     u_plant: npt.NDArray[np.floating[Any]]  # only with an actuator: the input it applied
     diverged_at: int  # the first batch the divergence guard flagged (or rising), 0 for none
     verdicts: npt.NDArray[np.int32]  # batch_status() after each batch run, as ints of Status
