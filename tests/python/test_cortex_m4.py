@@ -391,8 +391,8 @@ def test_wood_berry_image_matches_host_float_and_double(wood_berry, fwsim):
 
 
 def test_wood_berry_image_stack_and_instructions(wood_berry):
-    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 066.0
-    instructions, 674 to 1 140; stack 188 bytes in the batches, 12 868 in the set-up (the 30 x 30 Q
+    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 072.0
+    instructions, 680 to 1 146; stack 196 bytes in the batches, 12 900 in the set-up (the 30 x 30 Q
     and its check, Gains::compute)."""
     out, _ = wood_berry
     stack_setup, stack_batches = out["stack"]
@@ -449,9 +449,9 @@ def test_wood_berry_box_image_matches_python(wood_berry_box):
 
 
 def test_wood_berry_box_image_instructions_stack_and_memory(firmware, wood_berry_box):
-    """The boxed step: measured mean 7 686 instructions, 1 024 to 16 887 (the QP runs at most
+    """The boxed step: measured mean 7 681 instructions, 1 019 to 16 882 (the QP runs at most
     samples, the inputs on their box); stack 912 bytes in the batches, 22 844 at setup; against
-    the baseline image +57 808 bytes of flash and +28 136 of RAM (the full gains, 90 x 52 floats)."""
+    the baseline image +58 064 bytes of flash and +28 136 of RAM (the full gains, 90 x 52 floats)."""
     out, _ = wood_berry_box
     _, build = firmware
     stack_setup, stack_batches = out["stack"]
