@@ -174,7 +174,7 @@ def test_stack_and_instructions_per_step(firmware):
     total, steps, _, peak = out["step"]
     assert steps == K * CASE.task.T
     mean = total / steps / 25.6
-    # Measured 143.3 instructions; a double-precision or heap regression would cost thousands.
+    # Measured 144.3 instructions; a double-precision or heap regression would cost thousands.
     assert 20 < mean < 400 and peak / 25.6 < 400
 
 
@@ -324,9 +324,9 @@ def test_constrained_image_matches_python_and_host_in_float(constrained, fwsim):
 
 
 def test_constrained_image_instructions_and_stack(constrained, firmware):
-    """What the sample QP costs a step: measured mean 948.9 instructions, worst 3 739 (plain: 143.3
-    and 147), worst batch mean 2 431.4 (batch 1, where the bounds are active almost everywhere);
-    stack 648 bytes in the batches (plain: 24)."""
+    """What the sample QP costs a step: measured mean 951.8 instructions, worst 3 755 (plain: 144.3
+    and 147), worst batch mean 2 446.8 (batch 1, where the bounds are active almost everywhere);
+    stack 648 bytes in the batches (plain: 32)."""
     out, text = constrained
     plain, _ = firmware
     total, steps, _, peak = out["step"]
@@ -341,7 +341,7 @@ def test_constrained_image_instructions_and_stack(constrained, firmware):
 
 def test_flash_and_ram_added_by_the_qp(firmware, constrained):
     """Controller<..., QpLimiter> against the plain image: the QP (detail/qp.hpp), the full gains and
-    the bounded step; measured +18 024 bytes of flash (.text + .rodata), +1 128 bytes of RAM (.data + .bss)."""
+    the bounded step; measured +18 560 bytes of flash (.text + .rodata), +1 180 bytes of RAM (.data + .bss)."""
     _, build = firmware
     flash, ram = section_sizes(build / "ipilc-m4.elf")
     flash_c, ram_c = section_sizes(build / "constrained.elf")
@@ -391,8 +391,8 @@ def test_wood_berry_image_matches_host_float_and_double(wood_berry, fwsim):
 
 
 def test_wood_berry_image_stack_and_instructions(wood_berry):
-    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 072.0
-    instructions, 680 to 1 146; stack 196 bytes in the batches, 12 900 in the set-up (the 30 x 30 Q
+    """The 2 x 2 step (92 multiply-adds, with the bookkeeping of both outputs): measured mean 1 076.0
+    instructions, 684 to 1 150; stack 204 bytes in the batches, 12 948 in the set-up (the 30 x 30 Q
     and its check, Gains::compute)."""
     out, _ = wood_berry
     stack_setup, stack_batches = out["stack"]
@@ -449,9 +449,9 @@ def test_wood_berry_box_image_matches_python(wood_berry_box):
 
 
 def test_wood_berry_box_image_instructions_stack_and_memory(firmware, wood_berry_box):
-    """The boxed step: measured mean 7 681 instructions, 1 019 to 16 882 (the QP runs at most
-    samples, the inputs on their box); stack 912 bytes in the batches, 22 844 at setup; against
-    the baseline image +58 064 bytes of flash and +28 136 of RAM (the full gains, 90 x 52 floats)."""
+    """The boxed step: measured mean 7 708 instructions, 1 016 to 16 952 (the QP runs at most
+    samples, the inputs on their box); stack 912 bytes in the batches, 22 796 at setup; against
+    the baseline image +58 624 bytes of flash and +28 176 of RAM (the full gains, 90 x 52 floats)."""
     out, _ = wood_berry_box
     _, build = firmware
     stack_setup, stack_batches = out["stack"]
