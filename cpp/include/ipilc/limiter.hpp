@@ -225,10 +225,10 @@ class QpLimiterOf {
           return;
         }
         relaxed = o.kept != Kept::all;
-        counts.predicted += o.soft;
         bool finite = true;
         for (Index i = 0; i < q; ++i) finite = finite && std::isfinite(x_[i]);
         if (o.solved && finite) {
+          counts.predicted += o.soft;  // (an unfinished QP is a fault, counted once below)
           for (Index i = 0; i < q; ++i) {
             const Scalar ui = qp_.clamp(up[i] + x_[i], i);
             if (ui != up[i] + v[i]) v[i] = ui - up[i];
