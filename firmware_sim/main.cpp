@@ -1,6 +1,7 @@
 // firmware_sim: the paper's cases, or any case given by flags, run by the header-only core alone.
 // Named cases use the fixed-size instantiation <2, 2, 4, 3>; flag cases the dynamic one; with
-// actuator limits (--u-min --u-max --du-max --v-max), the QpLimiter instantiation of either.
+// actuator limits (--u-min --u-max --du-max --v-max), the QpLimiter instantiation of either; with
+// output limits (--y-min --y-max), the QpOutputLimiter one.
 // No exceptions, no RTTI, no iostream: it builds with the embedded flags (IPILC_EMBEDDED).
 #include <cerrno>
 #include <cmath>
@@ -41,12 +42,17 @@ const char* const usage_text =
     "  constrained step (a QP per sample) keeps them, relaxing v_max, then du_max, where none meets all;\n"
     "  --case wood-berry: one value for both inputs or one per input (X1,X2), or --box (each input within\n"
     "  5 % of its steady value: the research code's bounds)\n"
+    "  --y-min X --y-max X (y_min <= y(t,k) <= y_max, t = 1..T): output limits, soft: each sample's QP keeps\n"
+    "  its predicted outputs inside them wherever the input bounds allow (an exact penalty); --case\n"
+    "  wood-berry: one value for both outputs or one per output (X1,X2)\n"
     "  --plant-gain G11,G12,G21,G22 (--case wood-berry: the simulated column's channel gains K_ji times\n"
     "  G_ji, the controller's model left nominal) [1,1,1,1]\n"
     "  -h, --help\n"
     "output: one line per iteration on stdout, \"k E_p\" (%.17g); for each iteration with faults a\n"
     "line on stderr, one for each iteration with relaxed bounds, one for the first iteration the\n"
-    "divergence guard or the supervisor's growth flags, one for the first it finds stalled; --csv FILE: a header and "
+    "divergence guard or the supervisor's growth flags, one for the first it finds stalled, one for each iteration\n"
+    "whose output limits broke (predicted: samples whose limits no input within its bounds could keep; measured:\n"
+    "outputs measured past them); --csv FILE: a header and "
     "k,t,y,u,r,w for t = 0..T of every iteration\n"
     "(u: the input applied, inside the limits).\n"
     "exit status: 0 done, 2 bad flag or value.\n";
@@ -143,6 +149,23 @@ bool parse_points(const char* s, std::vector<int>& times, std::vector<double>& v
   });
 }
 
+// Iteration k's lines on stderr from its counts (Controller::faults, relaxed, predicted, measured).
+void report(Index k, Index faults, Index relaxed, Index predicted, Index measured) {
+  if (faults > 0)
+    std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
+                 int(k), int(faults));
+  if (relaxed > 0)  // Controller::relaxed: no input met every bound there
+    std::fprintf(stderr,
+                 "firmware_sim: iteration %d: %d sample(s) with relaxed bounds: no input met them all "
+                 "(v_max relaxed first, then du_max)\n",
+                 int(k), int(relaxed));
+  if (predicted > 0 || measured > 0)
+    std::fprintf(stderr,
+                 "firmware_sim: iteration %d: output limits broken: %d sample(s) predicted past them (no input "
+                 "within its bounds kept them), %d output(s) measured past them\n",
+                 int(k), int(predicted), int(measured));
+}
+
 template <class Scalar, int n, int m, int N, int M, template <class, int, int, int, int, int, int> class Limiter>
 int execute(const Spec& spec, const char* csv_path) {
   const bool csv = csv_path != nullptr;
@@ -167,15 +190,9 @@ int execute(const Spec& spec, const char* csv_path) {
                  int(sim.rejected()));
   }
   for (Index k = 0; k < sim.iterations(); ++k) {
-    std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
-    if (sim.faults()[size_t(k)] > 0)
-      std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
-                   int(k + 1), int(sim.faults()[size_t(k)]));
-    if (sim.relaxed()[size_t(k)] > 0)  // Controller::relaxed: no input met every bound there
-      std::fprintf(stderr,
-                   "firmware_sim: iteration %d: %d sample(s) with relaxed bounds: no input met them all "
-                   "(v_max relaxed first, then du_max)\n",
-                   int(k + 1), int(sim.relaxed()[size_t(k)]));
+    const size_t i = size_t(k);
+    std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[i]));
+    report(k + 1, sim.faults()[i], sim.relaxed()[i], sim.predicted()[i], sim.measured()[i]);
   }
   // The core's divergence guard and supervisor (Controller::batch_status): the first batch that
   // diverged or rose, and the first that stalled, once each.
@@ -219,11 +236,12 @@ struct Options {
   // The bounds per input of --case wood-berry (kind u_min, u_max, du_max, v_max, then input): a
   // bound flag with one value gives both inputs that value (and the SISO spec its own), with two
   // (X1,X2) one per input; --box: the research code's box (ipilc::wood_berry_box) as u_min, u_max.
-  bool mimo_given[4] = {false, false, false, false}, per_input = false, box = false;
-  double mimo_bound[4][2] = {};
+  bool mimo_given[6] = {false, false, false, false, false, false}, per_input = false, box = false;
+  double mimo_bound[6][2] = {};
 };
 
-// A bound flag's value: one number (every input), or one per input of --case wood-berry (X1,X2).
+// A bound flag's value: one number (every input or output), or one per input (output) of --case
+// wood-berry (X1,X2). kind: 0 u_min, 1 u_max, 2 du_max, 3 v_max, 4 y_min, 5 y_max.
 bool parse_bound(const char* v, Options& o, int kind, std::optional<double>& siso) {
   std::vector<double> x;
   if (!parse_doubles(v, x) || x.size() < 1 || x.size() > 2) return false;
@@ -360,6 +378,10 @@ const Flag flags[] = {
     {"--v-max", "a number (--case wood-berry: or one per input, X1,X2)", Flag::option,
      [](const char* v, Options& o) { return parse_bound(v, o, 3, o.spec.v_max); }},
     {"--box", nullptr, Flag::option, [](const char*, Options& o) { return o.box = true; }},
+    {"--y-min", "a number (--case wood-berry: or one per output, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 4, o.spec.y_min); }},
+    {"--y-max", "a number (--case wood-berry: or one per output, X1,X2)", Flag::option,
+     [](const char* v, Options& o) { return parse_bound(v, o, 5, o.spec.y_max); }},
     {"--fault-value", "nan, inf or -inf", Flag::option,
      [](const char* v, Options& o) {
        double& x = o.spec.fault_value;
@@ -383,7 +405,7 @@ constexpr double max_stored_samples = 2.0e8;
 // Named cases: the fixed-size <2, 2, 4, 3>; flag cases: dynamic sizes.
 // --case wood-berry: the multivariable case (firmware_sim/mimo.hpp), k E_p on stdout, the CSV with a
 // column per channel.
-template <class Scalar>
+template <class Scalar, template <class, int, int, int, int, int, int> class Limiter>
 int execute_wood_berry(const Options& o) {
   ipilc::Settings<Scalar> settings;
   settings.lambda0 = Scalar(ipilc::WoodBerry::lambda0);
@@ -397,7 +419,7 @@ int execute_wood_berry(const Options& o) {
   spec.adapt = o.spec.adapt;
   spec.forgetting = o.spec.forgetting;
   spec.initial_covariance = o.spec.initial_covariance;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < 6; ++k) {
     spec.given[k] = o.mimo_given[k];
     for (int i = 0; i < 2; ++i) spec.bound[k][i] = o.mimo_bound[k][i];
   }
@@ -405,7 +427,7 @@ int execute_wood_berry(const Options& o) {
     ipilc::wood_berry_box(spec.bound[0], spec.bound[1]);
     spec.given[0] = spec.given[1] = true;
   }
-  fwsim::WoodBerryRun<Scalar> sim(spec, settings);
+  fwsim::WoodBerryRun<Scalar, Limiter> sim(spec, settings);
   if (sim.status() != ipilc::Status::ok) return bad(ipilc::message(sim.status()));
   std::FILE* f = nullptr;
   if (o.csv) {
@@ -428,15 +450,9 @@ int execute_wood_berry(const Options& o) {
   }
   bool grew = false, stalled = false;
   for (Index k = 0; k < sim.iterations(); ++k) {
-    std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[size_t(k)]));
-    if (sim.faults()[size_t(k)] > 0)
-      std::fprintf(stderr, "firmware_sim: iteration %d: %d fault(s): non-finite measurement or input, u(t,k-1) kept\n",
-                   int(k + 1), int(sim.faults()[size_t(k)]));
-    if (sim.relaxed()[size_t(k)] > 0)  // as the SISO run says it
-      std::fprintf(stderr,
-                   "firmware_sim: iteration %d: %d sample(s) with relaxed bounds: no input met them all "
-                   "(v_max relaxed first, then du_max)\n",
-                   int(k + 1), int(sim.relaxed()[size_t(k)]));
+    const size_t i = size_t(k);
+    std::printf("%d %.17g\n", int(k + 1), double(sim.errors()[i]));
+    report(k + 1, sim.faults()[i], sim.relaxed()[i], sim.predicted()[i], sim.measured()[i]);
     const ipilc::Status v = sim.verdicts()[size_t(k)];
     bool& seen = v == ipilc::Status::stalled ? stalled : grew;
     if (v != ipilc::Status::ok && !seen) {
@@ -513,7 +529,9 @@ int main(int argc, char** argv) {
   if (o.have_plant_gain && !(o.name && !std::strcmp(o.name, "wood-berry")))
     return bad("--plant-gain is for --case wood-berry (SISO: --plant-a, --plant-b)");
   if ((o.per_input || o.box) && !(o.name && !std::strcmp(o.name, "wood-berry")))
-    return bad("a bound of one value per input (X1,X2) and --box are for --case wood-berry (one input: one value)");
+    return bad(
+        "a bound of one value per input or output (X1,X2) and --box are for --case wood-berry (one input: one "
+        "value)");
   if (o.name) {
     if (case_flags || (o.adapt_flags && std::strcmp(o.name, "wood-berry") != 0))
       return bad(
@@ -525,13 +543,18 @@ int main(int argc, char** argv) {
       if (spec.abort_iteration || o.have_fault_iteration || o.fixed)
         return bad(
             "--case wood-berry takes --iterations, --float, --csv, --plant-gain, --adapt, --forgetting, "
-            "--initial-covariance, the bounds (--u-min --u-max --du-max --v-max, --box) and the supervisor's flags "
+            "--initial-covariance, the bounds (--u-min --u-max --du-max --v-max, --box, --y-min --y-max) and the "
+            "supervisor's flags "
             "only (faults, abort and the fixed reference are SISO only so far)");
       if (o.box && (o.mimo_given[0] || o.mimo_given[1]))
         return bad("--box is u_min and u_max of both inputs: not with --u-min or --u-max");
       if (double(spec.iterations) * double(ipilc::WoodBerry::T + 1) > max_stored_samples)
         return bad("--case wood-berry keeps every batch: --iterations x 61 must not exceed 2e8 samples");
-      return o.use_float ? execute_wood_berry<float>(o) : execute_wood_berry<double>(o);
+      if (o.mimo_given[4] || o.mimo_given[5])  // room for output limits at the case's fixed sizes
+        return o.use_float ? execute_wood_berry<float, ipilc::QpOutputLimiter>(o)
+                           : execute_wood_berry<double, ipilc::QpOutputLimiter>(o);
+      return o.use_float ? execute_wood_berry<float, ipilc::QpLimiter>(o)
+                         : execute_wood_berry<double, ipilc::QpLimiter>(o);
     }
     const bool stable = c != "unstable";
     Spec s = fwsim::paper_spec(ipilc::paper_cases[stable ? 1 : 0], c == "stable-fixed", c == "stable-disturbed");
@@ -551,6 +574,8 @@ int main(int argc, char** argv) {
     s.u_max = spec.u_max;
     s.du_max = spec.du_max;
     s.v_max = spec.v_max;
+    s.y_min = spec.y_min;
+    s.y_max = spec.y_max;
     spec = s;
   } else if (required != 4) {
     return bad("give --case, or all of --a, --b, --points and --T");
@@ -577,6 +602,7 @@ int main(int argc, char** argv) {
     return bad(message);
   }
 
+  if (spec.outputs()) return dispatch<ipilc::QpOutputLimiter>(o);
   if (spec.bounded()) return dispatch<ipilc::QpLimiter>(o);
   return dispatch<ipilc::NoLimiter>(o);
 }

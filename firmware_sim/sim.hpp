@@ -41,10 +41,12 @@ struct Spec {
   double forgetting = ipilc::Defaults::forgetting;
   double initial_covariance = ipilc::Defaults::initial_covariance;
   // Actuator limits of the constrained step (conventions §10), one value for every sample, each
-  // optional: any given runs the QpLimiter instantiation with ipilc::Constraints.
-  std::optional<double> u_min, u_max, du_max, v_max;
+  // optional: any given runs the QpLimiter instantiation with ipilc::Constraints. Output limits
+  // (soft, §10) at t = 1..T: the QpOutputLimiter instantiation.
+  std::optional<double> u_min, u_max, du_max, v_max, y_min, y_max;
 
-  bool bounded() const { return u_min || u_max || du_max || v_max; }
+  bool outputs() const { return y_min || y_max; }
+  bool bounded() const { return u_min || u_max || du_max || v_max || outputs(); }
 };
 
 // A paper case (detail/paper_cases.hpp); fixed = true runs it with the fixed reference.
@@ -149,6 +151,8 @@ class Simulation {
         errors_(K_),
         faults_(K_),
         relaxed_(K_),
+        predicted_(K_),
+        measured_(K_),
         verdicts_(K_, ipilc::Status::ok),
         Y_(keep_ * (T_ + 1)),
         U_(keep_ * T_),
@@ -191,6 +195,10 @@ class Simulation {
   const std::vector<Index>& faults() const { return faults_; }
   // Per iteration: the samples whose bounds were relaxed (Controller::relaxed; 0 without limits).
   const std::vector<Index>& relaxed() const { return relaxed_; }
+  // Per iteration (Controller::predicted, measured; 0 without output limits): the samples whose output
+  // limits could not hold on the prediction, and the outputs measured past them.
+  const std::vector<Index>& predicted() const { return predicted_; }
+  const std::vector<Index>& measured() const { return measured_; }
   const std::vector<ipilc::Status>& verdicts() const { return verdicts_; }  // batch_status() after each batch
   // Row k-1 (iteration k), row-major: y, r (T+1 values), u (T values), w (T+1 values, if eq. 27).
   const std::vector<Scalar>& y() const { return Y_; }
@@ -210,6 +218,8 @@ class Simulation {
     ipilc::Record<Scalar> rec{errors_.data() + first, faults_.data() + first, at(Y_, T_ + 1), at(U_, T_),
                               at(R_, T_ + 1),         keep_ ? count : 0,      nullptr,        &diverged};
     rec.relaxed = relaxed_.data() + first;
+    rec.predicted = predicted_.data() + first;
+    rec.measured = measured_.data() + first;
     rec.verdicts = verdicts_.data() + first;
     ipilc::RunOptions<Scalar> options;
     if (spec_.eq27) options.disturbance = w_.data() + first * (T_ + 1);
@@ -253,18 +263,19 @@ class Simulation {
     // outlives the controller; their rules are the core's (Constraints::check against T), applied
     // to the values as given (in double: a float run must not accept a du_max of -1e-300 because
     // it rounds to -0) and again, by setup, as the controller holds them.
-    const std::optional<double>* given[4] = {&s.u_min, &s.u_max, &s.du_max, &s.v_max};
-    double as_given[4];
+    const std::optional<double>* given[6] = {&s.u_min, &s.u_max, &s.du_max, &s.v_max, &s.y_min, &s.y_max};
+    double as_given[6];
     ipilc::Constraints<double> check;
-    ipilc::Bound<double>* checked[4] = {&check.u_min, &check.u_max, &check.du_max, &check.v_max};
-    for (int i = 0; i < 4; ++i) {
+    ipilc::Bound<double>* checked[6] = {&check.u_min, &check.u_max, &check.du_max,
+                                        &check.v_max, &check.y_min, &check.y_max};
+    for (int i = 0; i < 6; ++i) {
       as_given[i] = *given[i] ? **given[i] : 0.0;
       *checked[i] = ipilc::Bound<double>{*given[i] ? &as_given[i] : nullptr, *given[i] ? 1 : 0};
     }
     if (check.check(Index(s.T)) != ipilc::Status::ok) return check.check(Index(s.T));
-    ipilc::Bound<Scalar>* bounds[4] = {&constraints_.u_min, &constraints_.u_max, &constraints_.du_max,
-                                       &constraints_.v_max};
-    for (int i = 0; i < 4; ++i) {  // in float rounded inward, as Python's float32 (ipilc::bound_in)
+    ipilc::Bound<Scalar>* bounds[6] = {&constraints_.u_min, &constraints_.u_max, &constraints_.du_max,
+                                       &constraints_.v_max, &constraints_.y_min, &constraints_.y_max};
+    for (int i = 0; i < 6; ++i) {  // in float rounded inward, as Python's float32 (ipilc::bound_in)
       limits_[i] = *given[i] ? ipilc::bound_in<Scalar>(**given[i], i) : Scalar(0);
       *bounds[i] = ipilc::Bound<Scalar>{*given[i] ? &limits_[i] : nullptr, *given[i] ? 1 : 0};
     }
@@ -295,10 +306,10 @@ class Simulation {
   Index T_, K_, keep_;
   std::vector<Scalar> y_, u_, r_, undo_, values_;
   std::vector<Scalar> errors_;
-  std::vector<Index> faults_, relaxed_;
+  std::vector<Index> faults_, relaxed_, predicted_, measured_;
   std::vector<ipilc::Status> verdicts_;
   std::vector<Scalar> Y_, U_, R_, w_;
-  Scalar limits_[4] = {};  // u_min, u_max, du_max, v_max as given (constraints_ views them)
+  Scalar limits_[6] = {};  // u_min, u_max, du_max, v_max, y_min, y_max as given (constraints_ views them)
   ipilc::Constraints<Scalar> constraints_{};
   ipilc::Adaptive<Scalar, n, m, N, M, Limiter> ctl_;  // without --adapt, the Controller itself
   Plant plant_;

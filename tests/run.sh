@@ -52,6 +52,13 @@ for c in unstable stable stable-fixed stable-disturbed; do
   done
 done
 "$fw" --a -1.2,0.5,-0.1 --b 0.8 --points 5:1,20:-2,45:3 --T 50 --N 5 --M 2 --disturbance eq27 --float > /dev/null
+# Output limits: the dynamic QpLimiter (soft samples under a gain error) and the fixed-size QpOutputLimiter.
+"$fw" --a -1.6,0.64 --b 0.04 --points 8:1,40:1 --T 40 --N 5 --M 3 --y-min 0.3 --y-max 1.01 --u-max 5 \
+  --plant-b 0.048 --iterations 5 > /dev/null 2> build/asan/fw.err || { cat build/asan/fw.err; exit 1; }
+for p in "" --float; do
+  "$fw" --case wood-berry --y-max 1.02,inf --iterations 3 $p > /dev/null 2> build/asan/fw.err || { cat build/asan/fw.err; exit 1; }
+  "$fw" --case stable --y-max 9.03 --iterations 3 $p > /dev/null 2> build/asan/fw.err || { cat build/asan/fw.err; exit 1; }
+done
 rc=0; "$fw" --case nope 2> /dev/null || rc=$?
 [ "$rc" = 2 ] || { echo "firmware_sim --case nope: exit $rc, expected 2"; exit 1; }
 echo "firmware_sim: clean under ASan + UBSan"

@@ -13,8 +13,8 @@ from ._checks import PHYSICAL_MEMORY, same_dt
 from .model import Carima, PointToPoint
 
 FORMAT = "ipilc-state"
-VERSION = 4  # 2: the actuator limits are part of the identity; 3: the sample time dt; 4: ny, nu
-READS = (2, 3, 4)  # a version-2 file loads with dt unknown; versions 2 and 3 are SISO
+VERSION = 5  # 2: the actuator limits are part of the identity; 3: the sample time dt; 4: ny, nu; 5: output limits
+READS = (2, 3, 4, 5)  # a version-2 file loads with dt unknown; versions 2 and 3 are SISO; before 5, no output limits
 # The largest iteration a state may hold: every later batch count stays exact, in int64 and as a float.
 MAX_ITERATION = 2**53 - 1
 
@@ -63,6 +63,9 @@ class State:
         The design's actuator limits u_min, u_max, du_max, v_max at t = 0..T-1, time-major with nu
         inputs (absent ones -inf or inf): a state learned under limits belongs to a design with the
         same limits.
+    output_limits : ndarray, shape (2, T ny)
+        The design's output limits y_min, y_max at t = 1..T, time-major with ny outputs (absent ones
+        -inf or inf; files before version 5 have none): part of the identity as the input limits are.
     """
 
     y: np.ndarray
@@ -79,6 +82,11 @@ class State:
     reference_mode: str
     lambda0: float
     limits: np.ndarray
+    output_limits: np.ndarray | None = None  # None: none (as _output_limits(None, ..)); __post_init__ fills it
+
+    def __post_init__(self) -> None:
+        if self.output_limits is None:
+            object.__setattr__(self, "output_limits", _output_limits(None, self.task.T, self.model.ny))
 
     @classmethod
     def of(cls, ctl, task: PointToPoint, reference_mode: str, lambda0: float, y, u, reference, iteration: int) -> State:
@@ -121,6 +129,7 @@ class State:
             reference_mode=reference_mode,
             lambda0=lambda0,
             limits=_limits(ctl.constraints, task.T, nu),
+            output_limits=_output_limits(ctl.constraints, task.T, ny),
         )
 
     def __repr__(self) -> str:
@@ -147,7 +156,7 @@ class State:
         -------
         list of str
             The names that differ (a, b, N, M, Q, S, gamma, times, values, T, dt, reference_mode,
-            lambda0, limits; dt only when both know theirs); empty when the state belongs to them.
+            lambda0, limits, output_limits; dt only when both know theirs); empty when the state belongs to them.
         """
         mine = self._identity()
         theirs = _identity(
@@ -161,6 +170,7 @@ class State:
             reference_mode,
             lambda0,
             _limits(ctl.constraints, task.T, ctl.model.nu),
+            _output_limits(ctl.constraints, task.T, ctl.model.ny),
         )
         return [name for name in mine if not _same(name, mine[name], theirs[name])]
 
@@ -199,6 +209,7 @@ class State:
             self.reference_mode,
             self.lambda0,
             self.limits,
+            self.output_limits,
         )
 
     def save(self, path: str | os.PathLike) -> None:
@@ -282,6 +293,7 @@ class State:
                 reference_mode=str(d["reference_mode"]),
                 lambda0=lambda0,
                 limits=d["limits"],
+                output_limits=d.get("output_limits"),
             )
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(f"{name}: the state's values do not fit together: {e}") from None
@@ -301,6 +313,7 @@ class State:
             "Q": (self.N * ny, self.N * ny),
             "S": (self.M * nu, self.M * nu),
             "limits": (4, T * nu),
+            "output_limits": (2, T * ny),
         }
         for field, shape in shapes.items():
             have = np.shape(getattr(self, field))
@@ -313,7 +326,7 @@ class State:
 
 _IDENTITY = (
     "a", "b", "N", "M", "Q", "S", "gamma", "times", "values", "T", "dt", "reference_mode", "lambda0", "limits",
-    "ny", "nu", "outputs",
+    "ny", "nu", "outputs", "output_limits",
 )  # fmt: skip
 _CHANNELS = ("ny", "nu", "outputs")  # from version 4 (versions 2 and 3: SISO)
 
@@ -340,6 +353,7 @@ _MEMBERS = {
     "Q": ("f", ("N ny", "N ny")),
     "S": ("f", ("M nu", "M nu")),
     "limits": ("f", (4, "T nu")),
+    "output_limits": ("f", (2, "T ny")),  # from version 5
     "times": ("i", ("s",)),
     "outputs": ("i", ("s",)),  # from version 4
     "values": ("f", ("s",)),
@@ -362,7 +376,7 @@ def _read_members(fh, name: str) -> dict:
     the array's header before its data is read: no other member is decompressed, no member whose
     size in the zip's directory exceeds what its sizes need (the header within _HEADER_BYTES) is
     opened, and what is read is the memory that the state's own sizes need (3T + 2 values of memory,
-    4T of limits)."""
+    4T of limits, 2T of output limits)."""
     from . import _core
 
     try:
@@ -394,6 +408,8 @@ def _read_members(fh, name: str) -> dict:
                     del members[key]
             else:
                 members["lambda0"] = ("f", ("ny",))
+            if version < 5:  # the output limits, from version 5 (before: none)
+                del members["output_limits"]
             missing = [key for key in members if key not in files]
             if missing:
                 raise ValueError(
@@ -425,7 +441,7 @@ def _read_members(fh, name: str) -> dict:
             if not (1 <= ny <= _MAX_CHANNELS and 1 <= nu <= _MAX_CHANNELS):
                 raise ValueError(f"{name}: the state's channels are out of range: ny = {ny}, nu = {nu}")
             sizes = {"T": T, "T+1": T + 1, "N": N, "M": M, "ny": ny}
-            sizes.update({"(T+1)ny": (T + 1) * ny, "T nu": T * nu, "N ny": N * ny, "M nu": M * nu})
+            sizes.update({"(T+1)ny": (T + 1) * ny, "T nu": T * nu, "T ny": T * ny, "N ny": N * ny, "M nu": M * nu})
             sizes.update(s=headers["times"][1][0], na=headers["a"][1][0], nb=headers["b"][1][0])
             blocks_a, blocks_b = ny * ny, ny * nu  # values of one block A_i, B_j
             if sizes["na"] % blocks_a or sizes["nb"] % blocks_b or not (sizes["na"] and sizes["nb"]):
@@ -505,7 +521,17 @@ def _limits(constraints, T: int, nu: int = 1) -> np.ndarray:
     return np.array([np.ravel(np.transpose(a)) for a in constraints.arrays(T, nu).values()], dtype=np.float64)
 
 
-def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0, limits) -> dict:
+def _output_limits(constraints, T: int, ny: int = 1) -> np.ndarray:
+    """A design's output limits (an ipilc.Constraints or None) over t = 1..T, time-major with ny
+    outputs (2, T ny), absent ones -inf or inf."""
+    if constraints is None or not constraints.outputs():
+        return np.broadcast_to(np.array([[-np.inf], [np.inf]]), (2, T * ny))
+    return np.array([np.ravel(np.transpose(a)) for a in constraints.output_arrays(T, ny).values()], dtype=np.float64)
+
+
+def _identity(
+    model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mode: str, lambda0, limits, output_limits
+) -> dict:
     """The design and task a state belongs to, as the arrays a file keeps (one order: _IDENTITY):
     flat and time-major, the model's blocks and the points sorted by (time, output) as the core
     takes them, one rate per output."""
@@ -528,6 +554,7 @@ def _identity(model: Carima, N, M, Q, S, gamma, task: PointToPoint, reference_mo
         np.array(model.ny),
         np.array(model.nu),
         outputs.astype(np.int64),
+        np.asarray(output_limits, dtype=np.float64),
     )
     return dict(zip(_IDENTITY, members))
 

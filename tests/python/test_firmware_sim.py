@@ -616,7 +616,7 @@ def test_bounds_per_input_are_for_the_multivariable_case(fwsim, args):
     p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.split("\n", 1)[0] == (
-        "firmware_sim: a bound of one value per input (X1,X2) and --box are for --case wood-berry "
+        "firmware_sim: a bound of one value per input or output (X1,X2) and --box are for --case wood-berry "
         "(one input: one value)"
     )
 
@@ -752,3 +752,117 @@ def test_wood_berry_rate_bounds_per_input_are_reported(fwsim, tmp_path):
 def test_wood_berry_box_with_u_bounds_is_refused(fwsim):
     p = subprocess.run([fwsim, "--case", "wood-berry", "--box", "--u-max", "1"], capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.startswith("firmware_sim: --box is u_min and u_max of both inputs")
+
+
+# ---- Output limits (--y-min --y-max: the QpOutputLimiter instantiation; conventions §10) -------------
+# The heater of test_output_limits.py as a flag case (dynamic sizes): unconstrained, it overshoots its
+# points (1.0 at t = 8 and 40) to 1.0245; y_max = 1.01 holds it. Paper case 2 (fixed sizes <2,2,4,3>):
+# unconstrained its y peaks at 9.087 past the target 9 at t = 92; y_max = 9.03 holds it.
+HEATER_ARGS = ["--a", "-1.6,0.64", "--b", "0.04", "--points", "8:1,40:1", "--T", "40"]
+HEATER_ARGS += ["--N", "5", "--M", "3", "--Q", "1", "--S", "0.01"]
+OUTPUT_LIMITED = {
+    "heater": (HEATER_ARGS, 1.01),
+    "stable": (["--case", "stable"], 9.03),
+}
+
+
+def violations_of(stderr: str, K: int) -> tuple[np.ndarray, np.ndarray]:
+    """The per-iteration predicted and measured counts of firmware_sim's output-limit lines (0 where none)."""
+    predicted, measured = np.zeros(K, dtype=int), np.zeros(K, dtype=int)
+    pattern = r"iteration (\d+): output limits broken: (\d+) sample\(s\) predicted .*?, (\d+) output\(s\) measured"
+    for k, p, m in re.findall(pattern, stderr):
+        predicted[int(k) - 1], measured[int(k) - 1] = int(p), int(m)
+    return predicted, measured
+
+
+def python_heater(K: int, constraints=None, dtype=np.float64, **kw) -> ipilc.Result:
+    model = ipilc.Carima([-1.6, 0.64], [0.04])
+    task = ipilc.PointToPoint([8, 40], [1.0, 1.0], 40)
+    return ipilc.IPILC(model, N=5, M=3, Q=1.0, S=0.01, constraints=constraints).run(task, K, dtype=dtype, **kw)
+
+
+def python_output_limited(case: str, K: int, limit: float, dtype=np.float64) -> ipilc.Result:
+    c = ipilc.Constraints(y_max=limit)
+    if case == "heater":
+        return python_heater(K, c, dtype=dtype)
+    pc = ipilc.paper_case("stable")
+    return ipilc.IPILC(pc.model, **pc.tuning, constraints=c).run(pc.task, K, lambda0=pc.lambda0, dtype=dtype)
+
+
+@pytest.mark.parametrize("case", OUTPUT_LIMITED)
+def test_output_limits_agree_with_python(fwsim, tmp_path, case):
+    """E_p to 1e-12 and the signals to 1e-9 against ipilc.IPILC(..., constraints=Constraints(y_max=)),
+    in double; the limit binds (the unconstrained run breaks it) and holds on the model at every
+    batch, nothing reported; --float within float rounding of it."""
+    args, limit = OUTPUT_LIMITED[case]
+    K = 30
+    run = Run(fwsim, [*args, "--y-max", repr(limit), "--iterations", str(K)], tmp_path, case)
+    res = python_output_limited(case, K, limit)
+    assert_close(run.errors, res.errors, 1e-12)
+    assert_agree_double(run, res)
+    free = python_heater(K) if case == "heater" else python_named("stable", K)
+    assert free.y.max() > limit + 0.005
+    assert run.y[:, 1:].max() <= limit * (1 + 1024 * np.finfo(float).eps)
+    assert "output limits" not in run.stderr and not res.output_violations.measured.any()
+    single = Run(fwsim, [*args, "--y-max", repr(limit), "--iterations", str(K), "--float"], tmp_path, case + "-f")
+    res32 = python_output_limited(case, K, limit, dtype=np.float32)
+    tol = 2 * ULPS * EPS32 * max(1.0, np.abs(res.y).max())
+    assert np.abs(single.y - res32.y).max() <= tol and np.abs(single.y - res.y).max() <= tol
+
+
+def test_output_limit_violations_under_mismatch_are_reported(fwsim, tmp_path):
+    """The heater's plant 20 % above the model (--plant-b): the limit holds on the predictions, not on
+    the plant, and firmware_sim reports per iteration the outputs measured past it, as Python counts them."""
+    K = 10
+    run = Run(fwsim, [*HEATER_ARGS, "--plant-b", "0.048", "--y-max", "1.01", "--iterations", str(K)], tmp_path, "mis")
+    res = python_heater(K, ipilc.Constraints(y_max=1.01), plant=ipilc.Carima([-1.6, 0.64], [0.048]))
+    assert_close(run.errors, res.errors, 1e-12)
+    predicted, measured = violations_of(run.stderr, K)
+    assert measured.sum() > 0
+    np.testing.assert_array_equal(measured, res.output_violations.measured)
+    np.testing.assert_array_equal(predicted, res.output_violations.predicted)
+
+
+def test_output_limits_the_inputs_cannot_meet_are_reported(fwsim, tmp_path):
+    """y_min = 0.3 with u_max = 5: from rest no input within its bound lifts the heater there at once,
+    so those samples' QPs are soft (predicted) and their outputs measured below it, as Python has it."""
+    K = 5
+    args = [*HEATER_ARGS, "--y-min", "0.3", "--y-max", "1.01", "--u-max", "5", "--iterations", str(K)]
+    run = Run(fwsim, args, tmp_path, "soft")
+    res = python_heater(K, ipilc.Constraints(y_min=0.3, y_max=1.01, u_max=5.0))
+    assert_close(run.errors, res.errors, 1e-9)
+    predicted, measured = violations_of(run.stderr, K)
+    assert np.all(predicted >= 1) and np.all(measured >= 1)
+    np.testing.assert_array_equal(predicted, res.output_violations.predicted)
+    np.testing.assert_array_equal(measured, res.output_violations.measured)
+    assert run.u.max() <= 5.0
+
+
+def test_wood_berry_output_limits_per_output_agree_with_python(fwsim):
+    """--case wood-berry --y-max 1.02,inf (y1 held below 1.02, y2 free): the fixed-size QpOutputLimiter
+    run against the exact column is Python's (dynamic sizes) to 1e-12, its counts too."""
+    errors, err = wood_berry_errors(fwsim, "--iterations", "20", "--y-max", "1.02,inf")
+    res = ipilc.IPILC(WB.model, **WB.tuning, constraints=ipilc.Constraints(y_max=[1.02, np.inf])).run(
+        WB.task, 20, plant=WB.plant, lambda0=WB.lambda0
+    )
+    assert_close(errors, res.errors, 1e-12)
+    predicted, measured = violations_of(err, 20)
+    np.testing.assert_array_equal(predicted, res.output_violations.predicted)
+    np.testing.assert_array_equal(measured, res.output_violations.measured)
+    free, _ = wood_berry_errors(fwsim, "--iterations", "20")
+    assert not np.allclose(errors, free)  # the limit binds
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--case", "stable", "--y-min", "1", "--y-max", "0"], "y_min and y_max must not be NaN, with y_min <= y_max"),
+        (["--case", "stable", "--y-max", "nan"], "y_min and y_max must not be NaN"),
+        (["--case", "stable", "--y-max", "1,2"], "a bound of one value per input or output (X1,X2)"),
+        (["--case", "wood-berry", "--y-max", "1,2,3"], "--y-max: expected a number"),
+    ],
+)
+def test_bad_output_limits_exit_2(fwsim, args, message):
+    p = subprocess.run([fwsim, *args], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.split("\n", 1)[0].startswith("firmware_sim: " + message), p.stderr.split("\n", 1)[0]

@@ -189,6 +189,42 @@ def test_a_state_learned_under_limits_belongs_to_those_limits(tmp_path):
     assert np.abs(more.u).max() <= 0.5
 
 
+def test_a_state_learned_under_output_limits_belongs_to_those_limits(tmp_path):
+    """Output limits are part of a state's identity as the input bounds are: a state learned under
+    y_max restores into that limit only, saved and loaded with it (file version 5); a version-4 file,
+    which has none, loads as a state without output limits."""
+    limited = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(y_max=[9.03, 9.5]))
+    with pytest.raises(ValueError, match="y_max must be a scalar or have 100 values"):
+        limited.run(TASK, 1)
+    y_max = np.full(TASK.T, 9.03)
+    limited = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(y_max=y_max))
+    state = limited.run(TASK, 4).state
+    assert state.output_limits.shape == (2, TASK.T)
+    np.testing.assert_array_equal(state.output_limits, [np.full(TASK.T, -np.inf), y_max])
+    with pytest.raises(ValueError, match="belongs to another design or task: output_limits differ"):
+        CTL.run(TASK, 2, state=state)
+    other = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(y_max=9.04))
+    with pytest.raises(ValueError, match="output_limits differ"):
+        other.online(TASK, state=state)
+    state.save(tmp_path / "limited")
+    loaded = ipilc.State.load(tmp_path / "limited.npz")
+    np.testing.assert_array_equal(loaded.output_limits, state.output_limits)
+    assert_same(limited.run(TASK, 3, state=loaded), limited.run(TASK, 3, state=state))
+    scalar = ipilc.IPILC(CASE.model, **CASE.tuning, constraints=ipilc.Constraints(y_max=9.03))
+    assert scalar.run(TASK, 1, state=loaded).errors.size == 1  # the same limit, given as one value
+    plain = CTL.run(TASK, 3).state
+    plain.save(tmp_path / "plain")
+    with np.load(tmp_path / "plain.npz") as f:  # as version 4 wrote it: no output limits
+        members = {k: f[k] for k in f.files if k != "output_limits"}
+    np.savez(tmp_path / "v4.npz", **{**members, "version": np.array(4)})
+    old = ipilc.State.load(tmp_path / "v4.npz")
+    assert np.all(old.output_limits == [[-np.inf], [np.inf]])
+    assert_same(CTL.run(TASK, 2, state=old), CTL.run(TASK, 2, state=plain))
+    np.savez(tmp_path / "v5.npz", **{**members, "version": np.array(5)})
+    with pytest.raises(ValueError, match="version 5 without its output_limits"):
+        ipilc.State.load(tmp_path / "v5.npz")
+
+
 def test_a_state_with_a_start_of_its_own_is_refused():
     state = CTL.run(TASK, 3).state
     with pytest.raises(ValueError, match="give neither initial_batch nor initial_reference"):

@@ -97,7 +97,7 @@ def test_a_version_2_state_loads_with_dt_unknown(tmp_path):
     np.testing.assert_array_equal(old.u, res.state.u)
     members["version"] = np.array(3)  # version 3 without dt is not a state
     np.savez(tmp_path / "v3.npz", **members)
-    with pytest.raises(ValueError, match=r"of version 3 without its dt; this ipilc reads versions 2, 3, 4"):
+    with pytest.raises(ValueError, match=r"of version 3 without its dt; this ipilc reads versions 2, 3, 4, 5"):
         State.load(tmp_path / "v3.npz")
     members["dt"] = np.array(0.5)  # version 3: dt, no channels
     np.savez(tmp_path / "v3.npz", **members)
