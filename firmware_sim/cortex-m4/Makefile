@@ -24,7 +24,7 @@ LDFLAGS = $(ARCH) --specs=rdimon.specs -nostartfiles -T $(HERE)/link.ld -Wl,--gc
 
 .PHONY: all
 all: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf \
-     $(BUILD)/wood-berry-box.elf
+     $(BUILD)/wood-berry-box.elf $(BUILD)/wood-berry-limited.elf
 
 $(BUILD)/ipilc-m4.elf: $(BUILD)/main.o $(BUILD)/startup.o $(HERE)/link.ld
 	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/main.o $(BUILD)/startup.o
@@ -62,12 +62,20 @@ $(BUILD)/wood-berry-box.elf: $(BUILD)/wood-berry-box.o $(BUILD)/startup.o $(HERE
 $(BUILD)/wood-berry-box.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_WOOD_BERRY -DIPILC_M4_BOX -c -o $@ $<
 
+# The column with y2's overshoot limited (main.cpp, IPILC_M4_WOOD_BERRY and IPILC_M4_OUTPUT_LIMITS):
+# what the output rows add.
+$(BUILD)/wood-berry-limited.elf: $(BUILD)/wood-berry-limited.o $(BUILD)/startup.o $(HERE)/link.ld
+	$(CXX) $(LDFLAGS) -o $@ $(BUILD)/wood-berry-limited.o $(BUILD)/startup.o
+
+$(BUILD)/wood-berry-limited.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
+	$(CXX) $(CXXFLAGS) -DIPILC_M4_WOOD_BERRY -DIPILC_M4_OUTPUT_LIMITS -c -o $@ $<
+
 $(BUILD)/baseline.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)
 	$(CXX) $(CXXFLAGS) -DIPILC_M4_BASELINE -c -o $@ $<
 
 .PHONY: size
 size: $(BUILD)/ipilc-m4.elf $(BUILD)/baseline.elf $(BUILD)/adaptive.elf $(BUILD)/constrained.elf $(BUILD)/wood-berry.elf \
-      $(BUILD)/wood-berry-box.elf
+      $(BUILD)/wood-berry-box.elf $(BUILD)/wood-berry-limited.elf
 	$(SIZE) $^
 
 $(BUILD)/main.o: $(HERE)/main.cpp $(wildcard $(ROOT)/cpp/include/ipilc/*.hpp $(ROOT)/cpp/include/ipilc/detail/*.hpp) | $(BUILD)

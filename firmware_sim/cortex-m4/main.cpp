@@ -3,7 +3,9 @@
 // IPILC_M4_ADAPTIVE, adaptive IPILC on a mismatched plant; with IPILC_M4_CONSTRAINED, the same case
 // with actuator limits that bind, solved by the core's sample QP; with IPILC_M4_WOOD_BERRY, the
 // multivariable Wood-Berry column, 2 outputs and 2 inputs; with IPILC_M4_WOOD_BERRY and
-// IPILC_M4_BOX, the column with the research code's input box, solved by the sample QP of 6 moves).
+// IPILC_M4_BOX, the column with the research code's input box, solved by the sample QP of 6 moves;
+// with IPILC_M4_WOOD_BERRY and IPILC_M4_OUTPUT_LIMITS, the column with y2's overshoot limited, the
+// sample QP with its 30 output rows).
 // Prints `k E_p` lines like the host `firmware_sim --case stable --float` (`--case wood-berry
 // --float`), then `# ` lines with the heap count, the stack high-water mark and SysTick counts
 // (instructions under `qemu -icount`).
@@ -60,6 +62,15 @@ constexpr bool box = true;
 static_assert(wood_berry, "IPILC_M4_BOX bounds the Wood-Berry image");
 #else
 constexpr bool box = false;
+#endif
+// -DIPILC_M4_OUTPUT_LIMITS (with IPILC_M4_WOOD_BERRY): y2 >= -1.02 (its target -1; the unconstrained
+// learning overshoots to -1.107), ipilc::WoodBerryLoop<float, ipilc::QpOutputLimiter>: the soft output
+// limits of conventions §10, with room for N ny = 30 output rows at these fixed sizes.
+#ifdef IPILC_M4_OUTPUT_LIMITS
+constexpr bool output_limits = true;
+static_assert(wood_berry && !box, "IPILC_M4_OUTPUT_LIMITS limits the Wood-Berry image's outputs");
+#else
+constexpr bool output_limits = false;
 #endif
 static_assert(int(baseline) + int(adaptive) + int(constrained) + int(wood_berry) <= 1, "one image at a time");
 
@@ -245,8 +256,13 @@ __attribute__((noinline)) ipilc::Status setup(const ipilc::PaperCase& pc) {
 }
 #else
 // ---- The Wood-Berry column: controller, plant, batch memory and targets in one static object ----
-using Loop = std::conditional_t<box, ipilc::WoodBerryLoop<float, ipilc::QpLimiter>, ipilc::WoodBerryLoop<float>>;
+using Loop = std::conditional_t<box, ipilc::WoodBerryLoop<float, ipilc::QpLimiter>,
+                                std::conditional_t<output_limits, ipilc::WoodBerryLoop<float, ipilc::QpOutputLimiter>,
+                                                   ipilc::WoodBerryLoop<float>>>;
 constexpr int T = Loop::T, K = 30;
+// The output limits (one value per output, Bound size ny), viewed by the controller.
+const float y_lo[Loop::ny] = {-__builtin_inff(), -1.02f};
+const ipilc::Constraints<float> y_limits{{}, {}, {}, {}, {y_lo, Loop::ny}, {}};
 float errors[K];
 std::optional<Loop> loop;  // constructed in place: no heap
 
@@ -258,7 +274,7 @@ __attribute__((noinline)) void ctl_step(const float* y, float* u) { loop->ctl.st
 // (and the box, which the loop holds).
 __attribute__((noinline)) ipilc::Status setup() {
   loop.emplace();
-  return loop->setup(Loop::settings(), box ? loop->box() : nullptr);
+  return loop->setup(Loop::settings(), box ? loop->box() : (output_limits ? &y_limits : nullptr));
 }
 #endif
 
@@ -324,10 +340,13 @@ int main() {
 #ifdef IPILC_M4_WOOD_BERRY
   // The inputs' range over both channels, the largest rate of either; each input's own range.
   float seen_lo[Loop::nu] = {1e30f, 1e30f}, seen_hi[Loop::nu] = {-1e30f, -1e30f};
+  float y_seen_lo[Loop::ny] = {1e30f, 1e30f};  // each output's least measured value, t = 1..T-1
+  std::uint32_t predicted = 0, measured = 0;   // output limits broken (Controller::predicted, measured)
   for (int k = 0; k < K; ++k) {
     std::uint32_t batch_ticks = 0;
     float u_last[Loop::nu] = {};
     errors[k] = loop->batch([&](ipilc::Index t, const float* y, float* u) {
+      for (int o = 0; o < Loop::ny && t > 0; ++o) y_seen_lo[o] = y[o] < y_seen_lo[o] ? y[o] : y_seen_lo[o];
       const std::uint32_t a = ticks();
       ctl_step(y, u);
       const std::uint32_t d = elapsed(a, ticks()) - overhead;
@@ -352,6 +371,8 @@ int main() {
     });
     faults += static_cast<std::uint32_t>(loop->ctl.faults());
     relaxed += static_cast<std::uint32_t>(loop->ctl.relaxed());
+    predicted += static_cast<std::uint32_t>(loop->ctl.predicted());
+    measured += static_cast<std::uint32_t>(loop->ctl.measured());
     if (batch_ticks > batch_worst_ticks) {
       batch_worst_ticks = batch_ticks;
       batch_worst_k = std::uint32_t(k + 1);
@@ -439,6 +460,10 @@ int main() {
                   double(lo[i]), double(hi[i]));
     }
   }
+  if constexpr (output_limits)  // on the column, not the model: the limit is kept on the predictions
+    std::printf("# outputs: y1 min %.9g, y2 min %.9g, y2 limit %.9g; predicted %lu, measured %lu\n",
+                double(y_seen_lo[0]), double(y_seen_lo[1]), double(y_lo[1]), static_cast<unsigned long>(predicted),
+                static_cast<unsigned long>(measured));
 #endif
   const bool ok = heap_probe >= 1 && heap_batches == 0 && faults == 0 && within;
   std::printf("# %s\n", ok ? "ok" : "FAILED");

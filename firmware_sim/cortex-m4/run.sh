@@ -9,7 +9,8 @@
 # the default, baseline, adaptive, constrained: case 2 with actuator limits, the sample QP, or
 # wood-berry: the multivariable Wood-Berry column, 2 outputs and 2 inputs, like `firmware_sim
 # --case wood-berry --float`; wood-berry-box: the column with each input within 5 % of its steady
-# value, like `firmware_sim --case wood-berry --box --float`).
+# value, like `firmware_sim --case wood-berry --box --float`; wood-berry-limited: the column with
+# y2 >= -1.02, like `firmware_sim --case wood-berry --y-min -inf,-1.02 --float`).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"

@@ -1,5 +1,5 @@
 """The Cortex-M4F firmware_sim (firmware_sim/cortex-m4) on QEMU's mps2-an386: case 2 with UR in float
-(plain, adaptive, constrained) and the Wood-Berry column.
+(plain, adaptive, constrained) and the Wood-Berry column (plain, with an input box, with an output limit).
 
 Its E_p must match the host float builds, it must not touch the heap during the batches, and its
 stack, instruction count and size must stay within a microcontroller's budget.
@@ -462,4 +462,78 @@ def test_wood_berry_box_image_instructions_stack_and_memory(firmware, wood_berry
     flash, ram = section_sizes(build / "wood-berry-box.elf")
     flash0, ram0 = section_sizes(build / "baseline.elf")
     assert 4 * 90 * 52 <= ram - ram0 <= 48 * 1024 and 0 < flash - flash0 <= 80 * 1024
+    assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407
+
+
+wood_berry_limited = image_run("wood-berry-limited", "The Wood-Berry image with y2 >= -1.02")
+WB_Y_MIN = [-np.inf, -1.02]  # y2's target is -1: the unconstrained learning overshoots to -1.107
+# The output rows' active set is decided on rounded numbers, so float builds spread further than the
+# plain column's (module docstring). Measured on sqrt(E_p) over 30 batches: from double, the M4 32.7
+# eps, firmware_sim --float 24.9, the Python float32 core 20.2; between float builds 36.0 (M4 against
+# Python), 19.7 (M4 against firmware_sim), 26.5 (the two host builds). Allowed: 64 eps max|y_r|.
+WB_LIMITED_TOL = 64 * np.finfo(np.float32).eps * WB_REF
+
+
+def outputs_of(text):
+    """The limited image's '# outputs' line: y1's and y2's least measured values, y2's limit, the counts."""
+    m = re.search(r"# outputs: y1 min (\S+), y2 min (\S+), y2 limit (\S+); predicted (\d+), measured (\d+)", text)
+    assert m, text
+    return [float(np.float32(x)) for x in m.groups()[:3]] + [int(x) for x in m.groups()[3:]]  # %.9g: exact
+
+
+def test_wood_berry_limited_image_holds_the_overshoot_without_heap(wood_berry_limited):
+    """The column with y2 >= -1.02 (ipilc::QpOutputLimiter, 30 output rows at fixed sizes): no heap, no
+    fault; the limit is kept on the predictions, so on the column (the model's mismatch) y2 goes past
+    it by at most 1.4e-3, against the 0.087 of the unconstrained law, and its samples are counted;
+    no sample's limit needed the soft problem, and E_p still falls, by eight orders in 30 batches."""
+    out, text = wood_berry_limited
+    assert out["last"] == "# ok" and out["faults"] == 0
+    probe, setup, batches = out["heap"]
+    assert probe >= 1 and setup == 0 and batches == 0
+    y1_min, y2_min, limit, predicted, measured = outputs_of(text)
+    assert limit == float(np.float32(-1.02)) and y1_min == 0.0
+    free = ipilc.IPILC(WB.model, **WB.tuning).run(WB.task, K, plant=WB.plant, lambda0=WB.lambda0).y[:, 1:, 1].min()
+    assert free < -1.1 and -1.02 - 1.4e-3 < y2_min < -1.02
+    assert predicted == 0 and 0 < measured <= 60
+    assert out["errors"][-1] < 1e-7 * out["errors"][0]  # 0.103 to 1.8e-9 (double: 2.0e-9)
+
+
+def test_wood_berry_limited_image_matches_python_and_host(wood_berry_limited, fwsim):
+    """E_p against ipilc.IPILC(..., constraints=Constraints(y_min=WB_Y_MIN)) in float32 and double and
+    against firmware_sim --case wood-berry --y-min -inf,-1.02 --float, within WB_LIMITED_TOL; y2's
+    least value as Python's double run has it, to float rounding."""
+    out, text = wood_berry_limited
+    ctl = ipilc.IPILC(WB.model, **WB.tuning, constraints=ipilc.Constraints(y_min=WB_Y_MIN))
+    for dtype in (np.float32, np.float64):
+        res = ctl.run(WB.task, K, plant=WB.plant, lambda0=WB.lambda0, dtype=dtype)
+        what = f"limited Wood-Berry M4 vs ipilc.IPILC {dtype.__name__}"
+        assert_errors_close(out["errors"], res.errors, what, WB_LIMITED_TOL)
+        assert not res.output_violations.predicted.any()
+    assert abs(outputs_of(text)[1] - res.y[:, 1:, 1].min()) <= 32 * np.finfo(np.float32).eps
+    host = subprocess.run(
+        [fwsim, "--case", "wood-berry", "--y-min", "-inf,-1.02", "--float", "--iterations", str(K)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    what = "limited Wood-Berry M4 vs host --float"
+    assert_errors_close(out["errors"], errors_of(host.stdout)[1], what, WB_LIMITED_TOL)
+
+
+def test_wood_berry_limited_image_instructions_stack_and_memory(firmware, wood_berry_limited):
+    """What the output rows cost: measured mean 11 498 instructions a step, 1 499 to 27 119 (the box:
+    7 708; the plain column 1 076), worst batch mean 13 213; stack 1 052 bytes in the batches, 22 852
+    at setup; against the baseline image +65 944 bytes of flash and +42 796 of RAM (the box's full
+    gains and QP, and room for 30 output rows: their G, F and the hard-first factor)."""
+    out, _ = wood_berry_limited
+    _, build = firmware
+    stack_setup, stack_batches = out["stack"]
+    assert 0 < stack_batches <= 2048 and 0 < stack_setup <= 32 * 1024
+    total, steps, _, peak = out["step"]
+    assert steps == K * WB.task.T
+    assert 1000 < total / steps / 25.6 < 30000 and peak / 25.6 < 60000
+    flash, ram = section_sizes(build / "wood-berry-limited.elf")
+    flash0, ram0 = section_sizes(build / "baseline.elf")
+    assert 4 * 90 * 52 <= ram - ram0 <= 64 * 1024 and 0 < flash - flash0 <= 96 * 1024
     assert flash <= 1024 * 1024 and ram <= 192 * 1024  # fits an STM32F407
