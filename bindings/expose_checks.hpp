@@ -92,9 +92,11 @@ inline void expose_checks(py::module_& m) {
   m.def(
       "sample_qp",
       [](const Array<double>& W, const Array<double>& vstar, const Array<double>& up, const py::object& u_last,
-         const ConstraintsData<double>& data, Index nu) {
+         const ConstraintsData<double>& data, Index nu, const py::object& outputs) -> py::tuple {
         // One sample's QP (detail/qp.hpp), as the step solves it: t = 0, the bounds given over its
         // M_t rows of nu inputs (1, nu or M_t nu values, time-major); V time-major, M_t nu moves.
+        // outputs: None, or the output rows (G, f, lo, hi) as QpLimiter forms them (OutputRows:
+        // each row with a finite bound and a nonzero G row).
         const MatrixX<double> w = to_matrix(W, "W");
         const Index nv = w.rows(), Mt = nu >= 1 ? nv / nu : 0;
         ipilc::Vector<double> x = to_vector(vstar, "vstar");
@@ -118,8 +120,27 @@ inline void expose_checks(py::module_& m) {
           ipilc::Vector<double> u0(nu);
           for (Index i = 0; i < nu; ++i) u0[i] = o.untouched ? up.data()[i] + x[i] : qp.clamp(up.data()[i] + x[i], i);
           const py::object first = nu == 1 ? py::object(py::float_(u0[0])) : py::object(py::cast(u0));
-          return py::make_tuple(x, int(o.kept), o.iterations, o.solved, first);
+          return py::make_tuple(x, int(o.kept), o.iterations, o.solved, first, o.soft);
         };
+        if (!outputs.is_none()) {  // room for the rows: the dynamic instantiation with output rows
+          const auto rows = outputs.cast<std::tuple<Array<double>, Array<double>, Array<double>, Array<double>>>();
+          const MatrixX<double> g = to_matrix(std::get<0>(rows), "G");
+          const ipilc::Vector<double> f = to_vector(std::get<1>(rows), "f"), lo = to_vector(std::get<2>(rows), "lo"),
+                                      hi = to_vector(std::get<3>(rows), "hi");
+          const Index nr = g.rows();
+          if (g.cols() != nv || f.size() != nr || lo.size() != nr || hi.size() != nr)
+            throw py::value_error("outputs: G must have M nu columns, f, lo and hi one value per row of G");
+          ipilc::SampleQp<double, ipilc::Dynamic, ipilc::Dynamic, ipilc::Dynamic> qp;
+          qp.reserve(Mt, nu, nr);
+          auto& out = qp.outputs();
+          out.g.topRows(nr) = g;
+          out.f.head(nr) = f;
+          out.lo.head(nr) = lo;
+          out.hi.head(nr) = hi;
+          out.rows = nr;
+          const ipilc::QpOutcome o = qp.solve(limits, 0, Mt, up.data(), last.data(), J, x);
+          return py::make_tuple(x, int(o.kept), o.iterations, o.solved, py::none(), o.soft);
+        }
         if (nu == 1) {  // the SISO step's own instantiation
           ipilc::SampleQp<double> qp;
           return solve(qp, last[0]);
@@ -128,8 +149,10 @@ inline void expose_checks(py::module_& m) {
         return solve(qp, last.data());
       },
       py::arg("W"), py::arg("vstar"), py::arg("up"), py::arg("u_last"), py::arg("constraints"), py::arg("nu") = 1,
+      py::arg("outputs") = py::none(),
       "SampleQp::solve on one sample of nu inputs: returns (V, kept, iterations, solved, u0 clamped: a float, "
-      "or nu values).");
+      "or nu values; None with outputs, soft: the output rows were solved soft). outputs: None, or the "
+      "output rows (G, f, lo, hi) of OutputRows.");
   py::dict defaults;
   defaults["N"] = ipilc::Defaults::N;
   defaults["M"] = ipilc::Defaults::M;

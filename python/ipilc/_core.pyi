@@ -301,7 +301,8 @@ def sample_qp(
     u_last: float | npt.ArrayLike,
     constraints: Constraints,
     nu: int = ...,
-) -> tuple[npt.NDArray[np.float64], int, int, bool, Any]: ...  # u0: a float (nu = 1) or nu values
+    outputs: tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, npt.ArrayLike] | None = ...,
+) -> tuple[npt.NDArray[np.float64], int, int, bool, Any, bool]: ...  # u0: a float (nu = 1), nu values or None
 
 class _BatchMap(TypedDict):
     map: npt.NDArray[np.float64]

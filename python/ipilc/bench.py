@@ -281,7 +281,7 @@ def batch_qps(cpp: dict) -> tuple[list, float]:
             **{name: window[name] for name in ("u_min", "u_max", "du_max", "v_max") if getattr(cons, name) is not None}
         )
         up, u_last = np.ascontiguousarray(u_prev[t : t + Mt]), float(u[t - 1]) if t else 0.0
-        V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, given)
+        V, kept, iterations, solved, u0, _ = _core.sample_qp(W, vstar, up, u_last, given)
         worst = max(worst, abs(u0 - u[t]))
         ran = kept != 0 or iterations > 0
         if (t in samples) if samples is not None else ran:

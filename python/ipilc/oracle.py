@@ -188,21 +188,23 @@ class IPILC:
                     raise ValueError(f"the oracle's {name}= is SISO only so far")
             if keep != "all":
                 raise ValueError("the oracle's multivariable run keeps every batch (keep='all')")
-            if self.constraints is not None and self.constraints.outputs():
-                raise ValueError("the oracle's output limits (y_min, y_max) are SISO only so far")
             plant = self.model if plant is None else plant
+            c = self.constraints
+            limits = c.output_arrays(task.T, self.model.ny) if c is not None and c.outputs() else None
             out = run_blocks(
                 self.model.a_blocks, self.model.b_blocks, task.per_output, task.T, self.N, self.M, self.Q, self.S,
                 iterations=iterations, gamma=self.gamma, lambda0=lambda0, reference=reference,
                 initial_reference=initial_reference, plant=(plant.a_blocks, plant.b_blocks),
                 disturbance=disturbance, initial_batch=initial_batch,
                 bounds=None if self.constraints is None else self.constraints.arrays(task.T, self.model.nu),
+                limits=limits,
             )  # fmt: skip
             K = len(out["errors"])
             return Result(
                 errors=out["errors"], y=out["y"], u=out["u"], k=np.arange(1, K + 1), task=timed(self.model, task),
                 reference=out["r"], faults=np.zeros(K, dtype=np.int64), y_measured=out["y"], state=None,
                 relaxed=out["relaxed"],
+                output_violations=None if limits is None else OutputViolations(out["predicted"], out["measured"]),
             )  # fmt: skip
         iterations, lam, _, plant, w = check_run(
             self.model, task, iterations, reference, lambda0, initial_reference, plant, disturbance, keep
@@ -479,7 +481,12 @@ def _soft_qp(W, vstar, G, h, Go, fo, lo, hi, solver):
 
 def _polish(W, vstar, G, h, x):
     """The solver's active set solved exactly (the KKT equations): the first of a few activity
-    tolerances whose solution is feasible with non-negative multipliers; else the solver's own x."""
+    tolerances whose solution is feasible with non-negative multipliers; else the solver's own x.
+    The minimiser is unique (W is positive definite) but, with more active rows than moves or rows
+    that depend on each other, its multipliers are not: they are checked by non-negative least
+    squares (some lam >= 0 with A' lam = W (V* - x)), not by the least-norm ones, which may be negative."""
+    from scipy.optimize import nnls
+
     scale = 1.0 + np.abs(h) + np.abs(G) @ np.abs(x)
     for tol in (1e-6, 1e-5, 1e-7, 1e-4, 1e-8, 1e-3):
         active = np.flatnonzero(np.abs(G @ x - h) <= tol * scale)
@@ -487,8 +494,12 @@ def _polish(W, vstar, G, h, x):
         m = A.shape[0]
         K = np.block([[W, A.T], [A, np.zeros((m, m))]])
         sol = np.linalg.lstsq(K, np.r_[W @ vstar, b], rcond=None)[0]
-        xp, lam = sol[: W.shape[0]], sol[W.shape[0] :]  # W x + A'lam = W V*, lam >= 0
-        if np.all(G @ xp <= h + 1e-11 * scale) and np.all(lam >= -1e-10 * (1 + np.abs(lam).max(initial=0))):
+        xp = sol[: W.shape[0]]  # W x + A'lam = W V*, A x = b
+        if not np.all(G @ xp <= h + 1e-11 * scale):
+            continue
+        grad = W @ (vstar - xp)
+        residual = nnls(A.T, grad)[1] if m else np.linalg.norm(grad)
+        if residual <= 1e-9 * (1.0 + np.linalg.norm(W @ vstar) + np.linalg.norm(W @ xp)):
             return xp
     return x
 
@@ -678,6 +689,9 @@ def _weight_blocks(W, H: int, size: int, what: str) -> np.ndarray:
     return W
 
 
+_NO_BOUNDS = {"u_min": -np.inf, "u_max": np.inf, "du_max": np.inf, "v_max": np.inf}  # Constraints.arrays, none
+
+
 def run_blocks(
     a,
     b,
@@ -697,6 +711,7 @@ def run_blocks(
     disturbance=None,
     initial_batch=None,
     bounds: dict | None = None,
+    limits: dict | None = None,
 ) -> dict:
     """IPILC with ny outputs and nu inputs, from the block matrices of eqs. (9)-(23), one sample at a time.
 
@@ -708,11 +723,14 @@ def run_blocks(
     the model). disturbance: (iterations, T+1, ny), the equation error w added to the plant's y(t).
     initial_batch: (u0 (T, nu), y0 (T+1, ny)), iteration 0 (default u = y = 0). bounds: the input
     bounds (Constraints.arrays(T, nu): u_min, u_max, du_max, v_max, each (nu, T)); each sample's
-    moves then come from its QP (sample_qp, a general solver) from gamma V*.
+    moves then come from its QP (sample_qp, a general solver) from gamma V*. limits: the output limits
+    (Constraints.output_arrays(T, ny): y_min, y_max, each (ny, T), column t-1 for sample t), the rows
+    y(t+1..t+N_t) = G V + F + H of that QP (sample_qp's outputs, soft where they cannot hold).
 
     Returns a dict: y (K, T+1, ny), u (K, T, nu), r (K, T+1, ny) (the reference each batch used),
     errors (K,) E_p of eq. (25) summed over the outputs, next_reference (T+1, ny), relaxed (K,)
-    the samples whose bounds were relaxed."""
+    the samples whose bounds were relaxed, predicted (K,) the samples whose output limits were solved
+    soft and measured (K,) the outputs past their limits beyond 1024 ulps (as the core counts them)."""
     a, b = _model_blocks(a, b)
     n, ny, _ = a.shape
     m, _, nu = b.shape
@@ -749,6 +767,10 @@ def run_blocks(
     pad = max(n, m)
     Y, U, R = np.zeros((K, T + 1, ny)), np.zeros((K, T, nu)), np.zeros((K, T + 1, ny))
     relaxed = np.zeros(K, dtype=np.int64)
+    predicted, measured = np.zeros(K, dtype=np.int64), np.zeros(K, dtype=np.int64)
+    if limits is not None:
+        bounds = bounds if bounds is not None else {n: np.full((nu, T), x) for n, x in _NO_BOUNDS.items()}
+        y_lo, y_hi = (np.asarray(limits[name], float).reshape(ny, T).T for name in ("y_min", "y_max"))  # (T, ny)
     for k in range(K):
         wk = np.zeros((T + 1, ny)) if w is None else w[k]
         y, u = np.zeros((T + 1, ny)), np.zeros((T, nu))
@@ -780,18 +802,27 @@ def run_blocks(
             else:  # the QP of sample t over its Mt nu moves (conventions §10)
                 Wt = G.T @ Qt @ G + St
                 window = {name: x[:, t : t + Mt].T for name, x in bounds.items()}  # (Mt, nu)
-                Vq, kept = sample_qp(
+                rows = None
+                if limits is not None:  # y(t+1..t+N_t) = G V + F + H, time-major (entry (j-1) ny + o)
+                    rows = (G, F + H, y_lo[t : t + Nt].reshape(-1), y_hi[t : t + Nt].reshape(-1))
+                Vq, kept, soft = sample_qp(
                     Wt, gamma * V, u_prev[t : t + Mt].reshape(-1), u[t - 1] if t else np.zeros(nu),
-                    **window, inputs=nu,
+                    **window, inputs=nu, outputs=rows, soft=True,
                 )  # fmt: skip
                 v[pad + t] = Vq[:nu]
                 relaxed[k] += kept != "all"
+                predicted[k] += soft
             u[t] = u_prev[t] + v[pad + t]  # eq. (9)
         Y[k], U[k], R[k] = y, u, r
+        if limits is not None:  # beyond 1024 ulps, as the core counts them
+            tol, yt = 1024 * np.finfo(float).eps, y[1:]
+            measured[k] = np.sum(
+                (yt > y_hi + tol * (np.abs(yt) + np.abs(y_hi))) | (yt < y_lo - tol * (np.abs(yt) + np.abs(y_lo)))
+            )
         r = r + lam_t * (r - y)  # eq. (7), per output
         r[0] = R[k, 0]  # r(0) is not updated
         y_prev, u_prev = y, u
     errors = np.zeros(K)
     for j, (times, values) in enumerate(task):  # eq. (25), summed over the outputs
         errors = errors + np.sum((values - Y[:, times, j]) ** 2, axis=-1)
-    return dict(y=Y, u=U, r=R, errors=errors, next_reference=r, relaxed=relaxed)
+    return dict(y=Y, u=U, r=R, errors=errors, next_reference=r, relaxed=relaxed, predicted=predicted, measured=measured)

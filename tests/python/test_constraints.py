@@ -99,7 +99,7 @@ def test_the_sample_qp_is_the_general_solvers(seed, M):
     b = full(bounds, M)
     for kept in ("all", "no_increment", "amplitude"):  # away from every feasibility edge
         assume(abs(chain(up, u_last, b["u_min"], b["u_max"], b["du_max"], b["v_max"], kept)) > 1e-6)
-    V, kept, iterations, solved, u0 = _core.sample_qp(W, vstar, up, u_last, _core.Constraints(**bounds))
+    V, kept, iterations, solved, u0, _ = _core.sample_qp(W, vstar, up, u_last, _core.Constraints(**bounds))
     ref, ref_kept = sample_qp(W, vstar, up, u_last, **b)
     assert solved and iterations <= 8 * M + 8
     assert KEPT[kept] == ref_kept
@@ -139,7 +139,7 @@ def test_the_relaxation_order_is_increment_then_rate():
 
 def test_inactive_bounds_return_the_unconstrained_optimum_untouched():
     W, vstar = np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([0.1, -0.2])
-    V, kept, iterations, solved, _ = _core.sample_qp(
+    V, kept, iterations, solved, *_ = _core.sample_qp(
         W, vstar, np.zeros(2), 0.0, _core.Constraints(u_min=-1.0 * np.ones(1), u_max=np.ones(1))
     )
     assert iterations == 0 and np.array_equal(V, vstar)

@@ -522,9 +522,9 @@ def test_wood_berry_limited_image_matches_python_and_host(wood_berry_limited, fw
 
 
 def test_wood_berry_limited_image_instructions_stack_and_memory(firmware, wood_berry_limited):
-    """What the output rows cost: measured mean 11 498 instructions a step, 1 499 to 27 119 (the box:
-    7 708; the plain column 1 076), worst batch mean 13 213; stack 1 052 bytes in the batches, 22 852
-    at setup; against the baseline image +65 944 bytes of flash and +42 796 of RAM (the box's full
+    """What the output rows cost: measured mean 11 487 instructions a step, 1 499 to 27 061 (the box:
+    7 708; the plain column 1 076), worst batch mean 13 195; stack 1 052 bytes in the batches, 22 820
+    at setup; against the baseline image +66 328 bytes of flash and +42 796 of RAM (the box's full
     gains and QP, and room for 30 output rows: their G, F and the hard-first factor)."""
     out, _ = wood_berry_limited
     _, build = firmware

@@ -74,7 +74,7 @@ def test_the_sample_qp_is_the_general_solvers(seed, Mt, nu):
         for kept in ("all", "no_increment", "amplitude"):
             margin = chain(ups[:, i], u_last[i], *(b[k][:, i] for k in ("u_min", "u_max", "du_max", "v_max")), kept)
             assume(abs(margin) > 1e-6)
-    V, kept, iterations, solved, u0 = core_qp(W, vstar, up, u_last, bounds, nu)
+    V, kept, iterations, solved, u0, _ = core_qp(W, vstar, up, u_last, bounds, nu)
     ref, ref_kept = oracle.sample_qp(W, vstar, up, u_last, **b, inputs=nu)
     assert solved and iterations <= 8 * Mt * nu + 8
     assert KEPT[kept] == ref_kept
@@ -90,7 +90,7 @@ def test_random_sample_qps_agree_with_the_general_solver():
     for trial in range(150):
         Mt, nu = 1 + trial % 4, 2 + trial % 2
         W, vstar, up, u_last, bounds = problem(r, Mt, nu)
-        V, kept, iterations, solved, _ = core_qp(W, vstar, up, u_last, bounds, nu)
+        V, kept, iterations, solved, *_ = core_qp(W, vstar, up, u_last, bounds, nu)
         ref, ref_kept = oracle.sample_qp(W, vstar, up, u_last, **full(bounds, Mt, nu), inputs=nu)
         assert solved and KEPT[kept] == ref_kept
         assert_agree(V, ref, 1e-7, f"V of problem {trial}")

@@ -607,11 +607,22 @@ class SampleQp {
     return allowance<W>(i, side, x);
   }
 
-  // The method stuck (no primal step, nothing to drop): see dual_active_set.
+  // The method stuck (no primal step, nothing to drop): see dual_active_set. rounding: with output
+  // rows hard, p's violation is within the rounding of the active rows it depends on (rounding_only).
   template <bool Out>
-  static Run stuck(bool soft, bool worst) {
-    if (Out && !soft) return Run::infeasible;
+  static Run stuck(bool soft, bool worst, bool rounding) {
+    if (Out && !soft) return worst && rounding ? Run::solved : Run::infeasible;
     return worst ? Run::solved : Run::retry;
+  }
+  // p depends on the q active rows, its normal sum_i r_i n_i (r = R^-1 d, as dual_active_set left
+  // it): its violation is their rounding, not a proof of infeasibility, when it is within its own
+  // allowance plus |r_i| times each active row's (degenerate problems: more tight rows than moves).
+  template <int W, bool Out, class XVec>
+  bool rounding_only(Index p, int ps, Index q, const XVec& x, bool soft) const {
+    Scalar allow = row_allowance<W, Out>(p, ps, x, soft);
+    for (Index i = 0; i < q; ++i)
+      allow += std::abs(r_[i]) * row_allowance<W, Out>(Index(active_[i] / 2), active_[i] % 2, x, soft);
+    return -row_slack<W, Out>(p, ps, x, soft) <= allow;
   }
 
   // d = J'n over the variables (cols): the input rows (project), an output row's normal (+-g_r over
@@ -759,13 +770,16 @@ class SampleQp {
         // again by the plain rule. With output rows hard (Out, not soft) the bounds are not known to
         // admit a solution: this is the method's proof that they admit none (Goldfarb and Idnani,
         // 1983), and the soft problem is solved instead.
-        if (drop < 0 && t2 == inf()) return stuck<Out>(soft, p == pa && ps == pas);
+        // (Out, hard: unless the violation is only the rounding of the rows p depends on.)
+        if (drop < 0 && t2 == inf())
+          return stuck<Out>(soft, p == pa && ps == pas, Out && !soft && rounding_only<W, Out>(p, ps, q, x, soft));
         bool full = t2 != inf() && (drop < 0 || t2 * rb <= mb);  // t2 <= t1 = mu_b / r_b: p joins the set
         Scalar step = t2;
         if (!full) {
           step = mb / rb;         // t1
           if (!(step < inf())) {  // t1 overflowed: no multiplier reaches zero
-            if (t2 == inf()) return stuck<Out>(soft, p == pa && ps == pas);
+            if (t2 == inf())
+              return stuck<Out>(soft, p == pa && ps == pas, Out && !soft && rounding_only<W, Out>(p, ps, q, x, soft));
             full = true;
             step = t2;
           }
